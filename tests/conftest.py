@@ -1,0 +1,45 @@
+"""Shared fixtures: the nominal parameters, a seeded random source, random configurations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vgt7sim import Params
+from vgt7sim.errors import AssemblyError
+from vgt7sim.kinematics import passive_joints
+
+
+@pytest.fixture(scope="session")
+def params() -> Params:
+    return Params.nominal()
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)
+
+
+def random_configurations(rng: np.random.Generator, params: Params, n: int, *, margin: float = 0.0) -> np.ndarray:
+    """``n`` random assemblable configurations within the limits (rejection sampling), shape (n, 7).
+
+    ``margin`` keeps each triangle at least that far [m] from degenerating.
+    """
+    out = []
+    lo, hi = params.lower, params.upper
+    while len(out) < n:
+        q = rng.uniform(lo, hi)
+        try:
+            passive_joints(q, params)
+        except AssemblyError:
+            continue
+        if margin > 0:
+            try:
+                for sign in (-1, 1):
+                    qq = q.copy()
+                    qq[[2, 5]] += sign * margin
+                    passive_joints(qq, params, check=False)
+            except AssemblyError:
+                continue
+        out.append(q)
+    return np.array(out)

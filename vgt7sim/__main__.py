@@ -1,0 +1,5 @@
+import sys
+
+from vgt7sim.cli import main
+
+sys.exit(main())

@@ -1,0 +1,83 @@
+"""Exceptions of vgt7sim: one root, :class:`Vgt7Error`, and a class per kind of failure.
+
+Every message names the offending value and what was expected.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class Vgt7Error(Exception):
+    """Root of every error raised on purpose by vgt7sim."""
+
+
+class ParameterError(Vgt7Error, ValueError):
+    """A parameter, gain or setting has an invalid value (non-finite, negative, wrong shape)."""
+
+
+class UnknownNameError(Vgt7Error, KeyError):
+    """A name (case, controller, factor, camera, body set ...) is not one of the valid ones."""
+
+    def __init__(self, kind: str, name: object, valid: Iterable[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.valid = tuple(valid)
+        super().__init__(f"unknown {kind} {name!r}; valid: {', '.join(map(str, self.valid))}")
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
+class JointLimitError(Vgt7Error, ValueError):
+    """An actuated coordinate lies outside its joint limits."""
+
+    def __init__(self, joint: str, value: float, lower: float, upper: float) -> None:
+        self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
+        super().__init__(f"joint {joint} = {value:.9g} is outside its limits [{lower:.9g}, {upper:.9g}]")
+
+
+class AssemblyError(Vgt7Error, ValueError):
+    """A leg triple cannot be assembled: one of the module's triangles does not exist."""
+
+
+class UnreachableError(Vgt7Error, ValueError):
+    """A tip position cannot be reached within the joint limits."""
+
+
+class DivergenceError(Vgt7Error, RuntimeError):
+    """A simulation diverged (non-finite state or a MuJoCo instability warning)."""
+
+    def __init__(self, message: str, *, time: float) -> None:
+        self.time = time
+        super().__init__(f"simulation diverged at t = {time:.6f} s: {message}")
+
+
+class StudyFileError(Vgt7Error, ValueError):
+    """A study description (TOML file or command line) is malformed."""
+
+
+class RenderError(Vgt7Error, RuntimeError):
+    """Offscreen rendering is not possible (no working GL back end, no ffmpeg)."""
+
+
+def check_finite_array(name: str, value: object, shape: tuple[int, ...] | None = None):
+    """Return ``value`` as a float array, or raise :class:`ParameterError` naming it.
+
+    Args:
+        name: what the value is called in the message.
+        value: anything ``numpy.asarray`` accepts.
+        shape: the required shape, or None for any.
+    """
+    import numpy as np
+
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{name} must be numeric, got {value!r}") from exc
+    if shape is not None and arr.shape != shape:
+        raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ParameterError(f"{name} must be finite, got {arr[tuple(bad)]!r} at index {tuple(int(i) for i in bad)}")
+    return arr

@@ -1,0 +1,84 @@
+"""Named settings of the MuJoCo plant: time step, integrator and constraint softness.
+
+These are not properties of the machine (those live in :class:`vgt7sim.Params`) but of the
+simulation that stands in for it. They are written into the generated MJCF, applied at load
+time, and recorded in every run summary (architecture rule 5). The defaults were chosen by
+``experiments/stiffness_study.py``; see ``docs/stiffness.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from vgt7sim.errors import ParameterError, UnknownNameError
+
+INTEGRATORS = ("euler", "implicitfast", "implicit", "rk4", "discrete")
+SOLVERS = ("newton", "cg", "pgs")
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """Simulation settings of the plant.
+
+    Attributes:
+        timestep: plant time step [s]; must divide ``control_period``.
+        control_period: controller period, zero-order hold [s] (spec: 1 kHz).
+        integrator: MuJoCo integrator name (one of :data:`INTEGRATORS`).
+        solver: MuJoCo constraint solver (one of :data:`SOLVERS`).
+        tolerance: solver tolerance [-].
+        iterations: maximum solver iterations.
+        eq_timeconst: equality-constraint time constant (solref[0]) [s].
+        eq_dampratio: equality-constraint damping ratio (solref[1]) [-].
+        eq_solimp: equality-constraint impedance (solimp: dmin, dmax, width [m], mid, power).
+    """
+
+    timestep: float = 1.0e-4
+    control_period: float = 1.0e-3
+    integrator: str = "implicitfast"
+    solver: str = "newton"
+    tolerance: float = 1.0e-10
+    iterations: int = 100
+    eq_timeconst: float = 2.0e-4
+    eq_dampratio: float = 1.0
+    eq_solimp: tuple[float, float, float, float, float] = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+
+    def __post_init__(self) -> None:
+        for name in ("timestep", "control_period", "tolerance", "eq_timeconst", "eq_dampratio"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ParameterError(f"PlantSettings.{name} must be a finite number > 0, got {value!r}")
+        if self.integrator not in INTEGRATORS:
+            raise UnknownNameError("integrator", self.integrator, INTEGRATORS)
+        if self.solver not in SOLVERS:
+            raise UnknownNameError("solver", self.solver, SOLVERS)
+        ratio = self.control_period / self.timestep
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ParameterError(
+                f"PlantSettings.timestep = {self.timestep!r} s must divide control_period = "
+                f"{self.control_period!r} s into a whole number of steps"
+            )
+        if len(self.eq_solimp) != 5 or not all(0 < x < 1 for x in self.eq_solimp[:2]):
+            raise ParameterError(f"PlantSettings.eq_solimp must be 5 numbers with 0 < dmin, dmax < 1, "
+                                 f"got {self.eq_solimp!r}")
+        if self.iterations < 1:
+            raise ParameterError(f"PlantSettings.iterations must be >= 1, got {self.iterations!r}")
+
+    @property
+    def substeps(self) -> int:
+        """Plant steps per control period."""
+        return int(round(self.control_period / self.timestep))
+
+    def replace(self, **changes: Any) -> PlantSettings:
+        """A copy with some fields replaced (validated)."""
+        return dataclasses.replace(self, **changes)
+
+    def halved(self) -> PlantSettings:
+        """The same settings at half the time step (solref scaled with it), for convergence checks."""
+        return self.replace(timestep=self.timestep / 2, eq_timeconst=self.eq_timeconst / 2)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready dict of every setting."""
+        return dataclasses.asdict(self)
