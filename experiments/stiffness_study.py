@@ -56,17 +56,19 @@ def main() -> None:
     args = ap.parse_args()
     out = Path(args.out)
     fields = ["label", "integrator", "timestep_ms", "solref_ms", "solimp", "solver", "tolerance",
-              "violation_hold_um", "violation_drive_um", "warnings", "wall_s_per_sim_s", "max_leg_error_mm"]
+              "violation_hold_um", "violation_drive_um", "warnings", "wall_s_per_sim_s", "max_leg_error_mm", "diverged_at_s"]
     records = []
     for label, s in grid(args.quick):
         r = hold_and_drive(s)
         rec = dict(label=label, integrator=s.integrator, timestep_ms=s.timestep * 1e3, solref_ms=s.eq_timeconst * 1e3,
                    solimp=" ".join(f"{x:g}" for x in s.eq_solimp), solver=s.solver, tolerance=s.tolerance,
                    violation_hold_um=r.max_violation_hold * 1e6, violation_drive_um=r.max_violation_drive * 1e6,
-                   warnings=r.warnings, wall_s_per_sim_s=r.wall_per_sim_second, max_leg_error_mm=r.max_tracking_error * 1e3)
+                   warnings=r.warnings, wall_s_per_sim_s=r.wall_per_sim_second, max_leg_error_mm=r.max_tracking_error * 1e3,
+                   diverged_at_s="" if r.diverged_at is None else r.diverged_at)
         records.append(rec)
         print(f"{label:42s} dt {rec['timestep_ms']:6.3f} ms  hold {rec['violation_hold_um']:10.3f} um  "
-              f"drive {rec['violation_drive_um']:10.3f} um  warn {r.warnings}  {r.wall_per_sim_second:6.3f} s/s", flush=True)
+              f"drive {rec['violation_drive_um']:10.3f} um  warn {r.warnings}  {r.wall_per_sim_second:6.3f} s/s"
+              + ("" if r.diverged_at is None else f"  DIVERGED at {r.diverged_at:.3f} s"), flush=True)
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=fields)
     w.writeheader()
@@ -75,11 +77,11 @@ def main() -> None:
     lines = [f"Machine: {platform.processor() or platform.machine()}, {platform.system()}, Python "
              f"{platform.python_version()}, MuJoCo {mujoco.__version__}.", "",
              "| setting | dt [ms] | solref [ms] | solimp | max violation hold [um] | max violation drive [um] "
-             "| warnings | wall per sim s [s] |", "|---|---:|---:|---|---:|---:|---:|---:|"]
+             "| warnings | wall per sim s [s] | diverged at [s] |", "|---|---:|---:|---|---:|---:|---:|---:|---:|"]
     for r in records:
         lines.append(f"| {r['label']} | {r['timestep_ms']:g} | {r['solref_ms']:g} | {r['solimp']} | "
                      f"{r['violation_hold_um']:.3g} | {r['violation_drive_um']:.3g} | {r['warnings']} | "
-                     f"{r['wall_s_per_sim_s']:.3f} |")
+                     f"{r['wall_s_per_sim_s']:.3f} | {r['diverged_at_s'] or '-'} |")
     atomic_write_text(out / "study.md", "\n".join(lines) + "\n")
     print(f"wrote {out / 'study.csv'} and {out / 'study.md'}")
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from conftest import random_configurations
 
 from vgt7sim import (
     AssemblyError,
@@ -20,8 +21,6 @@ from vgt7sim import (
     tip_jacobian,
 )
 from vgt7sim.plant import Plant, joint_velocity_map
-
-from conftest import random_configurations
 
 
 @pytest.fixture(scope="module")

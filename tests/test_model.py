@@ -7,13 +7,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from conftest import random_configurations
 
 from vgt7sim import Params, mjcf
-from vgt7sim.plant import Plant, joint_velocity_map
 from vgt7sim.kinematics import passive_jacobian
+from vgt7sim.plant import Plant, joint_velocity_map
 from vgt7sim.settings import PlantSettings
-
-from conftest import random_configurations
 
 MJCF = Path(__file__).resolve().parent.parent / "mjcf"
 

@@ -1,5 +1,6 @@
 """vgt7sim: a MuJoCo-validated simulator of the 7-DOF VGT hybrid manipulator."""
 
+from vgt7sim.cases import CaseStudy, case_study
 from vgt7sim.errors import (
     AssemblyError,
     DivergenceError,
@@ -9,8 +10,10 @@ from vgt7sim.errors import (
     UnreachableError,
     Vgt7Error,
 )
+from vgt7sim.ik import IKSolution, ik_solve, solve_ik
 from vgt7sim.kinematics import (
     Pose,
+    TipJets,
     forward_kinematics,
     frame_motion,
     passive_jacobian,
@@ -18,14 +21,57 @@ from vgt7sim.kinematics import (
     passive_motion,
     tip_bias,
     tip_jacobian,
+    tip_jets,
 )
 from vgt7sim.params import ACTUATED_NAMES, PASSIVE_NAMES, Params
+from vgt7sim.planner import JointTrajectory, plan
+from vgt7sim.settings import PlantSettings
+from vgt7sim.trajectory import FunctionTrajectory, Lissajous, Waypoints
+
+
+def __getattr__(name: str):
+    # The plant imports mujoco; load it on first use so that the controller-side modules stay
+    # importable (and fast to import) without it.
+    if name == "Plant":
+        from vgt7sim.plant import Plant
+
+        return Plant
+    raise AttributeError(f"module 'vgt7sim' has no attribute {name!r}")
+
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "ACTUATED_NAMES", "PASSIVE_NAMES", "AssemblyError", "DivergenceError", "JointLimitError",
-    "ParameterError", "Params", "Pose", "UnknownNameError", "UnreachableError", "Vgt7Error",
-    "forward_kinematics", "frame_motion", "passive_jacobian", "passive_joints", "passive_motion",
-    "tip_bias", "tip_jacobian",
+    "ACTUATED_NAMES",
+    "PASSIVE_NAMES",
+    "AssemblyError",
+    "CaseStudy",
+    "DivergenceError",
+    "FunctionTrajectory",
+    "IKSolution",
+    "JointLimitError",
+    "JointTrajectory",
+    "Lissajous",
+    "ParameterError",
+    "Params",
+    "Plant",
+    "PlantSettings",
+    "Pose",
+    "TipJets",
+    "UnknownNameError",
+    "UnreachableError",
+    "Vgt7Error",
+    "Waypoints",
+    "case_study",
+    "forward_kinematics",
+    "frame_motion",
+    "ik_solve",
+    "passive_jacobian",
+    "passive_joints",
+    "passive_motion",
+    "plan",
+    "solve_ik",
+    "tip_bias",
+    "tip_jacobian",
+    "tip_jets",
 ]

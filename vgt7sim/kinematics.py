@@ -212,11 +212,11 @@ class _Planar:
     legs_d: tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-def _planar(q: np.ndarray, qd: np.ndarray, cols: slice, mod, index: int) -> _Planar:
+def _planar(q: np.ndarray, qd: np.ndarray, cols: slice, mod, index: int, strict: bool = True) -> _Planar:
     s, v, p = q[..., cols.start], q[..., cols.start + 1], q[..., cols.start + 2]
     sd, vd, pd = qd[..., cols.start], qd[..., cols.start + 1], qd[..., cols.start + 2]
-    ang = module_angles(s, v, p, mod.b, mod.d, index=index)
-    eye = np.broadcast_to(np.eye(3)[:, None], (3,) + s.shape + (3,)) if s.ndim else np.eye(3)
+    ang = module_angles(s, v, p, mod.b, mod.d, index=index, strict=strict)
+    eye = np.broadcast_to(np.eye(3).reshape((3,) + (1,) * s.ndim + (3,)), (3,) + s.shape + (3,))
     jac = module_rates(ang, s, v, p, eye[0], eye[1], eye[2], mod.d)
     vel = ModuleRates(*(np.einsum("...k,...k->...", getattr(jac, f), np.stack((sd, vd, pd), -1))
                         for f in ("alpha", "beta", "gamma", "theta")))
@@ -278,6 +278,24 @@ def _stack_frames(frames: list[tuple[str, tuple]]) -> FrameMotion:
     return FrameMotion(names, *arrays)
 
 
+def _centre_jets(planar: _Planar, b: float, d: float) -> tuple[np.ndarray, ...]:
+    """Jets of the platform centre O = -b + s e^{i alpha} + d e^{i theta} in the module plane.
+
+    Returns:
+        ``(O, dO/d(s, v, p), O-dot, bias)``: complex arrays of shapes B, B + (3,), B, B.
+    """
+    ang, jac, vel, bias = planar.ang, planar.jac, planar.vel, planar.bias
+    s, sd = planar.legs[0], planar.legs_d[0]
+    e_a, e_t = np.exp(1j * ang.alpha), np.exp(1j * ang.theta)
+    pos = -b + s * e_a + d * e_t
+    jc = 1j * (s * e_a)[..., None] * jac.alpha + 1j * (d * e_t)[..., None] * jac.theta
+    jc[..., 0] += e_a
+    vel_c = sd * e_a + 1j * s * vel.alpha * e_a + 1j * d * vel.theta * e_t
+    bias_c = (2j * sd * vel.alpha - s * vel.alpha ** 2) * e_a + 1j * s * bias.alpha * e_a \
+        + (1j * d * bias.theta - d * vel.theta ** 2) * e_t
+    return pos, jc, vel_c, bias_c
+
+
 def _lift(planar: _Planar, mod, cols: slice, parent: tuple | None, nq: int, shape) -> list[tuple[str, tuple]]:
     """3-D jets of the seven body frames of one module.
 
@@ -300,13 +318,8 @@ def _lift(planar: _Planar, mod, cols: slice, parent: tuple | None, nq: int, shap
     # In-plane frame jets: (position complex, J complex (..,7), vel complex, bias complex,
     # angle, J_angle (..,7), angle vel, angle bias)
     items = []
-    e_a, e_t = np.exp(1j * ang.alpha), np.exp(1j * ang.theta)
-    # Platform centre O = -b + s e^{ia} + d e^{it}
-    pos = -b + s * e_a + d * e_t
-    j = full(unit[0] * e_a[..., None] + 1j * (s * e_a)[..., None] * jac.alpha + 1j * (d * e_t)[..., None] * jac.theta)
-    vl = sd * e_a + 1j * s * vel.alpha * e_a + 1j * d * vel.theta * e_t
-    bl = (2j * sd * vel.alpha - s * vel.alpha ** 2) * e_a + 1j * s * bias.alpha * e_a \
-        + (1j * d * bias.theta - d * vel.theta ** 2) * e_t
+    pos, jc, vl, bl = _centre_jets(planar, b, d)
+    j = full(jc)
     items.append(("platform", pos, j, vl, bl, ang.theta, full(jac.theta), vel.theta, bias.theta))
     for leg, pivot, angle, ja, va, ba, length, length_d, li in (
         ("s", -b, ang.alpha, jac.alpha, vel.alpha, bias.alpha, s, sd, 0),
@@ -410,17 +423,119 @@ def tip_position(q, params: Params, *, check: bool = True) -> np.ndarray:
     return forward_kinematics(q, params, check=check).tip
 
 
+@dataclass(frozen=True)
+class TipJets:
+    """Tip position with its Jacobian, velocity and acceleration bias; batch shape B.
+
+    Attributes:
+        pos: tip position P [m], shape B + (3,).
+        jac: dP/dq, shape B + (3, 7); the psi3 column is zero.
+        vel: P-dot = jac q-dot [m/s], B + (3,).
+        bias: J-dot q-dot [m/s^2], B + (3,), so that P-ddot = jac q-ddot + bias.
+    """
+
+    pos: np.ndarray
+    jac: np.ndarray
+    vel: np.ndarray
+    bias: np.ndarray
+
+
+def tip_jets(q, qd, params: Params, *, check: bool = True, strict: bool = True) -> TipJets:
+    """Fast path for the tool tip alone (used by the inverse kinematics).
+
+    Equal to the ``tip`` frame of :func:`frame_motion` (tested), at a fraction of the cost.
+    ``q`` and ``qd`` broadcast against each other (a set of directions ``qd`` at one ``q``
+    gives the tip Hessian by polarisation, see :func:`tip_hessian`).
+
+    Args:
+        q: actuated coordinates, shape (..., 7) [m, rad].
+        qd: actuated velocities, shape (..., 7) [m/s, rad/s].
+        params: parameter set.
+        check: check the joint limits.
+        strict: raise for unassemblable legs; if False those entries are NaN.
+    """
+    q = _as_q(q) if strict else np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    if check:
+        check_limits(q, params)
+    if q.shape == (7,) and qd.shape == (7,):
+        from vgt7sim._fast import tip_jets_scalar
+
+        return tip_jets_scalar(q, qd, params, strict=strict)
+    return _tip_jets_vectorised(q, qd, params, strict=strict)
+
+
+def _tip_jets_vectorised(q: np.ndarray, qd: np.ndarray, params: Params, *, strict: bool = True) -> TipJets:
+    """The reference (vectorised) implementation of :func:`tip_jets`."""
+    q, qd = np.broadcast_arrays(q, qd)
+    m1, m2, h1 = params.module1, params.module2, params.h1
+    p1 = _planar(q, qd, slice(0, 3), m1, 1, strict)
+    p2 = _planar(q, qd, slice(3, 6), m2, 2, strict)
+    c1, jc1, vc1, bc1 = _centre_jets(p1, m1.b, m1.d)
+    c2, jc2, vc2, bc2 = _centre_jets(p2, m2.b, m2.d)
+    t1, jt1, vt1, bt1 = p1.ang.theta, p1.jac.theta, p1.vel.theta, p1.bias.theta
+    t2, jt2, vt2, bt2 = p2.ang.theta, p2.jac.theta, p2.vel.theta, p2.bias.theta
+    # w = O1 -> P in {1}: (-h(O2) + h1 sin t2, 0, z(O2) + h1 cos t2)
+    st2, ct2 = np.sin(t2), np.cos(t2)
+    w0 = -c2.real + h1 * st2
+    w2 = c2.imag + h1 * ct2
+    jw0 = -jc2.real + (h1 * ct2)[..., None] * jt2
+    jw2 = jc2.imag - (h1 * st2)[..., None] * jt2
+    vw0 = -vc2.real + h1 * ct2 * vt2
+    vw2 = vc2.imag - h1 * st2 * vt2
+    bw0 = -bc2.real + h1 * (ct2 * bt2 - st2 * vt2 * vt2)
+    bw2 = bc2.imag - h1 * (st2 * bt2 + ct2 * vt2 * vt2)
+    # P = (0, h(O1), z(O1)) + Rx(t1) w
+    st1, ct1 = np.sin(t1), np.cos(t1)
+    pos = np.stack((w0, c1.real - st1 * w2, c1.imag + ct1 * w2), axis=-1)
+    jac = np.zeros(q.shape[:-1] + (3, 7))
+    jac[..., 1, 0:3] = jc1.real - (ct1 * w2)[..., None] * jt1
+    jac[..., 2, 0:3] = jc1.imag - (st1 * w2)[..., None] * jt1
+    jac[..., 0, 3:6] = jw0
+    jac[..., 1, 3:6] = -st1[..., None] * jw2
+    jac[..., 2, 3:6] = ct1[..., None] * jw2
+    vel = np.stack((vw0, vc1.real - ct1 * w2 * vt1 - st1 * vw2, vc1.imag - st1 * w2 * vt1 + ct1 * vw2), axis=-1)
+    bias = np.stack((
+        bw0,
+        bc1.real - ct1 * w2 * bt1 + st1 * w2 * vt1 * vt1 - 2.0 * ct1 * vt1 * vw2 - st1 * bw2,
+        bc1.imag - st1 * w2 * bt1 - ct1 * w2 * vt1 * vt1 - 2.0 * st1 * vt1 * vw2 + ct1 * bw2,
+    ), axis=-1)
+    return TipJets(pos=pos, jac=jac, vel=vel, bias=bias)
+
+
 def tip_jacobian(q, params: Params, *, check: bool = True) -> np.ndarray:
     """Tip Jacobian dP/dq, shape (..., 3, 7) [m/m, m/rad]; its last column is zero."""
     q = _as_q(q)
-    fm = frame_motion(q, np.zeros_like(q), params, legs=False, check=check)
-    return fm.jv[..., fm.index("tip"), :, :]
+    return tip_jets(q, np.zeros_like(q), params, check=check).jac
 
 
 def tip_bias(q, qd, params: Params, *, check: bool = True) -> np.ndarray:
     """Tip acceleration bias J-dot q-dot [m/s^2], shape (..., 3)."""
-    fm = frame_motion(q, qd, params, legs=False, check=check)
-    return fm.bias_v[..., fm.index("tip"), :]
+    return tip_jets(q, qd, params, check=check).bias
+
+
+#: Index pairs (i, j), i < j, of the six leg coordinates (psi3 does not move the tip).
+_PAIRS = [(i, j) for i in range(6) for j in range(i + 1, 6)]
+_HESS_DIRS = np.concatenate([np.eye(7)[:6], np.array([np.eye(7)[i] + np.eye(7)[j] for i, j in _PAIRS])])
+
+
+def tip_hessian(q, params: Params, *, check: bool = True, strict: bool = True) -> np.ndarray:
+    """Second derivatives of the tip, d^2 P_k / dq_i dq_j, shape (..., 3, 7, 7).
+
+    Exact: the bias ``J-dot q-dot`` is the quadratic form ``q-dot^T H q-dot``, so H follows from
+    21 bias evaluations by polarisation.
+    """
+    q = np.asarray(q, dtype=float)
+    bias = tip_jets(q[..., None, :], _HESS_DIRS, params, check=check, strict=strict).bias  # (..., 21, 3)
+    diag = bias[..., :6, :]
+    hess = np.zeros(q.shape[:-1] + (3, 7, 7))
+    for i in range(6):
+        hess[..., :, i, i] = diag[..., i, :]
+    for k, (i, j) in enumerate(_PAIRS):
+        h = 0.5 * (bias[..., 6 + k, :] - diag[..., i, :] - diag[..., j, :])
+        hess[..., :, i, j] = h
+        hess[..., :, j, i] = h
+    return hess
 
 
 def passive_jacobian(q, params: Params, *, check: bool = True) -> np.ndarray:

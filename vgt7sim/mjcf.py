@@ -107,7 +107,7 @@ def robot_xml(params: Params | None = None, settings: PlantSettings | None = Non
     w("     A11_m = theta_m - alpha_m). -->")
     w('<mujoco model="vgt7">')
     w('  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>')
-    integ = settings.integrator
+    integ = {"euler": "Euler", "rk4": "RK4"}.get(settings.integrator, settings.integrator)
     w(f'  <option timestep="{_f(settings.timestep)}" integrator="{integ}" solver="{settings.solver.capitalize()}"'
       f' tolerance="{_f(settings.tolerance)}" iterations="{settings.iterations}" gravity="0 0 {_f(-params.gravity)}">')
     w('    <!-- A diverging simulation must stop with an error, not be silently reset. -->')
@@ -131,10 +131,10 @@ def robot_xml(params: Params | None = None, settings: PlantSettings | None = Non
     w(f'        <!-- actuated prismatic leg: viscous friction c = {_f(params.friction)} N s/m (paper appendix) -->')
     w(f'        <joint type="slide" damping="{_f(params.friction)}" armature="0"/>')
     w('        <default class="cylinder">')
-    w(f'          <geom type="capsule" size="0.012" rgba="0.35 0.38 0.45 1"/>')
+    w('          <geom type="capsule" size="0.012" rgba="0.35 0.38 0.45 1"/>')
     w("        </default>")
     w('        <default class="rod">')
-    w(f'          <geom type="capsule" size="0.007" rgba="0.80 0.80 0.82 1"/>')
+    w('          <geom type="capsule" size="0.007" rgba="0.80 0.80 0.82 1"/>')
     w("        </default>")
     w("      </default>")
     w('      <default class="platform">')

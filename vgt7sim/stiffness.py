@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vgt7sim.errors import DivergenceError
 from vgt7sim.params import Params
 from vgt7sim.plant import Plant
 from vgt7sim.settings import PlantSettings
@@ -32,6 +33,7 @@ class StiffnessResult:
         warnings: total MuJoCo warning count.
         wall_per_sim_second: wall-clock time per simulated second [s/s].
         max_tracking_error: largest |q_d - q| of the legs during the drive [m].
+        diverged_at: time at which the plant diverged [s], or None.
     """
 
     max_violation_hold: float
@@ -39,6 +41,7 @@ class StiffnessResult:
     warnings: int
     wall_per_sim_second: float
     max_tracking_error: float
+    diverged_at: float | None = None
 
     @property
     def max_violation(self) -> float:
@@ -71,6 +74,7 @@ def hold_and_drive(settings: PlantSettings, params: Params | None = None, *, hol
     steps_hold = int(round(hold / settings.control_period))
     steps_drive = int(round(drive / settings.control_period))
     viol_hold = viol_drive = err = 0.0
+    diverged = None
     start = time.perf_counter()
     for k in range(steps_hold + steps_drive):
         t = k * settings.control_period
@@ -82,7 +86,11 @@ def hold_and_drive(settings: PlantSettings, params: Params | None = None, *, hol
         q, qd = plant.q, plant.qd
         force = feedforward + kp * (q_d - q) + kv * (v_d - qd)
         force[6] = 0.05 * (q_d[6] - q[6]) - 0.01 * qd[6]  # the twist has ~1e-3 kg m^2 of inertia
-        plant.step(force)
+        try:
+            plant.step(force)
+        except DivergenceError as exc:
+            diverged = exc.time
+            break
         viol = plant.loop_violation()
         if k < steps_hold:
             viol_hold = max(viol_hold, viol)
@@ -90,10 +98,12 @@ def hold_and_drive(settings: PlantSettings, params: Params | None = None, *, hol
             viol_drive = max(viol_drive, viol)
             err = max(err, float(np.abs(q_d[:6] - plant.q[:6]).max()))
     wall = time.perf_counter() - start
+    simulated = plant.time if diverged is None else max(diverged, 1e-9)
     return StiffnessResult(
         max_violation_hold=viol_hold,
         max_violation_drive=viol_drive,
         warnings=int(sum(plant.warning_counts().values())),
-        wall_per_sim_second=wall / (hold + drive),
+        wall_per_sim_second=wall / simulated,
         max_tracking_error=err,
+        diverged_at=diverged,
     )

@@ -52,7 +52,7 @@ def _first_bad(mask: np.ndarray) -> tuple[int, ...]:
     return tuple(int(i) for i in idx)
 
 
-def module_angles(s, v, p, b: float, d: float, *, index: int = 1) -> ModuleAngles:
+def module_angles(s, v, p, b: float, d: float, *, index: int = 1, strict: bool = True) -> ModuleAngles:
     """Passive angles of a module from its leg lengths, on the spec's assembly branch.
 
     Args:
@@ -60,6 +60,8 @@ def module_angles(s, v, p, b: float, d: float, *, index: int = 1) -> ModuleAngle
         b: half base width [m].
         d: half top width [m].
         index: module number (1 or 2), used only in error messages.
+        strict: raise for legs that cannot be assembled; if False, such entries come out NaN
+            (for batched solvers that handle them themselves).
 
     Returns:
         The angles alpha, beta, gamma, theta [rad].
@@ -70,7 +72,7 @@ def module_angles(s, v, p, b: float, d: float, *, index: int = 1) -> ModuleAngle
     s, v, p = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (s, v, p)))
     cos_beta = (4.0 * b * b + p * p - v * v) / (4.0 * b * p)
     cos_phi = (s * s + p * p - 4.0 * d * d) / (2.0 * s * p)
-    for cosine, sides in (
+    for cosine, sides in () if not strict else (
         (cos_beta, f"(2b = {2 * b:.6g}, v{index}, p{index})"),
         (cos_phi, f"(s{index}, 2d = {2 * d:.6g}, p{index})"),
     ):
@@ -83,6 +85,9 @@ def module_angles(s, v, p, b: float, d: float, *, index: int = 1) -> ModuleAngle
                 f"v{index} = {float(v[i]):.9g} m, p{index} = {float(p[i]):.9g} m; the triangle {sides} "
                 f"does not exist (each side must be shorter than the sum of the other two)"
             )
+    if not strict:
+        cos_beta = np.where(np.abs(cos_beta) < 1.0, cos_beta, np.nan)
+        cos_phi = np.where(np.abs(cos_phi) < 1.0, cos_phi, np.nan)
     beta = np.arccos(cos_beta)
     phi = np.arccos(cos_phi)
     alpha = beta + phi

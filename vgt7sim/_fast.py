@@ -1,0 +1,166 @@
+"""Scalar fast paths of the kinematics for one configuration (plain Python floats).
+
+The vectorised functions of :mod:`vgt7sim.vgt` and :mod:`vgt7sim.kinematics` are the reference;
+these give the same numbers (tests compare them to 1e-13) without numpy's per-call overhead,
+which dominates for a single 7-vector. Used on the control loop's hot path and by the
+sequential inverse-kinematics pass.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from vgt7sim.errors import AssemblyError
+
+_NAN = float("nan")
+
+
+class ModuleJets(NamedTuple):
+    """Angles, their Jacobians w.r.t. (s, v, p), velocities and biases, plus the platform centre.
+
+    Angles are (alpha, beta, gamma, theta) [rad]; ``j_*`` are 3-tuples of partial derivatives
+    w.r.t. (s, v, p); ``v_*`` velocities; ``b_*`` accelerations at zero leg acceleration.
+    ``ch, cz`` is the platform centre in the module plane [m] with Jacobians ``j_ch, j_cz``.
+    """
+
+    alpha: float
+    beta: float
+    gamma: float
+    theta: float
+    j_alpha: tuple[float, float, float]
+    j_beta: tuple[float, float, float]
+    j_gamma: tuple[float, float, float]
+    j_theta: tuple[float, float, float]
+    v_alpha: float
+    v_beta: float
+    v_gamma: float
+    v_theta: float
+    b_alpha: float
+    b_beta: float
+    b_gamma: float
+    b_theta: float
+    ch: float
+    cz: float
+    j_ch: tuple[float, float, float]
+    j_cz: tuple[float, float, float]
+    v_ch: float
+    v_cz: float
+    b_ch: float
+    b_cz: float
+
+
+def module_jets(s: float, v: float, p: float, sd: float, vd: float, pd: float, b: float, d: float,
+                *, index: int = 1, strict: bool = True) -> ModuleJets | None:
+    """All first- and second-order kinematics of one module at one configuration.
+
+    Returns None (strict=False) or raises :class:`AssemblyError` (strict=True) when the legs
+    cannot be assembled.
+    """
+    cb = (4.0 * b * b + p * p - v * v) / (4.0 * b * p)
+    cf = (s * s + p * p - 4.0 * d * d) / (2.0 * s * p)
+    if not (abs(cb) < 1.0 and abs(cf) < 1.0):
+        if not strict:
+            return None
+        from vgt7sim.vgt import module_angles
+
+        module_angles(s, v, p, b, d, index=index)  # raises with the full message
+        raise AssemblyError(f"module {index} cannot be assembled")  # pragma: no cover
+    beta = math.acos(cb)
+    alpha = beta + math.acos(cf)
+    sbeta, cbeta = math.sin(beta), math.cos(beta)
+    pc, ps = p * cbeta, p * sbeta
+    gamma = math.atan2(ps, pc - 2.0 * b)
+    sa, ca = math.sin(alpha), math.cos(alpha)
+    theta = math.atan2(ps - s * sa, pc - s * ca)
+    st, ct = math.sin(theta), math.cos(theta)
+    delta, eps, kappa = beta - gamma, alpha - theta, beta - theta
+    sd_, cd_ = math.sin(delta), math.cos(delta)
+    se, ce = math.sin(eps), math.cos(eps)
+    sk, ck = math.sin(kappa), math.cos(kappa)
+    psd, ssd = p * sd_, s * se
+    # Jacobians w.r.t. (s, v, p)
+    jb = (0.0, -1.0 / psd, cd_ / psd)
+    jg = (p * cd_ * jb[0] / v, p * cd_ * jb[1] / v, (p * cd_ * jb[2] + sd_) / v)
+    ja_l, jt_l = [], []
+    for x in range(3):
+        rek = (ck if x == 2 else 0.0) - p * sk * jb[x] - (ce if x == 0 else 0.0)
+        imk = (sk if x == 2 else 0.0) + p * ck * jb[x] - (se if x == 0 else 0.0)
+        a_x = -rek / ssd
+        ja_l.append(a_x)
+        jt_l.append((imk - s * ce * a_x) / (2.0 * d))
+    ja, jt = tuple(ja_l), tuple(jt_l)
+    va = ja[0] * sd + ja[1] * vd + ja[2] * pd
+    vb = jb[1] * vd + jb[2] * pd
+    vg = jg[0] * sd + jg[1] * vd + jg[2] * pd
+    vt = jt[0] * sd + jt[1] * vd + jt[2] * pd
+    # biases
+    rew = -p * vb * vb * cd_ - 2.0 * pd * vb * sd_ + v * vg * vg
+    imw = -p * vb * vb * sd_ + 2.0 * pd * vb * cd_ - 2.0 * vd * vg
+    bb = rew / psd
+    bg = (p * bb * cd_ + imw) / v
+    a_, b_ = -p * vb * vb, 2.0 * pd * vb + p * bb
+    c_, d_ = -s * va * va, 2.0 * sd * va
+    rek = a_ * ck - b_ * sk - (c_ * ce - d_ * se) + 2.0 * d * vt * vt
+    imk = a_ * sk + b_ * ck - (c_ * se + d_ * ce)
+    ba = -rek / ssd
+    bt = (imk - s * ba * ce) / (2.0 * d)
+    # platform centre
+    ch = -b + s * ca + d * ct
+    cz = s * sa + d * st
+    jch = tuple((ca if x == 0 else 0.0) - s * sa * ja[x] - d * st * jt[x] for x in range(3))
+    jcz = tuple((sa if x == 0 else 0.0) + s * ca * ja[x] + d * ct * jt[x] for x in range(3))
+    vch = jch[0] * sd + jch[1] * vd + jch[2] * pd
+    vcz = jcz[0] * sd + jcz[1] * vd + jcz[2] * pd
+    c2 = -s * va * va
+    d2 = 2.0 * sd * va
+    bch = c2 * ca - d2 * sa - s * sa * ba - d * st * bt - d * vt * vt * ct
+    bcz = c2 * sa + d2 * ca + s * ca * ba + d * ct * bt - d * vt * vt * st
+    return ModuleJets(alpha, beta, gamma, theta, ja, jb, jg, jt, va, vb, vg, vt, ba, bb, bg, bt,
+                      ch, cz, jch, jcz, vch, vcz, bch, bcz)  # type: ignore[arg-type]
+
+
+def tip_jets_scalar(q: np.ndarray, qd: np.ndarray, params, *, strict: bool = True):
+    """Tip position, Jacobian (3, 7), velocity and bias for one configuration.
+
+    Returns a :class:`vgt7sim.kinematics.TipJets`; entries are NaN (strict=False) when the legs
+    cannot be assembled.
+    """
+    from vgt7sim.kinematics import TipJets
+
+    m1, m2, h1 = params.module1, params.module2, params.h1
+    ql, qdl = q.tolist(), qd.tolist()
+    a = module_jets(ql[0], ql[1], ql[2], qdl[0], qdl[1], qdl[2], m1.b, m1.d, index=1, strict=strict)
+    c = module_jets(ql[3], ql[4], ql[5], qdl[3], qdl[4], qdl[5], m2.b, m2.d, index=2, strict=strict)
+    if a is None or c is None:
+        nan3 = np.full(3, _NAN)
+        return TipJets(pos=nan3, jac=np.full((3, 7), _NAN), vel=nan3.copy(), bias=nan3.copy())
+    t2, vt2, bt2 = c.theta, c.v_theta, c.b_theta
+    st2, ct2 = math.sin(t2), math.cos(t2)
+    w0 = -c.ch + h1 * st2
+    w2 = c.cz + h1 * ct2
+    jw0 = [-c.j_ch[x] + h1 * ct2 * c.j_theta[x] for x in range(3)]
+    jw2 = [c.j_cz[x] - h1 * st2 * c.j_theta[x] for x in range(3)]
+    vw0 = -c.v_ch + h1 * ct2 * vt2
+    vw2 = c.v_cz - h1 * st2 * vt2
+    bw0 = -c.b_ch + h1 * (ct2 * bt2 - st2 * vt2 * vt2)
+    bw2 = c.b_cz - h1 * (st2 * bt2 + ct2 * vt2 * vt2)
+    t1, vt1, bt1 = a.theta, a.v_theta, a.b_theta
+    st1, ct1 = math.sin(t1), math.cos(t1)
+    pos = np.array([w0, a.ch - st1 * w2, a.cz + ct1 * w2])
+    jac = np.array([
+        [0.0, 0.0, 0.0, jw0[0], jw0[1], jw0[2], 0.0],
+        [a.j_ch[0] - ct1 * w2 * a.j_theta[0], a.j_ch[1] - ct1 * w2 * a.j_theta[1], a.j_ch[2] - ct1 * w2 * a.j_theta[2],
+         -st1 * jw2[0], -st1 * jw2[1], -st1 * jw2[2], 0.0],
+        [a.j_cz[0] - st1 * w2 * a.j_theta[0], a.j_cz[1] - st1 * w2 * a.j_theta[1], a.j_cz[2] - st1 * w2 * a.j_theta[2],
+         ct1 * jw2[0], ct1 * jw2[1], ct1 * jw2[2], 0.0],
+    ])
+    vel = np.array([vw0, a.v_ch - ct1 * w2 * vt1 - st1 * vw2, a.v_cz - st1 * w2 * vt1 + ct1 * vw2])
+    bias = np.array([
+        bw0,
+        a.b_ch - ct1 * w2 * bt1 + st1 * w2 * vt1 * vt1 - 2.0 * ct1 * vt1 * vw2 - st1 * bw2,
+        a.b_cz - st1 * w2 * bt1 - ct1 * w2 * vt1 * vt1 - 2.0 * st1 * vt1 * vw2 + ct1 * bw2,
+    ])
+    return TipJets(pos=pos, jac=jac, vel=vel, bias=bias)

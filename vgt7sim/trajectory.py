@@ -1,0 +1,163 @@
+"""Cartesian tip trajectories with analytic first and second derivatives.
+
+A trajectory maps times ``t`` (shape (N,)) [s] to the tip position, velocity and
+acceleration, each of shape (N, 3) [m, m/s, m/s^2], over its time span ``(t0, t1)`` [s].
+
+* :class:`Lissajous`: the paper's Case 1, ``X = X0 + ax sin t``, ``Y = Y0 + ay cos t``,
+  ``Z = Z0 + az sin 2t cos 2t``.
+* :class:`Waypoints`: straight segments between waypoints with cubic time scaling
+  ``s(tau) = 3 tau^2 - 2 tau^3`` (zero velocity at every corner), the paper's Case 2.
+* :class:`FunctionTrajectory`: a user's callables r(t), r-dot(t), r-ddot(t).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from vgt7sim.errors import ParameterError, check_finite_array
+
+
+@dataclass(frozen=True)
+class TrajectorySample:
+    """Samples of a trajectory: ``t`` (N,) [s]; ``r``, ``rd``, ``rdd`` (N, 3) [m, m/s, m/s^2]."""
+
+    t: np.ndarray
+    r: np.ndarray
+    rd: np.ndarray
+    rdd: np.ndarray
+
+
+@runtime_checkable
+class Trajectory(Protocol):
+    """What the planner needs of a trajectory."""
+
+    @property
+    def t_span(self) -> tuple[float, float]:
+        """Start and end time [s]."""
+        ...
+
+    def sample(self, t: np.ndarray) -> TrajectorySample:
+        """Position, velocity and acceleration at times ``t`` (N,) [s]."""
+        ...
+
+
+def _times(t) -> np.ndarray:
+    return np.atleast_1d(check_finite_array("t", t)).astype(float)
+
+
+@dataclass(frozen=True)
+class Lissajous:
+    """The closed spatial curve of the paper's Case 1.
+
+    Attributes:
+        centre: (X0, Y0, Z0) [m].
+        amplitude: (ax, ay, az) [m].
+        duration: length of the time span starting at 0 [s] (2 pi: one loop).
+    """
+
+    centre: tuple[float, float, float]
+    amplitude: tuple[float, float, float]
+    duration: float = 2.0 * np.pi
+
+    @property
+    def t_span(self) -> tuple[float, float]:
+        return (0.0, float(self.duration))
+
+    def sample(self, t) -> TrajectorySample:
+        t = _times(t)
+        x0, y0, z0 = self.centre
+        ax, ay, az = self.amplitude
+        s, c = np.sin(t), np.cos(t)
+        s4, c4 = np.sin(4 * t), np.cos(4 * t)
+        # sin 2t cos 2t = sin(4t) / 2
+        r = np.stack((x0 + ax * s, y0 + ay * c, z0 + 0.5 * az * s4), axis=-1)
+        rd = np.stack((ax * c, -ay * s, 2.0 * az * c4), axis=-1)
+        rdd = np.stack((-ax * s, -ay * c, -8.0 * az * s4), axis=-1)
+        return TrajectorySample(t=t, r=r, rd=rd, rdd=rdd)
+
+
+@dataclass(frozen=True)
+class Waypoints:
+    """Straight segments through waypoints, each with cubic time scaling.
+
+    Attributes:
+        points: waypoints [m], shape (K, 3), K >= 2.
+        durations: duration of each segment [s], shape (K - 1,).
+        t0: start time [s].
+    """
+
+    points: tuple[tuple[float, float, float], ...]
+    durations: tuple[float, ...]
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        pts = check_finite_array("waypoints", self.points)
+        if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 2:
+            raise ParameterError(f"waypoints must have shape (K >= 2, 3), got {pts.shape}")
+        dur = check_finite_array("durations", self.durations)
+        if dur.shape != (pts.shape[0] - 1,) or np.any(dur <= 0):
+            raise ParameterError(f"durations must be {pts.shape[0] - 1} positive numbers, got {self.durations!r}")
+
+    @property
+    def t_span(self) -> tuple[float, float]:
+        return (float(self.t0), float(self.t0 + sum(self.durations)))
+
+    def sample(self, t) -> TrajectorySample:
+        t = _times(t)
+        pts = np.asarray(self.points, dtype=float)
+        dur = np.asarray(self.durations, dtype=float)
+        ends = self.t0 + np.cumsum(dur)
+        starts = ends - dur
+        seg = np.clip(np.searchsorted(ends, t, side="left"), 0, len(dur) - 1)
+        # a time exactly on a corner belongs to the segment that ends there
+        T = dur[seg]
+        tau = np.clip((t - starts[seg]) / T, 0.0, 1.0)
+        s = 3 * tau**2 - 2 * tau**3
+        sd = (6 * tau - 6 * tau**2) / T
+        sdd = (6 - 12 * tau) / T**2
+        inside = (t >= self.t0) & (t <= ends[-1])
+        sd = np.where(inside, sd, 0.0)
+        sdd = np.where(inside, sdd, 0.0)
+        delta = pts[seg + 1] - pts[seg]
+        r = pts[seg] + s[:, None] * delta
+        return TrajectorySample(t=t, r=r, rd=sd[:, None] * delta, rdd=sdd[:, None] * delta)
+
+
+@dataclass(frozen=True)
+class FunctionTrajectory:
+    """A user-defined trajectory from callables.
+
+    Attributes:
+        r: position function, t (N,) -> (N, 3) [m].
+        rd: velocity function [m/s].
+        rdd: acceleration function [m/s^2].
+        t_span: (t0, t1) [s].
+    """
+
+    r: Callable[[np.ndarray], np.ndarray]
+    rd: Callable[[np.ndarray], np.ndarray]
+    rdd: Callable[[np.ndarray], np.ndarray]
+    t_span: tuple[float, float]
+
+    def sample(self, t) -> TrajectorySample:
+        t = _times(t)
+        out = []
+        for name, f in (("r", self.r), ("rd", self.rd), ("rdd", self.rdd)):
+            x = check_finite_array(f"trajectory {name}(t)", f(t))
+            if x.shape != (t.size, 3):
+                raise ParameterError(f"trajectory {name}(t) must return shape ({t.size}, 3), got {x.shape}")
+            out.append(x)
+        return TrajectorySample(t, *out)
+
+
+def sample_times(t_span: tuple[float, float], rate_hz: float) -> np.ndarray:
+    """Times ``t0, t0 + 1/rate, ...`` up to and including t1 when it falls on the grid [s]."""
+    if not (np.isfinite(rate_hz) and rate_hz > 0):
+        raise ParameterError(f"rate_hz must be a finite number > 0, got {rate_hz!r}")
+    t0, t1 = t_span
+    n = int(np.floor((t1 - t0) * rate_hz + 1e-9)) + 1
+    return t0 + np.arange(n) / rate_hz
