@@ -19,7 +19,9 @@ from vgt7sim import (
     passive_motion,
     tip_bias,
     tip_jacobian,
+    tip_jets,
 )
+from vgt7sim.kinematics import _tip_jets_vectorised
 from vgt7sim.plant import Plant, joint_velocity_map
 
 
@@ -66,7 +68,24 @@ def test_batch_equals_single(configs: np.ndarray, params: Params) -> None:
         single = forward_kinematics(q, params)
         np.testing.assert_array_equal(batch.tip[i], single.tip)
         np.testing.assert_array_equal(batch.passive[i], single.passive)
-    np.testing.assert_allclose(tip_jacobian(configs[:20], params)[7], tip_jacobian(configs[7], params), rtol=0, atol=1e-15)
+
+
+def test_scalar_fast_path_equals_the_vectorised_reference(configs: np.ndarray, params: Params,
+                                                          rng: np.random.Generator) -> None:
+    """tip_jets takes a pure-Python path for one configuration; it must give the same numbers."""
+    qd = rng.uniform(-0.5, 0.5, configs.shape)
+    ref = _tip_jets_vectorised(configs, qd, params)
+    for i in range(len(configs)):
+        fast = tip_jets(configs[i], qd[i], params)
+        for name in ("pos", "jac", "vel", "bias"):
+            a, b = getattr(fast, name), getattr(ref, name)[i]
+            assert np.abs(a - b).max() <= 1e-13 * max(1.0, np.abs(b).max()), name
+    # the generic frame composition agrees with the tip-only one
+    fm = frame_motion(configs, qd, params, legs=False)
+    k = fm.index("tip")
+    np.testing.assert_allclose(fm.jv[:, k], ref.jac, atol=1e-14)
+    np.testing.assert_allclose(fm.bias_v[:, k], ref.bias, atol=1e-13)
+    np.testing.assert_allclose(fm.pos[:, k], ref.pos, atol=1e-15)
 
 
 def _central(f, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
