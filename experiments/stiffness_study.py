@@ -41,6 +41,8 @@ def grid(quick: bool) -> list[tuple[str, PlantSettings]]:
                 rows.append((f"{integ}, solref 2 dt, default solimp",
                              base.replace(integrator=integ, timestep=dt, eq_timeconst=2 * dt,
                                           eq_solimp=DEFAULT_SOLIMP)))
+    rows.append(("discrete, solimp dmax 0.99999", base.replace(integrator="discrete", timestep=2e-4, eq_timeconst=4e-4,
+                                                                eq_solimp=(0.99999, 0.99999, 0.001, 0.5, 2.0))))
     for tol in (1e-8, 1e-6):
         rows.append((f"discrete, tolerance {tol:g}", base.replace(integrator="discrete", timestep=2e-4,
                                                                  eq_timeconst=4e-4, tolerance=tol)))

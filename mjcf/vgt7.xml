@@ -6,7 +6,7 @@
      A11_m = theta_m - alpha_m). -->
 <mujoco model="vgt7">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="0.0001" integrator="implicitfast" solver="Newton" tolerance="1e-10" iterations="100" gravity="0 0 -9.81">
+  <option timestep="0.0002" integrator="discrete" solver="Newton" tolerance="1e-10" iterations="100" gravity="0 0 -9.81">
     <!-- A diverging simulation must stop with an error, not be silently reset. -->
     <flag autoreset="disable"/>
   </option>
@@ -15,7 +15,7 @@
     <default class="vgt7">
       <geom contype="0" conaffinity="0" group="2"/>
       <site group="4" size="0.004"/>
-      <equality solref="0.0002 1.0" solimp="0.9999 0.9999 0.001 0.5 2.0"/>
+      <equality solref="0.0004 1.0" solimp="0.9999 0.9999 0.001 0.5 2.0"/>
       <default class="pivot1">
         <!-- passive pin of module 1: about u1 (normal of the u2-u3 plane) -->
         <joint type="hinge" axis="1 0 0" damping="0"/>
@@ -46,11 +46,11 @@
       <!-- ===== VGT module 1 (u2-u3 plane of {0}); b = 0.1 m, d = 0.075 m ===== -->
       <body name="m1_s_cylinder" pos="0 -0.1 0" quat="0.7660000086467519 0.6428405609116277 0 0">
         <joint name="alpha1" class="pivot1" ref="1.396401651435424"/>
-        <inertial pos="0 0.075 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
+        <inertial pos="0 0.075 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
         <geom class="cylinder" fromto="0 0 0 0 0.15 0"/>
         <body name="m1_s_rod" pos="0 0.26 0">
           <joint name="s1" class="leg" axis="0 1.0 0" ref="0.26" range="0.2 0.32"/>
-          <inertial pos="0 -0.075 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
+          <inertial pos="0 -0.075 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
           <geom class="rod" fromto="0 0 0 0 -0.15 0"/>
           <!-- platform 1: frame {1} at its centre O1; hinge at A11 -->
           <body name="platform1" pos="0 0.01492788461538462 -0.07349937592190672" quat="0.7742862718460343 -0.6328354993446316 0 0">
@@ -61,11 +61,11 @@
             <!-- ===== VGT module 2 (u1-u3 plane of {1}, mirrored: h = -u1(1)); b = 0.1 m, d = 0.075 m ===== -->
             <body name="m2_s_cylinder" pos="0.1 0 0" quat="0.7660000086467519 0 0.6428405609116277 0">
               <joint name="alpha2" class="pivot2" ref="1.396401651435424"/>
-              <inertial pos="-0.075 0 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
+              <inertial pos="-0.075 0 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
               <geom class="cylinder" fromto="0 0 0 -0.15 0 0"/>
               <body name="m2_s_rod" pos="-0.26 0 0">
                 <joint name="s2" class="leg" axis="-1.0 0 0" ref="0.26" range="0.2 0.32"/>
-                <inertial pos="0.075 0 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
+                <inertial pos="0.075 0 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
                 <geom class="rod" fromto="0 0 0 0.15 0 0"/>
                 <!-- platform 2: frame {2} at its centre O2; hinge at A11 -->
                 <body name="platform2" pos="-0.01492788461538462 0 -0.07349937592190672" quat="0.7742862718460343 0 -0.6328354993446316 0">
@@ -87,22 +87,22 @@
             </body>
             <body name="m2_v_cylinder" pos="-0.1 0 0" quat="0.700360484102514 0 0.7137893192726354 0">
               <joint name="gamma2" class="pivot2" ref="1.589787853027527"/>
-              <inertial pos="-0.075 0 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
+              <inertial pos="-0.075 0 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
               <geom class="cylinder" fromto="0 0 0 -0.15 0 0"/>
               <body name="m2_v_rod" pos="-0.26 0 0">
                 <joint name="v2" class="leg" axis="-1.0 0 0" ref="0.26" range="0.2 0.32"/>
-                <inertial pos="0.075 0 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
+                <inertial pos="0.075 0 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
                 <geom class="rod" fromto="0 0 0 0.15 0 0"/>
                 <site name="B11_2_v"/>
               </body>
             </body>
             <body name="m2_p_cylinder" pos="0.1 0 0" quat="0.8944809410189543 0 0.4471060793076361 0">
               <joint name="beta2" class="pivot2" ref="0.9270548117107177"/>
-              <inertial pos="-0.075 0 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
+              <inertial pos="-0.075 0 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
               <geom class="cylinder" fromto="0 0 0 -0.15 0 0"/>
               <body name="m2_p_rod" pos="-0.325 0 0">
                 <joint name="p2" class="leg" axis="-1.0 0 0" ref="0.325" range="0.25 0.4"/>
-                <inertial pos="0.075 0 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
+                <inertial pos="0.075 0 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
                 <geom class="rod" fromto="0 0 0 0.15 0 0"/>
                 <site name="B11_2_p"/>
               </body>
@@ -112,22 +112,22 @@
       </body>
       <body name="m1_v_cylinder" pos="0 0.1 0" quat="0.700360484102514 0.7137893192726354 0 0">
         <joint name="gamma1" class="pivot1" ref="1.589787853027527"/>
-        <inertial pos="0 0.075 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
+        <inertial pos="0 0.075 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
         <geom class="cylinder" fromto="0 0 0 0 0.15 0"/>
         <body name="m1_v_rod" pos="0 0.26 0">
           <joint name="v1" class="leg" axis="0 1.0 0" ref="0.26" range="0.2 0.32"/>
-          <inertial pos="0 -0.075 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
+          <inertial pos="0 -0.075 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
           <geom class="rod" fromto="0 0 0 0 -0.15 0"/>
           <site name="B11_1_v"/>
         </body>
       </body>
       <body name="m1_p_cylinder" pos="0 -0.1 0" quat="0.8944809410189543 0.4471060793076361 0 0">
         <joint name="beta1" class="pivot1" ref="0.9270548117107177"/>
-        <inertial pos="0 0.075 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
+        <inertial pos="0 0.075 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
         <geom class="cylinder" fromto="0 0 0 0 0.15 0"/>
         <body name="m1_p_rod" pos="0 0.325 0">
           <joint name="p1" class="leg" axis="0 1.0 0" ref="0.325" range="0.25 0.4"/>
-          <inertial pos="0 -0.075 0" mass="0.01" diaginertia="5.000000000000001e-07 1.875e-05 1.875e-05"/>
+          <inertial pos="0 -0.075 0" mass="0.01" diaginertia="1.875e-05 5.000000000000001e-07 1.875e-05"/>
           <geom class="rod" fromto="0 0 0 0 -0.15 0"/>
           <site name="B11_1_p"/>
         </body>

@@ -164,3 +164,114 @@ def tip_jets_scalar(q: np.ndarray, qd: np.ndarray, params, *, strict: bool = Tru
         a.b_cz - st1 * w2 * bt1 - ct1 * w2 * vt1 * vt1 - 2.0 * st1 * vt1 * vw2 + ct1 * bw2,
     ])
     return TipJets(pos=pos, jac=jac, vel=vel, bias=bias)
+
+
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _mv(m, v):
+    """3x3 (nested lists) times 3-vector."""
+    return (m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+            m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+            m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2])
+
+
+def lumped_terms(q: np.ndarray, qd: np.ndarray, params, bodies):
+    """M, C and J of the lumped model (platform1, platform2, end_effector) at one state.
+
+    Same equations as :meth:`vgt7sim.dynamics.DynamicsModel.terms_reference` (tests compare
+    them), written for one configuration: 3-vectors in plain Python, matrices batched over
+    the bodies in numpy.
+    """
+    from vgt7sim.dynamics import DynamicsTerms
+
+    m1, m2, h1 = params.module1, params.module2, params.h1
+    ql, qdl = q.tolist(), qd.tolist()
+    a = module_jets(ql[0], ql[1], ql[2], qdl[0], qdl[1], qdl[2], m1.b, m1.d, index=1)
+    c = module_jets(ql[3], ql[4], ql[5], qdl[3], qdl[4], qdl[5], m2.b, m2.d, index=2)
+    st1, ct1 = math.sin(a.theta), math.cos(a.theta)
+    st2, ct2 = math.sin(c.theta), math.cos(c.theta)
+    sp, cp = math.sin(ql[6]), math.cos(ql[6])
+    # rotations C01, C02 = C01 Ry(t2), C03 = C02 Rz(psi3)
+    r1 = ((1.0, 0.0, 0.0), (0.0, ct1, -st1), (0.0, st1, ct1))
+    r2 = ((ct2, 0.0, st2), (st1 * st2, ct1, -st1 * ct2), (-ct1 * st2, st1, ct1 * ct2))
+    r3 = tuple((row[0] * cp + row[1] * sp, -row[0] * sp + row[1] * cp, row[2]) for row in r2)
+    vt1, bt1, vt2, bt2, psid = a.v_theta, a.b_theta, c.v_theta, c.b_theta, qdl[6]
+    w1 = (vt1, 0.0, 0.0)
+    bw1 = (bt1, 0.0, 0.0)
+    bo1 = (0.0, a.b_ch, a.b_cz)
+    r = (-c.ch, -st1 * c.cz, ct1 * c.cz)                 # O1 -> O2 in {0}
+    rl_v = (-c.v_ch, -st1 * c.v_cz, ct1 * c.v_cz)
+    rl_b = (-c.b_ch, -st1 * c.b_cz, ct1 * c.b_cz)
+    t1, t2, t3 = _cross(bw1, r), _cross(w1, _cross(w1, r)), _cross(w1, rl_v)
+    bo2 = tuple(bo1[k] + t1[k] + t2[k] + 2.0 * t3[k] + rl_b[k] for k in range(3))
+    a2 = (0.0, ct1, st1)                                  # theta2 axis: R1 ey
+    w2 = (vt1, ct1 * vt2, st1 * vt2)
+    t4 = _cross(w1, a2)
+    bw2 = (bt1 + t4[0] * vt2, ct1 * bt2 + t4[1] * vt2, st1 * bt2 + t4[2] * vt2)
+    a3 = (r2[0][2], r2[1][2], r2[2][2])                   # psi3 axis: R2 ez
+    w3 = (w2[0] + a3[0] * psid, w2[1] + a3[1] * psid, w2[2] + a3[2] * psid)
+    t5 = _cross(w2, a3)
+    bw3 = (bw2[0] + t5[0] * psid, bw2[1] + t5[1] * psid, bw2[2] + t5[2] * psid)
+    # Jacobians of the frame origins and angular velocities, (3, 7) each
+    jt1, jt2, jch2, jcz2 = a.j_theta, c.j_theta, c.j_ch, c.j_cz
+    z3 = (0.0, 0.0, 0.0)
+    jo1 = ((0.0,) * 7, (*a.j_ch, *z3, 0.0), (*a.j_cz, *z3, 0.0))
+    jo2 = ((0.0, 0.0, 0.0, -jch2[0], -jch2[1], -jch2[2], 0.0),
+           (a.j_ch[0] - r[2] * jt1[0], a.j_ch[1] - r[2] * jt1[1], a.j_ch[2] - r[2] * jt1[2],
+            -st1 * jcz2[0], -st1 * jcz2[1], -st1 * jcz2[2], 0.0),
+           (a.j_cz[0] + r[1] * jt1[0], a.j_cz[1] + r[1] * jt1[1], a.j_cz[2] + r[1] * jt1[2],
+            ct1 * jcz2[0], ct1 * jcz2[1], ct1 * jcz2[2], 0.0))
+    jw1 = ((*jt1, *z3, 0.0), (0.0,) * 7, (0.0,) * 7)
+    jw2 = ((*jt1, *z3, 0.0), (0.0, 0.0, 0.0, ct1 * jt2[0], ct1 * jt2[1], ct1 * jt2[2], 0.0),
+           (0.0, 0.0, 0.0, st1 * jt2[0], st1 * jt2[1], st1 * jt2[2], 0.0))
+    jw3 = tuple((*row[:6], a3[k]) for k, row in enumerate(jw2))
+    frames = {"platform1": (r1, jo1, jw1, w1, bo1, bw1), "platform2": (r2, jo2, jw2, w2, bo2, bw2),
+              "end_effector": (r3, jo2, jw3, w3, bo2, bw3)}
+    rots, jcs, jws, bcs, ws, bws = [], [], [], [], [], []
+    for name, com in zip(bodies.frames, bodies.com.tolist(), strict=True):
+        rot, jo, jw, w, bo, bw = frames[name]
+        rc = _mv(rot, com)
+        if rc[0] == 0.0 and rc[1] == 0.0 and rc[2] == 0.0:
+            jc = jo
+            bc = bo
+        else:  # J_c = J_o + J_w x rc column-wise; b_c = b_o + b_w x rc + w x (w x rc)
+            x, y, z = rc
+            jc = (tuple(jo[0][j] + jw[1][j] * z - jw[2][j] * y for j in range(7)),
+                  tuple(jo[1][j] + jw[2][j] * x - jw[0][j] * z for j in range(7)),
+                  tuple(jo[2][j] + jw[0][j] * y - jw[1][j] * x for j in range(7)))
+            u1, u2 = _cross(bw, rc), _cross(w, _cross(w, rc))
+            bc = (bo[0] + u1[0] + u2[0], bo[1] + u1[1] + u2[1], bo[2] + u1[2] + u2[2])
+        rots.append(rot)
+        jcs.append(jc)
+        jws.append(jw)
+        bcs.append(bc)
+        ws.append(w)
+        bws.append(bw)
+    rot = np.array(rots)                                   # (nb, 3, 3)
+    jc = np.array(jcs)                                     # (nb, 3, 7)
+    jw = np.array(jws)
+    iw = rot @ bodies.inertia @ rot.transpose(0, 2, 1)     # world inertia (nb, 3, 3)
+    iwl = iw.tolist()
+    torque = []
+    for i, (w, bw) in enumerate(zip(ws, bws, strict=True)):
+        iww, ibw = _mv(iwl[i], w), _mv(iwl[i], bw)
+        cw = _cross(w, iww)
+        torque.extend((ibw[0] + cw[0], ibw[1] + cw[1], ibw[2] + cw[2]))
+    mass = bodies.mass
+    nb = len(mass)
+    jc9 = jc.reshape(3 * nb, 7)
+    mjc = jc9 * np.repeat(mass, 3)[:, None]
+    jw9 = jw.reshape(3 * nb, 7)
+    mass_matrix = jc9.T @ mjc + jw9.T @ (iw @ jw).reshape(3 * nb, 7)
+    velocity = mjc.T @ np.array(bcs).reshape(-1) + jw9.T @ np.array(torque)
+    gravity = params.gravity * mjc[2::3].sum(axis=0)
+    x, y, z = h1 * a3[0], h1 * a3[1], h1 * a3[2]
+    jtip = np.array((tuple(jo2[0][j] + jw2[1][j] * z - jw2[2][j] * y for j in range(7)),
+                     tuple(jo2[1][j] + jw2[2][j] * x - jw2[0][j] * z for j in range(7)),
+                     tuple(jo2[2][j] + jw2[0][j] * y - jw2[1][j] * x for j in range(7))))
+    friction = np.zeros(7)
+    friction[:6] = params.friction * qd[:6]
+    return DynamicsTerms(mass_matrix=mass_matrix, velocity=velocity, gravity=gravity, friction=friction,
+                         tip_jacobian=jtip)

@@ -2,6 +2,8 @@
 
     vgt7sim info                      load the plant and print its summary
     vgt7sim mjcf [--out DIR]          regenerate mjcf/vgt7.xml and mjcf/scene.xml from Params
+    vgt7sim crosscheck [--states N] [--seed S] [--json FILE]
+                                      dynamics model vs MuJoCo's inverse dynamics
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from vgt7sim.errors import Vgt7Error
+from vgt7sim.errors import ParameterError, Vgt7Error
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -36,6 +38,20 @@ def _cmd_mjcf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_crosscheck(args: argparse.Namespace) -> int:
+    from vgt7sim.crosscheck import crosscheck
+    from vgt7sim.results import atomic_write_json
+
+    if args.states < 1:
+        raise ParameterError(f"--states must be >= 1, got {args.states}")
+    report = crosscheck(states=args.states, seed=args.seed)
+    print(report.table())
+    if args.json:
+        atomic_write_json(args.json, report.summary())
+        print(f"wrote {args.json}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="vgt7sim", description="Simulator of the VGT-7 hybrid redundant manipulator.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -44,6 +60,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("mjcf", help="regenerate the MJCF files from Params")
     p.add_argument("--out", default=None, help="directory (default: ./mjcf)")
     p.set_defaults(func=_cmd_mjcf)
+    p = sub.add_parser("crosscheck", help="compare the virtual-work dynamics model with MuJoCo's inverse dynamics")
+    p.add_argument("--states", type=int, default=200, help="number of random states (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random states (default 0)")
+    p.add_argument("--json", default=None, help="also write the summary to this JSON file")
+    p.set_defaults(func=_cmd_crosscheck)
     return ap
 
 

@@ -249,6 +249,13 @@ class FrameMotion:
         """Position of frame ``name`` in the arrays."""
         return self.names.index(name)
 
+    def select(self, names: tuple[str, ...] | list[str]) -> FrameMotion:
+        """The same jets for a subset (or a repetition) of the frames, in the given order."""
+        idx = [self.index(n) for n in names]
+        return FrameMotion(tuple(names), self.pos[..., idx, :], self.rot[..., idx, :, :], self.jv[..., idx, :, :],
+                           self.jw[..., idx, :, :], self.vel[..., idx, :], self.omega[..., idx, :],
+                           self.bias_v[..., idx, :], self.bias_w[..., idx, :])
+
     def point(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Jets of points fixed in each frame.
 

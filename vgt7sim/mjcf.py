@@ -72,9 +72,10 @@ def qpos_from_coordinates(q: np.ndarray, passive: np.ndarray) -> np.ndarray:
     return np.array([a1, s1, t1 - a1, g1, v1, b1, p1, a2, s2, t2 - a2, g2, v2, b2, p2, psi3])
 
 
-def _leg_inertia(params: Params, mass: float, axis: str) -> str:
+def _leg_inertia(params: Params, mass: float, module: int) -> str:
+    """Diagonal inertia of a leg part: module-1 legs lie along +y of their frame, module-2 legs along -x."""
     it, ia = params.leg.transverse_inertia(mass), params.leg.axial_inertia(mass)
-    return _v(ia, it, it) if axis == "x" else _v(it, ia, it)
+    return _v(it, ia, it) if module == 1 else _v(ia, it, it)
 
 
 def robot_xml(params: Params | None = None, settings: PlantSettings | None = None) -> str:
@@ -108,7 +109,8 @@ def robot_xml(params: Params | None = None, settings: PlantSettings | None = Non
     w('<mujoco model="vgt7">')
     w('  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>')
     integ = {"euler": "Euler", "rk4": "RK4"}.get(settings.integrator, settings.integrator)
-    w(f'  <option timestep="{_f(settings.timestep)}" integrator="{integ}" solver="{settings.solver.capitalize()}"'
+    solver = {"newton": "Newton", "cg": "CG", "pgs": "PGS"}[settings.solver]
+    w(f'  <option timestep="{_f(settings.timestep)}" integrator="{integ}" solver="{solver}"'
       f' tolerance="{_f(settings.tolerance)}" iterations="{settings.iterations}" gravity="0 0 {_f(-params.gravity)}">')
     w('    <!-- A diverging simulation must stop with an error, not be silently reset. -->')
     w('    <flag autoreset="disable"/>')
@@ -174,14 +176,14 @@ def robot_xml(params: Params | None = None, settings: PlantSettings | None = Non
             w(f'{pad}<body name="m{m}_{name}_cylinder" pos="{_v(*at(pivot))}" quat="{_quat_axis(axis, angle)}">')
             joint(f'{pad}  <joint name="{joint_angle}" class="{cls}" ref="{_f(angle)}"/>', joint_angle)
             inertial(along(leg.cylinder_com), leg.cylinder_mass,
-                     diag=_leg_inertia(params, leg.cylinder_mass, axis), indent=parent_indent + 2)
+                     diag=_leg_inertia(params, leg.cylinder_mass, m), indent=parent_indent + 2)
             w(f'{pad}  <geom class="cylinder" fromto="0 0 0 {_v(*along(leg.length))}"/>')
             w(f'{pad}  <body name="m{m}_{name}_rod" pos="{_v(*along(length))}">')
             lo, hi = params.q_min[ACTUATED_JOINTS.index(f"{name}{m}")], params.q_max[ACTUATED_JOINTS.index(f"{name}{m}")]
             joint(f'{pad}    <joint name="{name}{m}" class="leg" axis="{_v(*leg_dir)}" ref="{_f(length)}" '
                   f'range="{_v(lo, hi)}"/>', f"{name}{m}")
             inertial(along(-leg.rod_com_from_end), leg.rod_mass,
-                     diag=_leg_inertia(params, leg.rod_mass, axis), indent=parent_indent + 4)
+                     diag=_leg_inertia(params, leg.rod_mass, m), indent=parent_indent + 4)
             w(f'{pad}    <geom class="rod" fromto="0 0 0 {_v(*along(-leg.length))}"/>')
             if name == "s":
                 rel = theta - alpha
