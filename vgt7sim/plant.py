@@ -99,7 +99,7 @@ class Plant:
         self._ee = m.body("end_effector").id
         self._eq_sites = np.array([[m.site(a).id, m.site(b).id] for a, b in mjcf.EQUALITY_SITES])
         self._substeps = self.settings.substeps
-        self._warn_seen = np.zeros(len(self.data.warning), dtype=int)
+        self._warn_seen = np.zeros(int(mujoco.mjtWarning.mjNWARNING), dtype=int)
         self.reset(self.params.q_home)
 
     # ------------------------------------------------------------------ state
@@ -121,7 +121,7 @@ class Plant:
         d.qpos[self._qadr] = mjcf.qpos_from_coordinates(q, passive)
         d.qvel[self._vadr] = joint_velocity_map(passive_jacobian(q, self.params)) @ qd
         mujoco.mj_forward(self.model, d)
-        self._warn_seen[:] = [w.number for w in d.warning]
+        self._warn_seen[:] = self._warning_numbers()
 
     @property
     def time(self) -> float:
@@ -226,7 +226,7 @@ class Plant:
 
     def _check(self) -> None:
         d = self.data
-        counts = np.array([w.number for w in d.warning])
+        counts = self._warning_numbers()
         new = np.flatnonzero(counts > self._warn_seen)
         if new.size:
             self._warn_seen[:] = counts
@@ -240,9 +240,14 @@ class Plant:
                 raise DivergenceError(f"loop-closure violation {viol:.3g} m exceeds {self.diverged_violation} m",
                                       time=self.time)
 
+    def _warning_numbers(self) -> np.ndarray:
+        # index the list: iterating MuJoCo's warning list is ~30x slower than indexing it
+        w = self.data.warning
+        return np.array([w[i].number for i in range(len(self._warn_seen))])
+
     def warning_counts(self) -> dict[str, int]:
         """MuJoCo's warning counters since the model was loaded."""
-        return {_WARNINGS.get(i, str(i)): int(w.number) for i, w in enumerate(self.data.warning)}
+        return {_WARNINGS.get(i, str(i)): int(n) for i, n in enumerate(self._warning_numbers())}
 
     def summary(self) -> PlantSummary:
         """Sizes and settings of the plant."""

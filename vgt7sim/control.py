@@ -1,0 +1,239 @@
+"""Computed-force control (paper eqs 18-20) and the switching control method (SCM).
+
+Both controllers see only what a real controller would: the desired joint trajectory, the
+measured joint positions and velocities, and their own :class:`~vgt7sim.dynamics.DynamicsModel`.
+They never import MuJoCo (architecture rule 1).
+
+CFC (eq 20): ``F = M(q) [q-ddot_d + Kp e + Kv e-dot] + C(q, q-dot)``, ``e = q_d - q``.
+
+SCM: CFC with the fixed diagonal gains; while the controller's estimate of the tip error
+``|r_d - P(q)|`` exceeds the threshold, a genetic algorithm chooses full 7x7 Kp and Kv at every
+control step. Its fitness is a *prediction* of the tip error the candidate gains would give
+(:class:`ErrorPredictor`):
+
+* Under CFC the joint error obeys ``e-ddot = -Kp e - Kv e-dot + delta``, where ``delta`` is the
+  part of the acceleration the model does not explain (model mismatch, external forces).
+  ``delta`` is estimated from the last control period as ``q-ddot_ref - (q-dot_k - q-dot_{k-1}) / T``
+  (a time-delay disturbance estimate) and held over the horizon.
+* The error is propagated with the exact zero-order-hold map of the 1 kHz loop over a horizon
+  of ``horizon`` periods (64 ms by default), for the whole population at once, and mapped to
+  the tip with the model's Jacobian, ``e_tip = J e``.
+* Fitness: the Euclidean norm of the predicted tip errors over the horizon (sampled at
+  1, 2, 4, ... periods, each weighted by the time it stands for).
+
+A one-step prediction cannot tell bounded gains apart (the gains move the error by
+``T^2 Kp e / 2``, 0.25 % of it at Kp = 5000 and T = 1 ms); over a horizon comparable to the
+closed-loop time constants the predicted errors of good and bad gains differ by orders of
+magnitude, and unstable candidates are recognised as such.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from vgt7sim.dynamics import DynamicsModel, check_gains
+from vgt7sim.errors import ParameterError
+from vgt7sim.ga import GASettings, minimize
+from vgt7sim.kinematics import tip_jets
+
+CONTROLLERS = ("cfc", "scm")
+
+
+@dataclass(frozen=True)
+class ControlStep:
+    """What a controller decided at one control step.
+
+    Attributes:
+        force: actuator forces (7,) [N, N m].
+        active: whether the SCM's GA chose the gains of this step.
+        ga_time: wall time of the GA at this step [s] (0 if inactive).
+        ga_evaluations: fitness evaluations of the GA at this step.
+        predicted: predicted tip-error norm of the gains used [m] (NaN if inactive).
+        tip_error_estimate: the controller's estimate |r_d - P(q)| [m] (NaN for CFC).
+        kp_norm: Frobenius norm of the Kp used [1/s^2].
+        kv_norm: Frobenius norm of the Kv used [1/s].
+    """
+
+    force: np.ndarray
+    active: bool = False
+    ga_time: float = 0.0
+    ga_evaluations: int = 0
+    predicted: float = float("nan")
+    tip_error_estimate: float = float("nan")
+    kp_norm: float = 0.0
+    kv_norm: float = 0.0
+
+
+class ComputedForceControl:
+    """CFC with fixed gain matrices (eqs 18-20).
+
+    Args:
+        model: the controller's dynamics model.
+        kp: position gain, scalar, (7,) diagonal or (7, 7) [1/s^2].
+        kv: velocity gain, scalar, (7,) diagonal or (7, 7) [1/s].
+    """
+
+    name = "cfc"
+
+    def __init__(self, model: DynamicsModel, kp, kv) -> None:
+        self.model = model
+        self.kp, self.kv = check_gains(kp, kv)
+        self._kp_norm = float(np.linalg.norm(self.kp))
+        self._kv_norm = float(np.linalg.norm(self.kv))
+
+    def reset(self) -> None:
+        """Forget any internal state (none for CFC)."""
+
+    def computed_force(self, q, qd, q_d, qd_d, qdd_d, kp: np.ndarray, kv: np.ndarray):
+        """F of eq 20 and the model terms used; returns ``(force, terms, qdd_ref)``."""
+        terms = self.model.terms(q, qd, check=False)
+        qdd_ref = qdd_d + kp @ (q_d - q) + kv @ (qd_d - qd)
+        return terms.mass_matrix @ qdd_ref + terms.bias, terms, qdd_ref
+
+    def step(self, q, qd, q_d, qd_d, qdd_d, r_d) -> ControlStep:
+        """Forces for one control period.
+
+        Args:
+            q, qd: measured actuated positions and velocities (7,).
+            q_d, qd_d, qdd_d: desired positions, velocities, accelerations (7,).
+            r_d: desired tip position (3,) [m] (used by SCM only).
+        """
+        force, _, _ = self.computed_force(q, qd, q_d, qd_d, qdd_d, self.kp, self.kv)
+        return ControlStep(force=force, kp_norm=self._kp_norm, kv_norm=self._kv_norm)
+
+
+class ErrorPredictor:
+    """Predicted tip error of candidate gain pairs over a horizon (see the module docstring).
+
+    Args:
+        period: control period T [s].
+        horizon: prediction horizon in periods (rounded up to a power of two).
+    """
+
+    def __init__(self, period: float, horizon: int = 64) -> None:
+        if horizon < 1:
+            raise ParameterError(f"prediction horizon must be >= 1 period, got {horizon!r}")
+        self.period = float(period)
+        self.levels = int(np.ceil(np.log2(horizon)))
+        self.horizon = 1 << self.levels
+        steps = 1 << np.arange(self.levels + 1)                  # 1, 2, 4, ..., horizon
+        self.steps = steps
+        self.weights = np.diff(np.concatenate(([0], steps))).astype(float)  # time each sample stands for
+
+    def transition(self, kp: np.ndarray, kv: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """One-period maps of the augmented error state [e, e-dot, 1], shape (P, 15, 15)."""
+        p = kp.shape[0]
+        t = self.period
+        eye = np.eye(7)
+        a = np.zeros((p, 15, 15))
+        a[:, :7, :7] = eye - 0.5 * t * t * kp
+        a[:, :7, 7:14] = t * eye - 0.5 * t * t * kv
+        a[:, 7:14, :7] = -t * kp
+        a[:, 7:14, 7:14] = eye - t * kv
+        a[:, :7, 14] = 0.5 * t * t * delta
+        a[:, 7:14, 14] = t * delta
+        a[:, 14, 14] = 1.0
+        return a
+
+    def tip_errors(self, kp: np.ndarray, kv: np.ndarray, e: np.ndarray, ed: np.ndarray, delta: np.ndarray,
+                   jac: np.ndarray) -> np.ndarray:
+        """Predicted tip errors J e at 1, 2, 4, ... periods, shape (P, levels + 1, 3) [m]."""
+        a = self.transition(kp, kv, delta)
+        x0 = np.concatenate((e, ed, [1.0]))
+        out = np.empty((kp.shape[0], self.levels + 1, 3))
+        with np.errstate(over="ignore", invalid="ignore"):
+            for i in range(self.levels + 1):
+                if i:
+                    a = a @ a
+                out[:, i] = (a[:, :7, :] @ x0) @ jac.T
+        return out
+
+    def fitness(self, kp: np.ndarray, kv: np.ndarray, e: np.ndarray, ed: np.ndarray, delta: np.ndarray,
+                jac: np.ndarray) -> np.ndarray:
+        """Euclidean norm of the predicted tip-error trajectory, shape (P,) [m]."""
+        errs = self.tip_errors(kp, kv, e, ed, delta, jac)
+        with np.errstate(over="ignore", invalid="ignore"):
+            sq = np.einsum("pik,pik->pi", errs, errs)
+            f = np.sqrt(sq @ self.weights)
+        return np.where(np.isfinite(f), f, np.inf)
+
+
+class SwitchingControl(ComputedForceControl):
+    """The switching control method: CFC, with GA-tuned full gain matrices above the threshold.
+
+    Args:
+        model: the controller's dynamics model.
+        kp, kv: the fixed (CFC) gains.
+        kp_bounds, kv_bounds: GA bounds of every element of Kp and Kv.
+        threshold: switching threshold on the estimated tip error [m], > 0.
+        period: control period [s].
+        rng: the random source of the GA.
+        ga: GA settings (paper's defaults).
+        horizon: prediction horizon [periods].
+        warm_start: seed each GA run with the previous step's best gains (besides the fixed ones).
+    """
+
+    name = "scm"
+
+    def __init__(self, model: DynamicsModel, kp, kv, *, kp_bounds: tuple[float, float],
+                 kv_bounds: tuple[float, float], threshold: float, period: float, rng: np.random.Generator,
+                 ga: GASettings | None = None, horizon: int = 64, warm_start: bool = True) -> None:
+        super().__init__(model, kp, kv)
+        if not (np.isfinite(threshold) and threshold > 0):
+            raise ParameterError(f"SCM threshold must be a finite number > 0 [m], got {threshold!r}")
+        for name, (lo, hi) in (("kp_bounds", kp_bounds), ("kv_bounds", kv_bounds)):
+            if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo <= hi):
+                raise ParameterError(f"SCM {name} must satisfy 0 <= lower <= upper (finite), got {(lo, hi)!r}")
+        self.threshold = float(threshold)
+        self.period = float(period)
+        self.rng = rng
+        self.ga = ga or GASettings()
+        self.predictor = ErrorPredictor(period, horizon)
+        self.warm_start = warm_start
+        self.lower = np.concatenate((np.full(49, kp_bounds[0]), np.full(49, kv_bounds[0])))
+        self.upper = np.concatenate((np.full(49, kp_bounds[1]), np.full(49, kv_bounds[1])))
+        self._fixed = np.concatenate((self.kp.ravel(), self.kv.ravel()))
+        self.reset()
+
+    def reset(self) -> None:
+        self._prev_qd = None
+        self._prev_qdd_ref = None
+        self._best = None
+
+    def disturbance(self, qd: np.ndarray) -> np.ndarray:
+        """Estimate of the unexplained acceleration delta from the last period [m/s^2, rad/s^2]."""
+        if self._prev_qd is None:
+            return np.zeros(7)
+        return self._prev_qdd_ref - (qd - self._prev_qd) / self.period
+
+    def step(self, q, qd, q_d, qd_d, qdd_d, r_d) -> ControlStep:
+        delta = self.disturbance(qd)
+        tip = tip_jets(q, np.zeros(7), self.model.params, check=False).pos
+        estimate = float(np.linalg.norm(np.asarray(r_d) - tip))
+        kp, kv = self.kp, self.kv
+        active, ga_time, evals, predicted = False, 0.0, 0, float("nan")
+        if estimate > self.threshold:
+            e, ed = q_d - q, qd_d - qd
+            jac = self.model.terms(q, qd, check=False).tip_jacobian
+            predictor = self.predictor
+
+            def fitness(genes: np.ndarray) -> np.ndarray:
+                return predictor.fitness(genes[:, :49].reshape(-1, 7, 7), genes[:, 49:].reshape(-1, 7, 7),
+                                         e, ed, delta, jac)
+
+            initial = [self._fixed] + ([self._best] if self.warm_start and self._best is not None else [])
+            start = time.perf_counter()
+            res = minimize(fitness, self.lower, self.upper, rng=self.rng, settings=self.ga, initial=np.array(initial))
+            ga_time = time.perf_counter() - start
+            kp, kv = res.best[:49].reshape(7, 7), res.best[49:].reshape(7, 7)
+            self._best = res.best
+            active, evals, predicted = True, res.evaluations, res.best_fitness
+        force, _, qdd_ref = self.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv)
+        self._prev_qd = np.array(qd, dtype=float)
+        self._prev_qdd_ref = qdd_ref
+        return ControlStep(force=force, active=active, ga_time=ga_time, ga_evaluations=evals, predicted=predicted,
+                           tip_error_estimate=estimate, kp_norm=float(np.linalg.norm(kp)),
+                           kv_norm=float(np.linalg.norm(kv)))

@@ -1,0 +1,209 @@
+"""The closed loop: MuJoCo plant, controller at 1 kHz with zero-order hold, external forces.
+
+:func:`run` wires the plant, the planner's desired trajectory, a controller and the external
+forces of the spec, and records every control step. It knows nothing about files or plots
+(architecture); :mod:`vgt7sim.study` writes results.
+
+Timing of one control step k (t_k = k T): measure q, q-dot (MuJoCo's joint values) and the
+tip; the controller computes F; the external force on the tool is drawn (plant side, unknown
+to the controller); the plant steps T with both held.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from vgt7sim.cases import CaseStudy, ExternalForces, case_study
+from vgt7sim.control import CONTROLLERS, ComputedForceControl, SwitchingControl
+from vgt7sim.dynamics import BODY_SETS, DynamicsModel, check_gains
+from vgt7sim.errors import ParameterError, UnknownNameError
+from vgt7sim.ga import GASettings
+from vgt7sim.params import Params
+from vgt7sim.plant import Plant
+from vgt7sim.planner import JointTrajectory, plan
+from vgt7sim.settings import PlantSettings
+
+#: Time after which the error is called "after the first instants" in the summaries [s].
+TRANSIENT = 0.2
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that defines one closed-loop run.
+
+    Attributes:
+        case: case study number (1 or 2).
+        controller: ``"cfc"`` or ``"scm"``.
+        forces: apply the cutting and disturbance forces.
+        seed: seed of the disturbance and of the GA.
+        body_set: the controller's dynamics model (``lumped`` or ``full``).
+        settings: plant settings.
+        plant_params: parameters of the MuJoCo plant (nominal if None).
+        model_params: parameters of the controller's model and planner (nominal if None).
+        kp, kv: fixed gains (case defaults if None), scalars or matrices.
+        threshold: SCM threshold [m] (case default if None).
+        ga: GA settings.
+        horizon: SCM prediction horizon [control periods].
+        warm_start: SCM seeds each GA run with the previous best gains.
+        duration: simulate only the first ``duration`` seconds (the whole path if None).
+    """
+
+    case: int = 1
+    controller: str = "cfc"
+    forces: bool = False
+    seed: int = 0
+    body_set: str = "lumped"
+    settings: PlantSettings = field(default_factory=PlantSettings)
+    plant_params: Params | None = None
+    model_params: Params | None = None
+    kp: object = None
+    kv: object = None
+    threshold: float | None = None
+    ga: GASettings = field(default_factory=GASettings)
+    horizon: int = 64
+    warm_start: bool = True
+    duration: float | None = None
+
+    def validate(self) -> CaseStudy:
+        """Check every field before anything runs; returns the case study."""
+        cs = case_study(self.case)
+        if self.controller not in CONTROLLERS:
+            raise UnknownNameError("controller", self.controller, CONTROLLERS)
+        if self.body_set not in BODY_SETS:
+            raise UnknownNameError("body set", self.body_set, BODY_SETS)
+        check_gains(cs.kp if self.kp is None else self.kp, cs.kv if self.kv is None else self.kv)
+        thr = cs.threshold if self.threshold is None else self.threshold
+        if not (isinstance(thr, (int, float)) and np.isfinite(thr) and thr > 0):
+            raise ParameterError(f"SCM threshold must be a finite number > 0 [m], got {thr!r}")
+        if self.duration is not None and not (np.isfinite(self.duration) and self.duration > 0):
+            raise ParameterError(f"duration must be a finite number > 0 [s], got {self.duration!r}")
+        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ParameterError(f"seed must be a non-negative integer, got {self.seed!r}")
+        return cs
+
+    @property
+    def label(self) -> str:
+        """Short name, e.g. ``case1_cfc`` or ``case2_scm_forces``."""
+        return f"case{self.case}_{self.controller}" + ("_forces" if self.forces else "")
+
+
+@dataclass(frozen=True)
+class Run:
+    """A finished run: its spec, the recorded time series and the timing.
+
+    ``series`` holds, per control step (N samples at t_k): ``t`` (N,), ``r_des``, ``r_tip``
+    (N, 3) [m], ``err`` (N,) [m], ``q``, ``qd``, ``q_des``, ``qd_des`` (N, 7), ``force`` (N, 7)
+    [N, N m] applied during [t_k, t_k+1), ``f_ext`` (N, 3) [N], ``scm_active`` (N,) bool,
+    ``ga_evaluations`` (N,), ``predicted`` (N,) [m], ``kp_norm``, ``kv_norm`` (N,), ``violation``
+    (N,) [m] and ``qpos`` (N, 15) (the full plant state, for renders). ``timing`` holds the
+    wall-clock figures: ``ga_time`` (N,) [s], ``wall_s``, ``plan_s``.
+    """
+
+    spec: RunSpec
+    series: dict[str, np.ndarray]
+    timing: dict[str, object]
+    plant_summary: dict[str, object]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.series["t"]
+
+
+def external_force(forces: ExternalForces, tip_velocity: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Force on the tool (3,) [N]: ``-F0 V/|V|`` (0 while |V| < v_min) plus a uniform disturbance."""
+    speed = float(np.linalg.norm(tip_velocity))
+    cut = -forces.f0 * tip_velocity / speed if speed >= forces.v_min else np.zeros(3)
+    return cut + rng.uniform(-forces.eta, forces.eta, 3)
+
+
+def make_controller(spec: RunSpec, cs: CaseStudy, model: DynamicsModel, rng: np.random.Generator):
+    """The controller of a run."""
+    kp = cs.kp if spec.kp is None else spec.kp
+    kv = cs.kv if spec.kv is None else spec.kv
+    if spec.controller == "cfc":
+        return ComputedForceControl(model, kp, kv)
+    return SwitchingControl(model, kp, kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds,
+                            threshold=cs.threshold if spec.threshold is None else spec.threshold,
+                            period=spec.settings.control_period, rng=rng, ga=spec.ga, horizon=spec.horizon,
+                            warm_start=spec.warm_start)
+
+
+def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
+        progress: Callable[[float, str], None] | None = None) -> Run:
+    """Simulate one closed-loop run.
+
+    Args:
+        spec: what to run (validated first: bad input fails before anything runs).
+        trajectory: a desired joint trajectory planned for this case at the control rate
+            (planned here if None).
+        progress: called now and then with (fraction done, status line).
+
+    Raises:
+        UnknownNameError, ParameterError: for a bad spec.
+        UnreachableError: the path leaves the workspace.
+        DivergenceError: the simulation diverged (names the time).
+    """
+    cs = spec.validate()
+    plant_params = spec.plant_params or Params.nominal()
+    model_params = spec.model_params or Params.nominal()
+    rate = 1.0 / spec.settings.control_period
+    clock = time.perf_counter()
+    if trajectory is None:
+        trajectory = plan(cs.trajectory, model_params, rate_hz=rate)
+    elif abs(trajectory.rate_hz - rate) > 1e-9 * rate:
+        raise ParameterError(f"trajectory sampled at {trajectory.rate_hz} Hz, the control rate is {rate} Hz")
+    plan_s = time.perf_counter() - clock
+    n = len(trajectory)
+    if spec.duration is not None:
+        n = min(n, int(np.floor(spec.duration * rate + 1e-9)) + 1)
+    seeds = np.random.SeedSequence(spec.seed).spawn(2)
+    force_rng, ga_rng = np.random.default_rng(seeds[0]), np.random.default_rng(seeds[1])
+    model = DynamicsModel(model_params, spec.body_set)
+    controller = make_controller(spec, cs, model, ga_rng)
+    plant = Plant(plant_params, spec.settings)
+    plant.reset(trajectory.q[0])
+    rec = {
+        "t": trajectory.t[:n].copy(), "r_des": trajectory.r[:n].copy(), "r_tip": np.zeros((n, 3)),
+        "err": np.zeros(n), "q": np.zeros((n, 7)), "qd": np.zeros((n, 7)), "q_des": trajectory.q[:n].copy(),
+        "qd_des": trajectory.qd[:n].copy(), "force": np.zeros((n, 7)), "f_ext": np.zeros((n, 3)),
+        "scm_active": np.zeros(n, bool), "ga_evaluations": np.zeros(n, np.int64), "predicted": np.full(n, np.nan),
+        "kp_norm": np.zeros(n), "kv_norm": np.zeros(n), "violation": np.zeros(n), "qpos": np.zeros((n, 15)),
+    }
+    ga_time = np.zeros(n)
+    start = time.perf_counter()
+    last_report = start
+    for k in range(n):
+        q, qd, tip = plant.q, plant.qd, plant.tip
+        rec["q"][k], rec["qd"][k], rec["r_tip"][k] = q, qd, tip
+        rec["err"][k] = np.linalg.norm(trajectory.r[k] - tip)
+        rec["violation"][k] = plant.loop_violation()
+        rec["qpos"][k] = plant.qpos
+        if k == n - 1:
+            break
+        step = controller.step(q, qd, trajectory.q[k], trajectory.qd[k], trajectory.qdd[k], trajectory.r[k])
+        f_ext = external_force(cs.forces, plant.tip_velocity, force_rng) if spec.forces else None
+        rec["force"][k] = step.force
+        rec["scm_active"][k] = step.active
+        rec["ga_evaluations"][k] = step.ga_evaluations
+        rec["predicted"][k] = step.predicted
+        rec["kp_norm"][k], rec["kv_norm"][k] = step.kp_norm, step.kv_norm
+        ga_time[k] = step.ga_time
+        if f_ext is not None:
+            rec["f_ext"][k] = f_ext
+        plant.step(step.force, f_tip=f_ext)
+        if progress is not None and time.perf_counter() - last_report > 1.0:
+            last_report = time.perf_counter()
+            progress((k + 1) / (n - 1), f"{spec.label}: t = {plant.time:.2f} s of {rec['t'][-1]:.2f} s, "
+                                        f"|e| = {rec['err'][k] * 1e3:.3f} mm")
+    if n > 1:  # the last sample has no control period after it: hold the last force for the record
+        rec["force"][n - 1] = rec["force"][n - 2]
+    wall = time.perf_counter() - start
+    summary = plant.summary()
+    return Run(spec=spec, series=rec, timing={"ga_time": ga_time, "wall_s": wall, "plan_s": plan_s},
+               plant_summary={"timestep": summary.timestep, "substeps": summary.substeps,
+                              "integrator": summary.integrator, "mujoco": mujoco.__version__, "nv": summary.nv})
