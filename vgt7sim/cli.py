@@ -4,6 +4,8 @@
     vgt7sim mjcf [--out DIR]          regenerate mjcf/vgt7.xml and mjcf/scene.xml from Params
     vgt7sim crosscheck [--states N] [--seed S] [--json FILE]
                                       dynamics model vs MuJoCo's inverse dynamics
+    vgt7sim run [--case 1|2] [--controller cfc|scm] [--forces|--no-forces] [--seed N] [--out DIR] [--render]
+                                      the case studies (default: all), table and figures
 """
 
 from __future__ import annotations
@@ -52,6 +54,42 @@ def _cmd_crosscheck(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _settings_from(args: argparse.Namespace):
+    from vgt7sim.settings import PlantSettings
+
+    s = PlantSettings()
+    if getattr(args, "timestep", None) is not None:
+        s = s.replace(timestep=args.timestep, eq_timeconst=2 * args.timestep)
+    return s
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from vgt7sim.study import default_runs, run_all
+
+    cases = [args.case] if args.case is not None else [1, 2]
+    controllers = [args.controller] if args.controller is not None else ["cfc", "scm"]
+    specs = default_runs(cases, controllers, forces=args.forces, seed=args.seed, body_set=args.body_set,
+                         settings=_settings_from(args), duration=args.duration)
+    out = Path(args.out)
+    on_run = None
+    if args.render:
+        from vgt7sim.render import render_run
+
+        def on_run(r, d):
+            path = render_run(d, out=d / "video.mp4", progress=_progress)
+            _progress(f"    rendered {path}")
+    results = run_all(specs, out, figures=not args.no_figures, progress=_progress, on_run=on_run)
+    print((out / "results.md").read_text())
+    print(f"results in {out}/ ({len(results)} runs): summary.json, results.md, figures, one directory per run")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="vgt7sim", description="Simulator of the VGT-7 hybrid redundant manipulator.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -65,6 +103,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the random states (default 0)")
     p.add_argument("--json", default=None, help="also write the summary to this JSON file")
     p.set_defaults(func=_cmd_crosscheck)
+    p = sub.add_parser("run", help="run the case studies (with no arguments: all of them, both controllers)")
+    p.add_argument("--case", type=int, choices=[1, 2], default=None, help="case study (default: both)")
+    p.add_argument("--controller", choices=["cfc", "scm"], default=None, help="controller (default: both)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--forces", dest="forces", action="store_true", default=None,
+                   help="apply the cutting and disturbance forces")
+    g.add_argument("--no-forces", dest="forces", action="store_false", help="no external forces")
+    p.add_argument("--seed", type=int, default=0, help="seed of the disturbance and the GA (default 0)")
+    p.add_argument("--out", default="results", help="output directory (default: results)")
+    p.add_argument("--body-set", default="lumped", choices=["lumped", "full"], help="controller's model")
+    p.add_argument("--timestep", type=float, default=None, help="plant time step [s] (solref follows at 2 dt)")
+    p.add_argument("--duration", type=float, default=None, help="simulate only the first T seconds")
+    p.add_argument("--render", action="store_true", help="also render a video of each run")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.set_defaults(func=_cmd_run)
     return ap
 
 

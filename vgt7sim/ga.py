@@ -5,6 +5,11 @@ bounds, stochastic universal sampling (SUS), uniform crossover with probability 
 mutation with probability 0.001 per bit, population 50, 50 generations, the best individual
 kept (elitism). The random source is always passed in.
 
+One choice is ours: the bit strings are Gray-coded by default (``encoding="gray"``), so that
+neighbouring values differ in one bit. Plain binary (``encoding="binary"``) has Hamming cliffs
+(127 = 01111111 and 128 = 10000000 differ in every bit) on which the GA stalls one grid step
+from an optimum; the tests show both.
+
 The GA *minimises* ``fitness``, which takes a (population, genes) array of decoded values and
 returns (population,) values; non-finite values count as the worst.
 """
@@ -30,6 +35,7 @@ class GASettings:
         crossover_rate: probability that a pair of parents is crossed.
         mutation_rate: probability that a bit flips.
         elitism: keep the best individual found so far.
+        encoding: ``"gray"`` (default) or ``"binary"`` bit strings.
     """
 
     population: int = 50
@@ -38,8 +44,13 @@ class GASettings:
     crossover_rate: float = 0.6
     mutation_rate: float = 0.001
     elitism: bool = True
+    encoding: str = "gray"
 
     def __post_init__(self) -> None:
+        if self.encoding not in ("gray", "binary"):
+            from vgt7sim.errors import UnknownNameError
+
+            raise UnknownNameError("GA encoding", self.encoding, ("gray", "binary"))
         if self.population < 2 or self.population % 2:
             raise ParameterError(f"GA population must be an even number >= 2, got {self.population!r}")
         if self.generations < 0:
@@ -72,9 +83,11 @@ class GAResult:
 
 
 class Codec:
-    """Linear binary encoding of real genes in [lower, upper] with ``bits`` bits each (MSB first)."""
+    """Linear encoding of real genes in [lower, upper] with ``bits`` bits each (MSB first),
+    Gray-coded or plain binary."""
 
-    def __init__(self, lower: np.ndarray, upper: np.ndarray, bits: int) -> None:
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, bits: int, encoding: str = "gray") -> None:
+        self.gray = encoding == "gray"
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
         if self.lower.shape != self.upper.shape or self.lower.ndim != 1:
@@ -93,10 +106,13 @@ class Codec:
 
     def decode(self, chromosomes: np.ndarray) -> np.ndarray:
         """(n, genes * bits) of 0/1 -> (n, genes) real values."""
+        bits = chromosomes.reshape(chromosomes.shape[0], self.genes, self.bits)
+        if self.gray:  # binary bit i = XOR of the Gray bits 0..i
+            bits = np.bitwise_xor.accumulate(bits, axis=2)
         if self.bits == 8:  # one byte per gene, MSB first: packbits gives the integers directly
-            ints = np.packbits(chromosomes, axis=1)
+            ints = np.packbits(bits.reshape(chromosomes.shape[0], -1), axis=1)
         else:
-            ints = chromosomes.reshape(chromosomes.shape[0], self.genes, self.bits) @ self._weights
+            ints = bits @ self._weights
         return self.lower + (self.upper - self.lower) * (ints / self.levels)
 
     def encode(self, values: np.ndarray) -> np.ndarray:
@@ -104,6 +120,8 @@ class Codec:
         values = np.atleast_2d(np.asarray(values, dtype=float))
         span = np.where(self.upper > self.lower, self.upper - self.lower, 1.0)
         ints = np.rint(np.clip((values - self.lower) / span, 0.0, 1.0) * self.levels).astype(np.int64)
+        if self.gray:
+            ints = ints ^ (ints >> 1)
         shifts = np.arange(self.bits - 1, -1, -1)
         return ((ints[..., None] >> shifts) & 1).reshape(values.shape[0], -1).astype(np.uint8)
 
@@ -171,10 +189,13 @@ def bit_flip(chromosomes: np.ndarray, rate: float, rng: np.random.Generator) -> 
     k = int(rng.binomial(total, rate))
     if k:
         flat = out.reshape(-1)
-        while True:  # k distinct positions, uniformly (k << total, so a redraw is rare)
-            pos = rng.integers(0, total, size=k)
-            if np.unique(pos).size == k:
-                break
+        if 20 * k > total:  # many flips: a uniform k-subset from a permutation
+            pos = rng.permutation(total)[:k]
+        else:
+            while True:  # k distinct positions, uniformly (k << total, so a redraw is rare)
+                pos = rng.integers(0, total, size=k)
+                if np.unique(pos).size == k:
+                    break
         flat[pos] ^= 1
     return out
 
@@ -191,7 +212,7 @@ def minimize(fitness: Callable[[np.ndarray], np.ndarray], lower, upper, *, rng: 
         initial: decoded individuals (k, genes) placed in the initial population (the rest random).
     """
     s = settings or GASettings()
-    codec = Codec(np.asarray(lower, float), np.asarray(upper, float), s.bits)
+    codec = Codec(np.asarray(lower, float), np.asarray(upper, float), s.bits, s.encoding)
     nbits = codec.genes * s.bits
     pop = rng.integers(0, 2, size=(s.population, nbits), dtype=np.uint8)
     if initial is not None:

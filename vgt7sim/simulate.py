@@ -133,6 +133,40 @@ def make_controller(spec: RunSpec, cs: CaseStudy, model: DynamicsModel, rng: np.
                             warm_start=spec.warm_start)
 
 
+class ClosedLoop:
+    """Plant, controller, desired trajectory and external forces, advanced one control step at a time.
+
+    Args:
+        spec: the run (validated).
+        trajectory: desired joint trajectory at the control rate.
+    """
+
+    def __init__(self, spec: RunSpec, trajectory: JointTrajectory) -> None:
+        self.spec = spec
+        self.case = spec.validate()
+        rate = 1.0 / spec.settings.control_period
+        if abs(trajectory.rate_hz - rate) > 1e-9 * rate:
+            raise ParameterError(f"trajectory sampled at {trajectory.rate_hz} Hz, the control rate is {rate} Hz")
+        self.trajectory = trajectory
+        seeds = np.random.SeedSequence(spec.seed).spawn(2)
+        self.force_rng, ga_rng = np.random.default_rng(seeds[0]), np.random.default_rng(seeds[1])
+        self.model = DynamicsModel(spec.model_params or Params.nominal(), spec.body_set)
+        self.controller = make_controller(spec, self.case, self.model, ga_rng)
+        self.plant = Plant(spec.plant_params or Params.nominal(), spec.settings)
+        self.plant.reset(trajectory.q[0])
+        self.k = 0
+
+    def advance(self, controller=None):
+        """One control step from sample k: returns ``(ControlStep, f_ext or None)``."""
+        ctl = controller or self.controller
+        tr, k, plant = self.trajectory, self.k, self.plant
+        step = ctl.step(plant.q, plant.qd, tr.q[k], tr.qd[k], tr.qdd[k], tr.r[k])
+        f_ext = external_force(self.case.forces, plant.tip_velocity, self.force_rng) if self.spec.forces else None
+        plant.step(step.force, f_tip=f_ext)
+        self.k += 1
+        return step, f_ext
+
+
 def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
         progress: Callable[[float, str], None] | None = None) -> Run:
     """Simulate one closed-loop run.
@@ -149,24 +183,16 @@ def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
         DivergenceError: the simulation diverged (names the time).
     """
     cs = spec.validate()
-    plant_params = spec.plant_params or Params.nominal()
-    model_params = spec.model_params or Params.nominal()
     rate = 1.0 / spec.settings.control_period
     clock = time.perf_counter()
     if trajectory is None:
-        trajectory = plan(cs.trajectory, model_params, rate_hz=rate)
-    elif abs(trajectory.rate_hz - rate) > 1e-9 * rate:
-        raise ParameterError(f"trajectory sampled at {trajectory.rate_hz} Hz, the control rate is {rate} Hz")
+        trajectory = plan(cs.trajectory, spec.model_params or Params.nominal(), rate_hz=rate)
     plan_s = time.perf_counter() - clock
+    loop = ClosedLoop(spec, trajectory)
+    plant = loop.plant
     n = len(trajectory)
     if spec.duration is not None:
         n = min(n, int(np.floor(spec.duration * rate + 1e-9)) + 1)
-    seeds = np.random.SeedSequence(spec.seed).spawn(2)
-    force_rng, ga_rng = np.random.default_rng(seeds[0]), np.random.default_rng(seeds[1])
-    model = DynamicsModel(model_params, spec.body_set)
-    controller = make_controller(spec, cs, model, ga_rng)
-    plant = Plant(plant_params, spec.settings)
-    plant.reset(trajectory.q[0])
     rec = {
         "t": trajectory.t[:n].copy(), "r_des": trajectory.r[:n].copy(), "r_tip": np.zeros((n, 3)),
         "err": np.zeros(n), "q": np.zeros((n, 7)), "qd": np.zeros((n, 7)), "q_des": trajectory.q[:n].copy(),
@@ -178,15 +204,14 @@ def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
     start = time.perf_counter()
     last_report = start
     for k in range(n):
-        q, qd, tip = plant.q, plant.qd, plant.tip
-        rec["q"][k], rec["qd"][k], rec["r_tip"][k] = q, qd, tip
+        tip = plant.tip
+        rec["q"][k], rec["qd"][k], rec["r_tip"][k] = plant.q, plant.qd, tip
         rec["err"][k] = np.linalg.norm(trajectory.r[k] - tip)
         rec["violation"][k] = plant.loop_violation()
         rec["qpos"][k] = plant.qpos
         if k == n - 1:
             break
-        step = controller.step(q, qd, trajectory.q[k], trajectory.qd[k], trajectory.qdd[k], trajectory.r[k])
-        f_ext = external_force(cs.forces, plant.tip_velocity, force_rng) if spec.forces else None
+        step, f_ext = loop.advance()
         rec["force"][k] = step.force
         rec["scm_active"][k] = step.active
         rec["ga_evaluations"][k] = step.ga_evaluations
@@ -195,7 +220,6 @@ def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
         ga_time[k] = step.ga_time
         if f_ext is not None:
             rec["f_ext"][k] = f_ext
-        plant.step(step.force, f_tip=f_ext)
         if progress is not None and time.perf_counter() - last_report > 1.0:
             last_report = time.perf_counter()
             progress((k + 1) / (n - 1), f"{spec.label}: t = {plant.time:.2f} s of {rec['t'][-1]:.2f} s, "
