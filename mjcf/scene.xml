@@ -6,24 +6,24 @@
 
   <visual>
     <global offwidth="1920" offheight="1080" azimuth="150" elevation="-20"/>
-    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+    <headlight diffuse="0.35 0.35 0.35" ambient="0.25 0.25 0.25" specular="0 0 0"/>
     <quality shadowsize="4096"/>
   </visual>
 
   <asset>
     <texture type="skybox" builtin="gradient" rgb1="0.95 0.96 0.98" rgb2="0.75 0.80 0.88" width="512" height="512"/>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.86 0.87 0.89" rgb2="0.78 0.79 0.82" width="300" height="300"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.70 0.71 0.73" rgb2="0.60 0.61 0.64" width="300" height="300"/>
     <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>
   </asset>
 
   <worldbody>
-    <light name="key" pos="0.6 -0.6 1.6" dir="-0.4 0.4 -1" directional="false" castshadow="true"/>
+    <light name="key" pos="0.6 -0.6 1.6" dir="-0.4 0.4 -1" diffuse="0.5 0.5 0.5" directional="false" castshadow="true"/>
     <geom name="floor" type="plane" size="2 2 0.05" pos="0 0 -0.02" material="floor"/>
     <!-- camera presets (vgt7sim render --camera NAME) -->
-    <camera name="front" pos="1.15 0 0.45" xyaxes="0 1 0 -0.2 0 1" fovy="40"/>
-    <camera name="side" pos="0 -1.15 0.45" xyaxes="1 0 0 0 0.2 1" fovy="40"/>
-    <camera name="top" pos="0 0 1.55" xyaxes="1 0 0 0 1 0" fovy="40"/>
+    <camera name="front" pos="1.5 0 0.40" xyaxes="0 1 0 -0.08 0 1" fovy="36"/>
+    <camera name="side" pos="0 -1.5 0.40" xyaxes="1 0 0 0 0.08 1" fovy="36"/>
+    <camera name="top" pos="0 0 1.45" xyaxes="1 0 0 0 1 0" fovy="36"/>
     <!-- stays in place and turns to keep the end-effector in the middle of the picture -->
-    <camera name="follow" pos="0.32 -0.32 0.78" mode="targetbody" target="end_effector" fovy="25"/>
+    <camera name="follow" pos="0.42 -0.42 0.95" mode="targetbody" target="end_effector" fovy="30"/>
   </worldbody>
 </mujoco>

@@ -6,7 +6,7 @@
      A11_m = theta_m - alpha_m). -->
 <mujoco model="vgt7">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="0.0002" integrator="discrete" solver="Newton" tolerance="1e-10" iterations="100" gravity="0 0 -9.81">
+  <option timestep="0.0001" integrator="discrete" solver="Newton" tolerance="1e-10" iterations="100" gravity="0 0 -9.81">
     <!-- A diverging simulation must stop with an error, not be silently reset. -->
     <flag autoreset="disable"/>
   </option>
@@ -15,7 +15,7 @@
     <default class="vgt7">
       <geom contype="0" conaffinity="0" group="2"/>
       <site group="4" size="0.004"/>
-      <equality solref="0.0004 1.0" solimp="0.9999 0.9999 0.001 0.5 2.0"/>
+      <equality solref="0.0002 1.0" solimp="0.9999 0.9999 0.001 0.5 2.0"/>
       <default class="pivot1">
         <!-- passive pin of module 1: about u1 (normal of the u2-u3 plane) -->
         <joint type="hinge" axis="1 0 0" damping="0"/>

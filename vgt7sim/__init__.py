@@ -1,5 +1,14 @@
 """vgt7sim: a MuJoCo-validated simulator of the 7-DOF VGT hybrid manipulator."""
 
+import os as _os
+
+# Headless by default: offscreen rendering through EGL (Mesa renders on the CPU) unless the user
+# chose a back end. MuJoCo reads MUJOCO_GL when it is first imported, so this comes first.
+_USER_MUJOCO_GL = _os.environ.get("MUJOCO_GL")
+if _USER_MUJOCO_GL is None:
+    _os.environ["MUJOCO_GL"] = "egl"
+    _os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
 from vgt7sim.cases import CaseStudy, case_study
 from vgt7sim.errors import (
     AssemblyError,

@@ -122,20 +122,21 @@ class ErrorPredictor:
         steps = 1 << np.arange(self.levels + 1)                  # 1, 2, 4, ..., horizon
         self.steps = steps
         self.weights = np.diff(np.concatenate(([0], steps))).astype(float)  # time each sample stands for
+        t = self.period
+        base = np.eye(15)
+        base[:7, 7:14] = t * np.eye(7)
+        self._base = base
+        self._c = (0.5 * t * t, t)
 
     def transition(self, kp: np.ndarray, kv: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """One-period maps of the augmented error state [e, e-dot, 1], shape (P, 15, 15)."""
-        p = kp.shape[0]
-        t = self.period
-        eye = np.eye(7)
-        a = np.zeros((p, 15, 15))
-        a[:, :7, :7] = eye - 0.5 * t * t * kp
-        a[:, :7, 7:14] = t * eye - 0.5 * t * t * kv
-        a[:, 7:14, :7] = -t * kp
-        a[:, 7:14, 7:14] = eye - t * kv
-        a[:, :7, 14] = 0.5 * t * t * delta
+        half_t2, t = self._c
+        a = np.repeat(self._base[None], kp.shape[0], axis=0)
+        gains = np.concatenate((kp, kv), axis=2)                 # (P, 7, 14): acceleration = -[Kp Kv] x + delta
+        a[:, :7, :14] -= half_t2 * gains
+        a[:, 7:14, :14] -= t * gains
+        a[:, :7, 14] = half_t2 * delta
         a[:, 7:14, 14] = t * delta
-        a[:, 14, 14] = 1.0
         return a
 
     def tip_errors(self, kp: np.ndarray, kv: np.ndarray, e: np.ndarray, ed: np.ndarray, delta: np.ndarray,

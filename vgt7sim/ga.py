@@ -82,6 +82,17 @@ class GAResult:
     evaluations: int
 
 
+def _gray_to_binary_table() -> np.ndarray:
+    g = np.arange(256)
+    b = g.copy()
+    for shift in (1, 2, 4):
+        b ^= b >> shift
+    return b.astype(np.uint8)
+
+
+_GRAY_TO_BINARY_8 = _gray_to_binary_table()
+
+
 class Codec:
     """Linear encoding of real genes in [lower, upper] with ``bits`` bits each (MSB first),
     Gray-coded or plain binary."""
@@ -106,13 +117,17 @@ class Codec:
 
     def decode(self, chromosomes: np.ndarray) -> np.ndarray:
         """(n, genes * bits) of 0/1 -> (n, genes) real values."""
-        bits = chromosomes.reshape(chromosomes.shape[0], self.genes, self.bits)
-        if self.gray:  # binary bit i = XOR of the Gray bits 0..i
-            bits = np.bitwise_xor.accumulate(bits, axis=2)
         if self.bits == 8:  # one byte per gene, MSB first: packbits gives the integers directly
-            ints = np.packbits(bits.reshape(chromosomes.shape[0], -1), axis=1)
+            ints = np.packbits(chromosomes, axis=1)
+            if self.gray:
+                ints = _GRAY_TO_BINARY_8[ints]
         else:
-            ints = bits @ self._weights
+            ints = (chromosomes.reshape(chromosomes.shape[0], self.genes, self.bits) @ self._weights).astype(np.int64)
+            if self.gray:  # binary = g ^ (g >> 1) ^ (g >> 2) ^ ...
+                shift = 1
+                while shift < self.bits:
+                    ints = ints ^ (ints >> shift)
+                    shift <<= 1
         return self.lower + (self.upper - self.lower) * (ints / self.levels)
 
     def encode(self, values: np.ndarray) -> np.ndarray:
@@ -169,12 +184,11 @@ def uniform_crossover(parents: np.ndarray, rate: float, rng: np.random.Generator
     """Cross consecutive pairs (0-1, 2-3, ...) with probability ``rate``; each bit swaps with probability 1/2."""
     children = parents.copy()
     n = len(parents) // 2
-    crossed = np.flatnonzero(rng.random(n) < rate)
-    if crossed.size:
-        a, b = children[2 * crossed], children[2 * crossed + 1]
-        diff = (a ^ b) & _random_bits(rng, a.shape)  # the bits that swap and differ
-        children[2 * crossed] = a ^ diff
-        children[2 * crossed + 1] = b ^ diff
+    a, b = children[0:2 * n:2], children[1:2 * n:2]          # views: updated in place
+    crossed = (rng.random(n) < rate).astype(np.uint8)
+    diff = (a ^ b) & _random_bits(rng, a.shape) & crossed[:, None]  # bits that swap and differ
+    a ^= diff
+    b ^= diff
     return children
 
 

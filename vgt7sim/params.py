@@ -264,3 +264,25 @@ class Params:
     def as_dict(self) -> dict[str, Any]:
         """A JSON-ready nested dict of every value (for summaries)."""
         return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Params:
+        """Inverse of :meth:`as_dict` (unknown keys are an error naming them)."""
+        nested = {"module1": Module, "module2": Module, "platform1": RigidBody, "platform2": RigidBody,
+                  "end_effector": RigidBody, "leg": Leg, "payload": Payload}
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ParameterError(f"unknown Params fields {sorted(unknown)}; valid: {', '.join(sorted(known))}")
+        kwargs: dict[str, Any] = {}
+        for key, value in data.items():
+            if key in nested:
+                sub = nested[key]
+                fields = {f.name for f in dataclasses.fields(sub)}
+                bad = set(value) - fields
+                if bad:
+                    raise ParameterError(f"unknown {key} fields {sorted(bad)}; valid: {', '.join(sorted(fields))}")
+                kwargs[key] = sub(**{k: tuple(v) if isinstance(v, list) else v for k, v in value.items()})
+            else:
+                kwargs[key] = tuple(value) if isinstance(value, list) else value
+        return cls(**kwargs)

@@ -35,13 +35,13 @@ class PlantSettings:
         eq_solimp: equality-constraint impedance (solimp: dmin, dmax, width [m], mid, power).
     """
 
-    timestep: float = 2.0e-4
+    timestep: float = 1.0e-4
     control_period: float = 1.0e-3
     integrator: str = "discrete"
     solver: str = "newton"
     tolerance: float = 1.0e-10
     iterations: int = 100
-    eq_timeconst: float = 4.0e-4
+    eq_timeconst: float = 2.0e-4
     eq_dampratio: float = 1.0
     eq_solimp: tuple[float, float, float, float, float] = (0.9999, 0.9999, 0.001, 0.5, 2.0)
 

@@ -104,6 +104,14 @@ def series_csv(r: Run) -> str:
     return buf.getvalue()
 
 
+def load_params(run_dir: Path | str) -> tuple[Params, Params]:
+    """The (plant, model) parameters a run directory was made with."""
+    import json
+
+    data = json.loads((Path(run_dir) / "params.json").read_text())
+    return Params.from_dict(data["plant"]), Params.from_dict(data["model"])
+
+
 def load_series(run_dir: Path | str) -> dict[str, np.ndarray]:
     """Read the time series of a run directory."""
     with np.load(Path(run_dir) / SERIES_FILE) as z:
@@ -120,6 +128,10 @@ def write_run(r: Run, directory: Path | str, *, figures: bool = True) -> Path:
         atomic_write_json(tmp / "timing.json", timing(r))
         atomic_write_npz(tmp / SERIES_FILE, **r.series)
         atomic_write_npz(tmp / "timing.npz", ga_time=np.asarray(r.timing["ga_time"]))
+        atomic_write_json(tmp / "params.json", {
+            "plant": (r.spec.plant_params or Params.nominal()).as_dict(),
+            "model": (r.spec.model_params or Params.nominal()).as_dict(),
+            "settings": r.spec.settings.as_dict()})
         atomic_write_text(tmp / "timeseries.csv", series_csv(r))
         if figures:
             from vgt7sim import figures as fig

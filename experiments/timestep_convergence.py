@@ -1,0 +1,61 @@
+"""Are the tracking figures converged in the plant time step? Every case-study run at the
+chosen time step and at half of it (solref halved with it), side by side.
+
+    python experiments/timestep_convergence.py [--out results/convergence] [--duration T]
+
+Spec: halving the plant time step changes every reported tracking figure by less than 1 %.
+Writes ``convergence.md`` and ``convergence.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from vgt7sim.cases import case_study
+from vgt7sim.params import Params
+from vgt7sim.planner import plan
+from vgt7sim.results import atomic_write_json, atomic_write_text
+from vgt7sim.settings import PlantSettings
+from vgt7sim.simulate import run
+from vgt7sim.study import default_runs, summarize
+
+FIGURES = ("max_error_mm", "rms_error_mm", "max_error_after_transient_mm")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="results/convergence")
+    ap.add_argument("--duration", type=float, default=None, help="simulate only the first T seconds")
+    ap.add_argument("--controllers", default="cfc,scm")
+    args = ap.parse_args()
+    base = PlantSettings()
+    half = base.halved()
+    plans = {c: plan(case_study(c).trajectory, Params.nominal()) for c in (1, 2)}
+    rows, records = [], []
+    for spec in default_runs(controllers=args.controllers.split(","), duration=args.duration):
+        res = {}
+        for name, settings in (("dt", base), ("dt/2", half)):
+            r = run(spec.__class__(**{**spec.__dict__, "settings": settings}), trajectory=plans[spec.case])
+            res[name] = summarize(r)
+            print(f"{spec.label:18s} {name:5s} max {res[name]['max_error_mm']:.5f} mm  "
+                  f"rms {res[name]['rms_error_mm']:.5f} mm", file=sys.stderr, flush=True)
+        change = {f: abs(res["dt/2"][f] - res["dt"][f]) / abs(res["dt"][f]) for f in FIGURES}
+        records.append({"label": spec.label, "dt_s": base.timestep, "half_dt_s": half.timestep,
+                        "dt": {f: res["dt"][f] for f in FIGURES}, "half": {f: res["dt/2"][f] for f in FIGURES},
+                        "relative_change": change})
+        rows.append(f"| {spec.label} | " + " | ".join(
+            f"{res['dt'][f]:.4f} / {res['dt/2'][f]:.4f} ({change[f]:.2%})" for f in FIGURES) + " |")
+    head = (f"Plant time step {base.timestep * 1e3:g} ms vs {half.timestep * 1e3:g} ms (solref "
+            f"{base.eq_timeconst * 1e3:g} / {half.eq_timeconst * 1e3:g} ms), {base.integrator} integrator.\n\n"
+            "| run | max abs(e) [mm] dt / dt/2 (change) | RMS [mm] | max after 0.2 s [mm] |\n|---|---|---|---|")
+    out = Path(args.out)
+    text = head + "\n" + "\n".join(rows) + "\n"
+    atomic_write_text(out / "convergence.md", text)
+    atomic_write_json(out / "convergence.json", records)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
