@@ -78,7 +78,7 @@
                     <joint name="psi3" type="hinge" axis="0 0 1" ref="0" range="-3.141592653589793 3.141592653589793" damping="0"/>
                     <inertial pos="0 0 0.05" mass="0.75" fullinertia="0.000654 0.000654 0.000884 0 0 0"/>
                     <geom name="twist_housing" type="cylinder" size="0.025 0.02" pos="0 0 0.028" rgba="0.85 0.45 0.15 1"/>
-                    <geom name="tool" type="capsule" fromto="0 0 0.048 0 0 0.1" size="0.004" rgba="0.9 0.9 0.9 1"/>
+                    <geom name="tool" type="capsule" fromto="0 0 0.048 0 0 0.096" size="0.004" rgba="0.9 0.9 0.9 1"/>
                     <geom name="tool_marker" type="box" size="0.012 0.003 0.003" pos="0.012 0 0.06" rgba="0.85 0.15 0.15 1"/>
                     <site name="tip" pos="0 0 0.1" size="0.006" group="3" rgba="1 0.2 0.2 1"/>
                   </body>

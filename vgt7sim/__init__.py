@@ -7,7 +7,8 @@ import os as _os
 _USER_MUJOCO_GL = _os.environ.get("MUJOCO_GL")
 if _USER_MUJOCO_GL is None:
     _os.environ["MUJOCO_GL"] = "egl"
-    _os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+if _os.environ["MUJOCO_GL"].lower() in ("egl", "osmesa"):  # PyOpenGL must load the matching platform
+    _os.environ.setdefault("PYOPENGL_PLATFORM", _os.environ["MUJOCO_GL"].lower())
 
 from vgt7sim.cases import CaseStudy, case_study
 from vgt7sim.errors import (

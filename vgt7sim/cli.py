@@ -6,6 +6,8 @@
                                       dynamics model vs MuJoCo's inverse dynamics
     vgt7sim run [--case 1|2] [--controller cfc|scm] [--forces|--no-forces] [--seed N] [--out DIR] [--render]
                                       the case studies (default: all), table and figures
+    vgt7sim render RUN_DIR [--camera NAME] [--fps 30] [--size 640x480] [--speed X] [--out FILE.mp4] [--still T]
+                                      offscreen video (or still) of a recorded run
 """
 
 from __future__ import annotations
@@ -82,11 +84,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from vgt7sim.render import render_run
 
         def on_run(r, d):
-            path = render_run(d, out=d / "video.mp4", progress=_progress)
+            path = render_run(d, progress=_progress)
             _progress(f"    rendered {path}")
     results = run_all(specs, out, figures=not args.no_figures, progress=_progress, on_run=on_run)
     print((out / "results.md").read_text())
     print(f"results in {out}/ ({len(results)} runs): summary.json, results.md, figures, one directory per run")
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from vgt7sim.render import RenderSettings, parse_size, render_run
+
+    width, height = parse_size(args.size)
+    settings = RenderSettings(camera=args.camera, fps=args.fps, width=width, height=height, speed=args.speed,
+                              magnify=args.magnify)
+    path = render_run(args.run_dir, out=args.out, still=args.still, settings=settings, progress=_progress)
+    print(f"wrote {path}")
     return 0
 
 
@@ -118,6 +131,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--render", action="store_true", help="also render a video of each run")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=_cmd_run)
+    p = sub.add_parser("render", help="render a recorded run to MP4 (or a PNG still), headless")
+    p.add_argument("run_dir", help="a run directory written by `vgt7sim run`")
+    p.add_argument("--camera", default="front", help="camera preset: front, side, top, follow (default front)")
+    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT (default 640x480)")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1: real time)")
+    p.add_argument("--magnify", type=float, default=1.0, help="draw the trace with the error magnified")
+    p.add_argument("--out", default=None, help="output file (default: RUN_DIR/video_CAMERA.mp4)")
+    p.add_argument("--still", type=float, default=None, metavar="T", help="write a PNG at time T instead")
+    p.set_defaults(func=_cmd_render)
     return ap
 
 

@@ -215,7 +215,7 @@ def robot_xml(params: Params | None = None, settings: PlantSettings | None = Non
                           f'damping="0"/>', "psi3")
                     inertial(ee.com, ee.mass, full=ee.inertia, indent=parent_indent + 8)
                     w(f'{pad}        <geom name="twist_housing" type="cylinder" size="0.025 0.02" pos="0 0 0.028" rgba="0.85 0.45 0.15 1"/>')
-                    w(f'{pad}        <geom name="tool" type="capsule" fromto="0 0 0.048 0 0 {_f(params.h1)}" size="0.004" rgba="0.9 0.9 0.9 1"/>')
+                    w(f'{pad}        <geom name="tool" type="capsule" fromto="0 0 0.048 0 0 {_f(params.h1 - 0.004)}" size="0.004" rgba="0.9 0.9 0.9 1"/>')
                     w(f'{pad}        <geom name="tool_marker" type="box" size="0.012 0.003 0.003" pos="0.012 0 0.06" rgba="0.85 0.15 0.15 1"/>')
                     w(f'{pad}        <site name="tip" pos="0 0 {_f(params.h1)}" size="0.006" group="3" rgba="1 0.2 0.2 1"/>')
                     w(f"{pad}      </body>")

@@ -33,6 +33,15 @@ DESIRED_RGBA = (0.10, 0.10, 0.10, 1.0)
 TRACE_RGBA = (0.0, 0.85, 0.2, 1.0)
 
 
+def _loaded_backend() -> str | None:
+    """The GL back end MuJoCo loaded in this process (it reads MUJOCO_GL once, at import)."""
+    try:
+        from mujoco.rendering.classic import gl_context
+    except Exception:  # noqa: BLE001
+        return None
+    return getattr(gl_context, "_MUJOCO_GL", None) or "glfw"
+
+
 def _user_backend() -> str | None:
     import vgt7sim
 
@@ -249,6 +258,11 @@ def _ffmpeg() -> None:
 
 def _render_here(run_dir: Path, out: Path | None, still: float | None, settings: RenderSettings,
                  progress: Callable[[str], None] | None) -> Path:
+    try:
+        import mujoco  # noqa: F401  (loads the GL back end named by MUJOCO_GL)
+    except Exception as exc:  # noqa: BLE001
+        raise RenderError(f"MuJoCo could not load the OpenGL back end MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
+                          f"{type(exc).__name__}: {exc}") from exc
     rec = RecordedRun(run_dir)
     from vgt7sim.results import atomic_write_bytes
 
@@ -297,15 +311,16 @@ def render_run(run_dir: Path | str, *, out: Path | str | None = None, still: flo
     current = os.environ.get("MUJOCO_GL", "")
     tried = []
     try:
-        tried.append(current or "default")
+        tried.append(f"{_loaded_backend() or current} (in process)")
         return _render_here(run_dir, out, still, settings, progress)
     except RenderError as first:
         if _user_backend() is not None:
             raise RenderError(f"{first}. The back end was chosen with MUJOCO_GL={current!r}; set MUJOCO_GL to one "
                               f"of {', '.join(BACKENDS)} to choose another.") from None
         errors = [str(first)]
+    loaded = _loaded_backend()
     for backend in BACKENDS:
-        if backend == current:
+        if backend == loaded:  # this one just failed in-process
             continue
         tried.append(backend)
         env = {**os.environ, "MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
