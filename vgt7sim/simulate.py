@@ -21,7 +21,7 @@ import numpy as np
 from vgt7sim.cases import CaseStudy, ExternalForces, case_study
 from vgt7sim.control import CONTROLLERS, ComputedForceControl, SwitchingControl
 from vgt7sim.dynamics import BODY_SETS, DynamicsModel, check_gains
-from vgt7sim.errors import ParameterError, UnknownNameError
+from vgt7sim.errors import AssemblyError, DivergenceError, ParameterError, UnknownNameError
 from vgt7sim.ga import GASettings
 from vgt7sim.params import Params
 from vgt7sim.plant import Plant
@@ -160,7 +160,12 @@ class ClosedLoop:
         """One control step from sample k: returns ``(ControlStep, f_ext or None)``."""
         ctl = controller or self.controller
         tr, k, plant = self.trajectory, self.k, self.plant
-        step = ctl.step(plant.q, plant.qd, tr.q[k], tr.qd[k], tr.qdd[k], tr.r[k])
+        try:
+            step = ctl.step(plant.q, plant.qd, tr.q[k], tr.qd[k], tr.qdd[k], tr.r[k])
+        except AssemblyError as exc:  # the measured legs left the assemblable region: the plant ran away
+            raise DivergenceError(f"measured configuration cannot be assembled ({exc})", time=plant.time) from None
+        if not np.all(np.isfinite(step.force)):
+            raise DivergenceError(f"controller produced non-finite forces {step.force}", time=plant.time)
         f_ext = external_force(self.case.forces, plant.tip_velocity, self.force_rng) if self.spec.forces else None
         plant.step(step.force, f_tip=f_ext)
         self.k += 1
