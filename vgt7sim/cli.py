@@ -8,6 +8,8 @@
                                       the case studies (default: all), table and figures
     vgt7sim render RUN_DIR [--camera NAME] [--fps 30] [--size 640x480] [--speed X] [--out FILE.mp4] [--still T]
                                       offscreen video (or still) of a recorded run
+    vgt7sim mismatch [STUDY.toml] [--factor F --levels=A:B:N] [--case] [--controllers] [--workers N]
+                     [--scheduler ADDR] [--out DIR]   model-mismatch sweeps and Monte Carlo (resumable)
 """
 
 from __future__ import annotations
@@ -103,6 +105,36 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_mismatch(args: argparse.Namespace) -> int:
+    from vgt7sim.errors import StudyFileError
+    from vgt7sim.mismatch import FACTORS
+    from vgt7sim.studies import Study, load_study, parse_levels, run_study
+
+    if args.list_factors:
+        for f in FACTORS.values():
+            print(f"{f.name:18s} [{f.unit}]  {f.low:g} .. {f.high:g}   {f.description}")
+        return 0
+    if args.study_file:
+        study = load_study(args.study_file)
+        if args.factor or args.levels:
+            raise StudyFileError("give either a study file or --factor/--levels, not both")
+    else:
+        if not args.factor or args.levels is None:
+            raise StudyFileError("give a study file, or --factor NAME and --levels START:STOP:COUNT "
+                                 "(see --list-factors)")
+        study = Study(kind="sweep", case=args.case, controllers=tuple(c.strip() for c in args.controllers.split(",")),
+                      forces=bool(args.forces), perturb=args.perturb, seed=args.seed, factor=args.factor,
+                      levels=parse_levels(args.levels), duration=args.duration,
+                      name=f"{args.factor} sweep").validate()
+    if args.workers < 1:
+        raise StudyFileError(f"--workers must be >= 1, got {args.workers}")
+    out = args.out or f"results/mismatch_{study.name.replace(' ', '_') or study.kind}"
+    res = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=_progress)
+    print((res.out / "summary.md").read_text())
+    print(f"{res.ran} trials run, {res.skipped} resumed from {res.out}; table in {res.out / 'results.csv'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="vgt7sim", description="Simulator of the VGT-7 hybrid redundant manipulator.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -141,6 +173,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="output file (default: RUN_DIR/video_CAMERA.mp4)")
     p.add_argument("--still", type=float, default=None, metavar="T", help="write a PNG at time T instead")
     p.set_defaults(func=_cmd_render)
+    p = sub.add_parser("mismatch", help="model-mismatch study: a sweep or a Monte Carlo (TOML), local or on Dask")
+    p.add_argument("study_file", nargs="?", default=None, help="a TOML study file (see experiments/studies/)")
+    p.add_argument("--factor", default=None, help="factor of a single-factor sweep (see --list-factors)")
+    p.add_argument("--levels", default=None, help="levels: START:STOP:COUNT or a,b,c (in the factor's unit)")
+    p.add_argument("--case", type=int, default=1)
+    p.add_argument("--controllers", default="cfc,scm")
+    p.add_argument("--forces", action="store_true")
+    p.add_argument("--perturb", default="plant", help="plant (default) or model")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--duration", type=float, default=None, help="simulate only the first T seconds")
+    p.add_argument("--out", default=None, help="results directory (resumes a study it already holds)")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--list-factors", action="store_true", help="list the factors and exit")
+    p.set_defaults(func=_cmd_mismatch)
     return ap
 
 

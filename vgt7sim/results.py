@@ -17,10 +17,17 @@ from typing import Any
 import numpy as np
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def _atomic(path: Path | str, write: Callable[[Any], None], mode: str) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results are ordinary files
     try:
         with os.fdopen(fd, mode) as fh:
             write(fh)
@@ -34,6 +41,13 @@ def _atomic(path: Path | str, write: Callable[[Any], None], mode: str) -> Path:
             pass
         raise
     return path
+
+
+def make_temp_dir(parent: Path, name: str) -> Path:
+    """A fresh hidden directory next to ``parent / name`` with ordinary permissions."""
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=parent))
+    os.chmod(tmp, 0o777 & ~_umask())
+    return tmp
 
 
 def atomic_write_text(path: Path | str, text: str) -> Path:

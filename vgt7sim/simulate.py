@@ -27,6 +27,7 @@ from vgt7sim.params import Params
 from vgt7sim.plant import Plant
 from vgt7sim.planner import JointTrajectory, plan
 from vgt7sim.settings import PlantSettings
+from vgt7sim.trajectory import TimeWindow
 
 #: Time after which the error is called "after the first instants" in the summaries [s].
 TRANSIENT = 0.2
@@ -191,7 +192,9 @@ def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
     rate = 1.0 / spec.settings.control_period
     clock = time.perf_counter()
     if trajectory is None:
-        trajectory = plan(cs.trajectory, spec.model_params or Params.nominal(), rate_hz=rate)
+        path = cs.trajectory if spec.duration is None else TimeWindow(cs.trajectory, cs.trajectory.t_span[0]
+                                                                       + spec.duration)
+        trajectory = plan(path, spec.model_params or Params.nominal(), rate_hz=rate)
     plan_s = time.perf_counter() - clock
     loop = ClosedLoop(spec, trajectory)
     plant = loop.plant

@@ -13,7 +13,6 @@ import io
 import os
 import platform
 import shutil
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -25,7 +24,7 @@ from vgt7sim import __version__
 from vgt7sim.cases import case_study
 from vgt7sim.params import ACTUATED_NAMES, Params
 from vgt7sim.planner import JointTrajectory, plan
-from vgt7sim.results import atomic_write_json, atomic_write_npz, atomic_write_text
+from vgt7sim.results import atomic_write_json, atomic_write_npz, atomic_write_text, make_temp_dir
 from vgt7sim.simulate import TRANSIENT, Run, RunSpec, run
 
 SERIES_FILE = "timeseries.npz"
@@ -122,7 +121,7 @@ def write_run(r: Run, directory: Path | str, *, figures: bool = True) -> Path:
     """Write a run's files into ``directory`` (replaced as a whole, atomically)."""
     directory = Path(directory)
     directory.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+    tmp = make_temp_dir(directory.parent, directory.name)
     try:
         atomic_write_json(tmp / "summary.json", summarize(r))
         atomic_write_json(tmp / "timing.json", timing(r))

@@ -154,6 +154,27 @@ class FunctionTrajectory:
         return TrajectorySample(t, *out)
 
 
+@dataclass(frozen=True)
+class TimeWindow:
+    """The first part of a trajectory: the same path on [t0, t_end].
+
+    Attributes:
+        base: the full trajectory.
+        t_end: end of the window [s] (clipped to the base's span).
+    """
+
+    base: Trajectory
+    t_end: float
+
+    @property
+    def t_span(self) -> tuple[float, float]:
+        t0, t1 = self.base.t_span
+        return (t0, min(t1, max(t0, float(self.t_end))))
+
+    def sample(self, t) -> TrajectorySample:
+        return self.base.sample(t)
+
+
 def sample_times(t_span: tuple[float, float], rate_hz: float) -> np.ndarray:
     """Times ``t0, t0 + 1/rate, ...`` up to and including t1 when it falls on the grid [s]."""
     if not (np.isfinite(rate_hz) and rate_hz > 0):
