@@ -7,10 +7,10 @@ import platform
 import time
 from collections.abc import Callable, Sequence
 
+import mujoco
 import numpy as np
 
 import vgt7sim  # noqa: F401  (chooses the headless GL back end before MuJoCo is imported)
-import mujoco  # noqa: E402
 
 
 def machine() -> str:

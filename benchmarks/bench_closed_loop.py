@@ -14,13 +14,13 @@ import random
 import time
 
 import numpy as np
-
 from _common import machine, median_time, table
+
 from vgt7sim.cases import case_study
 from vgt7sim.control import ErrorPredictor, SwitchingControl
 from vgt7sim.ga import Codec, GASettings, minimize, selection_weights
-from vgt7sim.planner import plan
 from vgt7sim.params import Params
+from vgt7sim.planner import plan
 from vgt7sim.plant import Plant
 from vgt7sim.simulate import ClosedLoop, RunSpec, run
 from vgt7sim.study import default_runs

@@ -8,8 +8,8 @@ Goal (issue 4): at most 50 microseconds for the lumped model on one core.
 from __future__ import annotations
 
 import numpy as np
-
 from _common import machine, median_time, table
+
 from vgt7sim import Params
 from vgt7sim.crosscheck import crosscheck_plant, mujoco_mass_and_bias
 from vgt7sim.dynamics import DynamicsModel
@@ -23,11 +23,12 @@ def main() -> None:
     plant = crosscheck_plant(params)
     rows = []
     times = {}
+    lumped, full = DynamicsModel(params, "lumped"), DynamicsModel(params, "full")
     for label, fn in (
-        ("lumped, fast path (controller)", lambda m=DynamicsModel(params, "lumped"): m.terms(q, qd)),
-        ("lumped, fast path, no limit check", lambda m=DynamicsModel(params, "lumped"): m.terms(q, qd, check=False)),
-        ("lumped, vectorised reference", lambda m=DynamicsModel(params, "lumped"): m.terms_reference(q, qd)),
-        ("full (27 bodies), vectorised", lambda m=DynamicsModel(params, "full"): m.terms(q, qd)),
+        ("lumped, fast path (controller)", lambda: lumped.terms(q, qd)),
+        ("lumped, fast path, no limit check", lambda: lumped.terms(q, qd, check=False)),
+        ("lumped, vectorised reference", lambda: lumped.terms_reference(q, qd)),
+        ("full (27 bodies), vectorised", lambda: full.terms(q, qd)),
         ("MuJoCo: G^T M G and G^T tau (mj_fullM, mj_inverse)", lambda: mujoco_mass_and_bias(plant, q, qd)),
     ):
         t = median_time(fn, repeat=9, number=300)

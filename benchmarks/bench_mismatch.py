@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from _common import machine, table
+
 from vgt7sim.studies import Study, run_study
 
 

@@ -13,8 +13,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from _common import machine, table
+
 from vgt7sim.render import RecordedRun, RenderSettings, Scene, overlay
 from vgt7sim.simulate import RunSpec, run
 from vgt7sim.study import write_run

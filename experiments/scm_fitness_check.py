@@ -12,11 +12,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from vgt7sim.results import atomic_write_json  # noqa: E402
-from vgt7sim.scm_validation import validate_fitness  # noqa: E402
+from vgt7sim.results import atomic_write_json
+from vgt7sim.scm_validation import validate_fitness
 
 
 def main() -> None:

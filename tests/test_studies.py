@@ -67,7 +67,7 @@ def test_a_failed_trial_is_recorded_and_the_rest_go_on(tmp_path, monkeypatch) ->
     res = run_study(_sweep(), tmp_path)
     status = {r["level_platform_mass"]: r["status"] for r in res.rows}
     assert status == {-20.0: "ok", 0.0: "ok", 20.0: "failed"}
-    failed = [r for r in res.rows if r["status"] == "failed"][0]
+    failed = next(r for r in res.rows if r["status"] == "failed")
     assert "diverged at t = 0.123000 s" in failed["failure"]
     assert "failed" in (tmp_path / "results.csv").read_text()
 

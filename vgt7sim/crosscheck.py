@@ -241,7 +241,7 @@ def forward_consistency(plant: Plant, model: DynamicsModel, q, qd, qdd) -> Forwa
         return sol[:nv]
 
     a_soft = solve(d.efc_R.copy(), d.efc_aref.copy())
-    x, xd, xdd = passive_motion(q, qd, qdd, plant.params)
+    _, _, xdd = passive_motion(q, qd, qdd, plant.params)
     a_consistent = np.zeros(nv)
     a_consistent[plant._vadr] = qpos_from_coordinates(qdd, xdd)
     a_hard = solve(np.zeros(nefc), jac @ a_consistent)

@@ -11,11 +11,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from vgt7sim.params import ACTUATED_NAMES  # noqa: E402
-from vgt7sim.results import atomic_write_bytes  # noqa: E402
+from vgt7sim.params import ACTUATED_NAMES
+from vgt7sim.results import atomic_write_bytes
 
 COLORS = {"cfc": "#1f77b4", "scm": "#d62728", "desired": "#222222"}
 
@@ -65,8 +65,7 @@ def error_figure(runs: dict[str, dict[str, np.ndarray]], title: str, *, threshol
     fig, ax = plt.subplots(figsize=(9, 4))
     for label, s in runs.items():
         color = COLORS.get(label.split()[0].lower(), None)
-        ls = "-" if "forces" not in label or "no forces" in label else "-"
-        ax.plot(s["t"], s["err"] * 1e3, lw=1.0, label=label, color=color, ls=ls,
+        ax.plot(s["t"], s["err"] * 1e3, lw=1.0, label=label, color=color,
                 alpha=0.55 if "no forces" in label else 1.0)
         if s["scm_active"].any():
             t_on = s["t"][s["scm_active"]]

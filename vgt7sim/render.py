@@ -11,6 +11,7 @@ cannot make a context. ffmpeg comes from the ``imageio-ffmpeg`` wheel when none 
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import shutil
@@ -157,7 +158,7 @@ class Scene:
         self._qadr = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in JOINT_NAMES])
         try:
             self.renderer = mujoco.Renderer(self.model, settings.height, settings.width)
-        except Exception as exc:  # noqa: BLE001 - any GL failure means no usable back end here
+        except Exception as exc:
             raise RenderError(f"cannot create an OpenGL context with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
                               f"{exc}") from exc
         self.option = mujoco.MjvOption()
@@ -168,7 +169,7 @@ class Scene:
 
     def _polyline(self, points: np.ndarray, rgba, width: float) -> None:
         scn = self.renderer.scene
-        for a, b in zip(points[:-1], points[1:], strict=True):
+        for a, b in itertools.pairwise(points):
             if scn.ngeom >= scn.maxgeom:
                 break
             g = scn.geoms[scn.ngeom]
@@ -260,7 +261,7 @@ def _render_here(run_dir: Path, out: Path | None, still: float | None, settings:
                  progress: Callable[[str], None] | None) -> Path:
     try:
         import mujoco  # noqa: F401  (loads the GL back end named by MUJOCO_GL)
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         raise RenderError(f"MuJoCo could not load the OpenGL back end MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
                           f"{type(exc).__name__}: {exc}") from exc
     rec = RecordedRun(run_dir)

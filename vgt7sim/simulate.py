@@ -24,8 +24,8 @@ from vgt7sim.dynamics import BODY_SETS, DynamicsModel, check_gains
 from vgt7sim.errors import AssemblyError, DivergenceError, ParameterError, UnknownNameError
 from vgt7sim.ga import GASettings
 from vgt7sim.params import Params
-from vgt7sim.plant import Plant
 from vgt7sim.planner import JointTrajectory, plan
+from vgt7sim.plant import Plant
 from vgt7sim.settings import PlantSettings
 from vgt7sim.trajectory import TimeWindow
 
