@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede the first import of MuJoCo
+
 import platform
 import time
 from collections.abc import Callable, Sequence

@@ -10,8 +10,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-
 from _common import machine, table
+
 from vgt7sim import Params, PlantSettings
 from vgt7sim.dynamics import DynamicsModel
 from vgt7sim.plant import Plant

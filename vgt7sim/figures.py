@@ -18,6 +18,7 @@ from vgt7sim.params import ACTUATED_NAMES
 from vgt7sim.results import atomic_write_bytes
 
 COLORS = {"cfc": "#1f77b4", "scm": "#d62728", "desired": "#222222"}
+PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
 
 
 def _save(fig, path: Path) -> Path:
@@ -36,10 +37,9 @@ def path_figure(runs: dict[str, dict[str, np.ndarray]], title: str, *, magnify: 
     first = next(iter(runs.values()))
     r = first["r_des"] * 1e3
     ax.plot(r[:, 0], r[:, 1], r[:, 2], color=COLORS["desired"], lw=2.5, label="desired")
-    for label, s in runs.items():
+    for i, (label, s) in enumerate(runs.items()):
         a = s["r_tip"] * 1e3
-        ax.plot(a[:, 0], a[:, 1], a[:, 2], lw=1.0, ls="--", label=f"actual, {label}",
-                color=COLORS.get(label.split()[0].lower(), None))
+        ax.plot(a[:, 0], a[:, 1], a[:, 2], lw=1.0, ls="--", label=f"actual, {label}", color=PALETTE[i % len(PALETTE)])
     ax.set_xlabel("X [mm]")
     ax.set_ylabel("Y [mm]")
     ax.set_zlabel("Z [mm]")
@@ -47,10 +47,10 @@ def path_figure(runs: dict[str, dict[str, np.ndarray]], title: str, *, magnify: 
     ax.legend(loc="upper left", fontsize=8)
     ax2 = fig.add_subplot(1, 2, 2, projection="3d")
     ax2.plot(r[:, 0], r[:, 1], r[:, 2], color=COLORS["desired"], lw=1.5, label="desired")
-    for label, s in runs.items():
+    for i, (label, s) in enumerate(runs.items()):
         dev = (s["r_tip"] - s["r_des"]) * 1e3 * magnify
         a = r + dev
-        ax2.plot(a[:, 0], a[:, 1], a[:, 2], lw=0.8, label=f"{label}", color=COLORS.get(label.split()[0].lower(), None))
+        ax2.plot(a[:, 0], a[:, 1], a[:, 2], lw=0.8, label=f"{label}", color=PALETTE[i % len(PALETTE)])
     ax2.set_title(f"deviation magnified x{magnify:g}")
     ax2.set_xlabel("X [mm]")
     ax2.set_ylabel("Y [mm]")
@@ -63,8 +63,8 @@ def path_figure(runs: dict[str, dict[str, np.ndarray]], title: str, *, magnify: 
 def error_figure(runs: dict[str, dict[str, np.ndarray]], title: str, *, threshold_mm: float | None = None):
     """|e(t)| of each run [mm], with the SCM threshold and the steps where SCM was active."""
     fig, ax = plt.subplots(figsize=(9, 4))
-    for label, s in runs.items():
-        color = COLORS.get(label.split()[0].lower(), None)
+    for i, (label, s) in enumerate(runs.items()):
+        color = PALETTE[i % len(PALETTE)]
         ax.plot(s["t"], s["err"] * 1e3, lw=1.0, label=label, color=color,
                 alpha=0.55 if "no forces" in label else 1.0)
         if s["scm_active"].any():
@@ -119,8 +119,9 @@ def comparison_figures(out: Path | str, results: Sequence[dict]) -> list[Path]:
             name = r["controller"].upper() + ("" if r["case"] == 1 else (", forces" if r["forces"] else ", no forces"))
             series[name] = load_series(out / r["label"])
         nums = {1: (4, 5, 6), 2: (7, 8, 9)}.get(case, (0, 0, 0))
-        path_runs = {k: v for k, v in series.items() if "forces" not in k or "no forces" in k} or series
-        written.append(_save(path_figure(path_runs, f"Case {case}: desired and actual tip path (cf. paper Fig {nums[0]})"),
+        magnify = 100.0 if all(r["max_error_mm"] < 0.3 for r in rs) else 20.0
+        written.append(_save(path_figure(series, f"Case {case}: desired and actual tip path (cf. paper Fig {nums[0]})",
+                                         magnify=magnify),
                              out / f"fig_case{case}_path.png"))
         written.append(_save(error_figure(series, f"Case {case}: tracking error, CFC vs SCM (cf. paper Fig {nums[1]})",
                                           threshold_mm=rs[0]["threshold_mm"]), out / f"fig_case{case}_error.png"))

@@ -459,7 +459,11 @@ def summary_markdown(study: Study, rows: Sequence[dict[str, Any]]) -> str:
                 r = vals[c]
                 cells.append("-" if r is None else ("failed" if r["status"] != "ok" else f"{r['max_error_mm']:.4f}"))
             ok = {c: vals[c]["max_error_mm"] for c in ctls if vals[c] and vals[c]["status"] == "ok"}
-            better = min(ok, key=ok.get).upper() if len(ok) > 1 else "-"
+            better = "-"
+            if len(ok) > 1:
+                best = min(ok.values())
+                winners = [c for c, v in ok.items() if v - best <= 1e-12]
+                better = "tie" if len(winners) > 1 else winners[0].upper()
             lines.append(f"| {lv:g} | " + " | ".join(cells) + f" | {better} |")
     else:
         lines += ["| controller | samples ok | median max abs(e) [mm] | 95th percentile [mm] | worst [mm] |",
