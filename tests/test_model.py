@@ -115,3 +115,14 @@ def test_mjcf_numbers_trace_to_params(scale: float) -> None:
     assert m.site("tip").pos[2] == p.h1
     assert m.opt.gravity[2] == -p.gravity
     assert np.count_nonzero(m.dof_damping) == 6
+
+
+def test_the_controller_side_never_imports_mujoco() -> None:
+    """Architecture rule 1: kinematics, IK, planner, dynamics, GA and controllers are MuJoCo-free."""
+    import subprocess
+    import sys
+
+    code = ("import sys; import vgt7sim, vgt7sim.kinematics, vgt7sim.ik, vgt7sim.planner, vgt7sim.dynamics, "
+            "vgt7sim.ga, vgt7sim.control, vgt7sim.mismatch; print('mujoco' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

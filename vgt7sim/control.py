@@ -87,9 +87,10 @@ class ComputedForceControl:
     def reset(self) -> None:
         """Forget any internal state (none for CFC)."""
 
-    def computed_force(self, q, qd, q_d, qd_d, qdd_d, kp: np.ndarray, kv: np.ndarray):
+    def computed_force(self, q, qd, q_d, qd_d, qdd_d, kp: np.ndarray, kv: np.ndarray, terms=None):
         """F of eq 20 and the model terms used; returns ``(force, terms, qdd_ref)``."""
-        terms = self.model.terms(q, qd, check=False)
+        if terms is None:
+            terms = self.model.terms(q, qd, check=False)
         qdd_ref = qdd_d + kp @ (q_d - q) + kv @ (qd_d - qd)
         return terms.mass_matrix @ qdd_ref + terms.bias, terms, qdd_ref
 
@@ -216,9 +217,10 @@ class SwitchingControl(ComputedForceControl):
         estimate = float(np.linalg.norm(np.asarray(r_d) - tip))
         kp, kv = self.kp, self.kv
         active, ga_time, evals, predicted = False, 0.0, 0, float("nan")
+        terms = self.model.terms(q, qd, check=False)
         if estimate > self.threshold:
             e, ed = q_d - q, qd_d - qd
-            jac = self.model.terms(q, qd, check=False).tip_jacobian
+            jac = terms.tip_jacobian
             predictor = self.predictor
 
             def fitness(genes: np.ndarray) -> np.ndarray:
@@ -232,7 +234,7 @@ class SwitchingControl(ComputedForceControl):
             kp, kv = res.best[:49].reshape(7, 7), res.best[49:].reshape(7, 7)
             self._best = res.best
             active, evals, predicted = True, res.evaluations, res.best_fitness
-        force, _, qdd_ref = self.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv)
+        force, _, qdd_ref = self.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, terms)
         self._prev_qd = np.array(qd, dtype=float)
         self._prev_qdd_ref = qdd_ref
         return ControlStep(force=force, active=active, ga_time=ga_time, ga_evaluations=evals, predicted=predicted,
