@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from vgt7sim.cases import case_study
@@ -37,7 +38,7 @@ def main() -> None:
     for spec in default_runs(controllers=args.controllers.split(","), duration=args.duration):
         res = {}
         for name, settings in (("dt", base), ("dt/2", half)):
-            r = run(spec.__class__(**{**spec.__dict__, "settings": settings}), trajectory=plans[spec.case])
+            r = run(replace(spec, settings=settings), trajectory=plans[spec.case])
             res[name] = summarize(r)
             print(f"{spec.label:18s} {name:5s} max {res[name]['max_error_mm']:.5f} mm  "
                   f"rms {res[name]['rms_error_mm']:.5f} mm", file=sys.stderr, flush=True)

@@ -111,10 +111,6 @@ def _stationarity(grad: np.ndarray, jac: np.ndarray, lam: np.ndarray) -> np.ndar
     return grad + np.einsum("...kj,...k->...j", jac, lam)
 
 
-def _within(q: np.ndarray, params: Params) -> bool:
-    return bool(np.all(q >= params.lower) and np.all(q <= params.upper))
-
-
 def _merit(q: np.ndarray, r: np.ndarray, params: Params, rho: float) -> float:
     jets = tip_jets(q, np.zeros(7), params, check=False, strict=False)
     if not np.all(np.isfinite(jets.pos)):

@@ -26,11 +26,6 @@ from vgt7sim.vgt import ModuleAngles, ModuleRates, module_angles, module_rates
 
 _EX = np.array([1.0, 0.0, 0.0])
 _EY = np.array([0.0, 1.0, 0.0])
-_EZ = np.array([0.0, 0.0, 1.0])
-
-#: Bodies of one module, in the order used by :func:`body_motion` (``m`` is 1 or 2).
-MODULE_BODIES = ("platform{m}", "m{m}_s_cylinder", "m{m}_s_rod", "m{m}_v_cylinder",
-                 "m{m}_v_rod", "m{m}_p_cylinder", "m{m}_p_rod")
 
 
 # ----------------------------------------------------------------------------- helpers

@@ -32,8 +32,6 @@ PASSIVE_NAMES: tuple[str, ...] = (
 )
 #: Units of the actuated coordinates.
 ACTUATED_UNITS: tuple[str, ...] = ("m", "m", "m", "m", "m", "m", "rad")
-#: Index of the prismatic (leg) coordinates in ``q``.
-PRISMATIC = (0, 1, 2, 3, 4, 5)
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,6 @@ import os
 import platform
 import shutil
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from pathlib import Path
 
 import mujoco
@@ -230,7 +229,3 @@ def results_table(results: Sequence[dict]) -> str:
                      f"{_fmt(ga, 1)} | {_fmt(r['max_leg_force_N'], 1)} | {_fmt(r['max_loop_violation_um'], 3)} |")
     return "\n".join(lines) + "\n"
 
-
-def with_settings(specs: Sequence[RunSpec], **changes) -> list[RunSpec]:
-    """The same specs with some fields replaced (e.g. ``settings=PlantSettings().halved()``)."""
-    return [replace(s, **changes) for s in specs]

@@ -163,7 +163,3 @@ def module_rates(
     thetadd = (k.imag - s * alphadd * cos_e) / (2.0 * d)
     return ModuleRates(alpha=alphadd, beta=betadd, gamma=gammadd, theta=thetadd)
 
-
-def platform_centre(ang: ModuleAngles, s, b: float, d: float) -> np.ndarray:
-    """In-plane position of the platform centre O = A0 + s e^{i alpha} + d e^{i theta} [m] (complex)."""
-    return -b + s * np.exp(1j * ang.alpha) + d * np.exp(1j * ang.theta)
