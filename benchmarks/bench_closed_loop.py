@@ -107,10 +107,7 @@ def main() -> None:
     k = loop.k
     e, ed, delta = plans[2].q[k] - q, plans[2].qd[k] - qd, ctl.disturbance(qd)
     jac = loop.model.terms(q, qd).tip_jacobian
-    pred = ErrorPredictor(1e-3, 64)
-
-    def fitness(genes):
-        return pred.fitness(genes[:, :49].reshape(-1, 7, 7), genes[:, 49:].reshape(-1, 7, 7), e, ed, delta, jac)
+    fitness = ErrorPredictor(1e-3, 64).gene_fitness(e, ed, delta, jac)
 
     lo, hi = ctl.lower, ctl.upper
     settings = GASettings()

@@ -163,6 +163,15 @@ class ErrorPredictor:
         return np.where(np.isfinite(f), f, np.inf)
 
 
+    def gene_fitness(self, e: np.ndarray, ed: np.ndarray, delta: np.ndarray, jac: np.ndarray):
+        """The GA's fitness: genes (P, 98) = (Kp row-major, Kv row-major) -> predicted error (P,) [m]."""
+
+        def fitness(genes: np.ndarray) -> np.ndarray:
+            return self.fitness(genes[:, :49].reshape(-1, 7, 7), genes[:, 49:].reshape(-1, 7, 7), e, ed, delta, jac)
+
+        return fitness
+
+
 class SwitchingControl(ComputedForceControl):
     """The switching control method: CFC, with GA-tuned full gain matrices above the threshold.
 
@@ -220,13 +229,7 @@ class SwitchingControl(ComputedForceControl):
         terms = self.model.terms(q, qd, check=False)
         if estimate > self.threshold:
             e, ed = q_d - q, qd_d - qd
-            jac = terms.tip_jacobian
-            predictor = self.predictor
-
-            def fitness(genes: np.ndarray) -> np.ndarray:
-                return predictor.fitness(genes[:, :49].reshape(-1, 7, 7), genes[:, 49:].reshape(-1, 7, 7),
-                                         e, ed, delta, jac)
-
+            fitness = self.predictor.gene_fitness(e, ed, delta, terms.tip_jacobian)
             initial = [self._fixed] + ([self._best] if self.warm_start and self._best is not None else [])
             start = time.perf_counter()
             res = minimize(fitness, self.lower, self.upper, rng=self.rng, settings=self.ga, initial=np.array(initial))

@@ -189,7 +189,6 @@ def robot_xml(params: Params | None = None, settings: PlantSettings | None = Non
                 rel = theta - alpha
                 # platform centre from A11, in the rod frame: Rot(rel) * (d along the platform)
                 plat_dir = (0.0, d, 0.0) if m == 1 else (-d, 0.0, 0.0)
-                rot = np.eye(3)
                 c, sn = math.cos(rel), math.sin(rel)
                 if m == 1:
                     rot = np.array([[1, 0, 0], [0, c, -sn], [0, sn, c]])

@@ -115,6 +115,13 @@ class Run:
         return self.series["t"]
 
 
+def desired_path(cs: CaseStudy, duration: float | None):
+    """The Cartesian path of a case study, cut to its first ``duration`` seconds if given."""
+    if duration is None:
+        return cs.trajectory
+    return TimeWindow(cs.trajectory, cs.trajectory.t_span[0] + duration)
+
+
 def external_force(forces: ExternalForces, tip_velocity: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Force on the tool (3,) [N]: ``-F0 V/|V|`` (0 while |V| < v_min) plus a uniform disturbance."""
     speed = float(np.linalg.norm(tip_velocity))
@@ -192,9 +199,7 @@ def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
     rate = 1.0 / spec.settings.control_period
     clock = time.perf_counter()
     if trajectory is None:
-        path = cs.trajectory if spec.duration is None else TimeWindow(cs.trajectory, cs.trajectory.t_span[0]
-                                                                       + spec.duration)
-        trajectory = plan(path, spec.model_params or Params.nominal(), rate_hz=rate)
+        trajectory = plan(desired_path(cs, spec.duration), spec.model_params or Params.nominal(), rate_hz=rate)
     plan_s = time.perf_counter() - clock
     loop = ClosedLoop(spec, trajectory)
     plant = loop.plant

@@ -271,9 +271,8 @@ def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[st
     """Run one trial and return its row (picklable in and out: runs in workers and on Dask)."""
     from vgt7sim.cases import case_study
     from vgt7sim.planner import plan
-    from vgt7sim.simulate import RunSpec, run
+    from vgt7sim.simulate import RunSpec, desired_path, run
     from vgt7sim.study import summarize
-    from vgt7sim.trajectory import TimeWindow
 
     trial = Trial(**trial_dict)
     target = study_dict["perturb"]
@@ -287,10 +286,8 @@ def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[st
         plant_params, model_params = (perturbed, nominal) if target == "plant" else (nominal, perturbed)
         key = (case, duration, model_params)
         if key not in _PLANS:
-            cs = case_study(case)
-            path = cs.trajectory if duration is None else TimeWindow(cs.trajectory, cs.trajectory.t_span[0] + duration)
             _PLANS.clear()  # one plan per worker at a time is enough
-            _PLANS[key] = plan(path, model_params)
+            _PLANS[key] = plan(desired_path(case_study(case), duration), model_params)
         spec = RunSpec(case=case, controller=trial.controller, forces=study_dict["forces"], seed=trial.seed,
                        plant_params=plant_params, model_params=model_params, duration=duration)
         s = summarize(run(spec, trajectory=_PLANS[key]))

@@ -24,7 +24,7 @@ from vgt7sim.cases import case_study
 from vgt7sim.params import ACTUATED_NAMES, Params
 from vgt7sim.planner import JointTrajectory, plan
 from vgt7sim.results import atomic_write_json, atomic_write_npz, atomic_write_text, make_temp_dir
-from vgt7sim.simulate import TRANSIENT, Run, RunSpec, run
+from vgt7sim.simulate import TRANSIENT, Run, RunSpec, desired_path, run
 
 SERIES_FILE = "timeseries.npz"
 
@@ -179,10 +179,10 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
     plans: dict[tuple, JointTrajectory] = {}
     results = []
     for i, spec in enumerate(specs):
-        key = (spec.case, spec.settings.control_period, spec.model_params)
+        key = (spec.case, spec.settings.control_period, spec.model_params, spec.duration)
         if key not in plans:
             say(f"planning case {spec.case} ...")
-            plans[key] = plan(case_study(spec.case).trajectory, spec.model_params or Params.nominal(),
+            plans[key] = plan(desired_path(case_study(spec.case), spec.duration), spec.model_params or Params.nominal(),
                               rate_hz=1.0 / spec.settings.control_period)
         say(f"[{i + 1}/{len(specs)}] running {spec.label}")
         r = run(spec, trajectory=plans[key], progress=lambda f, m: say(f"    {m} ({f:.0%})"))
