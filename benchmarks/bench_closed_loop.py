@@ -16,14 +16,14 @@ import time
 import numpy as np
 from _common import machine, median_time, table
 
-from vgt7sim.cases import case_study
-from vgt7sim.control import ErrorPredictor, SwitchingControl
-from vgt7sim.ga import Codec, GASettings, minimize, selection_weights
+from vgt7sim.control.ga import Codec, GASettings, minimize, selection_weights
+from vgt7sim.control.scm import ErrorPredictor, SwitchingControl
 from vgt7sim.params import Params
-from vgt7sim.planner import plan
-from vgt7sim.plant import Plant
-from vgt7sim.simulate import ClosedLoop, RunSpec, run
-from vgt7sim.study import default_runs
+from vgt7sim.planning.planner import plan
+from vgt7sim.sim.loop import ClosedLoop, RunSpec, run
+from vgt7sim.sim.plant import Plant
+from vgt7sim.studies.case_runs import default_runs
+from vgt7sim.tasks.cases import case_study
 
 
 def plant_only(r, params: Params) -> float:
@@ -117,7 +117,7 @@ def main() -> None:
     t_deap = median_time(lambda: deap_ga(fitness, lo, hi, 1, settings), repeat=3)
     print()
     print(table(["GA activation (50 individuals x 51 generations, 98 genes x 8 bits)", "median [ms]"], [
-        ["vgt7sim.ga.minimize (vectorised numpy)", f"{t_ours * 1e3:.2f}"],
+        ["vgt7sim.control.ga.minimize (vectorised numpy)", f"{t_ours * 1e3:.2f}"],
         ["same GA with DEAP operators (same fitness)", f"{t_deap * 1e3:.2f}"],
         ["of which: 51 fitness calls (population of 50)", f"{51 * t_fit * 1e3:.2f}"],
     ]))

@@ -11,8 +11,8 @@ import numpy as np
 from _common import machine, median_time, table
 
 from vgt7sim import Params
-from vgt7sim.crosscheck import crosscheck_plant, mujoco_mass_and_bias
-from vgt7sim.dynamics import DynamicsModel
+from vgt7sim.model.dynamics import DynamicsModel
+from vgt7sim.validation.crosscheck import crosscheck_plant, mujoco_mass_and_bias
 
 
 def main() -> None:

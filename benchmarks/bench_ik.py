@@ -15,10 +15,10 @@ from _common import machine, table
 from scipy.optimize import minimize
 
 from vgt7sim import Params
-from vgt7sim.cases import case_study
-from vgt7sim.ik import joint_limit_cost
-from vgt7sim.kinematics import tip_jets
-from vgt7sim.planner import plan
+from vgt7sim.model.kinematics import tip_jets
+from vgt7sim.planning.kkt import joint_limit_cost
+from vgt7sim.planning.planner import plan
+from vgt7sim.tasks.cases import case_study
 
 
 def slsqp_reference(r: np.ndarray, params: Params, q0: np.ndarray) -> np.ndarray:

@@ -12,7 +12,8 @@ from pathlib import Path
 
 from _common import machine, table
 
-from vgt7sim.studies import Study, run_study
+from vgt7sim.studies.runner import run_study
+from vgt7sim.studies.spec import Study
 
 
 def main() -> None:

@@ -13,8 +13,8 @@ import numpy as np
 from _common import machine, table
 
 from vgt7sim import Params, PlantSettings
-from vgt7sim.dynamics import DynamicsModel
-from vgt7sim.plant import Plant
+from vgt7sim.model.dynamics import DynamicsModel
+from vgt7sim.sim.plant import Plant
 
 
 def cost(settings: PlantSettings, seconds: float = 2.0) -> tuple[float, float]:

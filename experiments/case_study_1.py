@@ -15,8 +15,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from vgt7sim.simulate import RunSpec
-from vgt7sim.study import run_all
+from vgt7sim.sim.loop import RunSpec
+from vgt7sim.studies.case_runs import run_all
 
 
 def main() -> None:

@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from vgt7sim.study import default_runs, run_all
+from vgt7sim.studies.case_runs import default_runs, run_all
 
 
 def main() -> None:

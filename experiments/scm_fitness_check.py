@@ -15,8 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from vgt7sim.results import atomic_write_json
-from vgt7sim.scm_validation import validate_fitness
+from vgt7sim.files import atomic_write_json
+from vgt7sim.validation.scm_fitness import validate_fitness
 
 
 def main() -> None:

@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from vgt7sim.cases import case_study
+from vgt7sim.files import atomic_write_json, atomic_write_text
+from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
-from vgt7sim.planner import plan
-from vgt7sim.results import atomic_write_json, atomic_write_text
-from vgt7sim.settings import PlantSettings
-from vgt7sim.simulate import RunSpec, run
-from vgt7sim.study import summarize
+from vgt7sim.planning.planner import plan
+from vgt7sim.sim.loop import RunSpec, run
+from vgt7sim.sim.settings import PlantSettings
+from vgt7sim.tasks.cases import case_study
 
 
 def main() -> None:

@@ -4,7 +4,7 @@ solref/solimp, solver and tolerance keep every loop closed to 1 micrometre, and 
     python experiments/stiffness_study.py [--out results/stiffness] [--quick]
 
 Writes ``study.csv`` and ``study.md`` (the table in docs/stiffness.md) and prints the table.
-Each row runs :func:`vgt7sim.stiffness.hold_and_drive`: hold home 2 s, then drive the legs
+Each row runs :func:`vgt7sim.validation.stiffness.hold_and_drive`: hold home 2 s, then drive the legs
 +-2 cm at 1 Hz for 2 s under PD at 1 kHz.
 """
 
@@ -18,9 +18,9 @@ from pathlib import Path
 
 import mujoco
 
-from vgt7sim.results import atomic_write_text
-from vgt7sim.settings import PlantSettings
-from vgt7sim.stiffness import hold_and_drive
+from vgt7sim.files import atomic_write_text
+from vgt7sim.sim.settings import PlantSettings
+from vgt7sim.validation.stiffness import hold_and_drive
 
 DEFAULT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)  # MuJoCo's default
 STIFF_SOLIMP = PlantSettings().eq_solimp

@@ -14,13 +14,14 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from vgt7sim.cases import case_study
+from vgt7sim.files import atomic_write_json, atomic_write_text
+from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
-from vgt7sim.planner import plan
-from vgt7sim.results import atomic_write_json, atomic_write_text
-from vgt7sim.settings import PlantSettings
-from vgt7sim.simulate import run
-from vgt7sim.study import default_runs, summarize
+from vgt7sim.planning.planner import plan
+from vgt7sim.sim.loop import run
+from vgt7sim.sim.settings import PlantSettings
+from vgt7sim.studies.case_runs import default_runs
+from vgt7sim.tasks.cases import case_study
 
 FIGURES = ("max_error_mm", "rms_error_mm", "max_error_after_transient_mm")
 

@@ -7,7 +7,7 @@ import pytest
 
 from vgt7sim import Params
 from vgt7sim.errors import AssemblyError
-from vgt7sim.kinematics import passive_joints
+from vgt7sim.model.kinematics import passive_joints
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,7 @@ if _USER_MUJOCO_GL is None:
 if _os.environ["MUJOCO_GL"].lower() in ("egl", "osmesa"):  # PyOpenGL must load the matching platform
     _os.environ.setdefault("PYOPENGL_PLATFORM", _os.environ["MUJOCO_GL"].lower())
 
-from vgt7sim.cases import CaseStudy, case_study
+from vgt7sim._version import __version__
 from vgt7sim.errors import (
     AssemblyError,
     DivergenceError,
@@ -20,12 +20,11 @@ from vgt7sim.errors import (
     UnreachableError,
     Vgt7Error,
 )
-from vgt7sim.ik import IKSolution, ik_solve, solve_ik
-from vgt7sim.kinematics import (
+from vgt7sim.model.frames import frame_motion
+from vgt7sim.model.jets import TipJets
+from vgt7sim.model.kinematics import (
     Pose,
-    TipJets,
     forward_kinematics,
-    frame_motion,
     passive_jacobian,
     passive_joints,
     passive_motion,
@@ -34,22 +33,23 @@ from vgt7sim.kinematics import (
     tip_jets,
 )
 from vgt7sim.params import ACTUATED_NAMES, PASSIVE_NAMES, Params
-from vgt7sim.planner import JointTrajectory, plan
-from vgt7sim.settings import PlantSettings
-from vgt7sim.trajectory import FunctionTrajectory, Lissajous, Waypoints
+from vgt7sim.planning.ik import IKSolution, ik_solve, solve_ik
+from vgt7sim.planning.paths import FunctionTrajectory, Lissajous, Waypoints
+from vgt7sim.planning.planner import JointTrajectory, plan
+from vgt7sim.sim.settings import PlantSettings
+from vgt7sim.tasks.cases import CaseStudy, case_study
 
 
 def __getattr__(name: str):
-    # The plant imports mujoco; load it on first use so that the controller-side modules stay
-    # importable (and fast to import) without it.
+    # Deliberately lazy (not a hidden cycle): the plant imports mujoco, which the controller side must
+    # import without (architecture rule 1); `vgt7sim.Plant` loads it on first use.
     if name == "Plant":
-        from vgt7sim.plant import Plant
+        from vgt7sim.sim.plant import Plant
 
         return Plant
     raise AttributeError(f"module 'vgt7sim' has no attribute {name!r}")
 
 
-__version__ = "0.1.0"
 
 __all__ = [
     "ACTUATED_NAMES",
@@ -72,6 +72,7 @@ __all__ = [
     "UnreachableError",
     "Vgt7Error",
     "Waypoints",
+    "__version__",
     "case_study",
     "forward_kinematics",
     "frame_motion",

@@ -12,6 +12,10 @@
                      [--scheduler ADDR] [--out DIR]   model-mismatch sweeps and Monte Carlo (resumable)
 """
 
+# Each subcommand imports what it needs inside its function, on purpose (not to hide a cycle): `vgt7sim --help`,
+# `vgt7sim mjcf` or `vgt7sim mismatch --list-factors` should not pay for MuJoCo, matplotlib, scipy and Dask.
+# The import-graph test counts these imports too.
+
 from __future__ import annotations
 
 import argparse
@@ -22,9 +26,9 @@ from vgt7sim.errors import ParameterError, Vgt7Error
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    from vgt7sim.kinematics import forward_kinematics
+    from vgt7sim.model.kinematics import forward_kinematics
     from vgt7sim.params import Params
-    from vgt7sim.plant import Plant
+    from vgt7sim.sim.plant import Plant
 
     params = Params.nominal()
     plant = Plant(params)
@@ -37,7 +41,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_mjcf(args: argparse.Namespace) -> int:
-    from vgt7sim.mjcf import MJCF_DIR, write_mjcf
+    from vgt7sim.sim.mjcf import MJCF_DIR, write_mjcf
 
     for path in write_mjcf(args.out or MJCF_DIR):
         print(f"wrote {path}")
@@ -45,8 +49,8 @@ def _cmd_mjcf(args: argparse.Namespace) -> int:
 
 
 def _cmd_crosscheck(args: argparse.Namespace) -> int:
-    from vgt7sim.crosscheck import crosscheck
-    from vgt7sim.results import atomic_write_json
+    from vgt7sim.files import atomic_write_json
+    from vgt7sim.validation.crosscheck import crosscheck
 
     if args.states < 1:
         raise ParameterError(f"--states must be >= 1, got {args.states}")
@@ -63,7 +67,7 @@ def _progress(msg: str) -> None:
 
 
 def _settings_from(args: argparse.Namespace):
-    from vgt7sim.settings import PlantSettings
+    from vgt7sim.sim.settings import PlantSettings
 
     s = PlantSettings()
     if getattr(args, "timestep", None) is not None:
@@ -74,7 +78,7 @@ def _settings_from(args: argparse.Namespace):
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from vgt7sim.study import default_runs, run_all
+    from vgt7sim.studies.case_runs import default_runs, run_all
 
     cases = [args.case] if args.case is not None else [1, 2]
     controllers = [args.controller] if args.controller is not None else ["cfc", "scm"]
@@ -83,7 +87,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     on_run = None
     if args.render:
-        from vgt7sim.render import render_run
+        from vgt7sim.output.render import render_run
 
         def on_run(r, d):
             path = render_run(d, progress=_progress)
@@ -95,7 +99,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from vgt7sim.render import RenderSettings, parse_size, render_run
+    from vgt7sim.output.render import RenderSettings, parse_size, render_run
 
     width, height = parse_size(args.size)
     settings = RenderSettings(camera=args.camera, fps=args.fps, width=width, height=height, speed=args.speed,
@@ -107,8 +111,9 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 def _cmd_mismatch(args: argparse.Namespace) -> int:
     from vgt7sim.errors import StudyFileError
-    from vgt7sim.mismatch import FACTORS
-    from vgt7sim.studies import Study, load_study, parse_levels, run_study
+    from vgt7sim.studies.factors import FACTORS
+    from vgt7sim.studies.runner import run_study
+    from vgt7sim.studies.spec import Study, load_study, parse_levels
 
     if args.list_factors:
         for f in FACTORS.values():

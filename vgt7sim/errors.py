@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+import numpy as np
+
 
 class Vgt7Error(Exception):
     """Root of every error raised on purpose by vgt7sim."""
@@ -57,6 +59,10 @@ class StudyFileError(Vgt7Error, ValueError):
     """A study description (TOML file or command line) is malformed."""
 
 
+class RunDirectoryError(Vgt7Error, ValueError):
+    """A run directory is missing a file, holds a damaged one, or was written in another format version."""
+
+
 class RenderError(Vgt7Error, RuntimeError):
     """Offscreen rendering is not possible (no working GL back end, no ffmpeg)."""
 
@@ -69,8 +75,6 @@ def check_finite_array(name: str, value: object, shape: tuple[int, ...] | None =
         value: anything ``numpy.asarray`` accepts.
         shape: the required shape, or None for any.
     """
-    import numpy as np
-
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:

@@ -1,7 +1,7 @@
 """The single parameter set of the VGT-7 manipulator.
 
 Every number of ``shared/spec/manipulator.md`` that describes the machine lives here, once.
-The MJCF (:mod:`vgt7sim.mjcf`), the kinematics, the dynamics model, the tests and the
+The MJCF (:mod:`vgt7sim.sim.mjcf`), the kinematics, the dynamics model, the tests and the
 experiments all take their numbers from a :class:`Params`. A perturbed copy (``replace``,
 ``scaled``) describes a mismatched plant or a mismatched controller model.
 

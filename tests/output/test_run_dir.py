@@ -1,0 +1,84 @@
+"""The run-directory format: what is written is what is read back, and a damaged or foreign directory is refused
+with an error that names the file."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from vgt7sim import Params
+from vgt7sim.errors import RunDirectoryError
+from vgt7sim.output import run_dir as rd
+from vgt7sim.sim.loop import RunSpec, run
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    r = run(RunSpec(case=1, duration=0.02))
+    return r, rd.write_run(r, tmp_path_factory.mktemp("runs") / "short", figures=False)
+
+
+def _copy(src, tmp_path):
+    dst = tmp_path / "copy"
+    shutil.copytree(src, dst)
+    return dst
+
+
+def test_round_trip(recorded) -> None:
+    r, d = recorded
+    files = rd.load_run(d)
+    assert files.summary["format_version"] == rd.FORMAT_VERSION
+    assert files.summary["max_error_mm"] == rd.summarize(r)["max_error_mm"]
+    assert set(files.series) == set(rd.SERIES_KEYS)
+    for k in rd.SERIES_KEYS:
+        np.testing.assert_array_equal(files.series[k], r.series[k])
+    assert files.plant_params == Params.nominal()
+    assert sorted(p.name for p in d.iterdir()) == sorted(
+        [rd.SUMMARY_FILE, rd.TIMING_FILE, rd.TIMING_SERIES_FILE, rd.SERIES_FILE, rd.CSV_FILE, rd.PARAMS_FILE])
+
+
+def test_another_format_version_is_refused(recorded, tmp_path) -> None:
+    d = _copy(recorded[1], tmp_path)
+    s = json.loads((d / rd.SUMMARY_FILE).read_text())
+    s["format_version"] = rd.FORMAT_VERSION + 1
+    (d / rd.SUMMARY_FILE).write_text(json.dumps(s))
+    with pytest.raises(RunDirectoryError, match=rf"summary.json: run-directory format version {rd.FORMAT_VERSION + 1}, "
+                                                rf"this vgt7sim reads version {rd.FORMAT_VERSION}"):
+        rd.load_run(d)
+    del s["format_version"]
+    (d / rd.SUMMARY_FILE).write_text(json.dumps(s))
+    with pytest.raises(RunDirectoryError, match="format version None"):
+        rd.load_run(d)
+
+
+@pytest.mark.parametrize(("file", "damage", "message"), [
+    (rd.SERIES_FILE, lambda p: p.write_bytes(p.read_bytes()[:200]), r"timeseries.npz is damaged: not a readable .npz"),
+    (rd.SERIES_FILE, lambda p: np.savez(p, t=np.zeros(3)), r"timeseries.npz is not a vgt7sim time series: missing r_des"),
+    (rd.SERIES_FILE, lambda p: p.unlink(), r"is not a run directory: timeseries.npz is missing"),
+    (rd.SUMMARY_FILE, lambda p: p.write_text('{"label": '), r"summary.json is damaged: not readable JSON"),
+    (rd.SUMMARY_FILE, lambda p: p.write_text("[1, 2]"), r"summary.json is damaged: expected a JSON object, got list"),
+    (rd.PARAMS_FILE, lambda p: p.write_text('{"plant": {}}'), r"params.json is damaged"),
+])
+def test_a_damaged_file_is_named(recorded, tmp_path, file, damage, message) -> None:
+    d = _copy(recorded[1], tmp_path)
+    damage(d / file)
+    with pytest.raises(RunDirectoryError, match=message):
+        rd.load_run(d)
+
+
+def test_a_series_of_unequal_lengths_is_damaged(recorded, tmp_path) -> None:
+    d = _copy(recorded[1], tmp_path)
+    series = rd.load_series(d)
+    series["err"] = series["err"][:-1]
+    with open(d / rd.SERIES_FILE, "wb") as fh:
+        np.savez(fh, **series)
+    with pytest.raises(RunDirectoryError, match=r"timeseries.npz is damaged: err do not have the \d+ samples of t"):
+        rd.load_run(d)
+
+
+def test_not_a_directory(tmp_path) -> None:
+    with pytest.raises(RunDirectoryError, match="no such directory"):
+        rd.load_run(tmp_path / "nothing")

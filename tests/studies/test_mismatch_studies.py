@@ -1,0 +1,189 @@
+"""Mismatch studies: factors, zero mismatch, Dask equals the local pool, kill and resume, bad files."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vgt7sim import Params, UnknownNameError
+from vgt7sim.errors import DivergenceError, ParameterError, StudyFileError
+from vgt7sim.output.run_dir import summarize
+from vgt7sim.sim.loop import RunSpec, run
+from vgt7sim.studies.factors import FACTORS, factor, perturb
+from vgt7sim.studies.report import table_rows
+from vgt7sim.studies.runner import run_study, run_trial
+from vgt7sim.studies.spec import Study, load_study, parse_levels
+
+SHORT = 0.15  # seconds simulated per trial in these tests
+
+
+def _sweep(levels=(-20.0, 0.0, 20.0), controllers=("cfc",), factor_name="platform_mass") -> Study:
+    return Study(kind="sweep", case=1, controllers=controllers, factor=factor_name, levels=levels, duration=SHORT,
+                 name="test")
+
+
+def test_every_factor_is_exact_at_zero_and_changes_what_it_says() -> None:
+    p = Params.nominal()
+    for name, f in FACTORS.items():
+        q = f(p, 0.0)
+        from vgt7sim.sim.mjcf import robot_xml
+
+        assert robot_xml(q) == robot_xml(p), name  # level 0: the very same plant
+    assert factor("platform_mass")(p, 20.0).platform1.mass == pytest.approx(3.3)
+    assert factor("friction")(p, -50.0).friction == pytest.approx(100.0)
+    assert factor("b1")(p, 1.0).module1.b == pytest.approx(0.101) and factor("b1")(p, 1.0).module2.b == 0.1
+    heavy = perturb(p, {"payload_mass": 0.5})
+    assert heavy.end_effector_total().mass == pytest.approx(1.25)
+    with pytest.raises(ParameterError, match=r"level 500.0 of factor friction is outside its range \[-100, 300\] %"):
+        factor("friction")(p, 500.0)
+
+
+def test_zero_mismatch_reproduces_the_nominal_run_exactly() -> None:
+    study = _sweep(levels=(0.0,), controllers=("cfc", "scm"))
+    for t in study.trials():
+        row = run_trial(study.as_dict(), t.__dict__)
+        ref = summarize(run(RunSpec(case=1, controller=t.controller, duration=SHORT)))
+        for m in ("max_error_mm", "rms_error_mm", "max_leg_force_N", "scm_active_steps", "max_loop_violation_um"):
+            assert row[m] == ref[m], m
+
+
+def test_a_failed_trial_is_recorded_and_the_rest_go_on(tmp_path, monkeypatch) -> None:
+    import vgt7sim.studies.runner as st
+
+    real = st.perturb
+
+    def flaky(params, levels):
+        if levels.get("platform_mass") == 20.0:
+            raise DivergenceError("simulated blow-up", time=0.123)
+        return real(params, levels)
+
+    monkeypatch.setattr(st, "perturb", flaky)
+    res = run_study(_sweep(), tmp_path)
+    status = {r["level_platform_mass"]: r["status"] for r in res.rows}
+    assert status == {-20.0: "ok", 0.0: "ok", 20.0: "failed"}
+    failed = next(r for r in res.rows if r["status"] == "failed")
+    assert "diverged at t = 0.123000 s" in failed["failure"]
+    assert "failed" in (tmp_path / "results.csv").read_text()
+
+
+def test_dask_cluster_gives_the_same_table_as_the_local_pool(tmp_path) -> None:
+    distributed = pytest.importorskip("distributed")
+    study = _sweep(levels=(-30.0, 0.0, 30.0))
+    local = run_study(study, tmp_path / "local", workers=2)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        remote = run_study(study, tmp_path / "dask", scheduler=client)
+    assert table_rows(local.rows) == table_rows(remote.rows)
+    assert len(local.rows) == 3 and all(r["status"] == "ok" for r in local.rows)
+    a = (tmp_path / "local" / "results.csv").read_text().splitlines()
+    b = (tmp_path / "dask" / "results.csv").read_text().splitlines()
+    strip = lambda lines: [",".join(x.split(",")[:-1]) for x in lines]  # noqa: E731 - drop wall_s
+    assert strip(a) == strip(b)
+
+
+def test_killed_study_resumes_to_the_same_table(tmp_path) -> None:
+    args = [sys.executable, "-m", "vgt7sim", "mismatch", "--factor", "friction", "--levels=-50:50:6", "--case", "1",
+            "--controllers", "cfc", "--duration", str(SHORT)]
+    ref = subprocess.run(args + ["--out", str(tmp_path / "ref")], capture_output=True, text=True)
+    assert ref.returncode == 0, ref.stderr
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(args + ["--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "trials").glob("*.json"))) < 2:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_before = len(list((out / "trials").glob("*.json")))
+    assert 2 <= done_before < 6, "the kill must land part-way"
+    assert not (out / "results.csv").exists()
+    resumed = subprocess.run(args + ["--out", str(out)], capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{6 - done_before} trials run, {done_before} resumed" in resumed.stdout
+    rows = json.loads((out / "results.json").read_text())["rows"]
+    ref_rows = json.loads((tmp_path / "ref" / "results.json").read_text())["rows"]
+    assert table_rows(rows) == table_rows(ref_rows)
+    assert [r["trial"] for r in rows] == [f"{i:05d}_cfc" for i in range(6)]  # none missing, none twice
+    assert not list(out.glob("trials/.*.tmp"))
+
+
+def test_monte_carlo_is_seeded(tmp_path) -> None:
+    text = """
+[study]
+kind = "montecarlo"
+case = 1
+controllers = ["cfc"]
+seed = 3
+duration = 0.1
+[montecarlo]
+samples = 3
+[montecarlo.factors.platform_mass]
+distribution = "normal"
+mean = 0.0
+std = 10.0
+[montecarlo.factors.friction]
+distribution = "uniform"
+low = -20.0
+high = 20.0
+"""
+    path = tmp_path / "mc.toml"
+    path.write_text(text)
+    a, b = load_study(path).trials(), load_study(path).trials()
+    assert [t.levels for t in a] == [t.levels for t in b]
+    assert len({t.levels["friction"] for t in a}) == 3
+    assert all(-20 <= t.levels["friction"] <= 20 for t in a)
+    res = run_study(load_study(path), tmp_path / "out")
+    assert len(res.rows) == 3 and (tmp_path / "out" / "plot.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("[study]\nkind = 'sweep'\n[sweep]\nfactor = 'platform_masss'\nlevels = [0]\n",
+     "unknown factor 'platform_masss'; valid: platform_mass, platform1_mass"),
+    ("[study]\nkind = 'sweep'\ncolour = 'red'\n", "unknown key study.'colour'; valid: case, controllers"),
+    ("[study]\nkind = 'sweep'\n[sweep]\nfactor = 'friction'\nlevels = [0]\nstep = 2\n",
+     "unknown key sweep.'step'; valid: factor, levels"),
+    ("[study]\nkind = 'grid'\n", "unknown study kind 'grid'; valid: sweep, montecarlo"),
+    ("[study]\ncontrollers = ['pid']\n[sweep]\nfactor = 'friction'\nlevels = [0]\n",
+     "unknown controller 'pid'; valid: cfc, scm"),
+    ("[study]\n[sweep]\nfactor = 'friction'\nlevels = [900]\n", "level 900.0 of friction is outside"),
+    ("[study\n", "not valid TOML"),
+    ("[study]\nkind = 'montecarlo'\n[montecarlo]\nsamples = 4\n[montecarlo.factors.friction]\ndistribution = 'beta'\n",
+     "unknown distribution of friction 'beta'; valid: normal, uniform"),
+    ("[plan]\n", "unknown key 'plan'; valid: montecarlo, study, sweep"),
+])
+def test_malformed_study_files_are_named(tmp_path, text: str, message: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises((StudyFileError, UnknownNameError)) as err:
+        load_study(path)
+    assert message in str(err.value)
+
+
+def test_cli_levels_and_errors(tmp_path, capsys) -> None:
+    assert parse_levels("-30:30:7") == (-30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0)
+    assert parse_levels("0,5") == (0.0, 5.0)
+    with pytest.raises(StudyFileError, match="START:STOP:COUNT"):
+        parse_levels("1:2")
+    from vgt7sim.cli import main
+
+    assert main(["mismatch", "--factor", "nope", "--levels", "0", "--out", str(tmp_path)]) == 2
+    assert "unknown factor 'nope'; valid: platform_mass" in capsys.readouterr().err
+    # a results directory belongs to one study
+    run_study(_sweep(levels=(0.0,)), tmp_path / "x")
+    with pytest.raises(StudyFileError, match="holds the results of a different study"):
+        run_study(_sweep(levels=(10.0,)), tmp_path / "x")
+    assert np.isfinite(json.loads((tmp_path / "x" / "results.json").read_text())["rows"][0]["max_error_mm"])
+
+
+def test_example_study_files_parse() -> None:
+    paths = sorted(Path(__file__).resolve().parents[2].glob("experiments/studies/*.toml"))
+    assert len(paths) >= 2, "the example study files were not found"
+    for path in paths:
+        assert load_study(path).trials()

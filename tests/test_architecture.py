@@ -1,0 +1,176 @@
+"""The package's shape, read from its source with ``ast``: no import cycles, the controller side never reaches
+MuJoCo, and no module or function grows past the sizes the layout allows.
+
+Imports inside functions count like top-level ones (a function-local import cannot hide a cycle).
+"""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "vgt7sim"
+#: Subpackages that hold the controller's side: they must never reach MuJoCo (architecture rule 1).
+MUJOCO_FREE = ("vgt7sim.model", "vgt7sim.planning", "vgt7sim.control")
+MAX_MODULE_LINES = 450
+MAX_FUNCTION_LINES = 80
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+@cache
+def modules() -> dict[str, Path]:
+    """Every module of the package: dotted name -> file."""
+    return {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+def _target(name: str) -> str:
+    """The module an imported dotted name lands in (``vgt7sim.sim.mjcf`` for ``from vgt7sim.sim import mjcf``)."""
+    mods = modules()
+    while name and name not in mods and "." in name:
+        name = name.rsplit(".", 1)[0]
+    return name
+
+
+@cache
+def imports(module: str) -> frozenset[str]:
+    """Every name ``module`` imports anywhere in its source: internal modules, or external top-level packages."""
+    tree = ast.parse(modules()[module].read_text())
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:  # relative import: resolve against this module's package
+                base = module.rsplit(".", node.level)[0] if module in modules() else module
+                prefix = base + ("." + node.module if node.module else "")
+            else:
+                prefix = node.module or ""
+            names = [f"{prefix}.{a.name}" for a in node.names] + [prefix]
+        else:
+            continue
+        for n in names:
+            if n.split(".")[0] == "vgt7sim":
+                found.add(_target(n))
+            elif n and n != "__future__":
+                found.add(n.split(".")[0])
+    found.discard(module)
+    return frozenset(found)
+
+
+def internal_graph() -> dict[str, set[str]]:
+    mods = modules()
+    return {m: {t for t in imports(m) if t in mods} for m in mods}
+
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """A cycle of the directed graph as a list of nodes (first == last), or None (iterative DFS)."""
+    state: dict[str, int] = {}  # 1: on the stack, 2: done
+    for root in graph:
+        if root in state:
+            continue
+        stack = [(root, iter(sorted(graph[root])))]
+        path = [root]
+        state[root] = 1
+        while stack:
+            node, children = stack[-1]
+            for child in children:
+                if state.get(child) == 1:
+                    return path[path.index(child):] + [child]
+                if child not in state:
+                    state[child] = 1
+                    path.append(child)
+                    stack.append((child, iter(sorted(graph[child]))))
+                    break
+            else:
+                state[node] = 2
+                stack.pop()
+                path.pop()
+    return None
+
+
+def reach(module: str) -> set[str]:
+    """Everything ``module`` imports, directly or through other modules of the package."""
+    graph = internal_graph()
+    seen, todo, out = set(), [module], set()
+    while todo:
+        m = todo.pop()
+        if m in seen:
+            continue
+        seen.add(m)
+        for t in imports(m):
+            out.add(t)
+            if t in graph:
+                todo.append(t)
+    return out
+
+
+def test_the_cycle_finder_finds_a_planted_cycle() -> None:
+    """The checker itself: a graph with a cycle is caught, one without is not."""
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": set()}) == ["a", "b", "c", "a"]
+    assert find_cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
+
+
+def test_the_import_scanner_sees_function_local_imports(tmp_path) -> None:
+    mods = modules()
+    assert "vgt7sim.sim.plant" in imports("vgt7sim")  # imported inside vgt7sim.__getattr__ only
+    assert "vgt7sim.sim.mjcf" in imports("vgt7sim.sim.plant")  # ``from vgt7sim.sim import mjcf``
+    assert len(mods) > 30
+
+
+def test_no_import_cycles() -> None:
+    cycle = find_cycle(internal_graph())
+    assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
+
+
+@pytest.mark.parametrize("package", MUJOCO_FREE)
+def test_controller_side_never_reaches_mujoco(package: str) -> None:
+    members = [m for m in modules() if m == package or m.startswith(package + ".")]
+    assert members
+    for m in members:
+        reached = reach(m)
+        assert "mujoco" not in reached, f"{m} reaches mujoco"
+        assert not any(r.startswith("vgt7sim.sim") for r in reached), f"{m} reaches the simulator: {sorted(reached)}"
+
+
+def test_controller_side_imports_without_mujoco_in_a_fresh_process() -> None:
+    """At run time as well: importing the controller side (and the package root) loads no MuJoCo."""
+    code = ("import sys, vgt7sim, vgt7sim.model.kinematics, vgt7sim.model.dynamics, vgt7sim.planning.ik, "
+            "vgt7sim.planning.planner, vgt7sim.control.ga, vgt7sim.control.cfc, vgt7sim.control.scm, "
+            "vgt7sim.tasks.cases, vgt7sim.studies.factors; print('mujoco' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+
+
+def test_module_and_function_sizes() -> None:
+    long_modules, long_functions = [], []
+    for name, path in modules().items():
+        text = path.read_text()
+        n = text.count("\n")
+        if n > MAX_MODULE_LINES:
+            long_modules.append(f"{name} ({n} lines)")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                length = node.end_lineno - node.lineno + 1
+                if length > MAX_FUNCTION_LINES:
+                    long_functions.append(f"{name}.{node.name} ({length} lines)")
+    assert not long_modules, f"modules over {MAX_MODULE_LINES} lines: {long_modules}"
+    assert not long_functions, f"functions over {MAX_FUNCTION_LINES} lines: {long_functions}"
+
+
+def test_only_the_run_directory_module_names_its_files() -> None:
+    """One home for the run format: no other module spells the names of a run directory's files."""
+    names = ("timeseries.npz", "params.json", "timing.json", "timeseries.csv", "timing.npz")
+    offenders = [f"{m}: {n}" for m, p in modules().items() if m != "vgt7sim.output.run_dir"
+                 for n in names if n in p.read_text()]
+    assert not offenders, offenders

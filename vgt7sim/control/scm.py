@@ -1,0 +1,176 @@
+"""The switching control method (SCM): computed-force control with GA-tuned gains above a threshold.
+
+The controller sees only what a real controller would (measurements and its own model); never imports MuJoCo.
+
+SCM: CFC with the fixed diagonal gains; while the controller's estimate of the tip error
+``|r_d - P(q)|`` exceeds the threshold, a genetic algorithm chooses full 7x7 Kp and Kv at every
+control step. Its fitness is a *prediction* of the tip error the candidate gains would give
+(:class:`ErrorPredictor`):
+
+* Under CFC the joint error obeys ``e-ddot = -Kp e - Kv e-dot + delta``, where ``delta`` is the
+  part of the acceleration the model does not explain (model mismatch, external forces).
+  ``delta`` is estimated from the last control period as ``q-ddot_ref - (q-dot_k - q-dot_{k-1}) / T``
+  (a time-delay disturbance estimate) and held over the horizon.
+* The error is propagated with the exact zero-order-hold map of the 1 kHz loop over a horizon
+  of ``horizon`` periods (64 ms by default), for the whole population at once, and mapped to
+  the tip with the model's Jacobian, ``e_tip = J e``.
+* Fitness: the Euclidean norm of the predicted tip errors over the horizon (sampled at
+  1, 2, 4, ... periods, each weighted by the time it stands for).
+
+A one-step prediction cannot tell bounded gains apart (the gains move the error by
+``T^2 Kp e / 2``, 0.25 % of it at Kp = 5000 and T = 1 ms); over a horizon comparable to the
+closed-loop time constants the predicted errors of good and bad gains differ by orders of
+magnitude, and unstable candidates are recognised as such.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from vgt7sim.control.base import ControlStep
+from vgt7sim.control.cfc import ComputedForceControl
+from vgt7sim.control.ga import GASettings, minimize
+from vgt7sim.errors import ParameterError
+from vgt7sim.model.dynamics import DynamicsModel
+from vgt7sim.model.kinematics import tip_jets
+
+
+class ErrorPredictor:
+    """Predicted tip error of candidate gain pairs over a horizon (see the module docstring).
+
+    Args:
+        period: control period T [s].
+        horizon: prediction horizon in periods (rounded up to a power of two).
+    """
+
+    def __init__(self, period: float, horizon: int = 64) -> None:
+        if horizon < 1:
+            raise ParameterError(f"prediction horizon must be >= 1 period, got {horizon!r}")
+        self.period = float(period)
+        self.levels = int(np.ceil(np.log2(horizon)))
+        self.horizon = 1 << self.levels
+        steps = 1 << np.arange(self.levels + 1)                  # 1, 2, 4, ..., horizon
+        self.steps = steps
+        self.weights = np.diff(np.concatenate(([0], steps))).astype(float)  # time each sample stands for
+        t = self.period
+        base = np.eye(15)
+        base[:7, 7:14] = t * np.eye(7)
+        self._base = base
+        self._c = (0.5 * t * t, t)
+
+    def transition(self, kp: np.ndarray, kv: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """One-period maps of the augmented error state [e, e-dot, 1], shape (P, 15, 15)."""
+        half_t2, t = self._c
+        a = np.repeat(self._base[None], kp.shape[0], axis=0)
+        gains = np.concatenate((kp, kv), axis=2)                 # (P, 7, 14): acceleration = -[Kp Kv] x + delta
+        a[:, :7, :14] -= half_t2 * gains
+        a[:, 7:14, :14] -= t * gains
+        a[:, :7, 14] = half_t2 * delta
+        a[:, 7:14, 14] = t * delta
+        return a
+
+    def tip_errors(self, kp: np.ndarray, kv: np.ndarray, e: np.ndarray, ed: np.ndarray, delta: np.ndarray,
+                   jac: np.ndarray) -> np.ndarray:
+        """Predicted tip errors J e at 1, 2, 4, ... periods, shape (P, levels + 1, 3) [m]."""
+        a = self.transition(kp, kv, delta)
+        x0 = np.concatenate((e, ed, [1.0]))
+        out = np.empty((kp.shape[0], self.levels + 1, 3))
+        with np.errstate(over="ignore", invalid="ignore"):
+            for i in range(self.levels + 1):
+                if i:
+                    a = a @ a
+                out[:, i] = (a[:, :7, :] @ x0) @ jac.T
+        return out
+
+    def fitness(self, kp: np.ndarray, kv: np.ndarray, e: np.ndarray, ed: np.ndarray, delta: np.ndarray,
+                jac: np.ndarray) -> np.ndarray:
+        """Euclidean norm of the predicted tip-error trajectory, shape (P,) [m]."""
+        errs = self.tip_errors(kp, kv, e, ed, delta, jac)
+        with np.errstate(over="ignore", invalid="ignore"):
+            sq = np.einsum("pik,pik->pi", errs, errs)
+            f = np.sqrt(sq @ self.weights)
+        return np.where(np.isfinite(f), f, np.inf)
+
+
+    def gene_fitness(self, e: np.ndarray, ed: np.ndarray, delta: np.ndarray, jac: np.ndarray):
+        """The GA's fitness: genes (P, 98) = (Kp row-major, Kv row-major) -> predicted error (P,) [m]."""
+
+        def fitness(genes: np.ndarray) -> np.ndarray:
+            return self.fitness(genes[:, :49].reshape(-1, 7, 7), genes[:, 49:].reshape(-1, 7, 7), e, ed, delta, jac)
+
+        return fitness
+
+
+class SwitchingControl(ComputedForceControl):
+    """The switching control method: CFC, with GA-tuned full gain matrices above the threshold.
+
+    Args:
+        model: the controller's dynamics model.
+        kp, kv: the fixed (CFC) gains.
+        kp_bounds, kv_bounds: GA bounds of every element of Kp and Kv.
+        threshold: switching threshold on the estimated tip error [m], > 0.
+        period: control period [s].
+        rng: the random source of the GA.
+        ga: GA settings (paper's defaults).
+        horizon: prediction horizon [periods].
+        warm_start: seed each GA run with the previous step's best gains (besides the fixed ones).
+    """
+
+    name = "scm"
+
+    def __init__(self, model: DynamicsModel, kp, kv, *, kp_bounds: tuple[float, float],
+                 kv_bounds: tuple[float, float], threshold: float, period: float, rng: np.random.Generator,
+                 ga: GASettings | None = None, horizon: int = 64, warm_start: bool = True) -> None:
+        super().__init__(model, kp, kv)
+        if not (np.isfinite(threshold) and threshold > 0):
+            raise ParameterError(f"SCM threshold must be a finite number > 0 [m], got {threshold!r}")
+        for name, (lo, hi) in (("kp_bounds", kp_bounds), ("kv_bounds", kv_bounds)):
+            if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo <= hi):
+                raise ParameterError(f"SCM {name} must satisfy 0 <= lower <= upper (finite), got {(lo, hi)!r}")
+        self.threshold = float(threshold)
+        self.period = float(period)
+        self.rng = rng
+        self.ga = ga or GASettings()
+        self.predictor = ErrorPredictor(period, horizon)
+        self.warm_start = warm_start
+        self.lower = np.concatenate((np.full(49, kp_bounds[0]), np.full(49, kv_bounds[0])))
+        self.upper = np.concatenate((np.full(49, kp_bounds[1]), np.full(49, kv_bounds[1])))
+        self._fixed = np.concatenate((self.kp.ravel(), self.kv.ravel()))
+        self.reset()
+
+    def reset(self) -> None:
+        self._prev_qd = None
+        self._prev_qdd_ref = None
+        self._best = None
+
+    def disturbance(self, qd: np.ndarray) -> np.ndarray:
+        """Estimate of the unexplained acceleration delta from the last period [m/s^2, rad/s^2]."""
+        if self._prev_qd is None:
+            return np.zeros(7)
+        return self._prev_qdd_ref - (qd - self._prev_qd) / self.period
+
+    def step(self, q, qd, q_d, qd_d, qdd_d, r_d) -> ControlStep:
+        delta = self.disturbance(qd)
+        tip = tip_jets(q, np.zeros(7), self.model.params, check=False).pos
+        estimate = float(np.linalg.norm(np.asarray(r_d) - tip))
+        kp, kv = self.kp, self.kv
+        active, ga_time, evals, predicted = False, 0.0, 0, float("nan")
+        terms = self.model.terms(q, qd, check=False)
+        if estimate > self.threshold:
+            e, ed = q_d - q, qd_d - qd
+            fitness = self.predictor.gene_fitness(e, ed, delta, terms.tip_jacobian)
+            initial = [self._fixed] + ([self._best] if self.warm_start and self._best is not None else [])
+            start = time.perf_counter()
+            res = minimize(fitness, self.lower, self.upper, rng=self.rng, settings=self.ga, initial=np.array(initial))
+            ga_time = time.perf_counter() - start
+            kp, kv = res.best[:49].reshape(7, 7), res.best[49:].reshape(7, 7)
+            self._best = res.best
+            active, evals, predicted = True, res.evaluations, res.best_fitness
+        force, _, qdd_ref = self.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, terms)
+        self._prev_qd = np.array(qd, dtype=float)
+        self._prev_qdd_ref = qdd_ref
+        return ControlStep(force=force, active=active, ga_time=ga_time, ga_evaluations=evals, predicted=predicted,
+                           tip_error_estimate=estimate, kp_norm=float(np.linalg.norm(kp)),
+                           kv_norm=float(np.linalg.norm(kv)))

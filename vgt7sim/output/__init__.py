@@ -1,0 +1,3 @@
+"""Results on disk: atomic writes, the run-directory format (the only code that knows its files), figures
+and offscreen renders.
+"""

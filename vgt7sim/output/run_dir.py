@@ -1,0 +1,233 @@
+"""The run-directory format: the only code that knows its file names and their schema.
+
+A run directory holds ``summary.json`` (deterministic: the same seed gives the same bytes; it carries the
+format version), ``timing.json`` and ``timing.npz`` (the wall-clock figures, which are not reproducible by
+nature), ``timeseries.npz`` and ``timeseries.csv`` (deterministic), ``params.json`` (plant and model parameters
+and plant settings, so that a replay shows the right mechanism) and PNG figures. A run directory appears
+complete or not at all: it is written under a temporary name and renamed into place. :func:`load_run` reads
+one back and refuses a directory of another format version, naming the file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import platform
+import shutil
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vgt7sim._version import __version__
+from vgt7sim.errors import ParameterError, RunDirectoryError
+from vgt7sim.files import atomic_write_json, atomic_write_npz, atomic_write_text, make_temp_dir
+from vgt7sim.output import figures as fig
+from vgt7sim.params import ACTUATED_NAMES, Params
+from vgt7sim.sim.loop import TRANSIENT, Run
+
+#: Version of the run-directory format, written into ``summary.json``; :func:`load_run` refuses others.
+FORMAT_VERSION = 1
+SUMMARY_FILE = "summary.json"
+TIMING_FILE = "timing.json"
+TIMING_SERIES_FILE = "timing.npz"
+SERIES_FILE = "timeseries.npz"
+CSV_FILE = "timeseries.csv"
+PARAMS_FILE = "params.json"
+#: Arrays every ``timeseries.npz`` holds (see :class:`vgt7sim.sim.loop.Run`).
+SERIES_KEYS = ("t", "r_des", "r_tip", "err", "q", "qd", "q_des", "qd_des", "force", "f_ext", "scm_active",
+               "ga_evaluations", "predicted", "kp_norm", "kv_norm", "violation", "qpos")
+
+
+def summarize(r: Run) -> dict:
+    """The deterministic summary of a run (no wall-clock figures)."""
+    s, spec = r.series, r.spec
+    t, err = s["t"], s["err"]
+    after = t >= TRANSIENT
+    active = s["scm_active"]
+    episodes = int(np.count_nonzero(np.diff(np.concatenate(([0], active.astype(int)))) == 1))
+    return {
+        "format_version": FORMAT_VERSION,
+        "label": spec.label,
+        "case": spec.case,
+        "controller": spec.controller,
+        "forces": spec.forces,
+        "seed": spec.seed,
+        "body_set": spec.body_set,
+        "duration_s": float(t[-1] - t[0]),
+        "max_error_mm": float(err.max() * 1e3),
+        "time_of_max_error_s": float(t[int(np.argmax(err))]),
+        "rms_error_mm": float(np.sqrt(np.mean(err**2)) * 1e3),
+        "max_error_after_transient_mm": float(err[after].max() * 1e3) if after.any() else None,
+        "transient_s": TRANSIENT,
+        "max_leg_force_N": float(np.abs(s["force"][:, :6]).max()),
+        "max_twist_torque_Nm": float(np.abs(s["force"][:, 6]).max()),
+        "rms_leg_force_N": float(np.sqrt(np.mean(s["force"][:, :6] ** 2))),
+        "scm_active_steps": int(active.sum()),
+        "scm_activations": episodes,
+        "ga_evaluations": int(s["ga_evaluations"].sum()),
+        "threshold_mm": float(r.resolved.threshold * 1e3),
+        "max_loop_violation_um": float(s["violation"].max() * 1e6),
+        "plant": {"timestep_s": spec.settings.timestep, "integrator": spec.settings.integrator,
+                  "control_rate_hz": 1.0 / spec.settings.control_period, "settings": spec.settings.as_dict()},
+        "versions": {"vgt7sim": __version__, "mujoco": r.plant_summary["mujoco"], "numpy": np.__version__,
+                     "python": platform.python_version()},
+    }
+
+
+def timing(r: Run) -> dict:
+    """The wall-clock figures of a run."""
+    ga = np.asarray(r.timing["ga_time"])
+    active = r.series["scm_active"]
+    sim = float(r.series["t"][-1] - r.series["t"][0])
+    return {
+        "wall_s": float(r.timing["wall_s"]),
+        "plan_s": float(r.timing["plan_s"]),
+        "simulated_s": sim,
+        "wall_per_simulated_s": float(r.timing["wall_s"]) / sim if sim > 0 else None,
+        "ga_total_s": float(ga.sum()),
+        "ga_median_ms": float(np.median(ga[active]) * 1e3) if active.any() else None,
+        "machine": platform.processor() or platform.machine(),
+    }
+
+
+def series_csv(r: Run) -> str:
+    """The time series as CSV text (one row per control step)."""
+    s = r.series
+    cols: list[tuple[str, np.ndarray]] = [("t_s", s["t"])]
+    for name, key in (("r_des", "r_des"), ("r_tip", "r_tip")):
+        cols += [(f"{name}_{a}_m", s[key][:, i]) for i, a in enumerate("xyz")]
+    cols.append(("err_mm", s["err"] * 1e3))
+    for key, unit in (("q", ""), ("qd", "_rate"), ("q_des", "_des")):
+        cols += [(f"{n}{unit}", s[key][:, i]) for i, n in enumerate(ACTUATED_NAMES)]
+    cols += [(f"F_{n}", s["force"][:, i]) for i, n in enumerate(ACTUATED_NAMES)]
+    cols += [(f"f_ext_{a}_N", s["f_ext"][:, i]) for i, a in enumerate("xyz")]
+    cols += [("scm_active", s["scm_active"].astype(int)), ("loop_violation_m", s["violation"])]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([c[0] for c in cols])
+    data = np.column_stack([c[1] for c in cols])
+    for row in data:
+        w.writerow([repr(float(x)) for x in row])
+    return buf.getvalue()
+
+
+def write_run(r: Run, directory: Path | str, *, figures: bool = True) -> Path:
+    """Write a run's files into ``directory`` (replaced as a whole, atomically)."""
+    directory = Path(directory)
+    directory.parent.mkdir(parents=True, exist_ok=True)
+    tmp = make_temp_dir(directory.parent, directory.name)
+    try:
+        atomic_write_json(tmp / SUMMARY_FILE, summarize(r))
+        atomic_write_json(tmp / TIMING_FILE, timing(r))
+        atomic_write_npz(tmp / SERIES_FILE, **r.series)
+        atomic_write_npz(tmp / TIMING_SERIES_FILE, ga_time=np.asarray(r.timing["ga_time"]))
+        atomic_write_json(tmp / PARAMS_FILE, {
+            "plant": (r.spec.plant_params or Params.nominal()).as_dict(),
+            "model": (r.spec.model_params or Params.nominal()).as_dict(),
+            "settings": r.spec.settings.as_dict()})
+        atomic_write_text(tmp / CSV_FILE, series_csv(r))
+        if figures:
+            fig.run_figures(r.series, tmp, title=r.spec.label)
+        old = None
+        if directory.exists():
+            old = directory.with_name(f".{directory.name}.old-{os.getpid()}")
+            os.replace(directory, old)
+        os.replace(tmp, directory)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return directory
+
+
+@dataclass(frozen=True)
+class RecordedFiles:
+    """A run directory read back.
+
+    Attributes:
+        dir: the directory.
+        summary: ``summary.json``.
+        series: ``timeseries.npz``, every array of :data:`SERIES_KEYS`.
+        plant_params, model_params: the parameters the run was made with.
+    """
+
+    dir: Path
+    summary: dict
+    series: dict[str, np.ndarray]
+    plant_params: Params
+    model_params: Params
+
+
+def _read_json(path: Path) -> object:
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise RunDirectoryError(f"{path.parent} is not a run directory: {path.name} is missing") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunDirectoryError(f"{path} is damaged: not readable JSON ({exc})") from None
+
+
+def load_series(run_dir: Path | str) -> dict[str, np.ndarray]:
+    """Read the time series of a run directory.
+
+    Raises:
+        RunDirectoryError: the file is missing, not an ``.npz`` archive, or lacks one of :data:`SERIES_KEYS`.
+    """
+    path = Path(run_dir) / SERIES_FILE
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            series = {k: z[k] for k in z.files}
+    except FileNotFoundError:
+        raise RunDirectoryError(f"{path.parent} is not a run directory: {SERIES_FILE} is missing") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # what numpy raises for truncated or foreign files
+        raise RunDirectoryError(f"{path} is damaged: not a readable .npz archive ({exc})") from None
+    missing = [k for k in SERIES_KEYS if k not in series]
+    if missing:
+        raise RunDirectoryError(f"{path} is not a vgt7sim time series: missing {', '.join(missing)}")
+    n = len(series["t"])
+    short = [k for k in SERIES_KEYS if len(series[k]) != n]
+    if short:
+        raise RunDirectoryError(f"{path} is damaged: {', '.join(short)} do not have the {n} samples of t")
+    return series
+
+
+def load_params(run_dir: Path | str) -> tuple[Params, Params]:
+    """The (plant, model) parameters a run directory was made with."""
+    path = Path(run_dir) / PARAMS_FILE
+    data = _read_json(path)
+    try:
+        return Params.from_dict(data["plant"]), Params.from_dict(data["model"])
+    except (KeyError, TypeError, ParameterError) as exc:
+        raise RunDirectoryError(f"{path} is damaged: {exc}") from None
+
+
+def load_summary(run_dir: Path | str) -> dict:
+    """``summary.json`` of a run directory, checked for the format version.
+
+    Raises:
+        RunDirectoryError: missing, damaged, or written in another format version.
+    """
+    path = Path(run_dir) / SUMMARY_FILE
+    summary = _read_json(path)
+    if not isinstance(summary, dict):
+        raise RunDirectoryError(f"{path} is damaged: expected a JSON object, got {type(summary).__name__}")
+    version = summary.get("format_version")
+    if version != FORMAT_VERSION:
+        raise RunDirectoryError(f"{path}: run-directory format version {version!r}, this vgt7sim reads version "
+                                f"{FORMAT_VERSION} (re-run the case with this version)")
+    return summary
+
+
+def load_run(run_dir: Path | str) -> RecordedFiles:
+    """Read a whole run directory (summary first, so that a directory of another version is refused early)."""
+    d = Path(run_dir)
+    if not d.is_dir():
+        raise RunDirectoryError(f"{d} is not a run directory (no such directory)")
+    summary = load_summary(d)
+    plant, model = load_params(d)
+    return RecordedFiles(dir=d, summary=summary, series=load_series(d), plant_params=plant, model_params=model)

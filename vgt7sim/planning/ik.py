@@ -1,0 +1,291 @@
+"""Position-level inverse kinematics with joint-limit avoidance (paper eq 12).
+
+For a tip position r, solve
+
+    minimise   Phi(q) = 1/n sum_i ((q_i - q_i*) / (q_iM - q_im))^2
+    subject to P(q) = r   and   q_m <= q <= q_M,
+
+with q_i* the mid-range values (n = 7). The paper used MATLAB's fmincon; here an exact
+active-set Newton method on the KKT conditions, with the analytic tip Jacobian and the exact
+tip Hessian (:func:`vgt7sim.model.kinematics.tip_hessian`), converges quadratically to machine
+precision. Never imports MuJoCo.
+
+KKT conditions: ``grad Phi + J^T lam + mu_up - mu_lo = 0``, ``P(q) = r``, ``mu >= 0`` on the
+active bounds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares, minimize
+
+from vgt7sim.errors import UnreachableError, check_finite_array
+from vgt7sim.model.kinematics import tip_hessian, tip_jets
+from vgt7sim.params import ACTUATED_NAMES, Params
+from vgt7sim.planning.kkt import KKT_TOL, TIP_TOL, joint_limit_cost, kkt_matrix, least_squares_multipliers, stationarity
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    """Result of :func:`ik_solve`.
+
+    Attributes:
+        q: optimal actuated coordinates (7,) [m, rad].
+        multipliers: Lagrange multipliers of the tip constraint (3,) [1/m].
+        phi: joint-limit cost at q (eq 12) [-].
+        at_limit: (7,) bool, joints sitting on a limit (valid, but flagged).
+        iterations: Newton iterations used.
+        tip_error: |P(q) - r| [m].
+        kkt_residual: norm of the stationarity residual on the free joints.
+    """
+
+    q: np.ndarray
+    multipliers: np.ndarray
+    phi: float
+    at_limit: np.ndarray
+    iterations: int
+    tip_error: float
+    kkt_residual: float
+
+    @property
+    def limited_joints(self) -> tuple[str, ...]:
+        """Names of the joints on a limit."""
+        return tuple(n for n, a in zip(ACTUATED_NAMES, self.at_limit, strict=True) if a)
+
+
+def _merit(q: np.ndarray, r: np.ndarray, params: Params, rho: float) -> float:
+    jets = tip_jets(q, np.zeros(7), params, check=False, strict=False)
+    if not np.all(np.isfinite(jets.pos)):
+        return np.inf
+    return float(joint_limit_cost(q, params)[0] + rho * np.abs(jets.pos - r).sum())
+
+
+#: Largest tip displacement of one continuation stage of a far start [m].
+CONTINUATION_STEP = 5e-3
+
+
+def ik_solve(r, params: Params, *, q0=None, active=None, max_iter: int = 60,
+             rng: np.random.Generator | None = None) -> IKSolution:
+    """Solve the inverse kinematics of one tip position, with full diagnostics.
+
+    Far from the start (more than 5 mm), the target is approached by continuation: a
+    sequence of intermediate targets on the straight line, each solved exactly and used as
+    the next warm start. Newton failures fall back to SLSQP from the closest configuration.
+
+    Args:
+        r: tip position in {0} (3,) [m].
+        params: parameter set.
+        q0: starting configuration (7,) [m, rad]; ``home`` if None. Must be assemblable.
+        active: joints to start as held at their limits (7,) bool (warm start of the active set).
+        max_iter: Newton iterations per stage.
+        rng: random source of the fallback's multistart (used only when Newton fails); a generator seeded
+            with 0 if None, so that a solve is deterministic.
+
+    Raises:
+        UnreachableError: r cannot be reached within the joint limits (the message says how far
+            the closest reachable point is and which limits or triangles stop it).
+    """
+    r = check_finite_array("r", r, (3,))
+    lo, hi = params.lower, params.upper
+    q = params.q_home.copy() if q0 is None else np.clip(check_finite_array("q0", q0, (7,)), lo, hi)
+    act = np.zeros(7, bool) if active is None else np.asarray(active, bool).copy()
+    start = tip_jets(q, np.zeros(7), params, check=False, strict=False).pos
+    if np.all(np.isfinite(start)):
+        dist = float(np.linalg.norm(r - start))
+        stages = int(np.ceil(dist / CONTINUATION_STEP))
+        for k in range(1, stages):
+            sol = _newton(start + (r - start) * k / stages, params, q, act, max_iter)
+            if sol is None:
+                break
+            q, act = sol.q, sol.at_limit & ((sol.q <= lo) | (sol.q >= hi))
+    sol = _newton(r, params, q, act, max_iter)
+    if sol is not None:
+        return sol
+    x = _fallback(r, params, q, np.random.default_rng(0) if rng is None else rng)
+    act = (x <= lo + 1e-10) | (x >= hi - 1e-10)
+    sol = _newton(r, params, x, act, max_iter)
+    if sol is None:
+        raise UnreachableError(_unreachable_message(r, x, None, params))
+    return sol
+
+
+def _newton(r: np.ndarray, params: Params, q: np.ndarray, act: np.ndarray, max_iter: int) -> IKSolution | None:
+    """Active-set Newton iterations on the KKT conditions; None when they do not converge."""
+    lo, hi = params.lower, params.upper
+    q = q.copy()
+    act = act.copy()
+    q = np.where(act & (np.abs(q - hi) < np.abs(q - lo)), hi, np.where(act, lo, q))
+    _, _, w_diag = joint_limit_cost(q, params)
+    lam = None
+    it = 0
+    for it in range(1, max_iter + 1):
+        jets = tip_jets(q, np.zeros(7), params, check=False, strict=False)
+        if not np.all(np.isfinite(jets.jac)):
+            break
+        _, grad, _ = joint_limit_cost(q, params)
+        c = jets.pos - r
+        free = ~act
+        if lam is None:
+            lam = least_squares_multipliers(jets.jac, grad, free)
+        stat = stationarity(grad, jets.jac, lam) * free
+        if np.linalg.norm(c) < TIP_TOL and np.linalg.norm(stat) < KKT_TOL:
+            # Release any active bound whose multiplier has the wrong sign.
+            mu = -stationarity(grad, jets.jac, lam)  # mu_up - mu_lo on active joints
+            wrong = act & (((q >= hi) & (mu < -KKT_TOL)) | ((q <= lo) & (mu > KKT_TOL)))
+            if not np.any(wrong):
+                return _solution(q, lam, act, it, r, params)
+            act &= ~wrong
+            continue
+        hess = tip_hessian(q, params, check=False, strict=False)
+        k = kkt_matrix(w_diag, hess, lam, jets.jac, act)
+        rhs = np.concatenate((-grad * free, -c))
+        try:
+            sol = np.linalg.solve(k, rhs)
+        except np.linalg.LinAlgError:
+            break
+        dq, lam_new = sol[:7] * free, sol[7:]
+        # Bound handling: shorten the step at the first limit and freeze that joint.
+        alpha, block = 1.0, -1
+        for i in np.flatnonzero(free):
+            if dq[i] > 0 and q[i] + dq[i] > hi[i]:
+                a = (hi[i] - q[i]) / dq[i]
+            elif dq[i] < 0 and q[i] + dq[i] < lo[i]:
+                a = (lo[i] - q[i]) / dq[i]
+            else:
+                continue
+            if a < alpha:
+                alpha, block = a, i
+        # Close to the solution take the full Newton step; further away, backtrack on an
+        # exact-penalty merit function (keeps far starts safe).
+        step = alpha
+        if np.linalg.norm(c) > 1e-5:
+            rho = 2.0 * max(1.0, float(np.abs(lam_new).max()))
+            m0 = _merit(q, r, params, rho)
+            while step > 1e-8:
+                q_try = np.clip(q + step * dq, lo, hi)
+                if _merit(q_try, r, params, rho) <= m0 - 1e-4 * step * rho * np.abs(c).sum():
+                    break
+                step *= 0.5
+            else:
+                break
+        q = np.clip(q + step * dq, lo, hi)
+        lam = lam + step * (lam_new - lam)
+        if block >= 0 and step == alpha and alpha < 1.0:
+            act[block] = True
+            q[block] = hi[block] if dq[block] > 0 else lo[block]
+    return None
+
+
+def _solution(q: np.ndarray, lam: np.ndarray, act: np.ndarray, it: int, r: np.ndarray, params: Params) -> IKSolution:
+    jets = tip_jets(q, np.zeros(7), params, check=False)
+    phi, grad, _ = joint_limit_cost(q, params)
+    stat = stationarity(grad, jets.jac, lam) * ~act
+    at_limit = act | (q <= params.lower) | (q >= params.upper)
+    return IKSolution(q=q.copy(), multipliers=np.asarray(lam).copy(), phi=float(phi), at_limit=at_limit,
+                      iterations=it, tip_error=float(np.linalg.norm(jets.pos - r)),
+                      kkt_residual=float(np.linalg.norm(stat)))
+
+
+def _fallback(r: np.ndarray, params: Params, q_start: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A starting point for Newton when it cannot make progress: SLSQP with analytic gradients
+    from the configuration closest to r.
+
+    Raises:
+        UnreachableError: when no configuration within the limits reaches r.
+    """
+    q_feas = _closest_configuration(r, params, q_start, rng)
+    jets = tip_jets(q_feas, np.zeros(7), params, check=False, strict=False)
+    gap = float(np.linalg.norm(jets.pos - r))
+    if not gap < 1e-9:
+        raise UnreachableError(_unreachable_message(r, q_feas, None, params))
+
+    def fun(x):
+        phi, grad, _ = joint_limit_cost(x, params)
+        return phi, grad
+
+    def cons(x):
+        return tip_jets(x, np.zeros(7), params, check=False, strict=False).pos - r
+
+    def cons_jac(x):
+        return tip_jets(x, np.zeros(7), params, check=False, strict=False).jac
+
+    res = minimize(fun, q_feas, jac=True, method="SLSQP", bounds=list(zip(params.lower, params.upper, strict=True)),
+                   constraints=[{"type": "eq", "fun": cons, "jac": cons_jac}], options={"ftol": 1e-15, "maxiter": 500})
+    return np.clip(res.x, params.lower, params.upper)
+
+
+def _triangle_margins(q: np.ndarray, params: Params) -> dict[str, float]:
+    """Distance [m] of each module triangle from degenerating (positive: it exists)."""
+    out = {}
+    for m, mod in ((1, params.module1), (2, params.module2)):
+        s, v, p = q[3 * (m - 1): 3 * m]
+        for label, (x, y, z) in ((f"(2b, v{m}, p{m})", (2 * mod.b, v, p)), (f"(s{m}, 2d, p{m})", (s, 2 * mod.d, p))):
+            out[label] = min(x + y - z, x + z - y, y + z - x)
+    return out
+
+
+def _closest_configuration(r: np.ndarray, params: Params, q_start: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The configuration within the limits whose tip is closest to r (a few starts)."""
+    lo, hi = params.lower[:6], params.upper[:6]
+    starts = [np.clip(q_start[:6], lo, hi), params.q_home[:6]] + [rng.uniform(lo, hi) for _ in range(6)]
+    best, best_cost = None, np.inf
+
+    def resid(x):
+        jets = tip_jets(np.append(x, 0.0), np.zeros(7), params, check=False, strict=False)
+        out = jets.pos - r
+        return np.where(np.isfinite(out), out, 1.0)
+
+    def jac(x):
+        jets = tip_jets(np.append(x, 0.0), np.zeros(7), params, check=False, strict=False)
+        return np.where(np.isfinite(jets.jac[:, :6]), jets.jac[:, :6], 0.0)
+
+    for x0 in starts:
+        if not np.all(np.isfinite(tip_jets(np.append(x0, 0.0), np.zeros(7), params, check=False, strict=False).pos)):
+            continue
+        res = least_squares(resid, x0, jac=jac, bounds=(lo, hi), xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
+        if res.cost < best_cost:
+            best, best_cost = res.x, res.cost
+        if best_cost < 1e-22:
+            break
+    if best is None:
+        best = params.q_home[:6]
+    return np.append(best, 0.0)
+
+
+def _unreachable_message(r: np.ndarray, q: np.ndarray, gap: float | None, params: Params) -> str:
+    if gap is None:
+        gap = float(np.linalg.norm(tip_jets(q, np.zeros(7), params, check=False, strict=False).pos - r))
+    reasons = []
+    for name, x, lo, hi in zip(ACTUATED_NAMES[:6], q[:6], params.lower[:6], params.upper[:6], strict=True):
+        if x <= lo + 1e-9:
+            reasons.append(f"{name} at its lower limit {lo:g} m")
+        elif x >= hi - 1e-9:
+            reasons.append(f"{name} at its upper limit {hi:g} m")
+    for tri, margin in _triangle_margins(q, params).items():
+        if margin < 1e-6:
+            reasons.append(f"the triangle {tri} degenerate")
+    why = "; ".join(reasons) if reasons else "no configuration reaches it"
+    where = (f"the closest reachable point is {gap * 1e3:.4g} mm away" if np.isfinite(gap) and gap > 1e-9
+             else "it is reached only where a module degenerates")
+    return (f"tip position r = ({r[0]:.6g}, {r[1]:.6g}, {r[2]:.6g}) m cannot be reached within the joint "
+            f"limits: {where}, with {why}")
+
+
+def solve_ik(r, params: Params, *, q0=None) -> np.ndarray:
+    """Joint-limit-avoiding inverse kinematics of one tip position (paper eq 12).
+
+    Args:
+        r: tip position in {0} (3,) [m].
+        params: parameter set.
+        q0: starting configuration (7,) [m, rad]; ``home`` if None.
+
+    Returns:
+        q (7,) [m, rad], the minimiser of Phi on {P(q) = r, limits}.
+
+    Raises:
+        UnreachableError: r cannot be reached within the limits.
+    """
+    return ik_solve(r, params, q0=q0).q
+

@@ -1,0 +1,259 @@
+"""The closed loop: MuJoCo plant, controller at 1 kHz with zero-order hold, external forces.
+
+:func:`run` wires the plant, the planner's desired trajectory, a controller and the external
+forces of the spec, and records every control step. It knows nothing about files or plots
+(architecture); :mod:`vgt7sim.output.run_dir` writes results.
+
+Timing of one control step k (t_k = k T): measure q, q-dot (MuJoCo's joint values) and the
+tip; the controller computes F; the external force on the tool is drawn (plant side, unknown
+to the controller); the plant steps T with both held.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vgt7sim.control.base import CONTROLLERS, check_gains
+from vgt7sim.control.cfc import ComputedForceControl
+from vgt7sim.control.ga import GASettings
+from vgt7sim.control.scm import SwitchingControl
+from vgt7sim.errors import AssemblyError, DivergenceError, ParameterError, UnknownNameError
+from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
+from vgt7sim.params import Params
+from vgt7sim.planning.paths import TimeWindow
+from vgt7sim.planning.planner import JointTrajectory, plan
+from vgt7sim.sim.plant import Plant
+from vgt7sim.sim.settings import PlantSettings
+from vgt7sim.tasks.cases import CaseStudy, case_study
+from vgt7sim.tasks.forces import external_force
+
+#: Time after which the error is called "after the first instants" in the summaries [s].
+TRANSIENT = 0.2
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that defines one closed-loop run.
+
+    Attributes:
+        case: case study number (1 or 2).
+        controller: ``"cfc"`` or ``"scm"``.
+        forces: apply the cutting and disturbance forces.
+        seed: seed of the disturbance and of the GA.
+        body_set: the controller's dynamics model (``lumped`` or ``full``).
+        settings: plant settings.
+        plant_params: parameters of the MuJoCo plant (nominal if None).
+        model_params: parameters of the controller's model and planner (nominal if None).
+        kp, kv: fixed gains (case defaults if None), scalars or matrices.
+        threshold: SCM threshold [m] (case default if None).
+        ga: GA settings.
+        horizon: SCM prediction horizon [control periods].
+        warm_start: SCM seeds each GA run with the previous best gains.
+        duration: simulate only the first ``duration`` seconds (the whole path if None).
+    """
+
+    case: int = 1
+    controller: str = "cfc"
+    forces: bool = False
+    seed: int = 0
+    body_set: str = "lumped"
+    settings: PlantSettings = field(default_factory=PlantSettings)
+    plant_params: Params | None = None
+    model_params: Params | None = None
+    kp: object = None
+    kv: object = None
+    threshold: float | None = None
+    ga: GASettings = field(default_factory=GASettings)
+    horizon: int = 64
+    warm_start: bool = True
+    duration: float | None = None
+
+    def validate(self) -> Resolved:
+        """Check every field before anything runs; returns the spec with the case defaults filled in (the one
+        place where they are resolved)."""
+        cs = case_study(self.case)
+        if self.controller not in CONTROLLERS:
+            raise UnknownNameError("controller", self.controller, CONTROLLERS)
+        if self.body_set not in BODY_SETS:
+            raise UnknownNameError("body set", self.body_set, BODY_SETS)
+        kp, kv = check_gains(cs.kp if self.kp is None else self.kp, cs.kv if self.kv is None else self.kv)
+        thr = cs.threshold if self.threshold is None else self.threshold
+        if not (isinstance(thr, (int, float)) and np.isfinite(thr) and thr > 0):
+            raise ParameterError(f"SCM threshold must be a finite number > 0 [m], got {thr!r}")
+        if self.duration is not None and not (np.isfinite(self.duration) and self.duration > 0):
+            raise ParameterError(f"duration must be a finite number > 0 [s], got {self.duration!r}")
+        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ParameterError(f"seed must be a non-negative integer, got {self.seed!r}")
+        return Resolved(case=cs, kp=kp, kv=kv, threshold=float(thr))
+
+    @property
+    def label(self) -> str:
+        """Short name, e.g. ``case1_cfc`` or ``case2_scm_forces``."""
+        return f"case{self.case}_{self.controller}" + ("_forces" if self.forces else "")
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """A validated :class:`RunSpec`'s case study with its defaults filled in.
+
+    Attributes:
+        case: the case study.
+        kp, kv: the fixed gains (7, 7) [1/s^2], [1/s].
+        threshold: the SCM threshold [m].
+    """
+
+    case: CaseStudy
+    kp: np.ndarray
+    kv: np.ndarray
+    threshold: float
+
+
+@dataclass(frozen=True)
+class Run:
+    """A finished run: its spec (and the spec resolved), the recorded time series and the timing.
+
+    ``series`` holds, per control step (N samples at t_k): ``t`` (N,), ``r_des``, ``r_tip``
+    (N, 3) [m], ``err`` (N,) [m], ``q``, ``qd``, ``q_des``, ``qd_des`` (N, 7), ``force`` (N, 7)
+    [N, N m] applied during [t_k, t_k+1), ``f_ext`` (N, 3) [N], ``scm_active`` (N,) bool,
+    ``ga_evaluations`` (N,), ``predicted`` (N,) [m], ``kp_norm``, ``kv_norm`` (N,), ``violation``
+    (N,) [m] and ``qpos`` (N, 15) (the full plant state, for renders). ``timing`` holds the
+    wall-clock figures: ``ga_time`` (N,) [s], ``wall_s``, ``plan_s``.
+    """
+
+    spec: RunSpec
+    series: dict[str, np.ndarray]
+    timing: dict[str, object]
+    plant_summary: dict[str, object]
+    resolved: Resolved
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.series["t"]
+
+
+def desired_path(cs: CaseStudy, duration: float | None):
+    """The Cartesian path of a case study, cut to its first ``duration`` seconds if given."""
+    if duration is None:
+        return cs.trajectory
+    return TimeWindow(cs.trajectory, cs.trajectory.t_span[0] + duration)
+
+
+def make_controller(spec: RunSpec, res: Resolved, model: DynamicsModel, rng: np.random.Generator):
+    """The controller of a run (``res``: the spec validated)."""
+    if spec.controller == "cfc":
+        return ComputedForceControl(model, res.kp, res.kv)
+    cs = res.case
+    return SwitchingControl(model, res.kp, res.kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds,
+                            threshold=res.threshold, period=spec.settings.control_period, rng=rng, ga=spec.ga,
+                            horizon=spec.horizon, warm_start=spec.warm_start)
+
+
+class ClosedLoop:
+    """Plant, controller, desired trajectory and external forces, advanced one control step at a time.
+
+    Args:
+        spec: the run.
+        trajectory: desired joint trajectory at the control rate.
+        resolved: ``spec.validate()`` when the caller has it already (validated here if None).
+    """
+
+    def __init__(self, spec: RunSpec, trajectory: JointTrajectory, resolved: Resolved | None = None) -> None:
+        self.spec = spec
+        self.resolved = spec.validate() if resolved is None else resolved
+        self.case = self.resolved.case
+        rate = 1.0 / spec.settings.control_period
+        if abs(trajectory.rate_hz - rate) > 1e-9 * rate:
+            raise ParameterError(f"trajectory sampled at {trajectory.rate_hz} Hz, the control rate is {rate} Hz")
+        self.trajectory = trajectory
+        seeds = np.random.SeedSequence(spec.seed).spawn(2)
+        self.force_rng, ga_rng = np.random.default_rng(seeds[0]), np.random.default_rng(seeds[1])
+        self.model = DynamicsModel(spec.model_params or Params.nominal(), spec.body_set)
+        self.controller = make_controller(spec, self.resolved, self.model, ga_rng)
+        self.plant = Plant(spec.plant_params or Params.nominal(), spec.settings)
+        self.plant.reset(trajectory.q[0])
+        self.k = 0
+
+    def advance(self, controller=None):
+        """One control step from sample k: returns ``(ControlStep, f_ext or None)``."""
+        ctl = controller or self.controller
+        tr, k, plant = self.trajectory, self.k, self.plant
+        try:
+            step = ctl.step(plant.q, plant.qd, tr.q[k], tr.qd[k], tr.qdd[k], tr.r[k])
+        except AssemblyError as exc:  # the measured legs left the assemblable region: the plant ran away
+            raise DivergenceError(f"measured configuration cannot be assembled ({exc})", time=plant.time) from None
+        if not np.all(np.isfinite(step.force)):
+            raise DivergenceError(f"controller produced non-finite forces {step.force}", time=plant.time)
+        f_ext = external_force(self.case.forces, plant.tip_velocity, self.force_rng) if self.spec.forces else None
+        plant.step(step.force, f_tip=f_ext)
+        self.k += 1
+        return step, f_ext
+
+
+def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
+        progress: Callable[[float, str], None] | None = None) -> Run:
+    """Simulate one closed-loop run.
+
+    Args:
+        spec: what to run (validated first: bad input fails before anything runs).
+        trajectory: a desired joint trajectory planned for this case at the control rate
+            (planned here if None).
+        progress: called now and then with (fraction done, status line).
+
+    Raises:
+        UnknownNameError, ParameterError: for a bad spec.
+        UnreachableError: the path leaves the workspace.
+        DivergenceError: the simulation diverged (names the time).
+    """
+    res = spec.validate()
+    rate = 1.0 / spec.settings.control_period
+    clock = time.perf_counter()
+    if trajectory is None:
+        trajectory = plan(desired_path(res.case, spec.duration), spec.model_params or Params.nominal(), rate_hz=rate)
+    plan_s = time.perf_counter() - clock
+    loop = ClosedLoop(spec, trajectory, res)
+    plant = loop.plant
+    n = len(trajectory)
+    if spec.duration is not None:
+        n = min(n, int(np.floor(spec.duration * rate + 1e-9)) + 1)
+    rec = {
+        "t": trajectory.t[:n].copy(), "r_des": trajectory.r[:n].copy(), "r_tip": np.zeros((n, 3)),
+        "err": np.zeros(n), "q": np.zeros((n, 7)), "qd": np.zeros((n, 7)), "q_des": trajectory.q[:n].copy(),
+        "qd_des": trajectory.qd[:n].copy(), "force": np.zeros((n, 7)), "f_ext": np.zeros((n, 3)),
+        "scm_active": np.zeros(n, bool), "ga_evaluations": np.zeros(n, np.int64), "predicted": np.full(n, np.nan),
+        "kp_norm": np.zeros(n), "kv_norm": np.zeros(n), "violation": np.zeros(n), "qpos": np.zeros((n, 15)),
+    }
+    ga_time = np.zeros(n)
+    start = time.perf_counter()
+    last_report = start
+    for k in range(n):
+        tip = plant.tip
+        rec["q"][k], rec["qd"][k], rec["r_tip"][k] = plant.q, plant.qd, tip
+        rec["err"][k] = np.linalg.norm(trajectory.r[k] - tip)
+        rec["violation"][k] = plant.loop_violation()
+        rec["qpos"][k] = plant.qpos
+        if k == n - 1:
+            break
+        step, f_ext = loop.advance()
+        rec["force"][k] = step.force
+        rec["scm_active"][k] = step.active
+        rec["ga_evaluations"][k] = step.ga_evaluations
+        rec["predicted"][k] = step.predicted
+        rec["kp_norm"][k], rec["kv_norm"][k] = step.kp_norm, step.kv_norm
+        ga_time[k] = step.ga_time
+        if f_ext is not None:
+            rec["f_ext"][k] = f_ext
+        if progress is not None and time.perf_counter() - last_report > 1.0:
+            last_report = time.perf_counter()
+            progress((k + 1) / (n - 1), f"{spec.label}: t = {plant.time:.2f} s of {rec['t'][-1]:.2f} s, "
+                                        f"|e| = {rec['err'][k] * 1e3:.3f} mm")
+    if n > 1:  # the last sample has no control period after it: hold the last force for the record
+        rec["force"][n - 1] = rec["force"][n - 2]
+    wall = time.perf_counter() - start
+    summary = plant.summary()
+    return Run(spec=spec, resolved=res, series=rec, timing={"ga_time": ga_time, "wall_s": wall, "plan_s": plan_s},
+               plant_summary={"timestep": summary.timestep, "substeps": summary.substeps,
+                              "integrator": summary.integrator, "mujoco": summary.mujoco_version, "nv": summary.nv})

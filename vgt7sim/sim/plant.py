@@ -1,0 +1,257 @@
+"""The MuJoCo plant: the true system that the controller acts on.
+
+This is the only module that steps MuJoCo (architecture). A :class:`Plant` wraps the
+``MjModel``/``MjData`` of the scene compiled from a :class:`~vgt7sim.Params` and
+:class:`~vgt7sim.PlantSettings`; it puts the mechanism exactly at an assembled configuration,
+steps one control period with the actuator forces held (zero-order hold), applies an
+external force at the tool tip, and turns MuJoCo warnings and non-finite states into a
+:class:`~vgt7sim.DivergenceError` naming the time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from vgt7sim.errors import DivergenceError, check_finite_array
+from vgt7sim.model.kinematics import passive_jacobian, passive_joints
+from vgt7sim.params import Params
+from vgt7sim.sim import mjcf
+from vgt7sim.sim.settings import PlantSettings
+
+#: Loop-closure violation beyond which the plant is declared diverged [m].
+DIVERGED_VIOLATION = 1.0e-3
+
+_WARNINGS = {int(k): v for k, v in {
+    mujoco.mjtWarning.mjWARN_BADQACC: "bad qacc (MuJoCo instability)",
+    mujoco.mjtWarning.mjWARN_BADQVEL: "bad qvel",
+    mujoco.mjtWarning.mjWARN_BADQPOS: "bad qpos",
+    mujoco.mjtWarning.mjWARN_BADCTRL: "bad ctrl",
+    mujoco.mjtWarning.mjWARN_CONTACTFULL: "contact buffer full",
+    mujoco.mjtWarning.mjWARN_CNSTRFULL: "constraint buffer full",
+    mujoco.mjtWarning.mjWARN_INERTIA: "inertia matrix too close to singular",
+}.items()}
+
+
+def joint_velocity_map(passive_jac: np.ndarray) -> np.ndarray:
+    """The map G from actuated velocities (7,) to MuJoCo joint velocities (15,).
+
+    Args:
+        passive_jac: Jacobian of the passive coordinates, shape (8, 7) [rad/m].
+
+    Returns:
+        G, shape (15, 7), in :data:`vgt7sim.sim.mjcf.JOINT_NAMES` order, so that ``qvel = G q-dot``.
+    """
+    eye = np.eye(7)
+    jp = passive_jac
+    a1, b1, g1, t1, a2, b2, g2, t2 = (jp[i] for i in range(8))
+    rows = [a1, eye[0], t1 - a1, g1, eye[1], b1, eye[2],
+            a2, eye[3], t2 - a2, g2, eye[4], b2, eye[5], eye[6]]
+    return np.array(rows)
+
+
+@dataclass(frozen=True)
+class PlantSummary:
+    """What the plant is, for printing and for run summaries."""
+
+    nq: int
+    nv: int
+    nu: int
+    neq: int
+    nbody: int
+    timestep: float
+    substeps: int
+    integrator: str
+    mujoco_version: str
+
+    def __str__(self) -> str:
+        return (f"VGT-7 plant: {self.nbody} bodies, nq = {self.nq}, nv = {self.nv}, {self.neq} loop "
+                f"connects, {self.nu} actuators; integrator {self.integrator}, time step "
+                f"{self.timestep * 1e3:g} ms ({self.substeps} per control period); MuJoCo {self.mujoco_version}")
+
+
+class Plant:
+    """The MuJoCo model of the VGT-7, stepped at the control rate.
+
+    Args:
+        params: physical parameters of the plant (nominal if None).
+        settings: time step, integrator and constraint settings (defaults if None).
+        diverged_violation: loop violation [m] beyond which :meth:`step` raises
+            :class:`DivergenceError`; None to only measure it.
+    """
+
+    def __init__(self, params: Params | None = None, settings: PlantSettings | None = None, *,
+                 diverged_violation: float | None = DIVERGED_VIOLATION) -> None:
+        self.diverged_violation = diverged_violation
+        self.params = params or Params.nominal()
+        self.settings = settings or PlantSettings()
+        self.model = mjcf.load_model(self.params, self.settings)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in mjcf.JOINT_NAMES])
+        self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in mjcf.JOINT_NAMES])
+        act = [mjcf.JOINT_NAMES.index(n) for n in mjcf.ACTUATED_JOINTS]
+        self._act_q = self._qadr[act]
+        self._act_v = self._vadr[act]
+        self._tip = m.site("tip").id
+        self._ee = m.body("end_effector").id
+        self._eq_sites = np.array([[m.site(a).id, m.site(b).id] for a, b in mjcf.EQUALITY_SITES])
+        self._substeps = self.settings.substeps
+        self._warn_seen = np.zeros(int(mujoco.mjtWarning.mjNWARNING), dtype=int)
+        self.reset(self.params.q_home)
+
+    # ------------------------------------------------------------------ state
+    def reset(self, q, qd=None) -> None:
+        """Put the mechanism exactly at the assembled configuration of ``q``.
+
+        Args:
+            q: actuated coordinates (7,) [m, rad]; must be within the limits and assemblable.
+            qd: actuated velocities (7,) [m/s, rad/s]; at rest if None.
+
+        Raises:
+            JointLimitError, AssemblyError: for an invalid ``q``.
+        """
+        q = check_finite_array("q", q, (7,))
+        qd = np.zeros(7) if qd is None else check_finite_array("qd", qd, (7,))
+        passive = passive_joints(q, self.params)
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[self._qadr] = mjcf.qpos_from_coordinates(q, passive)
+        d.qvel[self._vadr] = joint_velocity_map(passive_jacobian(q, self.params)) @ qd
+        mujoco.mj_forward(self.model, d)
+        self._warn_seen[:] = self._warning_numbers()
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Measured actuated coordinates (7,) [m, rad] (MuJoCo's joint values)."""
+        return self.data.qpos[self._act_q].copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Measured actuated velocities (7,) [m/s, rad/s]."""
+        return self.data.qvel[self._act_v].copy()
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """All 15 joint positions, in :data:`vgt7sim.sim.mjcf.JOINT_NAMES` order."""
+        return self.data.qpos[self._qadr].copy()
+
+    @property
+    def qvel(self) -> np.ndarray:
+        """All 15 joint velocities, in :data:`vgt7sim.sim.mjcf.JOINT_NAMES` order."""
+        return self.data.qvel[self._vadr].copy()
+
+    @property
+    def tip(self) -> np.ndarray:
+        """Tool-tip position from MuJoCo's ``tip`` site (3,) [m]."""
+        return self.data.site_xpos[self._tip].copy()
+
+    @property
+    def tip_rotation(self) -> np.ndarray:
+        """Orientation of the ``tip`` site: frame {3} (C03) moved to P, shape (3, 3)."""
+        return self.data.site_xmat[self._tip].reshape(3, 3).copy()
+
+    @property
+    def tip_velocity(self) -> np.ndarray:
+        """Linear velocity of the tool tip in {0} (3,) [m/s]."""
+        res = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._tip, res, 0)
+        return res[3:].copy()
+
+    def loop_violation(self) -> float:
+        """Largest distance between the two points of any loop-closing connect [m]."""
+        x = self.data.site_xpos
+        return float(np.max(np.linalg.norm(x[self._eq_sites[:, 0]] - x[self._eq_sites[:, 1]], axis=1)))
+
+    def site_jacobian(self, name: str) -> np.ndarray:
+        """Translational Jacobian of a site w.r.t. the 15 joint velocities (JOINT_NAMES order), (3, 15)."""
+        jacp = np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, self.data, jacp, None, self.model.site(name).id)
+        return jacp[:, self._vadr]
+
+    def loop_jacobian(self) -> np.ndarray:
+        """Jacobian of the four connect constraints (site1 - site2), shape (12, 15), JOINT_NAMES order."""
+        rows = []
+        for a, b in mjcf.EQUALITY_SITES:
+            rows.append(self.site_jacobian(a) - self.site_jacobian(b))
+        return np.vstack(rows)
+
+    def get_state(self) -> np.ndarray:
+        """A snapshot of the full physics state (for :meth:`set_state`)."""
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        out = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, out, spec)
+        return out
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Restore a snapshot taken with :meth:`get_state`."""
+        mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self._refresh()
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, force, *, f_tip=None) -> None:
+        """Advance one control period with the actuator forces held.
+
+        Args:
+            force: actuator forces (7,) [N for the legs, N m for psi3].
+            f_tip: Cartesian force acting on the tool at the tip, in {0} (3,) [N]; held too.
+
+        Raises:
+            DivergenceError: non-finite state, a MuJoCo warning (instability, bad qacc) or a
+                loop violation over 1 mm, naming the time.
+        """
+        d = self.data
+        d.ctrl[:] = force
+        if f_tip is not None:
+            arm = d.site_xpos[self._tip] - d.xipos[self._ee]
+            d.xfrc_applied[self._ee, :3] = f_tip
+            d.xfrc_applied[self._ee, 3:] = np.cross(arm, f_tip)
+        mujoco.mj_step(self.model, d, self._substeps)
+        self._refresh()
+        self._check()
+
+    def _refresh(self) -> None:
+        # mj_step leaves positions-derived quantities one step behind; bring them up to date.
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+
+    def _check(self) -> None:
+        d = self.data
+        counts = self._warning_numbers()
+        new = np.flatnonzero(counts > self._warn_seen)
+        if new.size:
+            self._warn_seen[:] = counts
+            names = ", ".join(_WARNINGS.get(i, f"warning {i}") for i in new)
+            raise DivergenceError(f"MuJoCo warning: {names}", time=self.time)
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            raise DivergenceError("non-finite joint state", time=self.time)
+        if self.diverged_violation is not None:
+            viol = self.loop_violation()
+            if viol > self.diverged_violation:
+                raise DivergenceError(f"loop-closure violation {viol:.3g} m exceeds {self.diverged_violation} m",
+                                      time=self.time)
+
+    def _warning_numbers(self) -> np.ndarray:
+        # index the list: iterating MuJoCo's warning list is ~30x slower than indexing it
+        w = self.data.warning
+        return np.array([w[i].number for i in range(len(self._warn_seen))])
+
+    def warning_counts(self) -> dict[str, int]:
+        """MuJoCo's warning counters since the model was loaded."""
+        return {_WARNINGS.get(i, str(i)): int(n) for i, n in enumerate(self._warning_numbers())}
+
+    def summary(self) -> PlantSummary:
+        """Sizes and settings of the plant."""
+        m = self.model
+        return PlantSummary(nq=m.nq, nv=m.nv, nu=m.nu, neq=m.neq, nbody=m.nbody,
+                            timestep=float(m.opt.timestep), substeps=self._substeps,
+                            integrator=self.settings.integrator, mujoco_version=mujoco.__version__)

@@ -1,0 +1,97 @@
+"""The main job: the paper's case studies with every shipped controller, the table beside the paper's numbers
+and the comparison figures."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from vgt7sim.files import atomic_write_json, atomic_write_text
+from vgt7sim.output import figures as fig
+from vgt7sim.output.run_dir import load_series, summarize, timing, write_run
+from vgt7sim.params import Params
+from vgt7sim.planning.planner import JointTrajectory, plan
+from vgt7sim.sim.loop import Run, RunSpec, desired_path, run
+from vgt7sim.tasks.cases import case_study
+
+
+def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = ("cfc", "scm"),
+                 forces: bool | None = None, seed: int = 0, **kwargs) -> list[RunSpec]:
+    """The main job's runs: each case with each controller; Case 2 also with forces.
+
+    Args:
+        forces: None for each case's variants (Case 2: with and without), or force on/off for all.
+        kwargs: further RunSpec fields.
+    """
+    specs = []
+    for c in cases:
+        variants = case_study(c).force_variants if forces is None else (forces,)
+        for f in variants:
+            for ctl in controllers:
+                specs.append(RunSpec(case=c, controller=ctl, forces=f, seed=seed, **kwargs))
+    return specs
+
+
+def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
+            progress: Callable[[str], None] | None = None,
+            on_run: Callable[[Run, Path], None] | None = None) -> list[dict]:
+    """Run specs (validated all before the first one runs), writing each run and the comparison.
+
+    Returns the list of summaries (with timing) in ``specs`` order.
+    """
+    say = progress or (lambda _m: None)
+    for s in specs:
+        s.validate()
+    out = Path(out)
+    plans: dict[tuple, JointTrajectory] = {}
+    results = []
+    for i, spec in enumerate(specs):
+        key = (spec.case, spec.settings.control_period, spec.model_params, spec.duration)
+        if key not in plans:
+            say(f"planning case {spec.case} ...")
+            plans[key] = plan(desired_path(case_study(spec.case), spec.duration), spec.model_params or Params.nominal(),
+                              rate_hz=1.0 / spec.settings.control_period)
+        say(f"[{i + 1}/{len(specs)}] running {spec.label}")
+        r = run(spec, trajectory=plans[key], progress=lambda f, m: say(f"    {m} ({f:.0%})"))
+        d = write_run(r, out / spec.label, figures=figures)
+        summ = summarize(r)
+        summ["timing"] = timing(r)
+        results.append(summ)
+        say(f"    max |e| = {summ['max_error_mm']:.4f} mm, RMS {summ['rms_error_mm']:.4f} mm, "
+            f"SCM steps {summ['scm_active_steps']}, wall {summ['timing']['wall_s']:.1f} s -> {d}")
+        if on_run is not None:
+            on_run(r, d)
+    atomic_write_json(out / "summary.json", results)
+    atomic_write_text(out / "results.md", results_table(results))
+    if figures:
+        series = {res["label"]: load_series(out / res["label"]) for res in results}
+        fig.comparison_figures(out, results, series)
+    return results
+
+
+def _fmt(x, digits: int = 3) -> str:
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
+def results_table(results: Sequence[dict]) -> str:
+    """Markdown table of our figures next to the paper's."""
+    lines = ["| run | max abs(e) [mm] | paper [mm] | RMS [mm] | max after 0.2 s [mm] | SCM steps (episodes) | "
+             "GA time [s] | max leg force [N] | max loop violation [um] |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in results:
+        p = case_study(r["case"]).paper
+        if r["case"] == 1:
+            paper = p.cfc_max_mm if r["controller"] == "cfc" else p.scm_max_mm
+        elif r["controller"] == "cfc":
+            paper = p.cfc_max_forces_mm if r["forces"] else p.cfc_max_mm
+        else:
+            bound = p.scm_bound_forces_mm if r["forces"] else p.scm_bound_mm
+            paper = None if bound is None else bound
+        paper_txt = "-" if paper is None else (f"< {paper:g}" if (r["case"] == 2 and r["controller"] == "scm")
+                                               else f"{paper:g}")
+        ga = r.get("timing", {}).get("ga_total_s")
+        lines.append(f"| {r['label']} | {_fmt(r['max_error_mm'])} | {paper_txt} | {_fmt(r['rms_error_mm'])} | "
+                     f"{_fmt(r['max_error_after_transient_mm'])} | {r['scm_active_steps']} ({r['scm_activations']}) | "
+                     f"{_fmt(ga, 1)} | {_fmt(r['max_leg_force_N'], 1)} | {_fmt(r['max_loop_violation_um'], 3)} |")
+    return "\n".join(lines) + "\n"
+

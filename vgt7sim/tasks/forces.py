@@ -1,0 +1,33 @@
+"""External-force models: what the task applies to the plant at the tool (never seen by the controllers)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ExternalForces:
+    """The cutting and disturbance force of paper eq 16, applied to the plant at the tip.
+
+    The force on the tool is ``-F0 V/|V| + f_d``: a cutting force of magnitude ``F0`` opposite
+    to the tip velocity V (zero while ``|V| < v_min``) plus a disturbance drawn uniformly in
+    ``[-eta, eta]`` on each axis, redrawn every control step from a seeded generator.
+
+    Attributes:
+        f0: nominal cutting force [N] (paper: 20 N).
+        eta: disturbance bound per axis [N] (paper: 5 N).
+        v_min: tip speed below which there is no cutting force [m/s] *(assumed)*.
+    """
+
+    f0: float = 20.0
+    eta: float = 5.0
+    v_min: float = 1.0e-4
+
+
+def external_force(forces: ExternalForces, tip_velocity: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Force on the tool (3,) [N]: ``-F0 V/|V|`` (0 while |V| < v_min) plus a uniform disturbance."""
+    speed = float(np.linalg.norm(tip_velocity))
+    cut = -forces.f0 * tip_velocity / speed if speed >= forces.v_min else np.zeros(3)
+    return cut + rng.uniform(-forces.eta, forces.eta, 3)
