@@ -155,7 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_crosscheck)
     p = sub.add_parser("run", help="run the case studies (with no arguments: all of them, both controllers)")
     p.add_argument("--case", type=int, choices=[1, 2], default=None, help="case study (default: both)")
-    p.add_argument("--controller", choices=["cfc", "scm"], default=None, help="controller (default: both)")
+    p.add_argument("--controller", default=None, metavar="NAME",
+                   help="cfc, scm, dob, or your own class as path/to/file.py:ClassName or package.module:ClassName "
+                        "(default: cfc and scm)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--forces", dest="forces", action="store_true", default=None,
                    help="apply the cutting and disturbance forces")

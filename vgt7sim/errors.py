@@ -59,6 +59,10 @@ class StudyFileError(Vgt7Error, ValueError):
     """A study description (TOML file or command line) is malformed."""
 
 
+class ControllerError(Vgt7Error, ValueError):
+    """A user's controller cannot be loaded, does not follow the interface, or returned a malformed action."""
+
+
 class RunDirectoryError(Vgt7Error, ValueError):
     """A run directory is missing a file, holds a damaged one, or was written in another format version."""
 

@@ -7,6 +7,7 @@ import pytest
 
 from vgt7sim import DivergenceError, ParameterError, Params, PlantSettings, UnknownNameError, UnreachableError
 from vgt7sim.cli import main as cli
+from vgt7sim.control.base import Observation
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.output.run_dir import write_run
@@ -34,7 +35,9 @@ def test_cfc_error_follows_the_linear_error_dynamics(params: Params, kp: float, 
     for _ in range(300):
         measured.append(q_d - plant.q)
         predicted.append(x[:7])
-        plant.step(ctl.step(plant.q, plant.qd, q_d, np.zeros(7), np.zeros(7), None).force)
+        obs = Observation(t=plant.time, q=plant.q, qd=plant.qd, q_des=q_d, qd_des=np.zeros(7), qdd_des=np.zeros(7),
+                          r_des=np.zeros(3))
+        plant.step(ctl.step(obs).force)
         x = a @ x
     measured, predicted = np.array(measured), np.array(predicted)
     deviation = np.abs(measured - predicted).max(axis=0) / np.abs(predicted).max(axis=0)

@@ -1,40 +1,120 @@
-"""What every controller shares: the result of a control step, the check of PD gains and the shipped names."""
+"""The controller interface: what a controller receives (:class:`Observation`), is built with (:class:`Setup`) and
+returns (:class:`Action` with named :class:`Diagnostic` s), and the check of PD gains."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from vgt7sim.errors import ParameterError, check_finite_array
 
-#: The shipped controllers.
-CONTROLLERS = ("cfc", "scm")
+
+@dataclass(frozen=True)
+class Observation:
+    """What a controller receives each control period: the measurements and the desired motion.
+
+    Attributes:
+        t: time [s].
+        q: measured actuated positions (7,) [m, rad].
+        qd: measured actuated velocities (7,) [m/s, rad/s].
+        q_des, qd_des, qdd_des: desired positions, velocities, accelerations (7,).
+        r_des: desired tip position (3,) [m].
+    """
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+    q_des: np.ndarray
+    qd_des: np.ndarray
+    qdd_des: np.ndarray
+    r_des: np.ndarray
 
 
 @dataclass(frozen=True)
-class ControlStep:
-    """What a controller decided at one control step.
+class Diagnostic:
+    """A named quantity a controller reports every period, recorded in the run's time series.
 
     Attributes:
-        force: actuator forces (7,) [N, N m].
-        active: whether the SCM's GA chose the gains of this step.
-        ga_time: wall time of the GA at this step [s] (0 if inactive).
-        ga_evaluations: fitness evaluations of the GA at this step.
-        predicted: predicted tip-error norm of the gains used [m] (NaN if inactive).
-        tip_error_estimate: the controller's estimate |r_d - P(q)| [m] (NaN for CFC).
-        kp_norm: Frobenius norm of the Kp used [1/s^2].
-        kv_norm: Frobenius norm of the Kv used [1/s].
+        shape: shape of one sample (``()`` for a scalar).
+        dtype: numpy dtype name (``float64``, ``int64``, ``bool``).
+        default: value of the samples the controller does not report (and of the last sample).
+        unit: unit, for the docs and the CSV header.
+        timing: a wall-clock figure: recorded in ``timing.npz``, not in the deterministic time series.
+    """
+
+    shape: tuple[int, ...] = ()
+    dtype: str = "float64"
+    default: float = 0.0
+    unit: str = ""
+    timing: bool = False
+
+
+@dataclass(frozen=True)
+class Action:
+    """What a controller returns each period: the actuator forces and its named diagnostics.
+
+    Attributes:
+        force: actuator forces (7,) [N, N m], held over the period.
+        diagnostics: values of (some of) the controller's declared :class:`Diagnostic` s.
     """
 
     force: np.ndarray
-    active: bool = False
-    ga_time: float = 0.0
-    ga_evaluations: int = 0
-    predicted: float = float("nan")
-    tip_error_estimate: float = float("nan")
-    kp_norm: float = 0.0
-    kv_norm: float = 0.0
+    diagnostics: Mapping[str, object] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What a run gives a controller besides its model and control period: the case's settings, resolved.
+
+    Attributes:
+        kp, kv: the fixed PD gains (7, 7) [1/s^2], [1/s].
+        kp_bounds, kv_bounds: bounds of a gain search [1/s^2], [1/s].
+        threshold: an error threshold [m] (SCM's switch).
+        rng: the controller's own random source.
+        options: controller-specific options (``RunSpec.controller_options``).
+    """
+
+    kp: np.ndarray
+    kv: np.ndarray
+    kp_bounds: tuple[float, float]
+    kv_bounds: tuple[float, float]
+    threshold: float
+    rng: np.random.Generator
+    options: Mapping[str, object] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """The interface every controller follows, the shipped ones and a user's own.
+
+    A controller is built as ``cls(model, period, setup)`` with its own
+    :class:`~vgt7sim.model.dynamics.DynamicsModel`, the control period T [s] and the run's :class:`Setup`;
+    it sees nothing of MuJoCo nor of the task's force model. ``diagnostics`` declares what it reports.
+    """
+
+    name: str
+    diagnostics: Mapping[str, Diagnostic]
+
+    def reset(self) -> None:
+        """Forget any internal state (a new run starts)."""
+
+    def step(self, obs: Observation) -> Action:
+        """The forces for one control period."""
+
+
+#: Diagnostics every run directory records (format of ``timeseries.npz``), with the value a controller
+#: that does not report them gets: whether a gain search chose the gains, its evaluations, the predicted
+#: error of the gains used, and the norms of the gains used.
+STANDARD_DIAGNOSTICS: dict[str, Diagnostic] = {
+    "scm_active": Diagnostic(dtype="bool", default=False),
+    "ga_evaluations": Diagnostic(dtype="int64", default=0),
+    "predicted": Diagnostic(default=float("nan"), unit="m"),
+    "kp_norm": Diagnostic(unit="1/s^2"),
+    "kv_norm": Diagnostic(unit="1/s"),
+}
 
 
 def check_gains(kp, kv, *, name: str = "") -> tuple[np.ndarray, np.ndarray]:

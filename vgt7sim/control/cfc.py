@@ -6,9 +6,11 @@ positions and velocities, and its own :class:`~vgt7sim.model.dynamics.DynamicsMo
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 
-from vgt7sim.control.base import ControlStep, check_gains
+from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup, check_gains
 from vgt7sim.model.dynamics import DynamicsModel
 
 
@@ -22,12 +24,18 @@ class ComputedForceControl:
     """
 
     name = "cfc"
+    diagnostics: ClassVar[dict[str, Diagnostic]] = {k: STANDARD_DIAGNOSTICS[k] for k in ("kp_norm", "kv_norm")}
 
     def __init__(self, model: DynamicsModel, kp, kv) -> None:
         self.model = model
         self.kp, self.kv = check_gains(kp, kv)
         self._kp_norm = float(np.linalg.norm(self.kp))
         self._kv_norm = float(np.linalg.norm(self.kv))
+
+    @classmethod
+    def from_setup(cls, model: DynamicsModel, period: float, setup: Setup) -> ComputedForceControl:
+        """The controller of a run: the case's fixed gains (``period`` is not needed by CFC)."""
+        return cls(model, setup.kp, setup.kv)
 
     def reset(self) -> None:
         """Forget any internal state (none for CFC)."""
@@ -39,13 +47,7 @@ class ComputedForceControl:
         qdd_ref = qdd_d + kp @ (q_d - q) + kv @ (qd_d - qd)
         return terms.mass_matrix @ qdd_ref + terms.bias, terms, qdd_ref
 
-    def step(self, q, qd, q_d, qd_d, qdd_d, r_d) -> ControlStep:
-        """Forces for one control period.
-
-        Args:
-            q, qd: measured actuated positions and velocities (7,).
-            q_d, qd_d, qdd_d: desired positions, velocities, accelerations (7,).
-            r_d: desired tip position (3,) [m] (used by SCM only).
-        """
-        force, _, _ = self.computed_force(q, qd, q_d, qd_d, qdd_d, self.kp, self.kv)
-        return ControlStep(force=force, kp_norm=self._kp_norm, kv_norm=self._kv_norm)
+    def step(self, obs: Observation) -> Action:
+        """Forces for one control period (eq 20) with the fixed gains."""
+        force, _, _ = self.computed_force(obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des, self.kp, self.kv)
+        return Action(force=force, diagnostics={"kp_norm": self._kp_norm, "kv_norm": self._kv_norm})

@@ -26,10 +26,11 @@ magnitude, and unstable candidates are recognised as such.
 from __future__ import annotations
 
 import time
+from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control.base import ControlStep
+from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.ga import GASettings, minimize
 from vgt7sim.errors import ParameterError
@@ -119,6 +120,7 @@ class SwitchingControl(ComputedForceControl):
     """
 
     name = "scm"
+    diagnostics: ClassVar[dict[str, Diagnostic]] = {**STANDARD_DIAGNOSTICS, "ga_time": Diagnostic(unit="s", timing=True)}
 
     def __init__(self, model: DynamicsModel, kp, kv, *, kp_bounds: tuple[float, float],
                  kv_bounds: tuple[float, float], threshold: float, period: float, rng: np.random.Generator,
@@ -140,6 +142,14 @@ class SwitchingControl(ComputedForceControl):
         self._fixed = np.concatenate((self.kp.ravel(), self.kv.ravel()))
         self.reset()
 
+    @classmethod
+    def from_setup(cls, model: DynamicsModel, period: float, setup: Setup) -> SwitchingControl:
+        """The controller of a run; ``setup.options`` may set ``ga`` (GASettings), ``horizon`` and ``warm_start``."""
+        opts = dict(setup.options)
+        return cls(model, setup.kp, setup.kv, kp_bounds=setup.kp_bounds, kv_bounds=setup.kv_bounds,
+                   threshold=setup.threshold, period=period, rng=setup.rng, ga=opts.get("ga"),
+                   horizon=int(opts.get("horizon", 64)), warm_start=bool(opts.get("warm_start", True)))
+
     def reset(self) -> None:
         self._prev_qd = None
         self._prev_qdd_ref = None
@@ -151,7 +161,9 @@ class SwitchingControl(ComputedForceControl):
             return np.zeros(7)
         return self._prev_qdd_ref - (qd - self._prev_qd) / self.period
 
-    def step(self, q, qd, q_d, qd_d, qdd_d, r_d) -> ControlStep:
+    def step(self, obs: Observation) -> Action:
+        """Forces for one control period: CFC, with GA-chosen gains while the estimated error is too large."""
+        q, qd, q_d, qd_d, qdd_d, r_d = obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des, obs.r_des
         delta = self.disturbance(qd)
         tip = tip_jets(q, np.zeros(7), self.model.params, check=False).pos
         estimate = float(np.linalg.norm(np.asarray(r_d) - tip))
@@ -171,6 +183,6 @@ class SwitchingControl(ComputedForceControl):
         force, _, qdd_ref = self.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, terms)
         self._prev_qd = np.array(qd, dtype=float)
         self._prev_qdd_ref = qdd_ref
-        return ControlStep(force=force, active=active, ga_time=ga_time, ga_evaluations=evals, predicted=predicted,
-                           tip_error_estimate=estimate, kp_norm=float(np.linalg.norm(kp)),
-                           kv_norm=float(np.linalg.norm(kv)))
+        return Action(force=force, diagnostics={
+            "scm_active": active, "ga_evaluations": evals, "predicted": predicted, "ga_time": ga_time,
+            "kp_norm": float(np.linalg.norm(kp)), "kv_norm": float(np.linalg.norm(kv))})

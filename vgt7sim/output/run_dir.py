@@ -53,7 +53,7 @@ def summarize(r: Run) -> dict:
         "format_version": FORMAT_VERSION,
         "label": spec.label,
         "case": spec.case,
-        "controller": spec.controller,
+        "controller": r.resolved.controller_name,
         "forces": spec.forces,
         "seed": spec.seed,
         "body_set": spec.body_set,
@@ -106,6 +106,11 @@ def series_csv(r: Run) -> str:
     cols += [(f"F_{n}", s["force"][:, i]) for i, n in enumerate(ACTUATED_NAMES)]
     cols += [(f"f_ext_{a}_N", s["f_ext"][:, i]) for i, a in enumerate("xyz")]
     cols += [("scm_active", s["scm_active"].astype(int)), ("loop_violation_m", s["violation"])]
+    for key in s:  # a controller's own diagnostics (after the standard columns), one column per component
+        if key in SERIES_KEYS:
+            continue
+        values = np.asarray(s[key], dtype=float).reshape(len(s["t"]), -1)
+        cols += [(key if values.shape[1] == 1 else f"{key}_{i}", values[:, i]) for i in range(values.shape[1])]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow([c[0] for c in cols])
@@ -124,7 +129,7 @@ def write_run(r: Run, directory: Path | str, *, figures: bool = True) -> Path:
         atomic_write_json(tmp / SUMMARY_FILE, summarize(r))
         atomic_write_json(tmp / TIMING_FILE, timing(r))
         atomic_write_npz(tmp / SERIES_FILE, **r.series)
-        atomic_write_npz(tmp / TIMING_SERIES_FILE, ga_time=np.asarray(r.timing["ga_time"]))
+        atomic_write_npz(tmp / TIMING_SERIES_FILE, **{k: np.asarray(v) for k, v in r.timing.items() if np.ndim(v)})
         atomic_write_json(tmp / PARAMS_FILE, {
             "plant": (r.spec.plant_params or Params.nominal()).as_dict(),
             "model": (r.spec.model_params or Params.nominal()).as_dict(),

@@ -12,16 +12,15 @@ to the controller); the plant steps T with both held.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from vgt7sim.control.base import CONTROLLERS, check_gains
-from vgt7sim.control.cfc import ComputedForceControl
+from vgt7sim.control import registry
+from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Observation, Setup, check_gains
 from vgt7sim.control.ga import GASettings
-from vgt7sim.control.scm import SwitchingControl
-from vgt7sim.errors import AssemblyError, DivergenceError, ParameterError, UnknownNameError
+from vgt7sim.errors import AssemblyError, ControllerError, DivergenceError, ParameterError, UnknownNameError
 from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.paths import TimeWindow
@@ -41,7 +40,9 @@ class RunSpec:
 
     Attributes:
         case: case study number (1 or 2).
-        controller: ``"cfc"`` or ``"scm"``.
+        controller: a shipped controller (``cfc``, ``scm``, ``dob``), a user's class, or a reference to one
+            (``path/to/file.py:ClassName``, ``package.module:ClassName``); see :mod:`vgt7sim.control.registry`.
+        controller_options: options of the controller (``Setup.options``), e.g. ``{"bandwidth_hz": 50.0}``.
         forces: apply the cutting and disturbance forces.
         seed: seed of the disturbance and of the GA.
         body_set: the controller's dynamics model (``lumped`` or ``full``).
@@ -57,7 +58,8 @@ class RunSpec:
     """
 
     case: int = 1
-    controller: str = "cfc"
+    controller: str | type = "cfc"
+    controller_options: Mapping[str, object] = field(default_factory=dict)
     forces: bool = False
     seed: int = 0
     body_set: str = "lumped"
@@ -76,8 +78,7 @@ class RunSpec:
         """Check every field before anything runs; returns the spec with the case defaults filled in (the one
         place where they are resolved)."""
         cs = case_study(self.case)
-        if self.controller not in CONTROLLERS:
-            raise UnknownNameError("controller", self.controller, CONTROLLERS)
+        make = registry.factory(self.controller)
         if self.body_set not in BODY_SETS:
             raise UnknownNameError("body set", self.body_set, BODY_SETS)
         kp, kv = check_gains(cs.kp if self.kp is None else self.kp, cs.kv if self.kv is None else self.kv)
@@ -88,12 +89,13 @@ class RunSpec:
             raise ParameterError(f"duration must be a finite number > 0 [s], got {self.duration!r}")
         if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise ParameterError(f"seed must be a non-negative integer, got {self.seed!r}")
-        return Resolved(case=cs, kp=kp, kv=kv, threshold=float(thr))
+        return Resolved(case=cs, kp=kp, kv=kv, threshold=float(thr), factory=make,
+                        controller_name=registry.controller_name(self.controller))
 
     @property
     def label(self) -> str:
         """Short name, e.g. ``case1_cfc`` or ``case2_scm_forces``."""
-        return f"case{self.case}_{self.controller}" + ("_forces" if self.forces else "")
+        return f"case{self.case}_{registry.controller_name(self.controller)}" + ("_forces" if self.forces else "")
 
 
 @dataclass(frozen=True)
@@ -104,12 +106,16 @@ class Resolved:
         case: the case study.
         kp, kv: the fixed gains (7, 7) [1/s^2], [1/s].
         threshold: the SCM threshold [m].
+        factory: builds the controller, ``(model, period, setup) -> controller``.
+        controller_name: its short name (labels, tables).
     """
 
     case: CaseStudy
     kp: np.ndarray
     kv: np.ndarray
     threshold: float
+    factory: Callable
+    controller_name: str
 
 
 @dataclass(frozen=True)
@@ -143,13 +149,15 @@ def desired_path(cs: CaseStudy, duration: float | None):
 
 
 def make_controller(spec: RunSpec, res: Resolved, model: DynamicsModel, rng: np.random.Generator):
-    """The controller of a run (``res``: the spec validated)."""
-    if spec.controller == "cfc":
-        return ComputedForceControl(model, res.kp, res.kv)
+    """The controller of a run (``res``: the spec validated), built as ``factory(model, period, setup)``."""
+    options = {"ga": spec.ga, "horizon": spec.horizon, "warm_start": spec.warm_start, **spec.controller_options}
     cs = res.case
-    return SwitchingControl(model, res.kp, res.kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds,
-                            threshold=res.threshold, period=spec.settings.control_period, rng=rng, ga=spec.ga,
-                            horizon=spec.horizon, warm_start=spec.warm_start)
+    setup = Setup(kp=res.kp, kv=res.kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds, threshold=res.threshold,
+                  rng=rng, options=options)
+    ctl = res.factory(model, spec.settings.control_period, setup)
+    if not (callable(getattr(ctl, "step", None)) and callable(getattr(ctl, "reset", None))):
+        raise ControllerError(f"controller {res.controller_name}: what its factory built has no step()/reset()")
+    return ctl
 
 
 class ClosedLoop:
@@ -177,20 +185,85 @@ class ClosedLoop:
         self.plant.reset(trajectory.q[0])
         self.k = 0
 
-    def advance(self, controller=None):
-        """One control step from sample k: returns ``(ControlStep, f_ext or None)``."""
-        ctl = controller or self.controller
+    def observation(self) -> Observation:
+        """What the controller sees at sample k: the plant's measured joints and the desired motion."""
         tr, k, plant = self.trajectory, self.k, self.plant
+        return Observation(t=plant.time, q=plant.q, qd=plant.qd, q_des=tr.q[k], qd_des=tr.qd[k], qdd_des=tr.qdd[k],
+                           r_des=tr.r[k])
+
+    def advance(self, controller=None) -> tuple[Action, np.ndarray | None]:
+        """One control step from sample k: returns ``(Action, f_ext or None)``.
+
+        Raises:
+            ControllerError: the controller returned something other than an Action with a (7,) force.
+            DivergenceError: non-finite forces, or a measured configuration that cannot be assembled.
+        """
+        ctl = controller or self.controller
+        plant = self.plant
         try:
-            step = ctl.step(plant.q, plant.qd, tr.q[k], tr.qd[k], tr.qdd[k], tr.r[k])
+            action = ctl.step(self.observation())
         except AssemblyError as exc:  # the measured legs left the assemblable region: the plant ran away
             raise DivergenceError(f"measured configuration cannot be assembled ({exc})", time=plant.time) from None
-        if not np.all(np.isfinite(step.force)):
-            raise DivergenceError(f"controller produced non-finite forces {step.force}", time=plant.time)
+        force = getattr(action, "force", None)
+        if force is None or np.shape(force) != (7,):
+            name = getattr(ctl, "name", type(ctl).__name__)
+            got = f"force of shape {np.shape(force)}" if force is not None else f"{type(action).__name__}"
+            raise ControllerError(f"controller {name} returned {got} at t = {plant.time:.6f} s; expected an "
+                                  "Action whose force has shape (7,) [N, N m]")
+        if not np.all(np.isfinite(force)):
+            raise DivergenceError(f"controller produced non-finite forces {np.asarray(force)}", time=plant.time)
         f_ext = external_force(self.case.forces, plant.tip_velocity, self.force_rng) if self.spec.forces else None
-        plant.step(step.force, f_tip=f_ext)
+        plant.step(force, f_tip=f_ext)
         self.k += 1
-        return step, f_ext
+        return action, f_ext
+
+
+class Recorder:
+    """The time series of a run: the plant's measurements, the forces and every diagnostic the controller declares.
+
+    Series (N samples at t_k): see :class:`Run`; the controller's diagnostics come after ``f_ext``, the
+    standard ones (:data:`~vgt7sim.control.base.STANDARD_DIAGNOSTICS`) first, with their defaults where the
+    controller does not report them. Diagnostics marked ``timing`` go to :attr:`timing` instead.
+    """
+
+    def __init__(self, trajectory: JointTrajectory, n: int, controller) -> None:
+        declared = dict(getattr(controller, "diagnostics", {}) or {})
+        self.name = getattr(controller, "name", type(controller).__name__)
+        self.specs = {**STANDARD_DIAGNOSTICS, **declared}
+        self.series: dict[str, np.ndarray] = {
+            "t": trajectory.t[:n].copy(), "r_des": trajectory.r[:n].copy(), "r_tip": np.zeros((n, 3)),
+            "err": np.zeros(n), "q": np.zeros((n, 7)), "qd": np.zeros((n, 7)), "q_des": trajectory.q[:n].copy(),
+            "qd_des": trajectory.qd[:n].copy(), "force": np.zeros((n, 7)), "f_ext": np.zeros((n, 3))}
+        self.timing: dict[str, np.ndarray] = {"ga_time": np.zeros(n)}
+        for key, d in self.specs.items():
+            target = self.timing if d.timing else self.series
+            target[key] = np.full((n, *d.shape), d.default, dtype=d.dtype)
+        self.series["violation"] = np.zeros(n)
+        self.series["qpos"] = np.zeros((n, 15))
+
+    def measure(self, k: int, plant: Plant, r_des: np.ndarray) -> None:
+        s = self.series
+        tip = plant.tip
+        s["q"][k], s["qd"][k], s["r_tip"][k] = plant.q, plant.qd, tip
+        s["err"][k] = np.linalg.norm(r_des - tip)
+        s["violation"][k] = plant.loop_violation()
+        s["qpos"][k] = plant.qpos
+
+    def act(self, k: int, action: Action, f_ext: np.ndarray | None, time_s: float) -> None:
+        self.series["force"][k] = action.force
+        if f_ext is not None:
+            self.series["f_ext"][k] = f_ext
+        for key, value in action.diagnostics.items():
+            spec = self.specs.get(key)
+            if spec is None:
+                raise ControllerError(f"controller {self.name} reported diagnostic {key!r} at t = {time_s:.6f} s, "
+                                      f"which it does not declare; declared: {', '.join(self.specs)}")
+            target = self.timing if spec.timing else self.series
+            try:
+                target[key][k] = value
+            except (ValueError, TypeError) as exc:
+                raise ControllerError(f"controller {self.name}: diagnostic {key!r} at t = {time_s:.6f} s must have "
+                                      f"shape {spec.shape}, got {np.shape(value)}") from exc
 
 
 def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
@@ -204,7 +277,7 @@ def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
         progress: called now and then with (fraction done, status line).
 
     Raises:
-        UnknownNameError, ParameterError: for a bad spec.
+        UnknownNameError, ParameterError, ControllerError: for a bad spec or controller.
         UnreachableError: the path leaves the workspace.
         DivergenceError: the simulation diverged (names the time).
     """
@@ -219,41 +292,24 @@ def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
     n = len(trajectory)
     if spec.duration is not None:
         n = min(n, int(np.floor(spec.duration * rate + 1e-9)) + 1)
-    rec = {
-        "t": trajectory.t[:n].copy(), "r_des": trajectory.r[:n].copy(), "r_tip": np.zeros((n, 3)),
-        "err": np.zeros(n), "q": np.zeros((n, 7)), "qd": np.zeros((n, 7)), "q_des": trajectory.q[:n].copy(),
-        "qd_des": trajectory.qd[:n].copy(), "force": np.zeros((n, 7)), "f_ext": np.zeros((n, 3)),
-        "scm_active": np.zeros(n, bool), "ga_evaluations": np.zeros(n, np.int64), "predicted": np.full(n, np.nan),
-        "kp_norm": np.zeros(n), "kv_norm": np.zeros(n), "violation": np.zeros(n), "qpos": np.zeros((n, 15)),
-    }
-    ga_time = np.zeros(n)
+    rec = Recorder(trajectory, n, loop.controller)
     start = time.perf_counter()
     last_report = start
     for k in range(n):
-        tip = plant.tip
-        rec["q"][k], rec["qd"][k], rec["r_tip"][k] = plant.q, plant.qd, tip
-        rec["err"][k] = np.linalg.norm(trajectory.r[k] - tip)
-        rec["violation"][k] = plant.loop_violation()
-        rec["qpos"][k] = plant.qpos
+        rec.measure(k, plant, trajectory.r[k])
         if k == n - 1:
             break
-        step, f_ext = loop.advance()
-        rec["force"][k] = step.force
-        rec["scm_active"][k] = step.active
-        rec["ga_evaluations"][k] = step.ga_evaluations
-        rec["predicted"][k] = step.predicted
-        rec["kp_norm"][k], rec["kv_norm"][k] = step.kp_norm, step.kv_norm
-        ga_time[k] = step.ga_time
-        if f_ext is not None:
-            rec["f_ext"][k] = f_ext
+        t_k = plant.time
+        action, f_ext = loop.advance()
+        rec.act(k, action, f_ext, t_k)
         if progress is not None and time.perf_counter() - last_report > 1.0:
             last_report = time.perf_counter()
-            progress((k + 1) / (n - 1), f"{spec.label}: t = {plant.time:.2f} s of {rec['t'][-1]:.2f} s, "
-                                        f"|e| = {rec['err'][k] * 1e3:.3f} mm")
+            progress((k + 1) / (n - 1), f"{spec.label}: t = {plant.time:.2f} s of {trajectory.t[n - 1]:.2f} s, "
+                                        f"|e| = {rec.series['err'][k] * 1e3:.3f} mm")
     if n > 1:  # the last sample has no control period after it: hold the last force for the record
-        rec["force"][n - 1] = rec["force"][n - 2]
+        rec.series["force"][n - 1] = rec.series["force"][n - 2]
     wall = time.perf_counter() - start
     summary = plant.summary()
-    return Run(spec=spec, resolved=res, series=rec, timing={"ga_time": ga_time, "wall_s": wall, "plan_s": plan_s},
+    return Run(spec=spec, resolved=res, series=rec.series, timing={**rec.timing, "wall_s": wall, "plan_s": plan_s},
                plant_summary={"timestep": summary.timestep, "substeps": summary.substeps,
                               "integrator": summary.integrator, "mujoco": summary.mujoco_version, "nv": summary.nv})

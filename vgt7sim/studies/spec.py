@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 import tomllib
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -14,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from vgt7sim.control.base import CONTROLLERS
+from vgt7sim.control import registry
+from vgt7sim.control.registry import CONTROLLERS
 from vgt7sim.errors import StudyFileError, UnknownNameError
 from vgt7sim.studies.factors import FACTORS, factor
 from vgt7sim.tasks.cases import CASES
@@ -54,7 +56,7 @@ class Trial:
 
     @property
     def id(self) -> str:
-        return f"{self.index:05d}_{self.controller}"
+        return f"{self.index:05d}_{re.sub(r'[^A-Za-z0-9_.-]+', '_', self.controller)}"
 
 
 @dataclass(frozen=True)
@@ -98,8 +100,7 @@ class Study:
         if not self.controllers:
             raise StudyFileError("controllers: give at least one of " + ", ".join(CONTROLLERS))
         for c in self.controllers:
-            if c not in CONTROLLERS:
-                raise UnknownNameError("controller", c, CONTROLLERS)
+            registry.factory(c)  # a shipped name, or a FILE.py:Class / module:Class that loads and follows the interface
         if self.perturb not in TARGETS:
             raise UnknownNameError("perturb target", self.perturb, TARGETS)
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):

@@ -1,0 +1,90 @@
+"""Computed-force control with a disturbance observer (``dob``): CFC that cancels the acceleration its model
+does not explain.
+
+Under CFC the plant moves as ``q-ddot = q-ddot_cmd + delta``, where ``q-ddot_cmd`` is the acceleration the
+model was asked for and ``delta`` everything the model does not explain: the tool force (cutting, drilling,
+disturbances), friction and mass errors. The observer estimates it from the last period, the time-delay
+estimate
+
+    delta_hat_k = (q-dot_k - q-dot_{k-1}) / T - q-ddot_cmd_{k-1},
+
+optionally low-pass filtered (first order, bandwidth ``bandwidth_hz``), and commands
+
+    q-ddot_cmd_k = q-ddot_d + Kp e + Kv e-dot - delta_hat_k,   F = M(q) q-ddot_cmd_k + C(q, q-dot).
+
+It uses only what CFC uses: the measured q and q-dot, the desired motion and the controller's own (lumped,
+nominal) model; it never sees MuJoCo nor the force model. Its estimate of the tool force is the tip force
+whose generalized force best explains ``M delta_hat``: ``f_hat = argmin |J^T f - M delta_hat|`` (recorded as
+``f_tip_est``, next to the true ``f_ext``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import numpy as np
+
+from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup
+from vgt7sim.control.cfc import ComputedForceControl
+from vgt7sim.errors import ParameterError
+from vgt7sim.model.dynamics import DynamicsModel
+
+#: Default observer bandwidth [Hz] (chosen with ``experiments/dob_study.py``; None: the raw estimate).
+DEFAULT_BANDWIDTH_HZ: float | None = None
+
+
+class DisturbanceObserverControl(ComputedForceControl):
+    """CFC plus a time-delay disturbance observer (see the module docstring).
+
+    Args:
+        model: the controller's dynamics model.
+        kp, kv: the PD gains [1/s^2], [1/s].
+        period: control period T [s].
+        bandwidth_hz: cut-off of the first-order filter on the estimate [Hz]; None for the raw estimate.
+    """
+
+    name = "dob"
+    diagnostics: ClassVar[dict[str, Diagnostic]] = {
+        **{k: STANDARD_DIAGNOSTICS[k] for k in ("kp_norm", "kv_norm")},
+        "disturbance": Diagnostic(shape=(7,), unit="m/s^2, rad/s^2"),
+        "f_tip_est": Diagnostic(shape=(3,), unit="N"),
+    }
+
+    def __init__(self, model: DynamicsModel, kp, kv, *, period: float, bandwidth_hz: float | None = DEFAULT_BANDWIDTH_HZ):
+        super().__init__(model, kp, kv)
+        if not (math.isfinite(period) and period > 0):
+            raise ParameterError(f"control period must be a finite number > 0 [s], got {period!r}")
+        if bandwidth_hz is not None and not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
+            raise ParameterError(f"observer bandwidth must be a finite number > 0 [Hz] or None, got {bandwidth_hz!r}")
+        self.period = float(period)
+        self.bandwidth_hz = bandwidth_hz
+        # exact discretisation of a first-order low pass at the control rate (1: no filter)
+        self._blend = 1.0 if bandwidth_hz is None else 1.0 - math.exp(-2.0 * math.pi * bandwidth_hz * self.period)
+        self.reset()
+
+    @classmethod
+    def from_setup(cls, model: DynamicsModel, period: float, setup: Setup) -> DisturbanceObserverControl:
+        """The controller of a run; ``setup.options`` may set ``bandwidth_hz``."""
+        bw = setup.options.get("bandwidth_hz", DEFAULT_BANDWIDTH_HZ)
+        return cls(model, setup.kp, setup.kv, period=period, bandwidth_hz=None if bw is None else float(bw))
+
+    def reset(self) -> None:
+        self._prev_qd: np.ndarray | None = None
+        self._prev_cmd: np.ndarray | None = None
+        self._estimate = np.zeros(7)
+
+    def step(self, obs: Observation) -> Action:
+        """Forces for one control period: CFC with the estimated disturbance taken out of the command."""
+        if self._prev_qd is not None:
+            raw = (obs.qd - self._prev_qd) / self.period - self._prev_cmd
+            self._estimate = self._estimate + self._blend * (raw - self._estimate)
+        terms = self.model.terms(obs.q, obs.qd, check=False)
+        cmd = obs.qdd_des + self.kp @ (obs.q_des - obs.q) + self.kv @ (obs.qd_des - obs.qd) - self._estimate
+        force = terms.mass_matrix @ cmd + terms.bias
+        self._prev_qd = np.array(obs.qd, dtype=float)
+        self._prev_cmd = cmd
+        jac = terms.tip_jacobian
+        f_est = np.linalg.solve(jac @ jac.T, jac @ (terms.mass_matrix @ self._estimate))
+        return Action(force=force, diagnostics={"kp_norm": self._kp_norm, "kv_norm": self._kv_norm,
+                                                "disturbance": self._estimate.copy(), "f_tip_est": f_est})
