@@ -42,7 +42,7 @@ class Diagnostic:
         dtype: numpy dtype name (``float64``, ``int64``, ``bool``).
         default: value of the samples the controller does not report (and of the last sample).
         unit: unit, for the docs and the CSV header.
-        timing: a wall-clock figure: recorded in ``timing.npz``, not in the deterministic time series.
+        timing: a wall-clock figure: recorded with the wall-clock timing figures, not in the deterministic time series.
     """
 
     shape: tuple[int, ...] = ()
@@ -105,7 +105,7 @@ class Controller(Protocol):
         """The forces for one control period."""
 
 
-#: Diagnostics every run directory records (format of ``timeseries.npz``), with the value a controller
+#: Diagnostics every run directory records in its time series, with the value a controller
 #: that does not report them gets: whether a gain search chose the gains, its evaluations, the predicted
 #: error of the gains used, and the norms of the gains used.
 STANDARD_DIAGNOSTICS: dict[str, Diagnostic] = {
