@@ -31,16 +31,20 @@ def main() -> None:
     ap.add_argument("--out", default="results/convergence")
     ap.add_argument("--duration", type=float, default=None, help="simulate only the first T seconds")
     ap.add_argument("--controllers", default="cfc,scm")
+    ap.add_argument("--keep-solref", action="store_true",
+                    help="halve the time step only, keeping the constraint time constant (solref): separates what "
+                         "the integration step contributes from what the constraint softness does")
     args = ap.parse_args()
     base = PlantSettings()
-    half = base.halved()
+    half = base.replace(timestep=base.timestep / 2) if args.keep_solref else base.halved()
     plans = {c: plan(case_study(c).trajectory, Params.nominal()) for c in (1, 2)}
     rows, records = [], []
     for spec in default_runs(controllers=args.controllers.split(","), duration=args.duration):
-        res = {}
+        res, viol = {}, {}
         for name, settings in (("dt", base), ("dt/2", half)):
             r = run(replace(spec, settings=settings), trajectory=plans[spec.case])
             res[name] = summarize(r)
+            viol[name] = res[name]["max_loop_violation_um"]
             print(f"{spec.label:18s} {name:5s} max {res[name]['max_error_mm']:.5f} mm  "
                   f"rms {res[name]['rms_error_mm']:.5f} mm", file=sys.stderr, flush=True)
         change = {f: abs(res["dt/2"][f] - res["dt"][f]) / abs(res["dt"][f]) for f in FIGURES}
@@ -48,10 +52,12 @@ def main() -> None:
                         "dt": {f: res["dt"][f] for f in FIGURES}, "half": {f: res["dt/2"][f] for f in FIGURES},
                         "relative_change": change})
         rows.append(f"| {spec.label} | " + " | ".join(
-            f"{res['dt'][f]:.4f} / {res['dt/2'][f]:.4f} ({change[f]:.2%})" for f in FIGURES) + " |")
+            f"{res['dt'][f]:.4g} / {res['dt/2'][f]:.4g} ({change[f]:.2%})" for f in FIGURES)
+            + f" | {viol['dt']:.3g} / {viol['dt/2']:.3g} |")
     head = (f"Plant time step {base.timestep * 1e3:g} ms vs {half.timestep * 1e3:g} ms (solref "
             f"{base.eq_timeconst * 1e3:g} / {half.eq_timeconst * 1e3:g} ms), {base.integrator} integrator.\n\n"
-            "| run | max abs(e) [mm] dt / dt/2 (change) | RMS [mm] | max after 0.2 s [mm] |\n|---|---|---|---|")
+            "| run | max abs(e) [mm] dt / dt/2 (change) | RMS [mm] | max after 0.2 s [mm] | max loop violation [um] |"
+            "\n|---|---|---|---|---|")
     out = Path(args.out)
     text = head + "\n" + "\n".join(rows) + "\n"
     atomic_write_text(out / "convergence.md", text)

@@ -78,10 +78,10 @@ def _settings_from(args: argparse.Namespace):
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from vgt7sim.studies.case_runs import default_runs, run_all
+    from vgt7sim.studies.case_runs import MAIN_CONTROLLERS, default_runs, run_all
 
     cases = [args.case] if args.case is not None else [1, 2]
-    controllers = [args.controller] if args.controller is not None else ["cfc", "scm"]
+    controllers = [args.controller] if args.controller is not None else list(MAIN_CONTROLLERS)
     specs = default_runs(cases, controllers, forces=args.forces, seed=args.seed, body_set=args.body_set,
                          settings=_settings_from(args), duration=args.duration)
     out = Path(args.out)
@@ -153,11 +153,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the random states (default 0)")
     p.add_argument("--json", default=None, help="also write the summary to this JSON file")
     p.set_defaults(func=_cmd_crosscheck)
-    p = sub.add_parser("run", help="run the case studies (with no arguments: all of them, both controllers)")
+    p = sub.add_parser("run", help="run the case studies (with no arguments: both cases, cfc, scm and dob; "
+                                   "Case 2 with and without forces)")
     p.add_argument("--case", type=int, choices=[1, 2], default=None, help="case study (default: both)")
     p.add_argument("--controller", default=None, metavar="NAME",
                    help="cfc, scm, dob, or your own class as path/to/file.py:ClassName or package.module:ClassName "
-                        "(default: cfc and scm)")
+                        "(default: cfc, scm and dob)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--forces", dest="forces", action="store_true", default=None,
                    help="apply the cutting and disturbance forces")

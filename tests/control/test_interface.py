@@ -52,7 +52,7 @@ class _Undeclared(_NoStep):
 
 
 def test_bad_controllers_are_named() -> None:
-    with pytest.raises(UnknownNameError, match=r"unknown controller 'pid'; valid: cfc, scm, dob, FILE.py:Class"):
+    with pytest.raises(UnknownNameError, match=r"unknown controller 'pid'; valid: cfc, scm, dob, scm-smooth, FILE.py:Class"):
         RunSpec(controller="pid").validate()
     with pytest.raises(ControllerError, match=r"lacks the method.* step"):
         RunSpec(controller=_NoStep).validate()
@@ -93,11 +93,13 @@ def test_the_example_controller_runs_through_the_cli(tmp_path) -> None:
 
 
 def test_dob_equals_cfc_when_the_model_is_the_plant() -> None:
-    """Full body set, no forces: the observer sees only the plant's soft constraints and the zero-order hold, and
-    dob tracks like CFC: within 1 um after the 0.2 s start-up (measured 0.15 um); during the start-up, where the
-    plant at rest meets a path at 64 mm/s and the error is ~90 um, the two differ by 1.4 um (measured)."""
+    """Full body set, no forces: the observer sees only the plant's soft constraints and the zero-order hold,
+    and dob (with the case gains) tracks like CFC: within 1 um after the 0.2 s start-up (measured 0.34 um).
+    During the start-up, where the plant at rest meets a path at 64 mm/s and the error is up to 160 um, the
+    two differ by 1.4 um (measured)."""
     spec = {"case": 1, "body_set": "full", "duration": 1.0}
-    cfc, dob = run(RunSpec(controller="cfc", **spec)), run(RunSpec(controller="dob", **spec))
+    cfc = run(RunSpec(controller="cfc", **spec))
+    dob = run(RunSpec(controller="dob", controller_options={"natural_frequency_hz": None}, **spec))  # CFC's gains
     diff = np.abs(cfc.series["err"] - dob.series["err"])
     assert diff[cfc.t >= 0.2].max() < 1e-6
     assert diff.max() < 1.5e-6
@@ -129,3 +131,55 @@ def test_shipped_controllers_declare_what_they_record() -> None:
     r = run(RunSpec(case=1, controller="dob", duration=0.02))
     assert r.series["f_tip_est"].shape == (len(r.t), 3) and r.series["disturbance"].shape == (len(r.t), 7)
     assert Params.nominal() is not None
+
+
+def test_dob_holds_case2_with_forces_to_micrometres() -> None:
+    """End to end, the first 0.5 s of Case 2 with the cutting and disturbance forces: CFC is off by a large
+    fraction of a millimetre, the observer by micrometres."""
+    cfc = run(RunSpec(case=2, controller="cfc", forces=True, duration=0.5))
+    dob = run(RunSpec(case=2, controller="dob", forces=True, duration=0.5))
+    after = cfc.t >= 0.2
+    assert cfc.series["err"][after].min() > 300e-6
+    assert dob.series["err"][after].max() < 15e-6
+    # the estimate follows the true tool force (the random part, redrawn each period, it cannot follow)
+    est, true = dob.series["f_tip_est"][after][:-1], dob.series["f_ext"][after][:-1]
+    assert np.abs((est - true).mean(axis=0)).max() < 3.0  # [N], against a 20 N cutting force
+
+
+def test_smooth_scm_bounds_the_force_spikes() -> None:
+    """Blending the GA's gains over periods cuts SCM's force spikes at a similar error (first 0.25 s, forces)."""
+    spec = {"case": 2, "forces": True, "duration": 0.25}
+    paper = run(RunSpec(controller="scm", **spec))
+    smooth = run(RunSpec(controller="scm", controller_options={"blend": 0.3}, **spec))
+    f_paper, f_smooth = (np.abs(r.series["force"][:, :6]).max() for r in (paper, smooth))
+    assert paper.series["scm_active"].any() and smooth.series["scm_active"].any()
+    assert f_smooth < 0.7 * f_paper
+    rms = [float(np.sqrt(np.mean(r.series["err"] ** 2))) for r in (paper, smooth)]
+    assert rms[1] < 1.3 * rms[0]
+
+
+def test_a_user_controller_in_a_mismatch_study(tmp_path) -> None:
+    from vgt7sim.studies.runner import run_study
+    from vgt7sim.studies.spec import Study
+
+    ref = f"{EXAMPLE}:PDGravity"
+    study = Study(kind="sweep", case=1, controllers=("cfc", ref), factor="platform_mass", levels=(0.0,), duration=0.1)
+    res = run_study(study, tmp_path / "study")
+    assert [r["status"] for r in res.rows] == ["ok", "ok"]
+    assert res.rows[1]["controller"] == ref and res.rows[1]["trial"].startswith("00000_")
+    with pytest.raises(ControllerError, match="does not exist"):
+        Study(kind="sweep", case=1, controllers=("nowhere.py:X",), factor="platform_mass", levels=(0.0,)).validate()
+
+
+def test_bad_controller_options_are_named() -> None:
+    from vgt7sim import ParameterError
+
+    with pytest.raises(ParameterError, match=r"SCM blend must be in \(0, 1\], got 1.5"):
+        run(RunSpec(controller="scm", controller_options={"blend": 1.5}, duration=0.01))
+    with pytest.raises(ParameterError, match="force_weight must be a finite number >= 0"):
+        run(RunSpec(controller="scm", controller_options={"force_weight": -1.0}, duration=0.01))
+    with pytest.raises(ParameterError, match="observer bandwidth must be a finite number > 0"):
+        run(RunSpec(controller="dob", controller_options={"bandwidth_hz": 0.0}, duration=0.01))
+    with pytest.raises(ParameterError, match="natural frequency must be a finite number > 0"):
+        run(RunSpec(controller="dob", controller_options={"natural_frequency_hz": float("nan")}, duration=0.01))
+    assert RunSpec(case=2, controller="scm-smooth", forces=True).label == "case2_scm-smooth_forces"

@@ -8,9 +8,14 @@ estimate
 
     delta_hat_k = (q-dot_k - q-dot_{k-1}) / T - q-ddot_cmd_{k-1},
 
-optionally low-pass filtered (first order, bandwidth ``bandwidth_hz``), and commands
+low-pass filtered (first order, bandwidth ``bandwidth_hz``; 200 Hz by default), and commands
 
     q-ddot_cmd_k = q-ddot_d + Kp e + Kv e-dot - delta_hat_k,   F = M(q) q-ddot_cmd_k + C(q, q-dot).
+
+Once the observer takes the disturbance out, what is left is what no one-period estimate can predict (the
+random force redrawn every period, the cutting force flipping as the tool stops): the PD gains set how fast
+that is corrected. By default the observer uses its own critically damped gains at 90 Hz
+(``Kp = w^2``, ``Kv = 2 w``; ``natural_frequency_hz=None`` gives the case's CFC gains instead).
 
 It uses only what CFC uses: the measured q and q-dot, the desired motion and the controller's own (lumped,
 nominal) model; it never sees MuJoCo nor the force model. Its estimate of the tool force is the tip force
@@ -31,7 +36,18 @@ from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 
 #: Default observer bandwidth [Hz] (chosen with ``experiments/dob_study.py``; None: the raw estimate).
-DEFAULT_BANDWIDTH_HZ: float | None = None
+DEFAULT_BANDWIDTH_HZ: float | None = 200.0
+#: Default natural frequency of the error dynamics [Hz]: critically damped gains Kp = w^2, Kv = 2 w
+#: (chosen with ``experiments/dob_study.py``; None: the case's CFC gains).
+DEFAULT_NATURAL_FREQUENCY_HZ: float | None = 90.0
+
+
+def critical_gains(natural_frequency_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Critically damped PD gains ``Kp = w^2 I``, ``Kv = 2 w I`` for ``w = 2 pi f`` [1/s^2], [1/s]."""
+    if not (math.isfinite(natural_frequency_hz) and natural_frequency_hz > 0):
+        raise ParameterError(f"natural frequency must be a finite number > 0 [Hz], got {natural_frequency_hz!r}")
+    w = 2.0 * math.pi * natural_frequency_hz
+    return np.full(7, w * w), np.full(7, 2.0 * w)
 
 
 class DisturbanceObserverControl(ComputedForceControl):
@@ -65,9 +81,12 @@ class DisturbanceObserverControl(ComputedForceControl):
 
     @classmethod
     def from_setup(cls, model: DynamicsModel, period: float, setup: Setup) -> DisturbanceObserverControl:
-        """The controller of a run; ``setup.options`` may set ``bandwidth_hz``."""
+        """The controller of a run. ``setup.options`` may set ``bandwidth_hz`` (None: the raw estimate) and
+        ``natural_frequency_hz`` (the observer's own critically damped gains; None: the case's gains)."""
         bw = setup.options.get("bandwidth_hz", DEFAULT_BANDWIDTH_HZ)
-        return cls(model, setup.kp, setup.kv, period=period, bandwidth_hz=None if bw is None else float(bw))
+        fn = setup.options.get("natural_frequency_hz", DEFAULT_NATURAL_FREQUENCY_HZ)
+        kp, kv = (setup.kp, setup.kv) if fn is None else critical_gains(float(fn))
+        return cls(model, kp, kv, period=period, bandwidth_hz=None if bw is None else float(bw))
 
     def reset(self) -> None:
         self._prev_qd: np.ndarray | None = None

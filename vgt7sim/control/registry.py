@@ -19,7 +19,7 @@ from pathlib import Path
 from vgt7sim.control.base import Controller, Diagnostic, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.dob import DisturbanceObserverControl
-from vgt7sim.control.scm import SwitchingControl
+from vgt7sim.control.scm import SmoothSwitchingControl, SwitchingControl
 from vgt7sim.errors import ControllerError, UnknownNameError
 from vgt7sim.model.dynamics import DynamicsModel
 
@@ -30,6 +30,7 @@ SHIPPED: dict[str, Factory] = {
     "cfc": ComputedForceControl.from_setup,
     "scm": SwitchingControl.from_setup,
     "dob": DisturbanceObserverControl.from_setup,
+    "scm-smooth": SmoothSwitchingControl.from_setup,
 }
 CONTROLLERS = tuple(SHIPPED)
 

@@ -117,15 +117,28 @@ class SwitchingControl(ComputedForceControl):
         ga: GA settings (paper's defaults).
         horizon: prediction horizon [periods].
         warm_start: seed each GA run with the previous step's best gains (besides the fixed ones).
+        force_weight: W [m/N] of the change of actuator force in the GA's fitness: a candidate's fitness is its
+            predicted tip-error norm plus ``W |F(candidate) - F(previous period)|`` (0: the paper's SCM).
+        blend: the gains applied move a fraction ``blend`` of the way from the last applied gains to the chosen
+            ones each period, 0 < blend <= 1 (1: the paper's SCM, the chosen gains at once).
     """
 
     name = "scm"
     diagnostics: ClassVar[dict[str, Diagnostic]] = {**STANDARD_DIAGNOSTICS, "ga_time": Diagnostic(unit="s", timing=True)}
+    #: option defaults of :meth:`from_setup` (the paper's SCM)
+    defaults: ClassVar[dict[str, object]] = {}
 
     def __init__(self, model: DynamicsModel, kp, kv, *, kp_bounds: tuple[float, float],
                  kv_bounds: tuple[float, float], threshold: float, period: float, rng: np.random.Generator,
-                 ga: GASettings | None = None, horizon: int = 64, warm_start: bool = True) -> None:
+                 ga: GASettings | None = None, horizon: int = 64, warm_start: bool = True,
+                 force_weight: float = 0.0, blend: float = 1.0) -> None:
         super().__init__(model, kp, kv)
+        if not (np.isfinite(force_weight) and force_weight >= 0):
+            raise ParameterError(f"SCM force_weight must be a finite number >= 0 [m/N], got {force_weight!r}")
+        if not (np.isfinite(blend) and 0 < blend <= 1):
+            raise ParameterError(f"SCM blend must be in (0, 1], got {blend!r}")
+        self.force_weight = float(force_weight)
+        self.blend = float(blend)
         if not (np.isfinite(threshold) and threshold > 0):
             raise ParameterError(f"SCM threshold must be a finite number > 0 [m], got {threshold!r}")
         for name, (lo, hi) in (("kp_bounds", kp_bounds), ("kv_bounds", kv_bounds)):
@@ -144,16 +157,40 @@ class SwitchingControl(ComputedForceControl):
 
     @classmethod
     def from_setup(cls, model: DynamicsModel, period: float, setup: Setup) -> SwitchingControl:
-        """The controller of a run; ``setup.options`` may set ``ga`` (GASettings), ``horizon`` and ``warm_start``."""
-        opts = dict(setup.options)
+        """The controller of a run; ``setup.options`` may set ``ga`` (GASettings), ``horizon``, ``warm_start``,
+        ``force_weight`` and ``blend``."""
+        opts = {**cls.defaults, **setup.options}
         return cls(model, setup.kp, setup.kv, kp_bounds=setup.kp_bounds, kv_bounds=setup.kv_bounds,
                    threshold=setup.threshold, period=period, rng=setup.rng, ga=opts.get("ga"),
-                   horizon=int(opts.get("horizon", 64)), warm_start=bool(opts.get("warm_start", True)))
+                   horizon=int(opts.get("horizon", 64)), warm_start=bool(opts.get("warm_start", True)),
+                   force_weight=float(opts.get("force_weight", 0.0)), blend=float(opts.get("blend", 1.0)))
 
     def reset(self) -> None:
         self._prev_qd = None
         self._prev_qdd_ref = None
+        self._prev_force = None
         self._best = None
+        self._applied = (self.kp, self.kv)
+
+    def _force_change_penalty(self, fitness, obs: Observation, terms):
+        """``fitness`` plus ``W |F(candidate) - F(previous)|`` for each candidate of the population [m]."""
+        e, ed = obs.q_des - obs.q, obs.qd_des - obs.qd
+        m, bias, f_prev, w = terms.mass_matrix, terms.bias, self._prev_force, self.force_weight
+
+        def penalised(genes: np.ndarray) -> np.ndarray:
+            kp, kv = genes[:, :49].reshape(-1, 7, 7), genes[:, 49:].reshape(-1, 7, 7)
+            qdd = obs.qdd_des + kp @ e + kv @ ed                     # (P, 7)
+            change = qdd @ m.T + bias - f_prev
+            return fitness(genes) + w * np.sqrt(np.einsum("pi,pi->p", change, change))
+
+        return penalised
+
+    def _applied_gains(self, kp: np.ndarray, kv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The gains applied this period: the target ones at once (blend = 1) or a step towards them."""
+        if self.blend == 1.0:
+            return kp, kv
+        b, (kp0, kv0) = self.blend, self._applied
+        return kp0 + b * (kp - kp0), kv0 + b * (kv - kv0)
 
     def disturbance(self, qd: np.ndarray) -> np.ndarray:
         """Estimate of the unexplained acceleration delta from the last period [m/s^2, rad/s^2]."""
@@ -173,6 +210,8 @@ class SwitchingControl(ComputedForceControl):
         if estimate > self.threshold:
             e, ed = q_d - q, qd_d - qd
             fitness = self.predictor.gene_fitness(e, ed, delta, terms.tip_jacobian)
+            if self.force_weight > 0 and self._prev_force is not None:
+                fitness = self._force_change_penalty(fitness, obs, terms)
             initial = [self._fixed] + ([self._best] if self.warm_start and self._best is not None else [])
             start = time.perf_counter()
             res = minimize(fitness, self.lower, self.upper, rng=self.rng, settings=self.ga, initial=np.array(initial))
@@ -180,9 +219,20 @@ class SwitchingControl(ComputedForceControl):
             kp, kv = res.best[:49].reshape(7, 7), res.best[49:].reshape(7, 7)
             self._best = res.best
             active, evals, predicted = True, res.evaluations, res.best_fitness
+        kp, kv = self._applied_gains(kp, kv)
+        self._applied = (kp, kv)
         force, _, qdd_ref = self.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, terms)
         self._prev_qd = np.array(qd, dtype=float)
         self._prev_qdd_ref = qdd_ref
+        self._prev_force = force
         return Action(force=force, diagnostics={
             "scm_active": active, "ga_evaluations": evals, "predicted": predicted, "ga_time": ga_time,
             "kp_norm": float(np.linalg.norm(kp)), "kv_norm": float(np.linalg.norm(kv))})
+
+
+class SmoothSwitchingControl(SwitchingControl):
+    """SCM whose forces stay bounded: the change of actuator force weighs in the GA's fitness, and the gains
+    are blended over a few periods (defaults chosen with ``experiments/scm_smooth_tradeoff.py``)."""
+
+    name = "scm-smooth"
+    defaults: ClassVar[dict[str, object]] = {"force_weight": 0.0, "blend": 0.3}

@@ -60,23 +60,50 @@ def path_figure(runs: dict[str, dict[str, np.ndarray]], title: str, *, magnify: 
 
 
 def error_figure(runs: dict[str, dict[str, np.ndarray]], title: str, *, threshold_mm: float | None = None):
-    """|e(t)| of each run [mm], with the SCM threshold and the steps where SCM was active."""
-    fig, ax = plt.subplots(figsize=(9, 4))
+    """|e(t)| of each run [mm] on a log axis (micrometre and millimetre errors side by side), with the SCM
+    threshold and, along the bottom, the steps where a gain search was active. A run identical to one drawn
+    before it is drawn dashed and says so in the legend."""
+    fig, ax = plt.subplots(figsize=(9, 4.2))
+    drawn: list[tuple[str, np.ndarray]] = []
+    floor = 1e-5  # [mm]: 10 nm, below anything the plant resolves
+    band = 0
     for i, (label, s) in enumerate(runs.items()):
         color = PALETTE[i % len(PALETTE)]
-        ax.plot(s["t"], s["err"] * 1e3, lw=1.0, label=label, color=color,
-                alpha=0.55 if "no forces" in label else 1.0)
+        err = np.maximum(s["err"] * 1e3, floor)
+        twin = next((name for name, e in drawn if e.shape == err.shape and np.array_equal(e, err)), None)
+        ax.plot(s["t"], err, lw=1.0, color=color, ls="--" if twin else "-",
+                label=f"{label} (same run as {twin})" if twin else label)
+        drawn.append((label, err))
         if s["scm_active"].any():
             t_on = s["t"][s["scm_active"]]
-            ax.plot(t_on, np.full(t_on.shape, -0.02 * ax.get_ylim()[1]), "|", ms=4, color=color, alpha=0.4)
+            ax.plot(t_on, np.full(t_on.shape, 0.02 + 0.03 * band), "|", ms=4, color=color, alpha=0.5,
+                    transform=ax.get_xaxis_transform(), label=f"{label}: SCM active")
+            band += 1
     if threshold_mm is not None:
         ax.axhline(threshold_mm, color="k", ls=":", lw=1, label=f"SCM threshold {threshold_mm:g} mm")
+    ax.set_yscale("log")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("|e| [mm]")
-    ax.set_ylim(bottom=-0.05 * max(s["err"].max() * 1e3 for s in runs.values()))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.set_ylabel("|e| [mm] (log)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(title)
+    return fig
+
+
+def tool_force_figure(runs: dict[str, dict[str, np.ndarray]], title: str):
+    """The force on the tool [N], true (``f_ext``) and as estimated by an observer (``f_tip_est``), per axis."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 6.5), sharex=True)
+    for i, (label, s) in enumerate(runs.items()):
+        t = s["t"][:-1]
+        for k, ax in enumerate(axes):
+            if i == 0:
+                ax.plot(t, s["f_ext"][:-1, k], lw=0.6, color="#888888", label="true force on the tool")
+            ax.plot(t, s["f_tip_est"][:-1, k], lw=0.9, color=PALETTE[(i + 2) % len(PALETTE)], label=f"{label}: estimate")
+            ax.set_ylabel(f"f_{'xyz'[k]} [N]")
+            ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(title)
     return fig
 
 
@@ -88,7 +115,8 @@ def forces_figure(runs: dict[str, dict[str, np.ndarray]], title: str):
         for i in range(6):
             ax.plot(s["t"], s["force"][:, i], lw=0.8, label=ACTUATED_NAMES[i])
         ax.set_ylabel("F [N]")
-        ax.set_title(label, fontsize=10)
+        if n > 1:  # one run: the figure's title says it already
+            ax.set_title(label, fontsize=10)
         ax.grid(alpha=0.3)
     axes[0, 0].legend(ncol=6, fontsize=8, loc="upper right")
     axes[-1, 0].set_xlabel("t [s]")
@@ -97,16 +125,21 @@ def forces_figure(runs: dict[str, dict[str, np.ndarray]], title: str):
 
 
 def run_figures(series: dict[str, np.ndarray], directory: Path | str, *, title: str) -> list[Path]:
-    """The three figures of one run: path, error, forces."""
+    """The figures of one run: path, error, forces, and the tool force when an observer estimated it."""
     directory = Path(directory)
     runs = {title: series}
-    return [_save(path_figure(runs, title), directory / "tracking_3d.png"),
-            _save(error_figure(runs, title), directory / "error.png"),
-            _save(forces_figure(runs, title), directory / "forces.png")]
+    out = [_save(path_figure(runs, title), directory / "tracking_3d.png"),
+           _save(error_figure(runs, title), directory / "error.png"),
+           _save(forces_figure(runs, title), directory / "forces.png")]
+    if "f_tip_est" in series:
+        out.append(_save(tool_force_figure(runs, f"{title}: force on the tool, true and estimated"),
+                         directory / "tool_force.png"))
+    return out
 
 
 def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label: dict[str, dict]) -> list[Path]:
-    """Per case: path (Figs 4 / 7), |e(t)| CFC vs SCM with and without forces (5 / 8), forces (6 / 9).
+    """Per case: path (Figs 4 / 7), |e(t)| of every controller with and without forces (5 / 8), leg forces
+    (6 / 9), and the tool force against an observer's estimate where a run with forces has one.
 
     Args:
         out: directory of the figures.
@@ -126,8 +159,12 @@ def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label
         written.append(_save(path_figure(series, f"Case {case}: desired and actual tip path (cf. paper Fig {nums[0]})",
                                          magnify=magnify),
                              out / f"fig_case{case}_path.png"))
-        written.append(_save(error_figure(series, f"Case {case}: tracking error, CFC vs SCM (cf. paper Fig {nums[1]})",
+        written.append(_save(error_figure(series, f"Case {case}: tracking error (cf. paper Fig {nums[1]})",
                                           threshold_mm=rs[0]["threshold_mm"]), out / f"fig_case{case}_error.png"))
         written.append(_save(forces_figure(series, f"Case {case}: leg forces (cf. paper Fig {nums[2]})"),
                              out / f"fig_case{case}_forces.png"))
+        observed = {k: v for k, v in series.items() if "f_tip_est" in v and np.abs(v["f_ext"]).max() > 0}
+        if observed:
+            written.append(_save(tool_force_figure(observed, f"Case {case}: force on the tool, true and estimated"),
+                                 out / f"fig_case{case}_tool_force.png"))
     return written

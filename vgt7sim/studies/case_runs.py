@@ -14,8 +14,11 @@ from vgt7sim.planning.planner import JointTrajectory, plan
 from vgt7sim.sim.loop import Run, RunSpec, desired_path, run
 from vgt7sim.tasks.cases import case_study
 
+#: The controllers of the main job.
+MAIN_CONTROLLERS = ("cfc", "scm", "dob")
 
-def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = ("cfc", "scm"),
+
+def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAIN_CONTROLLERS,
                  forces: bool | None = None, seed: int = 0, **kwargs) -> list[RunSpec]:
     """The main job's runs: each case with each controller; Case 2 also with forces.
 
@@ -80,7 +83,9 @@ def results_table(results: Sequence[dict]) -> str:
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
         p = case_study(r["case"]).paper
-        if r["case"] == 1:
+        if r["controller"] not in ("cfc", "scm"):  # the paper has only these two
+            paper = None
+        elif r["case"] == 1:
             paper = p.cfc_max_mm if r["controller"] == "cfc" else p.scm_max_mm
         elif r["controller"] == "cfc":
             paper = p.cfc_max_forces_mm if r["forces"] else p.cfc_max_mm
@@ -90,8 +95,8 @@ def results_table(results: Sequence[dict]) -> str:
         paper_txt = "-" if paper is None else (f"< {paper:g}" if (r["case"] == 2 and r["controller"] == "scm")
                                                else f"{paper:g}")
         ga = r.get("timing", {}).get("ga_total_s")
-        lines.append(f"| {r['label']} | {_fmt(r['max_error_mm'])} | {paper_txt} | {_fmt(r['rms_error_mm'])} | "
-                     f"{_fmt(r['max_error_after_transient_mm'])} | {r['scm_active_steps']} ({r['scm_activations']}) | "
+        lines.append(f"| {r['label']} | {_fmt(r['max_error_mm'], 4)} | {paper_txt} | {_fmt(r['rms_error_mm'], 4)} | "
+                     f"{_fmt(r['max_error_after_transient_mm'], 4)} | {r['scm_active_steps']} ({r['scm_activations']}) | "
                      f"{_fmt(ga, 1)} | {_fmt(r['max_leg_force_N'], 1)} | {_fmt(r['max_loop_violation_um'], 3)} |")
     return "\n".join(lines) + "\n"
 
