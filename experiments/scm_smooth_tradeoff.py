@@ -21,6 +21,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+from vgt7sim.errors import Vgt7Error
 from vgt7sim.files import atomic_write_json, atomic_write_text
 from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
@@ -42,6 +43,10 @@ POINTS = [
 ]
 
 
+#: label placement [points] where labels would overlap
+OFFSETS = {"W 1e-5, blend 0.3": (-92, -3), "blend 0.05": (6, -3), "blend 0.1": (6, 1), "CFC": (-22, 6)}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="results/scm_smooth", help="output directory (resumes)")
@@ -61,10 +66,17 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             spec = RunSpec(case=2, controller=ctl, forces=True, seed=seed, duration=args.duration,
                            controller_options=opts)
-            s = summarize(run(spec, trajectory=traj))
-            row = {"label": label, "controller": ctl, "options": opts, "seed": seed,
-                   **{k: s[k] for k in ("max_error_mm", "rms_error_mm", "max_leg_force_N", "rms_leg_force_N",
-                                        "scm_active_steps")}}
+            row = {"label": label, "controller": ctl, "options": opts, "seed": seed}
+            try:
+                s = summarize(run(spec, trajectory=traj))
+            except Vgt7Error as exc:  # a diverging setting is a result too: recorded, and the study goes on
+                row.update(status="failed", failure=f"{type(exc).__name__}: {exc}")
+                atomic_write_json(path, row)
+                rows.append(row)
+                print(f"{label:22s} seed {seed}: FAILED {row['failure']}", file=sys.stderr, flush=True)
+                continue
+            row.update(status="ok", **{k: s[k] for k in ("max_error_mm", "rms_error_mm", "max_leg_force_N",
+                                                         "rms_leg_force_N", "scm_active_steps")})
             atomic_write_json(path, row)
             rows.append(row)
             print(f"{label:22s} seed {seed}: max |e| {row['max_error_mm']:.3f} mm, RMS {row['rms_error_mm']:.3f} mm, "
@@ -74,6 +86,9 @@ def main(argv: list[str] | None = None) -> int:
     lines = ["| setting | seed | max abs(e) [mm] | RMS [mm] | RMS / paper SCM | max leg force [N] | / CFC |",
              "|---|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
+        if r.get("status") == "failed":
+            lines.append(f"| {r['label']} | {r['seed']} | diverged: {r['failure'][:90]} | | | | |")
+            continue
         lines.append(f"| {r['label']} | {r['seed']} | {r['max_error_mm']:.3f} | {r['rms_error_mm']:.3f} | "
                      f"{r['rms_error_mm'] / scm[r['seed']]['rms_error_mm']:.2f} | {r['max_leg_force_N']:.1f} | "
                      f"{r['max_leg_force_N'] / cfc[r['seed']]['max_leg_force_N']:.2f} |")
@@ -81,12 +96,16 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(out / "tradeoff.md", table)
     atomic_write_json(out / "tradeoff.json", rows)
     print(table)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for r in rows:
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    ok = [r for r in rows if r.get("status") != "failed" and r["seed"] == 0]
+    curve = [r for r in ok if r["label"] == "SCM (paper)" or r["label"].startswith("blend")]
+    ax.plot([r["rms_error_mm"] for r in curve], [r["max_leg_force_N"] for r in curve], "-", color="#9467bd",
+            lw=1, alpha=0.6, label="gain blending 1 (paper) to 0.05")
+    for r in ok:
         colour = {"cfc": "#1f77b4"}.get(r["controller"], "#d62728" if r["label"] == "SCM (paper)" else "#9467bd")
         ax.plot(r["rms_error_mm"], r["max_leg_force_N"], "o", color=colour)
-        ax.annotate(r["label"], (r["rms_error_mm"], r["max_leg_force_N"]), fontsize=7, xytext=(4, 3),
-                    textcoords="offset points")
+        ax.annotate(r["label"], (r["rms_error_mm"], r["max_leg_force_N"]), fontsize=7,
+                    xytext=OFFSETS.get(r["label"], (5, 3)), textcoords="offset points")
     c0 = cfc[0]
     ax.axhline(2 * c0["max_leg_force_N"], ls=":", color="grey", label="2x CFC's largest leg force")
     ax.axvline(1.2 * scm[0]["rms_error_mm"], ls="--", color="grey", label="RMS of the paper's SCM + 20 %")

@@ -89,10 +89,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.render:
         from vgt7sim.output.render import render_run
 
-        def on_run(r, d):
+        def on_run(_summary, d):
             path = render_run(d, progress=_progress)
             _progress(f"    rendered {path}")
-    results = run_all(specs, out, figures=not args.no_figures, progress=_progress, on_run=on_run)
+    results = run_all(specs, out, figures=not args.no_figures, progress=_progress, on_run=on_run, workers=args.workers)
     print((out / "results.md").read_text())
     print(f"results in {out}/ ({len(results)} runs): summary.json, results.md, figures, one directory per run")
     return 0
@@ -169,6 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timestep", type=float, default=None, help="plant time step [s] (solref follows at 2 dt)")
     p.add_argument("--duration", type=float, default=None, help="simulate only the first T seconds")
     p.add_argument("--render", action="store_true", help="also render a video of each run")
+    p.add_argument("--workers", type=int, default=2,
+                   help="runs at a time, each in its own process (default 2; 1: one after the other, with progress "
+                        "inside each run); the results do not depend on it")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("render", help="render a recorded run to MP4 (or a PNG still), headless")

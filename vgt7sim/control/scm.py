@@ -231,8 +231,11 @@ class SwitchingControl(ComputedForceControl):
 
 
 class SmoothSwitchingControl(SwitchingControl):
-    """SCM whose forces stay bounded: the change of actuator force weighs in the GA's fitness, and the gains
-    are blended over a few periods (defaults chosen with ``experiments/scm_smooth_tradeoff.py``)."""
+    """SCM whose forces stay bounded: the gains move 30 % of the way to the GA's choice each period, and the
+    change of actuator force weighs in the GA's fitness (W = 1e-5 m/N). Chosen with
+    ``experiments/scm_smooth_tradeoff.py``: in Case 2 with forces the largest leg force falls from 610 N to
+    136 N (1.42x CFC's) at the paper SCM's RMS error; the force weight alone does not help (792 N at 1e-5
+    m/N, a divergence at 1e-4 m/N), the blending alone gets 172 N."""
 
     name = "scm-smooth"
-    defaults: ClassVar[dict[str, object]] = {"force_weight": 0.0, "blend": 0.3}
+    defaults: ClassVar[dict[str, object]] = {"force_weight": 1.0e-5, "blend": 0.3}

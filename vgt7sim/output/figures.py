@@ -110,7 +110,7 @@ def tool_force_figure(runs: dict[str, dict[str, np.ndarray]], title: str):
 def forces_figure(runs: dict[str, dict[str, np.ndarray]], title: str):
     """Leg forces of each run (one panel per run) [N]."""
     n = len(runs)
-    fig, axes = plt.subplots(n, 1, figsize=(9, 2.6 * n + 0.6), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 2.6 * n + 0.6), sharex=True, squeeze=False, layout="constrained")
     for ax, (label, s) in zip(axes[:, 0], runs.items(), strict=True):
         for i in range(6):
             ax.plot(s["t"], s["force"][:, i], lw=0.8, label=ACTUATED_NAMES[i])

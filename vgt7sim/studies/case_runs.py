@@ -3,15 +3,18 @@ and the comparison figures."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
+from vgt7sim.errors import ParameterError
 from vgt7sim.files import atomic_write_json, atomic_write_text
 from vgt7sim.output import figures as fig
 from vgt7sim.output.run_dir import load_series, summarize, timing, write_run
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import JointTrajectory, plan
-from vgt7sim.sim.loop import Run, RunSpec, desired_path, run
+from vgt7sim.sim.loop import RunSpec, desired_path, run
 from vgt7sim.tasks.cases import case_study
 
 #: The controllers of the main job.
@@ -35,45 +38,112 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
     return specs
 
 
+def _run_one(spec: RunSpec, trajectory: JointTrajectory, directory: Path, figures: bool) -> dict:
+    """One run, written to its directory; returns its summary with timing (runs in a worker process too)."""
+    r = run(spec, trajectory=trajectory)
+    write_run(r, directory, figures=figures)
+    summ = summarize(r)
+    summ["timing"] = timing(r)
+    return summ
+
+
+def _cost(spec: RunSpec) -> tuple:
+    """Sort key, longest first: GA runs with forces, then the longer path (Case 1)."""
+    name = spec.validate().controller_name
+    return (not (spec.forces and name.startswith("scm")), spec.case != 1)
+
+
+def _done_line(summ: dict, directory: Path) -> str:
+    return (f"    {summ['label']}: max |e| = {summ['max_error_mm']:.4g} mm, RMS {summ['rms_error_mm']:.4g} mm, "
+            f"SCM steps {summ['scm_active_steps']}, wall {summ['timing']['wall_s']:.1f} s -> {directory}")
+
+
+def _run_parallel(jobs: list[tuple[int, RunSpec, JointTrajectory]], out: Path, figures: bool, workers: int,
+                  say: Callable[[str], None], finished: Callable[[int, dict], None]) -> None:
+    start = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pending = {pool.submit(_run_one, spec, traj, out / spec.label, figures): (i, spec) for i, spec, traj in jobs}
+        try:
+            while pending:
+                done, _ = wait(pending, timeout=15.0, return_when=FIRST_COMPLETED)
+                for f in done:
+                    i, _spec = pending.pop(f)
+                    finished(i, f.result())
+                if not done:
+                    say(f"    still running ({time.perf_counter() - start:.0f} s): "
+                        + ", ".join(spec.label for _, spec in pending.values()))
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
 def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
             progress: Callable[[str], None] | None = None,
-            on_run: Callable[[Run, Path], None] | None = None) -> list[dict]:
+            on_run: Callable[[dict, Path], None] | None = None, workers: int = 1) -> list[dict]:
     """Run specs (validated all before the first one runs), writing each run and the comparison.
+
+    Args:
+        specs: the runs.
+        out: the output directory (one run directory per spec, the table and the comparison figures).
+        figures: write the PNG figures.
+        progress: called with status lines.
+        on_run: called with (summary, run directory) as each run is written (in the calling process).
+        workers: runs at a time, each in its own process (1: one after the other, here). The results do not
+            depend on it: each run is seeded by its spec.
 
     Returns the list of summaries (with timing) in ``specs`` order.
     """
     say = progress or (lambda _m: None)
     for s in specs:
         s.validate()
+    if workers < 1:
+        raise ParameterError(f"workers must be >= 1, got {workers!r}")
     out = Path(out)
     plans: dict[tuple, JointTrajectory] = {}
-    results = []
+    jobs = []
     for i, spec in enumerate(specs):
         key = (spec.case, spec.settings.control_period, spec.model_params, spec.duration)
         if key not in plans:
             say(f"planning case {spec.case} ...")
             plans[key] = plan(desired_path(case_study(spec.case), spec.duration), spec.model_params or Params.nominal(),
                               rate_hz=1.0 / spec.settings.control_period)
-        say(f"[{i + 1}/{len(specs)}] running {spec.label}")
-        r = run(spec, trajectory=plans[key], progress=lambda f, m: say(f"    {m} ({f:.0%})"))
-        d = write_run(r, out / spec.label, figures=figures)
-        summ = summarize(r)
-        summ["timing"] = timing(r)
-        results.append(summ)
-        say(f"    max |e| = {summ['max_error_mm']:.4f} mm, RMS {summ['rms_error_mm']:.4f} mm, "
-            f"SCM steps {summ['scm_active_steps']}, wall {summ['timing']['wall_s']:.1f} s -> {d}")
+        jobs.append((i, spec, plans[key]))
+    results: list[dict | None] = [None] * len(specs)
+
+    def finished(i: int, summ: dict) -> None:
+        results[i] = summ
+        d = out / specs[i].label
+        say(_done_line(summ, d))
         if on_run is not None:
-            on_run(r, d)
+            on_run(summ, d)
+
+    if workers == 1 or len(specs) == 1:
+        for i, spec, traj in jobs:
+            say(f"[{i + 1}/{len(specs)}] running {spec.label}")
+            r = run(spec, trajectory=traj, progress=lambda f, m: say(f"    {m} ({f:.0%})"))
+            write_run(r, out / spec.label, figures=figures)
+            summ = summarize(r)
+            summ["timing"] = timing(r)
+            finished(i, summ)
+    else:
+        jobs.sort(key=lambda job: _cost(job[1]))
+        say(f"running {len(specs)} runs, {workers} at a time: " + ", ".join(spec.label for _, spec, _ in jobs))
+        _run_parallel(jobs, out, figures, workers, say, finished)
     atomic_write_json(out / "summary.json", results)
     atomic_write_text(out / "results.md", results_table(results))
     if figures:
         series = {res["label"]: load_series(out / res["label"]) for res in results}
         fig.comparison_figures(out, results, series)
-    return results
+    return results  # type: ignore[return-value]
 
 
 def _fmt(x, digits: int = 3) -> str:
     return "-" if x is None else f"{x:.{digits}f}"
+
+
+def _sig(x, digits: int = 4) -> str:
+    """Errors from nanometres to millimetres, in mm with ``digits`` significant digits."""
+    return "-" if x is None else f"{x:.{digits}g}"
 
 
 def results_table(results: Sequence[dict]) -> str:
@@ -95,8 +165,8 @@ def results_table(results: Sequence[dict]) -> str:
         paper_txt = "-" if paper is None else (f"< {paper:g}" if (r["case"] == 2 and r["controller"] == "scm")
                                                else f"{paper:g}")
         ga = r.get("timing", {}).get("ga_total_s")
-        lines.append(f"| {r['label']} | {_fmt(r['max_error_mm'], 4)} | {paper_txt} | {_fmt(r['rms_error_mm'], 4)} | "
-                     f"{_fmt(r['max_error_after_transient_mm'], 4)} | {r['scm_active_steps']} ({r['scm_activations']}) | "
+        lines.append(f"| {r['label']} | {_sig(r['max_error_mm'])} | {paper_txt} | {_sig(r['rms_error_mm'])} | "
+                     f"{_sig(r['max_error_after_transient_mm'])} | {r['scm_active_steps']} ({r['scm_activations']}) | "
                      f"{_fmt(ga, 1)} | {_fmt(r['max_leg_force_N'], 1)} | {_fmt(r['max_loop_violation_um'], 3)} |")
     return "\n".join(lines) + "\n"
 

@@ -1,0 +1,35 @@
+"""The main job's runner: the table beside the paper, and parallel runs equal to sequential ones."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vgt7sim.output.run_dir import load_run
+from vgt7sim.sim.loop import RunSpec
+from vgt7sim.studies.case_runs import default_runs, results_table, run_all
+
+
+def test_parallel_runs_equal_sequential_runs(tmp_path) -> None:
+    """Self-consistency by design: two worker processes give the same files as one process, bit for bit."""
+    specs = [RunSpec(case=2, controller=c, forces=True, duration=0.05) for c in ("cfc", "dob")]
+    seq = run_all(specs, tmp_path / "seq", figures=False)
+    par = run_all(specs, tmp_path / "par", figures=False, workers=2)
+    assert [s["label"] for s in par] == [s["label"] for s in seq] == ["case2_cfc_forces", "case2_dob_forces"]
+    for s in specs:
+        a, b = load_run(tmp_path / "seq" / s.label), load_run(tmp_path / "par" / s.label)
+        assert a.summary == b.summary
+        for k in a.series:
+            np.testing.assert_array_equal(a.series[k], b.series[k])
+
+
+def test_the_main_job_has_every_shipped_controller_and_the_paper_beside() -> None:
+    specs = default_runs()
+    assert [s.label for s in specs] == ["case1_cfc", "case1_scm", "case1_dob", "case2_cfc", "case2_scm", "case2_dob",
+                                        "case2_cfc_forces", "case2_scm_forces", "case2_dob_forces"]
+    row = {"case": 1, "controller": "dob", "forces": False, "label": "case1_dob", "max_error_mm": 0.0247,
+           "rms_error_mm": 4.3e-4, "max_error_after_transient_mm": 4.4e-5, "scm_active_steps": 0,
+           "scm_activations": 0, "max_leg_force_N": 455.8, "max_loop_violation_um": 0.136}
+    table = results_table([row, {**row, "controller": "cfc", "label": "case1_cfc"}])
+    lines = table.splitlines()
+    assert lines[2].startswith("| case1_dob | 0.0247 | - | 0.00043 | 4.4e-05 |")  # no paper figure for dob
+    assert "| case1_cfc | 0.0247 | 0.53 |" in lines[3]
