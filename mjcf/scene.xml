@@ -20,7 +20,7 @@
     <light name="key" pos="0.6 -0.6 1.6" dir="-0.4 0.4 -1" diffuse="0.5 0.5 0.5" directional="false" castshadow="true"/>
     <geom name="floor" type="plane" size="2 2 0.05" pos="0 0 -0.02" material="floor"/>
     <!-- camera presets (vgt7sim render --camera NAME) -->
-    <camera name="front" pos="1.5 0 0.40" xyaxes="0 1 0 -0.08 0 1" fovy="36"/>
+    <camera name="front" pos="1.3 0 0.43" xyaxes="0 1 0 -0.08 0 1" fovy="36"/>
     <camera name="side" pos="0 -1.5 0.40" xyaxes="1 0 0 0 0.08 1" fovy="36"/>
     <camera name="top" pos="0 0 1.45" xyaxes="1 0 0 0 1 0" fovy="36"/>
     <!-- stays in place and turns to keep the end-effector in the middle of the picture -->

@@ -19,6 +19,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -41,19 +42,24 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_mjcf(args: argparse.Namespace) -> int:
+    from vgt7sim.files import check_writable_dir
     from vgt7sim.sim.mjcf import MJCF_DIR, write_mjcf
 
-    for path in write_mjcf(args.out or MJCF_DIR):
+    for path in write_mjcf(check_writable_dir(args.out or MJCF_DIR)):
         print(f"wrote {path}")
     return 0
 
 
 def _cmd_crosscheck(args: argparse.Namespace) -> int:
-    from vgt7sim.files import atomic_write_json
+    from vgt7sim.errors import check_seed
+    from vgt7sim.files import atomic_write_json, check_writable_file
     from vgt7sim.validation.crosscheck import crosscheck
 
     if args.states < 1:
         raise ParameterError(f"--states must be >= 1, got {args.states}")
+    check_seed(args.seed, "--seed")
+    if args.json:
+        check_writable_file(args.json, suffix=".json")
     report = crosscheck(states=args.states, seed=args.seed)
     print(report.table())
     if args.json:
@@ -78,13 +84,18 @@ def _settings_from(args: argparse.Namespace):
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from vgt7sim.files import check_writable_dir
     from vgt7sim.studies.case_runs import MAIN_CONTROLLERS, default_runs, run_all
 
+    if args.workers < 1:
+        raise ParameterError(f"--workers must be >= 1, got {args.workers}")
     cases = [args.case] if args.case is not None else [1, 2]
     controllers = [args.controller] if args.controller is not None else list(MAIN_CONTROLLERS)
     specs = default_runs(cases, controllers, forces=args.forces, seed=args.seed, body_set=args.body_set,
                          settings=_settings_from(args), duration=args.duration)
-    out = Path(args.out)
+    for spec in specs:  # every run checked before the first one starts, and the output place too
+        spec.validate()
+    out = check_writable_dir(Path(args.out))
     on_run = None
     if args.render:
         from vgt7sim.output.render import render_run
@@ -94,7 +105,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             _progress(f"    rendered {path}")
     results = run_all(specs, out, figures=not args.no_figures, progress=_progress, on_run=on_run, workers=args.workers)
     print((out / "results.md").read_text())
-    print(f"results in {out}/ ({len(results)} runs): summary.json, results.md, figures, one directory per run")
+    what = "summary.json, results.md, " + ("figures, " if not args.no_figures else "")
+    print(f"results in {out}/ ({len(results)} run{'s' if len(results) != 1 else ''}): {what}one directory per run")
     return 0
 
 
@@ -111,8 +123,9 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 def _cmd_mismatch(args: argparse.Namespace) -> int:
     from vgt7sim.errors import StudyFileError
+    from vgt7sim.files import check_writable_dir
     from vgt7sim.studies.factors import FACTORS
-    from vgt7sim.studies.runner import run_study
+    from vgt7sim.studies.runner import check_scheduler_address, run_study
     from vgt7sim.studies.spec import Study, load_study, parse_levels
 
     if args.list_factors:
@@ -133,15 +146,27 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
                       name=f"{args.factor} sweep").validate()
     if args.workers < 1:
         raise StudyFileError(f"--workers must be >= 1, got {args.workers}")
-    out = args.out or f"results/mismatch_{study.name.replace(' ', '_') or study.kind}"
-    res = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=_progress)
+    if args.scheduler is not None:
+        check_scheduler_address(args.scheduler)
+    out = check_writable_dir(args.out or f"results/mismatch_{study.name.replace(' ', '_') or study.kind}")
+    res = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=_progress,
+                    retry_failed=args.retry_failed)
     print((res.out / "summary.md").read_text())
     print(f"{res.ran} trials run, {res.skipped} resumed from {res.out}; table in {res.out / 'results.csv'}")
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (the usage is one ``--help`` away), like every other error of the CLI."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="vgt7sim", description="Simulator of the VGT-7 hybrid redundant manipulator.")
+    ap = _Parser(prog="vgt7sim", description="Simulator of the VGT-7 hybrid redundant manipulator.")
+    ap.add_argument("--debug", action="store_true",
+                    help="show the traceback of an error instead of one line (or set VGT7SIM_DEBUG=1)")
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("info", help="load the plant and print its summary")
     p.set_defaults(func=_cmd_info)
@@ -161,8 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default: cfc, scm and dob)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--forces", dest="forces", action="store_true", default=None,
-                   help="apply the cutting and disturbance forces")
-    g.add_argument("--no-forces", dest="forces", action="store_false", help="no external forces")
+                   help="apply the cutting and disturbance forces (default: Case 1 without, Case 2 both ways)")
+    g.add_argument("--no-forces", dest="forces", action="store_false", help="no external forces in any case")
     p.add_argument("--seed", type=int, default=0, help="seed of the disturbance and the GA (default 0)")
     p.add_argument("--out", default="results", help="output directory (default: results)")
     p.add_argument("--body-set", default="lumped", choices=["lumped", "full"], help="controller's model")
@@ -177,22 +202,31 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("render", help="render a recorded run to MP4 (or a PNG still), headless")
     p.add_argument("run_dir", help="a run directory written by `vgt7sim run`")
     p.add_argument("--camera", default="front", help="camera preset: front, side, top, follow (default front)")
-    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second of the video (default 30)")
     p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT (default 640x480)")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1: real time)")
     p.add_argument("--magnify", type=float, default=1.0, help="draw the trace with the error magnified")
-    p.add_argument("--out", default=None, help="output file (default: RUN_DIR/video_CAMERA.mp4)")
-    p.add_argument("--still", type=float, default=None, metavar="T", help="write a PNG at time T instead")
+    p.add_argument("--out", default=None,
+                   help="output file: .mp4 for a video, .png for a still (default: RUN_DIR/video_CAMERA.mp4, "
+                        "RUN_DIR/still_CAMERA_Ts.png)")
+    p.add_argument("--still", type=float, default=None, metavar="T", help="write a PNG at time T [s] instead")
     p.set_defaults(func=_cmd_render)
     p = sub.add_parser("mismatch", help="model-mismatch study: a sweep or a Monte Carlo (TOML), local or on Dask")
     p.add_argument("study_file", nargs="?", default=None, help="a TOML study file (see experiments/studies/)")
     p.add_argument("--factor", default=None, help="factor of a single-factor sweep (see --list-factors)")
     p.add_argument("--levels", default=None, help="levels: START:STOP:COUNT or a,b,c (in the factor's unit)")
-    p.add_argument("--case", type=int, default=1)
-    p.add_argument("--controllers", default="cfc,scm")
-    p.add_argument("--forces", action="store_true")
-    p.add_argument("--perturb", default="plant", help="plant (default) or model")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--case", type=int, default=1, help="case study of a command-line sweep: 1 or 2 (default 1)")
+    p.add_argument("--controllers", default="cfc,scm",
+                   help="comma-separated controllers to compare: cfc, scm, dob, scm-smooth or FILE.py:Class "
+                        "(default cfc,scm)")
+    p.add_argument("--forces", action="store_true", help="apply the cutting and disturbance forces")
+    p.add_argument("--perturb", default="plant",
+                   help="what the factor perturbs: plant (MuJoCo; the controller keeps its nominal model, default) "
+                        "or model (the controller's model and planner; MuJoCo stays nominal)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the runs and of the Monte Carlo sampling (default 0)")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="when resuming, run again the trials that failed (otherwise they are kept as failed)")
     p.add_argument("--duration", type=float, default=None, help="simulate only the first T seconds")
     p.add_argument("--out", default=None, help="results directory (resumes a study it already holds)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
@@ -203,16 +237,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``vgt7sim`` console script."""
+    """Entry point of the ``vgt7sim`` console script.
+
+    Every expected failure (a vgt7sim error: bad input, an unreachable path, a diverging simulation, a damaged
+    input file; an OS error on a path the user gave) ends in one line on stderr and exit code 2. ``--debug``
+    (or ``VGT7SIM_DEBUG=1``) shows the traceback instead; an unexpected error always shows its own.
+    """
     args = build_parser().parse_args(argv)
+    debug = bool(args.debug or os.environ.get("VGT7SIM_DEBUG"))
     try:
         return int(args.func(args) or 0)
-    except Vgt7Error as exc:
-        print(f"vgt7sim: error: {exc}", file=sys.stderr)
+    except (Vgt7Error, OSError) as exc:
+        if debug:
+            raise
+        print(f"vgt7sim: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("vgt7sim: interrupted", file=sys.stderr)
         return 130
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and not isinstance(exc, Vgt7Error):
+        where = f": {exc.filename}" if exc.filename else ""
+        return f"{exc.strerror or type(exc).__name__}{where}"
+    return " ".join(str(exc).split())
 
 
 if __name__ == "__main__":

@@ -67,6 +67,10 @@ class RunDirectoryError(Vgt7Error, ValueError):
     """A run directory is missing a file, holds a damaged one, or was written in another format version."""
 
 
+class OutputPathError(Vgt7Error, ValueError):
+    """An output path cannot be written (a file where a directory is expected, no permission, a wrong suffix)."""
+
+
 class RenderError(Vgt7Error, RuntimeError):
     """Offscreen rendering is not possible (no working GL back end, no ffmpeg)."""
 
@@ -89,3 +93,18 @@ def check_finite_array(name: str, value: object, shape: tuple[int, ...] | None =
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ParameterError(f"{name} must be finite, got {arr[tuple(bad)]!r} at index {tuple(int(i) for i in bad)}")
     return arr
+
+
+def check_fields(kind: str, changes: Iterable[str], valid: Iterable[str]) -> None:
+    """Raise :class:`ParameterError` for a field name that is not one of ``valid``, listing them."""
+    valid = tuple(valid)
+    bad = sorted(set(changes) - set(valid))
+    if bad:
+        raise ParameterError(f"{kind} has no field {bad[0]!r}; valid: {', '.join(valid)}")
+
+
+def check_seed(seed: object, name: str = "seed") -> int:
+    """``seed`` as an int, or :class:`ParameterError` unless it is a non-negative integer."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f"{name} must be a non-negative integer, got {seed!r}")
+    return int(seed)

@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from vgt7sim.errors import OutputPathError
+
 
 def _umask() -> int:
     mask = os.umask(0)
@@ -85,3 +87,38 @@ def atomic_write_npz(path: Path | str, **arrays: np.ndarray) -> Path:
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     return atomic_write_bytes(path, buf.getvalue())
+
+
+def check_writable_dir(path: Path | str) -> Path:
+    """Make sure results can be written into the directory ``path`` (created if missing), before any work.
+
+    Raises:
+        OutputPathError: ``path`` is a file, or the directory cannot be created or written, naming why.
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OutputPathError(f"cannot write results to {p}: it is a file, expected a directory")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=p):
+            pass
+    except OSError as exc:
+        raise OutputPathError(f"cannot write results to {p}: {exc.strerror or exc}") from None
+    return p
+
+
+def check_writable_file(path: Path | str, *, suffix: str | None = None) -> Path:
+    """Make sure the file ``path`` can be written (its directory writable, ``suffix`` matching), before any work.
+
+    Raises:
+        OutputPathError: ``path`` is a directory, has another suffix than ``suffix``, or cannot be written.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise OutputPathError(f"cannot write {p}: it is a directory, expected a file name")
+    if suffix is not None and p.suffix.lower() != suffix:
+        raise OutputPathError(f"cannot write {p}: expected a {suffix} file name, got suffix {p.suffix or '(none)'!r}")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise OutputPathError(f"cannot write {p}: permission denied")
+    check_writable_dir(p.parent if str(p.parent) else Path("."))
+    return p

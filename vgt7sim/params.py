@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from vgt7sim.errors import ParameterError
+from vgt7sim.errors import ParameterError, check_fields
 
 #: Names of the actuated coordinates, in the order used everywhere.
 ACTUATED_NAMES: tuple[str, ...] = ("s1", "v1", "p1", "s2", "v2", "p2", "psi3")
@@ -179,7 +179,8 @@ class Params:
         return cls()
 
     def replace(self, **changes: Any) -> Params:
-        """A copy with some top-level fields replaced (validated)."""
+        """A copy with some top-level fields replaced (validated; an unknown field is an error listing them)."""
+        check_fields("Params", changes, (f.name for f in dataclasses.fields(self)))
         return dataclasses.replace(self, **changes)
 
     # ------------------------------------------------------------------ derived values

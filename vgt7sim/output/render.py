@@ -29,7 +29,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 import vgt7sim
 from vgt7sim.errors import ParameterError, RenderError, UnknownNameError
-from vgt7sim.files import atomic_write_bytes
+from vgt7sim.files import atomic_write_bytes, check_writable_file
 from vgt7sim.output.run_dir import load_run
 from vgt7sim.params import Params
 from vgt7sim.sim.mjcf import CAMERAS, JOINT_NAMES, load_model
@@ -213,6 +213,28 @@ def overlay(image: np.ndarray, lines: list[str]) -> np.ndarray:
     return np.asarray(img)
 
 
+def legend(image: np.ndarray, *, magnify: float = 1.0) -> np.ndarray:
+    """Say in the bottom-left corner which drawn line is which: the desired path and the actual tip's trace."""
+    img = Image.fromarray(image)
+    draw = ImageDraw.Draw(img)
+    size = max(11, image.shape[0] // 34)
+    try:
+        font = ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1
+        font = ImageFont.load_default()
+    trace = "actual tip" + (f" (error x{magnify:g})" if magnify != 1.0 else "")
+    entries = [("desired path", DESIRED_RGBA), (trace, TRACE_RGBA)]
+    y = image.shape[0] - 8 - len(entries) * (size + 6)
+    for text, rgba in entries:
+        colour = tuple(int(round(255 * c)) for c in rgba[:3])
+        box = draw.textbbox((34, y), text, font=font)
+        draw.rectangle((4, box[1] - 3, box[2] + 4, box[3] + 3), fill=(245, 245, 245))
+        draw.line((8, (box[1] + box[3]) // 2, 28, (box[1] + box[3]) // 2), fill=colour, width=3)
+        draw.text((34, y), text, fill=(20, 20, 20), font=font)
+        y = box[3] + 6
+    return np.asarray(img)
+
+
 def frame_times(t0: float, t1: float, fps: float, speed: float) -> np.ndarray:
     """Simulated times of the video frames [s]."""
     n = int(np.floor((t1 - t0) / speed * fps + 1e-9)) + 1
@@ -234,9 +256,7 @@ def render_frames(rec: RecordedRun, settings: RenderSettings, times: np.ndarray,
             img = scene.frame(path=path, trace=rec.trace_points(float(t), settings.trace_segments, settings.magnify))
             err = rec.series["err"][k] * 1e3
             text = [f"{label}   t = {rec.t[k]:6.3f} s", f"|e| = {err:.4f} mm"]
-            if settings.magnify != 1.0:
-                text.append(f"trace: error x{settings.magnify:g}")
-            frames.append(overlay(img, text))
+            frames.append(legend(overlay(img, text), magnify=settings.magnify))
             if progress is not None and time.perf_counter() - last > 2.0:
                 last = time.perf_counter()
                 progress(f"    rendering frame {i + 1}/{len(times)}")
@@ -298,7 +318,8 @@ def render_run(run_dir: Path | str, *, out: Path | str | None = None, still: flo
     settings = settings or RenderSettings()
     settings.validate()
     run_dir = Path(run_dir)
-    out = None if out is None else Path(out)
+    load_run(run_dir)  # a missing, damaged or foreign run directory is named before any GL work
+    out = None if out is None else check_writable_file(out, suffix=".png" if still is not None else ".mp4")
     current = os.environ.get("MUJOCO_GL", "")
     tried = []
     try:

@@ -228,6 +228,21 @@ def load_summary(run_dir: Path | str) -> dict:
     return summary
 
 
+def load_timing(run_dir: Path | str) -> dict:
+    """``timing.json`` of a run directory (the wall-clock figures); an empty dict if it has none."""
+    path = Path(run_dir) / TIMING_FILE
+    if not path.exists():
+        return {}
+    data = _read_json(path)
+    return data if isinstance(data, dict) else {}
+
+
+def run_directories(out: Path | str) -> list[Path]:
+    """The run directories directly inside ``out`` (those holding a ``summary.json``), sorted by name."""
+    out = Path(out)
+    return sorted(d for d in out.iterdir() if d.is_dir() and not d.name.startswith(".") and (d / SUMMARY_FILE).exists())
+
+
 def load_run(run_dir: Path | str) -> RecordedFiles:
     """Read a whole run directory (summary first, so that a directory of another version is refused early)."""
     d = Path(run_dir)

@@ -20,7 +20,7 @@ import numpy as np
 from vgt7sim.control import registry
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Observation, Setup, check_gains
 from vgt7sim.control.ga import GASettings
-from vgt7sim.errors import AssemblyError, ControllerError, DivergenceError, ParameterError, UnknownNameError
+from vgt7sim.errors import AssemblyError, ControllerError, DivergenceError, ParameterError, UnknownNameError, check_seed
 from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.paths import TimeWindow
@@ -85,10 +85,14 @@ class RunSpec:
         thr = cs.threshold if self.threshold is None else self.threshold
         if not (isinstance(thr, (int, float)) and np.isfinite(thr) and thr > 0):
             raise ParameterError(f"SCM threshold must be a finite number > 0 [m], got {thr!r}")
-        if self.duration is not None and not (np.isfinite(self.duration) and self.duration > 0):
-            raise ParameterError(f"duration must be a finite number > 0 [s], got {self.duration!r}")
-        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ParameterError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.duration is not None:
+            if not (np.isfinite(self.duration) and self.duration > 0):
+                raise ParameterError(f"duration must be a finite number > 0 [s], got {self.duration!r}")
+            t0, t1 = cs.trajectory.t_span
+            if self.duration > t1 - t0 + 1e-9:
+                raise ParameterError(f"duration {self.duration:g} s is longer than Case {cs.number}'s path "
+                                     f"({t1 - t0:.4g} s); leave it out to run the whole path")
+        check_seed(self.seed)
         return Resolved(case=cs, kp=kp, kv=kv, threshold=float(thr), factory=make,
                         controller_name=registry.controller_name(self.controller))
 

@@ -10,12 +10,14 @@ external force at the tool tip, and turns MuJoCo warnings and non-finite states 
 
 from __future__ import annotations
 
+import collections
+import re
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from vgt7sim.errors import DivergenceError, check_finite_array
+from vgt7sim.errors import DivergenceError, ParameterError, check_finite_array
 from vgt7sim.model.kinematics import passive_jacobian, passive_joints
 from vgt7sim.params import Params
 from vgt7sim.sim import mjcf
@@ -23,6 +25,29 @@ from vgt7sim.sim.settings import PlantSettings
 
 #: Loop-closure violation beyond which the plant is declared diverged [m].
 DIVERGED_VIOLATION = 1.0e-3
+
+#: MuJoCo's own warning messages since this module was imported, by text (MuJoCo would print each one and
+#: append it to a MUJOCO_LOG.TXT in the user's working directory; here they are counted instead, and a
+#: DivergenceError names the ones of its run in one short clause).
+MUJOCO_MESSAGES: collections.Counter[str] = collections.Counter()
+
+
+def _on_mujoco_warning(message: str) -> None:
+    # "Time = 0.1234." ends many messages: strip it, so repeats of one warning count as one text
+    MUJOCO_MESSAGES[re.sub(r"\s*Time = [-+0-9.e]+\.?$", "", str(message).strip())] += 1
+
+
+mujoco.set_mju_user_warning(_on_mujoco_warning)
+
+
+def mujoco_messages_since(before: collections.Counter[str]) -> str:
+    """The MuJoCo warnings counted since the snapshot ``before``, as one short clause ('' if none)."""
+    new = MUJOCO_MESSAGES - before
+    if not new:
+        return ""
+    parts = [f"'{text[:70]}' x{n}" for text, n in new.most_common(2)]
+    more = f" and {len(new) - 2} other kinds" if len(new) > 2 else ""
+    return "; MuJoCo said " + ", ".join(parts) + more
 
 _WARNINGS = {int(k): v for k, v in {
     mujoco.mjtWarning.mjWARN_BADQACC: "bad qacc (MuJoCo instability)",
@@ -122,6 +147,7 @@ class Plant:
         d.qvel[self._vadr] = joint_velocity_map(passive_jacobian(q, self.params)) @ qd
         mujoco.mj_forward(self.model, d)
         self._warn_seen[:] = self._warning_numbers()
+        self._messages_at_reset = MUJOCO_MESSAGES.copy()
 
     @property
     def time(self) -> float:
@@ -208,6 +234,11 @@ class Plant:
                 loop violation over 1 mm, naming the time.
         """
         d = self.data
+        if np.shape(force) != (7,):
+            raise ParameterError(f"Plant.step: force must have shape (7,) (s1, v1, p1, s2, v2, p2, psi3) [N, N m], "
+                                 f"got {np.shape(force)}")
+        if f_tip is not None and np.shape(f_tip) != (3,):
+            raise ParameterError(f"Plant.step: f_tip must have shape (3,) [N], got {np.shape(f_tip)}")
         d.ctrl[:] = force
         if f_tip is not None:
             arm = d.site_xpos[self._tip] - d.xipos[self._ee]
@@ -231,14 +262,17 @@ class Plant:
         if new.size:
             self._warn_seen[:] = counts
             names = ", ".join(_WARNINGS.get(i, f"warning {i}") for i in new)
-            raise DivergenceError(f"MuJoCo warning: {names}", time=self.time)
+            raise DivergenceError(f"MuJoCo warning: {names}{self._said()}", time=self.time)
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            raise DivergenceError("non-finite joint state", time=self.time)
+            raise DivergenceError(f"non-finite joint state{self._said()}", time=self.time)
         if self.diverged_violation is not None:
             viol = self.loop_violation()
             if viol > self.diverged_violation:
-                raise DivergenceError(f"loop-closure violation {viol:.3g} m exceeds {self.diverged_violation} m",
-                                      time=self.time)
+                raise DivergenceError(f"loop-closure violation {viol:.3g} m exceeds {self.diverged_violation} m"
+                                      f"{self._said()}", time=self.time)
+
+    def _said(self) -> str:
+        return mujoco_messages_since(getattr(self, "_messages_at_reset", collections.Counter()))
 
     def _warning_numbers(self) -> np.ndarray:
         # index the list: iterating MuJoCo's warning list is ~30x slower than indexing it

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from vgt7sim.errors import ParameterError, UnknownNameError
+from vgt7sim.errors import ParameterError, UnknownNameError, check_fields
 
 INTEGRATORS = ("euler", "implicitfast", "implicit", "rk4", "discrete")
 SOLVERS = ("newton", "cg", "pgs")
@@ -72,7 +72,8 @@ class PlantSettings:
         return int(round(self.control_period / self.timestep))
 
     def replace(self, **changes: Any) -> PlantSettings:
-        """A copy with some fields replaced (validated)."""
+        """A copy with some fields replaced (validated; an unknown field is an error listing them)."""
+        check_fields("PlantSettings", changes, (f.name for f in dataclasses.fields(self)))
         return dataclasses.replace(self, **changes)
 
     def halved(self) -> PlantSettings:

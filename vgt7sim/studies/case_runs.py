@@ -8,10 +8,20 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
-from vgt7sim.errors import ParameterError
+from vgt7sim.errors import ParameterError, RunDirectoryError
 from vgt7sim.files import atomic_write_json, atomic_write_text
 from vgt7sim.output import figures as fig
-from vgt7sim.output.run_dir import load_series, summarize, timing, write_run
+from vgt7sim.output.run_dir import (
+    SUMMARY_FILE,
+    TIMING_FILE,
+    load_series,
+    load_summary,
+    load_timing,
+    run_directories,
+    summarize,
+    timing,
+    write_run,
+)
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import JointTrajectory, plan
 from vgt7sim.sim.loop import RunSpec, desired_path, run
@@ -129,12 +139,37 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         jobs.sort(key=lambda job: _cost(job[1]))
         say(f"running {len(specs)} runs, {workers} at a time: " + ", ".join(spec.label for _, spec, _ in jobs))
         _run_parallel(jobs, out, figures, workers, say, finished)
-    atomic_write_json(out / "summary.json", results)
-    atomic_write_text(out / "results.md", results_table(results))
+    everything = _all_runs(out, results)  # type: ignore[arg-type]
+    atomic_write_json(out / SUMMARY_FILE, [{k: v for k, v in r.items() if k != "timing"} for r in everything])
+    atomic_write_json(out / TIMING_FILE, {r["label"]: r.get("timing", {}) for r in everything})
+    atomic_write_text(out / "results.md", results_table(everything))
     if figures:
-        series = {res["label"]: load_series(out / res["label"]) for res in results}
-        fig.comparison_figures(out, results, series)
+        series = {res["label"]: load_series(out / res["label"]) for res in everything}
+        fig.comparison_figures(out, everything, series)
     return results  # type: ignore[return-value]
+
+
+def _order(summary: dict) -> tuple:
+    ctl = summary["controller"]
+    return (summary["case"], summary["forces"], MAIN_CONTROLLERS.index(ctl) if ctl in MAIN_CONTROLLERS else 99,
+            summary["label"])
+
+
+def _all_runs(out: Path, results: list[dict]) -> list[dict]:
+    """This call's runs and every other run directory already in ``out`` (an earlier ``run`` into the same
+    place), so that the table and the figures list what the directory holds. A directory of another format
+    version is left out of the table, with a line saying so."""
+    mine = {r["label"] for r in results}
+    others = []
+    for d in run_directories(out):
+        if d.name in mine:
+            continue
+        try:
+            summ = load_summary(d)
+        except RunDirectoryError:
+            continue
+        others.append({**summ, "timing": load_timing(d)})
+    return sorted(results + others, key=_order)
 
 
 def _fmt(x, digits: int = 3) -> str:

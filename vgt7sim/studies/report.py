@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -97,6 +98,15 @@ def summary_markdown(study: Study, rows: Sequence[dict[str, Any]]) -> str:
             lines += ["", f"{b.upper()} has the smaller max error in {wins_b} of {len(p)} paired trials, "
                           f"{a.upper()} in {wins_a} ({len(p) - wins_a - wins_b} ties); mean difference "
                           f"{a.upper()} - {b.upper()} = {p.mean():+.4f} mm."]
+    failed = [r for r in rows if r["status"] != "ok"]
+    if failed:
+        reasons = Counter(r["failure"].split(":", 1)[0] for r in failed)
+        lines += ["", f"**{len(failed)} trial{'s' if len(failed) != 1 else ''} failed** ("
+                  + ", ".join(f"{n} {kind}" for kind, n in reasons.most_common()) + "; rerun with `--retry-failed` "
+                  "to try them again):", ""]
+        lines += [f"- {r['trial']}: {' '.join(r['failure'].split('|')[0].split())[:200]}" for r in failed[:20]]
+        if len(failed) > 20:
+            lines.append(f"- ... and {len(failed) - 20} more (trials/*.json)")
     return "\n".join(lines) + "\n"
 
 

@@ -14,7 +14,13 @@ distributed cluster (``scheduler``: its address, or a ``distributed.Client``).
 
 from __future__ import annotations
 
+import ctypes
 import json
+import os
+import re
+import signal
+import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -95,8 +101,45 @@ def _prepare(study: Study, out: Path) -> None:
     (out / "trials").mkdir(exist_ok=True)
 
 
+def _die_with_parent() -> None:
+    """Initializer of the pool's worker processes: a worker dies with the study's process, whatever kills it.
+
+    On Linux the kernel sends the worker SIGKILL when its parent exits (``prctl(PR_SET_PDEATHSIG)``): nothing
+    to poll, and it holds even when the parent is SIGKILLed and cannot clean up. Elsewhere a daemon thread
+    watches the parent's pid and ends the worker within a second of the parent's death.
+    """
+    parent = os.getppid()
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(1, signal.SIGKILL, 0, 0, 0) == 0:  # 1 = PR_SET_PDEATHSIG
+                if os.getppid() != parent:  # the parent died before prctl took effect
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):
+            pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="vgt7sim-parent-watchdog").start()
+
+
+def _eta(pending: Sequence[Trial], done_wall: dict[str, list[float]], workers: int) -> float:
+    """Seconds left: each pending trial costs the mean wall time of its controller's finished trials."""
+    overall = [w for ws in done_wall.values() for w in ws]
+    if not overall:
+        return float("nan")
+    mean_all = sum(overall) / len(overall)
+    cost = sum(sum(done_wall[t.controller]) / len(done_wall[t.controller]) if done_wall.get(t.controller) else mean_all
+               for t in pending)
+    return cost / max(workers, 1)
+
+
 def run_study(study: Study, out: Path | str, *, workers: int = 1, scheduler: Any = None,
-              progress: Callable[[str], None] | None = None) -> StudyResult:
+              progress: Callable[[str], None] | None = None, retry_failed: bool = False) -> StudyResult:
     """Run (or resume) a study into ``out``.
 
     Args:
@@ -105,62 +148,114 @@ def run_study(study: Study, out: Path | str, *, workers: int = 1, scheduler: Any
         workers: local processes (1: in this process).
         scheduler: a Dask scheduler address (``tcp://host:8786``) or ``distributed.Client``;
             when given, the trials run on that cluster.
-        progress: called with one line per finished trial.
+        progress: called with one line per finished trial (and a line now and then while trials run).
+        retry_failed: run again the trials recorded as failed (by default a resumed study keeps them).
     """
     study.validate()
+    if isinstance(scheduler, str):
+        scheduler = check_scheduler_address(scheduler)
+    if workers < 1:
+        raise StudyFileError(f"workers must be >= 1, got {workers!r}")
+    client, owned = _connect(scheduler) if scheduler is not None else (None, False)
+    try:
+        return _run_study(study, Path(out), workers, client, progress, retry_failed)
+    finally:
+        if owned:
+            client.close()
+
+
+def _run_study(study: Study, out: Path, workers: int, client: Any, progress: Callable[[str], None] | None,
+               retry_failed: bool) -> StudyResult:
     say = progress or (lambda _m: None)
-    out = Path(out)
     _prepare(study, out)
     trials = study.trials()
-    done = {p.stem for p in (out / "trials").glob("*.json")}
+    done = {p.stem: json.loads(p.read_text()) for p in (out / "trials").glob("*.json")}
+    if retry_failed:
+        done = {k: v for k, v in done.items() if v.get("status") == "ok"}
     pending = [t for t in trials if t.id not in done]
-    say(f"study {study.name or study.kind}: {len(trials)} trials, {len(trials) - len(pending)} already done, "
-        f"{len(pending)} to run")
+    failed_before = sum(1 for t in trials if done.get(t.id, {}).get("status") == "failed")
+    say(f"study {study.name or study.kind}: {len(trials)} trials, {len(trials) - len(pending)} already done"
+        + (f" ({failed_before} of them failed; --retry-failed runs them again)" if failed_before else "")
+        + f", {len(pending)} to run")
     sd = study.as_dict()
-    start = time.perf_counter()
-    finished = 0
+    left = {t.id: t for t in pending}
+    done_wall: dict[str, list[float]] = {}
 
     def record(row: dict[str, Any]) -> None:
-        nonlocal finished
         atomic_write_json(out / "trials" / f"{row['trial']}.json", row)
-        finished += 1
-        rate = finished / max(time.perf_counter() - start, 1e-9)
-        eta = (len(pending) - finished) / rate if rate > 0 else float("nan")
+        left.pop(row["trial"], None)
+        done_wall.setdefault(row["controller"], []).append(float(row["wall_s"]))
+        eta = _eta(list(left.values()), done_wall, 1 if client is None and workers <= 1 else workers)
         metric = "failed: " + row["failure"][:80] if row["status"] != "ok" else f"max |e| {row['max_error_mm']:.4f} mm"
-        say(f"[{finished}/{len(pending)}] {row['trial']} {row['controller']} "
+        say(f"[{len(pending) - len(left)}/{len(pending)}] {row['trial']} {row['controller']} "
             f"{ {k[6:]: round(v, 4) for k, v in row.items() if k.startswith('level_')} }: {metric}  (ETA {eta:.0f} s)")
 
     payloads = [(sd, asdict(t)) for t in pending]
-    if scheduler is not None:
-        _run_dask(scheduler, payloads, record)
+    if client is not None:
+        _run_dask(client, payloads, record)
     elif workers <= 1:
         for p in payloads:
+            say(f"    running {p[1]['index']:05d} {p[1]['controller']} ...")
             record(run_trial(*p))
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(run_trial, *p) for p in payloads}
-            while futures:
-                finished_now, futures = wait(futures, return_when=FIRST_COMPLETED)
-                for f in finished_now:
-                    record(f.result())
+        _run_pool(payloads, workers, record, say)
     rows = collect(study, out)
     write_tables(study, rows, out)
     return StudyResult(study=study, rows=rows, out=out, ran=len(pending), skipped=len(trials) - len(pending))
 
 
-def _run_dask(scheduler: Any, payloads: Sequence[tuple], record: Callable[[dict], None]) -> None:
+#: How long to wait for a Dask scheduler to answer [s].
+SCHEDULER_TIMEOUT_S = 10.0
+_ADDRESS = re.compile(r"^((tcp|tls|ucx|ws|wss)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):[0-9]{1,5}$")
+
+
+def check_scheduler_address(address: str) -> str:
+    """``address`` if it looks like a Dask scheduler address (``tcp://host:8786``, ``host:8786``).
+
+    Raises:
+        StudyFileError: naming the address and the expected form.
+    """
+    if not isinstance(address, str) or not _ADDRESS.match(address.strip()):
+        raise StudyFileError(f"--scheduler {address!r} is not a Dask scheduler address; expected tcp://HOST:PORT "
+                             "(for example tcp://10.0.0.5:8786)")
+    return address.strip()
+
+
+def _run_pool(payloads: Sequence[tuple], workers: int, record: Callable[[dict], None],
+              say: Callable[[str], None]) -> None:
+    start = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=workers, initializer=_die_with_parent) as pool:
+        futures = {pool.submit(run_trial, *p): p[1] for p in payloads}
+        while futures:
+            finished_now, _ = wait(futures, timeout=20.0, return_when=FIRST_COMPLETED)
+            for f in finished_now:
+                futures.pop(f)
+                record(f.result())
+            if not finished_now:
+                say(f"    {len(futures)} trials left, {time.perf_counter() - start:.0f} s in; still running")
+
+
+def _connect(scheduler: Any):
+    """``(client, owned)``: a Dask client for ``scheduler`` (an address or a Client), connected before any work."""
     try:  # optional dependency (the [dask] extra): imported only when a scheduler is given
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError as exc:
         raise StudyFileError("--scheduler needs Dask: pip install 'vgt7sim[dask]'") from exc
-    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    if isinstance(scheduler, Client):
+        return scheduler, False
     try:
-        futures = [client.submit(run_trial, *p, pure=False) for p in payloads]
-        for fut in as_completed(futures):
-            record(fut.result())
-    finally:
-        if client is not scheduler:
-            client.close()
+        return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S), True
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise StudyFileError(f"cannot reach the Dask scheduler at {scheduler!r} within {SCHEDULER_TIMEOUT_S:g} s "
+                             f"({type(exc).__name__}: {' '.join(str(exc).split())[:160]})") from None
+
+
+def _run_dask(client: Any, payloads: Sequence[tuple], record: Callable[[dict], None]) -> None:
+    from distributed import as_completed  # optional dependency, present: _connect imported it
+
+    futures = [client.submit(run_trial, *p, pure=False) for p in payloads]
+    for fut in as_completed(futures):
+        record(fut.result())
 
 
 def collect(study: Study, out: Path) -> list[dict[str, Any]]:

@@ -17,7 +17,7 @@ import numpy as np
 
 from vgt7sim.control import registry
 from vgt7sim.control.registry import CONTROLLERS
-from vgt7sim.errors import StudyFileError, UnknownNameError
+from vgt7sim.errors import ParameterError, StudyFileError, UnknownNameError, check_seed
 from vgt7sim.studies.factors import FACTORS, factor
 from vgt7sim.tasks.cases import CASES
 
@@ -103,6 +103,11 @@ class Study:
             registry.factory(c)  # a shipped name, or a FILE.py:Class / module:Class that loads and follows the interface
         if self.perturb not in TARGETS:
             raise UnknownNameError("perturb target", self.perturb, TARGETS)
+        try:
+            check_seed(self.seed)
+        except ParameterError as exc:
+            raise StudyFileError(str(exc)) from None
+        self._validate_pairs()
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
             raise StudyFileError(f"duration must be a number > 0 [s], got {self.duration!r}")
         if self.kind == "sweep":
@@ -128,6 +133,13 @@ class Study:
             if self.samples < 1:
                 raise StudyFileError(f"samples must be >= 1, got {self.samples!r}")
         return self
+
+    def _validate_pairs(self) -> None:
+        """Factors that act only together with another: a study of one without the other changes nothing."""
+        names = set(self.factor_names) - {None}
+        if "payload_offset" in names and "payload_mass" not in names:
+            raise StudyFileError("payload_offset moves the tip payload, whose mass is 0 kg in the nominal parameters: "
+                                 "vary payload_mass too (a Monte Carlo over both), or the trials are all the same")
 
     def trials(self) -> list[Trial]:
         """Every trial, in a fixed order (levels or samples, then controllers)."""

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from vgt7sim.errors import AssemblyError
+from vgt7sim.errors import AssemblyError, ParameterError, check_seed
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import passive_jacobian, passive_joints, passive_motion
 from vgt7sim.params import Params
@@ -164,6 +164,9 @@ def crosscheck(*, states: int = 200, seed: int = 0, params: Params | None = None
         params: parameters of both the plant and the models (nominal if None).
         body_sets: which body sets to compare.
     """
+    check_seed(seed)
+    if not isinstance(states, (int, np.integer)) or states < 1:
+        raise ParameterError(f"states must be an integer >= 1, got {states!r}")
     params = params or Params.nominal()
     plant = crosscheck_plant(params)
     models = {name: DynamicsModel(params, name) for name in body_sets}

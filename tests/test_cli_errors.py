@@ -1,0 +1,233 @@
+"""Nothing a user types ends in a traceback: every bad input to every subcommand is one line on stderr that
+names the bad value, exit code 2, and nothing half-written.
+
+The cases run the CLI in this process (``vgt7sim.cli.main``), so the whole module takes seconds; a few that
+need a process of their own (a diverging plant's MuJoCo messages, a SIGKILLed study's workers) run one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vgt7sim import ParameterError, Params, forward_kinematics
+from vgt7sim.cli import main
+from vgt7sim.output.run_dir import write_run
+from vgt7sim.sim.loop import RunSpec, run
+from vgt7sim.sim.plant import Plant
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "experiments" / "custom_controller.py"
+
+
+@pytest.fixture(scope="module")
+def places(tmp_path_factory):
+    base = tmp_path_factory.mktemp("cli")
+    (base / "afile").write_text("not a directory\n")
+    (base / "adir").mkdir()
+    good = write_run(run(RunSpec(case=1, duration=0.05)), base / "run", figures=False)
+    truncated = shutil.copytree(good, base / "truncated")
+    (truncated / "timeseries.npz").write_bytes((truncated / "timeseries.npz").read_bytes()[:300])
+    broken = shutil.copytree(good, base / "broken")
+    (broken / "summary.json").write_text('{"label": ')
+    (base / "bad.toml").write_text("[study\nkind = \n")
+    (base / "unknown.toml").write_text('[study]\nkind = "sweep"\ncolour = "red"\n[sweep]\nfactor = "friction"\nlevels = [0]\n')
+    (base / "good.toml").write_text('[study]\nkind = "sweep"\n[sweep]\nfactor = "friction"\nlevels = [0]\n')
+    return base
+
+
+SWEEP = ["mismatch", "--factor", "platform_mass", "--levels", "0", "--duration", "0.05"]
+
+CASES = [
+    # run
+    (["run", "--case", "3"], "argument --case: invalid choice: 3"),
+    (["run", "--case", "x"], "invalid int value: 'x'"),
+    (["run", "--controller", "pid"], "unknown controller 'pid'; valid: cfc, scm, dob"),
+    (["run", "--controller", "nowhere.py:Ctl"], "controller file 'nowhere.py' does not exist"),
+    (["run", "--controller", f"{EXAMPLE}:Nope"], "has no class 'Nope'; classes there:"),
+    (["run", "--controller", "no_such_module_xyz:Ctl"], "controller module 'no_such_module_xyz' cannot be imported"),
+    (["run", "--seed=-1"], "seed must be a non-negative integer, got -1"),
+    (["run", "--duration=-1"], "duration must be a finite number > 0 [s], got -1"),
+    (["run", "--case", "1", "--duration", "100"], "duration 100 s is longer than Case 1's path (6.283 s)"),
+    (["run", "--timestep", "0"], "PlantSettings.timestep must be a finite number > 0, got 0.0"),
+    (["run", "--timestep", "nan"], "PlantSettings.timestep must be a finite number > 0, got nan"),
+    (["run", "--out", "{tmp}/afile"], "it is a file, expected a directory"),
+    (["run", "--out", "{tmp}/afile/sub"], "Not a directory"),
+    (["run", "--workers", "0"], "--workers must be >= 1, got 0"),
+    (["run", "--body-set", "heavy"], "argument --body-set: invalid choice: 'heavy'"),
+    (["run", "--bogus"], "unrecognized arguments: --bogus"),
+    # render
+    (["render", "{tmp}/nothing"], "is not a run directory (no such directory)"),
+    (["render", "{tmp}/adir"], "is not a run directory: summary.json is missing"),
+    (["render", "{tmp}/truncated"], "timeseries.npz is damaged: not a readable .npz archive"),
+    (["render", "{tmp}/broken"], "summary.json is damaged: not readable JSON"),
+    (["render", "{tmp}/run", "--camera", "back"], "unknown camera 'back'; valid: front, side, top, follow"),
+    (["render", "{tmp}/run", "--size", "10x10"], "render size must be within 16x16 and 1920x1080, got 10x10"),
+    (["render", "{tmp}/run", "--size", "big"], "--size must look like 640x480, got 'big'"),
+    (["render", "{tmp}/run", "--still", "99"], "--still 99.0 s is outside the run [0, 0.05] s"),
+    (["render", "{tmp}/run", "--still", "0.01", "--out", "{tmp}/x.mp4"], "expected a .png file name, got suffix '.mp4'"),
+    (["render", "{tmp}/run", "--out", "{tmp}/x.png"], "expected a .mp4 file name, got suffix '.png'"),
+    (["render", "{tmp}/run", "--out", "{tmp}/adir"], "it is a directory, expected a file name"),
+    (["render", "{tmp}/run", "--fps", "0"], "render fps must be a finite number > 0, got 0.0"),
+    (["render", "{tmp}/run", "--speed=-1"], "render speed must be a finite number > 0, got -1.0"),
+    (["render", "{tmp}/run", "--fps", "fast"], "argument --fps: invalid float value: 'fast'"),
+    # mismatch
+    (["mismatch"], "give a study file, or --factor NAME and --levels START:STOP:COUNT"),
+    (["mismatch", "--factor", "nope", "--levels", "0:1:2"], "unknown factor 'nope'; valid:"),
+    (["mismatch", "--factor", "platform_mass", "--levels", "abc"], "levels must look like START:STOP:COUNT or a,b,c"),
+    ([*SWEEP, "--seed=-1"], "seed must be a non-negative integer, got -1"),
+    (["mismatch", "--factor", "platform_mass", "--levels", "500"], "level 500.0 of platform_mass is outside"),
+    (["mismatch", "--factor", "payload_offset", "--levels", "0,10"], "payload_offset moves the tip payload"),
+    (["mismatch", "{tmp}/none.toml"], "study file {tmp}/none.toml does not exist"),
+    (["mismatch", "{tmp}/bad.toml"], "not valid TOML"),
+    (["mismatch", "{tmp}/unknown.toml"], "unknown key study.'colour'"),
+    (["mismatch", "{tmp}/good.toml", "--factor", "friction"], "give either a study file or --factor/--levels"),
+    ([*SWEEP, "--workers", "0"], "--workers must be >= 1, got 0"),
+    ([*SWEEP, "--scheduler", "not an address"], "--scheduler 'not an address' is not a Dask scheduler address"),
+    ([*SWEEP, "--controllers", "cfc,pid"], "unknown controller 'pid'"),
+    ([*SWEEP, "--case", "5"], "unknown case 5; valid: 1, 2"),
+    ([*SWEEP, "--perturb", "both"], "unknown perturb target 'both'; valid: plant, model"),
+    ([*SWEEP, "--out", "{tmp}/afile"], "it is a file, expected a directory"),
+    # crosscheck, mjcf
+    (["crosscheck", "--seed=-3"], "--seed must be a non-negative integer, got -3"),
+    (["crosscheck", "--states", "0"], "--states must be >= 1, got 0"),
+    (["crosscheck", "--states", "1", "--json", "{tmp}/adir"], "it is a directory, expected a file name"),
+    (["crosscheck", "--states", "1", "--json", "{tmp}/report.txt"], "expected a .json file name, got suffix '.txt'"),
+    (["mjcf", "--out", "{tmp}/afile"], "it is a file, expected a directory"),
+    (["frobnicate"], "argument command: invalid choice: 'frobnicate'"),
+]
+
+
+@pytest.mark.parametrize(("argv", "expected"), CASES, ids=[" ".join(a)[:60] for a, _ in CASES])
+def test_bad_input_is_one_line_and_exit_2(places, capsys, argv, expected) -> None:
+    argv = [a.replace("{tmp}", str(places)) for a in argv]
+    expected = expected.replace("{tmp}", str(places))
+    before = sorted(p.name for p in places.iterdir())
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert expected in lines[0], lines[0]
+    assert sorted(p.name for p in places.iterdir()) == before  # nothing half-written next to the inputs
+
+
+def test_at_least_forty_cases_cover_every_subcommand() -> None:
+    assert len(CASES) >= 40
+    assert {a[0] for a, _ in CASES} >= {"run", "render", "mismatch", "crosscheck", "mjcf"}
+
+
+def test_output_place_is_checked_before_the_simulation(places, capsys) -> None:
+    start = time.perf_counter()
+    assert main(["run", "--out", str(places / "afile")]) == 2  # nine runs if it went ahead
+    assert time.perf_counter() - start < 5.0
+
+
+def test_debug_shows_the_traceback(places) -> None:
+    with pytest.raises(ParameterError, match="seed must be a non-negative integer"):
+        main(["--debug", "run", "--seed=-1"])
+
+
+def test_unreachable_scheduler_is_one_line(places, capsys, monkeypatch) -> None:
+    pytest.importorskip("distributed")
+    import vgt7sim.studies.runner as runner
+
+    monkeypatch.setattr(runner, "SCHEDULER_TIMEOUT_S", 1.0)
+    rc = main([*SWEEP, "--scheduler", "tcp://127.0.0.1:9", "--out", str(places / "dask_out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "cannot reach the Dask scheduler at 'tcp://127.0.0.1:9' within 1 s" in err[0]
+
+
+def test_api_errors_are_typed_and_list_the_valid_names() -> None:
+    p = Params.nominal()
+    with pytest.raises(ParameterError, match=r"q must have shape \(\.\.\., 7\)"):
+        forward_kinematics(np.zeros(6), p)
+    with pytest.raises(ParameterError, match=r"Params has no field 'gravty'; valid: .*gravity"):
+        p.replace(gravty=9.8)
+    plant = Plant(p)
+    with pytest.raises(ParameterError, match=r"force must have shape \(7,\).*got \(6,\)"):
+        plant.step(np.zeros(6))
+    with pytest.raises(ParameterError, match=r"f_tip must have shape \(3,\)"):
+        plant.step(np.zeros(7), f_tip=np.zeros(2))
+
+
+def test_a_diverging_plant_says_so_in_one_line_and_writes_no_log(tmp_path) -> None:
+    """MuJoCo's own warnings are counted, not printed: no MUJOCO_LOG.TXT in the user's directory, and the
+    DivergenceError is the one line on stderr."""
+    script = ("import numpy as np\n"
+              "from vgt7sim.sim.plant import Plant\n"
+              "from vgt7sim import Params\n"
+              "p = Plant(Params.nominal())\n"
+              "for _ in range(200):\n"
+              "    p.step(np.full(7, 1e9))\n")
+    (tmp_path / "blow.py").write_text(script)
+    proc = subprocess.run([sys.executable, "-c", "import runpy, sys\n"
+                           "from vgt7sim.cli import _one_line\n"
+                           "from vgt7sim.errors import Vgt7Error\n"
+                           "try:\n    runpy.run_path('blow.py')\n"
+                           "except Vgt7Error as e:\n    print('vgt7sim: error:', _one_line(e), file=sys.stderr)\n"
+                           "    sys.exit(2)\n"], cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "simulation diverged at t = " in lines[0], proc.stderr
+    assert proc.stdout == ""
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        text = (task / "children").read_text().split()
+        out += [int(x) for x in text]
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state not in ("Z", "X")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_killed_study_leaves_no_worker_running_and_resumes(tmp_path) -> None:
+    """SIGKILL the study's own process alone: its pool workers die within seconds (PR_SET_PDEATHSIG), and
+    running the study again finishes it to the table of an uninterrupted run."""
+    args = [sys.executable, "-m", "vgt7sim", "mismatch", "--factor", "friction", "--levels=-50:50:6", "--case", "1",
+            "--controllers", "cfc", "--duration", "0.3", "--workers", "2"]
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(args + ["--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    workers: list[int] = []
+    while time.time() < deadline and not list((out / "trials").glob("*.json")):
+        workers = _children(proc.pid) or workers
+        time.sleep(0.05)
+    workers = _children(proc.pid) or workers
+    assert len(workers) >= 2, "the pool's workers were not seen"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 5.0
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.05)
+    assert not any(_alive(w) for w in workers), "a worker outlived its parent by more than 5 s"
+    resumed = subprocess.run(args + ["--out", str(out)], capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    ref = subprocess.run(args + ["--workers", "1", "--out", str(tmp_path / "ref")], capture_output=True, text=True)
+    assert ref.returncode == 0, ref.stderr
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
+    rows = json.loads((out / "results.json").read_text())["rows"]
+    assert strip(rows) == strip(json.loads((tmp_path / "ref" / "results.json").read_text())["rows"])
