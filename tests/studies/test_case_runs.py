@@ -33,3 +33,20 @@ def test_the_main_job_has_every_shipped_controller_and_the_paper_beside() -> Non
     lines = table.splitlines()
     assert lines[2].startswith("| case1_dob | 0.0247 | - | 0.00043 | 4.4e-05 |")  # no paper figure for dob
     assert "| case1_cfc | 0.0247 | 0.53 |" in lines[3]
+
+
+def test_two_runs_into_one_place_are_both_in_the_table(tmp_path) -> None:
+    import json
+
+    out = tmp_path / "res"
+    run_all([RunSpec(case=1, controller="cfc", duration=0.05)], out, figures=False)
+    run_all([RunSpec(case=2, controller="dob", duration=0.05)], out, figures=False)
+    table = (out / "results.md").read_text()
+    assert "| case1_cfc |" in table and "| case2_dob |" in table
+    summary = json.loads((out / "summary.json").read_text())
+    assert [s["label"] for s in summary] == ["case1_cfc", "case2_dob"]
+    assert all("timing" not in s for s in summary)  # wall-clock figures live in timing.json
+    assert set(json.loads((out / "timing.json").read_text())) == {"case1_cfc", "case2_dob"}
+    first = (out / "summary.json").read_bytes()
+    run_all([RunSpec(case=2, controller="dob", duration=0.05)], out, figures=False)
+    assert (out / "summary.json").read_bytes() == first  # deterministic: the same bytes again

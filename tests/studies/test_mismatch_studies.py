@@ -187,3 +187,32 @@ def test_example_study_files_parse() -> None:
     assert len(paths) >= 2, "the example study files were not found"
     for path in paths:
         assert load_study(path).trials()
+
+
+def test_failed_trials_are_kept_on_resume_and_rerun_on_request(tmp_path, monkeypatch) -> None:
+    import vgt7sim.studies.runner as st
+
+    real = st.perturb
+    broken = {"on": True}
+
+    def flaky(params, levels):
+        if broken["on"] and levels.get("platform_mass") == 20.0:
+            raise DivergenceError("simulated blow-up", time=0.123)
+        return real(params, levels)
+
+    monkeypatch.setattr(st, "perturb", flaky)
+    first = run_study(_sweep(), tmp_path)
+    assert [r["status"] for r in first.rows].count("failed") == 1
+    assert "1 trial failed** (1 DivergenceError" in (tmp_path / "summary.md").read_text()
+    broken["on"] = False
+    kept = run_study(_sweep(), tmp_path)
+    assert kept.ran == 0 and [r["status"] for r in kept.rows].count("failed") == 1
+    retried = run_study(_sweep(), tmp_path, retry_failed=True)
+    assert retried.ran == 1 and all(r["status"] == "ok" for r in retried.rows)
+    assert "failed**" not in (tmp_path / "summary.md").read_text()
+
+
+def test_a_bad_seed_is_refused_before_any_trial(tmp_path) -> None:
+    with pytest.raises(StudyFileError, match="seed must be a non-negative integer, got -1"):
+        run_study(Study(kind="sweep", case=1, controllers=("cfc",), factor="friction", levels=(0.0,), seed=-1), tmp_path)
+    assert not (tmp_path / "trials").exists()
