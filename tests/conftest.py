@@ -43,3 +43,9 @@ def random_configurations(rng: np.random.Generator, params: Params, n: int, *, m
                 continue
         out.append(q)
     return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def configurations() -> np.ndarray:
+    """Eight random assemblable configurations within the limits (a fixed seed), shape (8, 7)."""
+    return random_configurations(np.random.default_rng(99), Params.nominal(), 8, margin=0.005)

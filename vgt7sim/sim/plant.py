@@ -222,16 +222,13 @@ class Plant:
         self._refresh()
 
     # ------------------------------------------------------------------ stepping
-    def step(self, force, *, f_tip=None) -> None:
-        """Advance one control period with the actuator forces held.
+    def apply(self, force, *, f_tip=None) -> None:
+        """Set the actuator forces and the force on the tool for the next steps (held until changed).
 
         Args:
             force: actuator forces (7,) [N for the legs, N m for psi3].
-            f_tip: Cartesian force acting on the tool at the tip, in {0} (3,) [N]; held too.
-
-        Raises:
-            DivergenceError: non-finite state, a MuJoCo warning (instability, bad qacc) or a
-                loop violation over 1 mm, naming the time.
+            f_tip: Cartesian force acting on the tool at the tip, in {0} (3,) [N]; applied to the end-effector
+                body as that force at its COM plus the moment of the force about the COM (arm COM -> tip).
         """
         d = self.data
         if np.shape(force) != (7,):
@@ -244,7 +241,20 @@ class Plant:
             arm = d.site_xpos[self._tip] - d.xipos[self._ee]
             d.xfrc_applied[self._ee, :3] = f_tip
             d.xfrc_applied[self._ee, 3:] = np.cross(arm, f_tip)
-        mujoco.mj_step(self.model, d, self._substeps)
+
+    def step(self, force, *, f_tip=None) -> None:
+        """Advance one control period with the actuator forces held (:meth:`apply`, then the MuJoCo steps).
+
+        Args:
+            force: actuator forces (7,) [N for the legs, N m for psi3].
+            f_tip: Cartesian force acting on the tool at the tip, in {0} (3,) [N]; held too.
+
+        Raises:
+            DivergenceError: non-finite state, a MuJoCo warning (instability, bad qacc) or a
+                loop violation over 1 mm, naming the time.
+        """
+        self.apply(force, f_tip=f_tip)
+        mujoco.mj_step(self.model, self.data, self._substeps)
         self._refresh()
         self._check()
 

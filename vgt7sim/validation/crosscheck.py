@@ -213,16 +213,10 @@ class ForwardConsistency:
     softness_explains: float
 
 
-def forward_consistency(plant: Plant, model: DynamicsModel, q, qd, qdd) -> ForwardConsistency:
-    """Apply the model's inverse forces for (q, q-dot, q-ddot) to the plant and compare accelerations."""
-    q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+def _constrained_solver(plant: Plant):
+    """``solve(reg, aref) -> qacc (nv,)``: MuJoCo's equations of motion with the loop rows of the current
+    ``mj_forward`` state, ``M a - J^T f = qfrc_smooth``, ``J a + reg f = aref`` (reg = 0: rigid loops)."""
     m, d = plant.model, plant.data
-    force = model.inverse(q, qd, qdd)
-    plant.reset(q, qd)
-    d.ctrl[:] = force
-    mujoco.mj_forward(m, d)
-    act = plant._act_v
-    a_mj = d.qacc.copy()
     nv, nefc = m.nv, d.nefc
     mass = np.zeros((nv, nv))
     col = np.zeros(nv)
@@ -233,7 +227,7 @@ def forward_consistency(plant: Plant, model: DynamicsModel, q, qd, qdd) -> Forwa
         mass[:, i] = col
     if nefc != 12 or d.efc_J.size != nefc * nv:
         raise RuntimeError(f"expected 12 dense equality rows, got nefc = {nefc}")
-    jac = d.efc_J.reshape(nefc, nv)
+    jac = d.efc_J.reshape(nefc, nv).copy()
     tau = d.qfrc_smooth.copy()
 
     def solve(reg: np.ndarray, aref: np.ndarray) -> np.ndarray:
@@ -242,11 +236,38 @@ def forward_consistency(plant: Plant, model: DynamicsModel, q, qd, qdd) -> Forwa
         sol = np.linalg.lstsq(kkt, np.concatenate((tau, aref)), rcond=1e-14)[0]
         return sol[:nv]
 
+    solve.jac = jac  # type: ignore[attr-defined]
+    return solve
+
+
+def rigid_acceleration_at_rest(plant: Plant) -> np.ndarray:
+    """The actuated accelerations (7,) MuJoCo's model gives with rigid loops, for the plant at rest with the
+    forces last :meth:`~vgt7sim.sim.plant.Plant.apply`-ed: at rest the loop rows read ``J a = 0``, so nothing of
+    the closed-form kinematics enters (a reference for the model's forward dynamics, tool force included)."""
+    if np.any(plant.data.qvel != 0.0):
+        raise ValueError("rigid_acceleration_at_rest needs the plant at rest (qvel = 0)")
+    mujoco.mj_forward(plant.model, plant.data)
+    qacc = _constrained_solver(plant)(np.zeros(plant.data.nefc), np.zeros(plant.data.nefc))
+    return qacc[plant._act_v]
+
+
+def forward_consistency(plant: Plant, model: DynamicsModel, q, qd, qdd) -> ForwardConsistency:
+    """Apply the model's inverse forces for (q, q-dot, q-ddot) to the plant and compare accelerations."""
+    q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+    m, d = plant.model, plant.data
+    force = model.inverse(q, qd, qdd)
+    plant.reset(q, qd)
+    d.ctrl[:] = force
+    mujoco.mj_forward(m, d)
+    act = plant._act_v
+    a_mj = d.qacc.copy()
+    nefc = d.nefc
+    solve = _constrained_solver(plant)
     a_soft = solve(d.efc_R.copy(), d.efc_aref.copy())
     _, _, xdd = passive_motion(q, qd, qdd, plant.params)
-    a_consistent = np.zeros(nv)
+    a_consistent = np.zeros(m.nv)
     a_consistent[plant._vadr] = qpos_from_coordinates(qdd, xdd)
-    a_hard = solve(np.zeros(nefc), jac @ a_consistent)
+    a_hard = solve(np.zeros(nefc), solve.jac @ a_consistent)
     scale = np.linalg.norm(qdd)
     return ForwardConsistency(
         mujoco=float(np.linalg.norm(a_mj[act] - qdd) / scale),
