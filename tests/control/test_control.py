@@ -123,3 +123,25 @@ def test_short_run_summary_and_cli(tmp_path, capsys) -> None:
     with pytest.raises(SystemExit):
         cli(["run", "--case", "3"])
     assert "invalid choice: 3" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("t_state", "seed"), [(0.3, 0), (1.2, 1), (2.6, 2)])
+def test_scm_predictor_ranks_and_sizes_like_the_plant(t_state: float, seed: int) -> None:
+    """Several states and seeds of Case 2 with forces: the GA's predicted error ranks the candidate gains as
+    the plant does (Spearman >= 0.95) and has the plant's size (median |log(predicted / measured)| < 0.2),
+    which the same predictor without its disturbance estimate misses by a factor of two."""
+    v = validate_fitness(t_state=t_state, seed=seed)
+    ok = np.isfinite(v.actual) & np.isfinite(v.predicted)
+    assert ok.sum() >= 10 and v.spearman >= 0.95
+    with_d = np.median(np.abs(np.log(v.predicted[ok] / v.actual[ok])))
+    without = np.median(np.abs(np.log(v.no_disturbance[ok] / v.actual[ok])))
+    assert with_d < 0.2 < 0.5 < without
+
+
+def test_scm_lowers_the_error_of_case_2_with_forces() -> None:
+    """The paper's claim, end to end (first 0.5 s): SCM's RMS error is well below CFC's."""
+    cfc = run(RunSpec(case=2, controller="cfc", forces=True, duration=0.5))
+    scm = run(RunSpec(case=2, controller="scm", forces=True, duration=0.5))
+    rms = [float(np.sqrt(np.mean(r.series["err"][r.t >= 0.2] ** 2))) for r in (cfc, scm)]
+    assert scm.series["scm_active"].any()
+    assert rms[1] < 0.5 * rms[0]

@@ -210,15 +210,17 @@ class Plant:
         return np.vstack(rows)
 
     def get_state(self) -> np.ndarray:
-        """A snapshot of the full physics state (for :meth:`set_state`)."""
-        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        """A snapshot of everything a step depends on (for :meth:`set_state`): the physics state, the inputs
+        (controls, applied forces) and the constraint solver's warm start. Without the warm start, a state
+        restored after a diverged trial would start the solver from that trial's garbage."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
         out = np.empty(mujoco.mj_stateSize(self.model, spec))
         mujoco.mj_getState(self.model, self.data, out, spec)
         return out
 
     def set_state(self, state: np.ndarray) -> None:
         """Restore a snapshot taken with :meth:`get_state`."""
-        mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
         self._refresh()
 
     # ------------------------------------------------------------------ stepping

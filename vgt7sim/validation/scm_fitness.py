@@ -39,6 +39,7 @@ class FitnessValidation:
         predicted: fitness predicted over the horizon [m], (n,).
         actual: the same norm measured on the plant [m] (inf if the plant diverged), (n,).
         one_step: fitness predicted over one period [m], (n,).
+        no_disturbance: fitness predicted over the horizon without the disturbance estimate [m], (n,).
         spearman: rank correlation of predicted and actual.
         spearman_one_step: rank correlation of the one-step prediction and actual.
         t_state: time of the state [s].
@@ -49,6 +50,7 @@ class FitnessValidation:
     predicted: np.ndarray
     actual: np.ndarray
     one_step: np.ndarray
+    no_disturbance: np.ndarray
     spearman: float
     spearman_one_step: float
     t_state: float
@@ -94,6 +96,7 @@ def validate_fitness(*, case: int = 2, forces: bool = True, t_state: float = 0.3
     kps = np.array([c[1] for c in cands])
     kvs = np.array([c[2] for c in cands])
     predicted = pred.fitness(kps, kvs, e, ed, delta, jac)
+    no_disturbance = pred.fitness(kps, kvs, e, ed, np.zeros(7), jac)
     one_step = one.fitness(kps, kvs, e, ed, delta, jac)
     state = plant.get_state()
     rng_state = copy.deepcopy(loop.force_rng.bit_generator.state)
@@ -116,5 +119,6 @@ def validate_fitness(*, case: int = 2, forces: bool = True, t_state: float = 0.3
     rho = float(spearmanr(np.where(finite, actual, 1e300), np.where(np.isfinite(predicted), predicted, 1e300))[0])
     rho1 = float(spearmanr(np.where(finite, actual, 1e300), one_step)[0])
     return FitnessValidation(kinds=tuple(c[0] for c in cands), predicted=predicted, actual=actual, one_step=one_step,
+                             no_disturbance=no_disturbance,
                              spearman=rho, spearman_one_step=rho1, t_state=k * spec.settings.control_period,
                              horizon=pred.horizon)
