@@ -101,3 +101,39 @@ def test_no_working_back_end_is_a_clear_error(run_dir, monkeypatch) -> None:
     monkeypatch.setattr(r, "BACKENDS", ("egl", "nonexistent"))
     with pytest.raises(RenderError, match=r"tried egl \(in process\), nonexistent.*Set MUJOCO_GL"):
         render_run(run_dir, still=0.1)
+
+
+def test_the_desired_path_is_drawn_where_it_projects(scene) -> None:
+    """The black polyline lies on the projected desired path: the pixels the path changes are at the projected
+    path points (within 3 px), and most projected points not hidden behind the robot show a change."""
+    from vgt7sim.tasks.cases import case_study
+
+    rec, s = scene
+    s.set_state(rec.series["qpos"][100])
+    path = case_study(1).trajectory.sample(np.linspace(0.0, 2 * np.pi, 201)).r  # the whole closed curve
+    with_path = s.frame(path=path).astype(int).sum(axis=2)
+    without = s.frame().astype(int).sum(axis=2)
+    pts = project(s.model, s.data, "follow", path, 320, 240)
+    inside = (pts[:, 0] > 3) & (pts[:, 0] < 317) & (pts[:, 1] > 3) & (pts[:, 1] < 237)
+    assert inside.sum() > 20
+    changed = np.abs(with_path - without) > 90
+    vs, us = np.nonzero(changed)
+    assert len(us) > 20, "no path drawn"
+    seg = np.array(pts[inside])
+    # every changed pixel lies near the projected polyline (sampled densely enough: 200 segments)
+    dist = np.min(np.hypot(us[:, None] - seg[None, :, 0], vs[:, None] - seg[None, :, 1]), axis=1)
+    assert np.quantile(dist, 0.95) <= 3.0
+    hit = [changed[int(round(v)) - 2: int(round(v)) + 3, int(round(u)) - 2: int(round(u)) + 3].any() for u, v in seg]
+    assert np.mean(hit) > 0.5
+
+
+def test_rendered_frames_carry_the_legend(run_dir) -> None:
+    """Which line is which is said in the frame: the legend's light box in the bottom-left corner, with the
+    desired path's black and the trace's green swatches in it."""
+    from vgt7sim.output.render import DESIRED_RGBA, TRACE_RGBA, render_frames
+
+    rec = RecordedRun(run_dir)
+    frame = render_frames(rec, RenderSettings(width=320, height=240), np.array([0.3]))[0].astype(int)
+    corner = frame[-50:, :90]
+    swatch = lambda rgba: np.all(np.abs(corner - np.array(rgba[:3]) * 255) < 40, axis=2).sum()  # noqa: E731
+    assert swatch(TRACE_RGBA) >= 20 and swatch(DESIRED_RGBA) >= 20

@@ -216,3 +216,26 @@ def test_a_bad_seed_is_refused_before_any_trial(tmp_path) -> None:
     with pytest.raises(StudyFileError, match="seed must be a non-negative integer, got -1"):
         run_study(Study(kind="sweep", case=1, controllers=("cfc",), factor="friction", levels=(0.0,), seed=-1), tmp_path)
     assert not (tmp_path / "trials").exists()
+
+
+def test_monte_carlo_samples_follow_their_distributions() -> None:
+    """400 samples: the sample mean and spread of each factor within their sampling error (5 sigma), the clip
+    of a normal to the factor's range, and the bounds of a uniform."""
+    from vgt7sim.studies.spec import Distribution
+
+    n = 400
+    study = Study(kind="montecarlo", case=1, controllers=("cfc",), samples=n, seed=11, distributions={
+        "platform_mass": Distribution("normal", 5.0, 10.0), "friction": Distribution("uniform", -50.0, 50.0)})
+    levels = np.array([[t.levels["platform_mass"], t.levels["friction"]] for t in study.trials()])
+    pm, fr = levels[:, 0], levels[:, 1]
+    assert abs(pm.mean() - 5.0) < 5 * 10.0 / np.sqrt(n)
+    assert abs(pm.std() - 10.0) < 5 * 10.0 / np.sqrt(2 * n)
+    assert fr.min() >= -50.0 and fr.max() <= 50.0
+    assert abs(fr.mean()) < 5 * (100 / np.sqrt(12)) / np.sqrt(n)
+    assert abs(fr.std() - 100 / np.sqrt(12)) < 0.1 * 100 / np.sqrt(12)
+    assert abs(np.corrcoef(pm, fr)[0, 1]) < 5 / np.sqrt(n)  # drawn independently
+    wide = Study(kind="montecarlo", case=1, controllers=("cfc",), samples=200, seed=1,
+                 distributions={"platform_mass": Distribution("normal", 0.0, 1000.0)})
+    lo, hi = factor("platform_mass").low, factor("platform_mass").high
+    vals = [t.levels["platform_mass"] for t in wide.trials()]
+    assert min(vals) == lo and max(vals) == hi  # clipped to the factor's range

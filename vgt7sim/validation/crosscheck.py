@@ -39,6 +39,42 @@ def crosscheck_plant(params: Params | None = None) -> Plant:
     return Plant(params, PlantSettings().replace(integrator="implicitfast"))
 
 
+#: Step of the central difference of MuJoCo's loop Jacobian along the motion [s].
+JDOT_STEP = 1e-6
+
+
+def _loop_jacobian(plant: Plant, qpos: np.ndarray) -> np.ndarray:
+    """MuJoCo's Jacobian of the loop-closure rows (12, nv) at ``qpos``."""
+    m, d = plant.model, plant.data
+    d.qpos[:] = qpos
+    mujoco.mj_forward(m, d)
+    if d.nefc != 12:
+        raise RuntimeError(f"expected 12 equality rows, got nefc = {d.nefc}")
+    return d.efc_J.reshape(d.nefc, m.nv).copy()
+
+
+def loop_consistent_acceleration(plant: Plant, qpos: np.ndarray, qvel: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """All joint accelerations (nv,) whose actuated part is ``qdd`` (7,) and that keep the loops closed, from
+    MuJoCo's own constraint equation ``J qacc + J-dot qvel = 0`` (J-dot qvel by a central difference of J along
+    ``qvel``): the passive accelerations owe nothing to the closed-form kinematics of the model."""
+    m = plant.model
+    jac = _loop_jacobian(plant, qpos)
+    shifted = []
+    for sign in (1.0, -1.0):
+        qp = qpos.copy()
+        mujoco.mj_integratePos(m, qp, qvel, sign * JDOT_STEP)
+        shifted.append(_loop_jacobian(plant, qp))
+    jdot_v = (shifted[0] - shifted[1]) @ qvel / (2.0 * JDOT_STEP)
+    act = plant._act_v
+    passive = np.setdiff1d(np.arange(m.nv), act)
+    qacc = np.zeros(m.nv)
+    qacc[act] = qdd
+    rhs = -(jdot_v + jac[:, act] @ qdd)
+    # the out-of-plane rows of each planar loop have a zero Jacobian: least squares over the passive joints
+    qacc[passive] = np.linalg.lstsq(jac[:, passive], rhs, rcond=1e-12)[0]
+    return qacc
+
+
 def mujoco_actuated_force(plant: Plant, q, qd, qdd, *, gravity: bool = True, damping: bool = True) -> np.ndarray:
     """Actuated forces (7,) [N, N m] that MuJoCo's inverse dynamics assigns to a consistent motion.
 
@@ -49,8 +85,12 @@ def mujoco_actuated_force(plant: Plant, q, qd, qdd, *, gravity: bool = True, dam
         damping: include joint damping (the legs' viscous friction).
     """
     q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
-    x, xd, xdd = passive_motion(q, qd, qdd, plant.params)
+    x, xd, _ = passive_motion(q, qd, qdd, plant.params)  # positions and velocities; accelerations from MuJoCo
     m, d = plant.model, plant.data
+    qpos, qvel = d.qpos.copy(), d.qvel.copy()
+    qpos[plant._qadr] = qpos_from_coordinates(q, x)
+    qvel[plant._vadr] = qpos_from_coordinates(qd, xd)
+    qacc = loop_consistent_acceleration(plant, qpos, qvel, qdd)
     saved = m.opt.disableflags
     try:
         m.opt.disableflags = saved | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
@@ -58,9 +98,9 @@ def mujoco_actuated_force(plant: Plant, q, qd, qdd, *, gravity: bool = True, dam
             m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_GRAVITY
         if not damping:
             m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_DAMPER
-        d.qpos[plant._qadr] = qpos_from_coordinates(q, x)
-        d.qvel[plant._vadr] = qpos_from_coordinates(qd, xd)
-        d.qacc[plant._vadr] = qpos_from_coordinates(qdd, xdd)
+        d.qpos[:] = qpos
+        d.qvel[:] = qvel
+        d.qacc[:] = qacc
         mujoco.mj_inverse(m, d)
         tau = d.qfrc_inverse[plant._vadr].copy()
     finally:
