@@ -108,7 +108,7 @@ def test_dob_equals_cfc_when_the_model_is_the_plant() -> None:
 
 def test_observer_estimates_a_constant_tip_force() -> None:
     """A constant known force on the tool (model = plant): the observer's tip-force estimate converges to it
-    within 2 % in 50 ms."""
+    within 2 % in 50 ms (asked), checked at 20 ms (measured: 0.07 %; a filter ten times slower: 8 %)."""
     from vgt7sim.tasks import forces as tf
 
     f_true = np.array([6.0, -8.0, 12.0])
@@ -121,8 +121,8 @@ def test_observer_estimates_a_constant_tip_force() -> None:
     finally:
         loop_mod.external_force = orig
     est = r.series["f_tip_est"]
-    k50 = int(round(0.05 / 1e-3))
-    rel = np.linalg.norm(est[k50:-1] - f_true, axis=1) / np.linalg.norm(f_true)
+    k20 = int(round(0.02 / 1e-3))
+    rel = np.linalg.norm(est[k20:-1] - f_true, axis=1) / np.linalg.norm(f_true)
     assert rel.max() < 0.02, rel.max()
     assert np.linalg.norm(est[0]) == 0.0  # it starts from nothing
 

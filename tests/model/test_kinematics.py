@@ -210,3 +210,21 @@ def test_non_finite_input_is_an_error(params: Params) -> None:
     q[2] = np.nan
     with pytest.raises(ParameterError, match="q must be finite"):
         forward_kinematics(q, params)
+
+
+def test_tip_hessian_against_central_differences_of_the_jacobian(params) -> None:
+    """d^2 P_k / dq_i dq_j from polarisation of the bias, against central differences of the analytic
+    Jacobian (itself checked against differences of the tip), at random configurations."""
+    from vgt7sim.model.kinematics import tip_hessian
+
+    qs = random_configurations(np.random.default_rng(17), params, 5, margin=0.01)
+    h = 1e-6
+    for q in qs:
+        hess = tip_hessian(q, params)
+        fd = np.zeros((3, 7, 7))
+        for j in range(7):
+            e = np.zeros(7)
+            e[j] = h
+            fd[:, :, j] = (tip_jacobian(q + e, params, check=False) - tip_jacobian(q - e, params, check=False)) / (2 * h)
+        np.testing.assert_allclose(hess, fd, rtol=1e-5, atol=1e-5 * np.abs(fd).max())
+        np.testing.assert_allclose(hess, np.swapaxes(hess, 1, 2), atol=1e-12)  # symmetric

@@ -82,3 +82,17 @@ def test_a_series_of_unequal_lengths_is_damaged(recorded, tmp_path) -> None:
 def test_not_a_directory(tmp_path) -> None:
     with pytest.raises(RunDirectoryError, match="no such directory"):
         rd.load_run(tmp_path / "nothing")
+
+
+def test_summary_figures_follow_their_definitions(recorded) -> None:
+    """RMS is the root of the mean square (not the mean of |e|), the maxima are maxima, and the time of the
+    largest error is where it occurs: the definitions written here against what summary.json reports."""
+    r, _ = recorded
+    s = rd.summarize(r)
+    err, t, force = r.series["err"], r.series["t"], r.series["force"]
+    assert s["rms_error_mm"] == pytest.approx(1e3 * float(np.sqrt(np.sum(err * err) / len(err))), rel=1e-12)
+    assert s["rms_error_mm"] > 1e3 * float(np.mean(np.abs(err))) * (1 + 1e-6)  # a varying error: RMS > mean
+    assert s["max_error_mm"] == pytest.approx(1e3 * max(err), rel=1e-12)
+    assert s["time_of_max_error_s"] == t[list(err).index(max(err))]
+    assert s["max_leg_force_N"] == pytest.approx(max(abs(x) for x in force[:, :6].ravel()), rel=1e-12)
+    assert s["rms_leg_force_N"] == pytest.approx(float(np.sqrt(np.sum(force[:, :6] ** 2) / force[:, :6].size)), rel=1e-12)

@@ -74,3 +74,6 @@ def test_along_a_run_the_tool_force_takes_power_out(tmp_path) -> None:
     speed = np.linalg.norm(v[:-1], axis=1)
     assert power.mean() < 0
     assert power.mean() == pytest.approx(-20.0 * speed.mean(), rel=0.1)
+    # and it acts on the plant: CFC, which carries a constant force only with an error, is pushed off the path
+    # by a fraction of a millimetre (without the force: 6 um)
+    assert r.series["err"][r.t >= 0.2].min() > 0.3e-3

@@ -19,7 +19,6 @@ from vgt7sim.model.vgt import PlanarJets, centre_jets, planar_jets
 from vgt7sim.params import Params
 
 _EX = np.array([1.0, 0.0, 0.0])
-_EY = np.array([0.0, 1.0, 0.0])
 
 
 @dataclass(frozen=True)
@@ -132,12 +131,11 @@ def _lift(planar: PlanarJets, mod, cols: slice, parent: tuple | None, nq: int, s
                 return np.stack((np.zeros_like(z.real), z.real, z.imag), axis=axis)
             return np.stack((-z.real, np.zeros_like(z.real), z.imag), axis=axis)
 
-        normal = _EX if index == 1 else _EY
         rl, jl, vll, bll = emb(x), emb(jx, axis=-2), emb(vx), emb(bx)
         rot_local = rot_x(phi) if index == 1 else rot_y(phi)
         if parent is None:
             pos, rot, jv, vel3, bv = rl, rot_local, jl, vll, bll
-            axis_w = np.broadcast_to(normal, shape + (3,))
+            axis_w = np.broadcast_to(_EX, shape + (3,))  # module 1 turns about u1 of {0}
             jw = axis_w[..., :, None] * jphi[..., None, :]
             omega = axis_w * vphi[..., None]
             bw = axis_w * bphi[..., None]
@@ -150,7 +148,7 @@ def _lift(planar: PlanarJets, mod, cols: slice, parent: tuple | None, nq: int, s
             jv = pjv + cross_cols(pjw, r) + prot @ jl
             vel3 = pvel + cross(pom, r) + rv
             bv = pbv + cross(pbw, r) + cross(pom, cross(pom, r)) + 2.0 * cross(pom, rv) + matvec(prot, bll)
-            axis_w = prot[..., :, 1]
+            axis_w = prot[..., :, 1]  # module 2 turns about u2 of {1}
             jw = pjw + axis_w[..., :, None] * jphi[..., None, :]
             omega = pom + axis_w * vphi[..., None]
             bw = pbw + axis_w * bphi[..., None] + cross(pom, axis_w) * vphi[..., None]
