@@ -58,7 +58,7 @@ def run_mutant(m: dict, *, full: bool, timeout: float) -> dict:
         target.write_text(target.read_text().replace(m["find"], m["replace"], 1))
         env = {**os.environ, "PYTHONPATH": str(scratch), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
         tests = [] if full else list(m["tests"])
-        cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
+        cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-n", "0", "-p", "no:cacheprovider", *tests]
         try:
             proc = subprocess.run(cmd, cwd=scratch, env=env, capture_output=True, text=True, timeout=timeout)
             out, rc = proc.stdout + proc.stderr, proc.returncode

@@ -60,6 +60,7 @@ def test_scm_fitness_separates_good_gains_from_bad() -> None:
 
 
 def test_same_seed_gives_identical_files(tmp_path) -> None:
+    """Self-consistency by design (determinism): the same spec twice gives the same bytes."""
     spec = RunSpec(case=2, controller="scm", forces=True, seed=5, duration=0.12)
     a = write_run(run(spec), tmp_path / "a", figures=False)
     b = write_run(run(spec), tmp_path / "b", figures=False)

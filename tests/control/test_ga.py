@@ -107,6 +107,7 @@ def test_mutation_rate_matches_the_setting() -> None:
 
 
 def test_same_seed_same_result_and_other_seed_differs() -> None:
+    """Self-consistency by design (determinism of the random source passed in)."""
     lo, hi = np.zeros(98), np.full(98, 5000.0)
     a = minimize(_sphere, lo, hi, rng=np.random.default_rng(7))
     b = minimize(_sphere, lo, hi, rng=np.random.default_rng(7))

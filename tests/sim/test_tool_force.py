@@ -22,7 +22,7 @@ def setup():
 
 @pytest.mark.parametrize("f_tip", [(10.0, 0.0, 0.0), (0.0, -10.0, 0.0), (0.0, 0.0, 15.0), (3.0, -4.0, 5.0)])
 def test_a_tip_force_moves_the_plant_as_the_model_says(setup, configurations, f_tip) -> None:
-    p, plant, model = setup
+    _, plant, model = setup
     f = np.array(f_tip)
     for q in configurations[:3]:
         force = model.terms(q, np.zeros(7)).bias * 0.5  # some actuation, not a balance
@@ -41,7 +41,7 @@ def test_a_tip_force_moves_the_plant_as_the_model_says(setup, configurations, f_
 
 def test_the_plant_at_rest_falls_as_the_model_says(setup, configurations) -> None:
     """No actuation, no tool force: gravity alone, MuJoCo against the model's forward dynamics."""
-    p, plant, model = setup
+    _, plant, model = setup
     for q in configurations[:5]:
         plant.reset(q)
         plant.apply(np.zeros(7))

@@ -47,6 +47,8 @@ def test_every_factor_is_exact_at_zero_and_changes_what_it_says() -> None:
 
 
 def test_zero_mismatch_reproduces_the_nominal_run_exactly() -> None:
+    """Self-consistency by design: a trial at level 0 is the nominal run (test_mismatch_prediction checks that
+    a non-zero level moves the error as MuJoCo's inverse dynamics predicts)."""
     study = _sweep(levels=(0.0,), controllers=("cfc", "scm"))
     for t in study.trials():
         row = run_trial(study.as_dict(), t.__dict__)
@@ -75,6 +77,7 @@ def test_a_failed_trial_is_recorded_and_the_rest_go_on(tmp_path, monkeypatch) ->
 
 
 def test_dask_cluster_gives_the_same_table_as_the_local_pool(tmp_path) -> None:
+    """Self-consistency by design: the executor does not change the results."""
     distributed = pytest.importorskip("distributed")
     study = _sweep(levels=(-30.0, 0.0, 30.0))
     local = run_study(study, tmp_path / "local", workers=2)
