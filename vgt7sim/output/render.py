@@ -194,16 +194,18 @@ class Scene:
         self.renderer.close()
 
 
+def _font(size: int):
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1
+        return ImageFont.load_default()
+
+
 def overlay(image: np.ndarray, lines: list[str]) -> np.ndarray:
     """Write text lines in the top-left corner of a frame (white on a dark box)."""
-
     img = Image.fromarray(image)
     draw = ImageDraw.Draw(img)
-    size = max(12, image.shape[0] // 28)
-    try:
-        font = ImageFont.load_default(size=size)
-    except TypeError:  # Pillow < 10.1
-        font = ImageFont.load_default()
+    font = _font(max(12, image.shape[0] // 28))
     y = 6
     for line in lines:
         box = draw.textbbox((8, y), line, font=font)
@@ -218,10 +220,7 @@ def legend(image: np.ndarray, *, magnify: float = 1.0) -> np.ndarray:
     img = Image.fromarray(image)
     draw = ImageDraw.Draw(img)
     size = max(11, image.shape[0] // 34)
-    try:
-        font = ImageFont.load_default(size=size)
-    except TypeError:  # Pillow < 10.1
-        font = ImageFont.load_default()
+    font = _font(size)
     trace = "actual tip" + (f" (error x{magnify:g})" if magnify != 1.0 else "")
     entries = [("desired path", DESIRED_RGBA), (trace, TRACE_RGBA)]
     y = image.shape[0] - 8 - len(entries) * (size + 6)
