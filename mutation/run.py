@@ -2,7 +2,7 @@
 repository, run its tests there, and report which ones the suite kills (it must kill every one).
 
     python mutation/run.py                     # every mutant, its own tests, 2 at a time (about 6 min)
-    python mutation/run.py --full --jobs 1     # every mutant against the whole suite (about 60 min)
+    python mutation/run.py --full --jobs 1     # every mutant against the whole suite (roughly an hour; not timed)
     python mutation/run.py --only control-ga-pairing,sim-tool-force-sign
 
 Writes ``results/mutation/results.json`` and ``report.md`` (atomically; one line per mutant as it finishes).
