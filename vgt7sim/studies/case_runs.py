@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
+from vgt7sim.control import registry
 from vgt7sim.errors import ParameterError, RunDirectoryError
 from vgt7sim.files import atomic_write_json, atomic_write_text
 from vgt7sim.output import figures as fig
@@ -59,7 +60,7 @@ def _run_one(spec: RunSpec, trajectory: JointTrajectory, directory: Path, figure
 
 def _cost(spec: RunSpec) -> tuple:
     """Sort key, longest first: GA runs with forces, then the longer path (Case 1)."""
-    name = spec.validate().controller_name
+    name = registry.controller_name(spec.controller)
     return (not (spec.forces and name.startswith("scm")), spec.case != 1)
 
 
