@@ -94,7 +94,7 @@ def main() -> None:
         base = plant_only(r, params)
         rows.append([spec.label, f"{sim:.2f}", f"{wall:.2f}", f"{wall / sim:.3f}", f"{base:.2f}",
                      f"{(wall - base) / base:.0%}", int(r.series["scm_active"].sum()),
-                     f"{np.asarray(r.timing['ga_time']).sum():.2f}"])
+                     f"{np.asarray(r.timing.get('ga_time', 0.0)).sum():.2f}"])
     print(table(["run", "simulated [s]", "wall [s]", "wall / simulated", "plant-only wall [s]",
                  "overhead vs plant-only", "SCM steps", "GA time [s]"], rows))
     # one GA activation: the SCM's fitness at a real state (Case 2, forces, t = 0.3 s)

@@ -98,9 +98,9 @@ class DisturbanceObserverControl(ComputedForceControl):
         if self._prev_qd is not None:
             raw = (obs.qd - self._prev_qd) / self.period - self._prev_cmd
             self._estimate = self._estimate + self._blend * (raw - self._estimate)
-        terms = self.model.terms(obs.q, obs.qd, check=False)
-        cmd = obs.qdd_des + self.kp @ (obs.q_des - obs.q) + self.kv @ (obs.qd_des - obs.qd) - self._estimate
-        force = terms.mass_matrix @ cmd + terms.bias
+        # eq 20 of CFC with the estimate taken out of the desired acceleration
+        force, terms, cmd = self.computed_force(obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des - self._estimate,
+                                                self.kp, self.kv)
         self._prev_qd = np.array(obs.qd, dtype=float)
         self._prev_cmd = cmd
         jac = terms.tip_jacobian

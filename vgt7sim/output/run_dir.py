@@ -80,7 +80,7 @@ def summarize(r: Run) -> dict:
 
 def timing(r: Run) -> dict:
     """The wall-clock figures of a run."""
-    ga = np.asarray(r.timing["ga_time"])
+    ga = np.asarray(r.timing.get("ga_time", np.zeros(len(r.series["t"]))))
     active = r.series["scm_active"]
     sim = float(r.series["t"][-1] - r.series["t"][0])
     return {

@@ -131,7 +131,7 @@ class Run:
     [N, N m] applied during [t_k, t_k+1), ``f_ext`` (N, 3) [N], ``scm_active`` (N,) bool,
     ``ga_evaluations`` (N,), ``predicted`` (N,) [m], ``kp_norm``, ``kv_norm`` (N,), ``violation``
     (N,) [m] and ``qpos`` (N, 15) (the full plant state, for renders). ``timing`` holds the
-    wall-clock figures: ``ga_time`` (N,) [s], ``wall_s``, ``plan_s``.
+    wall-clock figures: ``wall_s``, ``plan_s`` and the controller's timing diagnostics (SCM: ``ga_time`` (N,) [s]).
     """
 
     spec: RunSpec
@@ -238,7 +238,7 @@ class Recorder:
             "t": trajectory.t[:n].copy(), "r_des": trajectory.r[:n].copy(), "r_tip": np.zeros((n, 3)),
             "err": np.zeros(n), "q": np.zeros((n, 7)), "qd": np.zeros((n, 7)), "q_des": trajectory.q[:n].copy(),
             "qd_des": trajectory.qd[:n].copy(), "force": np.zeros((n, 7)), "f_ext": np.zeros((n, 3))}
-        self.timing: dict[str, np.ndarray] = {"ga_time": np.zeros(n)}
+        self.timing: dict[str, np.ndarray] = {}
         for key, d in self.specs.items():
             target = self.timing if d.timing else self.series
             target[key] = np.full((n, *d.shape), d.default, dtype=d.dtype)

@@ -234,10 +234,10 @@ class Plant:
         """
         d = self.data
         if np.shape(force) != (7,):
-            raise ParameterError(f"Plant.step: force must have shape (7,) (s1, v1, p1, s2, v2, p2, psi3) [N, N m], "
+            raise ParameterError(f"Plant: force must have shape (7,) (s1, v1, p1, s2, v2, p2, psi3) [N, N m], "
                                  f"got {np.shape(force)}")
         if f_tip is not None and np.shape(f_tip) != (3,):
-            raise ParameterError(f"Plant.step: f_tip must have shape (3,) [N], got {np.shape(f_tip)}")
+            raise ParameterError(f"Plant: f_tip must have shape (3,) [N], got {np.shape(f_tip)}")
         d.ctrl[:] = force
         if f_tip is not None:
             arm = d.site_xpos[self._tip] - d.xipos[self._ee]

@@ -49,9 +49,10 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
     return specs
 
 
-def _run_one(spec: RunSpec, trajectory: JointTrajectory, directory: Path, figures: bool) -> dict:
+def _run_one(spec: RunSpec, trajectory: JointTrajectory, directory: Path, figures: bool,
+             progress: Callable[[float, str], None] | None = None) -> dict:
     """One run, written to its directory; returns its summary with timing (runs in a worker process too)."""
-    r = run(spec, trajectory=trajectory)
+    r = run(spec, trajectory=trajectory, progress=progress)
     write_run(r, directory, figures=figures)
     summ = summarize(r)
     summ["timing"] = timing(r)
@@ -131,11 +132,7 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
     if workers == 1 or len(specs) == 1:
         for i, spec, traj in jobs:
             say(f"[{i + 1}/{len(specs)}] running {spec.label}")
-            r = run(spec, trajectory=traj, progress=lambda f, m: say(f"    {m} ({f:.0%})"))
-            write_run(r, out / spec.label, figures=figures)
-            summ = summarize(r)
-            summ["timing"] = timing(r)
-            finished(i, summ)
+            finished(i, _run_one(spec, traj, out / spec.label, figures, lambda f, m: say(f"    {m} ({f:.0%})")))
     else:
         jobs.sort(key=lambda job: _cost(job[1]))
         say(f"running {len(specs)} runs, {workers} at a time: " + ", ".join(spec.label for _, spec, _ in jobs))
