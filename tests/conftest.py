@@ -7,7 +7,15 @@ import pytest
 
 from vgt7sim import Params
 from vgt7sim.errors import AssemblyError
+from vgt7sim.jit import warm_up
 from vgt7sim.model.kinematics import passive_joints
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Compile the numba kernels once, in the controlling process, before the xdist workers start: they then
+    load them from the cache instead of each compiling them (a no-op when the cache is warm)."""
+    if not hasattr(config, "workerinput"):
+        warm_up()
 
 
 @pytest.fixture(scope="session")

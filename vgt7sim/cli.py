@@ -72,6 +72,15 @@ def _progress(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+def _warm_up() -> None:
+    """Compile (first run) or load the numba kernels before any work, saying so when it is a compile."""
+    from vgt7sim.jit import warm_up
+
+    seconds = warm_up(notify=_progress)
+    if seconds > 1.0:
+        _progress(f"kernels ready in {seconds:.0f} s")
+
+
 def _settings_from(args: argparse.Namespace):
     from vgt7sim.sim.settings import PlantSettings
 
@@ -93,9 +102,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     controllers = [args.controller] if args.controller is not None else list(MAIN_CONTROLLERS)
     specs = default_runs(cases, controllers, forces=args.forces, seed=args.seed, body_set=args.body_set,
                          settings=_settings_from(args), duration=args.duration)
+    if args.ga_latency:
+        specs = _with_ga_latency(specs, args.ga_latency)
     for spec in specs:  # every run checked before the first one starts, and the output place too
         spec.validate()
     out = check_writable_dir(Path(args.out))
+    _warm_up()
     on_run = None
     if args.render:
         from vgt7sim.output.render import render_run
@@ -108,6 +120,29 @@ def _cmd_run(args: argparse.Namespace) -> int:
     what = "summary.json, results.md, " + ("figures, " if not args.no_figures else "")
     print(f"results in {out}/ ({len(results)} run{'s' if len(results) != 1 else ''}): {what}one directory per run")
     return 0
+
+
+def _with_ga_latency(specs: list, latency: int) -> list:
+    """The runs with ``latency`` (periods) set on every GA-tuned (SCM-family) controller; an error if there is none."""
+    import dataclasses
+
+    from vgt7sim.control.registry import factory
+    from vgt7sim.control.scm import SwitchingControl
+
+    if latency < 0:
+        raise ParameterError(f"--ga-latency must be an integer >= 0 [control periods], got {latency}")
+    out, hit = [], False
+    for spec in specs:
+        cls = factory(spec.controller)
+        if isinstance(cls, type) and issubclass(cls, SwitchingControl):
+            hit = True
+            spec = dataclasses.replace(spec, controller_options={**spec.controller_options, "latency": latency})
+        out.append(spec)
+    if not hit:
+        names = sorted({str(s.controller) for s in specs})
+        raise ParameterError(f"--ga-latency applies to the GA-tuned controllers (scm, scm-smooth); {', '.join(names)} "
+                             "has no GA")
+    return out
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
@@ -149,6 +184,7 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
     if args.scheduler is not None:
         check_scheduler_address(args.scheduler)
     out = check_writable_dir(args.out or f"results/mismatch_{study.name.replace(' ', '_') or study.kind}")
+    _warm_up()
     res = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=_progress,
                     retry_failed=args.retry_failed)
     print((res.out / "summary.md").read_text())
@@ -198,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="runs at a time, each in its own process (default 2; 1: one after the other, with progress "
                         "inside each run); the results do not depend on it")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--ga-latency", type=int, default=0, metavar="L",
+                   help="SCM: apply the gains the GA chose at period k from period k + L, as with the GA on its own "
+                        "core beside the loop (default 0)")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("render", help="render a recorded run to MP4 (or a PNG still), headless")
     p.add_argument("run_dir", help="a run directory written by `vgt7sim run`")

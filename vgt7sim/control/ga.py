@@ -3,7 +3,9 @@
 The paper's settings are the defaults (appendix B): 8 bits per gene decoded linearly into the
 bounds, stochastic universal sampling (SUS), uniform crossover with probability 0.6, bit-flip
 mutation with probability 0.001 per bit, population 50, 50 generations, the best individual
-kept (elitism). The random source is always passed in.
+kept (elitism). The random source is always passed in; a run takes all of its draws from it first
+(:class:`Draws`), so that the compiled operators (:mod:`vgt7sim.control._compiled`, the default) and the
+numpy reference here consume one stream and make identical decisions.
 
 One choice is ours: the bit strings are Gray-coded by default (``encoding="gray"``), so that
 neighbouring values differ in one bit. Plain binary (``encoding="binary"``) has Hamming cliffs
@@ -21,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vgt7sim.control import _compiled as jit
 from vgt7sim.errors import ParameterError, UnknownNameError
 
 
@@ -154,11 +157,68 @@ def selection_weights(fitness: np.ndarray) -> np.ndarray:
     return w
 
 
-def sus(weights: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """Stochastic universal sampling: ``n`` indices drawn with n equally spaced pointers.
+@dataclass(frozen=True)
+class Draws:
+    """Every random number one GA run consumes, drawn up front from the run's generator.
+
+    Drawing them first lets the compiled loop (:mod:`vgt7sim.control._compiled`) and the numpy reference
+    consume one stream and make identical decisions. G generations, P individuals, B bits each:
+
+    Attributes:
+        initial: the initial population's bits, (P, B) of 0/1.
+        offset: SUS pointer offsets in [0, 1), (G,).
+        keys: mating-order keys (the order is ``argsort(keys)``, a uniform random permutation), (G, P).
+        cross: crossover draws in [0, 1), pair i crossed when below the rate, (G, P / 2).
+        swap: packed swap masks, bit j of pair i swaps where bit j of ``swap[g, i]`` (MSB first) is 1,
+            (G, P / 2, ceil(B / 8)) uint8.
+        flips: sorted flat positions ``g P B + i B + j`` of the mutated bits (a Bernoulli process of the
+            mutation rate over every bit of every generation), int64.
+    """
+
+    initial: np.ndarray
+    offset: np.ndarray
+    keys: np.ndarray
+    cross: np.ndarray
+    swap: np.ndarray
+    flips: np.ndarray
+
+    @classmethod
+    def sample(cls, rng: np.random.Generator, settings: GASettings, nbits: int) -> Draws:
+        """The draws of one run of ``settings`` on chromosomes of ``nbits`` bits."""
+        p, g, half, nbytes = settings.population, settings.generations, settings.population // 2, (nbits + 7) // 8
+        initial = np.unpackbits(_random_bytes(rng, p * nbytes).reshape(p, nbytes), axis=1, count=nbits)
+        u = rng.random(g * (1 + p + half))
+        offset, keys, cross = u[:g], u[g:g + g * p].reshape(g, p), u[g + g * p:].reshape(g, half)
+        swap = _random_bytes(rng, g * half * nbytes).reshape(g, half, nbytes)
+        return cls(initial=initial, offset=offset, keys=keys, cross=cross, swap=swap,
+                   flips=_bernoulli_positions(rng, settings.mutation_rate, g * p * nbits))
+
+
+def _random_bytes(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` fair random bytes (uint8), from 64-bit integers (the fastest public draw of numpy's Generator)."""
+    words = rng.integers(0, np.iinfo(np.uint64).max, size=(n + 7) // 8, dtype=np.uint64, endpoint=True)
+    return words.view(np.uint8)[:n]
+
+
+def _bernoulli_positions(rng: np.random.Generator, rate: float, size: int) -> np.ndarray:
+    """Sorted positions in [0, size) of a Bernoulli(rate) process: cumulative sums of geometric gaps."""
+    if rate <= 0.0 or size == 0:
+        return np.zeros(0, np.int64)
+    if rate >= 1.0:
+        return np.arange(size, dtype=np.int64)
+    mean = size * rate
+    gaps = rng.geometric(rate, size=int(mean + 10.0 * np.sqrt(mean) + 16))
+    while gaps.sum() <= size:  # rare: draw on until the process leaves [0, size)
+        gaps = np.concatenate((gaps, rng.geometric(rate, size=gaps.size)))
+    pos = np.cumsum(gaps) - 1
+    return pos[pos < size]
+
+
+def sus_drawn(weights: np.ndarray, n: int, offset: float, keys: np.ndarray) -> np.ndarray:
+    """Stochastic universal sampling from given draws: ``n`` indices at the pointers ``(offset + i) / n``,
+    in the random order ``argsort(keys)`` (so that mating pairs are random).
 
     Each individual i gets floor(e_i) or ceil(e_i) copies, e_i = n w_i / sum(w).
-    The returned order is shuffled (so that mating pairs are random).
     """
     w = np.asarray(weights, dtype=float)
     total = w.sum()
@@ -166,84 +226,108 @@ def sus(weights: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
         raise ParameterError("SUS weights must be finite, non-negative and not all zero")
     cum = np.cumsum(w / total)
     cum[-1] = 1.0
-    pointers = (rng.random() + np.arange(n)) / n
-    idx = np.searchsorted(cum, pointers, side="right")
-    return rng.permutation(np.minimum(idx, len(w) - 1))
+    pointers = (offset + np.arange(n)) / n
+    idx = np.minimum(np.searchsorted(cum, pointers, side="right"), len(w) - 1)
+    return idx[np.argsort(keys, kind="stable")]
 
 
-def _random_bits(rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
-    """Fair random bits (0/1 uint8) of the given 2-D shape, from random bytes."""
-    rows, cols = shape
-    packed = rng.integers(0, 256, size=(rows, (cols + 7) // 8), dtype=np.uint8)
-    return np.unpackbits(packed, axis=1, count=cols)
-
-
-def uniform_crossover(parents: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
-    """Cross consecutive pairs (0-1, 2-3, ...) with probability ``rate``; each bit swaps with probability 1/2."""
+def crossover_drawn(parents: np.ndarray, rate: float, cross: np.ndarray, swap: np.ndarray) -> np.ndarray:
+    """Uniform crossover of consecutive pairs (0-1, 2-3, ...) from given draws: pair i is crossed when
+    ``cross[i] < rate``, and then bit j swaps where bit j of the packed mask ``swap[i]`` is 1."""
     children = parents.copy()
     n = len(parents) // 2
     a, b = children[0:2 * n:2], children[1:2 * n:2]          # views: updated in place
-    crossed = (rng.random(n) < rate).astype(np.uint8)
-    diff = (a ^ b) & _random_bits(rng, a.shape) & crossed[:, None]  # bits that swap and differ
+    mask = np.unpackbits(swap[:n], axis=1, count=parents.shape[1])
+    diff = (a ^ b) & mask & (cross[:n] < rate).astype(np.uint8)[:, None]  # bits that swap and differ
     a ^= diff
     b ^= diff
     return children
 
 
-def bit_flip(chromosomes: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
-    """Flip each bit independently with probability ``rate``.
-
-    Drawn as a binomial number of flips at uniformly chosen distinct positions, which has the
-    same distribution as one Bernoulli draw per bit and costs O(flips) instead of O(bits).
-    """
+def flip_drawn(chromosomes: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """A copy of ``chromosomes`` with the bits at the (distinct) flat ``positions`` flipped."""
     out = chromosomes.copy()
-    total = out.size
-    k = int(rng.binomial(total, rate))
-    if k:
-        flat = out.reshape(-1)
-        if 20 * k > total:  # many flips: a uniform k-subset from a permutation
-            pos = rng.permutation(total)[:k]
-        else:
-            while True:  # k distinct positions, uniformly (k << total, so a redraw is rare)
-                pos = rng.integers(0, total, size=k)
-                if np.unique(pos).size == k:
-                    break
-        flat[pos] ^= 1
+    out.reshape(-1)[positions] ^= 1
     return out
 
 
+def sus(weights: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """:func:`sus_drawn` with its draws taken from ``rng``."""
+    return sus_drawn(weights, n, rng.random(), rng.random(n))
+
+
+def uniform_crossover(parents: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
+    """:func:`crossover_drawn` with its draws taken from ``rng``: each bit of a crossed pair swaps with
+    probability 1/2."""
+    n, nbytes = len(parents) // 2, (parents.shape[1] + 7) // 8
+    return crossover_drawn(parents, rate, rng.random(n), _random_bytes(rng, n * nbytes).reshape(n, nbytes))
+
+
+def bit_flip(chromosomes: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
+    """Flip each bit independently with probability ``rate`` (positions drawn as a Bernoulli process)."""
+    return flip_drawn(chromosomes, _bernoulli_positions(rng, rate, chromosomes.size))
+
+
+def _reference_generation(pop: np.ndarray, f: np.ndarray, draws: Draws, gen: int, first_flip: int,
+                          rate: float) -> tuple[np.ndarray, int]:
+    """The numpy reference of :func:`vgt7sim.control._compiled.next_generation`."""
+    n = len(pop)
+    parents = pop[sus_drawn(selection_weights(f), n, draws.offset[gen], draws.keys[gen])]
+    children = crossover_drawn(parents, rate, draws.cross[gen], draws.swap[gen])
+    size, base = pop.size, gen * pop.size
+    stop = int(np.searchsorted(draws.flips, base + size, side="left"))
+    return flip_drawn(children, draws.flips[first_flip:stop] - base), stop
+
+
+OPERATORS = ("compiled", "reference")
+
+
 def minimize(fitness: Callable[[np.ndarray], np.ndarray], lower, upper, *, rng: np.random.Generator,
-             settings: GASettings | None = None, initial: np.ndarray | None = None) -> GAResult:
+             settings: GASettings | None = None, initial: np.ndarray | None = None,
+             operators: str = "compiled") -> GAResult:
     """Minimise ``fitness`` over the box [lower, upper] with the binary GA.
 
     Args:
         fitness: (population, genes) decoded values -> (population,) fitness (lower is better).
         lower, upper: gene bounds, shape (genes,).
-        rng: the random source.
+        rng: the random source (all of a run's draws are taken from it first, :class:`Draws`).
         settings: GA settings (paper's defaults if None).
         initial: decoded individuals (k, genes) placed in the initial population (the rest random).
+        operators: ``"compiled"`` (numba, :mod:`vgt7sim.control._compiled`) or ``"reference"`` (numpy); both
+            make identical decisions for one ``rng`` state (tested).
     """
+    if operators not in OPERATORS:
+        raise UnknownNameError("GA operators", operators, OPERATORS)
     s = settings or GASettings()
     codec = Codec(np.asarray(lower, float), np.asarray(upper, float), s.bits, s.encoding)
-    nbits = codec.genes * s.bits
-    pop = rng.integers(0, 2, size=(s.population, nbits), dtype=np.uint8)
-    if initial is not None:
-        init = codec.encode(initial)[: s.population]
-        pop[: len(init)] = init
-    values = codec.decode(pop)
-    f = np.asarray(fitness(values), dtype=float).reshape(s.population)
-    f = np.where(np.isfinite(f), f, np.inf)
-    evaluations = s.population
+    pop, draws = initial_population(codec, s, rng, initial)
+    nbits = pop.shape[1]
+    compiled = operators == "compiled"
+    if compiled:  # packed bytes (np.packbits): the compiled operators move 8 bits at a time
+        pop = np.packbits(pop, axis=1)
+
+        def decode(c: np.ndarray) -> np.ndarray:
+            return jit.decode(c, codec.lower, codec.upper, codec.bits, codec.gray)
+    else:
+        decode = codec.decode
+
+    def evaluate(c: np.ndarray) -> np.ndarray:
+        f = np.asarray(fitness(decode(c)), dtype=float).reshape(s.population)
+        return np.where(np.isfinite(f), f, np.inf)
+
+    f = evaluate(pop)
     i_best = int(np.argmin(f))
     best_bits, best_f = pop[i_best].copy(), float(f[i_best])
     history = [best_f]
-    for _ in range(s.generations):
-        parents = pop[sus(selection_weights(f), s.population, rng)]
-        children = bit_flip(uniform_crossover(parents, s.crossover_rate, rng), s.mutation_rate, rng)
-        values = codec.decode(children)
-        fc = np.asarray(fitness(values), dtype=float).reshape(s.population)
-        fc = np.where(np.isfinite(fc), fc, np.inf)
-        evaluations += s.population
+    k = 0
+    for gen in range(s.generations):
+        if compiled:
+            children, k = jit.next_generation(pop, nbits, f, draws.offset[gen], draws.keys[gen], draws.cross[gen],
+                                              draws.swap[gen], draws.flips, k, gen * s.population * nbits,
+                                              s.crossover_rate)
+        else:
+            children, k = _reference_generation(pop, f, draws, gen, k, s.crossover_rate)
+        fc = evaluate(children)
         if s.elitism:  # the best so far replaces the worst child
             worst = int(np.argmax(fc))
             if best_f < fc[worst]:
@@ -253,5 +337,18 @@ def minimize(fitness: Callable[[np.ndarray], np.ndarray], lower, upper, *, rng: 
         if f[i_best] < best_f or not s.elitism:
             best_bits, best_f = pop[i_best].copy(), float(f[i_best])
         history.append(best_f)
+    if compiled:
+        best_bits = np.unpackbits(best_bits, count=nbits)
     return GAResult(best=codec.decode(best_bits[None])[0], best_bits=best_bits, best_fitness=best_f,
-                    history=np.array(history), evaluations=evaluations)
+                    history=np.array(history), evaluations=s.population * (s.generations + 1))
+
+
+def initial_population(codec: Codec, settings: GASettings, rng: np.random.Generator,
+                       initial: np.ndarray | None = None) -> tuple[np.ndarray, Draws]:
+    """The draws of one run and its initial population (random bits, the first rows replaced by ``initial``)."""
+    draws = Draws.sample(rng, settings, codec.genes * codec.bits)
+    pop = draws.initial.copy()
+    if initial is not None:
+        init = codec.encode(initial)[: settings.population]
+        pop[: len(init)] = init
+    return pop, draws

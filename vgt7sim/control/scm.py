@@ -26,14 +26,16 @@ magnitude, and unstable candidates are recognised as such.
 from __future__ import annotations
 
 import time
+from collections import deque
 from typing import ClassVar
 
 import numpy as np
 
+from vgt7sim.control import _compiled as jit
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
-from vgt7sim.control.ga import GASettings, minimize
-from vgt7sim.errors import ParameterError
+from vgt7sim.control.ga import Codec, GASettings, initial_population, minimize
+from vgt7sim.errors import ParameterError, UnknownNameError
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import tip_jets
 
@@ -54,6 +56,7 @@ class ErrorPredictor:
         self.horizon = 1 << self.levels
         steps = 1 << np.arange(self.levels + 1)                  # 1, 2, 4, ..., horizon
         self.steps = steps
+        self._steps = steps.astype(np.int64)
         self.weights = np.diff(np.concatenate(([0], steps))).astype(float)  # time each sample stands for
         t = self.period
         base = np.eye(15)
@@ -103,6 +106,22 @@ class ErrorPredictor:
 
         return fitness
 
+    def kernel_args(self, e: np.ndarray, ed: np.ndarray, delta: np.ndarray, jac: np.ndarray, *,
+                    force_weight: float = 0.0, mass_matrix: np.ndarray | None = None,
+                    force_offset: np.ndarray | None = None, qdd_des: np.ndarray | None = None) -> tuple:
+        """The arguments after ``genes`` of :func:`vgt7sim.control._compiled.predicted_fitness`: the same fitness,
+        propagated period by period in compiled code (equal to :meth:`fitness` within rounding; tested)."""
+        z7 = np.zeros(7)
+        return (np.asarray(e, float), np.asarray(ed, float), np.asarray(delta, float), np.ascontiguousarray(jac, float),
+                self.period, self._steps, self.weights, float(force_weight),
+                np.zeros((7, 7)) if mass_matrix is None else np.ascontiguousarray(mass_matrix, float),
+                z7 if force_offset is None else np.asarray(force_offset, float),
+                z7 if qdd_des is None else np.asarray(qdd_des, float))
+
+
+#: the SCM's GA back ends (:class:`SwitchingControl`'s ``backend``)
+BACKENDS = ("compiled", "reference")
+
 
 class SwitchingControl(ComputedForceControl):
     """The switching control method: CFC, with GA-tuned full gain matrices above the threshold.
@@ -121,6 +140,13 @@ class SwitchingControl(ComputedForceControl):
             predicted tip-error norm plus ``W |F(candidate) - F(previous period)|`` (0: the paper's SCM).
         blend: the gains applied move a fraction ``blend`` of the way from the last applied gains to the chosen
             ones each period, 0 < blend <= 1 (1: the paper's SCM, the chosen gains at once).
+        latency: GA latency L [control periods], an integer >= 0: the gains the GA chose from the state of
+            period k are applied from period k + L, as when the GA runs on its own core beside the loop; until
+            they arrive the fixed gains apply, and a result still on its way when the error falls below the
+            threshold is dropped (0: the paper's SCM, the chosen gains at once).
+        backend: ``"compiled"`` (the GA and the fitness in numba, :mod:`vgt7sim.control._compiled`) or
+            ``"reference"`` (the numpy GA on :meth:`ErrorPredictor.fitness`, squaring the one-period map);
+            the two agree up to the rounding of the fitness (tested).
     """
 
     name = "scm"
@@ -131,8 +157,15 @@ class SwitchingControl(ComputedForceControl):
     def __init__(self, model: DynamicsModel, kp, kv, *, kp_bounds: tuple[float, float],
                  kv_bounds: tuple[float, float], threshold: float, period: float, rng: np.random.Generator,
                  ga: GASettings | None = None, horizon: int = 64, warm_start: bool = True,
-                 force_weight: float = 0.0, blend: float = 1.0) -> None:
+                 force_weight: float = 0.0, blend: float = 1.0, latency: int = 0,
+                 backend: str = "compiled") -> None:
         super().__init__(model, kp, kv)
+        if backend not in BACKENDS:
+            raise UnknownNameError("SCM backend", backend, BACKENDS)
+        if isinstance(latency, bool) or not isinstance(latency, int | np.integer) or latency < 0:
+            raise ParameterError(f"SCM latency must be an integer >= 0 [control periods], got {latency!r}")
+        self.latency = int(latency)
+        self.backend = backend
         if not (np.isfinite(force_weight) and force_weight >= 0):
             raise ParameterError(f"SCM force_weight must be a finite number >= 0 [m/N], got {force_weight!r}")
         if not (np.isfinite(blend) and 0 < blend <= 1):
@@ -153,17 +186,19 @@ class SwitchingControl(ComputedForceControl):
         self.lower = np.concatenate((np.full(49, kp_bounds[0]), np.full(49, kv_bounds[0])))
         self.upper = np.concatenate((np.full(49, kp_bounds[1]), np.full(49, kv_bounds[1])))
         self._fixed = np.concatenate((self.kp.ravel(), self.kv.ravel()))
+        self._codec = Codec(self.lower, self.upper, self.ga.bits, self.ga.encoding)
         self.reset()
 
     @classmethod
     def from_setup(cls, model: DynamicsModel, period: float, setup: Setup) -> SwitchingControl:
         """The controller of a run; ``setup.options`` may set ``ga`` (GASettings), ``horizon``, ``warm_start``,
-        ``force_weight`` and ``blend``."""
+        ``force_weight``, ``blend``, ``latency`` and ``backend``."""
         opts = {**cls.defaults, **setup.options}
         return cls(model, setup.kp, setup.kv, kp_bounds=setup.kp_bounds, kv_bounds=setup.kv_bounds,
                    threshold=setup.threshold, period=period, rng=setup.rng, ga=opts.get("ga"),
                    horizon=int(opts.get("horizon", 64)), warm_start=bool(opts.get("warm_start", True)),
-                   force_weight=float(opts.get("force_weight", 0.0)), blend=float(opts.get("blend", 1.0)))
+                   force_weight=float(opts.get("force_weight", 0.0)), blend=float(opts.get("blend", 1.0)),
+                   latency=opts.get("latency", 0), backend=str(opts.get("backend", "compiled")))
 
     def reset(self) -> None:
         self._prev_qd = None
@@ -171,6 +206,40 @@ class SwitchingControl(ComputedForceControl):
         self._prev_force = None
         self._best = None
         self._applied = (self.kp, self.kv)
+        self._pending: deque[tuple[np.ndarray, np.ndarray]] = deque()
+
+    def choose_gains(self, obs: Observation, terms, delta: np.ndarray) -> tuple[np.ndarray, float]:
+        """One GA run from the state of ``obs``: ``(best genes (98,), predicted fitness [m])``."""
+        e, ed = obs.q_des - obs.q, obs.qd_des - obs.qd
+        penalty = self.force_weight > 0 and self._prev_force is not None
+        initial = np.array([self._fixed] + ([self._best] if self.warm_start and self._best is not None else []))
+        if self.backend == "reference":
+            fitness = self.predictor.gene_fitness(e, ed, delta, terms.tip_jacobian)
+            if penalty:
+                fitness = self._force_change_penalty(fitness, obs, terms)
+            res = minimize(fitness, self.lower, self.upper, rng=self.rng, settings=self.ga, initial=initial,
+                           operators="reference")
+            return res.best, res.best_fitness
+        args = self.predictor.kernel_args(e, ed, delta, terms.tip_jacobian, **({
+            "force_weight": self.force_weight, "mass_matrix": terms.mass_matrix,
+            "force_offset": terms.bias - self._prev_force, "qdd_des": obs.qdd_des} if penalty else {}))
+        pop, d = initial_population(self._codec, self.ga, self.rng, initial)
+        best, best_f, _ = jit.scm_activation(np.packbits(pop, axis=1), d.offset, d.keys, d.cross, d.swap, d.flips,
+                                             self.lower, self.upper, self.ga.bits, self._codec.gray,
+                                             self.ga.crossover_rate, self.ga.elitism, *args)
+        bits = np.unpackbits(best, count=pop.shape[1])
+        return self._codec.decode(bits[None])[0], float(best_f)
+
+    def _arrived(self, genes: np.ndarray | None) -> np.ndarray | None:
+        """The GA result that applies this period under the latency: the one chosen ``latency`` periods ago
+        (None while none has arrived); ``genes`` is this period's result (None: the switch is off)."""
+        if genes is None:
+            self._pending.clear()
+            return None
+        if self.latency == 0:
+            return genes
+        self._pending.append(genes)
+        return self._pending.popleft() if len(self._pending) > self.latency else None
 
     def _force_change_penalty(self, fitness, obs: Observation, terms):
         """``fitness`` plus ``W |F(candidate) - F(previous)|`` for each candidate of the population [m]."""
@@ -207,18 +276,16 @@ class SwitchingControl(ComputedForceControl):
         kp, kv = self.kp, self.kv
         active, ga_time, evals, predicted = False, 0.0, 0, float("nan")
         terms = self.model.terms(q, qd, check=False)
+        chosen = None
         if estimate > self.threshold:
-            e, ed = q_d - q, qd_d - qd
-            fitness = self.predictor.gene_fitness(e, ed, delta, terms.tip_jacobian)
-            if self.force_weight > 0 and self._prev_force is not None:
-                fitness = self._force_change_penalty(fitness, obs, terms)
-            initial = [self._fixed] + ([self._best] if self.warm_start and self._best is not None else [])
             start = time.perf_counter()
-            res = minimize(fitness, self.lower, self.upper, rng=self.rng, settings=self.ga, initial=np.array(initial))
+            chosen, predicted = self.choose_gains(obs, terms, delta)
             ga_time = time.perf_counter() - start
-            kp, kv = res.best[:49].reshape(7, 7), res.best[49:].reshape(7, 7)
-            self._best = res.best
-            active, evals, predicted = True, res.evaluations, res.best_fitness
+            self._best = chosen
+            active, evals = True, self.ga.population * (self.ga.generations + 1)
+        genes = self._arrived(chosen)
+        if genes is not None:
+            kp, kv = genes[:49].reshape(7, 7), genes[49:].reshape(7, 7)
         kp, kv = self._applied_gains(kp, kv)
         self._applied = (kp, kv)
         force, _, qdd_ref = self.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, terms)

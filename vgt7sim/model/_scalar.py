@@ -1,9 +1,18 @@
-"""Scalar fast paths of the kinematics for one configuration (plain Python floats).
+"""Compiled (numba) kernels of the one-configuration kinematics and lumped dynamics: the control loop's hot path.
 
-The vectorised functions of :mod:`vgt7sim.model.vgt` and :mod:`vgt7sim.model.kinematics` are the reference;
-these give the same numbers (tests compare them to 1e-13) without numpy's per-call overhead,
-which dominates for a single 7-vector. Used on the control loop's hot path and by the
-sequential inverse-kinematics pass.
+The module jets (eqs 1-11 and their derivatives), the tip closed form of :func:`vgt7sim.model.jets.compose_tip`,
+the frame and COM jets and the virtual work of eqs 13-15, written as nopython kernels on small float64 arrays:
+numpy's per-call overhead, not arithmetic, dominates a single 7-vector. The vectorised numpy functions
+(:func:`vgt7sim.model.kinematics.tip_jets` on a batch, :meth:`~vgt7sim.model.dynamics.DynamicsModel.terms_reference`)
+stay the reference: the tests hold these kernels to them within 1e-12 relative at random configurations.
+
+Compiled with ``cache=True`` (the machine code is kept in ``__pycache__`` between runs) and ``nogil=True``
+(a kernel may run in a thread beside the loop). Every kernel returns a status instead of raising: 0 when both
+modules assemble, 1 or 2 naming the module that cannot, 3 for a non-finite result; the Python wrappers turn that
+into the named error.
+
+Module-jet layout (:func:`module_jets`, 18 floats): theta, j_theta (3), v_theta, b_theta, ch, cz, j_ch (3),
+j_cz (3), v_ch, v_cz, b_ch, b_cz (the :class:`~vgt7sim.model.jets.PlatformJets` fields, in that order).
 """
 
 from __future__ import annotations
@@ -11,28 +20,25 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
-from vgt7sim.errors import AssemblyError
-from vgt7sim.model.jets import DynamicsTerms, ModuleJets, TipJets, compose_tip
+from vgt7sim.errors import AssemblyError, check_finite_array
+from vgt7sim.model.jets import DynamicsTerms, TipJets
 from vgt7sim.model.vgt import module_angles
 
-_NAN = float("nan")
+_OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+#: frame index of each body of the lumped set, in :func:`lumped_terms`'s frame order
+FRAME_INDEX = {"platform1": 0, "platform2": 1, "end_effector": 2}
 
 
-def module_jets(s: float, v: float, p: float, sd: float, vd: float, pd: float, b: float, d: float,
-                *, index: int = 1, strict: bool = True) -> ModuleJets | None:
-    """All first- and second-order kinematics of one module at one configuration.
-
-    Returns None (strict=False) or raises :class:`AssemblyError` (strict=True) when the legs
-    cannot be assembled.
-    """
+@njit(**_OPTS)
+def module_jets(s, v, p, sd, vd, pd, b, d, out):  # pragma: no cover - compiled
+    """Platform jets of one module into ``out`` (18,); False when the legs cannot be assembled."""
     cb = (4.0 * b * b + p * p - v * v) / (4.0 * b * p)
     cf = (s * s + p * p - 4.0 * d * d) / (2.0 * s * p)
     if not (abs(cb) < 1.0 and abs(cf) < 1.0):
-        if not strict:
-            return None
-        module_angles(s, v, p, b, d, index=index)  # raises with the full message
-        raise AssemblyError(f"module {index} cannot be assembled")  # pragma: no cover
+        return False
     beta = math.acos(cb)
     alpha = beta + math.acos(cf)
     sbeta, cbeta = math.sin(beta), math.cos(beta)
@@ -46,175 +52,342 @@ def module_jets(s: float, v: float, p: float, sd: float, vd: float, pd: float, b
     se, ce = math.sin(eps), math.cos(eps)
     sk, ck = math.sin(kappa), math.cos(kappa)
     psd, ssd = p * sd_, s * se
-    # Jacobians w.r.t. (s, v, p)
     jb = (0.0, -1.0 / psd, cd_ / psd)
     jg = (p * cd_ * jb[0] / v, p * cd_ * jb[1] / v, (p * cd_ * jb[2] + sd_) / v)
-    ja_l, jt_l = [], []
-    for x in range(3):
-        rek = (ck if x == 2 else 0.0) - p * sk * jb[x] - (ce if x == 0 else 0.0)
-        imk = (sk if x == 2 else 0.0) + p * ck * jb[x] - (se if x == 0 else 0.0)
-        a_x = -rek / ssd
-        ja_l.append(a_x)
-        jt_l.append((imk - s * ce * a_x) / (2.0 * d))
-    ja, jt = tuple(ja_l), tuple(jt_l)
-    va = ja[0] * sd + ja[1] * vd + ja[2] * pd
+    ja0 = -(0.0 - p * sk * jb[0] - ce) / ssd
+    ja1 = -(0.0 - p * sk * jb[1] - 0.0) / ssd
+    ja2 = -(ck - p * sk * jb[2] - 0.0) / ssd
+    jt0 = ((0.0 + p * ck * jb[0] - se) - s * ce * ja0) / (2.0 * d)
+    jt1 = ((0.0 + p * ck * jb[1] - 0.0) - s * ce * ja1) / (2.0 * d)
+    jt2 = ((sk + p * ck * jb[2] - 0.0) - s * ce * ja2) / (2.0 * d)
+    va = ja0 * sd + ja1 * vd + ja2 * pd
     vb = jb[1] * vd + jb[2] * pd
     vg = jg[0] * sd + jg[1] * vd + jg[2] * pd
-    vt = jt[0] * sd + jt[1] * vd + jt[2] * pd
-    # biases
+    vt = jt0 * sd + jt1 * vd + jt2 * pd
     rew = -p * vb * vb * cd_ - 2.0 * pd * vb * sd_ + v * vg * vg
     imw = -p * vb * vb * sd_ + 2.0 * pd * vb * cd_ - 2.0 * vd * vg
     bb = rew / psd
-    bg = (p * bb * cd_ + imw) / v
     a_, b_ = -p * vb * vb, 2.0 * pd * vb + p * bb
     c_, d_ = -s * va * va, 2.0 * sd * va
     rek = a_ * ck - b_ * sk - (c_ * ce - d_ * se) + 2.0 * d * vt * vt
     imk = a_ * sk + b_ * ck - (c_ * se + d_ * ce)
     ba = -rek / ssd
     bt = (imk - s * ba * ce) / (2.0 * d)
-    # platform centre
-    ch = -b + s * ca + d * ct
-    cz = s * sa + d * st
-    jch = tuple((ca if x == 0 else 0.0) - s * sa * ja[x] - d * st * jt[x] for x in range(3))
-    jcz = tuple((sa if x == 0 else 0.0) + s * ca * ja[x] + d * ct * jt[x] for x in range(3))
-    vch = jch[0] * sd + jch[1] * vd + jch[2] * pd
-    vcz = jcz[0] * sd + jcz[1] * vd + jcz[2] * pd
-    c2 = -s * va * va
-    d2 = 2.0 * sd * va
-    bch = c2 * ca - d2 * sa - s * sa * ba - d * st * bt - d * vt * vt * ct
-    bcz = c2 * sa + d2 * ca + s * ca * ba + d * ct * bt - d * vt * vt * st
-    return ModuleJets(alpha, beta, gamma, theta, ja, jb, jg, jt, va, vb, vg, vt, ba, bb, bg, bt,
-                      ch, cz, jch, jcz, vch, vcz, bch, bcz)  # type: ignore[arg-type]
+    _ = imw  # b_gamma is not needed downstream
+    out[0], out[1], out[2], out[3], out[4], out[5] = theta, jt0, jt1, jt2, vt, bt
+    out[6] = -b + s * ca + d * ct
+    out[7] = s * sa + d * st
+    out[8] = ca - s * sa * ja0 - d * st * jt0
+    out[9] = 0.0 - s * sa * ja1 - d * st * jt1
+    out[10] = 0.0 - s * sa * ja2 - d * st * jt2
+    out[11] = sa + s * ca * ja0 + d * ct * jt0
+    out[12] = 0.0 + s * ca * ja1 + d * ct * jt1
+    out[13] = 0.0 + s * ca * ja2 + d * ct * jt2
+    out[14] = out[8] * sd + out[9] * vd + out[10] * pd
+    out[15] = out[11] * sd + out[12] * vd + out[13] * pd
+    c2, d2 = -s * va * va, 2.0 * sd * va
+    out[16] = c2 * ca - d2 * sa - s * sa * ba - d * st * bt - d * vt * vt * ct
+    out[17] = c2 * sa + d2 * ca + s * ca * ba + d * ct * bt - d * vt * vt * st
+    return True
+
+
+@njit(**_OPTS)
+def both_modules(q, qd, b1, d1, b2, d2, m1, m2):  # pragma: no cover - compiled
+    """Module jets of both modules into ``m1``, ``m2``; status 0, or the module (1, 2) that cannot assemble."""
+    if not module_jets(q[0], q[1], q[2], qd[0], qd[1], qd[2], b1, d1, m1):
+        return 1
+    if not module_jets(q[3], q[4], q[5], qd[3], qd[4], qd[5], b2, d2, m2):
+        return 2
+    return 0
+
+
+@njit(**_OPTS)
+def compose_tip(m1, m2, h1, pos, jac, vel, bias):  # pragma: no cover - compiled
+    """Tip position, Jacobian (3, 7), velocity and bias from two module jets (the closed form of ``jets.compose_tip``)."""
+    st2, ct2 = math.sin(m2[0]), math.cos(m2[0])
+    st1, ct1 = math.sin(m1[0]), math.cos(m1[0])
+    w0, w2 = -m2[6] + h1 * st2, m2[7] + h1 * ct2
+    vt2, bt2 = m2[4], m2[5]
+    vw0 = -m2[14] + h1 * ct2 * vt2
+    vw2 = m2[15] - h1 * st2 * vt2
+    bw0 = -m2[16] + h1 * (ct2 * bt2 - st2 * vt2 * vt2)
+    bw2 = m2[17] - h1 * (st2 * bt2 + ct2 * vt2 * vt2)
+    vt1, bt1 = m1[4], m1[5]
+    pos[0], pos[1], pos[2] = w0, m1[6] - st1 * w2, m1[7] + ct1 * w2
+    jac[:, :] = 0.0
+    for x in range(3):
+        jw0 = -m2[8 + x] + h1 * ct2 * m2[1 + x]
+        jw2 = m2[11 + x] - h1 * st2 * m2[1 + x]
+        jac[0, 3 + x] = jw0
+        jac[1, x] = m1[8 + x] - ct1 * w2 * m1[1 + x]
+        jac[1, 3 + x] = -st1 * jw2
+        jac[2, x] = m1[11 + x] - st1 * w2 * m1[1 + x]
+        jac[2, 3 + x] = ct1 * jw2
+    vel[0], vel[1], vel[2] = vw0, m1[14] - ct1 * w2 * vt1 - st1 * vw2, m1[15] - st1 * w2 * vt1 + ct1 * vw2
+    bias[0] = bw0
+    bias[1] = m1[16] - ct1 * w2 * bt1 + st1 * w2 * vt1 * vt1 - 2.0 * ct1 * vt1 * vw2 - st1 * bw2
+    bias[2] = m1[17] - st1 * w2 * bt1 - ct1 * w2 * vt1 * vt1 - 2.0 * st1 * vt1 * vw2 + ct1 * bw2
+
+
+@njit(**_OPTS)
+def _finite(a):  # pragma: no cover - compiled
+    for x in a.flat:
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@njit(**_OPTS)
+def tip_kernel(q, qd, geom):  # pragma: no cover - compiled
+    """``(status, pos (3,), jac (3, 7), vel (3,), bias (3,))`` of the tool tip at one configuration.
+
+    ``geom`` is :func:`geometry`'s array; status 0, 1 or 2 (that module cannot assemble; NaN outputs) or
+    3 (a non-finite output from a non-finite input).
+    """
+    m1, m2 = np.empty(18), np.empty(18)
+    pos, jac, vel, bias = np.full(3, np.nan), np.full((3, 7), np.nan), np.full(3, np.nan), np.full(3, np.nan)
+    status = both_modules(q, qd, geom[0], geom[1], geom[2], geom[3], m1, m2)
+    if status == 0:
+        compose_tip(m1, m2, geom[4], pos, jac, vel, bias)
+        if not (_finite(pos) and _finite(jac) and _finite(vel) and _finite(bias)):
+            status = 3
+    return status, pos, jac, vel, bias
+
+
+@njit(**_OPTS)
+def _cross(a, b, out):  # pragma: no cover - compiled
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@njit(**_OPTS)
+def frame_jets(m1, m2, psi, psid, rot, jo, jw, w, bo, bw):  # pragma: no cover - compiled
+    """Rotation (3, 3), origin and angular Jacobians (3, 7), angular velocity, origin and angular bias (3,) of the
+    frames {1} platform1, {2} platform2 and {3} end_effector (leading index 0, 1, 2 of every output)."""
+    st1, ct1 = math.sin(m1[0]), math.cos(m1[0])
+    st2, ct2 = math.sin(m2[0]), math.cos(m2[0])
+    sp, cp = math.sin(psi), math.cos(psi)
+    r2 = rot[1]
+    rot[0, 0, 0], rot[0, 0, 1], rot[0, 0, 2] = 1.0, 0.0, 0.0
+    rot[0, 1, 0], rot[0, 1, 1], rot[0, 1, 2] = 0.0, ct1, -st1
+    rot[0, 2, 0], rot[0, 2, 1], rot[0, 2, 2] = 0.0, st1, ct1
+    r2[0, 0], r2[0, 1], r2[0, 2] = ct2, 0.0, st2
+    r2[1, 0], r2[1, 1], r2[1, 2] = st1 * st2, ct1, -st1 * ct2
+    r2[2, 0], r2[2, 1], r2[2, 2] = -ct1 * st2, st1, ct1 * ct2
+    for k in range(3):
+        rot[2, k, 0] = r2[k, 0] * cp + r2[k, 1] * sp
+        rot[2, k, 1] = -r2[k, 0] * sp + r2[k, 1] * cp
+        rot[2, k, 2] = r2[k, 2]
+    vt1, bt1, vt2, bt2 = m1[4], m1[5], m2[4], m2[5]
+    w[0, 0], w[0, 1], w[0, 2] = vt1, 0.0, 0.0
+    bw[0, 0], bw[0, 1], bw[0, 2] = bt1, 0.0, 0.0
+    bo[0, 0], bo[0, 1], bo[0, 2] = 0.0, m1[16], m1[17]
+    r = np.array((-m2[6], -st1 * m2[7], ct1 * m2[7]))
+    rl_v = np.array((-m2[14], -st1 * m2[15], ct1 * m2[15]))
+    t1, t2, t3, u = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    _cross(bw[0], r, t1)
+    _cross(w[0], r, u)
+    _cross(w[0], u, t2)
+    _cross(w[0], rl_v, t3)
+    bo[1, 0] = bo[0, 0] + t1[0] + t2[0] + 2.0 * t3[0] + -m2[16]
+    bo[1, 1] = bo[0, 1] + t1[1] + t2[1] + 2.0 * t3[1] + -st1 * m2[17]
+    bo[1, 2] = bo[0, 2] + t1[2] + t2[2] + 2.0 * t3[2] + ct1 * m2[17]
+    bo[2, :] = bo[1, :]
+    a2 = np.array((0.0, ct1, st1))
+    w[1, 0], w[1, 1], w[1, 2] = vt1, ct1 * vt2, st1 * vt2
+    _cross(w[0], a2, u)
+    bw[1, 0], bw[1, 1], bw[1, 2] = bt1 + u[0] * vt2, ct1 * bt2 + u[1] * vt2, st1 * bt2 + u[2] * vt2
+    a3 = np.array((r2[0, 2], r2[1, 2], r2[2, 2]))
+    _cross(w[1], a3, u)
+    for k in range(3):
+        w[2, k] = w[1, k] + a3[k] * psid
+        bw[2, k] = bw[1, k] + u[k] * psid
+    jo[:, :, :] = 0.0
+    jw[:, :, :] = 0.0
+    for x in range(3):
+        jo[0, 1, x], jo[0, 2, x] = m1[8 + x], m1[11 + x]
+        jo[1, 0, 3 + x] = -m2[8 + x]
+        jo[1, 1, x] = m1[8 + x] - r[2] * m1[1 + x]
+        jo[1, 1, 3 + x] = -st1 * m2[11 + x]
+        jo[1, 2, x] = m1[11 + x] + r[1] * m1[1 + x]
+        jo[1, 2, 3 + x] = ct1 * m2[11 + x]
+        jw[0, 0, x] = m1[1 + x]
+        jw[1, 0, x] = m1[1 + x]
+        jw[1, 1, 3 + x] = ct1 * m2[1 + x]
+        jw[1, 2, 3 + x] = st1 * m2[1 + x]
+    jo[2] = jo[1]
+    jw[2] = jw[1]
+    for k in range(3):
+        jw[2, k, 6] = a3[k]
+
+
+@njit(**_OPTS)
+def _virtual_work(rot, jc, jw, w, bc, bw, mass, inertia, gravity, mm, vel, grav):  # pragma: no cover - compiled
+    """Add one body's share of M, C_vel and C_grav (eqs 13-15) to ``mm``, ``vel``, ``grav``."""
+    ri, iw = np.zeros((3, 3)), np.zeros((3, 3))   # world inertia R I R^T (plain loops: no BLAS call for 3x3)
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                ri[i, j] += rot[i, k] * inertia[k, j]
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                iw[i, j] += ri[i, k] * rot[j, k]
+    iww, tq, u = np.zeros(3), np.zeros(3), np.empty(3)
+    iwjw = np.zeros((3, 7))
+    for i in range(3):
+        for k in range(3):
+            iww[i] += iw[i, k] * w[k]
+            tq[i] += iw[i, k] * bw[k]
+            for j in range(7):
+                iwjw[i, j] += iw[i, k] * jw[k, j]
+    _cross(w, iww, u)
+    tq += u
+    for i in range(7):
+        for j in range(7):
+            acc = 0.0
+            for k in range(3):
+                acc += mass * jc[k, i] * jc[k, j] + jw[k, i] * iwjw[k, j]
+            mm[i, j] += acc
+        vi = 0.0
+        for k in range(3):
+            vi += mass * jc[k, i] * bc[k] + jw[k, i] * tq[k]
+        vel[i] += vi
+        grav[i] += gravity * mass * jc[2, i]
+
+
+@njit(**_OPTS)
+def terms_kernel(q, qd, geom, bodies):  # pragma: no cover - compiled
+    """M (7, 7), C_vel, C_grav, C_fric (7,) and the tip Jacobian (3, 7) of a body set on the frames {1}, {2}, {3}.
+
+    ``geom`` and ``bodies`` are :func:`geometry`'s and :func:`pack_bodies`'s arrays. Returns
+    ``(status, M, C_vel, C_grav, C_fric, J)``; status as :func:`tip_kernel`'s.
+    """
+    h1, gravity, friction = geom[4], geom[5], geom[6]
+    m1, m2 = np.empty(18), np.empty(18)
+    mm, vel, grav, fric = np.zeros((7, 7)), np.zeros(7), np.zeros(7), np.zeros(7)
+    jtip = np.zeros((3, 7))
+    status = both_modules(q, qd, geom[0], geom[1], geom[2], geom[3], m1, m2)
+    if status != 0:
+        return status, mm, vel, grav, fric, jtip
+    rot, jo, jw = np.empty((3, 3, 3)), np.empty((3, 3, 7)), np.empty((3, 3, 7))
+    w, bo, bw = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    frame_jets(m1, m2, q[6], qd[6], rot, jo, jw, w, bo, bw)
+    jc, bc, u, v = np.empty((3, 7)), np.empty(3), np.empty(3), np.empty(3)
+    for n in range(bodies.shape[0]):
+        f, mass, cn = int(bodies[n, 0]), bodies[n, 1], bodies[n, 2:5]
+        inertia = np.empty((3, 3))
+        for k in range(9):
+            inertia[k // 3, k % 3] = bodies[n, 5 + k]
+        rf = rot[f]
+        for k in range(3):
+            u[k] = rf[k, 0] * cn[0] + rf[k, 1] * cn[1] + rf[k, 2] * cn[2]
+        rc = u.copy()
+        x, y, z = rc[0], rc[1], rc[2]
+        for j in range(7):  # J_c = J_o + J_w x rc, column by column
+            jc[0, j] = jo[f, 0, j] + jw[f, 1, j] * z - jw[f, 2, j] * y
+            jc[1, j] = jo[f, 1, j] + jw[f, 2, j] * x - jw[f, 0, j] * z
+            jc[2, j] = jo[f, 2, j] + jw[f, 0, j] * y - jw[f, 1, j] * x
+        _cross(bw[f], rc, u)
+        _cross(w[f], rc, v)
+        _cross(w[f], v.copy(), v)
+        for k in range(3):
+            bc[k] = bo[f, k] + u[k] + v[k]
+        _virtual_work(rot[f], jc, jw[f], w[f], bc, bw[f], mass, inertia, gravity, mm, vel, grav)
+    for i in range(6):
+        fric[i] = friction * qd[i]
+    pos, tvel, tbias = np.empty(3), np.empty(3), np.empty(3)
+    compose_tip(m1, m2, h1, pos, jtip, tvel, tbias)
+    if not (_finite(mm) and _finite(vel) and _finite(fric)):
+        status = 3
+    return status, mm, vel, grav, fric, jtip
+
+
+@njit(**_OPTS)
+def within_limits(q, lo, hi, tol):  # pragma: no cover - compiled
+    """Whether every entry of ``q`` (7,) lies in [lo - tol, hi + tol] (False for NaN)."""
+    for i in range(q.shape[0]):
+        if not (lo[i] - tol <= q[i] <= hi[i] + tol):
+            return False
+    return True
+
+
+# ----------------------------------------------------------------------------- Python side
+_GEOMETRY: dict[int, tuple[object, np.ndarray]] = {}
+
+
+def geometry(params) -> np.ndarray:
+    """``(b1, d1, b2, d2, h1, gravity, friction)`` of a :class:`~vgt7sim.Params`, the kernels' geometry (7,).
+
+    Cached per parameter object (Params is immutable), so that the hot path does not rebuild it.
+    """
+    hit = _GEOMETRY.get(id(params))
+    if hit is not None and hit[0] is params:
+        return hit[1]
+    m1, m2 = params.module1, params.module2
+    geom = np.array([m1.b, m1.d, m2.b, m2.d, params.h1, params.gravity, params.friction], dtype=float)
+    geom.flags.writeable = False
+    if len(_GEOMETRY) > 256:
+        _GEOMETRY.clear()
+    _GEOMETRY[id(params)] = (params, geom)
+    return geom
+
+
+_LIMITS: dict[int, tuple[object, tuple[np.ndarray, np.ndarray]]] = {}
+
+
+def limits(params) -> tuple[np.ndarray, np.ndarray]:
+    """The joint limits ``(lower, upper)`` (7,) of a :class:`~vgt7sim.Params` [m, rad], cached per object."""
+    hit = _LIMITS.get(id(params))
+    if hit is not None and hit[0] is params:
+        return hit[1]
+    pair = (params.lower, params.upper)
+    for a in pair:
+        a.flags.writeable = False
+    if len(_LIMITS) > 256:
+        _LIMITS.clear()
+    _LIMITS[id(params)] = (params, pair)
+    return pair
+
+
+def pack_bodies(frames, mass: np.ndarray, com: np.ndarray, inertia: np.ndarray) -> np.ndarray | None:
+    """One (nb, 14) row per body, ``(frame index, mass, com (3), inertia (9))``, or None when a body hangs on a frame
+    the kernel does not compute (only {1}, {2} and {3} are: the lumped set)."""
+    if any(f not in FRAME_INDEX for f in frames):
+        return None
+    rows = [[FRAME_INDEX[f], m, *c, *i.reshape(-1)] for f, m, c, i in zip(frames, mass, com, inertia, strict=True)]
+    return np.ascontiguousarray(rows, dtype=float).reshape(len(rows), 14)
+
+
+def _raise(status: int, q: np.ndarray, qd: np.ndarray, params) -> None:
+    """The named error of a kernel status: the module that cannot assemble, or the non-finite input."""
+    check_finite_array("q", q)
+    check_finite_array("qd", qd)
+    if status in (1, 2):
+        m = params.module(status)
+        j = 3 * (status - 1)
+        module_angles(float(q[j]), float(q[j + 1]), float(q[j + 2]), m.b, m.d, index=status)
+        raise AssemblyError(f"module {status} cannot be assembled at q = {q.tolist()}")  # pragma: no cover
+    raise AssemblyError(f"non-finite kinematics at q = {q.tolist()}, qd = {qd.tolist()}")  # pragma: no cover
 
 
 def tip_jets_scalar(q: np.ndarray, qd: np.ndarray, params, *, strict: bool = True) -> TipJets:
-    """Tip position, Jacobian (3, 7), velocity and bias for one configuration.
+    """Tip position, Jacobian (3, 7), velocity and bias for one configuration (compiled).
 
-    Entries are NaN (strict=False) when the legs cannot be assembled.
+    Entries are NaN (strict=False) when the legs cannot be assembled; strict=True raises the named error.
     """
-    a, c = _both_modules(q, qd, params, strict)
-    if a is None or c is None:
-        nan3 = np.full(3, _NAN)
-        return TipJets(pos=nan3, jac=np.full((3, 7), _NAN), vel=nan3.copy(), bias=nan3.copy())
-    pos, jac, vel, bias = compose_tip(a, c, params.h1, sin=math.sin, cos=math.cos)
-    return TipJets(pos=np.array(pos), jac=np.array(jac), vel=np.array(vel), bias=np.array(bias))
+    status, pos, jac, vel, bias = tip_kernel(q, qd, geometry(params))
+    if status and (strict or status == 3):
+        _raise(status, q, qd, params)
+    return TipJets(pos=pos, jac=jac, vel=vel, bias=bias)
 
 
-def _both_modules(q: np.ndarray, qd: np.ndarray, params, strict: bool = True) -> tuple:
-    """The :class:`ModuleJets` of module 1 and module 2 (None for one that cannot be assembled, strict=False)."""
-    m1, m2 = params.module1, params.module2
-    ql, qdl = q.tolist(), qd.tolist()
-    a = module_jets(ql[0], ql[1], ql[2], qdl[0], qdl[1], qdl[2], m1.b, m1.d, index=1, strict=strict)
-    c = module_jets(ql[3], ql[4], ql[5], qdl[3], qdl[4], qdl[5], m2.b, m2.d, index=2, strict=strict)
-    return a, c
-
-
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _mv(m, v):
-    """3x3 (nested lists) times 3-vector."""
-    return (m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
-            m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
-            m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2])
-
-
-def _frame_jets(a: ModuleJets, c: ModuleJets, psi: float, psid: float) -> dict[str, tuple]:
-    """Rotation, origin Jacobian, angular Jacobian, angular velocity, origin bias and angular bias of the
-    frames {1} (platform1), {2} (platform2) and {3} (end_effector), as nested tuples (rows of 3 or 7)."""
-    st1, ct1 = math.sin(a.theta), math.cos(a.theta)
-    st2, ct2 = math.sin(c.theta), math.cos(c.theta)
-    sp, cp = math.sin(psi), math.cos(psi)
-    # rotations C01, C02 = C01 Ry(t2), C03 = C02 Rz(psi3)
-    r1 = ((1.0, 0.0, 0.0), (0.0, ct1, -st1), (0.0, st1, ct1))
-    r2 = ((ct2, 0.0, st2), (st1 * st2, ct1, -st1 * ct2), (-ct1 * st2, st1, ct1 * ct2))
-    r3 = tuple((row[0] * cp + row[1] * sp, -row[0] * sp + row[1] * cp, row[2]) for row in r2)
-    vt1, bt1, vt2, bt2 = a.v_theta, a.b_theta, c.v_theta, c.b_theta
-    w1 = (vt1, 0.0, 0.0)
-    bw1 = (bt1, 0.0, 0.0)
-    bo1 = (0.0, a.b_ch, a.b_cz)
-    r = (-c.ch, -st1 * c.cz, ct1 * c.cz)                 # O1 -> O2 in {0}
-    rl_v = (-c.v_ch, -st1 * c.v_cz, ct1 * c.v_cz)
-    rl_b = (-c.b_ch, -st1 * c.b_cz, ct1 * c.b_cz)
-    t1, t2, t3 = _cross(bw1, r), _cross(w1, _cross(w1, r)), _cross(w1, rl_v)
-    bo2 = tuple(bo1[k] + t1[k] + t2[k] + 2.0 * t3[k] + rl_b[k] for k in range(3))
-    a2 = (0.0, ct1, st1)                                  # theta2 axis: R1 ey
-    w2 = (vt1, ct1 * vt2, st1 * vt2)
-    t4 = _cross(w1, a2)
-    bw2 = (bt1 + t4[0] * vt2, ct1 * bt2 + t4[1] * vt2, st1 * bt2 + t4[2] * vt2)
-    a3 = (r2[0][2], r2[1][2], r2[2][2])                   # psi3 axis: R2 ez
-    w3 = (w2[0] + a3[0] * psid, w2[1] + a3[1] * psid, w2[2] + a3[2] * psid)
-    t5 = _cross(w2, a3)
-    bw3 = (bw2[0] + t5[0] * psid, bw2[1] + t5[1] * psid, bw2[2] + t5[2] * psid)
-    # Jacobians of the frame origins and angular velocities, (3, 7) each
-    jt1, jt2, jch2, jcz2 = a.j_theta, c.j_theta, c.j_ch, c.j_cz
-    z3 = (0.0, 0.0, 0.0)
-    jo1 = ((0.0,) * 7, (*a.j_ch, *z3, 0.0), (*a.j_cz, *z3, 0.0))
-    jo2 = ((0.0, 0.0, 0.0, -jch2[0], -jch2[1], -jch2[2], 0.0),
-           (a.j_ch[0] - r[2] * jt1[0], a.j_ch[1] - r[2] * jt1[1], a.j_ch[2] - r[2] * jt1[2],
-            -st1 * jcz2[0], -st1 * jcz2[1], -st1 * jcz2[2], 0.0),
-           (a.j_cz[0] + r[1] * jt1[0], a.j_cz[1] + r[1] * jt1[1], a.j_cz[2] + r[1] * jt1[2],
-            ct1 * jcz2[0], ct1 * jcz2[1], ct1 * jcz2[2], 0.0))
-    jw1 = ((*jt1, *z3, 0.0), (0.0,) * 7, (0.0,) * 7)
-    jw2 = ((*jt1, *z3, 0.0), (0.0, 0.0, 0.0, ct1 * jt2[0], ct1 * jt2[1], ct1 * jt2[2], 0.0),
-           (0.0, 0.0, 0.0, st1 * jt2[0], st1 * jt2[1], st1 * jt2[2], 0.0))
-    jw3 = tuple((*row[:6], a3[k]) for k, row in enumerate(jw2))
-    return {"platform1": (r1, jo1, jw1, w1, bo1, bw1), "platform2": (r2, jo2, jw2, w2, bo2, bw2),
-            "end_effector": (r3, jo2, jw3, w3, bo2, bw3)}
-
-
-def _com_jets(frame: tuple, com: list[float]) -> tuple:
-    """``(rot, J_c, J_w, w, b_c, b_w)`` of a body whose COM sits at ``com`` in its frame."""
-    rot, jo, jw, w, bo, bw = frame
-    rc = _mv(rot, com)
-    if rc[0] == 0.0 and rc[1] == 0.0 and rc[2] == 0.0:
-        return rot, jo, jw, w, bo, bw
-    # J_c = J_o + J_w x rc column-wise; b_c = b_o + b_w x rc + w x (w x rc)
-    x, y, z = rc
-    jc = (tuple(jo[0][j] + jw[1][j] * z - jw[2][j] * y for j in range(7)),
-          tuple(jo[1][j] + jw[2][j] * x - jw[0][j] * z for j in range(7)),
-          tuple(jo[2][j] + jw[0][j] * y - jw[1][j] * x for j in range(7)))
-    u1, u2 = _cross(bw, rc), _cross(w, _cross(w, rc))
-    return rot, jc, jw, w, (bo[0] + u1[0] + u2[0], bo[1] + u1[1] + u2[1], bo[2] + u1[2] + u2[2]), bw
-
-
-def _virtual_work(bodies_jets: list[tuple], mass: np.ndarray, inertia: np.ndarray,
-                  gravity: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """M, C_vel and C_grav (eqs 13-15) from the COM jets of the bodies (batched over them in numpy)."""
-    rots, jcs, jws, ws, bcs, bws = zip(*bodies_jets, strict=True)
-    rot = np.array(rots)                                   # (nb, 3, 3)
-    jc = np.array(jcs)                                     # (nb, 3, 7)
-    jw = np.array(jws)
-    iw = rot @ inertia @ rot.transpose(0, 2, 1)            # world inertia (nb, 3, 3)
-    iwl = iw.tolist()
-    torque = []
-    for i, (w, bw) in enumerate(zip(ws, bws, strict=True)):
-        iww, ibw = _mv(iwl[i], w), _mv(iwl[i], bw)
-        cw = _cross(w, iww)
-        torque.extend((ibw[0] + cw[0], ibw[1] + cw[1], ibw[2] + cw[2]))
-    nb = len(mass)
-    jc9 = jc.reshape(3 * nb, 7)
-    mjc = jc9 * np.repeat(mass, 3)[:, None]
-    jw9 = jw.reshape(3 * nb, 7)
-    mass_matrix = jc9.T @ mjc + jw9.T @ (iw @ jw).reshape(3 * nb, 7)
-    velocity = mjc.T @ np.array(bcs).reshape(-1) + jw9.T @ np.array(torque)
-    return mass_matrix, velocity, gravity * mjc[2::3].sum(axis=0)
-
-
-def lumped_terms(q: np.ndarray, qd: np.ndarray, params, bodies) -> DynamicsTerms:
-    """M, C and J of the lumped model (platform1, platform2, end_effector) at one state.
-
-    Same equations as :meth:`vgt7sim.model.dynamics.DynamicsModel.terms_reference` (tests compare
-    them), written for one configuration: 3-vectors in plain Python, matrices batched over
-    the bodies in numpy. The tip Jacobian is the one closed form of :func:`vgt7sim.model.jets.compose_tip`.
-    """
-    a, c = _both_modules(q, qd, params)
-    frames = _frame_jets(a, c, float(q[6]), float(qd[6]))
-    jets = [_com_jets(frames[name], com) for name, com in zip(bodies.frames, bodies.com.tolist(), strict=True)]
-    mass_matrix, velocity, gravity = _virtual_work(jets, bodies.mass, bodies.inertia, params.gravity)
-    _, jtip, _, _ = compose_tip(a, c, params.h1, sin=math.sin, cos=math.cos)
-    friction = np.zeros(7)
-    friction[:6] = params.friction * qd[:6]
-    return DynamicsTerms(mass_matrix=mass_matrix, velocity=velocity, gravity=gravity, friction=friction,
-                         tip_jacobian=np.array(jtip))
+def lumped_terms(q: np.ndarray, qd: np.ndarray, params, bodies: np.ndarray) -> DynamicsTerms:
+    """M, C and J of a body set on the frames {1}, {2}, {3} at one state (compiled); ``bodies`` from
+    :func:`pack_bodies`. Same equations as :meth:`vgt7sim.model.dynamics.DynamicsModel.terms_reference`
+    (tests compare them)."""
+    status, mm, vel, grav, fric, jtip = terms_kernel(q, qd, geometry(params), bodies)
+    if status:
+        _raise(status, q, qd, params)
+    return DynamicsTerms(mass_matrix=mm, velocity=vel, gravity=grav, friction=fric, tip_jacobian=jtip)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vgt7sim.errors import UnknownNameError, check_finite_array
-from vgt7sim.model._scalar import lumped_terms
+from vgt7sim.model._scalar import lumped_terms, pack_bodies
 from vgt7sim.model.frames import frame_motion
 from vgt7sim.model.jets import DynamicsTerms
 from vgt7sim.model.kinematics import check_limits
@@ -100,7 +100,8 @@ class DynamicsModel:
         self.bodies = body_set if isinstance(body_set, BodySet) else BodySet.build(params, body_set)
         self._friction = np.array([params.friction] * 6 + [0.0])
         self._g = np.array([0.0, 0.0, params.gravity])
-        self._fast = self.bodies.name == "lumped" and not self.bodies.legs
+        b = self.bodies
+        self._packed = None if b.legs else pack_bodies(b.frames, b.mass, b.com, b.inertia)
 
     @property
     def name(self) -> str:
@@ -141,13 +142,10 @@ class DynamicsModel:
         """
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd, dtype=float)
-        if self._fast and q.shape == (7,) and qd.shape == (7,):
+        if self._packed is not None and q.shape == (7,) and qd.shape == (7,):
             if check:
                 check_limits(q, self.params)
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-                check_finite_array("q", q)
-                check_finite_array("qd", qd)
-            return lumped_terms(q, qd, self.params, self.bodies)
+            return lumped_terms(q, qd, self.params, self._packed)
         return self.terms_reference(q, qd, check=check)
 
     def mass_matrix(self, q) -> np.ndarray:

@@ -1,12 +1,12 @@
-"""Result types shared by the reference kinematics and the scalar fast path, and the one closed form of the tip.
+"""Result types shared by the reference kinematics and the compiled fast path, and the closed form of the tip.
 
 The tool tip is ``P = O1 + Rx(theta1) w`` with ``w = (-h(O2) + h1 sin theta2, 0, z(O2) + h1 cos theta2)``,
 ``O1`` and ``O2`` the platform centres in their module planes (spec "Stacking"). :func:`tip_position` and
-:func:`compose_tip` write it, and its Jacobian, velocity and acceleration bias, once, for plain floats (the
-scalar fast path, :mod:`vgt7sim.model._scalar`) and for numpy arrays (the vectorised path,
-:mod:`vgt7sim.model.kinematics`) alike: the caller passes ``sin`` and ``cos`` (``math`` or ``numpy``). The
-generic rigid-body composition of :func:`vgt7sim.model.frames.frame_motion` is the independent reference
-the tests hold both against.
+:func:`compose_tip` write it, and its Jacobian, velocity and acceleration bias, for numpy arrays (the
+vectorised reference, :mod:`vgt7sim.model.kinematics`) and plain floats alike: the caller passes ``sin`` and
+``cos`` (``math`` or ``numpy``). The compiled one-configuration kernels of :mod:`vgt7sim.model._scalar` write
+the same closed form in nopython code; the tests hold them to this within 1e-12, and the generic rigid-body
+composition of :func:`vgt7sim.model.frames.frame_motion` is the independent reference for both.
 """
 
 from __future__ import annotations
@@ -81,41 +81,6 @@ class PlatformJets(NamedTuple):
     b_cz: Any
 
 
-class ModuleJets(NamedTuple):
-    """Angles of one module with their Jacobians w.r.t. (s, v, p), velocities and biases, plus the platform
-    centre (the scalar fast path's per-module result; a :class:`PlatformJets` by its field names).
-
-    Angles are (alpha, beta, gamma, theta) [rad]; ``j_*`` are 3-tuples of partial derivatives
-    w.r.t. (s, v, p); ``v_*`` velocities; ``b_*`` accelerations at zero leg acceleration.
-    ``ch, cz`` is the platform centre in the module plane [m] with Jacobians ``j_ch, j_cz``.
-    """
-
-    alpha: float
-    beta: float
-    gamma: float
-    theta: float
-    j_alpha: tuple[float, float, float]
-    j_beta: tuple[float, float, float]
-    j_gamma: tuple[float, float, float]
-    j_theta: tuple[float, float, float]
-    v_alpha: float
-    v_beta: float
-    v_gamma: float
-    v_theta: float
-    b_alpha: float
-    b_beta: float
-    b_gamma: float
-    b_theta: float
-    ch: float
-    cz: float
-    j_ch: tuple[float, float, float]
-    j_cz: tuple[float, float, float]
-    v_ch: float
-    v_cz: float
-    b_ch: float
-    b_cz: float
-
-
 Trig = Callable[[Any], Any]
 
 
@@ -136,7 +101,7 @@ def compose_tip(m1: Any, m2: Any, h1: float, *, sin: Trig, cos: Trig) -> tuple[t
     """Tip position, Jacobian, velocity and bias from the two modules' platform jets.
 
     Args:
-        m1, m2: :class:`PlatformJets` (or :class:`ModuleJets`) of module 1 and module 2.
+        m1, m2: :class:`PlatformJets` of module 1 and module 2.
         h1: platform-2 centre to tip [m].
         sin, cos: ``math.sin``/``math.cos`` for floats, ``numpy.sin``/``numpy.cos`` for arrays.
 

@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from vgt7sim.errors import JointLimitError, ParameterError, check_finite_array
-from vgt7sim.model._scalar import tip_jets_scalar
+from vgt7sim.model._scalar import limits, tip_jets_scalar, within_limits
 from vgt7sim.model.jets import PlatformJets, TipJets, compose_tip, tip_position
 from vgt7sim.model.rotations import matvec, rot_x, rot_y, rot_z
 from vgt7sim.model.vgt import ModuleAngles, PlanarJets, centre_jets, module_angles, module_rates, planar_jets
@@ -44,6 +44,10 @@ def check_limits(q, params: Params, *, tol: float = 1e-12) -> None:
         params: parameter set with the limits.
         tol: slack allowed beyond each limit [m, rad].
     """
+    if type(q) is np.ndarray and q.shape == (7,) and q.dtype == np.float64:  # the hot path: one configuration
+        lo, hi = limits(params)
+        if within_limits(q, lo, hi, tol):
+            return
     q = _as_q(q)
     lo, hi = params.lower, params.upper
     bad = (q < lo - tol) | (q > hi + tol)
@@ -172,12 +176,16 @@ def tip_jets(q, qd, params: Params, *, check: bool = True, strict: bool = True) 
         check: check the joint limits.
         strict: raise for unassemblable legs; if False those entries are NaN.
     """
-    q = _as_q(q) if strict else np.asarray(q, dtype=float)
+    q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)
+    if q.shape == (7,) and qd.shape == (7,):  # compiled; a non-finite input gets its named error there
+        if check:
+            check_limits(q, params)
+        return tip_jets_scalar(q, qd, params, strict=strict)
+    if strict:
+        q = _as_q(q)
     if check:
         check_limits(q, params)
-    if q.shape == (7,) and qd.shape == (7,):
-        return tip_jets_scalar(q, qd, params, strict=strict)
     return _tip_jets_vectorised(q, qd, params, strict=strict)
 
 

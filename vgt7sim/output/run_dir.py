@@ -54,6 +54,8 @@ def summarize(r: Run) -> dict:
         "label": spec.label,
         "case": spec.case,
         "controller": r.resolved.controller_name,
+        "controller_options": {k: v if isinstance(v, bool | int | float | str) else repr(v)
+                               for k, v in sorted(spec.controller_options.items())},
         "forces": spec.forces,
         "seed": spec.seed,
         "body_set": spec.body_set,

@@ -1,0 +1,214 @@
+"""Compiled (numba) kernels of the GA and the SCM's fitness: the switching controller's hot path.
+
+* :func:`decode`: packed chromosomes (``np.packbits`` of the bit strings: an 8-bit gene is one byte, and the
+  operators move 8 bits at a time) -> genes, Gray-coded or plain binary (MSB first);
+* :func:`next_generation`: selection weights, stochastic universal sampling, the random mating order, uniform
+  crossover and bit-flip mutation, from random numbers drawn beforehand (:class:`vgt7sim.control.ga.Draws`);
+* :func:`predicted_fitness`: the SCM's predicted tip-error norm of every candidate, by propagating the error
+  period by period (``e-ddot = -Kp e - Kv e-dot + delta``, zero-order hold) instead of squaring the 15x15
+  one-period map: the same numbers up to rounding at a fifth of the arithmetic;
+* :func:`scm_activation`: one whole GA run on that fitness, without returning to Python between generations.
+
+The numpy operators of :mod:`vgt7sim.control.ga` and :class:`vgt7sim.control.scm.ErrorPredictor` are the
+reference: the tests hold the compiled GA to identical decisions (the same chromosomes, generation by generation)
+at a given seed, and the compiled fitness to the squaring predictor within rounding.
+Compiled with ``cache=True`` and ``nogil=True`` (the GA may run on its own core beside the loop).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+
+@njit(**_OPTS)
+def decode(packed, lower, upper, bits, gray):  # pragma: no cover - compiled
+    """Packed chromosomes (n, ceil(genes * bits / 8)) uint8 (``np.packbits`` of the 0/1 string, MSB first) ->
+    (n, genes) values ``lower + (upper - lower) * (k / (2^bits - 1))``."""
+    n = packed.shape[0]
+    genes = lower.shape[0]
+    levels = (1 << bits) - 1
+    out = np.empty((n, genes))
+    for i in range(n):
+        row = packed[i]
+        for g in range(genes):
+            if bits == 8:
+                k = np.int64(row[g])
+            else:
+                k = np.int64(0)
+                for b in range(g * bits, (g + 1) * bits):
+                    k = (k << 1) | ((row[b >> 3] >> (7 - (b & 7))) & 1)
+            if gray:
+                shift = 1
+                while shift < bits:
+                    k ^= k >> shift
+                    shift <<= 1
+            out[i, g] = lower[g] + (upper[g] - lower[g]) * (k / levels)
+    return out
+
+
+@njit(**_OPTS)
+def selection_weights(f):  # pragma: no cover - compiled
+    """``max(f) - f`` over the finite fitness values, 0 for the others (all 1 if none is finite; the finite
+    ones 1 if every finite value is equal)."""
+    n = f.shape[0]
+    fmax, any_ok = -np.inf, False
+    for i in range(n):
+        if math.isfinite(f[i]):
+            any_ok = True
+            fmax = max(fmax, f[i])
+    w = np.zeros(n)
+    if not any_ok:
+        w[:] = 1.0
+        return w
+    total = 0.0
+    for i in range(n):
+        if math.isfinite(f[i]):
+            w[i] = fmax - f[i]
+        total += w[i]
+    if total <= 0.0:
+        for i in range(n):
+            w[i] = 1.0 if math.isfinite(f[i]) else 0.0
+    return w
+
+
+@njit(**_OPTS)
+def next_generation(pop, nbits, f, offset, keys, cross, swap, flips, first_flip, base,
+                    crossover_rate):  # pragma: no cover - compiled
+    """Children of the packed population ``pop`` (P, ceil(nbits / 8)) with fitness ``f`` (P,): SUS with pointer
+    ``offset`` in [0, 1), mating order ``argsort(keys)``, pair i crossed when ``cross[i] < crossover_rate``
+    (the bits set in the packed mask ``swap[i]`` swap), then the bits at flat positions ``flips[first_flip:] -
+    base`` below P * nbits flipped (position i nbits + j: bit j of individual i).
+
+    Returns ``(children, next_flip)``: the index into ``flips`` of the first position for the next generation.
+    """
+    n, nbytes = pop.shape
+    w = selection_weights(f)
+    total = w.sum()
+    cum = np.cumsum(w / total)
+    cum[-1] = 1.0
+    pointers = (offset + np.arange(n)) / n
+    idx = np.minimum(np.searchsorted(cum, pointers, side="right"), n - 1)
+    order = np.argsort(keys, kind="mergesort")
+    children = np.empty_like(pop)
+    for i in range(n):
+        children[i] = pop[idx[order[i]]]
+    for i in range(n // 2):
+        if cross[i] < crossover_rate:
+            a, b, m = children[2 * i], children[2 * i + 1], swap[i]
+            for t in range(nbytes):
+                d = (a[t] ^ b[t]) & m[t]
+                a[t] ^= d
+                b[t] ^= d
+    k, size = first_flip, n * nbits
+    while k < flips.shape[0] and flips[k] - base < size:
+        pos = flips[k] - base
+        j = pos % nbits
+        children[pos // nbits, j >> 3] ^= np.uint8(1 << (7 - (j & 7)))
+        k += 1
+    return children, k
+
+
+@njit(**_OPTS)
+def predicted_fitness(genes, e, ed, delta, jac, period, steps, weights,
+                      force_weight, mass_matrix, force_offset, qdd_des):  # pragma: no cover - compiled
+    """SCM fitness of candidates ``genes`` (P, 98) = (Kp row-major, Kv row-major) [m].
+
+    The joint error (e, e-dot) (7,) is propagated with ``a = delta - Kp e - Kv e-dot``, ``e += T e-dot + T^2 a / 2``,
+    ``e-dot += T a`` for ``steps[-1]`` periods T; the fitness is ``sqrt(sum_i weights[i] |J e(steps[i])|^2)``
+    (``steps`` increasing, in periods) plus, when ``force_weight`` > 0, ``force_weight |M (q-ddot_d + Kp e + Kv
+    e-dot) + force_offset|`` [m/N * N] (``force_offset`` = C - the previous period's force). Non-finite -> inf.
+    The candidates advance in lockstep (the innermost loops run over them, which the compiler vectorises).
+    """
+    n = genes.shape[0]
+    half_t2 = 0.5 * period * period
+    g = np.ascontiguousarray(genes.T)                          # (98, P)
+    x, xd, acc = np.empty((7, n)), np.empty((7, n)), np.empty((7, n))
+    total = np.zeros(n)
+    for i in range(7):
+        x[i, :] = e[i]
+        xd[i, :] = ed[i]
+    s = 0
+    for k in range(1, steps[-1] + 1):
+        for i in range(7):
+            acc[i, :] = delta[i]
+            for j in range(7):
+                gp, gv, xj, xdj, ai = g[7 * i + j], g[49 + 7 * i + j], x[j], xd[j], acc[i]
+                for p in range(n):
+                    ai[p] -= gp[p] * xj[p] + gv[p] * xdj[p]
+        for i in range(7):
+            xi, xdi, ai = x[i], xd[i], acc[i]
+            for p in range(n):
+                xi[p] += period * xdi[p] + half_t2 * ai[p]
+                xdi[p] += period * ai[p]
+        if k == steps[s]:
+            for r in range(3):
+                tip = np.zeros(n)
+                for j in range(7):
+                    c, xj = jac[r, j], x[j]
+                    for p in range(n):
+                        tip[p] += c * xj[p]
+                w = weights[s]
+                for p in range(n):
+                    total[p] += w * tip[p] * tip[p]
+            s += 1
+    out = np.sqrt(total)
+    if force_weight > 0.0:
+        for p in range(n):
+            change = 0.0
+            for i in range(7):
+                a = qdd_des[i]
+                for j in range(7):
+                    a += g[7 * i + j, p] * e[j] + g[49 + 7 * i + j, p] * ed[j]
+                acc[i, p] = a
+            for i in range(7):
+                c = force_offset[i]
+                for j in range(7):
+                    c += mass_matrix[i, j] * acc[j, p]
+                change += c * c
+            out[p] += force_weight * math.sqrt(change)
+    for p in range(n):
+        if not math.isfinite(out[p]):
+            out[p] = np.inf
+    return out
+
+
+@njit(**_OPTS)
+def scm_activation(pop, offset, keys, cross, swap, flips, lower, upper, bits, gray, crossover_rate, elitism,
+                   e, ed, delta, jac, period, steps, weights, force_weight, mass_matrix, force_offset,
+                   qdd_des):  # pragma: no cover - compiled
+    """One GA run of the SCM on :func:`predicted_fitness`: the loop of :func:`vgt7sim.control.ga.minimize`
+    compiled whole. ``pop`` is the initial population, packed (:func:`decode`); the draws are the arrays of
+    :class:`~vgt7sim.control.ga.Draws`.
+
+    Returns ``(best (packed), best_fitness, history (generations + 1,))``.
+    """
+    generations = offset.shape[0]
+    n, nbits = pop.shape[0], lower.shape[0] * bits
+    f = predicted_fitness(decode(pop, lower, upper, bits, gray), e, ed, delta, jac, period, steps, weights,
+                          force_weight, mass_matrix, force_offset, qdd_des)
+    i_best = int(np.argmin(f))
+    best_bits, best_f = pop[i_best].copy(), f[i_best]
+    history = np.empty(generations + 1)
+    history[0] = best_f
+    k = 0
+    for gen in range(generations):
+        children, k = next_generation(pop, nbits, f, offset[gen], keys[gen], cross[gen], swap[gen], flips, k,
+                                      gen * n * nbits, crossover_rate)
+        fc = predicted_fitness(decode(children, lower, upper, bits, gray), e, ed, delta, jac, period, steps,
+                               weights, force_weight, mass_matrix, force_offset, qdd_des)
+        if elitism:
+            worst = int(np.argmax(fc))
+            if best_f < fc[worst]:
+                children[worst] = best_bits
+                fc[worst] = best_f
+        pop, f = children, fc
+        i_best = int(np.argmin(f))
+        if f[i_best] < best_f or not elitism:
+            best_bits, best_f = pop[i_best].copy(), f[i_best]
+        history[gen + 1] = best_f
+    return best_bits, best_f, history

@@ -1,0 +1,64 @@
+"""The compiled (numba) kernels, made ready before a long job: compiled on the first run, loaded afterwards.
+
+Every kernel is compiled with ``cache=True``: the first run after an install compiles them (tens of seconds on a
+small machine) and writes the machine code next to the sources (``__pycache__``, or numba's user cache where
+that is read-only); later runs load it. :func:`warm_up` runs one step of each hot path with the argument types
+the loop uses, so that the compile happens once, up front, in the parent process (worker processes then load
+the cache) and the user is told why the first run waits.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from vgt7sim.control.base import Observation, Setup
+from vgt7sim.control.ga import GASettings, minimize
+from vgt7sim.control.scm import SwitchingControl
+from vgt7sim.model.dynamics import DynamicsModel
+from vgt7sim.model.kinematics import tip_jets
+from vgt7sim.params import Params
+
+#: what :func:`warm_up` says when the kernels take longer than ``delay_s`` to be ready
+COMPILING = "compiling the numba kernels (first run after an install; cached for later runs) ..."
+
+
+def _exercise() -> None:
+    """One call of every hot path, with the argument types of the control loop."""
+    params = Params.nominal()
+    model = DynamicsModel(params)
+    q, qd = params.q_home, np.zeros(7)
+    model.terms(q, qd)
+    tip_jets(q, qd, params)
+    small = GASettings(population=4, generations=1)
+    minimize(lambda x: np.sum(x * x, axis=1), np.zeros(2), np.ones(2), rng=np.random.default_rng(0), settings=small)
+    setup = Setup(kp=400.0 * np.eye(7), kv=40.0 * np.eye(7), kp_bounds=(0.0, 5000.0), kv_bounds=(0.0, 300.0),
+                  threshold=1e-12, rng=np.random.default_rng(0), options={"ga": small, "force_weight": 1e-5})
+    scm = SwitchingControl.from_setup(model, 1e-3, setup)
+    obs = Observation(t=0.0, q=q, qd=qd, q_des=q + 1e-4, qd_des=qd, qdd_des=qd, r_des=np.zeros(3))
+    scm.step(obs)
+    scm.step(obs)  # the second step has a previous force: the fitness with the force penalty
+
+
+def warm_up(*, notify: Callable[[str], None] | None = None, delay_s: float = 0.5) -> float:
+    """Compile (first run) or load (later runs) every kernel; returns the seconds it took.
+
+    Args:
+        notify: called once with :data:`COMPILING` if the kernels are not ready after ``delay_s`` [s]
+            (a compile, not a cache load), so that a command line can say why it waits.
+        delay_s: how long a cache load may take before ``notify`` is called [s].
+    """
+    timer = threading.Timer(delay_s, notify, args=(COMPILING,)) if notify is not None else None
+    start = time.perf_counter()
+    if timer is not None:
+        timer.daemon = True
+        timer.start()
+    try:
+        _exercise()
+    finally:
+        if timer is not None:
+            timer.cancel()
+    return time.perf_counter() - start
