@@ -138,5 +138,5 @@ def check_gains(kp, kv, *, name: str = "") -> tuple[np.ndarray, np.ndarray]:
         if np.any(arr < 0):
             i, j = np.argwhere(arr < 0)[0]
             raise ParameterError(f"{name}{label}[{i}, {j}] = {float(arr[i, j])!r} is negative; gains must be >= 0")
-        out.append(arr)
+        out.append(np.ascontiguousarray(arr, dtype=float))
     return out[0], out[1]

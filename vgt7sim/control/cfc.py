@@ -10,6 +10,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from vgt7sim.control import _compiled as jit
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup, check_gains
 from vgt7sim.model.dynamics import DynamicsModel
 
@@ -48,6 +49,12 @@ class ComputedForceControl:
         return terms.mass_matrix @ qdd_ref + terms.bias, terms, qdd_ref
 
     def step(self, obs: Observation) -> Action:
-        """Forces for one control period (eq 20) with the fixed gains."""
-        force, _, _ = self.computed_force(obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des, self.kp, self.kv)
+        """Forces for one control period (eq 20) with the fixed gains (compiled for the lumped model)."""
+        inputs = self.model.kernel_inputs
+        status = 1
+        if inputs is not None:
+            status, force, _ = jit.computed_force(obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des, self.kp, self.kv,
+                                                  *inputs)
+        if status:  # another body set, or a state the kernel refused: the numpy route (which names the error)
+            force, _, _ = self.computed_force(obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des, self.kp, self.kv)
         return Action(force=force, diagnostics={"kp_norm": self._kp_norm, "kv_norm": self._kv_norm})

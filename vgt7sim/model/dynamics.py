@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vgt7sim.errors import UnknownNameError, check_finite_array
-from vgt7sim.model._scalar import lumped_terms, pack_bodies
+from vgt7sim.model._scalar import geometry, lumped_terms, pack_bodies
 from vgt7sim.model.frames import frame_motion
 from vgt7sim.model.jets import DynamicsTerms
 from vgt7sim.model.kinematics import check_limits
@@ -102,6 +102,14 @@ class DynamicsModel:
         self._g = np.array([0.0, 0.0, params.gravity])
         b = self.bodies
         self._packed = None if b.legs else pack_bodies(b.frames, b.mass, b.com, b.inertia)
+
+    @property
+    def kernel_inputs(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(geom, bodies)`` of the compiled kernels (:mod:`vgt7sim.model._scalar`) for this model, or None when
+        its body set hangs on frames they do not compute (the ``full`` set)."""
+        if self._packed is None:
+            return None
+        return geometry(self.params), self._packed
 
     @property
     def name(self) -> str:

@@ -11,6 +11,7 @@ to the controller); the plant steps T with both held.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -214,7 +215,7 @@ class ClosedLoop:
             got = f"force of shape {np.shape(force)}" if force is not None else f"{type(action).__name__}"
             raise ControllerError(f"controller {name} returned {got} at t = {plant.time:.6f} s; expected an "
                                   "Action whose force has shape (7,) [N, N m]")
-        if not np.all(np.isfinite(force)):
+        if not math.isfinite(float(np.sum(force))):  # a sum is finite iff every entry is (for sane magnitudes)
             raise DivergenceError(f"controller produced non-finite forces {np.asarray(force)}", time=plant.time)
         f_ext = external_force(self.case.forces, plant.tip_velocity, self.force_rng) if self.spec.forces else None
         plant.step(force, f_tip=f_ext)
@@ -249,7 +250,8 @@ class Recorder:
         s = self.series
         tip = plant.tip
         s["q"][k], s["qd"][k], s["r_tip"][k] = plant.q, plant.qd, tip
-        s["err"][k] = np.linalg.norm(r_des - tip)
+        gap = r_des - tip
+        s["err"][k] = math.sqrt(float(gap.dot(gap)))  # np.linalg.norm's own formula, without its overhead
         s["violation"][k] = plant.loop_violation()
         s["qpos"][k] = plant.qpos
 

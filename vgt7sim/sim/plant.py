@@ -123,6 +123,8 @@ class Plant:
         self._tip = m.site("tip").id
         self._ee = m.body("end_effector").id
         self._eq_sites = np.array([[m.site(a).id, m.site(b).id] for a, b in mjcf.EQUALITY_SITES])
+        self._eq_a, self._eq_b = self._eq_sites[:, 0].copy(), self._eq_sites[:, 1].copy()
+        self._violation: float | None = None  # of the current state, once computed
         self._substeps = self.settings.substeps
         self._warn_seen = np.zeros(int(mujoco.mjtWarning.mjNWARNING), dtype=int)
         self.reset(self.params.q_home)
@@ -142,6 +144,7 @@ class Plant:
         qd = np.zeros(7) if qd is None else check_finite_array("qd", qd, (7,))
         passive = passive_joints(q, self.params)
         d = self.data
+        self._violation = None
         mujoco.mj_resetData(self.model, d)
         d.qpos[self._qadr] = mjcf.qpos_from_coordinates(q, passive)
         d.qvel[self._vadr] = joint_velocity_map(passive_jacobian(q, self.params)) @ qd
@@ -157,22 +160,22 @@ class Plant:
     @property
     def q(self) -> np.ndarray:
         """Measured actuated coordinates (7,) [m, rad] (MuJoCo's joint values)."""
-        return self.data.qpos[self._act_q].copy()
+        return self.data.qpos[self._act_q]  # an index array: numpy returns a copy
 
     @property
     def qd(self) -> np.ndarray:
         """Measured actuated velocities (7,) [m/s, rad/s]."""
-        return self.data.qvel[self._act_v].copy()
+        return self.data.qvel[self._act_v]  # an index array: numpy returns a copy
 
     @property
     def qpos(self) -> np.ndarray:
         """All 15 joint positions, in :data:`vgt7sim.sim.mjcf.JOINT_NAMES` order."""
-        return self.data.qpos[self._qadr].copy()
+        return self.data.qpos[self._qadr]  # an index array: numpy returns a copy
 
     @property
     def qvel(self) -> np.ndarray:
         """All 15 joint velocities, in :data:`vgt7sim.sim.mjcf.JOINT_NAMES` order."""
-        return self.data.qvel[self._vadr].copy()
+        return self.data.qvel[self._vadr]  # an index array: numpy returns a copy
 
     @property
     def tip(self) -> np.ndarray:
@@ -193,8 +196,11 @@ class Plant:
 
     def loop_violation(self) -> float:
         """Largest distance between the two points of any loop-closing connect [m]."""
-        x = self.data.site_xpos
-        return float(np.max(np.linalg.norm(x[self._eq_sites[:, 0]] - x[self._eq_sites[:, 1]], axis=1)))
+        if self._violation is None:
+            x = self.data.site_xpos
+            gap = x[self._eq_a] - x[self._eq_b]
+            self._violation = float(np.sqrt(np.max(np.einsum("ij,ij->i", gap, gap))))
+        return self._violation
 
     def site_jacobian(self, name: str) -> np.ndarray:
         """Translational Jacobian of a site w.r.t. the 15 joint velocities (JOINT_NAMES order), (3, 15)."""
@@ -240,9 +246,8 @@ class Plant:
             raise ParameterError(f"Plant: f_tip must have shape (3,) [N], got {np.shape(f_tip)}")
         d.ctrl[:] = force
         if f_tip is not None:
-            arm = d.site_xpos[self._tip] - d.xipos[self._ee]
-            d.xfrc_applied[self._ee, :3] = f_tip
-            d.xfrc_applied[self._ee, 3:] = np.cross(arm, f_tip)
+            (ax, ay, az), (fx, fy, fz) = (d.site_xpos[self._tip] - d.xipos[self._ee]).tolist(), np.asarray(f_tip).tolist()
+            d.xfrc_applied[self._ee] = (fx, fy, fz, ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx)
 
     def step(self, force, *, f_tip=None) -> None:
         """Advance one control period with the actuator forces held (:meth:`apply`, then the MuJoCo steps).
@@ -263,19 +268,20 @@ class Plant:
     def _refresh(self) -> None:
         # mj_step leaves positions-derived quantities one step behind; bring them up to date.
         m, d = self.model, self.data
+        self._violation = None
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_comVel(m, d)
 
     def _check(self) -> None:
         d = self.data
-        counts = self._warning_numbers()
-        new = np.flatnonzero(counts > self._warn_seen)
-        if new.size:
+        counts = self.data.warning.number[: len(self._warn_seen)]
+        if (counts > self._warn_seen).any():
+            new = np.flatnonzero(counts > self._warn_seen)
             self._warn_seen[:] = counts
             names = ", ".join(_WARNINGS.get(i, f"warning {i}") for i in new)
             raise DivergenceError(f"MuJoCo warning: {names}{self._said()}", time=self.time)
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not (np.isfinite(d.qpos.sum()) and np.isfinite(d.qvel.sum())):  # a sum is non-finite iff an entry is
             raise DivergenceError(f"non-finite joint state{self._said()}", time=self.time)
         if self.diverged_violation is not None:
             viol = self.loop_violation()
@@ -287,9 +293,7 @@ class Plant:
         return mujoco_messages_since(getattr(self, "_messages_at_reset", collections.Counter()))
 
     def _warning_numbers(self) -> np.ndarray:
-        # index the list: iterating MuJoCo's warning list is ~30x slower than indexing it
-        w = self.data.warning
-        return np.array([w[i].number for i in range(len(self._warn_seen))])
+        return self.data.warning.number[: len(self._warn_seen)].copy()
 
     def warning_counts(self) -> dict[str, int]:
         """MuJoCo's warning counters since the model was loaded."""

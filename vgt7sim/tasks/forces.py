@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +29,6 @@ class ExternalForces:
 
 def external_force(forces: ExternalForces, tip_velocity: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Force on the tool (3,) [N]: ``-F0 V/|V|`` (0 while |V| < v_min) plus a uniform disturbance."""
-    speed = float(np.linalg.norm(tip_velocity))
+    speed = math.sqrt(float(tip_velocity.dot(tip_velocity)))  # np.linalg.norm's own formula, without its overhead
     cut = -forces.f0 * tip_velocity / speed if speed >= forces.v_min else np.zeros(3)
     return cut + rng.uniform(-forces.eta, forces.eta, 3)
