@@ -171,3 +171,21 @@ def test_ga_latency_applies_the_gains_chosen_latency_periods_earlier(params: Par
     for bad in (-1, 1.5, True):
         with pytest.raises(ParameterError, match="latency"):
             _controller(latency=bad)
+
+
+@pytest.mark.parametrize("body_set", ["lumped", "full"])
+def test_compiled_cfc_equals_the_numpy_law(params: Params, body_set: str) -> None:
+    """CFC's one-call kernel gives eq 20 as the numpy route does; the full body set takes the numpy route."""
+    from vgt7sim.control.cfc import ComputedForceControl
+
+    rng = np.random.default_rng(12)
+    model = DynamicsModel(params, body_set)
+    assert (model.kernel_inputs is None) == (body_set == "full")
+    cs = case_study(1)
+    kp = cs.kp * np.eye(7) + rng.uniform(0, 50, (7, 7))
+    ctl = ComputedForceControl(model, kp, cs.kv)
+    for _ in range(20):
+        o = _obs(rng, params)
+        ref, _, _ = ctl.computed_force(o.q, o.qd, o.q_des, o.qd_des, o.qdd_des, ctl.kp, ctl.kv)
+        got = ctl.step(o).force
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())

@@ -73,31 +73,56 @@ def candidate_gains(case: int, rng: np.random.Generator, n_random: int = 8):
     return out
 
 
-def validate_fitness(*, case: int = 2, forces: bool = True, t_state: float = 0.3, seed: int = 0,
-                     horizon: int = 64, n_random: int = 8) -> FitnessValidation:
-    """Score candidate gains by prediction and on the plant (see the module docstring)."""
+@dataclass(frozen=True)
+class MeasuredCandidates:
+    """Candidate gains scored on the plant from one saved state of a run (what a fitness is judged against).
+
+    Attributes:
+        kinds: what each candidate is, (n,).
+        kp, kv: the candidates' gains, (n, 7, 7) each.
+        actual: the norm of the tip errors at 1, 2, 4, ... ``horizon`` periods measured on the plant with the
+            candidate held [m] (inf if the plant diverged), (n,).
+        e, ed: joint error and its rate at the state (7,) [m, rad; m/s, rad/s].
+        delta: the SCM's disturbance estimate at the state (7,) [m/s^2, rad/s^2].
+        jac: the controller model's tip Jacobian at the state (3, 7).
+        period: control period [s].
+        t_state: time of the state [s].
+        horizon: the measured horizon [periods].
+    """
+
+    kinds: tuple[str, ...]
+    kp: np.ndarray
+    kv: np.ndarray
+    actual: np.ndarray
+    e: np.ndarray
+    ed: np.ndarray
+    delta: np.ndarray
+    jac: np.ndarray
+    period: float
+    t_state: float
+    horizon: int
+
+    @property
+    def genes(self) -> np.ndarray:
+        """The candidates as the GA's genes (n, 98): Kp then Kv, row-major."""
+        return np.concatenate((self.kp.reshape(-1, 49), self.kv.reshape(-1, 49)), axis=1)
+
+
+def measure_candidates(*, case: int = 2, forces: bool = True, t_state: float = 0.3, seed: int = 0,
+                       horizon: int = 64, n_random: int = 8) -> MeasuredCandidates:
+    """Run to ``t_state`` under CFC, then score each candidate of :func:`candidate_gains` on the plant from there."""
     cs = case_study(case)
     spec = RunSpec(case=case, controller="scm", forces=forces, seed=seed, threshold=1e9)  # never switches
     traj = plan(cs.trajectory, spec.model_params or Params.nominal())
     loop = ClosedLoop(spec, traj)
-    k_state = int(round(t_state / spec.settings.control_period))
-    for _ in range(k_state):
+    for _ in range(int(round(t_state / spec.settings.control_period))):
         loop.advance()
     ctl: SwitchingControl = loop.controller  # type: ignore[assignment]
     plant = loop.plant
     q, qd = plant.q, plant.qd
     k = loop.k
-    e, ed = traj.q[k] - q, traj.qd[k] - qd
-    delta = ctl.disturbance(qd)
-    jac = loop.model.terms(q, qd, check=False).tip_jacobian
     pred = ErrorPredictor(spec.settings.control_period, horizon)
-    one = ErrorPredictor(spec.settings.control_period, 1)
     cands = candidate_gains(case, np.random.default_rng(seed + 1), n_random)
-    kps = np.array([c[1] for c in cands])
-    kvs = np.array([c[2] for c in cands])
-    predicted = pred.fitness(kps, kvs, e, ed, delta, jac)
-    no_disturbance = pred.fitness(kps, kvs, e, ed, np.zeros(7), jac)
-    one_step = one.fitness(kps, kvs, e, ed, delta, jac)
     state = plant.get_state()
     rng_state = copy.deepcopy(loop.force_rng.bit_generator.state)
     actual = np.empty(len(cands))
@@ -115,10 +140,28 @@ def validate_fitness(*, case: int = 2, forces: bool = True, t_state: float = 0.3
             actual[i] = float(np.sqrt(np.dot(errs, pred.weights)))
         except DivergenceError:
             actual[i] = np.inf
-    finite = np.isfinite(actual)
-    rho = float(spearmanr(np.where(finite, actual, 1e300), np.where(np.isfinite(predicted), predicted, 1e300))[0])
-    rho1 = float(spearmanr(np.where(finite, actual, 1e300), one_step)[0])
-    return FitnessValidation(kinds=tuple(c[0] for c in cands), predicted=predicted, actual=actual, one_step=one_step,
-                             no_disturbance=no_disturbance,
-                             spearman=rho, spearman_one_step=rho1, t_state=k * spec.settings.control_period,
-                             horizon=pred.horizon)
+    return MeasuredCandidates(kinds=tuple(c[0] for c in cands), kp=np.array([c[1] for c in cands]),
+                              kv=np.array([c[2] for c in cands]), actual=actual, e=traj.q[k] - q, ed=traj.qd[k] - qd,
+                              delta=ctl.disturbance(qd), jac=loop.model.terms(q, qd, check=False).tip_jacobian,
+                              period=spec.settings.control_period, t_state=k * spec.settings.control_period,
+                              horizon=pred.horizon)
+
+
+def rank_correlation(predicted: np.ndarray, actual: np.ndarray) -> float:
+    """Spearman's rank correlation of a prediction with the plant's measure (non-finite values rank last)."""
+    big = 1e300
+    return float(spearmanr(np.where(np.isfinite(actual), actual, big), np.where(np.isfinite(predicted), predicted, big))[0])
+
+
+def validate_fitness(*, case: int = 2, forces: bool = True, t_state: float = 0.3, seed: int = 0,
+                     horizon: int = 64, n_random: int = 8) -> FitnessValidation:
+    """Score candidate gains by prediction and on the plant (see the module docstring)."""
+    m = measure_candidates(case=case, forces=forces, t_state=t_state, seed=seed, horizon=horizon, n_random=n_random)
+    pred, one = ErrorPredictor(m.period, horizon), ErrorPredictor(m.period, 1)
+    predicted = pred.fitness(m.kp, m.kv, m.e, m.ed, m.delta, m.jac)
+    no_disturbance = pred.fitness(m.kp, m.kv, m.e, m.ed, np.zeros(7), m.jac)
+    one_step = one.fitness(m.kp, m.kv, m.e, m.ed, m.delta, m.jac)
+    return FitnessValidation(kinds=m.kinds, predicted=predicted, actual=m.actual, one_step=one_step,
+                             no_disturbance=no_disturbance, spearman=rank_correlation(predicted, m.actual),
+                             spearman_one_step=rank_correlation(one_step, m.actual), t_state=m.t_state,
+                             horizon=m.horizon)
