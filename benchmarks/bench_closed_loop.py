@@ -3,8 +3,9 @@ plant-only stepping over the same span, and one GA activation against the same G
 
     python benchmarks/bench_closed_loop.py [--quick]
 
-Goals (issue 5): controller overhead at most 50 % of the plant cost; one GA activation
-(50 x 50 = 2,500 fitness evaluations) within 1 ms, one control period.
+Goals: issue 5, controller overhead at most 50 % of the plant cost; issue 12 (compiled kernels), controller and
+recording at most 25 % on top of plant-only stepping, one GA activation (50 x 51 individuals, the paper's
+settings) at most 3 ms (15.5 ms before it, DEAP 223 ms, on the machine that set it), 1 ms beyond that.
 """
 
 from __future__ import annotations
@@ -16,8 +17,10 @@ import time
 import numpy as np
 from _common import machine, median_time, table
 
+from vgt7sim.control import _compiled as jit
 from vgt7sim.control.ga import Codec, GASettings, minimize, selection_weights
-from vgt7sim.control.scm import ErrorPredictor, SwitchingControl
+from vgt7sim.control.scm import DEFAULT_HORIZON, ErrorPredictor, SwitchingControl
+from vgt7sim.jit import warm_up
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
 from vgt7sim.sim.loop import ClosedLoop, RunSpec, run
@@ -85,6 +88,7 @@ def main() -> None:
     args = ap.parse_args()
     params = Params.nominal()
     print(f"machine: {machine()}")
+    print(f"numba kernels ready in {warm_up():.1f} s (a compile on the first run, a cache load afterwards)")
     rows = []
     plans = {c: plan(case_study(c).trajectory, params) for c in (1, 2)}
     for spec in default_runs(duration=1.0 if args.quick else None):
@@ -97,6 +101,7 @@ def main() -> None:
                      f"{np.asarray(r.timing.get('ga_time', 0.0)).sum():.2f}"])
     print(table(["run", "simulated [s]", "wall [s]", "wall / simulated", "plant-only wall [s]",
                  "overhead vs plant-only", "SCM steps", "GA time [s]"], rows))
+    print("goal: controller and recording at most 25 % on top of plant-only stepping (CFC rows)")
     # one GA activation: the SCM's fitness at a real state (Case 2, forces, t = 0.3 s)
     spec = RunSpec(case=2, controller="scm", forces=True, threshold=1e9)
     loop = ClosedLoop(spec, plans[2])
@@ -107,22 +112,37 @@ def main() -> None:
     k = loop.k
     e, ed, delta = plans[2].q[k] - q, plans[2].qd[k] - qd, ctl.disturbance(qd)
     jac = loop.model.terms(q, qd).tip_jacobian
-    fitness = ErrorPredictor(1e-3, 64).gene_fitness(e, ed, delta, jac)
-
     lo, hi = ctl.lower, ctl.upper
     settings = GASettings()
     pop = np.random.default_rng(0).uniform(lo, hi, (50, 98))
-    t_fit = median_time(lambda: fitness(pop), repeat=7, number=50)
-    t_ours = median_time(lambda: minimize(fitness, lo, hi, rng=np.random.default_rng(1), settings=settings), repeat=5)
-    t_deap = median_time(lambda: deap_ga(fitness, lo, hi, 1, settings), repeat=3)
+    rows, t = [], {}
+    for horizon in (64, DEFAULT_HORIZON):
+        pred = ErrorPredictor(1e-3, horizon)
+        fitness = pred.gene_fitness(e, ed, delta, jac)
+        args = pred.kernel_args(e, ed, delta, jac)
+        ctl.predictor = pred  # the controller's own activation (compiled GA on the compiled fitness)
+        obs = loop.observation()
+        terms = loop.model.terms(q, qd)
+        t[f"compiled {horizon}"] = median_time(lambda: ctl.choose_gains(obs, terms, delta), repeat=9, number=5)
+        t[f"numpy {horizon}"] = median_time(lambda: minimize(fitness, lo, hi, rng=np.random.default_rng(1),
+                                                             settings=settings, operators="reference"), repeat=5)
+        t[f"deap {horizon}"] = median_time(lambda: deap_ga(fitness, lo, hi, 1, settings), repeat=3)
+        t_fit = median_time(lambda: fitness(pop), repeat=7, number=50)
+        t_kernel = median_time(lambda: jit.predicted_fitness(pop, *args), repeat=7, number=50)
+        rows += [[f"H = {horizon}: SCM activation, compiled (numba GA on the compiled fitness)",
+                  f"{t[f'compiled {horizon}'] * 1e3:.2f}"],
+                 [f"H = {horizon}: vgt7sim.control.ga.minimize, numpy reference on the numpy fitness",
+                  f"{t[f'numpy {horizon}'] * 1e3:.2f}"],
+                 [f"H = {horizon}: same GA with DEAP operators (numpy fitness)", f"{t[f'deap {horizon}'] * 1e3:.2f}"],
+                 [f"H = {horizon}: 51 fitness calls, numpy (squaring) / compiled (propagation)",
+                  f"{51 * t_fit * 1e3:.2f} / {51 * t_kernel * 1e3:.2f}"]]
     print()
-    print(table(["GA activation (50 individuals x 51 generations, 98 genes x 8 bits)", "median [ms]"], [
-        ["vgt7sim.control.ga.minimize (vectorised numpy)", f"{t_ours * 1e3:.2f}"],
-        ["same GA with DEAP operators (same fitness)", f"{t_deap * 1e3:.2f}"],
-        ["of which: 51 fitness calls (population of 50)", f"{51 * t_fit * 1e3:.2f}"],
-    ]))
-    print(f"ours vs DEAP: {t_deap / t_ours:.1f}x faster; goal 1 ms: {'met' if t_ours <= 1e-3 else 'not met'} "
-          f"({t_ours / 1e-3:.0f} control periods per activation)")
+    print(table(["GA activation (50 individuals x 51 generations, 98 genes x 8 bits)", "median [ms]"], rows))
+    best = t[f"compiled {DEFAULT_HORIZON}"]
+    print(f"compiled vs numpy reference at H = 64: {t['numpy 64'] / t['compiled 64']:.1f}x, vs DEAP "
+          f"{t['deap 64'] / t['compiled 64']:.0f}x; default H = {DEFAULT_HORIZON}: {best * 1e3:.2f} ms, goal 3 ms "
+          f"{'met' if best <= 3e-3 else 'not met'}, 1 ms {'met' if best <= 1e-3 else 'not met'} "
+          f"({best / 1e-3:.1f} control periods per activation)")
 
 
 if __name__ == "__main__":

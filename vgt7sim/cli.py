@@ -100,8 +100,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--workers must be >= 1, got {args.workers}")
     cases = [args.case] if args.case is not None else [1, 2]
     controllers = [args.controller] if args.controller is not None else list(MAIN_CONTROLLERS)
+    if args.ga_horizon is not None and args.ga_horizon < 1:
+        raise ParameterError(f"--ga-horizon must be an integer >= 1 [control periods], got {args.ga_horizon}")
+    extra = {"horizon": args.ga_horizon} if args.ga_horizon is not None else {}
     specs = default_runs(cases, controllers, forces=args.forces, seed=args.seed, body_set=args.body_set,
-                         settings=_settings_from(args), duration=args.duration)
+                         settings=_settings_from(args), duration=args.duration, **extra)
     if args.ga_latency:
         specs = _with_ga_latency(specs, args.ga_latency)
     for spec in specs:  # every run checked before the first one starts, and the output place too
@@ -237,6 +240,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ga-latency", type=int, default=0, metavar="L",
                    help="SCM: apply the gains the GA chose at period k from period k + L, as with the GA on its own "
                         "core beside the loop (default 0)")
+    p.add_argument("--ga-horizon", type=int, default=None, metavar="H",
+                   help="SCM: the GA's prediction horizon in control periods (default 16)")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("render", help="render a recorded run to MP4 (or a PNG still), headless")
     p.add_argument("run_dir", help="a run directory written by `vgt7sim run`")

@@ -12,10 +12,17 @@ control step. Its fitness is a *prediction* of the tip error the candidate gains
   ``delta`` is estimated from the last control period as ``q-ddot_ref - (q-dot_k - q-dot_{k-1}) / T``
   (a time-delay disturbance estimate) and held over the horizon.
 * The error is propagated with the exact zero-order-hold map of the 1 kHz loop over a horizon
-  of ``horizon`` periods (64 ms by default), for the whole population at once, and mapped to
-  the tip with the model's Jacobian, ``e_tip = J e``.
+  of ``horizon`` periods (:data:`DEFAULT_HORIZON`, 16 ms, by default), for the whole population at once, and
+  mapped to the tip with the model's Jacobian, ``e_tip = J e``.
 * Fitness: the Euclidean norm of the predicted tip errors over the horizon (sampled at
   1, 2, 4, ... periods, each weighted by the time it stands for).
+
+The horizon was 64 periods until ``experiments/scm_fitness_formulations.py`` ranked the formulations against
+the plant: 16 periods keeps the rank correlation with the plant's measure within 0.01 of 64's (0.961 against
+0.968 over 12 states; the worst state better, 0.940 against 0.928) at 0.41x the cost, and 8 periods loses it
+(0.79). In closed loop (``experiments/scm_online.py``, Case 2 with forces, 4 seeds) the shorter horizon also
+tracks better: RMS 0.195 mm against 0.235 mm, max 0.24 mm against 0.53 mm, largest leg force 290-350 N against
+460-990 N, in a run 3.5x shorter.
 
 A one-step prediction cannot tell bounded gains apart (the gains move the error by
 ``T^2 Kp e / 2``, 0.25 % of it at Kp = 5000 and T = 1 ms); over a horizon comparable to the
@@ -39,6 +46,9 @@ from vgt7sim.errors import ParameterError, UnknownNameError
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import tip_jets
 
+#: the GA's prediction horizon [control periods] (see the module docstring for how it was chosen)
+DEFAULT_HORIZON = 16
+
 
 class ErrorPredictor:
     """Predicted tip error of candidate gain pairs over a horizon (see the module docstring).
@@ -48,7 +58,7 @@ class ErrorPredictor:
         horizon: prediction horizon in periods (rounded up to a power of two).
     """
 
-    def __init__(self, period: float, horizon: int = 64) -> None:
+    def __init__(self, period: float, horizon: int = DEFAULT_HORIZON) -> None:
         if horizon < 1:
             raise ParameterError(f"prediction horizon must be >= 1 period, got {horizon!r}")
         self.period = float(period)
@@ -156,7 +166,7 @@ class SwitchingControl(ComputedForceControl):
 
     def __init__(self, model: DynamicsModel, kp, kv, *, kp_bounds: tuple[float, float],
                  kv_bounds: tuple[float, float], threshold: float, period: float, rng: np.random.Generator,
-                 ga: GASettings | None = None, horizon: int = 64, warm_start: bool = True,
+                 ga: GASettings | None = None, horizon: int = DEFAULT_HORIZON, warm_start: bool = True,
                  force_weight: float = 0.0, blend: float = 1.0, latency: int = 0,
                  backend: str = "compiled") -> None:
         super().__init__(model, kp, kv)
@@ -196,7 +206,7 @@ class SwitchingControl(ComputedForceControl):
         opts = {**cls.defaults, **setup.options}
         return cls(model, setup.kp, setup.kv, kp_bounds=setup.kp_bounds, kv_bounds=setup.kv_bounds,
                    threshold=setup.threshold, period=period, rng=setup.rng, ga=opts.get("ga"),
-                   horizon=int(opts.get("horizon", 64)), warm_start=bool(opts.get("warm_start", True)),
+                   horizon=int(opts.get("horizon", DEFAULT_HORIZON)), warm_start=bool(opts.get("warm_start", True)),
                    force_weight=float(opts.get("force_weight", 0.0)), blend=float(opts.get("blend", 1.0)),
                    latency=opts.get("latency", 0), backend=str(opts.get("backend", "compiled")))
 

@@ -21,6 +21,7 @@ import numpy as np
 from vgt7sim.control import registry
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Observation, Setup, check_gains
 from vgt7sim.control.ga import GASettings
+from vgt7sim.control.scm import DEFAULT_HORIZON
 from vgt7sim.errors import AssemblyError, ControllerError, DivergenceError, ParameterError, UnknownNameError, check_seed
 from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
@@ -71,7 +72,7 @@ class RunSpec:
     kv: object = None
     threshold: float | None = None
     ga: GASettings = field(default_factory=GASettings)
-    horizon: int = 64
+    horizon: int = DEFAULT_HORIZON
     warm_start: bool = True
     duration: float | None = None
 
