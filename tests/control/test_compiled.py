@@ -189,3 +189,19 @@ def test_compiled_cfc_equals_the_numpy_law(params: Params, body_set: str) -> Non
         ref, _, _ = ctl.computed_force(o.q, o.qd, o.q_des, o.qd_des, o.qdd_des, ctl.kp, ctl.kv)
         got = ctl.step(o).force
         np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+def test_a_latency_run_is_deterministic_and_differs_from_no_latency(tmp_path) -> None:
+    """Same seed and latency: the same run, array for array; another latency: another run (the GA did act)."""
+    from vgt7sim.sim.loop import RunSpec, run
+
+    def once(latency: int):
+        spec = RunSpec(case=2, controller="scm", forces=True, duration=0.15, seed=3,
+                       controller_options={"latency": latency})
+        return run(spec).series
+
+    a, b, c = once(2), once(2), once(0)
+    assert a["scm_active"].sum() > 10
+    for key in ("err", "force", "kp_norm", "predicted"):
+        np.testing.assert_array_equal(a[key], b[key])
+    assert not np.array_equal(a["kp_norm"], c["kp_norm"])
