@@ -35,7 +35,7 @@ POINTS = [
     ("SCM (paper)", "scm", {}),
     ("blend 0.5", "scm", {"blend": 0.5}),
     ("blend 0.3", "scm", {"blend": 0.3}),
-    ("blend 0.1", "scm", {"blend": 0.1}),
+    ("blend 0.1", "scm", {"blend": 0.1}),        # scm-smooth
     ("blend 0.05", "scm", {"blend": 0.05}),
     ("W 1e-5", "scm", {"force_weight": 1e-5}),
     ("W 1e-4", "scm", {"force_weight": 1e-4}),

@@ -308,11 +308,11 @@ class SwitchingControl(ComputedForceControl):
 
 
 class SmoothSwitchingControl(SwitchingControl):
-    """SCM whose forces stay bounded: the gains move 30 % of the way to the GA's choice each period, and the
-    change of actuator force weighs in the GA's fitness (W = 1e-5 m/N). Chosen with
-    ``experiments/scm_smooth_tradeoff.py``: in Case 2 with forces the largest leg force falls from 610 N to
-    136 N (1.42x CFC's) at the paper SCM's RMS error; the force weight alone does not help (792 N at 1e-5
-    m/N, a divergence at 1e-4 m/N), the blending alone gets 172 N."""
+    """SCM whose forces stay bounded: the applied gains move 10 % of the way to the GA's choice each period.
+    Chosen with ``experiments/scm_smooth_tradeoff.py --seeds 3`` (Case 2 with forces, the GA's default horizon of
+    16 periods): the largest leg force falls from 290-350 N (SCM) to 111-112 N (1.13-1.17x CFC's) at SCM's RMS
+    error (0.195 mm). The force weight of the GA's fitness makes things worse at this horizon (a divergence at
+    1e-5 m/N alone; 135 N with blending 0.3, where blending 0.3 alone gets 139-165 N), so it is not used."""
 
     name = "scm-smooth"
-    defaults: ClassVar[dict[str, object]] = {"force_weight": 1.0e-5, "blend": 0.3}
+    defaults: ClassVar[dict[str, object]] = {"blend": 0.1}

@@ -29,7 +29,7 @@ from vgt7sim.sim.loop import RunSpec, desired_path, run
 from vgt7sim.tasks.cases import case_study
 
 #: The controllers of the main job.
-MAIN_CONTROLLERS = ("cfc", "scm", "dob")
+MAIN_CONTROLLERS = ("cfc", "scm", "scm-smooth", "dob")
 
 
 def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAIN_CONTROLLERS,
