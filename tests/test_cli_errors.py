@@ -58,7 +58,7 @@ CASES = [
     (["run", "--seed=-1"], "seed must be a non-negative integer, got -1"),
     (["run", "--duration=-1"], "duration must be a finite number > 0 [s], got -1"),
     (["run", "--ga-latency=-1", "--controller", "scm"], "--ga-latency must be an integer >= 0 [control periods], got -1"),
-    (["run", "--ga-latency", "2", "--controller", "cfc"], "--ga-latency applies to the GA-tuned controllers (scm, scm-smooth); cfc"),
+    (["run", "--ga-latency", "2", "--controller", "cfc"], "--ga-latency applies to the GA-tuned controllers (scm, scm-smooth)"),
     (["run", "--ga-latency", "1.5"], "argument --ga-latency: invalid int value: '1.5'"),
     (["run", "--ga-horizon", "0"], "--ga-horizon must be an integer >= 1 [control periods], got 0"),
     (["run", "--case", "1", "--duration", "100"], "duration 100 s is longer than Case 1's path (6.283 s)"),

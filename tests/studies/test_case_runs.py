@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from vgt7sim.control.registry import SHIPPED
 from vgt7sim.output.run_dir import load_run
 from vgt7sim.sim.loop import RunSpec
-from vgt7sim.studies.case_runs import default_runs, results_table, run_all
+from vgt7sim.studies.case_runs import MAIN_CONTROLLERS, default_runs, results_table, run_all
 
 
 def test_parallel_runs_equal_sequential_runs(tmp_path) -> None:
@@ -24,8 +25,9 @@ def test_parallel_runs_equal_sequential_runs(tmp_path) -> None:
 
 def test_the_main_job_has_every_shipped_controller_and_the_paper_beside() -> None:
     specs = default_runs()
-    assert [s.label for s in specs] == ["case1_cfc", "case1_scm", "case1_dob", "case2_cfc", "case2_scm", "case2_dob",
-                                        "case2_cfc_forces", "case2_scm_forces", "case2_dob_forces"]
+    assert [s.label for s in specs] == [f"case{c}_{k}{f}" for c, f in ((1, ""), (2, ""), (2, "_forces"))
+                                        for k in ("cfc", "scm", "scm-smooth", "dob")]
+    assert set(MAIN_CONTROLLERS) == set(SHIPPED)
     row = {"case": 1, "controller": "dob", "forces": False, "label": "case1_dob", "max_error_mm": 0.0247,
            "rms_error_mm": 4.3e-4, "max_error_after_transient_mm": 4.4e-5, "scm_active_steps": 0,
            "scm_activations": 0, "max_leg_force_N": 455.8, "max_loop_violation_um": 0.136}

@@ -48,13 +48,19 @@ class ComputedForceControl:
         qdd_ref = qdd_d + kp @ (q_d - q) + kv @ (qd_d - qd)
         return terms.mass_matrix @ qdd_ref + terms.bias, terms, qdd_ref
 
-    def step(self, obs: Observation) -> Action:
-        """Forces for one control period (eq 20) with the fixed gains (compiled for the lumped model)."""
+    def law(self, q, qd, q_d, qd_d, qdd_d, kp: np.ndarray, kv: np.ndarray, terms=None) -> tuple[np.ndarray, np.ndarray]:
+        """``(F, q-ddot_ref)`` of eq 20: one compiled call for the lumped model (``terms`` unused), else
+        :meth:`computed_force` (with ``terms`` if given). The two agree to 1e-12 (tested)."""
         inputs = self.model.kernel_inputs
-        status = 1
         if inputs is not None:
-            status, force, _ = jit.computed_force(obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des, self.kp, self.kv,
-                                                  *inputs)
-        if status:  # another body set, or a state the kernel refused: the numpy route (which names the error)
-            force, _, _ = self.computed_force(obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des, self.kp, self.kv)
+            status, force, qdd_ref = jit.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, *inputs)
+            if not status:
+                return force, qdd_ref
+        # another body set, or a state the kernel refused: the numpy route (which names the error)
+        force, _, qdd_ref = self.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, terms)
+        return force, qdd_ref
+
+    def step(self, obs: Observation) -> Action:
+        """Forces for one control period (eq 20) with the fixed gains."""
+        force, _ = self.law(obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des, self.kp, self.kv)
         return Action(force=force, diagnostics={"kp_norm": self._kp_norm, "kv_norm": self._kv_norm})

@@ -285,9 +285,9 @@ class SwitchingControl(ComputedForceControl):
         estimate = float(np.linalg.norm(np.asarray(r_d) - tip))
         kp, kv = self.kp, self.kv
         active, ga_time, evals, predicted = False, 0.0, 0, float("nan")
-        terms = self.model.terms(q, qd, check=False)
-        chosen = None
+        terms, chosen = None, None
         if estimate > self.threshold:
+            terms = self.model.terms(q, qd, check=False)
             start = time.perf_counter()
             chosen, predicted = self.choose_gains(obs, terms, delta)
             ga_time = time.perf_counter() - start
@@ -298,13 +298,15 @@ class SwitchingControl(ComputedForceControl):
             kp, kv = genes[:49].reshape(7, 7), genes[49:].reshape(7, 7)
         kp, kv = self._applied_gains(kp, kv)
         self._applied = (kp, kv)
-        force, _, qdd_ref = self.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, terms)
+        force, qdd_ref = self.law(q, qd, q_d, qd_d, qdd_d, kp, kv, terms)
         self._prev_qd = np.array(qd, dtype=float)
         self._prev_qdd_ref = qdd_ref
         self._prev_force = force
+        fixed = kp is self.kp and kv is self.kv
         return Action(force=force, diagnostics={
             "scm_active": active, "ga_evaluations": evals, "predicted": predicted, "ga_time": ga_time,
-            "kp_norm": float(np.linalg.norm(kp)), "kv_norm": float(np.linalg.norm(kv))})
+            "kp_norm": self._kp_norm if fixed else float(np.linalg.norm(kp)),
+            "kv_norm": self._kv_norm if fixed else float(np.linalg.norm(kv))})
 
 
 class SmoothSwitchingControl(SwitchingControl):
