@@ -51,7 +51,9 @@ def run_mutant(m: dict, *, full: bool, timeout: float) -> dict:
         for name in COPIED:
             src = ROOT / name
             if src.is_dir():
-                shutil.copytree(src, scratch / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+                # numba's cache files come along (copytree keeps the sources' times, so a kernel of an unmutated
+                # file loads; the mutated file's kernels recompile, its source stamp having changed)
+                shutil.copytree(src, scratch / name, ignore=shutil.ignore_patterns("*.pyc"))
             else:
                 shutil.copy2(src, scratch / name)
         target = scratch / m["file"]

@@ -7,8 +7,10 @@
 * :func:`predicted_fitness`: the SCM's predicted tip-error norm of every candidate, by propagating the error
   period by period (``e-ddot = -Kp e - Kv e-dot + delta``, zero-order hold) instead of squaring the 15x15
   one-period map: the same numbers up to rounding at a fifth of the arithmetic;
-* :func:`scm_activation`: one whole GA run on that fitness, without returning to Python between generations;
-* :func:`computed_force`: the CFC law of eq 20 with the lumped model's terms, in one call.
+* :func:`scm_activation`: one whole GA run on that fitness, without returning to Python between generations.
+
+CFC's law in one call is :func:`vgt7sim.model._scalar.computed_force`, beside the terms it uses: numba's cache
+is invalidated by a change of a kernel's own file only, so a kernel never calls one of another file.
 
 The numpy operators of :mod:`vgt7sim.control.ga` and :class:`vgt7sim.control.scm.ErrorPredictor` are the
 reference: the tests hold the compiled GA to identical decisions (the same chromosomes, generation by generation)
@@ -22,8 +24,6 @@ import math
 
 import numpy as np
 from numba import njit
-
-from vgt7sim.model._scalar import terms_kernel
 
 _OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
 
@@ -215,24 +215,3 @@ def scm_activation(pop, offset, keys, cross, swap, flips, lower, upper, bits, gr
             best_bits, best_f = pop[i_best].copy(), f[i_best]
         history[gen + 1] = best_f
     return best_bits, best_f, history
-
-
-@njit(**_OPTS)
-def computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, geom, bodies):  # pragma: no cover - compiled
-    """Computed-force control (eq 20) in one call: ``F = M(q) (q-ddot_d + Kp e + Kv e-dot) + C(q, q-dot)``,
-    ``e = q_d - q``, with the lumped terms of :func:`vgt7sim.model._scalar.terms_kernel` (its ``geom`` and
-    ``bodies``). Returns ``(status, F (7,), q-ddot_ref (7,))``; status as the terms kernel's."""
-    status, mm, vel, grav, fric, _ = terms_kernel(q, qd, geom, bodies)
-    qdd_ref, force = np.empty(7), np.empty(7)
-    for i in range(7):
-        a, b = 0.0, 0.0
-        for j in range(7):
-            a += kp[i, j] * (q_d[j] - q[j])
-            b += kv[i, j] * (qd_d[j] - qd[j])
-        qdd_ref[i] = qdd_d[i] + a + b
-    for i in range(7):
-        f = 0.0
-        for j in range(7):
-            f += mm[i, j] * qdd_ref[j]
-        force[i] = f + (vel[i] + grav[i] + fric[i])
-    return status, force, qdd_ref

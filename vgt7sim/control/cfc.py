@@ -10,8 +10,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control import _compiled as jit
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup, check_gains
+from vgt7sim.model._scalar import computed_force as computed_force_kernel
 from vgt7sim.model.dynamics import DynamicsModel
 
 
@@ -53,7 +53,7 @@ class ComputedForceControl:
         :meth:`computed_force` (with ``terms`` if given). The two agree to 1e-12 (tested)."""
         inputs = self.model.kernel_inputs
         if inputs is not None:
-            status, force, qdd_ref = jit.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, *inputs)
+            status, force, qdd_ref = computed_force_kernel(q, qd, q_d, qd_d, qdd_d, kp, kv, *inputs)
             if not status:
                 return force, qdd_ref
         # another body set, or a state the kernel refused: the numpy route (which names the error)

@@ -313,6 +313,28 @@ def within_limits(q, lo, hi, tol):  # pragma: no cover - compiled
     return True
 
 
+@njit(**_OPTS)
+def computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, geom, bodies):  # pragma: no cover - compiled
+    """The inverse dynamics of a PD reference in one call, CFC's eq 20: ``F = M(q) q-ddot_ref + C(q, q-dot)`` with
+    ``q-ddot_ref = q-ddot_d + Kp (q_d - q) + Kv (q-dot_d - q-dot)``, the terms of :func:`terms_kernel` (its
+    ``geom`` and ``bodies``). Here, beside the terms, because numba's cache follows a kernel's own file only.
+    Returns ``(status, F (7,), q-ddot_ref (7,))``; status as the terms kernel's."""
+    status, mm, vel, grav, fric, _ = terms_kernel(q, qd, geom, bodies)
+    qdd_ref, force = np.empty(7), np.empty(7)
+    for i in range(7):
+        a, b = 0.0, 0.0
+        for j in range(7):
+            a += kp[i, j] * (q_d[j] - q[j])
+            b += kv[i, j] * (qd_d[j] - qd[j])
+        qdd_ref[i] = qdd_d[i] + a + b
+    for i in range(7):
+        f = 0.0
+        for j in range(7):
+            f += mm[i, j] * qdd_ref[j]
+        force[i] = f + (vel[i] + grav[i] + fric[i])
+    return status, force, qdd_ref
+
+
 # ----------------------------------------------------------------------------- Python side
 _GEOMETRY: dict[int, tuple[object, np.ndarray]] = {}
 
