@@ -11,6 +11,7 @@ import time
 from collections.abc import Callable, Sequence
 
 import mujoco
+import numba
 import numpy as np
 
 import vgt7sim  # noqa: F401  (chooses the headless GL back end before MuJoCo is imported)
@@ -28,7 +29,7 @@ def machine() -> str:
     except OSError:
         pass
     return (f"{cpu}, {os.cpu_count()} logical cores, {platform.system()} {platform.release()}, "
-            f"Python {platform.python_version()}, numpy {np.__version__}, MuJoCo {mujoco.__version__}")
+            f"Python {platform.python_version()}, numpy {np.__version__}, MuJoCo {mujoco.__version__}, numba {numba.__version__}")
 
 
 def median_time(fn: Callable[[], object], *, repeat: int = 7, number: int = 1) -> float:

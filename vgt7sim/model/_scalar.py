@@ -1,8 +1,8 @@
 """Compiled (numba) kernels of the one-configuration kinematics and lumped dynamics: the control loop's hot path.
 
 The module jets (eqs 1-11 and their derivatives), the tip closed form of :func:`vgt7sim.model.jets.compose_tip`,
-the frame and COM jets and the virtual work of eqs 13-15, written as nopython kernels on small float64 arrays:
-numpy's per-call overhead, not arithmetic, dominates a single 7-vector. The vectorised numpy functions
+the frame and COM jets, the virtual work of eqs 13-15 and CFC's law (eq 20), written as nopython kernels on small
+float64 arrays: numpy's per-call overhead, not arithmetic, dominates a single 7-vector. The vectorised numpy functions
 (:func:`vgt7sim.model.kinematics.tip_jets` on a batch, :meth:`~vgt7sim.model.dynamics.DynamicsModel.terms_reference`)
 stay the reference: the tests hold these kernels to them within 1e-12 relative at random configurations.
 
@@ -64,8 +64,7 @@ def module_jets(s, v, p, sd, vd, pd, b, d, out):  # pragma: no cover - compiled
     vb = jb[1] * vd + jb[2] * pd
     vg = jg[0] * sd + jg[1] * vd + jg[2] * pd
     vt = jt0 * sd + jt1 * vd + jt2 * pd
-    rew = -p * vb * vb * cd_ - 2.0 * pd * vb * sd_ + v * vg * vg
-    imw = -p * vb * vb * sd_ + 2.0 * pd * vb * cd_ - 2.0 * vd * vg
+    rew = -p * vb * vb * cd_ - 2.0 * pd * vb * sd_ + v * vg * vg  # (gamma's own bias is not needed downstream)
     bb = rew / psd
     a_, b_ = -p * vb * vb, 2.0 * pd * vb + p * bb
     c_, d_ = -s * va * va, 2.0 * sd * va
@@ -73,7 +72,6 @@ def module_jets(s, v, p, sd, vd, pd, b, d, out):  # pragma: no cover - compiled
     imk = a_ * sk + b_ * ck - (c_ * se + d_ * ce)
     ba = -rek / ssd
     bt = (imk - s * ba * ce) / (2.0 * d)
-    _ = imw  # b_gamma is not needed downstream
     out[0], out[1], out[2], out[3], out[4], out[5] = theta, jt0, jt1, jt2, vt, bt
     out[6] = -b + s * ca + d * ct
     out[7] = s * sa + d * st

@@ -19,7 +19,7 @@ from vgt7sim.files import atomic_write_bytes
 from vgt7sim.params import ACTUATED_NAMES
 
 COLORS = {"cfc": "#1f77b4", "scm": "#d62728", "dob": "#2ca02c", "desired": "#222222"}
-PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
+PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22")
 
 
 def _save(fig, path: Path) -> Path:
