@@ -37,7 +37,7 @@ def test_compiled_ga_makes_the_reference_decisions(settings: GASettings, genes: 
 
 def test_compiled_decode_equals_the_codec() -> None:
     rng = np.random.default_rng(3)
-    for bits, enc in ((8, "gray"), (8, "binary"), (5, "gray"), (13, "binary")):
+    for bits, enc in ((8, "gray"), (8, "binary"), (5, "gray"), (13, "binary"), (20, "gray"), (17, "binary")):
         codec = Codec(rng.uniform(-3, 0, 6), rng.uniform(0, 3, 6), bits, enc)
         chrom = rng.integers(0, 2, (40, 6 * bits), dtype=np.uint8)
         got = jit.decode(np.packbits(chrom, axis=1), codec.lower, codec.upper, bits, codec.gray)

@@ -70,9 +70,9 @@ def test_batch_equals_single(configs: np.ndarray, params: Params) -> None:
         np.testing.assert_array_equal(batch.passive[i], single.passive)
 
 
-def test_scalar_fast_path_equals_the_vectorised_reference(configs: np.ndarray, params: Params,
+def test_compiled_fast_path_equals_the_vectorised_reference(configs: np.ndarray, params: Params,
                                                           rng: np.random.Generator) -> None:
-    """tip_jets takes a pure-Python path for one configuration; it must give the same numbers."""
+    """tip_jets takes the compiled path for one configuration; it must give the same numbers."""
     qd = rng.uniform(-0.5, 0.5, configs.shape)
     ref = _tip_jets_vectorised(configs, qd, params)
     for i in range(len(configs)):

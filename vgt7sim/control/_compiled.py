@@ -35,6 +35,10 @@ def decode(packed, lower, upper, bits, gray):  # pragma: no cover - compiled
     n = packed.shape[0]
     genes = lower.shape[0]
     levels = (1 << bits) - 1
+    table = bits <= 16                                # a table of what each bit pattern stands for
+    value = np.empty((levels + 1) if table else 0)
+    for k in range(value.shape[0]):
+        value[k] = _binary(k, bits, gray) / levels
     out = np.empty((n, genes))
     for i in range(n):
         row = packed[i]
@@ -45,13 +49,20 @@ def decode(packed, lower, upper, bits, gray):  # pragma: no cover - compiled
                 k = np.int64(0)
                 for b in range(g * bits, (g + 1) * bits):
                     k = (k << 1) | ((row[b >> 3] >> (7 - (b & 7))) & 1)
-            if gray:
-                shift = 1
-                while shift < bits:
-                    k ^= k >> shift
-                    shift <<= 1
-            out[i, g] = lower[g] + (upper[g] - lower[g]) * (k / levels)
+            frac = value[k] if table else _binary(k, bits, gray) / levels
+            out[i, g] = lower[g] + (upper[g] - lower[g]) * frac
     return out
+
+
+@njit(**_OPTS)
+def _binary(k, bits, gray):  # pragma: no cover - compiled
+    """The integer a ``bits``-bit pattern ``k`` stands for: itself, or its Gray decoding (g ^ g >> 1 ^ g >> 2 ...)."""
+    if gray:
+        shift = 1
+        while shift < bits:
+            k ^= k >> shift
+            shift <<= 1
+    return k
 
 
 @njit(**_OPTS)

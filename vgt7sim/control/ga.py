@@ -344,11 +344,14 @@ def minimize(fitness: Callable[[np.ndarray], np.ndarray], lower, upper, *, rng: 
 
 
 def initial_population(codec: Codec, settings: GASettings, rng: np.random.Generator,
-                       initial: np.ndarray | None = None) -> tuple[np.ndarray, Draws]:
-    """The draws of one run and its initial population (random bits, the first rows replaced by ``initial``)."""
+                       initial: np.ndarray | None = None, *,
+                       initial_bits: np.ndarray | None = None) -> tuple[np.ndarray, Draws]:
+    """The draws of one run and its initial population: random bits, the first rows replaced by the individuals
+    ``initial`` (k, genes) (encoded) or ``initial_bits`` (k, genes * bits) of 0/1 (as they are)."""
     draws = Draws.sample(rng, settings, codec.genes * codec.bits)
     pop = draws.initial.copy()
-    if initial is not None:
-        init = codec.encode(initial)[: settings.population]
+    init = codec.encode(initial) if initial is not None else initial_bits
+    if init is not None:
+        init = init[: settings.population]
         pop[: len(init)] = init
     return pop, draws

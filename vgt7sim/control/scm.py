@@ -197,6 +197,7 @@ class SwitchingControl(ComputedForceControl):
         self.upper = np.concatenate((np.full(49, kp_bounds[1]), np.full(49, kv_bounds[1])))
         self._fixed = np.concatenate((self.kp.ravel(), self.kv.ravel()))
         self._codec = Codec(self.lower, self.upper, self.ga.bits, self.ga.encoding)
+        self._fixed_bits = self._codec.encode(self._fixed[None])[0]
         self.reset()
 
     @classmethod
@@ -215,6 +216,7 @@ class SwitchingControl(ComputedForceControl):
         self._prev_qdd_ref = None
         self._prev_force = None
         self._best = None
+        self._best_bits: np.ndarray | None = None  # the chromosome of _best (encoding it again gives these bits)
         self._applied = (self.kp, self.kv)
         self._pending: deque[tuple[np.ndarray, np.ndarray]] = deque()
 
@@ -233,12 +235,14 @@ class SwitchingControl(ComputedForceControl):
         args = self.predictor.kernel_args(e, ed, delta, terms.tip_jacobian, **({
             "force_weight": self.force_weight, "mass_matrix": terms.mass_matrix,
             "force_offset": terms.bias - self._prev_force, "qdd_des": obs.qdd_des} if penalty else {}))
-        pop, d = initial_population(self._codec, self.ga, self.rng, initial)
+        warm = self.warm_start and self._best_bits is not None
+        bits0 = np.stack([self._fixed_bits, self._best_bits]) if warm else self._fixed_bits[None]
+        pop, d = initial_population(self._codec, self.ga, self.rng, initial_bits=bits0)
         best, best_f, _ = jit.scm_activation(np.packbits(pop, axis=1), d.offset, d.keys, d.cross, d.swap, d.flips,
                                              self.lower, self.upper, self.ga.bits, self._codec.gray,
                                              self.ga.crossover_rate, self.ga.elitism, *args)
-        bits = np.unpackbits(best, count=pop.shape[1])
-        return self._codec.decode(bits[None])[0], float(best_f)
+        self._best_bits = np.unpackbits(best, count=pop.shape[1])
+        return self._codec.decode(self._best_bits[None])[0], float(best_f)
 
     def _arrived(self, genes: np.ndarray | None) -> np.ndarray | None:
         """The GA result that applies this period under the latency: the one chosen ``latency`` periods ago
