@@ -102,15 +102,26 @@ def next_generation(pop, nbits, f, offset, keys, cross, swap, flips, first_flip,
     """
     n, nbytes = pop.shape
     w = selection_weights(f)
-    total = w.sum()
-    cum = np.cumsum(w / total)
-    cum[-1] = 1.0
-    pointers = (offset + np.arange(n)) / n
-    idx = np.minimum(np.searchsorted(cum, pointers, side="right"), n - 1)
-    order = np.argsort(keys, kind="mergesort")
-    children = np.empty_like(pop)
+    total = 0.0
+    for i in range(n):  # sequential sums, as numpy's cumsum (plain loops: they compile in a fraction of the time)
+        total += w[i]
+    cum, acc = np.empty(n), 0.0
     for i in range(n):
-        children[i] = pop[idx[order[i]]]
+        acc += w[i] / total
+        cum[i] = acc
+    cum[n - 1] = 1.0
+    idx, j = np.empty(n, np.int64), 0
+    for i in range(n):  # the first cum above each pointer (pointers increase: one pass)
+        pointer = (offset + i) / n
+        while j < n and cum[j] <= pointer:
+            j += 1
+        idx[i] = min(j, n - 1)
+    order = _stable_argsort(keys)
+    children = np.empty_like(pop)
+    for i in range(n):  # (a byte loop: array assignment takes seconds to compile)
+        src = pop[idx[order[i]]]
+        for t in range(nbytes):
+            children[i, t] = src[t]
     for i in range(n // 2):
         if cross[i] < crossover_rate:
             a, b, m = children[2 * i], children[2 * i + 1], swap[i]
@@ -125,6 +136,20 @@ def next_generation(pop, nbits, f, offset, keys, cross, swap, flips, first_flip,
         children[pos // nbits, j >> 3] ^= np.uint8(1 << (7 - (j & 7)))
         k += 1
     return children, k
+
+
+@njit(**_OPTS)
+def _stable_argsort(keys):  # pragma: no cover - compiled
+    """``np.argsort(keys, kind="stable")`` by insertion (a population is small)."""
+    n = keys.shape[0]
+    order = np.arange(n)
+    for i in range(1, n):
+        o, k, j = order[i], keys[order[i]], i
+        while j > 0 and keys[order[j - 1]] > k:
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = o
+    return order
 
 
 @njit(**_OPTS)
@@ -144,12 +169,14 @@ def predicted_fitness(genes, e, ed, delta, jac, period, steps, weights,
     x, xd, acc = np.empty((7, n)), np.empty((7, n)), np.empty((7, n))
     total = np.zeros(n)
     for i in range(7):
-        x[i, :] = e[i]
+        for p in range(n):
+            x[i, p] = e[i]
         xd[i, :] = ed[i]
     s = 0
     for k in range(1, steps[-1] + 1):
         for i in range(7):
-            acc[i, :] = delta[i]
+            for p in range(n):
+                acc[i, p] = delta[i]
             for j in range(7):
                 gp, gv, xj, xdj, ai = g[7 * i + j], g[49 + 7 * i + j], x[j], xd[j], acc[i]
                 for p in range(n):
@@ -170,7 +197,9 @@ def predicted_fitness(genes, e, ed, delta, jac, period, steps, weights,
                 for p in range(n):
                     total[p] += w * tip[p] * tip[p]
             s += 1
-    out = np.sqrt(total)
+    out = np.empty(n)
+    for p in range(n):
+        out[p] = math.sqrt(total[p])
     if force_weight > 0.0:
         for p in range(n):
             change = 0.0
@@ -218,7 +247,8 @@ def scm_activation(pop, offset, keys, cross, swap, flips, lower, upper, bits, gr
         if elitism:
             worst = int(np.argmax(fc))
             if best_f < fc[worst]:
-                children[worst] = best_bits
+                for t in range(best_bits.shape[0]):  # (byte loops: array assignment is slow to compile)
+                    children[worst, t] = best_bits[t]
                 fc[worst] = best_f
         pop, f = children, fc
         i_best = int(np.argmin(f))

@@ -221,7 +221,7 @@ def sus_drawn(weights: np.ndarray, n: int, offset: float, keys: np.ndarray) -> n
     Each individual i gets floor(e_i) or ceil(e_i) copies, e_i = n w_i / sum(w).
     """
     w = np.asarray(weights, dtype=float)
-    total = w.sum()
+    total = float(np.cumsum(w)[-1])  # a sequential sum (numpy's sum is pairwise), as the compiled operators add
     if not (np.isfinite(total) and total > 0) or w.min() < 0:
         raise ParameterError("SUS weights must be finite, non-negative and not all zero")
     cum = np.cumsum(w / total)

@@ -191,7 +191,8 @@ def frame_jets(m1, m2, psi, psid, rot, jo, jw, w, bo, bw):  # pragma: no cover -
     bo[1, 0] = bo[0, 0] + t1[0] + t2[0] + 2.0 * t3[0] + -m2[16]
     bo[1, 1] = bo[0, 1] + t1[1] + t2[1] + 2.0 * t3[1] + -st1 * m2[17]
     bo[1, 2] = bo[0, 2] + t1[2] + t2[2] + 2.0 * t3[2] + ct1 * m2[17]
-    bo[2, :] = bo[1, :]
+    for k in range(3):  # (plain loops instead of array assignment: a fraction of the compile time)
+        bo[2, k] = bo[1, k]
     a2 = np.array((0.0, ct1, st1))
     w[1, 0], w[1, 1], w[1, 2] = vt1, ct1 * vt2, st1 * vt2
     _cross(w[0], a2, u)
@@ -214,8 +215,10 @@ def frame_jets(m1, m2, psi, psid, rot, jo, jw, w, bo, bw):  # pragma: no cover -
         jw[1, 0, x] = m1[1 + x]
         jw[1, 1, 3 + x] = ct1 * m2[1 + x]
         jw[1, 2, 3 + x] = st1 * m2[1 + x]
-    jo[2] = jo[1]
-    jw[2] = jw[1]
+    for k in range(3):
+        for x in range(7):
+            jo[2, k, x] = jo[1, k, x]
+            jw[2, k, x] = jw[1, k, x]
     for k in range(3):
         jw[2, k, 6] = a3[k]
 
@@ -241,7 +244,8 @@ def _virtual_work(rot, jc, jw, w, bc, bw, mass, inertia, gravity, mm, vel, grav)
             for j in range(7):
                 iwjw[i, j] += iw[i, k] * jw[k, j]
     _cross(w, iww, u)
-    tq += u
+    for k in range(3):
+        tq[k] += u[k]
     for i in range(7):
         for j in range(7):
             acc = 0.0
