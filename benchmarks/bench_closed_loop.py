@@ -13,17 +13,19 @@ from __future__ import annotations
 import argparse
 import random
 import time
+from typing import ClassVar
 
 import numpy as np
 from _common import machine, median_time, table
 
 from vgt7sim.control import _compiled as jit
+from vgt7sim.control.base import Action
 from vgt7sim.control.ga import Codec, GASettings, minimize, selection_weights
 from vgt7sim.control.scm import DEFAULT_HORIZON, ErrorPredictor, SwitchingControl
 from vgt7sim.jit import warm_up
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import ClosedLoop, RunSpec, run
+from vgt7sim.sim.loop import ClosedLoop, Recorder, RunSpec, run
 from vgt7sim.sim.plant import Plant
 from vgt7sim.studies.case_runs import default_runs
 from vgt7sim.tasks.cases import case_study
@@ -39,6 +41,51 @@ def plant_only(r, params: Params) -> float:
     for k in range(len(forces) - 1):
         plant.step(forces[k], f_tip=f_ext[k] if use_ext else None)
     return time.perf_counter() - start
+
+
+class _Replay:
+    """A controller that replays recorded forces: what the loop costs with no controller work at all."""
+
+    name = "replay"
+    diagnostics: ClassVar[dict] = {}
+
+    def __init__(self, forces: np.ndarray) -> None:
+        self.forces, self.k = forces, 0
+
+    def step(self, obs):
+        action = Action(force=self.forces[self.k], diagnostics={})
+        self.k += 1
+        return action
+
+
+def overhead_breakdown(params: Params, trajectory, forces: bool) -> list[list[str]]:
+    """Case 2 under CFC: the loop with a replaying controller, then with recording, then with CFC, against
+    plant-only stepping of the same forces (best of 3 each)."""
+    spec = RunSpec(case=2, controller="cfc", forces=forces)
+    r = run(spec, trajectory=trajectory)
+    n = len(trajectory)
+
+    def loop_time(record: bool, replay: bool) -> float:
+        loop = ClosedLoop(spec, trajectory)
+        ctl = _Replay(r.series["force"]) if replay else loop.controller
+        rec = Recorder(trajectory, n, loop.controller)
+        start = time.perf_counter()
+        for k in range(n - 1):
+            if record:
+                rec.measure(k, loop.plant, trajectory.r[k])
+            action, f_ext = loop.advance(ctl)
+            if record:
+                rec.act(k, action, f_ext, 0.0)
+        return time.perf_counter() - start
+
+    base = min(plant_only(r, params) for _ in range(3))
+    rows = [["plant-only stepping of the recorded forces", f"{base:.3f}", "-"]]
+    for label, record, replay in (("loop, replayed forces, no recording (observation, checks, force model)", False, True),
+                                  ("  + recording", True, True), ("loop, CFC, no recording", False, False),
+                                  ("  + recording (the run)", True, False)):
+        t = min(loop_time(record, replay) for _ in range(3))
+        rows.append([label, f"{t:.3f}", f"{(t - base) / base:.0%}"])
+    return rows
 
 
 def deap_ga(fitness, lower, upper, rng_seed: int, settings: GASettings) -> float:
@@ -102,6 +149,10 @@ def main() -> None:
     print(table(["run", "simulated [s]", "wall [s]", "wall / simulated", "plant-only wall [s]",
                  "overhead vs plant-only", "SCM steps", "GA time [s]"], rows))
     print("goal: controller and recording at most 25 % on top of plant-only stepping (CFC rows)")
+    for forces in (False, True):
+        print()
+        print(table([f"where the CFC loop's time goes, Case 2 {'with' if forces else 'without'} forces", "wall [s]",
+                     "on top of plant-only"], overhead_breakdown(params, plans[2], forces)))
     # one GA activation: the SCM's fitness at a real state (Case 2, forces, t = 0.3 s)
     spec = RunSpec(case=2, controller="scm", forces=True, threshold=1e9)
     loop = ClosedLoop(spec, plans[2])

@@ -114,6 +114,9 @@ class Plant:
         self.settings = settings or PlantSettings()
         self.model = mjcf.load_model(self.params, self.settings)
         self.data = mujoco.MjData(self.model)
+        d = self.data  # views of its buffers, kept: MjData's attribute access builds a new view each time (~1 us)
+        self._qpos_v, self._qvel_v, self._site_xpos_v, self._xipos_v = d.qpos, d.qvel, d.site_xpos, d.xipos
+        self._ctrl_v, self._xfrc_v = d.ctrl, d.xfrc_applied
         m = self.model
         self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in mjcf.JOINT_NAMES])
         self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in mjcf.JOINT_NAMES])
@@ -160,27 +163,27 @@ class Plant:
     @property
     def q(self) -> np.ndarray:
         """Measured actuated coordinates (7,) [m, rad] (MuJoCo's joint values)."""
-        return self.data.qpos[self._act_q]  # an index array: numpy returns a copy
+        return self._qpos_v[self._act_q]  # an index array: numpy returns a copy
 
     @property
     def qd(self) -> np.ndarray:
         """Measured actuated velocities (7,) [m/s, rad/s]."""
-        return self.data.qvel[self._act_v]  # an index array: numpy returns a copy
+        return self._qvel_v[self._act_v]  # an index array: numpy returns a copy
 
     @property
     def qpos(self) -> np.ndarray:
         """All 15 joint positions, in :data:`vgt7sim.sim.mjcf.JOINT_NAMES` order."""
-        return self.data.qpos[self._qadr]  # an index array: numpy returns a copy
+        return self._qpos_v[self._qadr]  # an index array: numpy returns a copy
 
     @property
     def qvel(self) -> np.ndarray:
         """All 15 joint velocities, in :data:`vgt7sim.sim.mjcf.JOINT_NAMES` order."""
-        return self.data.qvel[self._vadr]  # an index array: numpy returns a copy
+        return self._qvel_v[self._vadr]  # an index array: numpy returns a copy
 
     @property
     def tip(self) -> np.ndarray:
         """Tool-tip position from MuJoCo's ``tip`` site (3,) [m]."""
-        return self.data.site_xpos[self._tip].copy()
+        return self._site_xpos_v[self._tip].copy()
 
     @property
     def tip_rotation(self) -> np.ndarray:
@@ -197,7 +200,7 @@ class Plant:
     def loop_violation(self) -> float:
         """Largest distance between the two points of any loop-closing connect [m]."""
         if self._violation is None:
-            x = self.data.site_xpos
+            x = self._site_xpos_v
             gap = x[self._eq_a] - x[self._eq_b]
             self._violation = float(np.sqrt(np.max(np.einsum("ij,ij->i", gap, gap))))
         return self._violation
@@ -238,16 +241,16 @@ class Plant:
             f_tip: Cartesian force acting on the tool at the tip, in {0} (3,) [N]; applied to the end-effector
                 body as that force at its COM plus the moment of the force about the COM (arm COM -> tip).
         """
-        d = self.data
         if np.shape(force) != (7,):
             raise ParameterError(f"Plant: force must have shape (7,) (s1, v1, p1, s2, v2, p2, psi3) [N, N m], "
                                  f"got {np.shape(force)}")
         if f_tip is not None and np.shape(f_tip) != (3,):
             raise ParameterError(f"Plant: f_tip must have shape (3,) [N], got {np.shape(f_tip)}")
-        d.ctrl[:] = force
+        self._ctrl_v[:] = force
         if f_tip is not None:
-            (ax, ay, az), (fx, fy, fz) = (d.site_xpos[self._tip] - d.xipos[self._ee]).tolist(), np.asarray(f_tip).tolist()
-            d.xfrc_applied[self._ee] = (fx, fy, fz, ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx)
+            arm = (self._site_xpos_v[self._tip] - self._xipos_v[self._ee]).tolist()
+            (ax, ay, az), (fx, fy, fz) = arm, np.asarray(f_tip).tolist()
+            self._xfrc_v[self._ee] = (fx, fy, fz, ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx)
 
     def step(self, force, *, f_tip=None) -> None:
         """Advance one control period with the actuator forces held (:meth:`apply`, then the MuJoCo steps).
