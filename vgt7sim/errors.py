@@ -59,6 +59,10 @@ class StudyFileError(Vgt7Error, ValueError):
     """A study description (TOML file or command line) is malformed."""
 
 
+class PathFileError(Vgt7Error, ValueError):
+    """A tip path read from a user's file (CSV or TOML) is malformed, or its velocity jumps."""
+
+
 class ControllerError(Vgt7Error, ValueError):
     """A user's controller cannot be loaded, does not follow the interface, or returned a malformed action."""
 

@@ -5,8 +5,10 @@ acceleration, each of shape (N, 3) [m, m/s, m/s^2], over its time span ``(t0, t1
 
 * :class:`Lissajous`: the paper's Case 1, ``X = X0 + ax sin t``, ``Y = Y0 + ay cos t``,
   ``Z = Z0 + az sin 2t cos 2t``.
-* :class:`Waypoints`: straight segments between waypoints with cubic time scaling
-  ``s(tau) = 3 tau^2 - 2 tau^3`` (zero velocity at every corner), the paper's Case 2.
+* :class:`Waypoints`: straight segments between waypoints with a time scaling: ``cubic``,
+  ``s(tau) = 3 tau^2 - 2 tau^3`` (zero velocity at every corner; the paper's Case 2), ``quintic``,
+  ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` (zero velocity and acceleration at every corner), or ``linear``
+  (constant speed on each segment; a corner where the velocity would jump is refused, naming its time).
 * :class:`FunctionTrajectory`: a user's callables r(t), r-dot(t), r-ddot(t).
 """
 
@@ -18,7 +20,10 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from vgt7sim.errors import ParameterError, check_finite_array
+from vgt7sim.errors import ParameterError, UnknownNameError, check_finite_array
+
+#: the time scalings of :class:`Waypoints`
+SCALINGS = ("cubic", "quintic", "linear")
 
 
 @dataclass(frozen=True)
@@ -82,17 +87,19 @@ class Lissajous:
 
 @dataclass(frozen=True)
 class Waypoints:
-    """Straight segments through waypoints, each with cubic time scaling.
+    """Straight segments through waypoints, each with the same time scaling.
 
     Attributes:
         points: waypoints [m], shape (K, 3), K >= 2.
         durations: duration of each segment [s], shape (K - 1,).
         t0: start time [s].
+        scaling: ``"cubic"`` (default), ``"quintic"`` or ``"linear"`` (see the module docstring).
     """
 
     points: tuple[tuple[float, float, float], ...]
     durations: tuple[float, ...]
     t0: float = 0.0
+    scaling: str = "cubic"
 
     def __post_init__(self) -> None:
         pts = check_finite_array("waypoints", self.points)
@@ -101,6 +108,18 @@ class Waypoints:
         dur = check_finite_array("durations", self.durations)
         if dur.shape != (pts.shape[0] - 1,) or np.any(dur <= 0):
             raise ParameterError(f"durations must be {pts.shape[0] - 1} positive numbers, got {self.durations!r}")
+        if self.scaling not in SCALINGS:
+            raise UnknownNameError("time scaling", self.scaling, SCALINGS)
+        if self.scaling == "linear":  # constant speed: the velocity must not jump at an inner corner
+            vel = np.diff(pts, axis=0) / dur[:, None]
+            for k in range(1, len(dur)):
+                jump = float(np.linalg.norm(vel[k] - vel[k - 1]))
+                if jump > 1e-9 * max(1.0, float(np.abs(vel).max())):
+                    t = float(self.t0 + dur[:k].sum())
+                    raise ParameterError(
+                        f"the path's velocity jumps at t = {t:.6g} s (waypoint {k}): from {np.round(vel[k - 1], 6).tolist()} "
+                        f"to {np.round(vel[k], 6).tolist()} m/s, by {jump:.6g} m/s; a linear time scaling needs "
+                        "collinear, equally fast segments there (cubic or quintic scaling stop at every waypoint)")
 
     @property
     def t_span(self) -> tuple[float, float]:
@@ -116,15 +135,23 @@ class Waypoints:
         # a time exactly on a corner belongs to the segment that ends there
         T = dur[seg]
         tau = np.clip((t - starts[seg]) / T, 0.0, 1.0)
-        s = 3 * tau**2 - 2 * tau**3
-        sd = (6 * tau - 6 * tau**2) / T
-        sdd = (6 - 12 * tau) / T**2
+        s, sd, sdd = _scaling(self.scaling, tau, T)
         inside = (t >= self.t0) & (t <= ends[-1])
         sd = np.where(inside, sd, 0.0)
         sdd = np.where(inside, sdd, 0.0)
         delta = pts[seg + 1] - pts[seg]
         r = pts[seg] + s[:, None] * delta
         return TrajectorySample(t=t, r=r, rd=sd[:, None] * delta, rdd=sdd[:, None] * delta)
+
+
+def _scaling(kind: str, tau: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The time scaling s(tau) in [0, 1] and its time derivatives ds/dt [1/s], d2s/dt2 [1/s^2]."""
+    if kind == "linear":
+        return tau, 1.0 / T + 0.0 * tau, 0.0 * tau
+    if kind == "quintic":
+        return (10 * tau**3 - 15 * tau**4 + 6 * tau**5, (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / T,
+                (60 * tau - 180 * tau**2 + 120 * tau**3) / T**2)
+    return 3 * tau**2 - 2 * tau**3, (6 * tau - 6 * tau**2) / T, (6 - 12 * tau) / T**2
 
 
 @dataclass(frozen=True)

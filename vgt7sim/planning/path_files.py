@@ -1,0 +1,161 @@
+"""Tip paths from users' files: a CSV of time and tip position, or a TOML of waypoints with a time scaling.
+
+CSV (``.csv``): a header line naming the columns ``t, x, y, z`` (in any order; other columns are refused), then
+one sample per line: time [s], strictly increasing, and the tip position in {0} [m]. At least 4 samples. The
+path between samples is the cubic spline through them (``scipy.interpolate.CubicSpline``, not-a-knot), so the
+planner gets continuous position, velocity and acceleration at any rate. A velocity jump between samples (the
+acceleration implied by the change of the finite-difference velocity above ``max_acceleration``) is refused,
+naming its time: a spline would smooth it into an acceleration the plant cannot follow.
+
+TOML (``.toml``)::
+
+    [path]
+    scaling = "quintic"            # cubic (default), quintic or linear
+    t0 = 0.0                       # start time [s] (default 0)
+    waypoints = [[-0.04, -0.04, 0.58], [0.04, 0.0, 0.63]]   # tip positions in {0} [m], K >= 2
+    durations = [2.0]              # [s], one per segment (K - 1)
+
+Both give a :class:`~vgt7sim.planning.paths.Trajectory` for :func:`vgt7sim.planning.planner.plan`. Every error is a
+:class:`~vgt7sim.errors.PathFileError` naming the file and what is wrong in it.
+"""
+
+from __future__ import annotations
+
+import csv
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from vgt7sim.errors import PathFileError, Vgt7Error
+from vgt7sim.planning.paths import SCALINGS, TrajectorySample, Waypoints, _times
+
+#: the largest acceleration a sampled path may imply between samples [m/s^2] (a velocity jump beyond)
+MAX_ACCELERATION = 10.0
+#: the columns of a CSV path
+CSV_COLUMNS = ("t", "x", "y", "z")
+#: the keys of a TOML path's [path] table
+TOML_KEYS = ("scaling", "t0", "waypoints", "durations")
+
+
+@dataclass(frozen=True)
+class SampledPath:
+    """A tip path through samples: the cubic spline (not-a-knot) through ``r`` at times ``t``.
+
+    Attributes:
+        t: sample times [s], strictly increasing, shape (N,), N >= 4.
+        r: tip positions in {0} [m], shape (N, 3).
+        max_acceleration: the velocity-jump limit [m/s^2] (see the module docstring).
+    """
+
+    t: np.ndarray
+    r: np.ndarray
+    max_acceleration: float = MAX_ACCELERATION
+    _spline: CubicSpline = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        t, r = np.asarray(self.t, dtype=float), np.asarray(self.r, dtype=float)
+        if t.ndim != 1 or r.shape != (t.size, 3) or t.size < 4:
+            raise PathFileError(f"a sampled path needs N >= 4 times (N,) and positions (N, 3), got {t.shape} and {r.shape}")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(r))):
+            i = int(np.flatnonzero(~(np.isfinite(t) & np.isfinite(r).all(axis=1)))[0])
+            raise PathFileError(f"sample {i} of the path is not finite: t = {float(t[i])!r}, r = {r[i].tolist()}")
+        dt = np.diff(t)
+        if np.any(dt <= 0):
+            i = int(np.flatnonzero(dt <= 0)[0])
+            raise PathFileError(f"the path's times must increase strictly: t = {float(t[i])!r} s is followed by "
+                                f"{float(t[i + 1])!r} s")
+        if not (np.isfinite(self.max_acceleration) and self.max_acceleration > 0):
+            raise PathFileError(f"max_acceleration must be a finite number > 0 [m/s^2], got {self.max_acceleration!r}")
+        vel = np.diff(r, axis=0) / dt[:, None]                      # (N - 1, 3), one per interval
+        acc = np.linalg.norm(np.diff(vel, axis=0), axis=1) / (0.5 * (dt[1:] + dt[:-1]))
+        if np.any(acc > self.max_acceleration):
+            i = int(np.argmax(acc > self.max_acceleration))
+            raise PathFileError(
+                f"the path's velocity jumps at t = {t[i + 1]:.6g} s: from {np.round(vel[i], 6).tolist()} to "
+                f"{np.round(vel[i + 1], 6).tolist()} m/s between samples, an acceleration of {acc[i]:.4g} m/s^2 "
+                f"(at most {self.max_acceleration:g} m/s^2 is taken for a smooth path)")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "r", r)
+        object.__setattr__(self, "_spline", CubicSpline(t, r, axis=0))
+
+    @property
+    def t_span(self) -> tuple[float, float]:
+        return (float(self.t[0]), float(self.t[-1]))
+
+    def sample(self, t) -> TrajectorySample:
+        t = _times(t)
+        tc = np.clip(t, self.t[0], self.t[-1])
+        inside = ((t >= self.t[0]) & (t <= self.t[-1]))[:, None]
+        s = self._spline
+        return TrajectorySample(t=t, r=s(tc), rd=np.where(inside, s(tc, 1), 0.0), rdd=np.where(inside, s(tc, 2), 0.0))
+
+
+def load_path(path: Path | str, *, max_acceleration: float = MAX_ACCELERATION) -> SampledPath | Waypoints:
+    """The tip path of a ``.csv`` or ``.toml`` file (see the module docstring).
+
+    Raises:
+        PathFileError: a missing or unreadable file, another suffix, or a malformed path (named).
+    """
+    p = Path(path)
+    if p.suffix.lower() not in (".csv", ".toml"):
+        got = p.suffix or "no suffix"
+        raise PathFileError(f"path file {p}: expected a .csv (t, x, y, z) or a .toml (waypoints), got {got!r}")
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise PathFileError(f"path file {p} cannot be read: {exc.strerror or exc}") from None
+    try:
+        if p.suffix.lower() == ".csv":
+            return _csv_path(text, max_acceleration)
+        return _toml_path(text)
+    except (PathFileError, Vgt7Error) as exc:
+        raise PathFileError(f"path file {p}: {exc}") from None
+
+
+def _csv_path(text: str, max_acceleration: float) -> SampledPath:
+    rows = [row for row in csv.reader(text.splitlines()) if row and any(c.strip() for c in row)]
+    if not rows:
+        raise PathFileError("it is empty; expected a header line t, x, y, z and samples")
+    header = [c.strip().lower() for c in rows[0]]
+    if sorted(header) != sorted(CSV_COLUMNS):
+        raise PathFileError(f"its header names the columns {header}; expected exactly {', '.join(CSV_COLUMNS)}")
+    data = []
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise PathFileError(f"line {line} has {len(row)} values, the header {len(header)}")
+        try:
+            data.append([float(c) for c in row])
+        except ValueError:
+            raise PathFileError(f"line {line} holds a value that is not a number: {row}") from None
+    a = np.array(data, dtype=float).reshape(-1, len(header))
+    cols = {name: a[:, header.index(name)] for name in CSV_COLUMNS}
+    return SampledPath(t=cols["t"], r=np.stack((cols["x"], cols["y"], cols["z"]), axis=1), max_acceleration=max_acceleration)
+
+
+def _toml_path(text: str) -> Waypoints:
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise PathFileError(f"it is not valid TOML ({exc})") from None
+    table = doc.get("path")
+    if not isinstance(table, dict) or set(doc) != {"path"}:
+        raise PathFileError(f"expected one [path] table; found {sorted(doc) or 'nothing'}")
+    unknown = sorted(set(table) - set(TOML_KEYS))
+    if unknown:
+        raise PathFileError(f"[path] has no key {unknown[0]!r}; valid: {', '.join(TOML_KEYS)}")
+    for key in ("waypoints", "durations"):
+        if key not in table:
+            raise PathFileError(f"[path] needs {key!r}")
+    scaling = table.get("scaling", "cubic")
+    if scaling not in SCALINGS:
+        raise PathFileError(f"[path] scaling {scaling!r} is not one of {', '.join(SCALINGS)}")
+    try:
+        points = tuple(tuple(float(c) for c in w) for w in table["waypoints"])
+        durations = tuple(float(d) for d in table["durations"])
+        t0 = float(table.get("t0", 0.0))
+    except (TypeError, ValueError):
+        raise PathFileError("[path] waypoints must be [x, y, z] lists of numbers [m], durations and t0 numbers [s]") from None
+    return Waypoints(points=points, durations=durations, t0=t0, scaling=scaling)
