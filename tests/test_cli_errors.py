@@ -60,6 +60,8 @@ CASES = [
     (["run", "--ga-latency=-1", "--controller", "scm"], "--ga-latency must be an integer >= 0 [control periods], got -1"),
     (["run", "--ga-latency", "2", "--controller", "cfc"], "--ga-latency applies to the GA-tuned controllers (scm, scm-smooth)"),
     (["run", "--ga-latency", "1.5"], "argument --ga-latency: invalid int value: '1.5'"),
+    (["run", "--path", "nowhere.toml"], "path file nowhere.toml cannot be read"),
+    (["run", "--path", "path.txt"], "path file path.txt: expected a .csv (t, x, y, z) or a .toml (waypoints), got '.txt'"),
     (["run", "--ga-horizon", "0"], "--ga-horizon must be an integer >= 1 [control periods], got 0"),
     (["run", "--case", "1", "--duration", "100"], "duration 100 s is longer than Case 1's path (6.283 s)"),
     (["run", "--timestep", "0"], "PlantSettings.timestep must be a finite number > 0, got 0.0"),

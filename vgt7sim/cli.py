@@ -103,6 +103,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.ga_horizon is not None and args.ga_horizon < 1:
         raise ParameterError(f"--ga-horizon must be an integer >= 1 [control periods], got {args.ga_horizon}")
     extra = {"horizon": args.ga_horizon} if args.ga_horizon is not None else {}
+    if args.path is not None:
+        extra["path"] = args.path
     specs = default_runs(cases, controllers, forces=args.forces, seed=args.seed, body_set=args.body_set,
                          settings=_settings_from(args), duration=args.duration, **extra)
     if args.ga_latency:
@@ -240,6 +242,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ga-latency", type=int, default=0, metavar="L",
                    help="SCM: apply the gains the GA chose at period k from period k + L, as with the GA on its own "
                         "core beside the loop (default 0)")
+    p.add_argument("--path", default=None, metavar="FILE",
+                   help="follow the tip path of a .csv (t, x, y, z) or .toml (waypoints) file instead of the case's; "
+                        "the case gives the gains and forces")
     p.add_argument("--ga-horizon", type=int, default=None, metavar="H",
                    help="SCM: the GA's prediction horizon in control periods (default 16)")
     p.set_defaults(func=_cmd_run)

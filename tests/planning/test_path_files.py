@@ -111,3 +111,23 @@ def test_malformed_path_files_get_an_error_naming_the_file_and_the_fault(tmp_pat
     assert message in str(exc.value) and str(f) in str(exc.value)
     with pytest.raises(PathFileError, match="cannot be read"):
         load_path(tmp_path / "missing.csv")
+
+
+def test_a_run_follows_the_path_of_a_file_through_the_cli(tmp_path, capsys) -> None:
+    """`vgt7sim run --path FILE`: the run directory is named after the file and tracks the file's path."""
+    import json
+
+    from vgt7sim.cli import main
+    from vgt7sim.output.run_dir import load_series
+
+    f = _toml(tmp_path, points=((0.0, 0.0, 0.6), (0.01, 0.005, 0.61)), durations=(0.3,), scaling="quintic")
+    out = tmp_path / "res"
+    assert main(["run", "--case", "2", "--controller", "cfc", "--no-forces", "--path", str(f), "--no-figures",
+                 "--out", str(out)]) == 0
+    run_dir = out / f"case2_cfc_{f.stem}"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["path"] == str(f) and summary["duration_s"] == pytest.approx(0.3)
+    series = load_series(run_dir)
+    np.testing.assert_allclose(series["r_des"], load_path(f).sample(series["t"]).r, atol=1e-15)
+    assert summary["max_error_after_transient_mm"] < 0.05  # CFC follows it
+    assert "case2_cfc_path_quintic" in capsys.readouterr().out

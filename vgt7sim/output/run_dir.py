@@ -57,6 +57,7 @@ def summarize(r: Run) -> dict:
         "controller_options": {k: v if isinstance(v, bool | int | float | str) else repr(v)
                                for k, v in sorted(spec.controller_options.items())},
         "forces": spec.forces,
+        "path": spec.path,
         "seed": spec.seed,
         "body_set": spec.body_set,
         "duration_s": float(t[-1] - t[0]),

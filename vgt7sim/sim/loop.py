@@ -15,6 +15,7 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -25,7 +26,8 @@ from vgt7sim.control.scm import DEFAULT_HORIZON
 from vgt7sim.errors import AssemblyError, ControllerError, DivergenceError, ParameterError, UnknownNameError, check_seed
 from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
-from vgt7sim.planning.paths import TimeWindow
+from vgt7sim.planning.path_files import load_path
+from vgt7sim.planning.paths import TimeWindow, Trajectory
 from vgt7sim.planning.planner import JointTrajectory, plan
 from vgt7sim.sim.plant import Plant
 from vgt7sim.sim.settings import PlantSettings
@@ -57,6 +59,8 @@ class RunSpec:
         horizon: SCM prediction horizon [control periods].
         warm_start: SCM seeds each GA run with the previous best gains.
         duration: simulate only the first ``duration`` seconds (the whole path if None).
+        path: a ``.csv`` or ``.toml`` file of the tip path (:mod:`vgt7sim.planning.path_files`) to follow instead
+            of the case's; the case still gives the gains, the threshold and the forces.
     """
 
     case: int = 1
@@ -75,6 +79,7 @@ class RunSpec:
     horizon: int = DEFAULT_HORIZON
     warm_start: bool = True
     duration: float | None = None
+    path: str | None = None
 
     def validate(self) -> Resolved:
         """Check every field before anything runs; returns the spec with the case defaults filled in (the one
@@ -87,21 +92,24 @@ class RunSpec:
         thr = cs.threshold if self.threshold is None else self.threshold
         if not (isinstance(thr, (int, float)) and np.isfinite(thr) and thr > 0):
             raise ParameterError(f"SCM threshold must be a finite number > 0 [m], got {thr!r}")
+        trajectory = cs.trajectory if self.path is None else load_path(self.path)
         if self.duration is not None:
             if not (np.isfinite(self.duration) and self.duration > 0):
                 raise ParameterError(f"duration must be a finite number > 0 [s], got {self.duration!r}")
-            t0, t1 = cs.trajectory.t_span
+            t0, t1 = trajectory.t_span
             if self.duration > t1 - t0 + 1e-9:
-                raise ParameterError(f"duration {self.duration:g} s is longer than Case {cs.number}'s path "
-                                     f"({t1 - t0:.4g} s); leave it out to run the whole path")
+                whose = f"Case {cs.number}'s path" if self.path is None else f"the path of {self.path}"
+                raise ParameterError(f"duration {self.duration:g} s is longer than {whose} ({t1 - t0:.4g} s); "
+                                     "leave it out to run the whole path")
         check_seed(self.seed)
         return Resolved(case=cs, kp=kp, kv=kv, threshold=float(thr), factory=make,
-                        controller_name=registry.controller_name(self.controller))
+                        controller_name=registry.controller_name(self.controller), trajectory=trajectory)
 
     @property
     def label(self) -> str:
-        """Short name, e.g. ``case1_cfc`` or ``case2_scm_forces``."""
-        return f"case{self.case}_{registry.controller_name(self.controller)}" + ("_forces" if self.forces else "")
+        """Short name, e.g. ``case1_cfc``, ``case2_scm_forces`` or, with a path file ``drill.toml``, ``case2_cfc_drill``."""
+        return (f"case{self.case}_{registry.controller_name(self.controller)}" + ("_forces" if self.forces else "")
+                + (f"_{Path(self.path).stem}" if self.path is not None else ""))
 
 
 @dataclass(frozen=True)
@@ -114,6 +122,7 @@ class Resolved:
         threshold: the SCM threshold [m].
         factory: builds the controller, ``(model, period, setup) -> controller``.
         controller_name: its short name (labels, tables).
+        trajectory: the tip path to follow (the case's, or the one of the spec's path file).
     """
 
     case: CaseStudy
@@ -122,6 +131,7 @@ class Resolved:
     threshold: float
     factory: Callable
     controller_name: str
+    trajectory: Trajectory
 
 
 @dataclass(frozen=True)
@@ -147,11 +157,13 @@ class Run:
         return self.series["t"]
 
 
-def desired_path(cs: CaseStudy, duration: float | None):
-    """The Cartesian path of a case study, cut to its first ``duration`` seconds if given."""
+def desired_path(cs: CaseStudy | Resolved, duration: float | None):
+    """The Cartesian path of a case study (or of a validated spec: its path file's if it has one), cut to its first
+    ``duration`` seconds if given."""
+    trajectory = cs.trajectory
     if duration is None:
-        return cs.trajectory
-    return TimeWindow(cs.trajectory, cs.trajectory.t_span[0] + duration)
+        return trajectory
+    return TimeWindow(trajectory, trajectory.t_span[0] + duration)
 
 
 def make_controller(spec: RunSpec, res: Resolved, model: DynamicsModel, rng: np.random.Generator):
@@ -292,7 +304,7 @@ def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
     rate = 1.0 / spec.settings.control_period
     clock = time.perf_counter()
     if trajectory is None:
-        trajectory = plan(desired_path(res.case, spec.duration), spec.model_params or Params.nominal(), rate_hz=rate)
+        trajectory = plan(desired_path(res, spec.duration), spec.model_params or Params.nominal(), rate_hz=rate)
     plan_s = time.perf_counter() - clock
     loop = ClosedLoop(spec, trajectory, res)
     plant = loop.plant

@@ -114,10 +114,10 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
     plans: dict[tuple, JointTrajectory] = {}
     jobs = []
     for i, spec in enumerate(specs):
-        key = (spec.case, spec.settings.control_period, spec.model_params, spec.duration)
+        key = (spec.case, spec.settings.control_period, spec.model_params, spec.duration, spec.path)
         if key not in plans:
-            say(f"planning case {spec.case} ...")
-            plans[key] = plan(desired_path(case_study(spec.case), spec.duration), spec.model_params or Params.nominal(),
+            say(f"planning case {spec.case}" + (f" on the path of {spec.path}" if spec.path else "") + " ...")
+            plans[key] = plan(desired_path(spec.validate(), spec.duration), spec.model_params or Params.nominal(),
                               rate_hz=1.0 / spec.settings.control_period)
         jobs.append((i, spec, plans[key]))
     results: list[dict | None] = [None] * len(specs)
