@@ -176,6 +176,9 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
         study = load_study(args.study_file)
         if args.factor or args.levels:
             raise StudyFileError("give either a study file or --factor/--levels, not both")
+        if args.path:
+            raise StudyFileError("a study file names its tip path in [study] path = \"FILE\"; --path is for "
+                                 "command-line sweeps")
     else:
         if not args.factor or args.levels is None:
             raise StudyFileError("give a study file, or --factor NAME and --levels START:STOP:COUNT "
@@ -183,7 +186,7 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
         study = Study(kind="sweep", case=args.case, controllers=tuple(c.strip() for c in args.controllers.split(",")),
                       forces=bool(args.forces), perturb=args.perturb, seed=args.seed, factor=args.factor,
                       levels=parse_levels(args.levels), duration=args.duration,
-                      name=f"{args.factor} sweep").validate()
+                      name=f"{args.factor} sweep", path=args.path).validate()
     if args.workers < 1:
         raise StudyFileError(f"--workers must be >= 1, got {args.workers}")
     if args.scheduler is not None:
@@ -204,22 +207,9 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="vgt7sim", description="Simulator of the VGT-7 hybrid redundant manipulator.")
-    ap.add_argument("--debug", action="store_true",
-                    help="show the traceback of an error instead of one line (or set VGT7SIM_DEBUG=1)")
-    sub = ap.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("info", help="load the plant and print its summary")
-    p.set_defaults(func=_cmd_info)
-    p = sub.add_parser("mjcf", help="regenerate the MJCF files from Params")
-    p.add_argument("--out", default=None, help="directory (default: ./mjcf)")
-    p.set_defaults(func=_cmd_mjcf)
-    p = sub.add_parser("crosscheck", help="compare the virtual-work dynamics model with MuJoCo's inverse dynamics")
-    p.add_argument("--states", type=int, default=200, help="number of random states (default 200)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random states (default 0)")
-    p.add_argument("--json", default=None, help="also write the summary to this JSON file")
-    p.set_defaults(func=_cmd_crosscheck)
-    p = sub.add_parser("run", help="run the case studies (with no arguments: both cases, cfc, scm and dob; "
+def _add_run_parser(sub) -> None:
+    """The ``run`` subcommand's arguments."""
+    p = sub.add_parser("run", help="run the case studies (with no arguments: both cases, every shipped controller; "
                                    "Case 2 with and without forces)")
     p.add_argument("--case", type=int, choices=[1, 2], default=None, help="case study (default: both)")
     p.add_argument("--controller", default=None, metavar="NAME",
@@ -248,6 +238,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ga-horizon", type=int, default=None, metavar="H",
                    help="SCM: the GA's prediction horizon in control periods (default 16)")
     p.set_defaults(func=_cmd_run)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="vgt7sim", description="Simulator of the VGT-7 hybrid redundant manipulator.")
+    ap.add_argument("--debug", action="store_true",
+                    help="show the traceback of an error instead of one line (or set VGT7SIM_DEBUG=1)")
+    sub = ap.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("info", help="load the plant and print its summary")
+    p.set_defaults(func=_cmd_info)
+    p = sub.add_parser("mjcf", help="regenerate the MJCF files from Params")
+    p.add_argument("--out", default=None, help="directory (default: ./mjcf)")
+    p.set_defaults(func=_cmd_mjcf)
+    p = sub.add_parser("crosscheck", help="compare the virtual-work dynamics model with MuJoCo's inverse dynamics")
+    p.add_argument("--states", type=int, default=200, help="number of random states (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random states (default 0)")
+    p.add_argument("--json", default=None, help="also write the summary to this JSON file")
+    p.set_defaults(func=_cmd_crosscheck)
+    _add_run_parser(sub)
     p = sub.add_parser("render", help="render a recorded run to MP4 (or a PNG still), headless")
     p.add_argument("run_dir", help="a run directory written by `vgt7sim run`")
     p.add_argument("--camera", default="front", help="camera preset: front, side, top, follow (default front)")
@@ -277,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true",
                    help="when resuming, run again the trials that failed (otherwise they are kept as failed)")
     p.add_argument("--duration", type=float, default=None, help="simulate only the first T seconds")
+    p.add_argument("--path", default=None, metavar="FILE",
+                   help="a command-line sweep follows the tip path of a .csv or .toml file instead of the case's")
     p.add_argument("--out", default=None, help="results directory (resumes a study it already holds)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")

@@ -131,3 +131,24 @@ def test_a_run_follows_the_path_of_a_file_through_the_cli(tmp_path, capsys) -> N
     np.testing.assert_allclose(series["r_des"], load_path(f).sample(series["t"]).r, atol=1e-15)
     assert summary["max_error_after_transient_mm"] < 0.05  # CFC follows it
     assert "case2_cfc_path_quintic" in capsys.readouterr().out
+
+
+def test_a_mismatch_sweep_follows_a_path_file(tmp_path) -> None:
+    """`vgt7sim mismatch --path FILE` (and `path` in a study file, relative to it); a bad one fails before any trial."""
+    import json
+
+    from vgt7sim.cli import main
+
+    f = _toml(tmp_path, points=((0.0, 0.0, 0.6), (0.01, 0.005, 0.61)), durations=(0.1,), scaling="quintic")
+    out = tmp_path / "sweep"
+    assert main(["mismatch", "--factor", "platform_mass", "--levels", "0,20", "--controllers", "cfc", "--path", str(f),
+                 "--out", str(out)]) == 0
+    rows = json.loads((out / "results.json").read_text())
+    rows = rows["rows"]
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    assert f"on the path of {f}" in (out / "summary.md").read_text()
+    study = tmp_path / "study.toml"
+    study.write_text('[study]\nkind = "sweep"\ncontrollers = ["cfc"]\npath = "nowhere.csv"\n'
+                     '[sweep]\nfactor = "friction"\nlevels = [0]\n')
+    assert main(["mismatch", str(study), "--out", str(tmp_path / "s2")]) == 2
+    assert not (tmp_path / "s2" / "trials").exists()

@@ -52,7 +52,8 @@ def summary_markdown(study: Study, rows: Sequence[dict[str, Any]]) -> str:
     target = "the plant (MuJoCo), controller nominal" if study.perturb == "plant" else \
         "the controller's model and planner, plant nominal"
     lines = [f"# Mismatch study: {study.name or study.kind}", "",
-             f"Case {study.case}, forces {'on' if study.forces else 'off'}, perturbed: {target}; "
+             f"Case {study.case}" + (f" on the path of {study.path}" if study.path else "")
+             + f", forces {'on' if study.forces else 'off'}, perturbed: {target}; "
              f"{len(rows)} trials ({sum(r['status'] != 'ok' for r in rows)} failed).", ""]
     ctls = list(study.controllers)
     if study.kind == "sweep":

@@ -38,7 +38,6 @@ from vgt7sim.sim.loop import RunSpec, desired_path, run
 from vgt7sim.studies.factors import perturb
 from vgt7sim.studies.report import write_tables
 from vgt7sim.studies.spec import METRICS, Study, Trial
-from vgt7sim.tasks.cases import case_study
 
 # ----------------------------------------------------------------------------- one trial
 _PLANS: dict[Any, Any] = {}
@@ -56,12 +55,13 @@ def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[st
         nominal = Params.nominal()
         perturbed = perturb(nominal, trial.levels)
         plant_params, model_params = (perturbed, nominal) if target == "plant" else (nominal, perturbed)
-        key = (case, duration, model_params)
+        spec = RunSpec(case=case, controller=trial.controller, forces=study_dict["forces"], seed=trial.seed,
+                       plant_params=plant_params, model_params=model_params, duration=duration,
+                       path=study_dict.get("path"))
+        key = (case, duration, model_params, spec.path)
         if key not in _PLANS:
             _PLANS.clear()  # one plan per worker at a time is enough
-            _PLANS[key] = plan(desired_path(case_study(case), duration), model_params)
-        spec = RunSpec(case=case, controller=trial.controller, forces=study_dict["forces"], seed=trial.seed,
-                       plant_params=plant_params, model_params=model_params, duration=duration)
+            _PLANS[key] = plan(desired_path(spec.validate(), duration), model_params)
         s = summarize(run(spec, trajectory=_PLANS[key]))
         row.update({m: s[m] for m in METRICS})
         row.update(status="ok", failure="")

@@ -17,7 +17,8 @@ import numpy as np
 
 from vgt7sim.control import registry
 from vgt7sim.control.registry import CONTROLLERS
-from vgt7sim.errors import ParameterError, StudyFileError, UnknownNameError, check_seed
+from vgt7sim.errors import ParameterError, StudyFileError, UnknownNameError, Vgt7Error, check_seed
+from vgt7sim.sim.loop import RunSpec
 from vgt7sim.studies.factors import FACTORS, factor
 from vgt7sim.tasks.cases import CASES
 
@@ -76,6 +77,8 @@ class Study:
         samples: number of Monte Carlo samples.
         duration: simulate only the first T seconds (None: whole path).
         name: a label.
+        path: a ``.csv`` or ``.toml`` tip-path file to follow instead of the case's (:mod:`vgt7sim.planning.path_files`;
+            in a study file, relative to the file).
     """
 
     kind: str = "sweep"
@@ -90,6 +93,7 @@ class Study:
     samples: int = 0
     duration: float | None = None
     name: str = ""
+    path: str | None = None
 
     def validate(self) -> Study:
         """Raise :class:`StudyFileError` / :class:`UnknownNameError` naming the bad entry."""
@@ -110,6 +114,11 @@ class Study:
         self._validate_pairs()
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
             raise StudyFileError(f"duration must be a number > 0 [s], got {self.duration!r}")
+        if self.path is not None:
+            try:  # the path file read, and the duration checked against it, before any trial
+                RunSpec(case=self.case, path=self.path, duration=self.duration).validate()
+            except Vgt7Error as exc:
+                raise StudyFileError(str(exc)) from None
         if self.kind == "sweep":
             if self.factor is None:
                 raise StudyFileError("a sweep needs a factor; valid: " + ", ".join(FACTORS))
@@ -188,7 +197,7 @@ def parse_levels(text: str) -> tuple[float, ...]:
         raise StudyFileError(f"levels must look like START:STOP:COUNT or a,b,c; got {text!r}") from None
 
 
-_STUDY_KEYS = {"name", "kind", "case", "controllers", "forces", "perturb", "seed", "duration"}
+_STUDY_KEYS = {"name", "kind", "case", "controllers", "forces", "perturb", "seed", "duration", "path"}
 _TOP_KEYS = {"study", "sweep", "montecarlo"}
 
 
@@ -235,7 +244,8 @@ def load_study(path: Path | str) -> Study:
     kind = s.get("kind", "sweep")
     common = dict(name=str(s.get("name", path.stem)), kind=kind, case=s.get("case", 1),
                   controllers=tuple(s.get("controllers", ("cfc", "scm"))), forces=bool(s.get("forces", False)),
-                  perturb=s.get("perturb", "plant"), seed=int(s.get("seed", 0)), duration=s.get("duration"))
+                  perturb=s.get("perturb", "plant"), seed=int(s.get("seed", 0)), duration=s.get("duration"),
+                  path=None if s.get("path") is None else str(path.parent / str(s["path"])))
     if kind == "sweep":
         sw = data.get("sweep")
         if not isinstance(sw, dict):
