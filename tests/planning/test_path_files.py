@@ -130,7 +130,9 @@ def test_a_run_follows_the_path_of_a_file_through_the_cli(tmp_path, capsys) -> N
     series = load_series(run_dir)
     np.testing.assert_allclose(series["r_des"], load_path(f).sample(series["t"]).r, atol=1e-15)
     assert summary["max_error_after_transient_mm"] < 0.05  # CFC follows it
-    assert "case2_cfc_path_quintic" in capsys.readouterr().out
+    table = capsys.readouterr().out
+    assert "| case2_cfc_path_quintic |" in table
+    assert table.split("| case2_cfc_path_quintic |")[1].split("|")[1].strip() == "-"  # no paper figure for a user's path
 
 
 def test_a_mismatch_sweep_follows_a_path_file(tmp_path) -> None:

@@ -186,7 +186,7 @@ def results_table(results: Sequence[dict]) -> str:
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
         p = case_study(r["case"]).paper
-        if r["controller"] not in ("cfc", "scm"):  # the paper has only these two
+        if r["controller"] not in ("cfc", "scm") or r.get("path"):  # the paper has only these two, on its paths
             paper = None
         elif r["case"] == 1:
             paper = p.cfc_max_mm if r["controller"] == "cfc" else p.scm_max_mm
