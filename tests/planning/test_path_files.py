@@ -154,3 +154,15 @@ def test_a_mismatch_sweep_follows_a_path_file(tmp_path) -> None:
                      '[sweep]\nfactor = "friction"\nlevels = [0]\n')
     assert main(["mismatch", str(study), "--out", str(tmp_path / "s2")]) == 2
     assert not (tmp_path / "s2" / "trials").exists()
+
+
+def test_runs_on_a_users_path_get_figures_of_their_own(tmp_path) -> None:
+    """A case's run and a path file's run in one directory: each desired path is drawn with its own runs."""
+    from vgt7sim.sim.loop import RunSpec
+    from vgt7sim.studies.case_runs import run_all
+
+    f = _toml(tmp_path, points=((0.0, 0.0, 0.6), (0.01, 0.005, 0.61)), durations=(0.1,), scaling="quintic")
+    out = tmp_path / "res"
+    run_all([RunSpec(case=2, duration=0.1), RunSpec(case=2, duration=0.1, path=str(f))], out)
+    names = {p.name for p in out.glob("fig_*.png")}
+    assert {"fig_case2_path.png", f"fig_case2_{f.stem}_path.png", f"fig_case2_{f.stem}_error.png"} <= names

@@ -148,23 +148,27 @@ def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label
     """
     out = Path(out)
     written = []
-    for case in sorted({r["case"] for r in results}):
-        rs = [r for r in results if r["case"] == case]
+    groups = sorted({(r["case"], r.get("path") or "") for r in results})  # a user's path gets figures of its own
+    for case, path in groups:
+        rs = [r for r in results if r["case"] == case and (r.get("path") or "") == path]
         series = {}
         for r in rs:
             name = r["controller"].upper() + ("" if r["case"] == 1 else (", forces" if r["forces"] else ", no forces"))
             series[name] = series_by_label[r["label"]]
         nums = {1: (4, 5, 6), 2: (7, 8, 9)}.get(case, (0, 0, 0))
+        if path:
+            stem = Path(path).stem
+            what, cf, base = f"Case {case}'s gains on the path of {stem}", ("",) * 3, f"fig_case{case}_{stem}"
+        else:
+            what, cf, base = f"Case {case}", tuple(f" (cf. paper Fig {n})" for n in nums), f"fig_case{case}"
         magnify = 100.0 if all(r["max_error_mm"] < 0.3 for r in rs) else 20.0
-        written.append(_save(path_figure(series, f"Case {case}: desired and actual tip path (cf. paper Fig {nums[0]})",
-                                         magnify=magnify),
-                             out / f"fig_case{case}_path.png"))
-        written.append(_save(error_figure(series, f"Case {case}: tracking error (cf. paper Fig {nums[1]})",
-                                          threshold_mm=rs[0]["threshold_mm"]), out / f"fig_case{case}_error.png"))
-        written.append(_save(forces_figure(series, f"Case {case}: leg forces (cf. paper Fig {nums[2]})"),
-                             out / f"fig_case{case}_forces.png"))
+        written.append(_save(path_figure(series, f"{what}: desired and actual tip path{cf[0]}", magnify=magnify),
+                             out / f"{base}_path.png"))
+        written.append(_save(error_figure(series, f"{what}: tracking error{cf[1]}", threshold_mm=rs[0]["threshold_mm"]),
+                             out / f"{base}_error.png"))
+        written.append(_save(forces_figure(series, f"{what}: leg forces{cf[2]}"), out / f"{base}_forces.png"))
         observed = {k: v for k, v in series.items() if "f_tip_est" in v and np.abs(v["f_ext"]).max() > 0}
         if observed:
-            written.append(_save(tool_force_figure(observed, f"Case {case}: force on the tool, true and estimated"),
-                                 out / f"fig_case{case}_tool_force.png"))
+            written.append(_save(tool_force_figure(observed, f"{what}: force on the tool, true and estimated"),
+                                 out / f"{base}_tool_force.png"))
     return written
