@@ -138,7 +138,8 @@ def _with_ga_latency(specs: list, latency: int) -> list:
         raise ParameterError(f"--ga-latency must be an integer >= 0 [control periods], got {latency}")
     out, hit = [], False
     for spec in specs:
-        cls = factory(spec.controller)
+        made = factory(spec.controller)
+        cls = getattr(made, "__self__", made)  # a shipped factory is the class's from_setup
         if isinstance(cls, type) and issubclass(cls, SwitchingControl):
             hit = True
             spec = dataclasses.replace(spec, controller_options={**spec.controller_options, "latency": latency})

@@ -205,3 +205,16 @@ def test_a_latency_run_is_deterministic_and_differs_from_no_latency(tmp_path) ->
     for key in ("err", "force", "kp_norm", "predicted"):
         np.testing.assert_array_equal(a[key], b[key])
     assert not np.array_equal(a["kp_norm"], c["kp_norm"])
+
+
+def test_the_cli_sets_the_ga_latency_on_the_scm_family_only(tmp_path) -> None:
+    import json
+
+    from vgt7sim.cli import main
+
+    out = tmp_path / "res"
+    assert main(["run", "--case", "2", "--forces", "--duration", "0.05", "--ga-latency", "3", "--ga-horizon", "8",
+                 "--no-figures", "--out", str(out)]) == 0
+    options = {s["controller"]: s["controller_options"] for s in json.loads((out / "summary.json").read_text())}
+    assert options["scm"] == {"latency": 3} and options["scm-smooth"] == {"latency": 3}
+    assert options["cfc"] == {} and options["dob"] == {}
