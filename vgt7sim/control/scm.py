@@ -218,14 +218,14 @@ class SwitchingControl(ComputedForceControl):
         self._best = None
         self._best_bits: np.ndarray | None = None  # the chromosome of _best (encoding it again gives these bits)
         self._applied = (self.kp, self.kv)
-        self._pending: deque[tuple[np.ndarray, np.ndarray]] = deque()
+        self._pending: deque[np.ndarray] = deque()  # the GA's choices still on their way (latency)
 
     def choose_gains(self, obs: Observation, terms, delta: np.ndarray) -> tuple[np.ndarray, float]:
         """One GA run from the state of ``obs``: ``(best genes (98,), predicted fitness [m])``."""
         e, ed = obs.q_des - obs.q, obs.qd_des - obs.qd
         penalty = self.force_weight > 0 and self._prev_force is not None
-        initial = np.array([self._fixed] + ([self._best] if self.warm_start and self._best is not None else []))
         if self.backend == "reference":
+            initial = np.array([self._fixed] + ([self._best] if self.warm_start and self._best is not None else []))
             fitness = self.predictor.gene_fitness(e, ed, delta, terms.tip_jacobian)
             if penalty:
                 fitness = self._force_change_penalty(fitness, obs, terms)

@@ -125,8 +125,8 @@ class Plant:
         self._act_v = self._vadr[act]
         self._tip = m.site("tip").id
         self._ee = m.body("end_effector").id
-        self._eq_sites = np.array([[m.site(a).id, m.site(b).id] for a, b in mjcf.EQUALITY_SITES])
-        self._eq_a, self._eq_b = self._eq_sites[:, 0].copy(), self._eq_sites[:, 1].copy()
+        self._eq_a = np.array([m.site(a).id for a, _ in mjcf.EQUALITY_SITES])   # the two sites of each connect
+        self._eq_b = np.array([m.site(b).id for _, b in mjcf.EQUALITY_SITES])
         self._violation: float | None = None  # of the current state, once computed
         self._substeps = self.settings.substeps
         self._warn_seen = np.zeros(int(mujoco.mjtWarning.mjNWARNING), dtype=int)
@@ -278,7 +278,7 @@ class Plant:
 
     def _check(self) -> None:
         d = self.data
-        counts = self.data.warning.number[: len(self._warn_seen)]
+        counts = self._warning_numbers()
         if (counts > self._warn_seen).any():
             new = np.flatnonzero(counts > self._warn_seen)
             self._warn_seen[:] = counts
