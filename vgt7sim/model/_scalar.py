@@ -338,41 +338,33 @@ def computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, geom, bodies):  # pragma: no
 
 
 # ----------------------------------------------------------------------------- Python side
-_GEOMETRY: dict[int, tuple[object, np.ndarray]] = {}
+_DERIVED: dict[tuple[str, int], tuple[object, object]] = {}
+
+
+def _per_params(kind: str, params, build):
+    """``build(params)``, kept per parameter object (Params is immutable), so that the hot path does not rebuild
+    it; the arrays in it are made read-only."""
+    hit = _DERIVED.get((kind, id(params)))
+    if hit is not None and hit[0] is params:
+        return hit[1]
+    value = build(params)
+    for a in value if isinstance(value, tuple) else (value,):
+        a.flags.writeable = False
+    if len(_DERIVED) > 512:
+        _DERIVED.clear()
+    _DERIVED[(kind, id(params))] = (params, value)
+    return value
 
 
 def geometry(params) -> np.ndarray:
-    """``(b1, d1, b2, d2, h1, gravity, friction)`` of a :class:`~vgt7sim.Params`, the kernels' geometry (7,).
-
-    Cached per parameter object (Params is immutable), so that the hot path does not rebuild it.
-    """
-    hit = _GEOMETRY.get(id(params))
-    if hit is not None and hit[0] is params:
-        return hit[1]
-    m1, m2 = params.module1, params.module2
-    geom = np.array([m1.b, m1.d, m2.b, m2.d, params.h1, params.gravity, params.friction], dtype=float)
-    geom.flags.writeable = False
-    if len(_GEOMETRY) > 256:
-        _GEOMETRY.clear()
-    _GEOMETRY[id(params)] = (params, geom)
-    return geom
-
-
-_LIMITS: dict[int, tuple[object, tuple[np.ndarray, np.ndarray]]] = {}
+    """``(b1, d1, b2, d2, h1, gravity, friction)`` of a :class:`~vgt7sim.Params`, the kernels' geometry (7,)."""
+    return _per_params("geometry", params, lambda p: np.array(
+        [p.module1.b, p.module1.d, p.module2.b, p.module2.d, p.h1, p.gravity, p.friction], dtype=float))
 
 
 def limits(params) -> tuple[np.ndarray, np.ndarray]:
-    """The joint limits ``(lower, upper)`` (7,) of a :class:`~vgt7sim.Params` [m, rad], cached per object."""
-    hit = _LIMITS.get(id(params))
-    if hit is not None and hit[0] is params:
-        return hit[1]
-    pair = (params.lower, params.upper)
-    for a in pair:
-        a.flags.writeable = False
-    if len(_LIMITS) > 256:
-        _LIMITS.clear()
-    _LIMITS[id(params)] = (params, pair)
-    return pair
+    """The joint limits ``(lower, upper)`` (7,) of a :class:`~vgt7sim.Params` [m, rad]."""
+    return _per_params("limits", params, lambda p: (p.lower, p.upper))
 
 
 def pack_bodies(frames, mass: np.ndarray, com: np.ndarray, inertia: np.ndarray) -> np.ndarray | None:
