@@ -399,11 +399,11 @@ def tip_jets_scalar(q: np.ndarray, qd: np.ndarray, params, *, strict: bool = Tru
     return TipJets(pos=pos, jac=jac, vel=vel, bias=bias)
 
 
-def lumped_terms(q: np.ndarray, qd: np.ndarray, params, bodies: np.ndarray) -> DynamicsTerms:
-    """M, C and J of a body set on the frames {1}, {2}, {3} at one state (compiled); ``bodies`` from
-    :func:`pack_bodies`. Same equations as :meth:`vgt7sim.model.dynamics.DynamicsModel.terms_reference`
-    (tests compare them)."""
-    status, mm, vel, grav, fric, jtip = terms_kernel(q, qd, geometry(params), bodies)
+def lumped_terms(q: np.ndarray, qd: np.ndarray, params, geom: np.ndarray, bodies: np.ndarray) -> DynamicsTerms:
+    """M, C and J of a body set on the frames {1}, {2}, {3} at one state (compiled); ``geom`` and ``bodies`` from
+    :func:`geometry` and :func:`pack_bodies` (``params`` names an error). Same equations as
+    :meth:`vgt7sim.model.dynamics.DynamicsModel.terms_reference` (tests compare them)."""
+    status, mm, vel, grav, fric, jtip = terms_kernel(q, qd, geom, bodies)
     if status:
         _raise(status, q, qd, params)
     return DynamicsTerms(mass_matrix=mm, velocity=vel, gravity=grav, friction=fric, tip_jacobian=jtip)

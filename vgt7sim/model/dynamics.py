@@ -101,15 +101,14 @@ class DynamicsModel:
         self._friction = np.array([params.friction] * 6 + [0.0])
         self._g = np.array([0.0, 0.0, params.gravity])
         b = self.bodies
-        self._packed = None if b.legs else pack_bodies(b.frames, b.mass, b.com, b.inertia)
+        packed = None if b.legs else pack_bodies(b.frames, b.mass, b.com, b.inertia)
+        self._kernel = None if packed is None else (geometry(params), packed)  # fixed for the model's life
 
     @property
     def kernel_inputs(self) -> tuple[np.ndarray, np.ndarray] | None:
         """``(geom, bodies)`` of the compiled kernels (:mod:`vgt7sim.model._scalar`) for this model, or None when
         its body set hangs on frames they do not compute (the ``full`` set)."""
-        if self._packed is None:
-            return None
-        return geometry(self.params), self._packed
+        return self._kernel
 
     @property
     def name(self) -> str:
@@ -150,10 +149,10 @@ class DynamicsModel:
         """
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd, dtype=float)
-        if self._packed is not None and q.shape == (7,) and qd.shape == (7,):
+        if self._kernel is not None and q.shape == (7,) and qd.shape == (7,):
             if check:
                 check_limits(q, self.params)
-            return lumped_terms(q, qd, self.params, self._packed)
+            return lumped_terms(q, qd, self.params, *self._kernel)
         return self.terms_reference(q, qd, check=check)
 
     def mass_matrix(self, q) -> np.ndarray:
