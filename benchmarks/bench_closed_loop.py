@@ -18,11 +18,11 @@ from typing import ClassVar
 import numpy as np
 from _common import machine, median_time, table
 
-from vgt7sim.control import _compiled as jit
+from vgt7sim.control import kernels
 from vgt7sim.control.base import Action
 from vgt7sim.control.ga import Codec, GASettings, minimize, selection_weights
 from vgt7sim.control.scm import DEFAULT_HORIZON, ErrorPredictor, SwitchingControl
-from vgt7sim.jit import warm_up
+from vgt7sim.kernels import warm_up
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
 from vgt7sim.sim.loop import ClosedLoop, Recorder, RunSpec, run
@@ -179,7 +179,7 @@ def main() -> None:
                                                              settings=settings, operators="reference"), repeat=5)
         t[f"deap {horizon}"] = median_time(lambda: deap_ga(fitness, lo, hi, 1, settings), repeat=3)
         t_fit = median_time(lambda: fitness(pop), repeat=7, number=50)
-        t_kernel = median_time(lambda: jit.predicted_fitness(pop, *args), repeat=7, number=50)
+        t_kernel = median_time(lambda: kernels.predicted_fitness(pop, *args), repeat=7, number=50)
         rows += [[f"H = {horizon}: SCM activation, compiled (numba GA on the compiled fitness)",
                   f"{t[f'compiled {horizon}'] * 1e3:.2f}"],
                  [f"H = {horizon}: vgt7sim.control.ga.minimize, numpy reference on the numpy fitness",

@@ -12,7 +12,7 @@ import numpy as np
 from _common import machine, median_time, table
 
 from vgt7sim import Params
-from vgt7sim.jit import warm_up
+from vgt7sim.kernels import warm_up
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.validation.crosscheck import crosscheck_plant, mujoco_mass_and_bias
 

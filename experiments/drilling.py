@@ -36,7 +36,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from vgt7sim.files import atomic_write_bytes, atomic_write_json, atomic_write_text
-from vgt7sim.jit import warm_up
+from vgt7sim.kernels import warm_up
 from vgt7sim.output.figures import COLORS
 from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params

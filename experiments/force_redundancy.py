@@ -37,7 +37,7 @@ from scipy.optimize import minimize
 
 from vgt7sim.errors import Vgt7Error
 from vgt7sim.files import atomic_write_bytes, atomic_write_json, atomic_write_text
-from vgt7sim.jit import warm_up
+from vgt7sim.kernels import warm_up
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import tip_jets
 from vgt7sim.output.run_dir import summarize

@@ -29,7 +29,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from vgt7sim.control import _compiled as jit
+from vgt7sim.control import kernels
 from vgt7sim.files import atomic_write_json, atomic_write_text
 from vgt7sim.tasks.cases import case_study
 from vgt7sim.validation.scm_fitness import MeasuredCandidates, measure_candidates, rank_correlation
@@ -60,7 +60,7 @@ class Formulation:
     def fitness(self, m: MeasuredCandidates, genes: np.ndarray) -> np.ndarray:
         steps, weights = self.steps_and_weights()
         z7 = np.zeros(7)
-        return jit.predicted_fitness(genes, m.e, m.ed, m.delta, np.ascontiguousarray(m.jac), m.period * self.step, steps,
+        return kernels.predicted_fitness(genes, m.e, m.ed, m.delta, np.ascontiguousarray(m.jac), m.period * self.step, steps,
                                      weights, 0.0, np.zeros((7, 7)), z7, z7)
 
 

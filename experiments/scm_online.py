@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from vgt7sim.files import atomic_write_json, atomic_write_text
-from vgt7sim.jit import warm_up
+from vgt7sim.kernels import warm_up
 from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan

@@ -7,7 +7,7 @@ import pytest
 
 from vgt7sim import Params
 from vgt7sim.errors import AssemblyError
-from vgt7sim.jit import warm_up
+from vgt7sim.kernels import warm_up
 from vgt7sim.model.kinematics import passive_joints
 
 

@@ -33,9 +33,9 @@ from vgt7sim.model.kinematics import (
     tip_jets,
 )
 from vgt7sim.params import ACTUATED_NAMES, PASSIVE_NAMES, Params
-from vgt7sim.planning.ik import IKSolution, ik_solve, solve_ik
-from vgt7sim.planning.paths import FunctionTrajectory, Lissajous, Waypoints
-from vgt7sim.planning.planner import JointTrajectory, plan
+from vgt7sim.planning.ik import IKSolution, ik_solve
+from vgt7sim.planning.paths import FunctionPath, Lissajous, Waypoints
+from vgt7sim.planning.planner import JointPlan, plan
 from vgt7sim.sim.settings import PlantSettings
 from vgt7sim.tasks.cases import CaseStudy, case_study
 
@@ -57,10 +57,10 @@ __all__ = [
     "AssemblyError",
     "CaseStudy",
     "DivergenceError",
-    "FunctionTrajectory",
+    "FunctionPath",
     "IKSolution",
     "JointLimitError",
-    "JointTrajectory",
+    "JointPlan",
     "Lissajous",
     "ParameterError",
     "Params",
@@ -81,7 +81,6 @@ __all__ = [
     "passive_joints",
     "passive_motion",
     "plan",
-    "solve_ik",
     "tip_bias",
     "tip_jacobian",
     "tip_jets",

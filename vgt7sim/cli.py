@@ -74,7 +74,7 @@ def _progress(msg: str) -> None:
 
 def _warm_up() -> None:
     """Compile (first run) or load the numba kernels before any work, saying so when it is a compile."""
-    from vgt7sim.jit import warm_up
+    from vgt7sim.kernels import warm_up
 
     seconds = warm_up(notify=_progress)
     if seconds > 1.0:

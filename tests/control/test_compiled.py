@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vgt7sim import ParameterError, Params, UnknownNameError
-from vgt7sim.control import _compiled as jit
+from vgt7sim.control import kernels
 from vgt7sim.control.base import Observation, Setup
 from vgt7sim.control.ga import Codec, GASettings, initial_population, minimize
 from vgt7sim.control.scm import ErrorPredictor, SwitchingControl
@@ -40,7 +40,7 @@ def test_compiled_decode_equals_the_codec() -> None:
     for bits, enc in ((8, "gray"), (8, "binary"), (5, "gray"), (13, "binary"), (20, "gray"), (17, "binary")):
         codec = Codec(rng.uniform(-3, 0, 6), rng.uniform(0, 3, 6), bits, enc)
         chrom = rng.integers(0, 2, (40, 6 * bits), dtype=np.uint8)
-        got = jit.decode(np.packbits(chrom, axis=1), codec.lower, codec.upper, bits, codec.gray)
+        got = kernels.decode(np.packbits(chrom, axis=1), codec.lower, codec.upper, bits, codec.gray)
         np.testing.assert_array_equal(got, codec.decode(chrom))
 
 
@@ -73,7 +73,7 @@ def test_compiled_fitness_equals_the_squaring_predictor(horizon: int) -> None:
         genes = _candidates(rng)
         e, ed, delta, jac = _state(rng)
         ref = pred.gene_fitness(e, ed, delta, jac)(genes)
-        got = jit.predicted_fitness(genes, *pred.kernel_args(e, ed, delta, jac))
+        got = kernels.predicted_fitness(genes, *pred.kernel_args(e, ed, delta, jac))
         stable = np.isfinite(ref) & (ref < 1.0)
         assert stable[:20].all() and (horizon < 64 or stable.sum() < 50)
         np.testing.assert_allclose(got[stable], ref[stable], rtol=1e-12)
@@ -110,10 +110,10 @@ def test_scm_activation_equals_the_python_loop_on_the_same_fitness(params: Param
                                      mass_matrix=terms.mass_matrix, force_offset=terms.bias - f_prev,
                                      qdd_des=obs.qdd_des)
     initial = ctl._fixed[None]
-    ref = minimize(lambda g: jit.predicted_fitness(g, *args), ctl.lower, ctl.upper, rng=np.random.default_rng(9),
+    ref = minimize(lambda g: kernels.predicted_fitness(g, *args), ctl.lower, ctl.upper, rng=np.random.default_rng(9),
                    settings=ctl.ga, initial=initial, operators="reference")
     pop, d = initial_population(ctl._codec, ctl.ga, np.random.default_rng(9), initial)
-    best, best_f, history = jit.scm_activation(np.packbits(pop, axis=1), d.offset, d.keys, d.cross, d.swap, d.flips,
+    best, best_f, history = kernels.scm_activation(np.packbits(pop, axis=1), d.offset, d.keys, d.cross, d.swap, d.flips,
                                                ctl.lower, ctl.upper, 8, True, ctl.ga.crossover_rate, True, *args)
     np.testing.assert_array_equal(np.unpackbits(best, count=784), ref.best_bits)
     np.testing.assert_array_equal(history, ref.history)
@@ -129,7 +129,7 @@ def test_compiled_force_penalty_equals_the_reference_penalty(params: Params) -> 
     e, ed, delta = obs.q_des - obs.q, obs.qd_des - obs.qd, rng.normal(0, 0.5, 7)
     genes = _candidates(rng)
     ref = ctl._force_change_penalty(ctl.predictor.gene_fitness(e, ed, delta, terms.tip_jacobian), obs, terms)(genes)
-    got = jit.predicted_fitness(genes, *ctl.predictor.kernel_args(
+    got = kernels.predicted_fitness(genes, *ctl.predictor.kernel_args(
         e, ed, delta, terms.tip_jacobian, force_weight=1e-5, mass_matrix=terms.mass_matrix,
         force_offset=terms.bias - ctl._prev_force, qdd_des=obs.qdd_des))
     ok = np.isfinite(ref) & (ref < 1e3)

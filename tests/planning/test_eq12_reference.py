@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from vgt7sim import Params, solve_ik
+from vgt7sim import Params, ik_solve
 from vgt7sim.errors import AssemblyError
 from vgt7sim.sim.plant import Plant
 from vgt7sim.tasks.cases import case_study
@@ -38,7 +38,7 @@ def test_ik_is_the_optimum_of_eq_12(plant: Plant, case: int, t: float) -> None:
     p = Params.nominal()
     lo, hi = np.asarray(p.q_min, float), np.asarray(p.q_max, float)
     r = case_study(case).trajectory.sample(np.array([t])).r[0]
-    ours = solve_ik(r, p)
+    ours = ik_solve(r, p).q
     ref = minimize(lambda q: phi_paper(q, lo, hi), p.q_home, method="SLSQP", bounds=list(zip(lo, hi, strict=True)),
                    constraints=[{"type": "eq", "fun": lambda q: (mujoco_tip(plant, q) - r) * 1e3}],
                    options={"ftol": 1e-12, "maxiter": 1000, "eps": 1e-7})

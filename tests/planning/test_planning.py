@@ -8,15 +8,15 @@ from scipy.optimize import minimize
 
 from vgt7sim import Params, UnreachableError
 from vgt7sim.model.kinematics import tip_jets
-from vgt7sim.planning.ik import ik_solve, solve_ik
+from vgt7sim.planning.ik import ik_solve
 from vgt7sim.planning.kkt import joint_limit_cost
-from vgt7sim.planning.paths import FunctionTrajectory, Waypoints
-from vgt7sim.planning.planner import JointTrajectory, optimal_rates, plan
+from vgt7sim.planning.paths import FunctionPath, Waypoints
+from vgt7sim.planning.planner import JointPlan, optimal_rates, plan
 from vgt7sim.tasks.cases import case_study
 
 
 @pytest.fixture(scope="module", params=[1, 2])
-def planned(request) -> tuple[int, JointTrajectory]:
+def planned(request) -> tuple[int, JointPlan]:
     return request.param, plan(case_study(request.param).trajectory, Params.nominal())
 
 
@@ -114,12 +114,12 @@ def test_agrees_with_a_reference_slsqp_solve(planned, params: Params) -> None:
 def test_solve_ik_from_home_matches_the_plan(planned, params: Params) -> None:
     _, jt = planned
     for i in (0, len(jt) // 3, len(jt) - 1):
-        np.testing.assert_allclose(solve_ik(jt.r[i], params), jt.q[i], atol=1e-11)
+        np.testing.assert_allclose(ik_solve(jt.r[i], params).q, jt.q[i], atol=1e-11)
 
 
 def test_unreachable_point_names_time_point_and_reason(params: Params) -> None:
     with pytest.raises(UnreachableError, match=r"\(0, 0, 0\.8\) m cannot be reached.*s1 at its upper limit"):
-        solve_ik(np.array([0.0, 0.0, 0.8]), params)
+        ik_solve(np.array([0.0, 0.0, 0.8]), params)
     path = Waypoints(points=((0.0, 0.0, 0.60), (0.0, 0.0, 0.76)), durations=(1.0,))
     with pytest.raises(UnreachableError, match=r"at t = 0\.\d+ s: tip position r = .* cannot be reached"):
         plan(path, params, rate_hz=200)
@@ -146,7 +146,7 @@ def test_a_solution_on_a_limit_is_valid_and_flagged(params: Params) -> None:
 
 def test_user_trajectory_and_npz_round_trip(params: Params, tmp_path) -> None:
     w = 2.0
-    traj = FunctionTrajectory(
+    traj = FunctionPath(
         r=lambda t: np.stack([0.02 * np.sin(w * t), 0 * t, 0.6 + 0 * t], -1),
         rd=lambda t: np.stack([0.02 * w * np.cos(w * t), 0 * t, 0 * t], -1),
         rdd=lambda t: np.stack([-0.02 * w * w * np.sin(w * t), 0 * t, 0 * t], -1),
@@ -155,6 +155,6 @@ def test_user_trajectory_and_npz_round_trip(params: Params, tmp_path) -> None:
     jt = plan(traj, params, rate_hz=250)
     assert len(jt) == 251
     path = jt.save(tmp_path / "plan.npz")
-    back = JointTrajectory.load(path)
+    back = JointPlan.load(path)
     for name in ("t", "q", "qd", "qdd", "r", "multipliers", "at_limit"):
         np.testing.assert_array_equal(getattr(back, name), getattr(jt, name))

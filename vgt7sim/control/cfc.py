@@ -11,8 +11,8 @@ from typing import ClassVar
 import numpy as np
 
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup, check_gains
-from vgt7sim.model._scalar import computed_force as computed_force_kernel
 from vgt7sim.model.dynamics import DynamicsModel
+from vgt7sim.model.kernels import computed_force as computed_force_kernel
 
 
 class ComputedForceControl:

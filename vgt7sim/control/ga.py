@@ -4,7 +4,7 @@ The paper's settings are the defaults (appendix B): 8 bits per gene decoded line
 bounds, stochastic universal sampling (SUS), uniform crossover with probability 0.6, bit-flip
 mutation with probability 0.001 per bit, population 50, 50 generations, the best individual
 kept (elitism). The random source is always passed in; a run takes all of its draws from it first
-(:class:`Draws`), so that the compiled operators (:mod:`vgt7sim.control._compiled`, the default) and the
+(:class:`Draws`), so that the compiled operators (:mod:`vgt7sim.control.kernels`, the default) and the
 numpy reference here consume one stream and make identical decisions.
 
 One choice is ours: the bit strings are Gray-coded by default (``encoding="gray"``), so that
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vgt7sim.control import _compiled as jit
+from vgt7sim.control import kernels
 from vgt7sim.errors import ParameterError, UnknownNameError
 
 
@@ -161,7 +161,7 @@ def selection_weights(fitness: np.ndarray) -> np.ndarray:
 class Draws:
     """Every random number one GA run consumes, drawn up front from the run's generator.
 
-    Drawing them first lets the compiled loop (:mod:`vgt7sim.control._compiled`) and the numpy reference
+    Drawing them first lets the compiled loop (:mod:`vgt7sim.control.kernels`) and the numpy reference
     consume one stream and make identical decisions. G generations, P individuals, B bits each:
 
     Attributes:
@@ -270,7 +270,7 @@ def bit_flip(chromosomes: np.ndarray, rate: float, rng: np.random.Generator) -> 
 
 def _reference_generation(pop: np.ndarray, f: np.ndarray, draws: Draws, gen: int, first_flip: int,
                           rate: float) -> tuple[np.ndarray, int]:
-    """The numpy reference of :func:`vgt7sim.control._compiled.next_generation`."""
+    """The numpy reference of :func:`vgt7sim.control.kernels.next_generation`."""
     n = len(pop)
     parents = pop[sus_drawn(selection_weights(f), n, draws.offset[gen], draws.keys[gen])]
     children = crossover_drawn(parents, rate, draws.cross[gen], draws.swap[gen])
@@ -293,7 +293,7 @@ def minimize(fitness: Callable[[np.ndarray], np.ndarray], lower, upper, *, rng: 
         rng: the random source (all of a run's draws are taken from it first, :class:`Draws`).
         settings: GA settings (paper's defaults if None).
         initial: decoded individuals (k, genes) placed in the initial population (the rest random).
-        operators: ``"compiled"`` (numba, :mod:`vgt7sim.control._compiled`) or ``"reference"`` (numpy); both
+        operators: ``"compiled"`` (numba, :mod:`vgt7sim.control.kernels`) or ``"reference"`` (numpy); both
             make identical decisions for one ``rng`` state (tested).
     """
     if operators not in OPERATORS:
@@ -307,7 +307,7 @@ def minimize(fitness: Callable[[np.ndarray], np.ndarray], lower, upper, *, rng: 
         pop = np.packbits(pop, axis=1)
 
         def decode(c: np.ndarray) -> np.ndarray:
-            return jit.decode(c, codec.lower, codec.upper, codec.bits, codec.gray)
+            return kernels.decode(c, codec.lower, codec.upper, codec.bits, codec.gray)
     else:
         decode = codec.decode
 
@@ -322,7 +322,7 @@ def minimize(fitness: Callable[[np.ndarray], np.ndarray], lower, upper, *, rng: 
     k = 0
     for gen in range(s.generations):
         if compiled:
-            children, k = jit.next_generation(pop, nbits, f, draws.offset[gen], draws.keys[gen], draws.cross[gen],
+            children, k = kernels.next_generation(pop, nbits, f, draws.offset[gen], draws.keys[gen], draws.cross[gen],
                                               draws.swap[gen], draws.flips, k, gen * s.population * nbits,
                                               s.crossover_rate)
         else:

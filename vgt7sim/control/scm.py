@@ -38,7 +38,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control import _compiled as jit
+from vgt7sim.control import kernels
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.ga import Codec, GASettings, initial_population, minimize
@@ -119,7 +119,7 @@ class ErrorPredictor:
     def kernel_args(self, e: np.ndarray, ed: np.ndarray, delta: np.ndarray, jac: np.ndarray, *,
                     force_weight: float = 0.0, mass_matrix: np.ndarray | None = None,
                     force_offset: np.ndarray | None = None, qdd_des: np.ndarray | None = None) -> tuple:
-        """The arguments after ``genes`` of :func:`vgt7sim.control._compiled.predicted_fitness`: the same fitness,
+        """The arguments after ``genes`` of :func:`vgt7sim.control.kernels.predicted_fitness`: the same fitness,
         propagated period by period in compiled code (equal to :meth:`fitness` within rounding; tested)."""
         z7 = np.zeros(7)
         return (np.asarray(e, float), np.asarray(ed, float), np.asarray(delta, float), np.ascontiguousarray(jac, float),
@@ -154,7 +154,7 @@ class SwitchingControl(ComputedForceControl):
             period k are applied from period k + L, as when the GA runs on its own core beside the loop; until
             they arrive the fixed gains apply, and a result still on its way when the error falls below the
             threshold is dropped (0: the paper's SCM, the chosen gains at once).
-        backend: ``"compiled"`` (the GA and the fitness in numba, :mod:`vgt7sim.control._compiled`) or
+        backend: ``"compiled"`` (the GA and the fitness in numba, :mod:`vgt7sim.control.kernels`) or
             ``"reference"`` (the numpy GA on :meth:`ErrorPredictor.fitness`, squaring the one-period map);
             the two agree up to the rounding of the fitness (tested).
     """
@@ -238,7 +238,7 @@ class SwitchingControl(ComputedForceControl):
         warm = self.warm_start and self._best_bits is not None
         bits0 = np.stack([self._fixed_bits, self._best_bits]) if warm else self._fixed_bits[None]
         pop, d = initial_population(self._codec, self.ga, self.rng, initial_bits=bits0)
-        best, best_f, _ = jit.scm_activation(np.packbits(pop, axis=1), d.offset, d.keys, d.cross, d.swap, d.flips,
+        best, best_f, _ = kernels.scm_activation(np.packbits(pop, axis=1), d.offset, d.keys, d.cross, d.swap, d.flips,
                                              self.lower, self.upper, self.ga.bits, self._codec.gray,
                                              self.ga.crossover_rate, self.ga.elitism, *args)
         self._best_bits = np.unpackbits(best, count=pop.shape[1])

@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vgt7sim.errors import UnknownNameError, check_finite_array
-from vgt7sim.model._scalar import geometry, lumped_terms, pack_bodies
 from vgt7sim.model.frames import frame_motion
 from vgt7sim.model.jets import DynamicsTerms
+from vgt7sim.model.kernels import geometry, lumped_terms, pack_bodies
 from vgt7sim.model.kinematics import check_limits
 from vgt7sim.params import Params
 
@@ -106,7 +106,7 @@ class DynamicsModel:
 
     @property
     def kernel_inputs(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """``(geom, bodies)`` of the compiled kernels (:mod:`vgt7sim.model._scalar`) for this model, or None when
+        """``(geom, bodies)`` of the compiled kernels (:mod:`vgt7sim.model.kernels`) for this model, or None when
         its body set hangs on frames they do not compute (the ``full`` set)."""
         return self._kernel
 

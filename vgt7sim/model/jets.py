@@ -4,7 +4,7 @@ The tool tip is ``P = O1 + Rx(theta1) w`` with ``w = (-h(O2) + h1 sin theta2, 0,
 ``O1`` and ``O2`` the platform centres in their module planes (spec "Stacking"). :func:`tip_position` and
 :func:`compose_tip` write it, and its Jacobian, velocity and acceleration bias, for numpy arrays (the
 vectorised reference, :mod:`vgt7sim.model.kinematics`) and plain floats alike: the caller passes ``sin`` and
-``cos`` (``math`` or ``numpy``). The compiled one-configuration kernels of :mod:`vgt7sim.model._scalar` write
+``cos`` (``math`` or ``numpy``). The compiled one-configuration kernels of :mod:`vgt7sim.model.kernels` write
 the same closed form in nopython code; the tests hold them to this within 1e-12, and the generic rigid-body
 composition of :func:`vgt7sim.model.frames.frame_motion` is the independent reference for both.
 """

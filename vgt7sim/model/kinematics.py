@@ -22,8 +22,8 @@ from typing import NamedTuple
 import numpy as np
 
 from vgt7sim.errors import JointLimitError, ParameterError, check_finite_array
-from vgt7sim.model._scalar import limits, tip_jets_scalar, within_limits
 from vgt7sim.model.jets import PlatformJets, TipJets, compose_tip, tip_position
+from vgt7sim.model.kernels import limits, tip_jets_scalar, within_limits
 from vgt7sim.model.rotations import matvec, rot_x, rot_y, rot_z
 from vgt7sim.model.vgt import ModuleAngles, PlanarJets, centre_jets, module_angles, module_rates, planar_jets
 from vgt7sim.params import ACTUATED_NAMES, Params

@@ -377,21 +377,3 @@ def _axis_message(target: np.ndarray, params: Params) -> str:
 def _angles(q: np.ndarray, params: Params) -> np.ndarray:
     """The platform angles (theta1, theta2) [rad] at q (2,)."""
     return task_jets(q, np.zeros(7), params, with_axis=True, strict=False).value[3:]
-
-
-def solve_ik(r, params: Params, *, q0=None) -> np.ndarray:
-    """Joint-limit-avoiding inverse kinematics of one tip position (paper eq 12).
-
-    Args:
-        r: tip position in {0} (3,) [m].
-        params: parameter set.
-        q0: starting configuration (7,) [m, rad]; ``home`` if None.
-
-    Returns:
-        q (7,) [m, rad], the minimiser of Phi on {P(q) = r, limits}.
-
-    Raises:
-        UnreachableError: r cannot be reached within the limits.
-    """
-    return ik_solve(r, params, q0=q0).q
-

@@ -18,7 +18,7 @@ TOML (``.toml``)::
     durations = [2.0]              # [s], one per segment (K - 1)
     axis = [0.0, 0.0, 1.0]         # optional: a tool axis held all along (unit vector, a_z > 0)
 
-Both give a :class:`~vgt7sim.planning.paths.Trajectory` for :func:`vgt7sim.planning.planner.plan`. Every error is a
+Both give a :class:`~vgt7sim.planning.paths.TipPath` for :func:`vgt7sim.planning.planner.plan`. Every error is a
 :class:`~vgt7sim.errors.PathFileError` naming the file and what is wrong in it.
 """
 
@@ -33,7 +33,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from vgt7sim.errors import PathFileError, Vgt7Error
-from vgt7sim.planning.paths import SCALINGS, TrajectorySample, Waypoints, WithAxis, _times
+from vgt7sim.planning.paths import SCALINGS, PathSample, Waypoints, WithAxis, _times
 from vgt7sim.planning.tool_axis import axis_angles
 
 #: the largest acceleration a sampled path may imply between samples [m/s^2] (a velocity jump beyond)
@@ -105,7 +105,7 @@ class SampledPath:
     def t_span(self) -> tuple[float, float]:
         return (float(self.t[0]), float(self.t[-1]))
 
-    def sample(self, t) -> TrajectorySample:
+    def sample(self, t) -> PathSample:
         t = _times(t)
         tc = np.clip(t, self.t[0], self.t[-1])
         inside = ((t >= self.t[0]) & (t <= self.t[-1]))[:, None]
@@ -113,7 +113,7 @@ class SampledPath:
         extra = {}
         if g is not None:
             extra = {"angles": g(tc), "angles_d": np.where(inside, g(tc, 1), 0.0), "angles_dd": np.where(inside, g(tc, 2), 0.0)}
-        return TrajectorySample(t=t, r=s(tc), rd=np.where(inside, s(tc, 1), 0.0), rdd=np.where(inside, s(tc, 2), 0.0),
+        return PathSample(t=t, r=s(tc), rd=np.where(inside, s(tc, 1), 0.0), rdd=np.where(inside, s(tc, 2), 0.0),
                                 **extra)
 
 

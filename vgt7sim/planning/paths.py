@@ -9,7 +9,7 @@ acceleration, each of shape (N, 3) [m, m/s, m/s^2], over its time span ``(t0, t1
   ``s(tau) = 3 tau^2 - 2 tau^3`` (zero velocity at every corner; the paper's Case 2), ``quintic``,
   ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` (zero velocity and acceleration at every corner), or ``linear``
   (constant speed on each segment; a corner where the velocity would jump is refused, naming its time).
-* :class:`FunctionTrajectory`: a user's callables r(t), r-dot(t), r-ddot(t).
+* :class:`FunctionPath`: a user's callables r(t), r-dot(t), r-ddot(t).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ SCALINGS = ("cubic", "quintic", "linear")
 
 
 @dataclass(frozen=True)
-class TrajectorySample:
+class PathSample:
     """Samples of a trajectory: ``t`` (N,) [s]; ``r``, ``rd``, ``rdd`` (N, 3) [m, m/s, m/s^2].
 
     A trajectory that also holds the tool axis gives the platform angles that hold it (theta1, theta2) as
@@ -46,7 +46,7 @@ class TrajectorySample:
 
 
 @runtime_checkable
-class Trajectory(Protocol):
+class TipPath(Protocol):
     """What the planner needs of a trajectory."""
 
     @property
@@ -54,7 +54,7 @@ class Trajectory(Protocol):
         """Start and end time [s]."""
         ...
 
-    def sample(self, t: np.ndarray) -> TrajectorySample:
+    def sample(self, t: np.ndarray) -> PathSample:
         """Position, velocity and acceleration at times ``t`` (N,) [s]."""
         ...
 
@@ -81,7 +81,7 @@ class Lissajous:
     def t_span(self) -> tuple[float, float]:
         return (0.0, float(self.duration))
 
-    def sample(self, t) -> TrajectorySample:
+    def sample(self, t) -> PathSample:
         t = _times(t)
         x0, y0, z0 = self.centre
         ax, ay, az = self.amplitude
@@ -91,7 +91,7 @@ class Lissajous:
         r = np.stack((x0 + ax * s, y0 + ay * c, z0 + 0.5 * az * s4), axis=-1)
         rd = np.stack((ax * c, -ay * s, 2.0 * az * c4), axis=-1)
         rdd = np.stack((-ax * s, -ay * c, -8.0 * az * s4), axis=-1)
-        return TrajectorySample(t=t, r=r, rd=rd, rdd=rdd)
+        return PathSample(t=t, r=r, rd=rd, rdd=rdd)
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ class Waypoints:
     def t_span(self) -> tuple[float, float]:
         return (float(self.t0), float(self.t0 + sum(self.durations)))
 
-    def sample(self, t) -> TrajectorySample:
+    def sample(self, t) -> PathSample:
         t = _times(t)
         pts = np.asarray(self.points, dtype=float)
         dur = np.asarray(self.durations, dtype=float)
@@ -150,7 +150,7 @@ class Waypoints:
         sdd = np.where(inside, sdd, 0.0)
         delta = pts[seg + 1] - pts[seg]
         r = pts[seg] + s[:, None] * delta
-        return TrajectorySample(t=t, r=r, rd=sd[:, None] * delta, rdd=sdd[:, None] * delta)
+        return PathSample(t=t, r=r, rd=sd[:, None] * delta, rdd=sdd[:, None] * delta)
 
 
 def _scaling(kind: str, tau: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -164,7 +164,7 @@ def _scaling(kind: str, tau: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.
 
 
 @dataclass(frozen=True)
-class FunctionTrajectory:
+class FunctionPath:
     """A user-defined trajectory from callables.
 
     Attributes:
@@ -179,7 +179,7 @@ class FunctionTrajectory:
     rdd: Callable[[np.ndarray], np.ndarray]
     t_span: tuple[float, float]
 
-    def sample(self, t) -> TrajectorySample:
+    def sample(self, t) -> PathSample:
         t = _times(t)
         out = []
         for name, f in (("r", self.r), ("rd", self.rd), ("rdd", self.rdd)):
@@ -187,7 +187,7 @@ class FunctionTrajectory:
             if x.shape != (t.size, 3):
                 raise ParameterError(f"trajectory {name}(t) must return shape ({t.size}, 3), got {x.shape}")
             out.append(x)
-        return TrajectorySample(t, *out)
+        return PathSample(t, *out)
 
 
 @dataclass(frozen=True)
@@ -199,7 +199,7 @@ class TimeWindow:
         t_end: end of the window [s] (clipped to the base's span).
     """
 
-    base: Trajectory
+    base: TipPath
     t_end: float
 
     @property
@@ -207,7 +207,7 @@ class TimeWindow:
         t0, t1 = self.base.t_span
         return (t0, min(t1, max(t0, float(self.t_end))))
 
-    def sample(self, t) -> TrajectorySample:
+    def sample(self, t) -> PathSample:
         return self.base.sample(t)
 
 
@@ -229,7 +229,7 @@ class WithAxis:
         axis: the unit vector the tool axis holds (a_z > 0).
     """
 
-    base: Trajectory
+    base: TipPath
     axis: tuple[float, float, float]
 
     def __post_init__(self) -> None:
@@ -239,8 +239,8 @@ class WithAxis:
     def t_span(self) -> tuple[float, float]:
         return self.base.t_span
 
-    def sample(self, t) -> TrajectorySample:
+    def sample(self, t) -> PathSample:
         s = self.base.sample(t)
         th = np.broadcast_to(axis_angles(self.axis), (len(s.t), 2)).copy()
         zero = np.zeros_like(th)
-        return TrajectorySample(t=s.t, r=s.r, rd=s.rd, rdd=s.rdd, angles=th, angles_d=zero, angles_dd=zero.copy())
+        return PathSample(t=s.t, r=s.r, rd=s.rd, rdd=s.rdd, angles=th, angles_d=zero, angles_dd=zero.copy())

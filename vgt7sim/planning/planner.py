@@ -31,7 +31,7 @@ from vgt7sim.files import atomic_write_npz
 from vgt7sim.params import ACTUATED_NAMES, Params
 from vgt7sim.planning.ik import ik_solve
 from vgt7sim.planning.kkt import KKT_TOL, TIP_TOL, joint_limit_cost, kkt_matrix, least_squares_multipliers
-from vgt7sim.planning.paths import Trajectory, TrajectorySample, sample_times
+from vgt7sim.planning.paths import PathSample, TipPath, sample_times
 from vgt7sim.planning.redundancy import ForceObjective, force_optimal_plan
 from vgt7sim.planning.tool_axis import task_hessian, task_jets, tool_axis
 
@@ -54,7 +54,7 @@ class LimitEvent:
 
 
 @dataclass(frozen=True)
-class JointTrajectory:
+class JointPlan:
     """A desired joint trajectory sampled at ``rate_hz``.
 
     Attributes:
@@ -105,7 +105,7 @@ class JointTrajectory:
                                 rate_hz=np.array(self.rate_hz), **extra)
 
     @classmethod
-    def load(cls, path: Path | str) -> JointTrajectory:
+    def load(cls, path: Path | str) -> JointPlan:
         """Read a file written by :meth:`save`."""
         with np.load(path) as z:
             missing = {"t", "q", "qd", "qdd", "r", "rd", "rdd", "multipliers", "at_limit", "rate_hz"} - set(z.files)
@@ -126,7 +126,7 @@ def _hermite(t_c: np.ndarray, q_c: np.ndarray, v_c: np.ndarray, t: np.ndarray) -
     return h00 * q_c[i] + h10 * h * v_c[i] + h01 * q_c[i + 1] + h11 * h * v_c[i + 1]
 
 
-def _targets(samp: TrajectorySample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _targets(samp: PathSample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The task's target, velocity and acceleration (N, m): the tip, with the platform angles when the path holds
     the tool axis."""
     if samp.angles is None:
@@ -216,9 +216,9 @@ def _batched_newton(q: np.ndarray, r: np.ndarray, active: np.ndarray, params: Pa
     return q, lam, hess, ok
 
 
-def plan(trajectory: Trajectory, params: Params, *, rate_hz: float = 1000.0, q0=None,
+def plan(trajectory: TipPath, params: Params, *, rate_hz: float = 1000.0, q0=None,
          progress: Callable[[str], None] | None = None, redundancy: str = "joint-limits",
-         objective: ForceObjective | None = None) -> JointTrajectory:
+         objective: ForceObjective | None = None) -> JointPlan:
     """The desired joint trajectory for a tip path, sampled at ``rate_hz``.
 
     A trajectory whose samples carry platform angles (e.g. :class:`~vgt7sim.planning.paths.WithAxis`) is planned
@@ -254,8 +254,8 @@ def plan(trajectory: Trajectory, params: Params, *, rate_hz: float = 1000.0, q0=
     return jt
 
 
-def _plan_eq12(trajectory: Trajectory, params: Params, *, rate_hz: float, q0,
-               progress: Callable[[str], None] | None) -> JointTrajectory:
+def _plan_eq12(trajectory: TipPath, params: Params, *, rate_hz: float, q0,
+               progress: Callable[[str], None] | None) -> JointPlan:
     """Eq 12's plan (see :func:`plan`)."""
     say = progress or (lambda _msg: None)
     clock = time.perf_counter()
@@ -307,7 +307,7 @@ def _plan_eq12(trajectory: Trajectory, params: Params, *, rate_hz: float, q0,
     qd, qdd = optimal_rates(q, lam, at_limit, target_d, target_dd, params, hess=hess)
     wall = time.perf_counter() - clock
     say(f"planned {n} samples at {rate_hz:g} Hz in {wall:.2f} s ({len(redo)} solved one by one)")
-    return JointTrajectory(t=t, q=q, qd=qd, qdd=qdd, r=samp.r, rd=samp.rd, rdd=samp.rdd, multipliers=lam,
+    return JointPlan(t=t, q=q, qd=qd, qdd=qdd, r=samp.r, rd=samp.rd, rdd=samp.rdd, multipliers=lam,
                            at_limit=at_limit, rate_hz=float(rate_hz), axis=axes,
                            stats={"wall_s": wall, "sequential_s": t_coarse, "knots": len(idx_c),
                                   "one_by_one": len(redo)})

@@ -291,7 +291,7 @@ def joint_limit_margin(q: np.ndarray, params: Params) -> float:
 
 def force_optimal_plan(jt, params: Params, objective: ForceObjective, *,
                        progress: Callable[[str], None] | None = None):
-    """The force-optimal version of an eq-12 plan ``jt`` (a :class:`~vgt7sim.planning.planner.JointTrajectory`):
+    """The force-optimal version of an eq-12 plan ``jt`` (a :class:`~vgt7sim.planning.planner.JointPlan`):
     the same tip path and samples, the self-motion spent on the forces (see the module docstring).
 
     The objective is evaluated every :data:`OBJECTIVE_SPACING`; the optimum is then written at every sample of

@@ -27,8 +27,8 @@ from vgt7sim.errors import AssemblyError, ControllerError, DivergenceError, Para
 from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.path_files import load_path
-from vgt7sim.planning.paths import TimeWindow, Trajectory
-from vgt7sim.planning.planner import REDUNDANCIES, JointTrajectory, plan
+from vgt7sim.planning.paths import TimeWindow, TipPath
+from vgt7sim.planning.planner import REDUNDANCIES, JointPlan, plan
 from vgt7sim.planning.redundancy import ForceObjective, joint_limit_margin
 from vgt7sim.sim.plant import Plant
 from vgt7sim.sim.settings import PlantSettings
@@ -163,7 +163,7 @@ class Resolved:
     threshold: float
     factory: Callable
     controller_name: str
-    trajectory: Trajectory
+    trajectory: TipPath
     task: DrillingTask | None = None
 
 
@@ -203,7 +203,7 @@ def desired_path(cs: CaseStudy | Resolved, duration: float | None):
 
 
 def plan_run(spec: RunSpec, res: Resolved | None = None, *,
-             progress: Callable[[str], None] | None = None) -> JointTrajectory:
+             progress: Callable[[str], None] | None = None) -> JointPlan:
     """The desired joint trajectory of a run: its path planned at the control rate on the controller's model, the
     self-motion spent as ``spec.redundancy`` says."""
     res = spec.validate() if res is None else res
@@ -237,7 +237,7 @@ class ClosedLoop:
         resolved: ``spec.validate()`` when the caller has it already (validated here if None).
     """
 
-    def __init__(self, spec: RunSpec, trajectory: JointTrajectory, resolved: Resolved | None = None) -> None:
+    def __init__(self, spec: RunSpec, trajectory: JointPlan, resolved: Resolved | None = None) -> None:
         self.spec = spec
         self.resolved = spec.validate() if resolved is None else resolved
         self.case = self.resolved.case
@@ -301,7 +301,7 @@ class Recorder:
     controller does not report them. Diagnostics marked ``timing`` go to :attr:`timing` instead.
     """
 
-    def __init__(self, trajectory: JointTrajectory, n: int, controller, *, task: bool = False) -> None:
+    def __init__(self, trajectory: JointPlan, n: int, controller, *, task: bool = False) -> None:
         declared = dict(getattr(controller, "diagnostics", {}) or {})
         self.name = getattr(controller, "name", type(controller).__name__)
         self.specs = {**STANDARD_DIAGNOSTICS, **declared}
@@ -348,7 +348,7 @@ class Recorder:
                                       f"shape {spec.shape}, got {np.shape(value)}") from exc
 
 
-def run(spec: RunSpec, *, trajectory: JointTrajectory | None = None,
+def run(spec: RunSpec, *, trajectory: JointPlan | None = None,
         progress: Callable[[float, str], None] | None = None) -> Run:
     """Simulate one closed-loop run.
 

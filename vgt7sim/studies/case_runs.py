@@ -23,7 +23,7 @@ from vgt7sim.output.run_dir import (
     timing,
     write_run,
 )
-from vgt7sim.planning.planner import JointTrajectory
+from vgt7sim.planning.planner import JointPlan
 from vgt7sim.sim.loop import RunSpec, plan_run, run
 from vgt7sim.tasks.cases import case_study
 
@@ -63,7 +63,7 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
     return specs
 
 
-def _run_one(spec: RunSpec, trajectory: JointTrajectory, directory: Path, figures: bool,
+def _run_one(spec: RunSpec, trajectory: JointPlan, directory: Path, figures: bool,
              progress: Callable[[float, str], None] | None = None) -> dict:
     """One run, written to its directory; returns its summary with timing (runs in a worker process too)."""
     r = run(spec, trajectory=trajectory, progress=progress)
@@ -84,7 +84,7 @@ def _done_line(summ: dict, directory: Path) -> str:
             f"SCM steps {summ['scm_active_steps']}, wall {summ['timing']['wall_s']:.1f} s -> {directory}")
 
 
-def _run_parallel(jobs: list[tuple[int, RunSpec, JointTrajectory]], out: Path, figures: bool, workers: int,
+def _run_parallel(jobs: list[tuple[int, RunSpec, JointPlan]], out: Path, figures: bool, workers: int,
                   say: Callable[[str], None], finished: Callable[[int, dict], None]) -> None:
     start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -125,7 +125,7 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
     if workers < 1:
         raise ParameterError(f"workers must be >= 1, got {workers!r}")
     out = Path(out)
-    plans: dict[tuple, JointTrajectory] = {}
+    plans: dict[tuple, JointPlan] = {}
     jobs = []
     for i, spec in enumerate(specs):
         key = spec.plan_key

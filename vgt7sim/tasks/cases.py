@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from vgt7sim.errors import UnknownNameError
-from vgt7sim.planning.paths import Lissajous, Trajectory, Waypoints
+from vgt7sim.planning.paths import Lissajous, TipPath, Waypoints
 from vgt7sim.tasks.forces import ExternalForces
 
 
@@ -46,7 +46,7 @@ class CaseStudy:
 
     number: int
     name: str
-    trajectory: Trajectory
+    trajectory: TipPath
     kp: float
     kv: float
     kp_bounds: tuple[float, float]

@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from vgt7sim.errors import ParameterError, TaskFileError, UnknownNameError, Vgt7Error
-from vgt7sim.planning.paths import TrajectorySample, WithAxis, _times
+from vgt7sim.planning.paths import PathSample, WithAxis, _times
 from vgt7sim.planning.tool_axis import axis_from_tilt, check_axis
 
 #: The shipped task files (``vgt7sim run --task NAME``).
@@ -228,11 +228,11 @@ class _AxialPath:
     def t_span(self) -> tuple[float, float]:
         return (0.0, self.task.phases["retract"][1])
 
-    def sample(self, t) -> TrajectorySample:
+    def sample(self, t) -> PathSample:
         t = _times(t)
         d, v, a = self.task.profile(t)
         e, ax = np.array(self.task.entry), self.task.a
-        return TrajectorySample(t=t, r=e + d[:, None] * ax, rd=v[:, None] * ax, rdd=a[:, None] * ax)
+        return PathSample(t=t, r=e + d[:, None] * ax, rd=v[:, None] * ax, rdd=a[:, None] * ax)
 
 
 class DrillingForces:

@@ -9,7 +9,7 @@
   one-period map: the same numbers up to rounding at a fifth of the arithmetic;
 * :func:`scm_activation`: one whole GA run on that fitness, without returning to Python between generations.
 
-CFC's law in one call is :func:`vgt7sim.model._scalar.computed_force`, beside the terms it uses: numba's cache
+CFC's law in one call is :func:`vgt7sim.model.kernels.computed_force`, beside the terms it uses: numba's cache
 is invalidated by a change of a kernel's own file only, so a kernel never calls one of another file.
 
 The numpy operators of :mod:`vgt7sim.control.ga` and :class:`vgt7sim.control.scm.ErrorPredictor` are the
