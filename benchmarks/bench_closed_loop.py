@@ -137,7 +137,7 @@ def main() -> None:
     print(f"machine: {machine()}")
     print(f"numba kernels ready in {warm_up():.1f} s (a compile on the first run, a cache load afterwards)")
     rows = []
-    plans = {c: plan(case_study(c).trajectory, params) for c in (1, 2)}
+    plans = {c: plan(case_study(c).path, params) for c in (1, 2)}
     for spec in default_runs(duration=1.0 if args.quick else None):
         r = run(spec, trajectory=plans[spec.case])
         sim = float(r.series["t"][-1])

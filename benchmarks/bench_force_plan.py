@@ -32,7 +32,7 @@ def main() -> None:
         eq12, force = [], []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            plan(case_study(case).trajectory, params)
+            plan(case_study(case).path, params)
             eq12.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             jt = plan_run(RunSpec(case=case, controller="cfc", forces=forces, redundancy="forces"))

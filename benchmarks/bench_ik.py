@@ -35,7 +35,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     params = Params.nominal()
-    traj = case_study(1).trajectory
+    traj = case_study(1).path
     walls = []
     for _ in range(args.repeat):
         t0 = time.perf_counter()

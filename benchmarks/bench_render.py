@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from _common import machine, table
 
-from vgt7sim.output.render import RecordedRun, RenderSettings, Scene, overlay
+from vgt7sim.output.render import Replay, RenderSettings, Scene, overlay
 from vgt7sim.output.run_dir import write_run
 from vgt7sim.sim.loop import RunSpec, run
 
@@ -25,7 +25,7 @@ def main() -> None:
         run_dir = Path(sys.argv[1])
     else:
         run_dir = write_run(run(RunSpec(case=1, duration=1.0)), Path(tempfile.mkdtemp()) / "case1_cfc", figures=False)
-    rec = RecordedRun(run_dir)
+    rec = Replay(run_dir)
     rows = []
     for camera in ("front", "follow"):
         scene = Scene(rec.plant_params, RenderSettings(camera=camera, width=640, height=480))

@@ -57,7 +57,7 @@ def one_run(job: dict) -> dict:
     """One run: ``{task, controller, seed, mass_error}`` -> the job with its drilling metrics."""
     key = job["task"]
     if key not in _PLAN:
-        _PLAN[key] = plan(load_task(key).trajectory, Params.nominal())
+        _PLAN[key] = plan(load_task(key).path, Params.nominal())
     plant = perturb(Params.nominal(), {"platform_mass": job["mass_error"]})
     r = run(RunSpec(task=job["task"], controller=job["controller"], forces=True, seed=job["seed"],
                     plant_params=plant), trajectory=_PLAN[key])

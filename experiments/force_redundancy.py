@@ -105,7 +105,7 @@ def _static_best(q0: np.ndarray, r: np.ndarray, f: np.ndarray, model: DynamicsMo
 
 def part_bound() -> tuple[dict, list[str]]:
     params, cs = Params.nominal(), case_study(2)
-    jt = plan(cs.trajectory, params)
+    jt = plan(cs.path, params)
     model = DynamicsModel(params, "lumped")
     idx = np.linspace(0, len(jt) - 1, 21).astype(int)
     f_cut = expected_cutting_force(cs.forces)(jt.t[idx], jt.rd[idx])
@@ -127,7 +127,7 @@ def part_bound() -> tuple[dict, list[str]]:
 def part_local(kp: float = 400.0, kd: float = 40.0) -> tuple[dict, list[str]]:
     """Instantaneous force minimisation on Case 1, integrated at 1 kHz (semi-implicit Euler)."""
     params = Params.nominal()
-    jt = plan(case_study(1).trajectory, params)
+    jt = plan(case_study(1).path, params)
     model = DynamicsModel(params, "lumped")
     q, qd = jt.q[0].copy(), jt.qd[0].copy()
     dt = 1.0 / jt.rate_hz
@@ -167,7 +167,7 @@ def part_tradeoff(out: Path) -> tuple[dict, list[str]]:
     lines = ["| path | joint-limit weight | model RMS leg force [N] | smallest margin |", "|---|---:|---:|---:|"]
     for case, forces in ((1, False), (2, True)):
         cs = case_study(case)
-        jt12 = plan(cs.trajectory, params)
+        jt12 = plan(cs.path, params)
         pts = [(float("inf"), None)]
         key = f"Case {case}" + (", forces" if forces else "")
         curves[key] = []

@@ -39,7 +39,7 @@ HORIZONS = (64, 32, 16)
 def one_run(args: tuple[int, int, int]) -> dict:
     """One SCM run with forces: (seed, horizon, latency) -> its figures and the GA's timing."""
     seed, horizon, latency = args
-    traj = plan(case_study(2).trajectory, Params.nominal())
+    traj = plan(case_study(2).path, Params.nominal())
     r = run(RunSpec(case=2, controller="scm", forces=True, seed=seed, horizon=horizon,
                     controller_options={"latency": latency}), trajectory=traj)
     s = summarize(r)

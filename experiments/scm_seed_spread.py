@@ -28,7 +28,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--out", default="results/scm_seeds")
     args = ap.parse_args()
-    traj = plan(case_study(2).trajectory, Params.nominal())
+    traj = plan(case_study(2).path, Params.nominal())
     base = PlantSettings()
     rows = {}
     for label, settings in (("dt", base), ("dt/2", base.halved())):

@@ -37,7 +37,7 @@ def main() -> None:
     args = ap.parse_args()
     base = PlantSettings()
     half = base.replace(timestep=base.timestep / 2) if args.keep_solref else base.halved()
-    plans = {c: plan(case_study(c).trajectory, Params.nominal()) for c in (1, 2)}
+    plans = {c: plan(case_study(c).path, Params.nominal()) for c in (1, 2)}
     rows, records = [], []
     for spec in default_runs(controllers=args.controllers.split(","), duration=args.duration):
         res, viol = {}, {}

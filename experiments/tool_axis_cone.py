@@ -43,7 +43,7 @@ def main() -> None:
     args = ap.parse_args()
     task = load_task("drilling")
     points = {"drilling entry": task.entry, **{f"Case 2 waypoint {i + 1}": p
-                                                for i, p in enumerate(case_study(2).trajectory.points)}}
+                                                for i, p in enumerate(case_study(2).path.points)}}
     az = np.linspace(-np.pi, np.pi, args.azimuths, endpoint=False)
     jobs = [(tuple(p), float(a)) for p in points.values() for a in az]
     with ProcessPoolExecutor(args.workers) as pool:

@@ -11,8 +11,11 @@ if _os.environ["MUJOCO_GL"].lower() in ("egl", "osmesa"):  # PyOpenGL must load 
     _os.environ.setdefault("PYOPENGL_PLATFORM", _os.environ["MUJOCO_GL"].lower())
 
 from vgt7sim._version import __version__
+from vgt7sim.control.base import Action, Controller, Diagnostic, HardwareInfo, Observation, Option, Setup
+from vgt7sim.control.registry import CONTROLLERS
 from vgt7sim.errors import (
     AssemblyError,
+    ControllerError,
     DivergenceError,
     JointLimitError,
     ParameterError,
@@ -20,6 +23,7 @@ from vgt7sim.errors import (
     UnreachableError,
     Vgt7Error,
 )
+from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.frames import frame_motion
 from vgt7sim.model.jets import TipJets
 from vgt7sim.model.kinematics import (
@@ -34,54 +38,105 @@ from vgt7sim.model.kinematics import (
 )
 from vgt7sim.params import ACTUATED_NAMES, PASSIVE_NAMES, Params
 from vgt7sim.planning.ik import IKSolution, ik_solve
-from vgt7sim.planning.paths import FunctionPath, Lissajous, Waypoints
+from vgt7sim.planning.paths import FunctionPath, Lissajous, TipPath, Waypoints, WithAxis
 from vgt7sim.planning.planner import JointPlan, plan
+from vgt7sim.sim.hardware import Actuator, ComputationDelay, Hardware, IdealActuator, IdealSensor, Sensor, load_hardware
 from vgt7sim.sim.settings import PlantSettings
+from vgt7sim.sim.spec import RunSpec
+from vgt7sim.tasks.base import Column, ForceModel, Overlay, Task, TipState, ToolForce
 from vgt7sim.tasks.cases import CaseStudy, case_study
+from vgt7sim.tasks.registry import load_task
+
+#: What ``import vgt7sim`` loads on first use, not at import: the MuJoCo side (the controller side must import
+#: without MuJoCo, architecture rule 1) and the results on disk (matplotlib).
+_LAZY = {
+    "Plant": "vgt7sim.sim.plant",
+    "ClosedLoop": "vgt7sim.sim.loop",
+    "Run": "vgt7sim.sim.run",
+    "run": "vgt7sim.sim.run",
+    "plan_run": "vgt7sim.sim.run",
+    "summarize": "vgt7sim.sim.metrics",
+    "load_run": "vgt7sim.output.run_dir",
+    "write_run": "vgt7sim.output.run_dir",
+    "RunRecord": "vgt7sim.output.run_dir",
+}
 
 
 def __getattr__(name: str):
-    # Deliberately lazy (not a hidden cycle): the plant imports mujoco, which the controller side must
-    # import without (architecture rule 1); `vgt7sim.Plant` loads it on first use.
-    if name == "Plant":
-        from vgt7sim.sim.plant import Plant
+    # Deliberately lazy (not a hidden cycle): see _LAZY.
+    if name in _LAZY:
+        import importlib
 
-        return Plant
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'vgt7sim' has no attribute {name!r}")
-
 
 
 __all__ = [
     "ACTUATED_NAMES",
+    "CONTROLLERS",
     "PASSIVE_NAMES",
+    "Action",
+    "Actuator",
     "AssemblyError",
     "CaseStudy",
+    "ClosedLoop",
+    "Column",
+    "ComputationDelay",
+    "Controller",
+    "ControllerError",
+    "Diagnostic",
     "DivergenceError",
+    "DynamicsModel",
+    "ForceModel",
     "FunctionPath",
+    "Hardware",
+    "HardwareInfo",
     "IKSolution",
+    "IdealActuator",
+    "IdealSensor",
     "JointLimitError",
     "JointPlan",
     "Lissajous",
+    "Observation",
+    "Option",
+    "Overlay",
     "ParameterError",
     "Params",
     "Plant",
     "PlantSettings",
     "Pose",
+    "Run",
+    "RunRecord",
+    "RunSpec",
+    "Sensor",
+    "Setup",
+    "Task",
     "TipJets",
+    "TipPath",
+    "TipState",
+    "ToolForce",
     "UnknownNameError",
     "UnreachableError",
     "Vgt7Error",
     "Waypoints",
+    "WithAxis",
     "__version__",
     "case_study",
     "forward_kinematics",
     "frame_motion",
     "ik_solve",
+    "load_hardware",
+    "load_run",
+    "load_task",
     "passive_jacobian",
     "passive_joints",
     "passive_motion",
     "plan",
+    "plan_run",
+    "run",
+    "summarize",
     "tip_bias",
     "tip_jacobian",
     "tip_jets",
+    "write_run",
 ]

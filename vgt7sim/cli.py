@@ -4,12 +4,13 @@
     vgt7sim mjcf [--out DIR]          regenerate mjcf/vgt7.xml and mjcf/scene.xml from Params
     vgt7sim crosscheck [--states N] [--seed S] [--json FILE]
                                       dynamics model vs MuJoCo's inverse dynamics
-    vgt7sim run [--case 1|2] [--controller cfc|scm] [--forces|--no-forces] [--seed N] [--out DIR] [--render]
-                                      the case studies (default: all), table and figures
+    vgt7sim run [--case 1|2] [--controller NAME|FILE.py:Class] [--task NAME|FILE] [--hardware NAME|FILE]
+                [--forces|--no-forces] [--seed N] [--out DIR] [--render]
+                                      the case studies and tasks (default: the main job), table and figures
     vgt7sim render RUN_DIR [--camera NAME] [--fps 30] [--size 640x480] [--speed X] [--out FILE.mp4] [--still T]
                                       offscreen video (or still) of a recorded run
-    vgt7sim mismatch [STUDY.toml] [--factor F --levels=A:B:N] [--case] [--controllers] [--workers N]
-                     [--scheduler ADDR] [--out DIR]   model-mismatch sweeps and Monte Carlo (resumable)
+    vgt7sim mismatch [STUDY.toml] [--factor F --levels=A:B:N] [--case] [--controllers] [--hardware]
+                     [--workers N] [--scheduler ADDR] [--out DIR]   model-mismatch sweeps and Monte Carlo (resumable)
 """
 
 # Each subcommand imports what it needs inside its function, on purpose (not to hide a cycle): `vgt7sim --help`,
@@ -90,6 +91,33 @@ def _settings_from(args: argparse.Namespace):
     return s
 
 
+#: The command line's flags that set a controller option: flag (its argparse name) -> option. A flag applies to
+#: every run whose controller declares the option; it is an error when none does.
+OPTION_FLAGS = {"ga_latency": "latency", "ga_horizon": "horizon"}
+
+
+def _with_options(specs: list, args: argparse.Namespace) -> list:
+    """The runs with the options of :data:`OPTION_FLAGS` that were given set on the controllers that declare them."""
+    import dataclasses
+
+    from vgt7sim.control.registry import declares
+
+    for flag, option in OPTION_FLAGS.items():
+        value = getattr(args, flag, None)
+        if value is None:
+            continue
+        hit = False
+        for i, spec in enumerate(specs):
+            if declares(spec.controller, option):
+                hit = True
+                specs[i] = dataclasses.replace(spec, controller_options={**spec.controller_options, option: value})
+        if not hit:
+            names = ", ".join(sorted({str(s.controller) for s in specs}))
+            raise ParameterError(f"--{flag.replace('_', '-')} sets the option {option!r}, which none of the controllers "
+                                 f"({names}) declares; it applies to the GA-tuned ones (scm, scm-smooth)")
+    return specs
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -99,15 +127,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ParameterError(f"--workers must be >= 1, got {args.workers}")
     if args.task is not None and (args.case is not None or args.path is not None):
-        raise ParameterError("--task runs a task (its file names the case whose gains it uses); give it without "
+        raise ParameterError("--task runs a task (it names the case whose gains it uses); give it without "
                              "--case and --path")
     cases = [] if args.task is not None else [args.case] if args.case is not None else [1, 2]
     main_job = args.task is None and args.case is None and args.path is None
     tasks = [args.task] if args.task is not None else list(MAIN_TASKS) if main_job else []
     controllers = [args.controller] if args.controller is not None else list(MAIN_CONTROLLERS)
-    if args.ga_horizon is not None and args.ga_horizon < 1:
-        raise ParameterError(f"--ga-horizon must be an integer >= 1 [control periods], got {args.ga_horizon}")
-    extra = {"horizon": args.ga_horizon} if args.ga_horizon is not None else {}
+    extra: dict = {"hardware": args.hardware}
     if args.path is not None:
         extra["path"] = args.path
     if args.redundancy != "joint-limits":
@@ -118,8 +144,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     specs = default_runs(cases, controllers, forces=args.forces, seed=args.seed, body_set=args.body_set,
                          settings=_settings_from(args), duration=args.duration, tasks=tasks,
                          force_plans=main_job and args.duration is None, **extra)
-    if args.ga_latency:
-        specs = _with_ga_latency(specs, args.ga_latency)
+    specs = _with_options(specs, args)
     for spec in specs:  # every run checked before the first one starts, and the output place too
         spec.validate()
     out = check_writable_dir(Path(args.out))
@@ -136,30 +161,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     what = "summary.json, results.md, " + ("figures, " if not args.no_figures else "")
     print(f"results in {out}/ ({len(results)} run{'s' if len(results) != 1 else ''}): {what}one directory per run")
     return 0
-
-
-def _with_ga_latency(specs: list, latency: int) -> list:
-    """The runs with ``latency`` (periods) set on every GA-tuned (SCM-family) controller; an error if there is none."""
-    import dataclasses
-
-    from vgt7sim.control.registry import factory
-    from vgt7sim.control.scm import SwitchingControl
-
-    if latency < 0:
-        raise ParameterError(f"--ga-latency must be an integer >= 0 [control periods], got {latency}")
-    out, hit = [], False
-    for spec in specs:
-        made = factory(spec.controller)
-        cls = getattr(made, "__self__", made)  # a shipped factory is the class's from_setup
-        if isinstance(cls, type) and issubclass(cls, SwitchingControl):
-            hit = True
-            spec = dataclasses.replace(spec, controller_options={**spec.controller_options, "latency": latency})
-        out.append(spec)
-    if not hit:
-        names = sorted({str(s.controller) for s in specs})
-        raise ParameterError(f"--ga-latency applies to the GA-tuned controllers (scm, scm-smooth); {', '.join(names)} "
-                             "has no GA")
-    return out
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
@@ -188,9 +189,10 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
         study = load_study(args.study_file)
         if args.factor or args.levels:
             raise StudyFileError("give either a study file or --factor/--levels, not both")
-        if args.path or args.task:
+        if args.path or args.task or args.hardware != "ideal":
             raise StudyFileError("a study file names its tip path in [study] path = \"FILE\" (its task in task = "
-                                 "\"NAME|FILE\"); --path and --task are for command-line sweeps")
+                                 "\"NAME|FILE\", its hardware in hardware = \"NAME|FILE\"); --path, --task and "
+                                 "--hardware are for command-line sweeps")
     else:
         if not args.factor or args.levels is None:
             raise StudyFileError("give a study file, or --factor NAME and --levels START:STOP:COUNT "
@@ -198,7 +200,7 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
         study = Study(kind="sweep", case=args.case, controllers=tuple(c.strip() for c in args.controllers.split(",")),
                       forces=bool(args.forces) or args.task is not None, perturb=args.perturb, seed=args.seed, factor=args.factor,
                       levels=parse_levels(args.levels), duration=args.duration,
-                      name=f"{args.factor} sweep", path=args.path, task=args.task).validate()
+                      name=f"{args.factor} sweep", path=args.path, task=args.task, hardware=args.hardware).validate()
     if args.workers < 1:
         raise StudyFileError(f"--workers must be >= 1, got {args.workers}")
     if args.scheduler is not None:
@@ -225,8 +227,8 @@ def _add_run_parser(sub) -> None:
                                    "Case 2 with and without forces; and the drilling task)")
     p.add_argument("--case", type=int, choices=[1, 2], default=None, help="case study (default: both)")
     p.add_argument("--controller", default=None, metavar="NAME",
-                   help="cfc, scm, dob, or your own class as path/to/file.py:ClassName or package.module:ClassName "
-                        "(default: cfc, scm and dob)")
+                   help="cfc, scm, scm-smooth, dob, or your own class as path/to/file.py:ClassName or "
+                        "package.module:ClassName (default: cfc, scm, scm-smooth and dob)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--forces", dest="forces", action="store_true", default=None,
                    help="apply the cutting and disturbance forces (default: Case 1 without, Case 2 both ways)")
@@ -241,15 +243,19 @@ def _add_run_parser(sub) -> None:
                    help="runs at a time, each in its own process (default 2; 1: one after the other, with progress "
                         "inside each run); the results do not depend on it")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    p.add_argument("--ga-latency", type=int, default=0, metavar="L",
+    p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
+                   help="the hardware between plant and controller: ideal (default), delay (one control period of "
+                        "computation delay), or a .toml hardware file")
+    p.add_argument("--ga-latency", type=int, default=None, metavar="L",
                    help="SCM: apply the gains the GA chose at period k from period k + L, as with the GA on its own "
                         "core beside the loop (default 0)")
     p.add_argument("--path", default=None, metavar="FILE",
                    help="follow the tip path of a .csv (t, x, y, z) or .toml (waypoints) file instead of the case's; "
                         "the case gives the gains and forces")
     p.add_argument("--task", default=None, metavar="NAME|FILE",
-                   help="run a task instead of the cases: 'drilling' or a task file (.toml; see "
-                        "vgt7sim/tasks/data/drilling.toml), with its forces unless --no-forces")
+                   help="run a task instead of the cases: 'drilling', a task file (.toml; see "
+                        "vgt7sim/tasks/data/drilling.toml) or your own class as FILE.py:ClassName, with its forces "
+                        "unless --no-forces")
     p.add_argument("--redundancy", default="joint-limits", choices=["joint-limits", "forces"],
                    help="what the plan spends the self-motion on: the joint limits (eq 12, default) or the actuator "
                         "forces over the whole path")
@@ -306,8 +312,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--path", default=None, metavar="FILE",
                    help="a command-line sweep follows the tip path of a .csv or .toml file instead of the case's")
     p.add_argument("--task", default=None, metavar="NAME|FILE",
-                   help="sweep on a task instead of the case: 'drilling' or a task file (.toml), with its forces; its "
-                        "metrics join the table")
+                   help="sweep on a task instead of the case: 'drilling', a task file (.toml) or FILE.py:ClassName, "
+                        "with its forces; its metrics join the table")
+    p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
+                   help="the hardware of every trial: ideal (default), delay, or a .toml hardware file")
     p.add_argument("--out", default=None, help="results directory (resumes a study it already holds)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")

@@ -67,6 +67,10 @@ class TaskFileError(Vgt7Error, ValueError):
     """A task file (TOML) is unreadable or malformed."""
 
 
+class HardwareFileError(Vgt7Error, ValueError):
+    """A hardware file (TOML) is unreadable or malformed."""
+
+
 class ControllerError(Vgt7Error, ValueError):
     """A user's controller cannot be loaded, does not follow the interface, or returned a malformed action."""
 

@@ -1,4 +1,6 @@
-"""Writing files atomically: text, bytes, JSON with numpy values and .npz archives (the one way results are written).
+"""Files: results written atomically (text, bytes, JSON with numpy values, .npz archives: the one way results are
+written), and users' text and TOML files read strictly (:func:`read_text`, :func:`read_toml`, :class:`TomlTable`: the one
+reader of path, task, hardware and study files).
 
 Every file is written to a temporary name in the same directory and then renamed over the
 target (``os.replace``), so a reader never sees a half-written file and an interrupted run
@@ -9,8 +11,10 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import tempfile
+import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -122,3 +126,184 @@ def check_writable_file(path: Path | str, *, suffix: str | None = None) -> Path:
         raise OutputPathError(f"cannot write {p}: permission denied")
     check_writable_dir(p.parent if str(p.parent) else Path("."))
     return p
+
+
+# ----------------------------------------------------------------------------- reading users' files
+def read_text(path: Path | str, *, what: str, error: type[Exception]) -> str:
+    """The text of a user's file, UTF-8 (a byte-order mark is skipped).
+
+    Raises:
+        ``error``: the file is missing, unreadable, or not UTF-8 (naming the file and the first bad byte).
+    """
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise error(f"{what} {p} does not exist") from None
+    except IsADirectoryError:
+        raise error(f"{what} {p} is a directory, expected a file") from None
+    except OSError as exc:
+        raise error(f"{what} {p} cannot be read: {exc.strerror or exc}") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(f"{what} {p} is not UTF-8 text (byte {exc.start} is 0x{data[exc.start]:02x}); save it as UTF-8") from None
+
+
+_MISSING = object()
+
+
+class TomlTable:
+    """One table of a user's TOML file, read strictly: every getter checks the value's type and names the file,
+    the key and what was expected (no ``bool("no")``, no silent ``int(1.7)``).
+
+    Args:
+        data: the table.
+        where: its dotted name in the file (``task``, ``montecarlo.factors.b``), for the messages.
+        error: the exception class of the file's kind (:class:`~vgt7sim.errors.StudyFileError` ...).
+    """
+
+    def __init__(self, data: dict, where: str, error: type[Exception], *, file: str = "") -> None:
+        self.data, self.where, self.error, self.file = data, where, error, file
+
+    def name(self, key: str | None = None) -> str:
+        """How the messages name the table (or its ``key``): ``FILE: [where] key``."""
+        head = f"{self.file}: " if self.file else ""
+        place = f"[{self.where}]" if self.where else ""
+        return head + " ".join(x for x in (place, key) if x)
+
+    def fail(self, message: str) -> Exception:
+        """The file kind's error, prefixed with the table's name."""
+        return self.error(f"{self.name()} {message}" if self.where else f"{self.name()}{message}")
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.data
+
+    def keys(self) -> list[str]:
+        return list(self.data)
+
+    def _fail(self, key: str, expected: str, value: object) -> Exception:
+        return self.error(f"{self.name(key)} must be {expected}, got {value!r}")
+
+    def check_keys(self, valid) -> None:
+        """Raise for a key that is not one of ``valid``, listing them."""
+        valid = sorted(valid)
+        bad = sorted(set(self.data) - set(valid))
+        if bad:
+            raise self.error(f"{self.name() or 'the file'} has no key {bad[0]!r}; valid: {', '.join(valid)}")
+
+    def require(self, *keys: str) -> None:
+        """Raise for a key of ``keys`` that is missing."""
+        for key in keys:
+            if key not in self.data:
+                raise self.error(f"{self.name() or 'the file'} needs {key!r}")
+
+    def get(self, key: str, default: object = None) -> object:
+        return self.data.get(key, default)
+
+    def number(self, key: str, default: object = _MISSING, *, lower: float | None = None, upper: float | None = None,
+               positive: bool = False) -> float:
+        """A finite number (an integer or a float, not a bool), within ``[lower, upper]`` (or > 0)."""
+        if key not in self.data and default is not _MISSING:
+            return default  # type: ignore[return-value]
+        self.require(key)
+        x = self.data[key]
+        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+            raise self._fail(key, "a finite number", x)
+        if positive and not x > 0:
+            raise self._fail(key, "a number > 0", x)
+        if (lower is not None and x < lower) or (upper is not None and x > upper):
+            raise self._fail(key, f"a number in [{lower if lower is not None else '-inf'}, "
+                                  f"{upper if upper is not None else 'inf'}]", x)
+        return float(x)
+
+    def integer(self, key: str, default: object = _MISSING, *, lower: int | None = None,
+                upper: int | None = None) -> int:
+        """An integer (not a bool, not a float), within ``[lower, upper]``."""
+        if key not in self.data and default is not _MISSING:
+            return default  # type: ignore[return-value]
+        self.require(key)
+        x = self.data[key]
+        if isinstance(x, bool) or not isinstance(x, int):
+            raise self._fail(key, "an integer", x)
+        if (lower is not None and x < lower) or (upper is not None and x > upper):
+            raise self._fail(key, f"an integer in [{lower if lower is not None else '-inf'}, "
+                                  f"{upper if upper is not None else 'inf'}]", x)
+        return int(x)
+
+    def boolean(self, key: str, default: object = _MISSING) -> bool:
+        """``true`` or ``false`` (a TOML boolean, not a string)."""
+        if key not in self.data and default is not _MISSING:
+            return default  # type: ignore[return-value]
+        self.require(key)
+        x = self.data[key]
+        if not isinstance(x, bool):
+            raise self._fail(key, "true or false", x)
+        return x
+
+    def string(self, key: str, default: object = _MISSING, *, choices=None) -> str:
+        """A string (one of ``choices`` if given)."""
+        if key not in self.data and default is not _MISSING:
+            return default  # type: ignore[return-value]
+        self.require(key)
+        x = self.data[key]
+        if not isinstance(x, str):
+            raise self._fail(key, "a string", x)
+        if choices is not None and x not in choices:
+            raise self.error(f"{self.name(key)} = {x!r} is not one of {', '.join(map(str, choices))}")
+        return x
+
+    def strings(self, key: str, default: object = _MISSING) -> tuple[str, ...]:
+        """A non-empty list of strings."""
+        if key not in self.data and default is not _MISSING:
+            return default  # type: ignore[return-value]
+        self.require(key)
+        x = self.data[key]
+        if not isinstance(x, list) or not x or not all(isinstance(s, str) for s in x):
+            raise self._fail(key, 'a list of strings (["a", "b"])', x)
+        return tuple(x)
+
+    def vector(self, key: str, n: int | None = None, default: object = _MISSING) -> tuple[float, ...]:
+        """A list of finite numbers (of length ``n`` if given)."""
+        if key not in self.data and default is not _MISSING:
+            return default  # type: ignore[return-value]
+        self.require(key)
+        x = self.data[key]
+        ok = isinstance(x, list) and (n is None or len(x) == n) and all(
+            isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c) for c in x)
+        if not ok:
+            raise self._fail(key, f"a list of {n if n is not None else 'some'} finite numbers", x)
+        return tuple(float(c) for c in x)
+
+    def table(self, key: str, default: object = _MISSING) -> TomlTable:
+        """The sub-table ``key``."""
+        if key not in self.data and default is not _MISSING:
+            return default  # type: ignore[return-value]
+        self.require(key)
+        x = self.data[key]
+        if not isinstance(x, dict):
+            raise self._fail(key, "a table", x)
+        return TomlTable(x, f"{self.where}.{key}" if self.where else key, self.error, file=self.file)
+
+    def tables(self, key: str) -> list[TomlTable]:
+        """The array of tables ``key`` (``[[where.key]]``)."""
+        self.require(key)
+        x = self.data[key]
+        if not isinstance(x, list) or not all(isinstance(t, dict) for t in x):
+            raise self._fail(key, "an array of tables", x)
+        return [TomlTable(t, f"{self.where}.{key}[{i}]" if self.where else f"{key}[{i}]", self.error, file=self.file)
+                for i, t in enumerate(x)]
+
+
+def read_toml(path: Path | str, *, what: str, error: type[Exception]) -> TomlTable:
+    """A user's TOML file as its top-level :class:`TomlTable` (``where`` is the file's name).
+
+    Raises:
+        ``error``: unreadable, not UTF-8, or not valid TOML (naming the file).
+    """
+    text = read_text(path, what=what, error=error)
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{what} {path} is not valid TOML ({exc})") from None
+    return TomlTable(doc, "", error, file=f"{what} {path}")

@@ -37,7 +37,7 @@ def _exercise() -> None:
     minimize(lambda x: np.sum(x * x, axis=1), np.zeros(2), np.ones(2), rng=np.random.default_rng(0), settings=small)
     setup = Setup(kp=400.0 * np.eye(7), kv=40.0 * np.eye(7), kp_bounds=(0.0, 5000.0), kv_bounds=(0.0, 300.0),
                   threshold=1e-12, rng=np.random.default_rng(0), options={"ga": small, "force_weight": 1e-5})
-    scm = SwitchingControl.from_setup(model, 1e-3, setup)
+    scm = SwitchingControl(model, 1e-3, setup)
     obs = Observation(t=0.0, q=q, qd=qd, q_des=q + 1e-4, qd_des=qd, qdd_des=qd, r_des=np.zeros(3))
     scm.step(obs)
     scm.step(obs)  # the second step has a previous force: the fitness with the force penalty

@@ -8,7 +8,7 @@ import pytest
 
 from vgt7sim import ParameterError, UnknownNameError
 from vgt7sim.errors import RenderError, RunDirectoryError
-from vgt7sim.output.render import RecordedRun, RenderSettings, Scene, frame_times, project, render_run
+from vgt7sim.output.render import Replay, RenderSettings, Scene, frame_times, project, render_run
 from vgt7sim.output.run_dir import write_run
 from vgt7sim.sim.loop import RunSpec, run
 
@@ -21,7 +21,7 @@ def run_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def scene(run_dir):
-    rec = RecordedRun(run_dir)
+    rec = Replay(run_dir)
     s = Scene(rec.plant_params, RenderSettings(camera="follow", width=320, height=240))
     yield rec, s
     s.close()
@@ -58,7 +58,7 @@ def test_the_tip_falls_on_the_drawn_trace(scene) -> None:
 
 
 def test_the_trace_is_the_recorded_tip_path_up_to_t(run_dir) -> None:
-    rec = RecordedRun(run_dir)
+    rec = Replay(run_dir)
     for t in (0.0, 0.25, 0.6):
         k = rec.index_at(t)
         pts = rec.trace_points(t, 50)
@@ -110,7 +110,7 @@ def test_the_desired_path_is_drawn_where_it_projects(scene) -> None:
 
     rec, s = scene
     s.set_state(rec.series["qpos"][100])
-    path = case_study(1).trajectory.sample(np.linspace(0.0, 2 * np.pi, 201)).r  # the whole closed curve
+    path = case_study(1).path.sample(np.linspace(0.0, 2 * np.pi, 201)).r  # the whole closed curve
     with_path = s.frame(path=path).astype(int).sum(axis=2)
     without = s.frame().astype(int).sum(axis=2)
     pts = project(s.model, s.data, "follow", path, 320, 240)
@@ -132,7 +132,7 @@ def test_rendered_frames_carry_the_legend(run_dir) -> None:
     desired path's black and the trace's green swatches in it."""
     from vgt7sim.output.render import DESIRED_RGBA, TRACE_RGBA, render_frames
 
-    rec = RecordedRun(run_dir)
+    rec = Replay(run_dir)
     frame = render_frames(rec, RenderSettings(width=320, height=240), np.array([0.3]))[0].astype(int)
     corner = frame[-50:, :90]
     swatch = lambda rgba: np.all(np.abs(corner - np.array(rgba[:3]) * 255) < 40, axis=2).sum()  # noqa: E731
@@ -147,7 +147,7 @@ def test_a_drilling_render_draws_the_plate_on_the_axis(tmp_path) -> None:
     task = load_task("drilling")
     d = write_run(run(RunSpec(task="drilling", controller="cfc", forces=True, duration=0.3)), tmp_path / "drill",
                   figures=False)
-    rec = RecordedRun(d)
+    rec = Replay(d)
     s = Scene(rec.plant_params, RenderSettings(camera="follow", width=320, height=240))
     try:
         k = 200

@@ -37,7 +37,7 @@ def mujoco_tip(plant: Plant, q: np.ndarray) -> np.ndarray:
 def test_ik_is_the_optimum_of_eq_12(plant: Plant, case: int, t: float) -> None:
     p = Params.nominal()
     lo, hi = np.asarray(p.q_min, float), np.asarray(p.q_max, float)
-    r = case_study(case).trajectory.sample(np.array([t])).r[0]
+    r = case_study(case).path.sample(np.array([t])).r[0]
     ours = ik_solve(r, p).q
     ref = minimize(lambda q: phi_paper(q, lo, hi), p.q_home, method="SLSQP", bounds=list(zip(lo, hi, strict=True)),
                    constraints=[{"type": "eq", "fun": lambda q: (mujoco_tip(plant, q) - r) * 1e3}],

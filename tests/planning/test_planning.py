@@ -17,7 +17,7 @@ from vgt7sim.tasks.cases import case_study
 
 @pytest.fixture(scope="module", params=[1, 2])
 def planned(request) -> tuple[int, JointPlan]:
-    return request.param, plan(case_study(request.param).trajectory, Params.nominal())
+    return request.param, plan(case_study(request.param).path, Params.nominal())
 
 
 def test_planned_path_is_exact(planned, params: Params) -> None:

@@ -16,7 +16,7 @@ from vgt7sim.tasks.cases import case_study
 from vgt7sim.tasks.forces import expected_cutting_force
 
 #: The first second of Case 2's path: short enough to optimise to convergence in a test.
-SHORT = TimeWindow(case_study(2).trajectory, 1.0)
+SHORT = TimeWindow(case_study(2).path, 1.0)
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def test_the_forces_fall_and_the_plan_stays_in_its_margin(plans, params: Params)
 def test_the_optimum_is_local_random_self_motions_never_lower_it(params: Params) -> None:
     """Converged on a short path, a random feasible perturbation of the spline (the self-motion, the tip held)
     never lowers the objective."""
-    jt12 = plan(TimeWindow(case_study(2).trajectory, 0.6), params)
+    jt12 = plan(TimeWindow(case_study(2).path, 0.6), params)
     objective = ForceObjective(expected_force=expected_cutting_force(case_study(2).forces))
     idx = np.arange(0, len(jt12), 20)
     path = _path_of(jt12, idx, objective)

@@ -123,7 +123,7 @@ def test_a_plunge_at_the_cap_fracture_releases_the_lag(tmp_path: Path) -> None:
 
 def test_planned_axis_is_held_along_the_whole_drilling_path(params: Params) -> None:
     task = load_task("drilling")
-    jt = plan(task.trajectory, params)
+    jt = plan(task.path, params)
     pose = forward_kinematics(jt.q, params)
     u3 = pose.rotation[:, :, 2]
     angle = np.arctan2(np.linalg.norm(np.cross(u3, task.a), axis=1), u3 @ task.a)

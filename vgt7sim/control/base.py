@@ -1,9 +1,11 @@
-"""The controller interface: what a controller receives (:class:`Observation`), is built with (:class:`Setup`) and
-returns (:class:`Action` with named :class:`Diagnostic` s), and the check of PD gains."""
+"""The controller interface: what a controller receives (:class:`Observation`), is built with (:class:`Setup`, with
+the :class:`Option` s it declares), and returns (:class:`Action` with named :class:`Diagnostic` s); the check of PD
+gains."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -66,24 +68,126 @@ class Action:
 
 
 @dataclass(frozen=True)
+class HardwareInfo:
+    """What a controller may know of the hardware it runs on (from its :class:`Setup`, never from the plant).
+
+    Attributes:
+        name: the hardware profile's name (``ideal``: MuJoCo's exact joints, the force applied at once).
+        delay_periods: whole control periods between a measurement and the force computed from it reaching the
+            plant (0: none).
+    """
+
+    name: str = "ideal"
+    delay_periods: int = 0
+
+
+@dataclass(frozen=True)
 class Setup:
     """What a run gives a controller besides its model and control period: the case's settings, resolved.
 
     Attributes:
-        kp, kv: the fixed PD gains (7, 7) [1/s^2], [1/s].
-        kp_bounds, kv_bounds: bounds of a gain search [1/s^2], [1/s].
-        threshold: an error threshold [m] (SCM's switch).
-        rng: the controller's own random source.
-        options: controller-specific options (``RunSpec.controller_options``).
+        kp, kv: the fixed PD gains (7, 7) (or a scalar or diagonal (7,)) [1/s^2], [1/s].
+        kp_bounds, kv_bounds: bounds of a gain search [1/s^2], [1/s] (default: from 0 to the largest fixed gain,
+            the paper's convention).
+        threshold: an error threshold [m] (SCM's switch), or None.
+        rng: the controller's own random source (None for a controller that draws nothing).
+        options: the controller's options (``RunSpec.controller_options``), checked against its declared
+            :class:`Option` s (:func:`resolve_options`).
+        hardware: what the controller knows of its hardware.
     """
 
     kp: np.ndarray
     kv: np.ndarray
-    kp_bounds: tuple[float, float]
-    kv_bounds: tuple[float, float]
-    threshold: float
-    rng: np.random.Generator
+    kp_bounds: tuple[float, float] | None = None
+    kv_bounds: tuple[float, float] | None = None
+    threshold: float | None = None
+    rng: np.random.Generator | None = None
     options: Mapping[str, object] = field(default_factory=dict)
+    hardware: HardwareInfo = field(default_factory=HardwareInfo)
+
+    def __post_init__(self) -> None:
+        kp, kv = check_gains(self.kp, self.kv)
+        object.__setattr__(self, "kp", kp)
+        object.__setattr__(self, "kv", kv)
+        if self.kp_bounds is None:
+            object.__setattr__(self, "kp_bounds", (0.0, float(kp.max())))
+        if self.kv_bounds is None:
+            object.__setattr__(self, "kv_bounds", (0.0, float(kv.max())))
+
+
+@dataclass(frozen=True)
+class Option:
+    """An option a controller declares: what ``RunSpec.controller_options`` (or ``Setup.options``) may set.
+
+    Attributes:
+        default: its value when not given.
+        types: the accepted types (an int is accepted where a float is, a bool never is where a number is).
+        unit: its unit, for the messages and the docs.
+        doc: what it does.
+        choices: the accepted values, if only some are.
+        nullable: None is accepted too.
+        check: a further test of the value, returning a message when it fails (None when it passes).
+    """
+
+    default: object
+    types: tuple[type, ...]
+    unit: str = ""
+    doc: str = ""
+    choices: tuple | None = None
+    nullable: bool = False
+    check: Callable[[object], str | None] | None = None
+
+    def describe(self) -> str:
+        kinds = " or ".join(t.__name__ for t in self.types) + (" or None" if self.nullable else "")
+        return kinds + (f" [{self.unit}]" if self.unit else "")
+
+    def convert(self, owner: str, name: str, value: object) -> object:
+        """``value`` checked (and an int taken as a float where a float is asked)."""
+        from_int = float in self.types and isinstance(value, int | np.integer) and not isinstance(value, bool)
+        if value is None and self.nullable:
+            return None
+        if from_int:
+            value = float(value)
+        numeric = any(t in (int, float) for t in self.types)
+        if not isinstance(value, self.types) or (numeric and bool not in self.types and isinstance(value, bool)):
+            raise ParameterError(f"{owner}: option {name} must be {self.describe()}, got {value!r} "
+                                 f"({type(value).__name__})")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ParameterError(f"{owner}: option {name} must be finite, got {value!r}")
+        if self.choices is not None and value not in self.choices:
+            raise ParameterError(f"{owner}: option {name} = {value!r} is not one of {', '.join(map(str, self.choices))}")
+        if self.check is not None:
+            message = self.check(value)
+            if message:
+                raise ParameterError(f"{owner}: option {name} {message}, got {value!r}")
+        return value
+
+
+def resolve_options(owner: str, declared: Mapping[str, Option], given: Mapping[str, object]) -> dict[str, object]:
+    """Every declared option's value: the given ones checked, the others at their defaults.
+
+    Args:
+        owner: who declares them (``controller scm``), for the messages.
+        declared: name -> :class:`Option`.
+        given: the options set.
+
+    Raises:
+        ParameterError: an unknown option (listing the valid ones with their types) or an ill-typed value.
+    """
+    if not isinstance(given, Mapping):
+        raise ParameterError(f"{owner}: options must be a mapping of names to values, got {given!r}")
+    unknown = sorted(set(given) - set(declared))
+    if unknown:
+        valid = ", ".join(f"{k} ({o.describe()})" for k, o in declared.items()) or "none (it declares no options)"
+        raise ParameterError(f"{owner} has no option {unknown[0]!r}; valid: {valid}")
+    return {k: o.convert(owner, k, given[k]) if k in given else o.default for k, o in declared.items()}
+
+
+def check_period(period: object) -> float:
+    """The control period as a float, or :class:`ParameterError` unless it is a finite number > 0 [s]."""
+    if isinstance(period, bool) or not isinstance(period, int | float) or not (math.isfinite(period) and period > 0):
+        raise ParameterError(f"control period must be a finite number > 0 [s], got {period!r}")
+    return float(period)
 
 
 @runtime_checkable
@@ -92,11 +196,14 @@ class Controller(Protocol):
 
     A controller is built as ``cls(model, period, setup)`` with its own
     :class:`~vgt7sim.model.dynamics.DynamicsModel`, the control period T [s] and the run's :class:`Setup`;
-    it sees nothing of MuJoCo nor of the task's force model. ``diagnostics`` declares what it reports.
+    it sees nothing of MuJoCo nor of the task's force model. ``diagnostics`` declares what it reports,
+    ``options`` what ``Setup.options`` may set (:func:`resolve_options`). The shipped controllers are built the
+    same way.
     """
 
     name: str
     diagnostics: Mapping[str, Diagnostic]
+    options: Mapping[str, Option]
 
     def reset(self) -> None:
         """Forget any internal state (a new run starts)."""

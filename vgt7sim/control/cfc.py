@@ -10,33 +10,48 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup, check_gains
+from vgt7sim.control.base import (
+    STANDARD_DIAGNOSTICS,
+    Action,
+    Diagnostic,
+    Observation,
+    Option,
+    Setup,
+    check_period,
+    resolve_options,
+)
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kernels import computed_force as computed_force_kernel
 
 
 class ComputedForceControl:
-    """CFC with fixed gain matrices (eqs 18-20).
+    """CFC with fixed gain matrices (eqs 18-20): the setup's gains ``setup.kp``, ``setup.kv``.
 
     Args:
         model: the controller's dynamics model.
-        kp: position gain, scalar, (7,) diagonal or (7, 7) [1/s^2].
-        kv: velocity gain, scalar, (7,) diagonal or (7, 7) [1/s].
+        period: control period T [s].
+        setup: the run's setup (the fixed gains; CFC declares no options).
+
+    Every shipped controller is built like this, ``cls(model, period, setup)``, as a user's is. A subclass declares
+    its :class:`~vgt7sim.control.base.Option` s in ``options``; :attr:`opts` holds their values.
     """
 
     name = "cfc"
     diagnostics: ClassVar[dict[str, Diagnostic]] = {k: STANDARD_DIAGNOSTICS[k] for k in ("kp_norm", "kv_norm")}
+    options: ClassVar[dict[str, Option]] = {}
 
-    def __init__(self, model: DynamicsModel, kp, kv) -> None:
+    def __init__(self, model: DynamicsModel, period: float, setup: Setup) -> None:
         self.model = model
-        self.kp, self.kv = check_gains(kp, kv)
+        self.period = check_period(period)
+        self.setup = setup
+        self.opts = resolve_options(f"controller {self.name}", type(self).options, setup.options)
+        self.set_gains(setup.kp, setup.kv)
+
+    def set_gains(self, kp: np.ndarray, kv: np.ndarray) -> None:
+        """The fixed gains (7, 7) [1/s^2], [1/s] (checked by :class:`~vgt7sim.control.base.Setup`)."""
+        self.kp, self.kv = np.asarray(kp, dtype=float), np.asarray(kv, dtype=float)
         self._kp_norm = float(np.linalg.norm(self.kp))
         self._kv_norm = float(np.linalg.norm(self.kv))
-
-    @classmethod
-    def from_setup(cls, model: DynamicsModel, period: float, setup: Setup) -> ComputedForceControl:
-        """The controller of a run: the case's fixed gains (``period`` is not needed by CFC)."""
-        return cls(model, setup.kp, setup.kv)
 
     def reset(self) -> None:
         """Forget any internal state (none for CFC)."""

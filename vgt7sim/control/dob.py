@@ -2,8 +2,8 @@
 does not explain.
 
 Under CFC the plant moves as ``q-ddot = q-ddot_cmd + delta``, where ``q-ddot_cmd`` is the acceleration the
-model was asked for and ``delta`` everything the model does not explain: the tool force (cutting, drilling,
-disturbances), friction and mass errors. The observer estimates it from the last period, the time-delay
+model was asked for and ``delta`` everything the model does not explain: the tool force (cutting, a task's
+forces, disturbances), friction and mass errors. The observer estimates it from the last period, the time-delay
 estimate
 
     delta_hat_k = (q-dot_k - q-dot_{k-1}) / T - q-ddot_cmd_{k-1},
@@ -30,7 +30,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup
+from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Option, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
@@ -40,6 +40,10 @@ DEFAULT_BANDWIDTH_HZ: float | None = 200.0
 #: Default natural frequency of the error dynamics [Hz]: critically damped gains Kp = w^2, Kv = 2 w
 #: (chosen with ``experiments/dob_study.py``; None: the case's CFC gains).
 DEFAULT_NATURAL_FREQUENCY_HZ: float | None = 90.0
+
+
+def _positive(x: object) -> str | None:
+    return None if x is None or x > 0 else "must be > 0"  # type: ignore[operator]
 
 
 def critical_gains(natural_frequency_hz: float) -> tuple[np.ndarray, np.ndarray]:
@@ -53,11 +57,9 @@ def critical_gains(natural_frequency_hz: float) -> tuple[np.ndarray, np.ndarray]
 class DisturbanceObserverControl(ComputedForceControl):
     """CFC plus a time-delay disturbance observer (see the module docstring).
 
-    Args:
-        model: the controller's dynamics model.
-        kp, kv: the PD gains [1/s^2], [1/s].
-        period: control period T [s].
-        bandwidth_hz: cut-off of the first-order filter on the estimate [Hz]; None for the raw estimate.
+    Options (``setup.options``): ``bandwidth_hz``, the cut-off of the first-order filter on the estimate [Hz]
+    (None: the raw estimate); ``natural_frequency_hz``, the observer's own critically damped gains [Hz] (None: the
+    setup's gains).
     """
 
     name = "dob"
@@ -66,27 +68,23 @@ class DisturbanceObserverControl(ComputedForceControl):
         "disturbance": Diagnostic(shape=(7,), unit="m/s^2, rad/s^2"),
         "f_tip_est": Diagnostic(shape=(3,), unit="N"),
     }
+    options: ClassVar[dict[str, Option]] = {
+        "bandwidth_hz": Option(DEFAULT_BANDWIDTH_HZ, (float,), "Hz", "cut-off of the observer's low pass (None: raw)",
+                               nullable=True, check=_positive),
+        "natural_frequency_hz": Option(DEFAULT_NATURAL_FREQUENCY_HZ, (float,), "Hz",
+                                       "critically damped gains Kp = w^2, Kv = 2 w (None: the setup's gains)",
+                                       nullable=True, check=_positive),
+    }
 
-    def __init__(self, model: DynamicsModel, kp, kv, *, period: float, bandwidth_hz: float | None = DEFAULT_BANDWIDTH_HZ):
-        super().__init__(model, kp, kv)
-        if not (math.isfinite(period) and period > 0):
-            raise ParameterError(f"control period must be a finite number > 0 [s], got {period!r}")
-        if bandwidth_hz is not None and not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
-            raise ParameterError(f"observer bandwidth must be a finite number > 0 [Hz] or None, got {bandwidth_hz!r}")
-        self.period = float(period)
-        self.bandwidth_hz = bandwidth_hz
+    def __init__(self, model: DynamicsModel, period: float, setup: Setup) -> None:
+        super().__init__(model, period, setup)
+        fn, bw = self.opts["natural_frequency_hz"], self.opts["bandwidth_hz"]
+        if fn is not None:
+            self.set_gains(*(np.diag(g) for g in critical_gains(fn)))
+        self.bandwidth_hz = bw
         # exact discretisation of a first-order low pass at the control rate (1: no filter)
-        self._blend = 1.0 if bandwidth_hz is None else 1.0 - math.exp(-2.0 * math.pi * bandwidth_hz * self.period)
+        self._blend = 1.0 if bw is None else 1.0 - math.exp(-2.0 * math.pi * bw * self.period)
         self.reset()
-
-    @classmethod
-    def from_setup(cls, model: DynamicsModel, period: float, setup: Setup) -> DisturbanceObserverControl:
-        """The controller of a run. ``setup.options`` may set ``bandwidth_hz`` (None: the raw estimate) and
-        ``natural_frequency_hz`` (the observer's own critically damped gains; None: the case's gains)."""
-        bw = setup.options.get("bandwidth_hz", DEFAULT_BANDWIDTH_HZ)
-        fn = setup.options.get("natural_frequency_hz", DEFAULT_NATURAL_FREQUENCY_HZ)
-        kp, kv = (setup.kp, setup.kv) if fn is None else critical_gains(float(fn))
-        return cls(model, kp, kv, period=period, bandwidth_hz=None if bw is None else float(bw))
 
     def reset(self) -> None:
         self._prev_qd: np.ndarray | None = None

@@ -1,90 +1,44 @@
 """The shipped controllers by name, and users' own controllers loaded from ``FILE.py:Class`` or ``package.module:Class``.
 
-A controller is named in a :class:`~vgt7sim.sim.loop.RunSpec`, on the command line (``--controller``) or in a
-study file by one of :data:`CONTROLLERS`, by a reference to a class of the user's (``path/to/file.py:ClassName``
-or ``package.module:ClassName``), or (from Python) by the class itself. The class follows
-:class:`~vgt7sim.control.base.Controller`: it is built as ``cls(model, period, setup)`` and has ``reset()``
-and ``step(observation) -> Action``.
+A controller is named in a :class:`~vgt7sim.RunSpec`, on the command line (``--controller``) or in a study file by
+one of :data:`CONTROLLERS`, by a reference to a class of the user's (``path/to/file.py:ClassName`` or
+``package.module:ClassName``), or (from Python) by the class itself. Every one, shipped or the user's, is a class
+that follows :class:`~vgt7sim.control.base.Controller`: it is built as ``cls(model, period, setup)``, declares its
+``options`` and ``diagnostics``, and has ``reset()`` and ``step(observation) -> Action``.
 """
 
 from __future__ import annotations
 
-import hashlib
-import importlib
-import importlib.util
-import sys
-from collections.abc import Callable
-from pathlib import Path
+from collections.abc import Mapping
 
-from vgt7sim.control.base import Controller, Diagnostic, Setup
+from vgt7sim.control.base import Diagnostic, Option, resolve_options
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.dob import DisturbanceObserverControl
 from vgt7sim.control.scm import SmoothSwitchingControl, SwitchingControl
 from vgt7sim.errors import ControllerError, UnknownNameError
-from vgt7sim.model.dynamics import DynamicsModel
+from vgt7sim.plugins import check_signature, is_reference, load_class
 
-Factory = Callable[[DynamicsModel, float, Setup], Controller]
-
-#: The shipped controllers: name -> factory ``(model, period, setup) -> controller``.
-SHIPPED: dict[str, Factory] = {
-    "cfc": ComputedForceControl.from_setup,
-    "scm": SwitchingControl.from_setup,
-    "dob": DisturbanceObserverControl.from_setup,
-    "scm-smooth": SmoothSwitchingControl.from_setup,
+#: The shipped controllers: name -> class.
+SHIPPED: dict[str, type] = {
+    "cfc": ComputedForceControl,
+    "scm": SwitchingControl,
+    "dob": DisturbanceObserverControl,
+    "scm-smooth": SmoothSwitchingControl,
 }
 CONTROLLERS = tuple(SHIPPED)
+#: The constructor every controller has.
+CONSTRUCTOR = "__init__(self, model, period, setup)"
+#: The step every controller has.
+STEP = "step(self, observation) -> Action"
 
 
-def is_reference(name: str) -> bool:
-    """Whether ``name`` refers to a user's class (``FILE.py:Class`` or ``module:Class``) rather than a shipped name."""
-    return isinstance(name, str) and ":" in name
+def check_class(cls: object, label: str | None = None) -> type:
+    """``cls`` if it follows the interface; else :class:`ControllerError` naming what does not fit.
 
-
-def _load_module(where: str):
-    if where.endswith(".py"):
-        path = Path(where).expanduser().resolve()
-        if not path.is_file():
-            raise ControllerError(f"controller file {where!r} does not exist")
-        key = "vgt7sim_user_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
-        if key in sys.modules:
-            return sys.modules[key]
-        spec = importlib.util.spec_from_file_location(key, path)
-        module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
-        sys.modules[key] = module
-        try:
-            spec.loader.exec_module(module)  # type: ignore[union-attr]
-        except Exception as exc:
-            del sys.modules[key]
-            raise ControllerError(f"controller file {where!r} failed to import: {type(exc).__name__}: {exc}") from exc
-        return module
-    try:
-        return importlib.import_module(where)
-    except ImportError as exc:
-        raise ControllerError(f"controller module {where!r} cannot be imported: {exc}") from exc
-
-
-def load_class(reference: str) -> type:
-    """The class named by ``FILE.py:Class`` or ``package.module:Class``, checked against the interface.
-
-    Raises:
-        ControllerError: the file, module or class is missing, or the class lacks ``step``/``reset`` or
-            declares malformed diagnostics.
+    Checks: a class, with ``step`` and ``reset``, a constructor that takes ``(model, period, setup)`` and a
+    ``step`` that takes ``(observation)``, ``diagnostics`` mapping names to :class:`Diagnostic` and ``options``
+    mapping names to :class:`Option`.
     """
-    where, _, cls_name = reference.rpartition(":")
-    if not where or not cls_name:
-        raise ControllerError(f"controller reference {reference!r} must look like path/to/file.py:ClassName "
-                              "or package.module:ClassName")
-    module = _load_module(where)
-    cls = getattr(module, cls_name, None)
-    if cls is None:
-        found = sorted(n for n, v in vars(module).items() if isinstance(v, type) and not n.startswith("_"))
-        raise ControllerError(f"{where!r} has no class {cls_name!r}; classes there: {', '.join(found) or 'none'}")
-    check_class(cls, reference)
-    return cls
-
-
-def check_class(cls: type, label: str | None = None) -> None:
-    """Raise :class:`ControllerError` unless ``cls`` has the methods and attributes of the interface."""
     label = label or getattr(cls, "__name__", repr(cls))
     if not isinstance(cls, type):
         raise ControllerError(f"controller {label} must be a class, got {type(cls).__name__}")
@@ -92,33 +46,60 @@ def check_class(cls: type, label: str | None = None) -> None:
     if missing:
         raise ControllerError(f"controller class {label} lacks the method(s) {', '.join(missing)} of the "
                               "interface (reset(), step(observation) -> Action)")
+    check_signature(cls, (None, None, None), label=f"controller class {label}: its constructor ",
+                    expected=CONSTRUCTOR, error=ControllerError)
+    check_signature(cls.step, (None, None), label=f"controller class {label}: its step",  # type: ignore[attr-defined]
+                    expected=STEP, error=ControllerError)
+    check_signature(cls.reset, (None,), label=f"controller class {label}: its reset",  # type: ignore[attr-defined]
+                    expected="reset(self)", error=ControllerError)
     diags = getattr(cls, "diagnostics", {})
-    if not isinstance(diags, dict) or not all(isinstance(k, str) and isinstance(v, Diagnostic) for k, v in diags.items()):
-        raise ControllerError(f"controller class {label}: diagnostics must map names to vgt7sim.control.base.Diagnostic")
+    if not isinstance(diags, Mapping) or not all(isinstance(k, str) and isinstance(v, Diagnostic) for k, v in diags.items()):
+        raise ControllerError(f"controller class {label}: diagnostics must map names to vgt7sim.Diagnostic")
+    for key, d in diags.items():
+        if not (isinstance(d.shape, tuple) and all(isinstance(n, int) and n >= 1 for n in d.shape)) or d.dtype not in (
+                "float64", "int64", "bool"):
+            raise ControllerError(f"controller class {label}: diagnostic {key!r} must have a shape of positive "
+                                  f"integers and a dtype of float64, int64 or bool, got shape {d.shape!r}, "
+                                  f"dtype {d.dtype!r}")
+    opts = getattr(cls, "options", {})
+    if not isinstance(opts, Mapping) or not all(isinstance(k, str) and isinstance(v, Option) for k, v in opts.items()):
+        raise ControllerError(f"controller class {label}: options must map names to vgt7sim.Option")
+    return cls
 
 
-def controller_name(controller: str | type) -> str:
-    """The short name of a controller for labels and tables (a class's ``name`` or its class name, lower case)."""
-    if isinstance(controller, str) and not is_reference(controller):
-        return controller
-    cls = load_class(controller) if isinstance(controller, str) else controller
-    return str(getattr(cls, "name", None) or cls.__name__).lower()
-
-
-def factory(controller: str | type) -> Factory:
-    """The factory of a controller given by name, reference or class.
+def controller_class(controller: str | type) -> type:
+    """The class of a controller given by name, reference or class, checked against the interface.
 
     Raises:
         UnknownNameError: an unknown shipped name (the message lists them and the reference forms).
         ControllerError: a reference or class that does not follow the interface.
     """
     if isinstance(controller, type):
-        check_class(controller)
-        return controller  # type: ignore[return-value]
+        return check_class(controller)
     if not isinstance(controller, str):
         raise ControllerError(f"controller must be a name, a FILE.py:Class reference or a class, got {controller!r}")
     if is_reference(controller):
-        return load_class(controller)  # type: ignore[return-value]
+        return check_class(load_class(controller, what="controller", error=ControllerError), controller)
     if controller not in SHIPPED:
         raise UnknownNameError("controller", controller, [*CONTROLLERS, "FILE.py:Class", "package.module:Class"])
     return SHIPPED[controller]
+
+
+def controller_name(controller: str | type) -> str:
+    """The short name of a controller for labels and tables (a class's ``name`` or its class name, lower case)."""
+    if isinstance(controller, str) and not is_reference(controller):
+        return controller
+    cls = controller_class(controller)
+    return str(getattr(cls, "name", None) or cls.__name__).lower()
+
+
+def check_options(controller: str | type, options: Mapping[str, object]) -> dict[str, object]:
+    """The controller's options resolved (:func:`~vgt7sim.control.base.resolve_options`): a named error for an
+    unknown or ill-typed one, before anything runs."""
+    cls = controller_class(controller)
+    return resolve_options(f"controller {controller_name(controller)}", getattr(cls, "options", {}), options)
+
+
+def declares(controller: str | type, option: str) -> bool:
+    """Whether the controller declares the option ``option``."""
+    return option in getattr(controller_class(controller), "options", {})

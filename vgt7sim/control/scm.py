@@ -32,6 +32,7 @@ magnitude, and unstable candidates are recognised as such.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import deque
 from typing import ClassVar
@@ -39,10 +40,10 @@ from typing import ClassVar
 import numpy as np
 
 from vgt7sim.control import kernels
-from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup
+from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Option, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.ga import Codec, GASettings, initial_population, minimize
-from vgt7sim.errors import ParameterError, UnknownNameError
+from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import tip_jets
 
@@ -133,83 +134,92 @@ class ErrorPredictor:
 BACKENDS = ("compiled", "reference")
 
 
+def _non_negative(x: object) -> str | None:
+    return None if x >= 0 else "must be >= 0"  # type: ignore[operator]
+
+
+def _fraction(x: object) -> str | None:
+    return None if 0 < x <= 1 else "must be in (0, 1]"  # type: ignore[operator]
+
+
+def _at_least_one(x: object) -> str | None:
+    return None if x >= 1 else "must be >= 1"  # type: ignore[operator]
+
+
+def _positive_or_none(x: object) -> str | None:
+    return None if x is None or x > 0 else "must be > 0"  # type: ignore[operator]
+
+
 class SwitchingControl(ComputedForceControl):
     """The switching control method: CFC, with GA-tuned full gain matrices above the threshold.
 
-    Args:
-        model: the controller's dynamics model.
-        kp, kv: the fixed (CFC) gains.
-        kp_bounds, kv_bounds: GA bounds of every element of Kp and Kv.
-        threshold: switching threshold on the estimated tip error [m], > 0.
-        period: control period [s].
-        rng: the random source of the GA.
-        ga: GA settings (paper's defaults).
-        horizon: prediction horizon [periods].
-        warm_start: seed each GA run with the previous step's best gains (besides the fixed ones).
-        force_weight: W [m/N] of the change of actuator force in the GA's fitness: a candidate's fitness is its
-            predicted tip-error norm plus ``W |F(candidate) - F(previous period)|`` (0: the paper's SCM).
-        blend: the gains applied move a fraction ``blend`` of the way from the last applied gains to the chosen
-            ones each period, 0 < blend <= 1 (1: the paper's SCM, the chosen gains at once).
-        latency: GA latency L [control periods], an integer >= 0: the gains the GA chose from the state of
-            period k are applied from period k + L, as when the GA runs on its own core beside the loop; until
-            they arrive the fixed gains apply, and a result still on its way when the error falls below the
-            threshold is dropped (0: the paper's SCM, the chosen gains at once).
-        backend: ``"compiled"`` (the GA and the fitness in numba, :mod:`vgt7sim.control.kernels`) or
-            ``"reference"`` (the numpy GA on :meth:`ErrorPredictor.fitness`, squaring the one-period map);
-            the two agree up to the rounding of the fitness (tested).
+    Built as every controller is, ``SwitchingControl(model, period, setup)``: the fixed (CFC) gains, the GA's
+    bounds of every element of Kp and Kv (``setup.kp_bounds``, ``setup.kv_bounds``), the threshold
+    (``setup.threshold`` unless the option sets one) and the GA's random source (``setup.rng``) come from the
+    setup. Its options (``setup.options``, :attr:`options`):
+
+    * ``threshold``: switching threshold on the estimated tip error [m], > 0 (None: the setup's);
+    * ``ga``: GA settings (:class:`~vgt7sim.control.ga.GASettings`, the paper's by default);
+    * ``horizon``: prediction horizon [control periods];
+    * ``warm_start``: seed each GA run with the previous step's best gains (besides the fixed ones);
+    * ``force_weight``: W [m/N] of the change of actuator force in the GA's fitness: a candidate's fitness is its
+      predicted tip-error norm plus ``W |F(candidate) - F(previous period)|`` (0: the paper's SCM);
+    * ``blend``: the gains applied move a fraction ``blend`` of the way from the last applied gains to the chosen
+      ones each period, 0 < blend <= 1 (1: the paper's SCM, the chosen gains at once);
+    * ``latency``: GA latency L [control periods], an integer >= 0: the gains the GA chose from the state of
+      period k are applied from period k + L, as when the GA runs on its own core beside the loop; until
+      they arrive the fixed gains apply, and a result still on its way when the error falls below the
+      threshold is dropped (0: the paper's SCM, the chosen gains at once);
+    * ``backend``: ``"compiled"`` (the GA and the fitness in numba, :mod:`vgt7sim.control.kernels`) or
+      ``"reference"`` (the numpy GA on :meth:`ErrorPredictor.fitness`, squaring the one-period map);
+      the two agree up to the rounding of the fitness (tested).
     """
 
     name = "scm"
     diagnostics: ClassVar[dict[str, Diagnostic]] = {**STANDARD_DIAGNOSTICS, "ga_time": Diagnostic(unit="s", timing=True)}
-    #: option defaults of :meth:`from_setup` (the paper's SCM)
-    defaults: ClassVar[dict[str, object]] = {}
+    options: ClassVar[dict[str, Option]] = {
+        "threshold": Option(None, (float,), "m", "switching threshold on the estimated tip error (None: the case's)",
+                            nullable=True, check=_positive_or_none),
+        "ga": Option(GASettings(), (GASettings,), "", "the GA's settings (the paper's by default)"),
+        "horizon": Option(DEFAULT_HORIZON, (int,), "control periods", "the GA's prediction horizon",
+                          check=_at_least_one),
+        "warm_start": Option(True, (bool,), "", "seed each GA run with the previous best gains"),
+        "force_weight": Option(0.0, (float,), "m/N", "weight of the change of force in the GA's fitness",
+                               check=_non_negative),
+        "blend": Option(1.0, (float,), "", "fraction of the way to the GA's gains applied each period",
+                        check=_fraction),
+        "latency": Option(0, (int,), "control periods", "periods until the GA's gains apply",
+                          check=_non_negative),
+        "backend": Option("compiled", (str,), "", "the GA's implementation", choices=BACKENDS),
+    }
 
-    def __init__(self, model: DynamicsModel, kp, kv, *, kp_bounds: tuple[float, float],
-                 kv_bounds: tuple[float, float], threshold: float, period: float, rng: np.random.Generator,
-                 ga: GASettings | None = None, horizon: int = DEFAULT_HORIZON, warm_start: bool = True,
-                 force_weight: float = 0.0, blend: float = 1.0, latency: int = 0,
-                 backend: str = "compiled") -> None:
-        super().__init__(model, kp, kv)
-        if backend not in BACKENDS:
-            raise UnknownNameError("SCM backend", backend, BACKENDS)
-        if isinstance(latency, bool) or not isinstance(latency, int | np.integer) or latency < 0:
-            raise ParameterError(f"SCM latency must be an integer >= 0 [control periods], got {latency!r}")
-        self.latency = int(latency)
-        self.backend = backend
-        if not (np.isfinite(force_weight) and force_weight >= 0):
-            raise ParameterError(f"SCM force_weight must be a finite number >= 0 [m/N], got {force_weight!r}")
-        if not (np.isfinite(blend) and 0 < blend <= 1):
-            raise ParameterError(f"SCM blend must be in (0, 1], got {blend!r}")
-        self.force_weight = float(force_weight)
-        self.blend = float(blend)
-        if not (np.isfinite(threshold) and threshold > 0):
+    def __init__(self, model: DynamicsModel, period: float, setup: Setup) -> None:
+        super().__init__(model, period, setup)
+        o = self.opts
+        threshold = setup.threshold if o["threshold"] is None else o["threshold"]
+        if threshold is None or not (np.isfinite(threshold) and threshold > 0):
             raise ParameterError(f"SCM threshold must be a finite number > 0 [m], got {threshold!r}")
-        for name, (lo, hi) in (("kp_bounds", kp_bounds), ("kv_bounds", kv_bounds)):
+        if setup.rng is None:
+            raise ParameterError("SCM needs a random source for its GA: Setup(rng=numpy.random.default_rng(seed))")
+        for name, (lo, hi) in (("kp_bounds", setup.kp_bounds), ("kv_bounds", setup.kv_bounds)):
             if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo <= hi):
                 raise ParameterError(f"SCM {name} must satisfy 0 <= lower <= upper (finite), got {(lo, hi)!r}")
         self.threshold = float(threshold)
-        self.period = float(period)
-        self.rng = rng
-        self.ga = ga or GASettings()
-        self.predictor = ErrorPredictor(period, horizon)
-        self.warm_start = warm_start
+        self.latency = int(o["latency"])
+        self.backend = str(o["backend"])
+        self.force_weight = float(o["force_weight"])
+        self.blend = float(o["blend"])
+        self.rng = setup.rng
+        self.ga = o["ga"]
+        self.predictor = ErrorPredictor(self.period, int(o["horizon"]))
+        self.warm_start = bool(o["warm_start"])
+        kp_bounds, kv_bounds = setup.kp_bounds, setup.kv_bounds
         self.lower = np.concatenate((np.full(49, kp_bounds[0]), np.full(49, kv_bounds[0])))
         self.upper = np.concatenate((np.full(49, kp_bounds[1]), np.full(49, kv_bounds[1])))
         self._fixed = np.concatenate((self.kp.ravel(), self.kv.ravel()))
         self._codec = Codec(self.lower, self.upper, self.ga.bits, self.ga.encoding)
         self._fixed_bits = self._codec.encode(self._fixed[None])[0]
         self.reset()
-
-    @classmethod
-    def from_setup(cls, model: DynamicsModel, period: float, setup: Setup) -> SwitchingControl:
-        """The controller of a run; ``setup.options`` may set ``ga`` (GASettings), ``horizon``, ``warm_start``,
-        ``force_weight``, ``blend``, ``latency`` and ``backend``."""
-        opts = {**cls.defaults, **setup.options}
-        return cls(model, setup.kp, setup.kv, kp_bounds=setup.kp_bounds, kv_bounds=setup.kv_bounds,
-                   threshold=setup.threshold, period=period, rng=setup.rng, ga=opts.get("ga"),
-                   horizon=int(opts.get("horizon", DEFAULT_HORIZON)), warm_start=bool(opts.get("warm_start", True)),
-                   force_weight=float(opts.get("force_weight", 0.0)), blend=float(opts.get("blend", 1.0)),
-                   latency=opts.get("latency", 0), backend=str(opts.get("backend", "compiled")))
 
     def reset(self) -> None:
         self._prev_qd = None
@@ -321,4 +331,5 @@ class SmoothSwitchingControl(SwitchingControl):
     1e-5 m/N alone; 135 N with blending 0.3, where blending 0.3 alone gets 139-165 N), so it is not used."""
 
     name = "scm-smooth"
-    defaults: ClassVar[dict[str, object]] = {"blend": 0.1}
+    options: ClassVar[dict[str, Option]] = {**SwitchingControl.options,
+                                            "blend": dataclasses.replace(SwitchingControl.options["blend"], default=0.1)}

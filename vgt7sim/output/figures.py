@@ -22,6 +22,16 @@ COLORS = {"cfc": "#1f77b4", "scm": "#d62728", "dob": "#2ca02c", "scm-smooth": "#
 PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22")
 
 
+def run_color(name: str, i: int) -> str:
+    """The colour of the i-th run of a figure, named ``name`` (a shipped controller's own colour, by its name)."""
+    return COLORS.get(name.lower(), PALETTE[i % len(PALETTE)])
+
+
+def save_figure(fig, path: Path) -> Path:
+    """Write a matplotlib figure as a PNG (atomically, without a timestamp: the same figure gives the same bytes)."""
+    return _save(fig, path)
+
+
 def _save(fig, path: Path) -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None})
@@ -139,7 +149,8 @@ def run_figures(series: dict[str, np.ndarray], directory: Path | str, *, title: 
 
 def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label: dict[str, dict]) -> list[Path]:
     """Per case: path (Figs 4 / 7), |e(t)| of every controller with and without forces (5 / 8), leg forces
-    (6 / 9), and the tool force against an observer's estimate where a run with forces has one.
+    (6 / 9), and the tool force against an observer's estimate where a run with forces has one. (A task's own
+    figure is the task's: :meth:`vgt7sim.tasks.base.Task.figure`.)
 
     Args:
         out: directory of the figures.
@@ -148,15 +159,6 @@ def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label
     """
     out = Path(out)
     written = []
-    tasks = sorted({r["task"] for r in results if r.get("task")})
-    for task in tasks:
-        rs = [r for r in results if r.get("task") == task and r.get("drilling") and r["forces"]]
-        if rs:
-            stem = Path(task).stem
-            runs = {r["controller"].upper(): series_by_label[r["label"]] for r in rs}
-            written.append(_save(drilling_figure(runs, rs[0]["drilling"], {r["controller"].upper(): r["drilling"]
-                                                                           for r in rs}, f"task {stem}"),
-                                 out / f"fig_{stem}.png"))
     for r in [r for r in results if r.get("redundancy") == "forces" and not r.get("path")]:
         twin = next((x for x in results if x["case"] == r["case"] and x["forces"] == r["forces"] and not x.get("path")
                      and x["controller"] == r["controller"] and x.get("redundancy", "joint-limits") == "joint-limits"
@@ -191,56 +193,6 @@ def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label
             written.append(_save(tool_force_figure(observed, f"{what}: force on the tool, true and estimated"),
                                  out / f"{base}_tool_force.png"))
     return written
-
-
-def drilling_figure(runs: dict[str, dict[str, np.ndarray]], geometry: dict, metrics: dict[str, dict], title: str):
-    """A drilling task: depth along the axis, its lag behind the plan, the lateral deviation from the axis and the
-    thrust, against time, with each run's breakthrough marked.
-
-    Args:
-        runs: each run's series, by name.
-        geometry: the task's ``entry_m``, ``axis``, ``layers_mm``, ``breakthrough_depth_mm``, ``planned_depth_mm``
-            (a drilling summary).
-        metrics: each run's drilling summary (its ``breakthrough_s``), by name.
-        title: the figure's title.
-    """
-    e, a = np.array(geometry["entry_m"]), np.array(geometry["axis"])
-    fig, axes = plt.subplots(4, 1, figsize=(9.5, 9.5), sharex=True, layout="constrained")
-    first = next(iter(runs.values()))
-    axes[0].plot(first["t"], (first["r_des"] - e) @ a * 1e3, color=COLORS["desired"], lw=2.0, label="planned")
-    top = 0.0
-    for k, thickness in enumerate(geometry["layers_mm"]):
-        axes[0].axhspan(top, top + thickness, color="#d9c9a3" if k % 2 == 0 else "#efe6cf", alpha=0.6, lw=0,
-                        label="plate (cortical / cancellous)" if k == 0 else None)
-        top += thickness
-    axes[0].axhline(geometry["planned_depth_mm"], color="k", ls=":", lw=0.8, label="planned depth")
-    for i, (name, s) in enumerate(runs.items()):
-        color = COLORS.get(name.lower(), PALETTE[i % len(PALETTE)])
-        rel = s["r_tip"] - e
-        d = rel @ a
-        lag = ((s["r_des"] - e) @ a - d) * 1e6
-        lateral = np.maximum(np.linalg.norm(rel - d[:, None] * a, axis=1) * 1e6, 1e-3)  # 1 nm floor for the log axis
-        axes[0].plot(s["t"], d * 1e3, lw=1.0, ls="--", color=color, label=name)
-        axes[1].plot(s["t"], lag, lw=0.9, color=color, label=name)
-        axes[2].plot(s["t"], lateral, lw=0.7, color=color, label=name)
-        axes[3].plot(s["t"][:-1], s["thrust"][:-1], lw=0.9, color=color, label=name)
-        t_bt = metrics.get(name, {}).get("breakthrough_s")
-        if t_bt is not None:
-            for ax in axes:
-                ax.axvline(t_bt, color=color, ls=":", lw=1.0)
-    axes[0].set_ylabel("depth [mm]")
-    axes[1].set_ylabel("lag behind plan [um]\n(symlog: linear within 1 um)")
-    axes[1].axhline(0.0, color="k", lw=0.6)
-    axes[1].set_yscale("symlog", linthresh=1.0)  # micrometre and 0.4 mm lags on one axis
-    axes[2].set_ylabel("lateral deviation [um]\n(log)")
-    axes[2].set_yscale("log")
-    axes[3].set_ylabel("thrust [N]")
-    axes[3].set_xlabel("t [s]   (dotted verticals: breakthrough of the far cortex)")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.suptitle(f"{title}: depth, lag, lateral deviation and thrust")
-    return fig
 
 
 def plan_forces_figure(eq12: dict[str, np.ndarray], forceopt: dict[str, np.ndarray], title: str, *,

@@ -38,12 +38,6 @@ BACKENDS = ("egl", "osmesa")
 #: colours (RGBA) of the drawn paths
 DESIRED_RGBA = (0.10, 0.10, 0.10, 1.0)
 TRACE_RGBA = (0.0, 0.85, 0.2, 1.0)
-#: colours (RGBA) of a drilling task's plate, its planned axis and the drill bit
-PLATE_RGBA = (0.93, 0.86, 0.70, 0.6)
-AXIS_RGBA = (0.85, 0.10, 0.10, 1.0)
-BIT_RGBA = (0.70, 0.72, 0.78, 1.0)
-#: half-width of the drawn plate, radius and length of the drawn bit [m]
-PLATE_HALF_WIDTH, BIT_RADIUS, BIT_LENGTH = 0.015, 1.25e-3, 0.02
 
 
 def _frame_along(axis: np.ndarray) -> np.ndarray:
@@ -109,7 +103,7 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-class RecordedRun:
+class Replay:
     """A run directory opened for replay."""
 
     def __init__(self, run_dir: Path | str) -> None:
@@ -198,27 +192,29 @@ class Scene:
                                  np.asarray(mat, float).ravel(), np.asarray(rgba, np.float32))
             scn.ngeom += 1
 
-    def _drilling(self, geometry: dict, tip: np.ndarray, u3: np.ndarray) -> None:
-        """A drilling task's plate (a slab across the planned axis), the planned axis and the drill bit."""
-        entry, a = np.asarray(geometry["entry_m"], float), np.asarray(geometry["axis"], float)
-        thickness = 1e-3 * float(sum(geometry["layers_mm"]))
+    def _task(self, overlay: dict, tip: np.ndarray, u3: np.ndarray | None) -> None:
+        """What a task asks to be drawn (its summary's ``overlay``: boxes, lines, and a tool along the tool axis)."""
         g = self.mj.mjtGeom
-        self._solid(g.mjGEOM_BOX, (PLATE_HALF_WIDTH, PLATE_HALF_WIDTH, thickness / 2), entry + thickness / 2 * a,
-                    _frame_along(a), PLATE_RGBA)
-        self._polyline(np.array([entry - 0.01 * a, entry + (thickness + 0.01) * a]), AXIS_RGBA, 2.0)
-        u3 = np.asarray(u3, float) / np.linalg.norm(u3)
-        self._solid(g.mjGEOM_CYLINDER, (BIT_RADIUS, BIT_LENGTH / 2, 0.0), tip - BIT_LENGTH / 2 * u3, _frame_along(u3),
-                    BIT_RGBA)
+        for box in overlay.get("boxes", ()):
+            self._solid(g.mjGEOM_BOX, box["half_sizes"], np.asarray(box["centre"], float), np.asarray(box["rotation"]),
+                        box["rgba"])
+        for line in overlay.get("lines", ()):
+            self._polyline(np.asarray(line["points"], float), line["rgba"], float(line["width"]))
+        tool = overlay.get("tool")
+        if tool is not None and u3 is not None:
+            u3 = np.asarray(u3, float) / np.linalg.norm(u3)
+            self._solid(g.mjGEOM_CYLINDER, (tool["radius"], tool["length"] / 2, 0.0), tip - tool["length"] / 2 * u3,
+                        _frame_along(u3), tool["rgba"])
 
-    def frame(self, *, path: np.ndarray | None = None, trace: np.ndarray | None = None,
-              hide_robot: bool = False, drilling: tuple[dict, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
-        """Render the current state with the paths drawn (and, for a drilling run, ``(geometry, tip, tool axis)``:
-        the plate, the planned axis and the bit); (height, width, 3) uint8."""
+    def frame(self, *, path: np.ndarray | None = None, trace: np.ndarray | None = None, hide_robot: bool = False,
+              task: tuple[dict, np.ndarray, np.ndarray | None] | None = None) -> np.ndarray:
+        """Render the current state with the paths drawn (and a task's overlay, ``(overlay, tip, tool axis)``: see
+        :class:`~vgt7sim.tasks.base.Overlay`); (height, width, 3) uint8."""
         opt = self.option
         opt.geomgroup[2] = 0 if hide_robot else 1
         self.renderer.update_scene(self.data, camera=self.settings.camera, scene_option=opt)
-        if drilling is not None:
-            self._drilling(*drilling)
+        if task is not None:
+            self._task(*task)
         if path is not None:
             self._polyline(path, DESIRED_RGBA, 2.0)
         if trace is not None and len(trace) > 1:
@@ -275,7 +271,7 @@ def frame_times(t0: float, t1: float, fps: float, speed: float) -> np.ndarray:
     return t0 + np.arange(n) * speed / fps
 
 
-def render_frames(rec: RecordedRun, settings: RenderSettings, times: np.ndarray,
+def render_frames(rec: Replay, settings: RenderSettings, times: np.ndarray,
                   progress: Callable[[str], None] | None = None) -> list[np.ndarray]:
     """Frames of a recorded run at the given simulated times."""
     scene = Scene(rec.plant_params, settings)
@@ -283,23 +279,26 @@ def render_frames(rec: RecordedRun, settings: RenderSettings, times: np.ndarray,
     frames = []
     last = time.perf_counter()
     label = rec.summary.get("label", rec.dir.name)
-    geometry = rec.summary.get("drilling")
+    overlay = rec.summary.get("overlay")
+    axis = None if overlay is None else overlay.get("axis")
     try:
         for i, t in enumerate(times):
             k = rec.index_at(float(t))
             scene.set_state(rec.series["qpos"][k])
-            drill = None
-            if geometry is not None and "tool_axis" in rec.series:
-                drill = (geometry, rec.series["r_tip"][k], rec.series["tool_axis"][k])
+            drawn = None
+            if overlay is not None:
+                drawn = (overlay, rec.series["r_tip"][k], rec.series["tool_axis"][k] if "tool_axis" in rec.series
+                         else None)
             img = scene.frame(path=path, trace=rec.trace_points(float(t), settings.trace_segments, settings.magnify),
-                              drilling=drill)
+                              task=drawn)
             err = rec.series["err"][k] * 1e3
             text = [f"{label}   t = {rec.t[k]:6.3f} s", f"|e| = {err:.4f} mm"]
-            if drill is not None:
-                rel = rec.series["r_tip"][k] - np.asarray(geometry["entry_m"])
-                depth = float(rel @ np.asarray(geometry["axis"]))
-                lateral = float(np.linalg.norm(rel - depth * np.asarray(geometry["axis"])))
-                text.append(f"depth {depth * 1e3:.3f} mm of {geometry['planned_depth_mm']:.2f}, "
+            if axis is not None:
+                direction = np.asarray(axis["direction"], float)
+                rel = rec.series["r_tip"][k] - np.asarray(axis["origin"], float)
+                depth = float(rel @ direction)
+                lateral = float(np.linalg.norm(rel - depth * direction))
+                text.append(f"depth {depth * 1e3:.3f} mm of {axis['planned_depth_m'] * 1e3:.2f}, "
                             f"lateral {lateral * 1e6:.1f} um")
             frames.append(legend(overlay(img, text), magnify=settings.magnify))
             if progress is not None and time.perf_counter() - last > 2.0:
@@ -326,7 +325,7 @@ def _render_here(run_dir: Path, out: Path | None, still: float | None, settings:
     except Exception as exc:
         raise RenderError(f"MuJoCo could not load the OpenGL back end MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
                           f"{type(exc).__name__}: {exc}") from exc
-    rec = RecordedRun(run_dir)
+    rec = Replay(run_dir)
 
     if still is not None:
         if not (rec.t[0] <= still <= rec.t[-1]):

@@ -1,11 +1,11 @@
 """The run-directory format: the only code that knows its file names and their schema.
 
-A run directory holds ``summary.json`` (deterministic: the same seed gives the same bytes; it carries the
-format version), ``timing.json`` and ``timing.npz`` (the wall-clock figures, which are not reproducible by
-nature), ``timeseries.npz`` and ``timeseries.csv`` (deterministic), ``params.json`` (plant and model parameters
-and plant settings, so that a replay shows the right mechanism) and PNG figures. A run directory appears
-complete or not at all: it is written under a temporary name and renamed into place. :func:`load_run` reads
-one back and refuses a directory of another format version, naming the file.
+A run directory holds ``summary.json`` (:func:`vgt7sim.sim.metrics.summarize`; deterministic: the same seed
+gives the same bytes; it carries the format version), ``timing.json`` and ``timing.npz`` (the wall-clock figures,
+which are not reproducible by nature), ``timeseries.npz`` and ``timeseries.csv`` (deterministic), ``params.json``
+(plant and model parameters and plant settings, so that a replay shows the right mechanism) and PNG figures. A run
+directory appears complete or not at all: it is written under a temporary name and renamed into place.
+:func:`load_run` reads one back and refuses a directory of another format version, naming the file.
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ import csv
 import io
 import json
 import os
-import platform
 import shutil
 import zipfile
 from dataclasses import dataclass
@@ -22,16 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from vgt7sim._version import __version__
 from vgt7sim.errors import ParameterError, RunDirectoryError
 from vgt7sim.files import atomic_write_json, atomic_write_npz, atomic_write_text, make_temp_dir
 from vgt7sim.output import figures as fig
 from vgt7sim.params import ACTUATED_NAMES, Params
-from vgt7sim.sim.loop import TRANSIENT, Run
-from vgt7sim.tasks.drilling import drilling_metrics
+from vgt7sim.sim.metrics import FORMAT_VERSION, summarize, timing
+from vgt7sim.sim.run import Run
 
-#: Version of the run-directory format, written into ``summary.json``; :func:`load_run` refuses others.
-FORMAT_VERSION = 1
 SUMMARY_FILE = "summary.json"
 TIMING_FILE = "timing.json"
 TIMING_SERIES_FILE = "timing.npz"
@@ -41,67 +37,6 @@ PARAMS_FILE = "params.json"
 #: Arrays every ``timeseries.npz`` holds (see :class:`vgt7sim.sim.loop.Run`).
 SERIES_KEYS = ("t", "r_des", "r_tip", "err", "q", "qd", "q_des", "qd_des", "force", "f_ext", "scm_active",
                "ga_evaluations", "predicted", "kp_norm", "kv_norm", "violation", "qpos")
-
-
-def summarize(r: Run) -> dict:
-    """The deterministic summary of a run (no wall-clock figures)."""
-    s, spec = r.series, r.spec
-    t, err = s["t"], s["err"]
-    after = t >= TRANSIENT
-    active = s["scm_active"]
-    episodes = int(np.count_nonzero(np.diff(np.concatenate(([0], active.astype(int)))) == 1))
-    return {
-        "format_version": FORMAT_VERSION,
-        "label": spec.label,
-        "case": r.resolved.case.number,
-        "controller": r.resolved.controller_name,
-        "controller_options": {k: v if isinstance(v, bool | int | float | str) else repr(v)
-                               for k, v in sorted(spec.controller_options.items())},
-        "forces": spec.forces,
-        "path": spec.path,
-        "task": spec.task,
-        "redundancy": spec.redundancy,
-        "plan": r.plan,
-        "seed": spec.seed,
-        "body_set": spec.body_set,
-        "duration_s": float(t[-1] - t[0]),
-        "max_error_mm": float(err.max() * 1e3),
-        "time_of_max_error_s": float(t[int(np.argmax(err))]),
-        "rms_error_mm": float(np.sqrt(np.mean(err**2)) * 1e3),
-        "max_error_after_transient_mm": float(err[after].max() * 1e3) if after.any() else None,
-        "transient_s": TRANSIENT,
-        "max_leg_force_N": float(np.abs(s["force"][:, :6]).max()),
-        "max_twist_torque_Nm": float(np.abs(s["force"][:, 6]).max()),
-        "rms_leg_force_N": float(np.sqrt(np.mean(s["force"][:, :6] ** 2))),
-        "rms_leg_force_after_transient_N": float(np.sqrt(np.mean(s["force"][after, :6] ** 2))) if after.any() else None,
-        "max_leg_force_after_transient_N": float(np.abs(s["force"][after, :6]).max()) if after.any() else None,
-        "scm_active_steps": int(active.sum()),
-        "scm_activations": episodes,
-        "ga_evaluations": int(s["ga_evaluations"].sum()),
-        "threshold_mm": float(r.resolved.threshold * 1e3),
-        "max_loop_violation_um": float(s["violation"].max() * 1e6),
-        "drilling": drilling_metrics(r.resolved.task, s) if r.resolved.task is not None else None,
-        "plant": {"timestep_s": spec.settings.timestep, "integrator": spec.settings.integrator,
-                  "control_rate_hz": 1.0 / spec.settings.control_period, "settings": spec.settings.as_dict()},
-        "versions": {"vgt7sim": __version__, "mujoco": r.plant_summary["mujoco"], "numpy": np.__version__,
-                     "python": platform.python_version()},
-    }
-
-
-def timing(r: Run) -> dict:
-    """The wall-clock figures of a run."""
-    ga = np.asarray(r.timing.get("ga_time", np.zeros(len(r.series["t"]))))
-    active = r.series["scm_active"]
-    sim = float(r.series["t"][-1] - r.series["t"][0])
-    return {
-        "wall_s": float(r.timing["wall_s"]),
-        "plan_s": float(r.timing["plan_s"]),
-        "simulated_s": sim,
-        "wall_per_simulated_s": float(r.timing["wall_s"]) / sim if sim > 0 else None,
-        "ga_total_s": float(ga.sum()),
-        "ga_median_ms": float(np.median(ga[active]) * 1e3) if active.any() else None,
-        "machine": platform.processor() or platform.machine(),
-    }
 
 
 def series_csv(r: Run) -> str:
@@ -130,13 +65,14 @@ def series_csv(r: Run) -> str:
     return buf.getvalue()
 
 
-def write_run(r: Run, directory: Path | str, *, figures: bool = True) -> Path:
-    """Write a run's files into ``directory`` (replaced as a whole, atomically)."""
+def write_run(r: Run, directory: Path | str, *, figures: bool = True, summary: dict | None = None) -> Path:
+    """Write a run's files into ``directory`` (replaced as a whole, atomically); ``summary``: the run's
+    :func:`~vgt7sim.sim.metrics.summarize`, when the caller has it already."""
     directory = Path(directory)
     directory.parent.mkdir(parents=True, exist_ok=True)
     tmp = make_temp_dir(directory.parent, directory.name)
     try:
-        atomic_write_json(tmp / SUMMARY_FILE, summarize(r))
+        atomic_write_json(tmp / SUMMARY_FILE, summarize(r) if summary is None else summary)
         atomic_write_json(tmp / TIMING_FILE, timing(r))
         atomic_write_npz(tmp / SERIES_FILE, **r.series)
         atomic_write_npz(tmp / TIMING_SERIES_FILE, **{k: np.asarray(v) for k, v in r.timing.items() if np.ndim(v)})
@@ -161,7 +97,7 @@ def write_run(r: Run, directory: Path | str, *, figures: bool = True) -> Path:
 
 
 @dataclass(frozen=True)
-class RecordedFiles:
+class RunRecord:
     """A run directory read back.
 
     Attributes:
@@ -253,11 +189,11 @@ def run_directories(out: Path | str) -> list[Path]:
     return sorted(d for d in out.iterdir() if d.is_dir() and not d.name.startswith(".") and (d / SUMMARY_FILE).exists())
 
 
-def load_run(run_dir: Path | str) -> RecordedFiles:
+def load_run(run_dir: Path | str) -> RunRecord:
     """Read a whole run directory (summary first, so that a directory of another version is refused early)."""
     d = Path(run_dir)
     if not d.is_dir():
         raise RunDirectoryError(f"{d} is not a run directory (no such directory)")
     summary = load_summary(d)
     plant, model = load_params(d)
-    return RecordedFiles(dir=d, summary=summary, series=load_series(d), plant_params=plant, model_params=model)
+    return RunRecord(dir=d, summary=summary, series=load_series(d), plant_params=plant, model_params=model)

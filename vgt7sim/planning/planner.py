@@ -225,7 +225,7 @@ def plan(trajectory: TipPath, params: Params, *, rate_hz: float = 1000.0, q0=Non
     with the tool axis held as well (eq 12 with five constraints); the result's ``axis`` records it.
 
     Args:
-        trajectory: the Cartesian path (e.g. ``case_study(1).trajectory``).
+        trajectory: the Cartesian path (e.g. ``case_study(1).path``).
         params: parameter set (the controller's model of the kinematics).
         rate_hz: sample rate [Hz] (the control rate; default 1 kHz).
         q0: start of the first solve (7,) [m, rad]; ``home`` if None.

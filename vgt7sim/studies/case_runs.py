@@ -3,9 +3,7 @@ and the comparison figures."""
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 from vgt7sim.control import registry
@@ -19,18 +17,21 @@ from vgt7sim.output.run_dir import (
     load_summary,
     load_timing,
     run_directories,
-    summarize,
-    timing,
     write_run,
 )
 from vgt7sim.planning.planner import JointPlan
-from vgt7sim.sim.loop import RunSpec, plan_run, run
+from vgt7sim.sim.metrics import TRANSIENT, summarize, timing
+from vgt7sim.sim.plans import PlanCache
+from vgt7sim.sim.run import run
+from vgt7sim.sim.spec import RunSpec
+from vgt7sim.studies.execution import run_pool
 from vgt7sim.tasks.cases import case_study
+from vgt7sim.tasks.registry import MAIN_JOB_TASKS
 
 #: The controllers of the main job.
 MAIN_CONTROLLERS = ("cfc", "scm", "scm-smooth", "dob")
-#: The tasks of the main job.
-MAIN_TASKS = ("drilling",)
+#: The tasks of the main job, after the case studies.
+MAIN_TASKS = MAIN_JOB_TASKS
 
 
 def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAIN_CONTROLLERS,
@@ -41,7 +42,7 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
 
     Args:
         forces: None for each case's variants (Case 2: with and without), or force on/off for all.
-        tasks: shipped task names or task files (:mod:`vgt7sim.tasks.drilling`).
+        tasks: tasks by name, file or ``FILE.py:Class`` (:mod:`vgt7sim.tasks.registry`).
         force_plans: also CFC on force-optimal plans (``redundancy="forces"``) of each case's last force
             variant (Case 1 without forces, Case 2 with them), when CFC is among the controllers.
         kwargs: further RunSpec fields.
@@ -59,18 +60,17 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
     task_kwargs = {k: v for k, v in kwargs.items() if k not in ("path", "redundancy")}
     for task in tasks:
         for ctl in controllers:
-            specs.append(RunSpec(task=str(task), controller=ctl, forces=forces is not False, seed=seed, **task_kwargs))
+            specs.append(RunSpec(task=task, controller=ctl, forces=forces is not False, seed=seed, **task_kwargs))
     return specs
 
 
-def _run_one(spec: RunSpec, trajectory: JointPlan, directory: Path, figures: bool,
+def _run_one(spec: RunSpec, plan: JointPlan, directory: Path, figures: bool,
              progress: Callable[[float, str], None] | None = None) -> dict:
     """One run, written to its directory; returns its summary with timing (runs in a worker process too)."""
-    r = run(spec, trajectory=trajectory, progress=progress)
-    write_run(r, directory, figures=figures)
+    r = run(spec, plan=plan, progress=progress)
     summ = summarize(r)
-    summ["timing"] = timing(r)
-    return summ
+    write_run(r, directory, figures=figures, summary=summ)
+    return {**summ, "timing": timing(r)}
 
 
 def _cost(spec: RunSpec) -> tuple:
@@ -84,23 +84,12 @@ def _done_line(summ: dict, directory: Path) -> str:
             f"SCM steps {summ['scm_active_steps']}, wall {summ['timing']['wall_s']:.1f} s -> {directory}")
 
 
-def _run_parallel(jobs: list[tuple[int, RunSpec, JointPlan]], out: Path, figures: bool, workers: int,
-                  say: Callable[[str], None], finished: Callable[[int, dict], None]) -> None:
-    start = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        pending = {pool.submit(_run_one, spec, traj, out / spec.label, figures): (i, spec) for i, spec, traj in jobs}
-        try:
-            while pending:
-                done, _ = wait(pending, timeout=15.0, return_when=FIRST_COMPLETED)
-                for f in done:
-                    i, _spec = pending.pop(f)
-                    finished(i, f.result())
-                if not done:
-                    say(f"    still running ({time.perf_counter() - start:.0f} s): "
-                        + ", ".join(spec.label for _, spec in pending.values()))
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+def _planning_line(spec: RunSpec) -> str:
+    what = f"the task {spec.resolved.task.name}" if spec.task is not None else f"case {spec.case}" + (
+        f" on the path of {spec.path}" if spec.path else "")
+    if spec.redundancy == "forces":
+        what += " for low forces" + (" with the cutting force" if spec.forces else "")
+    return f"planning {what} ..."
 
 
 def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
@@ -124,35 +113,39 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         s.validate()
     if workers < 1:
         raise ParameterError(f"workers must be >= 1, got {workers!r}")
+    labels = [s.label for s in specs]
+    twice = sorted({x for x in labels if labels.count(x) > 1})
+    if twice:
+        raise ParameterError(f"two runs would write the same directory {twice[0]!r}: each run of a job must differ "
+                             "(controller, case, task, forces or hardware)")
     out = Path(out)
-    plans: dict[tuple, JointPlan] = {}
+    plans = PlanCache()
     jobs = []
     for i, spec in enumerate(specs):
-        key = spec.plan_key
-        if key not in plans:
-            say(f"planning the task {spec.task}" if spec.task else f"planning case {spec.case}"
-                + (f" on the path of {spec.path}" if spec.path else "")
-                + (" for low forces" + (" with the cutting force" if spec.forces else "") if spec.redundancy == "forces"
-                   else "") + " ...")
-            plans[key] = plan_run(spec, progress=(lambda m: say(f"    {m}")) if spec.redundancy == "forces" else None)
-        jobs.append((i, spec, plans[key]))
+        if spec not in plans:
+            say(_planning_line(spec))
+        jobs.append((i, spec, plans.get(spec, progress=(lambda m: say(f"    {m}")) if spec.redundancy == "forces"
+                                        else None)))
     results: list[dict | None] = [None] * len(specs)
 
     def finished(i: int, summ: dict) -> None:
         results[i] = summ
-        d = out / specs[i].label
+        d = out / labels[i]
         say(_done_line(summ, d))
         if on_run is not None:
             on_run(summ, d)
 
     if workers == 1 or len(specs) == 1:
-        for i, spec, traj in jobs:
-            say(f"[{i + 1}/{len(specs)}] running {spec.label}")
-            finished(i, _run_one(spec, traj, out / spec.label, figures, lambda f, m: say(f"    {m} ({f:.0%})")))
+        for i, spec, plan in jobs:
+            say(f"[{i + 1}/{len(specs)}] running {labels[i]}")
+            finished(i, _run_one(spec, plan, out / labels[i], figures, lambda f, m: say(f"    {m} ({f:.0%})")))
     else:
         jobs.sort(key=lambda job: _cost(job[1]))
-        say(f"running {len(specs)} runs, {workers} at a time: " + ", ".join(spec.label for _, spec, _ in jobs))
-        _run_parallel(jobs, out, figures, workers, say, finished)
+        say(f"running {len(specs)} runs, {workers} at a time: " + ", ".join(labels[i] for i, _, _ in jobs))
+        run_pool(_run_one, [(spec, plan, out / labels[i], figures) for i, spec, plan in jobs], workers=workers,
+                 on_result=lambda j, summ: finished(jobs[j][0], summ),  # type: ignore[arg-type]
+                 on_idle=lambda s, left: say(f"    still running ({s:.0f} s): "
+                                             + ", ".join(labels[jobs[j][0]] for j in left)))
     everything = _all_runs(out, results)  # type: ignore[arg-type]
     atomic_write_json(out / SUMMARY_FILE, [{k: v for k, v in r.items() if k != "timing"} for r in everything])
     atomic_write_json(out / TIMING_FILE, {r["label"]: r.get("timing", {}) for r in everything})
@@ -160,7 +153,23 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
     if figures:
         series = {res["label"]: load_series(out / res["label"]) for res in everything}
         fig.comparison_figures(out, everything, series)
+        _task_figures(specs, everything, series, out)
     return results  # type: ignore[return-value]
+
+
+def _task_figures(specs: Sequence[RunSpec], results: Sequence[dict], series: dict[str, dict], out: Path) -> list[Path]:
+    """Each task's own figure (:meth:`~vgt7sim.tasks.base.Task.figure`) of its runs with forces, by controller."""
+    written = []
+    tasks = {s.resolved.task.name: s.resolved.task for s in specs if s.task is not None}
+    for name, task in tasks.items():
+        rs = [r for r in results if r.get("task_name") == name and r.get("task_metrics") and r["forces"]]
+        if not rs:
+            continue
+        figure = task.figure({r["controller"].upper(): series[r["label"]] for r in rs},
+                             {r["controller"].upper(): r["task_metrics"] for r in rs}, fig.run_color)
+        if figure is not None:
+            written.append(fig.save_figure(figure, out / f"fig_{name}.png"))
+    return written
 
 
 def _order(summary: dict) -> tuple:
@@ -197,8 +206,8 @@ def _sig(x, digits: int = 4) -> str:
 
 def results_table(results: Sequence[dict]) -> str:
     """Markdown table of our figures next to the paper's."""
-    lines = ["| run | max abs(e) [mm] | paper [mm] | RMS [mm] | max after 0.2 s [mm] | SCM steps (episodes) | "
-             "GA time [s] | max leg force [N] | leg force after 0.2 s: max, RMS [N] | max loop violation [um] |",
+    lines = [f"| run | max abs(e) [mm] | paper [mm] | RMS [mm] | max after {TRANSIENT:g} s [mm] | SCM steps (episodes) | "
+             f"GA time [s] | max leg force [N] | leg force after {TRANSIENT:g} s: max, RMS [N] | max loop violation [um] |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
         if r.get("task"):
@@ -223,23 +232,19 @@ def results_table(results: Sequence[dict]) -> str:
                      f"{_fmt(r.get('rms_leg_force_after_transient_N'), 1)} | {_fmt(r['max_loop_violation_um'], 3)} |")
     if len(lines) == 2:  # task runs only
         lines = []
-    drilling = [r for r in results if r.get("drilling")]
-    if drilling:
-        lines += ([""] if lines else []) + [drilling_table(drilling).rstrip("\n")]
+    names = sorted({r["task_name"] for r in results if r.get("task") and r.get("task_metrics") and r.get("task_table")})
+    for name in names:
+        rs = [r for r in results if r.get("task") and r.get("task_name") == name and r.get("task_metrics")]
+        lines += ([""] if lines else []) + [task_table(rs).rstrip("\n")]
     return "\n".join(lines) + "\n"
 
 
-def drilling_table(results: Sequence[dict]) -> str:
-    """Markdown table of the drilling metrics (:func:`vgt7sim.tasks.drilling.drilling_metrics`) of task runs."""
-    lines = ["| task run | lag at breakthrough [um] | plunge [um] | plunge speed [mm/s] | overshoot past plan [um] | "
-             "overshoot past depth [um] | depth error at stop [um] | max lateral [um] | max axis error [mrad] | "
-             "max thrust [N] | max leg force [N] |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+def task_table(results: Sequence[dict]) -> str:
+    """Markdown table of a task's metrics (its summaries' ``task_metrics``, in the columns of their ``task_table``)."""
+    columns = results[0]["task_table"]
+    lines = ["| task run | " + " | ".join(header for _, header, _ in columns) + " |",
+             "|---|" + "---:|" * len(columns)]
     for r in results:
-        m = r["drilling"]
-        lines.append(f"| {r['label']} | {_fmt(m['lag_at_breakthrough_um'], 1)} | {_fmt(m['plunge_um'], 1)} | "
-                     f"{_fmt(m['plunge_speed_mm_s'], 2)} | {_fmt(m['overshoot_past_plan_um'], 2)} | "
-                     f"{_fmt(m['overshoot_past_depth_um'], 2)} | {_fmt(m['depth_error_at_stop_um'], 2)} | "
-                     f"{_fmt(m['lateral_um'], 2)} | {_fmt(m['axis_error_mrad'], 4)} | {_fmt(m['max_thrust_N'], 1)} | "
-                     f"{_fmt(m['max_leg_force_N'], 1)} |")
+        m = r["task_metrics"]
+        lines.append(f"| {r['label']} | " + " | ".join(_fmt(m.get(key), digits) for key, _, digits in columns) + " |")
     return "\n".join(lines) + "\n"
-

@@ -14,32 +14,30 @@ distributed cluster (``scheduler``: its address, or a ``distributed.Client``).
 
 from __future__ import annotations
 
-import ctypes
 import json
-import os
 import re
-import signal
-import sys
-import threading
 import time
 import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from vgt7sim.errors import StudyFileError, Vgt7Error
 from vgt7sim.files import atomic_write_json
-from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
-from vgt7sim.sim.loop import RunSpec, plan_run, run
+from vgt7sim.sim.metrics import summarize
+from vgt7sim.sim.plans import PlanCache
+from vgt7sim.sim.run import run
+from vgt7sim.sim.spec import RunSpec
+from vgt7sim.studies.execution import run_pool
 from vgt7sim.studies.factors import perturb
 from vgt7sim.studies.report import write_tables
-from vgt7sim.studies.spec import DRILLING_METRICS, METRICS, Study, Trial
+from vgt7sim.studies.spec import METRICS, Study, Trial
 
 # ----------------------------------------------------------------------------- one trial
-_PLANS: dict[Any, Any] = {}
+#: The plans of this process's trials (a worker's: one at a time is enough, trials of a study share few plans).
+_PLANS = PlanCache(size=1)
 
 
 def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[str, Any]:
@@ -56,15 +54,12 @@ def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[st
         plant_params, model_params = (perturbed, nominal) if target == "plant" else (nominal, perturbed)
         spec = RunSpec(case=case, controller=trial.controller, forces=study_dict["forces"], seed=trial.seed,
                        plant_params=plant_params, model_params=model_params, duration=duration,
-                       path=study_dict.get("path"), task=study_dict.get("task"))
-        key = spec.plan_key
-        if key not in _PLANS:
-            _PLANS.clear()  # one plan per worker at a time is enough
-            _PLANS[key] = plan_run(spec)
-        s = summarize(run(spec, trajectory=_PLANS[key]))
+                       path=study_dict.get("path"), task=study_dict.get("task"),
+                       hardware=study_dict.get("hardware", "ideal"))
+        s = summarize(run(spec, plan=_PLANS.get(spec)))
         row.update({m: s[m] for m in METRICS})
-        if s["drilling"] is not None:
-            row.update({m: s["drilling"][m] for m in DRILLING_METRICS})
+        for column in s["task_table"] if s["task_metrics"] is not None else ():
+            row[column[0]] = s["task_metrics"].get(column[0])
         row.update(status="ok", failure="")
     except Vgt7Error as exc:
         row.update({m: None for m in METRICS})
@@ -100,32 +95,6 @@ def _prepare(study: Study, out: Path) -> None:
     else:
         atomic_write_json(meta, record)
     (out / "trials").mkdir(exist_ok=True)
-
-
-def _die_with_parent() -> None:
-    """Initializer of the pool's worker processes: a worker dies with the study's process, whatever kills it.
-
-    On Linux the kernel sends the worker SIGKILL when its parent exits (``prctl(PR_SET_PDEATHSIG)``): nothing
-    to poll, and it holds even when the parent is SIGKILLed and cannot clean up. Elsewhere a daemon thread
-    watches the parent's pid and ends the worker within a second of the parent's death.
-    """
-    parent = os.getppid()
-    if sys.platform.startswith("linux"):
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            if libc.prctl(1, signal.SIGKILL, 0, 0, 0) == 0:  # 1 = PR_SET_PDEATHSIG
-                if os.getppid() != parent:  # the parent died before prctl took effect
-                    os._exit(1)
-                return
-        except (OSError, AttributeError):
-            pass
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(1.0)
-        os._exit(1)
-
-    threading.Thread(target=watch, daemon=True, name="vgt7sim-parent-watchdog").start()
 
 
 def _eta(pending: Sequence[Trial], done_wall: dict[str, list[float]], workers: int) -> float:
@@ -224,16 +193,8 @@ def check_scheduler_address(address: str) -> str:
 
 def _run_pool(payloads: Sequence[tuple], workers: int, record: Callable[[dict], None],
               say: Callable[[str], None]) -> None:
-    start = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=workers, initializer=_die_with_parent) as pool:
-        futures = {pool.submit(run_trial, *p): p[1] for p in payloads}
-        while futures:
-            finished_now, _ = wait(futures, timeout=20.0, return_when=FIRST_COMPLETED)
-            for f in finished_now:
-                futures.pop(f)
-                record(f.result())
-            if not finished_now:
-                say(f"    {len(futures)} trials left, {time.perf_counter() - start:.0f} s in; still running")
+    run_pool(run_trial, payloads, workers=workers, on_result=lambda _i, row: record(row), idle_s=20.0,  # type: ignore[arg-type]
+             on_idle=lambda s, left: say(f"    {len(left)} trials left, {s:.0f} s in; still running"))
 
 
 def _connect(scheduler: Any):

@@ -7,8 +7,6 @@ import hashlib
 import json
 import math
 import re
-import tomllib
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,7 +16,9 @@ import numpy as np
 from vgt7sim.control import registry
 from vgt7sim.control.registry import CONTROLLERS
 from vgt7sim.errors import ParameterError, StudyFileError, UnknownNameError, Vgt7Error, check_seed
-from vgt7sim.sim.loop import RunSpec
+from vgt7sim.files import TomlTable, read_toml
+from vgt7sim.plugins import is_reference
+from vgt7sim.sim.spec import RunSpec
 from vgt7sim.studies.factors import FACTORS, factor
 from vgt7sim.tasks.cases import CASES
 
@@ -27,26 +27,33 @@ TARGETS = ("plant", "model")
 DISTRIBUTIONS = ("normal", "uniform")
 METRICS = ("max_error_mm", "rms_error_mm", "max_error_after_transient_mm", "max_leg_force_N", "scm_active_steps",
            "scm_activations", "max_loop_violation_um")
-#: The further metrics of a study on a drilling task (:func:`vgt7sim.tasks.drilling.drilling_metrics`).
-DRILLING_METRICS = ("lag_at_breakthrough_um", "plunge_um", "plunge_speed_mm_s", "overshoot_past_plan_um",
-                    "overshoot_past_depth_um", "depth_error_at_stop_um", "lateral_um", "axis_error_mrad")
 
 
 @dataclass(frozen=True)
 class Distribution:
-    """A Monte Carlo distribution of one factor's level.
+    """A Monte Carlo distribution of one factor's level, in the factor's unit.
 
-    ``normal``: mean, std (clipped to the factor's range); ``uniform``: low, high.
+    ``normal``: ``mean``, ``std`` (clipped to the factor's range); ``uniform``: ``low``, ``high``.
     """
 
     kind: str
-    a: float
-    b: float
+    mean: float = 0.0
+    std: float = 0.0
+    low: float = 0.0
+    high: float = 0.0
+
+    @classmethod
+    def normal(cls, mean: float, std: float) -> Distribution:
+        return cls("normal", mean=mean, std=std)
+
+    @classmethod
+    def uniform(cls, low: float, high: float) -> Distribution:
+        return cls("uniform", low=low, high=high)
 
     def sample(self, rng: np.random.Generator, lo: float, hi: float) -> float:
         if self.kind == "normal":
-            return float(np.clip(rng.normal(self.a, self.b), lo, hi))
-        return float(rng.uniform(self.a, self.b))
+            return float(np.clip(rng.normal(self.mean, self.std), lo, hi))
+        return float(rng.uniform(self.low, self.high))
 
 
 @dataclass(frozen=True)
@@ -82,8 +89,10 @@ class Study:
         name: a label.
         path: a ``.csv`` or ``.toml`` tip-path file to follow instead of the case's (:mod:`vgt7sim.planning.path_files`;
             in a study file, relative to the file).
-        task: a task to run instead of the case (``drilling`` or a task file, :mod:`vgt7sim.tasks.drilling`; in a
-            study file, a file relative to the study file); its metrics join the table.
+        task: a task to run instead of the case (a name, a task file or ``FILE.py:Class``,
+            :mod:`vgt7sim.tasks.registry`; in a study file, a file relative to the study file); its metrics join the
+            table.
+        hardware: the hardware profile of every trial (a name or a hardware file, :mod:`vgt7sim.sim.hardware`).
     """
 
     kind: str = "sweep"
@@ -100,11 +109,15 @@ class Study:
     name: str = ""
     path: str | None = None
     task: str | None = None
+    hardware: str = "ideal"
 
     @property
     def metrics(self) -> tuple[str, ...]:
-        """The columns of a trial's result: :data:`METRICS`, and :data:`DRILLING_METRICS` on a task."""
-        return METRICS + (DRILLING_METRICS if self.task is not None else ())
+        """The columns of a trial's result: :data:`METRICS`, and those of the task's table on a task."""
+        if self.task is None:
+            return METRICS
+        task = RunSpec(case=self.case, task=self.task).resolved.task
+        return METRICS + tuple(c.key for c in getattr(task, "columns", ()))
 
     def validate(self) -> Study:
         """Raise :class:`StudyFileError` / :class:`UnknownNameError` naming the bad entry."""
@@ -125,11 +138,15 @@ class Study:
         self._validate_pairs()
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
             raise StudyFileError(f"duration must be a number > 0 [s], got {self.duration!r}")
-        if self.path is not None or self.task is not None:
-            try:  # the path or task file read, and the duration checked against it, before any trial
-                RunSpec(case=self.case, path=self.path, task=self.task, duration=self.duration).validate()
+        if self.path is not None or self.task is not None or self.hardware != "ideal":
+            try:  # the path, task or hardware file read, and the duration checked against it, before any trial
+                RunSpec(case=self.case, path=self.path, task=self.task, duration=self.duration,
+                        hardware=self.hardware).validate()
             except Vgt7Error as exc:
                 raise StudyFileError(str(exc)) from None
+        if len(set(self.controllers)) != len(self.controllers):
+            twice = next(c for c in self.controllers if self.controllers.count(c) > 1)
+            raise StudyFileError(f"controllers: {twice!r} is given twice (each trial file is named by its controller)")
         if self.kind == "sweep":
             if self.factor is None:
                 raise StudyFileError("a sweep needs a factor; valid: " + ", ".join(FACTORS))
@@ -146,10 +163,10 @@ class Study:
                 factor(name)
                 if d.kind not in DISTRIBUTIONS:
                     raise UnknownNameError(f"distribution of {name}", d.kind, DISTRIBUTIONS)
-                if d.kind == "normal" and not d.b >= 0:
-                    raise StudyFileError(f"{name}: std must be >= 0, got {d.b!r}")
-                if d.kind == "uniform" and not d.a <= d.b:
-                    raise StudyFileError(f"{name}: uniform needs low <= high, got {d.a!r}, {d.b!r}")
+                if d.kind == "normal" and not d.std >= 0:
+                    raise StudyFileError(f"{name}: std must be >= 0, got {d.std!r}")
+                if d.kind == "uniform" and not d.low <= d.high:
+                    raise StudyFileError(f"{name}: uniform needs low <= high, got {d.low!r}, {d.high!r}")
             if self.samples < 1:
                 raise StudyFileError(f"samples must be >= 1, got {self.samples!r}")
         return self
@@ -184,6 +201,8 @@ class Study:
         d["distributions"] = {k: asdict(v) for k, v in self.distributions.items()}
         if d["task"] is None:  # a study without a task keeps the fingerprint it had before tasks existed
             del d["task"]
+        if d["hardware"] == "ideal":  # likewise without hardware
+            del d["hardware"]
         return d
 
     def fingerprint(self) -> str:
@@ -210,75 +229,74 @@ def parse_levels(text: str) -> tuple[float, ...]:
         raise StudyFileError(f"levels must look like START:STOP:COUNT or a,b,c; got {text!r}") from None
 
 
-_STUDY_KEYS = {"name", "kind", "case", "controllers", "forces", "perturb", "seed", "duration", "path", "task"}
+_STUDY_KEYS = {"name", "kind", "case", "controllers", "forces", "perturb", "seed", "duration", "path", "task", "hardware"}
 _TOP_KEYS = {"study", "sweep", "montecarlo"}
 
 
-def _distribution(path: Path, name: str, spec: object, unknown: Callable[..., None]) -> Distribution:
+def _distribution(name: str, spec: TomlTable) -> Distribution:
     """The distribution of factor ``name`` from its ``[montecarlo.factors.NAME]`` table."""
     factor(name)
-    if not isinstance(spec, dict):
-        raise StudyFileError(f"{path}: montecarlo.factors.{name} must be a table")
-    kind = spec.get("distribution", "normal")
+    kind = spec.string("distribution", "normal", choices=DISTRIBUTIONS)
     if kind == "normal":
-        unknown(f"montecarlo.factors.{name}.", spec, {"distribution", "mean", "std"})
-        return Distribution("normal", float(spec.get("mean", 0.0)), float(spec.get("std", 0.0)))
-    if kind == "uniform":
-        unknown(f"montecarlo.factors.{name}.", spec, {"distribution", "low", "high"})
-        return Distribution("uniform", float(spec["low"]), float(spec["high"]))
-    raise UnknownNameError(f"distribution of {name}", kind, DISTRIBUTIONS)
+        spec.check_keys({"distribution", "mean", "std"})
+        return Distribution.normal(spec.number("mean", 0.0), spec.number("std", 0.0, lower=0.0))
+    spec.check_keys({"distribution", "low", "high"})
+    return Distribution.uniform(spec.number("low"), spec.number("high"))
+
+
+def _relative(path: Path, value: str | None) -> str | None:
+    """A file named in a study file, relative to it (a shipped name or a module reference as it is)."""
+    if value is None:
+        return None
+    if is_reference(value):
+        where, _, cls = value.rpartition(":")
+        return f"{path.parent / where}:{cls}" if where.endswith(".py") and not Path(where).is_absolute() else value
+    if value.lower().endswith((".toml", ".csv")) and not Path(value).is_absolute():
+        return str(path.parent / value)
+    return value
 
 
 def load_study(path: Path | str) -> Study:
     """Read a TOML study file (see ``experiments/studies/*.toml``).
 
     Raises:
-        StudyFileError: a malformed file, naming the key and the valid choices.
+        StudyFileError: a malformed file, naming the key and the valid choices (or the type expected).
         UnknownNameError: an unknown factor, controller, case or distribution.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise StudyFileError(f"study file {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyFileError(f"{path}: not valid TOML: {exc}") from None
-
-    def unknown(where: str, keys, valid) -> None:
-        bad = sorted(set(keys) - set(valid))
-        if bad:
-            raise StudyFileError(f"{path}: unknown key {where}{bad[0]!r}; valid: {', '.join(sorted(valid))}")
-
-    unknown("", data, _TOP_KEYS)
-    s = data.get("study")
-    if not isinstance(s, dict):
-        raise StudyFileError(f"{path}: missing [study] table (keys: {', '.join(sorted(_STUDY_KEYS))})")
-    unknown("study.", s, _STUDY_KEYS)
-    kind = s.get("kind", "sweep")
-    common = dict(name=str(s.get("name", path.stem)), kind=kind, case=s.get("case", 1),
-                  controllers=tuple(s.get("controllers", ("cfc", "scm"))), forces=bool(s.get("forces", False)),
-                  perturb=s.get("perturb", "plant"), seed=int(s.get("seed", 0)), duration=s.get("duration"),
-                  path=None if s.get("path") is None else str(path.parent / str(s["path"])),
-                  task=None if s.get("task") is None else str(s["task"]) if not str(s["task"]).endswith(".toml")
-                  else str(path.parent / str(s["task"])))
+    doc = read_toml(path, what="study file", error=StudyFileError)
+    doc.check_keys(_TOP_KEYS)
+    s = doc.table("study")
+    s.check_keys(_STUDY_KEYS)
+    kind = s.string("kind", "sweep", choices=KINDS)
+    name = s.string("name", path.stem)
+    if not re.fullmatch(r"[A-Za-z0-9_. -]+", name) or name.strip(". ") == "" or ".." in name:
+        raise StudyFileError(f"study file {path}: [study] name {name!r} must be letters, digits, spaces and _ . - "
+                             "(it names the results directory)")
+    duration = s.number("duration", None, positive=True)
+    common = dict(name=name, kind=kind, case=s.integer("case", 1), controllers=s.strings("controllers", ("cfc", "scm")),
+                  forces=s.boolean("forces", False), perturb=s.string("perturb", "plant", choices=TARGETS),
+                  seed=s.integer("seed", 0, lower=0), duration=duration,
+                  path=_relative(path, s.string("path", None)), task=_relative(path, s.string("task", None)),
+                  hardware=_relative(path, s.string("hardware", "ideal")))
     if kind == "sweep":
-        sw = data.get("sweep")
-        if not isinstance(sw, dict):
-            raise StudyFileError(f"{path}: a sweep needs a [sweep] table with keys factor, levels")
-        unknown("sweep.", sw, {"factor", "levels"})
+        if "sweep" not in doc:
+            raise StudyFileError(f"study file {path}: a sweep needs a [sweep] table with keys factor, levels")
+        sw = doc.table("sweep")
+        sw.check_keys({"factor", "levels"})
         levels = sw.get("levels")
-        if isinstance(levels, str):
-            levels = parse_levels(levels)
-        if not isinstance(levels, (list, tuple)) or not all(isinstance(x, (int, float)) for x in levels):
-            raise StudyFileError(f"{path}: sweep.levels must be a list of numbers or 'START:STOP:COUNT'")
-        study = Study(**common, factor=sw.get("factor"), levels=tuple(float(x) for x in levels))
-    elif kind == "montecarlo":
-        mc = data.get("montecarlo")
-        if not isinstance(mc, dict):
-            raise StudyFileError(f"{path}: a Monte Carlo study needs a [montecarlo] table with keys samples, factors")
-        unknown("montecarlo.", mc, {"samples", "factors"})
-        dists = {name: _distribution(path, name, spec, unknown) for name, spec in (mc.get("factors") or {}).items()}
-        study = Study(**common, distributions=dists, samples=int(mc.get("samples", 0)))
+        levels = parse_levels(levels) if isinstance(levels, str) else sw.vector("levels")
+        study = Study(**common, factor=sw.string("factor"), levels=levels)
     else:
-        raise UnknownNameError("study kind", kind, KINDS)
-    return study.validate()
+        if "montecarlo" not in doc:
+            raise StudyFileError(f"study file {path}: a Monte Carlo study needs a [montecarlo] table with keys "
+                                 "samples, factors")
+        mc = doc.table("montecarlo")
+        mc.check_keys({"samples", "factors"})
+        factors = mc.table("factors", None)
+        dists = {} if factors is None else {k: _distribution(k, factors.table(k)) for k in factors.keys()}
+        study = Study(**common, distributions=dists, samples=mc.integer("samples", 0, lower=1))
+    try:
+        return study.validate()
+    except StudyFileError as exc:
+        raise StudyFileError(f"study file {path}: {exc}") from None

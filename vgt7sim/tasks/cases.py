@@ -1,8 +1,9 @@
 """The paper's two case studies with the spec's constants, and what the paper reports.
 
-``case_study(1)`` and ``case_study(2)`` return frozen :class:`CaseStudy` objects: trajectory,
+``case_study(1)`` and ``case_study(2)`` return frozen :class:`CaseStudy` objects: tip path,
 fixed CFC gains, GA gain bounds, SCM threshold and the external-force model. Items the paper
-does not give are the spec's *(assumed)* values.
+does not give are the spec's *(assumed)* values. :class:`CaseTask` is a case study as a run's
+:class:`~vgt7sim.tasks.base.Task`: its path, and eq 16's forces when they are on.
 """
 
 from __future__ import annotations
@@ -11,7 +12,8 @@ from dataclasses import dataclass, field
 
 from vgt7sim.errors import UnknownNameError
 from vgt7sim.planning.paths import Lissajous, TipPath, Waypoints
-from vgt7sim.tasks.forces import ExternalForces
+from vgt7sim.tasks.base import Task
+from vgt7sim.tasks.forces import CuttingForce, ExternalForces
 
 
 @dataclass(frozen=True)
@@ -33,7 +35,7 @@ class CaseStudy:
     Attributes:
         number: 1 or 2.
         name: short title.
-        trajectory: the desired tip path.
+        path: the desired tip path.
         kp: fixed diagonal position gain of CFC [1/s^2] (Kp = kp I7).
         kv: fixed diagonal velocity gain of CFC [1/s] (Kv = kv I7).
         kp_bounds: GA bounds of every element of Kp [1/s^2].
@@ -46,7 +48,7 @@ class CaseStudy:
 
     number: int
     name: str
-    trajectory: TipPath
+    path: TipPath
     kp: float
     kv: float
     kp_bounds: tuple[float, float]
@@ -60,7 +62,7 @@ class CaseStudy:
 CASE_1 = CaseStudy(
     number=1,
     name="closed spatial curve",
-    trajectory=Lissajous(centre=(0.0, 0.0, 0.60), amplitude=(0.05, 0.05, 0.02)),
+    path=Lissajous(centre=(0.0, 0.0, 0.60), amplitude=(0.05, 0.05, 0.02)),
     kp=5.0e3,
     kv=3.0e2,
     kp_bounds=(0.0, 5.0e3),
@@ -73,7 +75,7 @@ CASE_1 = CaseStudy(
 CASE_2 = CaseStudy(
     number=2,
     name="two straight segments, cubic time scaling",
-    trajectory=Waypoints(points=((-0.04, -0.04, 0.58), (0.04, 0.00, 0.63), (-0.02, 0.05, 0.60)),
+    path=Waypoints(points=((-0.04, -0.04, 0.58), (0.04, 0.00, 0.63), (-0.02, 0.05, 0.60)),
                          durations=(2.0, 2.0)),
     kp=1.5e4,
     kv=6.0e2,
@@ -101,3 +103,32 @@ def case_study(number: int | str) -> CaseStudy:
     if key not in CASES:
         raise UnknownNameError("case", number, [str(k) for k in CASES])
     return CASES[key]
+
+
+@dataclass(frozen=True)
+class CaseTask(Task):
+    """Case study ``number`` as a run's task: its tip path, with eq 16's cutting and disturbance forces when the
+    run's forces are on (labels ``case2_scm``, ``case2_scm_forces``)."""
+
+    number: int = 1
+
+    def __post_init__(self) -> None:
+        case_study(self.number)  # an unknown case is named here
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        return f"case{self.number}"
+
+    @property
+    def case(self) -> int:  # type: ignore[override]
+        return self.number
+
+    @property
+    def path(self) -> TipPath:
+        return case_study(self.number).path
+
+    def force_model(self) -> CuttingForce:
+        return CuttingForce(case_study(self.number).forces)
+
+    def label(self, controller: str, forces: bool) -> str:
+        return f"case{self.number}_{controller}" + ("_forces" if forces else "")

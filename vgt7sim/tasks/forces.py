@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
+
+from vgt7sim.tasks.base import TipState, ToolForce
 
 
 @dataclass(frozen=True)
@@ -47,3 +50,20 @@ def external_force(forces: ExternalForces, tip_velocity: np.ndarray, rng: np.ran
     speed = math.sqrt(float(tip_velocity.dot(tip_velocity)))  # np.linalg.norm's own formula, without its overhead
     cut = -forces.f0 * tip_velocity / speed if speed >= forces.v_min else np.zeros(3)
     return cut + rng.uniform(-forces.eta, forces.eta, 3)
+
+
+class CuttingForce:
+    """Eq 16 as a task's :class:`~vgt7sim.tasks.base.ForceModel`: the cutting force against the tip's velocity and
+    the uniform disturbance, drawn once per control period (:func:`external_force`)."""
+
+    series: ClassVar[dict] = {}
+
+    def __init__(self, forces: ExternalForces) -> None:
+        self.forces = forces
+
+    def __call__(self, t: float, tip: TipState, rng: np.random.Generator) -> ToolForce:
+        return ToolForce(external_force(self.forces, tip.velocity, rng))
+
+    def expected(self, t: np.ndarray, rd: np.ndarray) -> np.ndarray:
+        """The nominal cutting force against the planned velocity (:func:`expected_cutting_force`) (N, 3) [N]."""
+        return expected_cutting_force(self.forces)(t, rd)

@@ -15,18 +15,19 @@ Reads MuJoCo (through the plant) only to validate; the controllers never do.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.stats import spearmanr
 
+from vgt7sim.control.base import Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.scm import ErrorPredictor, SwitchingControl
 from vgt7sim.errors import DivergenceError
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import ClosedLoop, RunSpec
+from vgt7sim.sim.loop import ClosedLoop
+from vgt7sim.sim.spec import RunSpec
 from vgt7sim.tasks.cases import case_study
 
 
@@ -112,8 +113,9 @@ def measure_candidates(*, case: int = 2, forces: bool = True, t_state: float = 0
                        horizon: int = 64, n_random: int = 8) -> MeasuredCandidates:
     """Run to ``t_state`` under CFC, then score each candidate of :func:`candidate_gains` on the plant from there."""
     cs = case_study(case)
-    spec = RunSpec(case=case, controller="scm", forces=forces, seed=seed, threshold=1e9)  # never switches
-    traj = plan(cs.trajectory, spec.model_params or Params.nominal())
+    spec = RunSpec(case=case, controller="scm", forces=forces, seed=seed,
+                   controller_options={"threshold": 1e9})  # never switches
+    traj = plan(cs.path, spec.model_params or Params.nominal())
     loop = ClosedLoop(spec, traj)
     for _ in range(int(round(t_state / spec.settings.control_period))):
         loop.advance()
@@ -123,14 +125,11 @@ def measure_candidates(*, case: int = 2, forces: bool = True, t_state: float = 0
     k = loop.k
     pred = ErrorPredictor(spec.settings.control_period, horizon)
     cands = candidate_gains(case, np.random.default_rng(seed + 1), n_random)
-    state = plant.get_state()
-    rng_state = copy.deepcopy(loop.force_rng.bit_generator.state)
+    state = loop.get_state()
     actual = np.empty(len(cands))
     for i, (_, kp, kv) in enumerate(cands):
-        plant.set_state(state)
-        loop.force_rng.bit_generator.state = copy.deepcopy(rng_state)
-        loop.k = k
-        trial = ComputedForceControl(loop.model, kp, kv)
+        loop.set_state(state)
+        trial = ComputedForceControl(loop.model, spec.settings.control_period, Setup(kp=kp, kv=kv))
         errs = []
         try:
             for j in range(1, pred.horizon + 1):

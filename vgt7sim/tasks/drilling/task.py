@@ -29,25 +29,32 @@ axis turning at the spindle speed (torque-induced), and ``f_d`` the uniform dist
 axis).
 
 Every constant is a field of :class:`DrillingTask` with its unit; all are *assumed*, of the order of published
-surgical-drilling measurements (feed about 1 mm/s, thrust 10-40 N in cortical bone; see the README,
-"Drilling bone along an axis", for the sources). A user's own task is a TOML file of the same fields (:func:`load_task`).
+surgical-drilling measurements (feed about 1 mm/s, thrust 10-40 N in cortical bone; see the docs' drilling page
+for the sources). A user's own task is a TOML file of the same fields (:mod:`vgt7sim.tasks.drilling.file`).
 """
 
 from __future__ import annotations
 
 import math
-import tomllib
-from dataclasses import dataclass, field, fields, replace
-from pathlib import Path
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.errors import ParameterError, TaskFileError, UnknownNameError, Vgt7Error
+from vgt7sim.control.base import Diagnostic
+from vgt7sim.errors import ParameterError
 from vgt7sim.planning.paths import PathSample, WithAxis, _times
 from vgt7sim.planning.tool_axis import axis_from_tilt, check_axis
+from vgt7sim.tasks.base import Column, Overlay, Task, TipState, ToolForce
+from vgt7sim.tasks.drilling.metrics import COLUMNS, drilling_metrics
 
-#: The shipped task files (``vgt7sim run --task NAME``).
-SHIPPED = {"drilling": Path(__file__).with_name("data") / "drilling.toml"}
+#: colours (RGBA) of the rendered plate, planned axis and drill bit
+PLATE_RGBA = (0.93, 0.86, 0.70, 0.6)
+AXIS_RGBA = (0.85, 0.10, 0.10, 1.0)
+BIT_RGBA = (0.70, 0.72, 0.78, 1.0)
+#: half-width of the rendered plate, radius and length of the rendered bit [m]
+PLATE_HALF_WIDTH, BIT_RADIUS, BIT_LENGTH = 0.015, 1.25e-3, 0.02
 
 
 @dataclass(frozen=True)
@@ -70,7 +77,7 @@ DEFAULT_LAYERS = (Layer("cortical", 1.5e-3, 2.0e4), Layer("cancellous", 2.5e-3, 
 
 
 @dataclass(frozen=True)
-class DrillingTask:
+class DrillingTask(Task):
     """A drilling task; every field is *assumed* (see the module docstring).
 
     Attributes:
@@ -113,6 +120,7 @@ class DrillingTask:
     spindle_speed: float = 1000.0 / 60.0
     eta: float = 1.0
     _phase_times: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    columns: ClassVar[tuple[Column, ...]] = COLUMNS
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "axis", tuple(float(x) for x in check_axis(self.axis, "drilling axis")))
@@ -167,8 +175,8 @@ class DrillingTask:
         return {"approach": (t[0], t[1]), "feed": (t[1], t[2]), "dwell": (t[2], t[3]), "retract": (t[3], t[4])}
 
     @property
-    def a(self) -> np.ndarray:
-        """The drill axis (3,)."""
+    def axis_vector(self) -> np.ndarray:
+        """The drill axis as an array (3,)."""
         return np.array(self.axis)
 
     def profile(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -199,9 +207,28 @@ class DrillingTask:
         return d, v, a
 
     @property
-    def trajectory(self) -> WithAxis:
+    def path(self) -> WithAxis:
         """The tip path with the axis held: what the planner follows."""
         return WithAxis(_AxialPath(self), self.axis)
+
+    def force_model(self) -> DrillingForces:
+        return DrillingForces(self)
+
+    def metrics(self, series: Mapping[str, np.ndarray]) -> dict:
+        return drilling_metrics(self, series)
+
+    def overlay(self) -> Overlay:
+        """The plate (a slab across the planned axis), the planned axis, and the bit along the tool axis."""
+        e, a = np.array(self.entry), self.axis_vector
+        t = self.thickness
+        return Overlay(boxes=((e + t / 2 * a, frame_along(a), (PLATE_HALF_WIDTH, PLATE_HALF_WIDTH, t / 2), PLATE_RGBA),),
+                       lines=((np.array([e - 0.01 * a, e + (t + 0.01) * a]), AXIS_RGBA, 2.0),),
+                       tool=(BIT_LENGTH, BIT_RADIUS, BIT_RGBA), axis=(e, a, self.depth))
+
+    def figure(self, runs, metrics, color: Callable[[str, int], str]):
+        from vgt7sim.tasks.drilling.figure import drilling_figure  # matplotlib, only where a figure is drawn
+
+        return drilling_figure(self, runs, metrics, color)
 
     def thrust(self, depth: float, feed: float) -> float:
         """Thrust [N] with the apex at ``depth`` [m] and the commanded feed rate ``feed`` [m/s]."""
@@ -231,187 +258,35 @@ class _AxialPath:
     def sample(self, t) -> PathSample:
         t = _times(t)
         d, v, a = self.task.profile(t)
-        e, ax = np.array(self.task.entry), self.task.a
+        e, ax = np.array(self.task.entry), self.task.axis_vector
         return PathSample(t=t, r=e + d[:, None] * ax, rd=v[:, None] * ax, rdd=a[:, None] * ax)
 
 
 class DrillingForces:
-    """The drilling task's force on the tool, drawn once per control step (plant side)."""
+    """The drilling task's :class:`~vgt7sim.tasks.base.ForceModel`: the force on the tool, drawn once per control
+    period (plant side), and the thrust as a series."""
+
+    series: ClassVar[dict[str, Diagnostic]] = {"thrust": Diagnostic(unit="N")}
 
     def __init__(self, task: DrillingTask) -> None:
         self.task = task
-        self._entry, self._a = np.array(task.entry), task.a
-        e1 = np.cross(self._a, [1.0, 0.0, 0.0] if abs(self._a[0]) < 0.9 else [0.0, 1.0, 0.0])
-        self._e1 = e1 / np.linalg.norm(e1)
-        self._e2 = np.cross(self._a, self._e1)
-        self.thrust = 0.0
+        self._entry, self._a = np.array(task.entry), task.axis_vector
+        frame = frame_along(self._a)
+        self._e1, self._e2 = frame[:, 0], frame[:, 1]
 
-    def __call__(self, t: float, tip: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Force on the tool (3,) [N] at time ``t`` [s] with the tip at ``tip`` (3,) [m]; sets :attr:`thrust` [N]."""
+    def __call__(self, t: float, tip: TipState, rng: np.random.Generator) -> ToolForce:
+        """Force on the tool (3,) [N] at time ``t`` [s] with the tip at ``tip.position`` [m], and the thrust [N]."""
         task = self.task
-        depth = float((tip - self._entry) @ self._a)
+        depth = float((tip.position - self._entry) @ self._a)
         feed = float(task.profile(np.array([t]))[1][0])
         thrust = task.thrust(depth, feed)
-        self.thrust = thrust
         phase = 2.0 * math.pi * task.spindle_speed * t
         lateral = task.lateral_ratio * thrust * (math.cos(phase) * self._e1 + math.sin(phase) * self._e2)
-        return -thrust * self._a + lateral + rng.uniform(-task.eta, task.eta, 3)
+        return ToolForce(-thrust * self._a + lateral + rng.uniform(-task.eta, task.eta, 3), {"thrust": thrust})
 
 
-# ----------------------------------------------------------------------------- metrics
-#: Time after breakthrough over which the plunge is measured [s].
-PLUNGE_WINDOW = 0.3
-
-
-def drilling_metrics(task: DrillingTask, series: dict[str, np.ndarray]) -> dict:
-    """What a surgeon asks of a drilling run, from its recorded series (``r_tip``, ``r_des``, ``tool_axis``,
-    ``thrust``, ``force``, ``t``).
-
-    Depth ``d = (P - entry) . a`` of the measured tip, ``d_des`` of the planned one; breakthrough is the first
-    sample where d reaches the plate's thickness (the apex leaves the far cortex).
-
-    Returns the task's geometry (``entry_m``, ``axis``, ``layers_mm``, ``breakthrough_depth_mm``,
-    ``planned_depth_mm``, for figures) and (None where the run never breaks through):
-        ``breakthrough_s``: time of breakthrough [s]; ``through_s``: when the whole point is through [s].
-        ``lag_at_breakthrough_um``: d_des - d at breakthrough [um] (the lag the thrust held).
-        ``overshoot_past_plan_um``: the largest d - d_des after breakthrough [um], 0 if the tip never runs ahead
-        of its plan (the plunge).
-        ``overshoot_past_depth_um``: the largest d - depth after breakthrough [um], 0 if never past the planned
-        depth.
-        ``plunge_um``: how much further than its plan the tip moves in the :data:`PLUNGE_WINDOW` after
-        breakthrough, ``max (d(t) - d(t_b)) - (d_des(t) - d_des(t_b))`` [um]: the lag the thrust held, released.
-        ``plunge_speed_mm_s``: the largest axial speed of the tip in that window [mm/s] (the feed is the plan's).
-        ``depth_error_at_stop_um``: mean of d - depth over the dwell [um] (negative: short of it).
-        ``lateral_um``: the largest distance of the tip from the axis while in the plate (d > 0) [um].
-        ``axis_error_mrad``: the largest angle between the tool axis and the drill axis while in the plate [mrad].
-        ``max_thrust_N``: [N]; ``max_leg_force_N``: [N].
-    """
-    t, a, e = series["t"], task.a, np.array(task.entry)
-    rel = series["r_tip"] - e
-    d = rel @ a
-    d_des = (series["r_des"] - e) @ a
-    lateral = np.linalg.norm(rel - d[:, None] * a, axis=1)
-    u3 = series["tool_axis"]
-    angle = np.arctan2(np.linalg.norm(np.cross(u3, a), axis=1), u3 @ a)
-    inside = d > 0
-    t_dwell = task.phases["dwell"]
-    dwell = (t >= t_dwell[0]) & (t <= t_dwell[1])
-    out: dict = {
-        "entry_m": list(task.entry), "axis": list(task.axis), "layers_mm": [x.thickness * 1e3 for x in task.layers],
-        "breakthrough_depth_mm": task.breakthrough_depth * 1e3, "planned_depth_mm": task.depth * 1e3,
-        "breakthrough_s": None, "through_s": None, "lag_at_breakthrough_um": None, "overshoot_past_plan_um": None,
-        "overshoot_past_depth_um": None, "plunge_um": None, "plunge_speed_mm_s": None,
-        "depth_error_at_stop_um": float(np.mean(d[dwell] - task.depth) * 1e6) if dwell.any() else None,
-        "lateral_um": float(lateral[inside].max() * 1e6) if inside.any() else None,
-        "axis_error_mrad": float(angle[inside].max() * 1e3) if inside.any() else None,
-        "max_thrust_N": float(series["thrust"].max()),
-        "max_leg_force_N": float(np.abs(series["force"][:, :6]).max()),
-    }
-    past = np.flatnonzero(d >= task.breakthrough_depth)
-    if past.size:
-        k = int(past[0])
-        through = np.flatnonzero(d >= task.through_depth)
-        after = slice(k, None)
-        out.update(breakthrough_s=float(t[k]), through_s=float(t[through[0]]) if through.size else None,
-                   lag_at_breakthrough_um=float((d_des[k] - d[k]) * 1e6),
-                   overshoot_past_plan_um=float(max(0.0, np.max(d[after] - d_des[after])) * 1e6),
-                   overshoot_past_depth_um=float(max(0.0, np.max(d[after]) - task.depth) * 1e6))
-        w = (t >= t[k]) & (t <= t[k] + PLUNGE_WINDOW)
-        speed = np.gradient(d, t)
-        out.update(plunge_um=float(np.max((d[w] - d[k]) - (d_des[w] - d_des[k])) * 1e6),
-                   plunge_speed_mm_s=float(np.max(speed[w]) * 1e3))
-    return out
-
-
-# ----------------------------------------------------------------------------- task files
-_SCALARS = [f.name for f in fields(DrillingTask) if f.init and f.name not in ("layers", "axis", "entry", "name")]
-
-
-def load_task(name_or_path: str | Path) -> DrillingTask:
-    """A shipped task by name (``drilling``) or a user's TOML file of :class:`DrillingTask`'s fields::
-
-        [task]
-        kind = "drilling"
-        entry = [0.0, 0.0, 0.60]          # [m]
-        axis = [0.12, 0.12, 0.985]        # unit vector (or tilt_deg and azimuth_deg)
-        feed_rate = 1.0e-3                # [m/s] ... every scalar field, in SI units
-        [[task.layers]]
-        name = "cortical"
-        thickness = 1.5e-3                # [m]
-        thrust_coefficient = 2.0e4        # [N/(m/s)]
-
-    Raises:
-        UnknownNameError: neither a shipped name nor a ``.toml`` file.
-        TaskFileError: an unreadable or malformed file (names the file and the fault).
-    """
-    key = str(name_or_path)
-    if key in SHIPPED:
-        path = SHIPPED[key]
-    elif key.lower().endswith(".toml"):
-        path = Path(key)
-    else:
-        raise UnknownNameError("task", key, [*SHIPPED, "a .toml task file"])
-    try:
-        doc = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise TaskFileError(f"task file {path} cannot be read: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise TaskFileError(f"task file {path} is not valid TOML ({exc})") from None
-    try:
-        return _task_from(doc, path)
-    except (TaskFileError, Vgt7Error) as exc:
-        raise TaskFileError(f"task file {path}: {exc}") from None
-
-
-def _task_from(doc: dict, path: Path) -> DrillingTask:
-    table = doc.get("task")
-    if not isinstance(table, dict) or set(doc) != {"task"}:
-        raise TaskFileError(f"expected one [task] table; found {sorted(doc) or 'nothing'}")
-    kind = table.get("kind", "drilling")
-    if kind != "drilling":
-        raise TaskFileError(f"kind {kind!r} is not a known task; valid: drilling")
-    valid = {"kind", "name", "entry", "axis", "tilt_deg", "azimuth_deg", "layers", *_SCALARS}
-    unknown = sorted(set(table) - valid)
-    if unknown:
-        raise TaskFileError(f"[task] has no key {unknown[0]!r}; valid: {', '.join(sorted(valid))}")
-    kw: dict = {"name": str(table.get("name", path.stem))}
-    for key in _SCALARS:
-        if key in table:
-            kw[key] = _number(table[key], key, integer=key == "case")
-    for key in ("entry", "axis"):
-        if key in table:
-            kw[key] = _vector(table[key], key)
-    if "axis" in table and ("tilt_deg" in table or "azimuth_deg" in table):
-        raise TaskFileError("give the axis either as axis = [x, y, z] or as tilt_deg and azimuth_deg, not both")
-    if "tilt_deg" in table or "azimuth_deg" in table:
-        kw["axis"] = tuple(float(x) for x in axis_from_tilt(math.radians(_number(table.get("tilt_deg", 0.0), "tilt_deg")),
-                                                            math.radians(_number(table.get("azimuth_deg", 0.0),
-                                                                                 "azimuth_deg"))))
-    if "layers" in table:
-        if not isinstance(table["layers"], list):
-            raise TaskFileError("layers must be an array of tables ([[task.layers]])")
-        kw["layers"] = tuple(_layer(x, i) for i, x in enumerate(table["layers"]))
-    if kw.get("case", 2) not in (1, 2):
-        raise UnknownNameError("case", kw["case"], ["1", "2"])
-    return replace(DrillingTask(), **kw)
-
-
-def _number(x: object, key: str, *, integer: bool = False) -> float:
-    if isinstance(x, bool) or not isinstance(x, int | float) or (integer and not float(x).is_integer()):
-        raise TaskFileError(f"{key} must be {'an integer' if integer else 'a number'}, got {x!r}")
-    return int(x) if integer else float(x)
-
-
-def _vector(x: object, key: str) -> tuple[float, float, float]:
-    if not isinstance(x, list) or len(x) != 3:
-        raise TaskFileError(f"{key} must be a list [x, y, z] of 3 numbers, got {x!r}")
-    return tuple(_number(c, key) for c in x)  # type: ignore[return-value]
-
-
-def _layer(x: object, i: int) -> Layer:
-    if not isinstance(x, dict) or set(x) - {"name", "thickness", "thrust_coefficient"} or not {"thickness",
-                                                                                               "thrust_coefficient"} <= set(x):
-        raise TaskFileError(f"layer {i} must be a table with thickness [m] and thrust_coefficient [N/(m/s)] "
-                            f"(and a name), got {x!r}")
-    return Layer(name=str(x.get("name", f"layer {i}")), thickness=_number(x["thickness"], f"layer {i} thickness"),
-                 thrust_coefficient=_number(x["thrust_coefficient"], f"layer {i} thrust_coefficient"))
+def frame_along(axis: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) whose third column is the unit vector ``axis`` (the first two span the plane across it)."""
+    e1 = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 = e1 / np.linalg.norm(e1)
+    return np.column_stack((e1, np.cross(axis, e1), axis))

@@ -1,0 +1,87 @@
+"""The figures a run is summarised by: the deterministic summary (:func:`summarize`) and the wall-clock figures
+(:func:`timing`). The run-directory format (:mod:`vgt7sim.output.run_dir`) writes them; the main job's table and
+the studies read them."""
+
+from __future__ import annotations
+
+import platform
+
+import numpy as np
+
+from vgt7sim._version import __version__
+from vgt7sim.sim.run import Run
+
+#: Time after which the error is called "after the first instants" in the summaries [s].
+TRANSIENT = 0.2
+#: Version of the summary's layout (``format_version`` of a run directory).
+FORMAT_VERSION = 2
+
+
+def _options(options) -> dict:
+    return {k: v if isinstance(v, bool | int | float | str) else repr(v) for k, v in sorted(options.items())}
+
+
+def summarize(r: Run) -> dict:
+    """The deterministic summary of a run (no wall-clock figures)."""
+    s, spec, res = r.series, r.spec, r.resolved
+    t, err = s["t"], s["err"]
+    after = t >= TRANSIENT
+    active = s["scm_active"]
+    episodes = int(np.count_nonzero(np.diff(np.concatenate(([0], active.astype(int)))) == 1))
+    task = res.task
+    overlay = task.overlay() if hasattr(task, "overlay") else None
+    return {
+        "format_version": FORMAT_VERSION,
+        "label": spec.label,
+        "case": res.case.number,
+        "controller": res.controller_name,
+        "controller_options": _options(spec.controller_options),
+        "forces": bool(spec.forces),
+        "path": spec.path,
+        "task": spec.task if spec.task is None or isinstance(spec.task, str) else task.name,
+        "task_name": task.name,
+        "hardware": res.hardware.describe(),
+        "redundancy": spec.redundancy,
+        "plan": r.plan_stats,
+        "seed": spec.seed,
+        "body_set": spec.body_set,
+        "duration_s": float(t[-1] - t[0]),
+        "max_error_mm": float(err.max() * 1e3),
+        "time_of_max_error_s": float(t[int(np.argmax(err))]),
+        "rms_error_mm": float(np.sqrt(np.mean(err**2)) * 1e3),
+        "max_error_after_transient_mm": float(err[after].max() * 1e3) if after.any() else None,
+        "transient_s": TRANSIENT,
+        "max_leg_force_N": float(np.abs(s["force"][:, :6]).max()),
+        "max_twist_torque_Nm": float(np.abs(s["force"][:, 6]).max()),
+        "rms_leg_force_N": float(np.sqrt(np.mean(s["force"][:, :6] ** 2))),
+        "rms_leg_force_after_transient_N": float(np.sqrt(np.mean(s["force"][after, :6] ** 2))) if after.any() else None,
+        "max_leg_force_after_transient_N": float(np.abs(s["force"][after, :6]).max()) if after.any() else None,
+        "scm_active_steps": int(active.sum()),
+        "scm_activations": episodes,
+        "ga_evaluations": int(s["ga_evaluations"].sum()),
+        "threshold_mm": float(res.threshold * 1e3),
+        "max_loop_violation_um": float(s["violation"].max() * 1e6),
+        "task_metrics": task.metrics(s),
+        "task_table": [[c.key, c.header, c.digits] for c in getattr(task, "columns", ())],
+        "overlay": None if overlay is None else overlay.as_dict(),
+        "plant": {"timestep_s": spec.settings.timestep, "integrator": spec.settings.integrator,
+                  "control_rate_hz": 1.0 / spec.settings.control_period, "settings": spec.settings.as_dict()},
+        "versions": {"vgt7sim": __version__, "mujoco": r.plant_summary["mujoco"], "numpy": np.__version__,
+                     "python": platform.python_version()},
+    }
+
+
+def timing(r: Run) -> dict:
+    """The wall-clock figures of a run."""
+    ga = np.asarray(r.timing.get("ga_time", np.zeros(len(r.series["t"]))))
+    active = r.series["scm_active"]
+    sim = float(r.series["t"][-1] - r.series["t"][0])
+    return {
+        "wall_s": float(r.timing["wall_s"]),
+        "plan_s": float(r.timing["plan_s"]),
+        "simulated_s": sim,
+        "wall_per_simulated_s": float(r.timing["wall_s"]) / sim if sim > 0 else None,
+        "ga_total_s": float(ga.sum()),
+        "ga_median_ms": float(np.median(ga[active]) * 1e3) if active.any() else None,
+        "machine": platform.processor() or platform.machine(),
+    }

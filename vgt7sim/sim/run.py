@@ -1,0 +1,112 @@
+"""One closed-loop run, from a :class:`~vgt7sim.sim.spec.RunSpec` to a :class:`Run`: plan, loop, record."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vgt7sim.params import Params
+from vgt7sim.planning.planner import JointPlan, plan
+from vgt7sim.planning.redundancy import ForceObjective, joint_limit_margin
+from vgt7sim.sim.loop import ClosedLoop
+from vgt7sim.sim.recorder import Recorder
+from vgt7sim.sim.spec import Resolved, RunSpec
+
+
+@dataclass(frozen=True)
+class Run:
+    """A finished run: its spec (and the spec resolved), the recorded time series and the timing.
+
+    ``series`` holds, per control step (N samples at t_k): ``t`` (N,), ``r_des``, ``r_tip``
+    (N, 3) [m], ``err`` (N,) [m], ``q``, ``qd`` (the plant's true joints), ``q_des``, ``qd_des`` (N, 7),
+    ``force`` (N, 7) [N, N m] applied to the plant during [t_k, t_k+1), ``f_ext`` (N, 3) [N] (the task's force on
+    the tool), ``scm_active`` (N,) bool, ``ga_evaluations`` (N,), ``predicted`` (N,) [m], ``kp_norm``, ``kv_norm``
+    (N,), the controller's own diagnostics, ``violation`` (N,) [m] and ``qpos`` (N, 15) (the full plant state, for
+    renders); ``tool_axis`` (N, 3) where the task holds the axis; the series the task's force model declares; and,
+    for hardware other than ideal, ``q_meas``, ``qd_meas`` (what the controller observed) and ``force_cmd`` (what
+    it commanded). ``timing`` holds the wall-clock figures: ``wall_s``, ``plan_s`` and the controller's timing
+    diagnostics (SCM: ``ga_time`` (N,) [s]). ``plan_stats`` describes the joint plan: its ``redundancy``, the
+    smallest ``margin`` of a joint to a limit (fraction of its range) and the largest leg velocity
+    ``max_joint_velocity`` [m/s].
+    """
+
+    spec: RunSpec
+    series: dict[str, np.ndarray]
+    timing: dict[str, object]
+    plant_summary: dict[str, object]
+    resolved: Resolved
+    plan_stats: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.series["t"]
+
+
+def plan_run(spec: RunSpec, *, progress: Callable[[str], None] | None = None) -> JointPlan:
+    """The joint plan of a run: its task's path planned at the control rate on the controller's model, the
+    self-motion spent as ``spec.redundancy`` says."""
+    res = spec.validate()
+    objective = None
+    if spec.redundancy == "forces":
+        model = res.task.force_model()
+        expected = getattr(model, "expected", None) if spec.forces and model is not None else None
+        objective = ForceObjective(expected_force=expected, body_set=spec.body_set)
+    return plan(res.path, spec.model_params or Params.nominal(), rate_hz=1.0 / spec.settings.control_period,
+                redundancy=spec.redundancy, objective=objective, progress=progress)
+
+
+def run(spec: RunSpec, *, plan: JointPlan | None = None,
+        progress: Callable[[float, str], None] | None = None) -> Run:
+    """Simulate one closed-loop run.
+
+    Args:
+        spec: what to run (validated first: bad input fails before anything runs).
+        plan: the run's joint plan at the control rate (:func:`plan_run`; planned here if None).
+        progress: called now and then with (fraction done, status line).
+
+    Raises:
+        UnknownNameError, ParameterError, ControllerError: for a bad spec or controller.
+        UnreachableError: the path leaves the workspace.
+        DivergenceError: the simulation diverged (names the time).
+    """
+    res = spec.validate()
+    rate = 1.0 / spec.settings.control_period
+    clock = time.perf_counter()
+    if plan is None:
+        plan = plan_run(spec)
+    plan_s = time.perf_counter() - clock
+    loop = ClosedLoop(spec, plan)
+    plant = loop.plant
+    n = len(plan)
+    if spec.duration is not None:
+        n = min(n, int(np.floor(spec.duration * rate + 1e-9)) + 1)
+    model = loop.force_model
+    rec = Recorder(plan, n, loop.controller, tool_axis=res.holds_axis,
+                   task_series=getattr(model, "series", None) if model is not None else None,
+                   hardware=not res.hardware.ideal)
+    start = time.perf_counter()
+    last_report = start
+    for k in range(n):
+        rec.measure(k, plant, plan.r[k])
+        if k == n - 1:
+            rec.measured(k, *loop.measure())
+            break
+        rec.act(k, loop.advance())
+        if progress is not None and time.perf_counter() - last_report > 1.0:
+            last_report = time.perf_counter()
+            progress((k + 1) / (n - 1), f"{spec.label}: t = {plant.time:.2f} s of {plan.t[n - 1]:.2f} s, "
+                                        f"|e| = {rec.series['err'][k] * 1e3:.3f} mm")
+    rec.finish(n)
+    wall = time.perf_counter() - start
+    summary = plant.summary()
+    stats = {"redundancy": plan.stats.get("redundancy", "joint-limits"),
+             "force_objective": plan.stats.get("force_objective"),
+             "margin": joint_limit_margin(plan.q[:n], spec.model_params or Params.nominal()),
+             "max_joint_velocity": float(np.abs(plan.qd[:n, :6]).max())}
+    return Run(spec=spec, resolved=res, series=rec.series, timing={**rec.timing, "wall_s": wall, "plan_s": plan_s},
+               plant_summary={"timestep": summary.timestep, "substeps": summary.substeps,
+                              "integrator": summary.integrator, "mujoco": summary.mujoco_version, "nv": summary.nv},
+               plan_stats=stats)

@@ -1,0 +1,194 @@
+"""What defines one closed-loop run (:class:`RunSpec`), validated once into the parts it is built from
+(:class:`Resolved`): the task, the controller with its options, the hardware, the case study's settings.
+
+A run is built from parts users swap: a **task** (:mod:`vgt7sim.tasks`: the path, the force model on the plant,
+the metrics), a **hardware** profile (:mod:`vgt7sim.sim.hardware`: sensor and actuator) and a **controller**
+(:mod:`vgt7sim.control`). Everything here is checked before anything runs, and none of it imports MuJoCo.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from vgt7sim.control import registry
+from vgt7sim.control.base import Setup, check_gains
+from vgt7sim.errors import ControllerError, ParameterError, UnknownNameError, Vgt7Error, check_seed
+from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
+from vgt7sim.params import Params
+from vgt7sim.planning.paths import TimeWindow, TipPath
+from vgt7sim.planning.planner import REDUNDANCIES
+from vgt7sim.sim.hardware import Hardware, load_hardware
+from vgt7sim.sim.settings import PlantSettings
+from vgt7sim.tasks.base import Task
+from vgt7sim.tasks.cases import CaseStudy, case_study
+from vgt7sim.tasks.registry import run_task
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that defines one closed-loop run.
+
+    Attributes:
+        case: case study number (1 or 2): the path to follow when there is neither ``task`` nor ``path``, and the
+            gains, GA bounds and threshold of the controllers when there is a ``path``.
+        controller: a shipped controller (``cfc``, ``scm``, ``scm-smooth``, ``dob``), a user's class, or a reference
+            to one (``path/to/file.py:ClassName``, ``package.module:ClassName``); see :mod:`vgt7sim.control.registry`.
+        controller_options: the controller's options (each controller declares its own, e.g. SCM's ``threshold``,
+            ``ga``, ``horizon``, ``warm_start``, ``latency``; dob's ``bandwidth_hz``); an unknown one is an error.
+        forces: apply the task's force model to the plant (the case's eq 16 forces, a task's own).
+        seed: seed of the run's random sources (the forces, the controller's, the sensor's).
+        body_set: the controller's dynamics model (``lumped`` or ``full``).
+        settings: plant settings.
+        hardware: the hardware between plant and controller: a profile's name (``ideal``, ``delay``), a ``.toml``
+            hardware file, or a :class:`~vgt7sim.sim.hardware.Hardware` (:mod:`vgt7sim.sim.hardware`).
+        plant_params: parameters of the MuJoCo plant (nominal if None).
+        model_params: parameters of the controller's model and planner (nominal if None).
+        kp, kv: fixed gains (the case's if None), scalars, diagonals (7,) or matrices (7, 7).
+        duration: simulate only the first ``duration`` seconds (the whole path if None).
+        path: a ``.csv`` or ``.toml`` file of the tip path (:mod:`vgt7sim.planning.path_files`) to follow under the
+            case's settings instead of the case's path.
+        task: a task instead of the case: a shipped name (``drilling``), a task file (``.toml``), a user's class
+            (``FILE.py:Class``) or a :class:`~vgt7sim.tasks.base.Task` (:mod:`vgt7sim.tasks.registry`).
+        redundancy: what the plan spends the self-motion on: ``joint-limits`` (eq 12) or ``forces`` (the
+            actuator forces over the path, :mod:`vgt7sim.planning.redundancy`; with ``forces`` on, expecting the
+            force the task's force model expects along the planned path).
+    """
+
+    case: int = 1
+    controller: str | type = "cfc"
+    controller_options: Mapping[str, object] = field(default_factory=dict)
+    forces: bool = False
+    seed: int = 0
+    body_set: str = "lumped"
+    settings: PlantSettings = field(default_factory=PlantSettings)
+    hardware: str | Hardware = "ideal"
+    plant_params: Params | None = None
+    model_params: Params | None = None
+    kp: object = None
+    kv: object = None
+    duration: float | None = None
+    path: str | None = None
+    task: str | Task | None = None
+    redundancy: str = "joint-limits"
+
+    def __getstate__(self) -> dict:
+        """Pickled without the resolved parts (a worker resolves the spec again, from its fields)."""
+        return {k: v for k, v in self.__dict__.items() if k != "resolved"}
+
+    def validate(self) -> Resolved:
+        """Check every field before anything runs (once per spec: the result is kept); returns the parts."""
+        return self.resolved
+
+    @cached_property
+    def resolved(self) -> Resolved:
+        """The spec validated into its parts (:class:`Resolved`), computed once."""
+        if not isinstance(self.forces, bool | np.bool_):
+            raise ParameterError(f"forces must be True or False, got {self.forces!r}")
+        check_seed(self.seed)
+        for name in ("plant_params", "model_params"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, Params):
+                raise ParameterError(f"{name} must be a vgt7sim.Params or None, got {type(value).__name__}")
+        if not isinstance(self.settings, PlantSettings):
+            raise ParameterError(f"settings must be a vgt7sim.PlantSettings, got {type(self.settings).__name__}")
+        task = run_task(case=self.case, path=self.path, task=self.task)
+        cs = case_study(task.case)
+        cls = registry.controller_class(self.controller)
+        name = registry.controller_name(self.controller)
+        options = registry.check_options(cls, self.controller_options)
+        if self.redundancy not in REDUNDANCIES:
+            raise UnknownNameError("redundancy", self.redundancy, REDUNDANCIES)
+        path = task.path
+        t0, t1 = path.t_span
+        if self.redundancy == "forces" and path.sample(np.array([t0])).angles is not None:
+            raise ParameterError(f"redundancy='forces' plans the tip alone; the task {task.name!r} holds the tool "
+                                 "axis, which leaves one self-motion to eq 12 (use redundancy='joint-limits')")
+        if self.body_set not in BODY_SETS:
+            raise UnknownNameError("body set", self.body_set, BODY_SETS)
+        kp, kv = check_gains(cs.kp if self.kp is None else self.kp, cs.kv if self.kv is None else self.kv)
+        threshold = options.get("threshold") if options.get("threshold") is not None else cs.threshold
+        if self.duration is not None:
+            if isinstance(self.duration, bool) or not isinstance(self.duration, int | float) or not (
+                    math.isfinite(self.duration) and self.duration > 0):
+                raise ParameterError(f"duration must be a finite number > 0 [s], got {self.duration!r}")
+            if self.duration > t1 - t0 + 1e-9:
+                raise ParameterError(f"duration {self.duration:g} s is longer than the path of {task.name} "
+                                     f"({t1 - t0:.4g} s); leave it out to run the whole path")
+            path = TimeWindow(path, t0 + self.duration)
+        hardware = load_hardware(self.hardware)
+        return Resolved(task=task, case=cs, kp=kp, kv=kv, threshold=float(threshold), controller_class=cls,
+                        controller_name=name, options=options, hardware=hardware, path=path,
+                        holds_axis=path.sample(np.array([t0])).angles is not None)
+
+    @property
+    def label(self) -> str:
+        """Short name, e.g. ``case1_cfc``, ``case2_scm_forces``; with a path file ``drill.toml`` ``case2_cfc_drill``;
+        with the task ``drilling`` ``drilling_cfc`` (``drilling_cfc_no_forces`` without its forces); ``_forceopt``
+        for a force-optimal plan and the hardware's name for hardware other than ``ideal``."""
+        res = self.resolved
+        return (res.task.label(res.controller_name, self.forces) + ("_forceopt" if self.redundancy == "forces" else "")
+                + ("" if res.hardware.ideal else f"_{res.hardware.name}"))
+
+    @property
+    def plan_key(self) -> tuple:
+        """What the run's joint plan depends on: runs with equal keys share one plan."""
+        forces_plan = self.redundancy == "forces"
+        return (self.resolved.task.key, self.settings.control_period, self.model_params, self.duration,
+                self.redundancy, forces_plan and self.forces, self.body_set if forces_plan else None)
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """A validated :class:`RunSpec`: the parts a run is built from.
+
+    Attributes:
+        task: the task (the case's, a path file's under the case, or the spec's).
+        case: the case study whose controller settings apply.
+        kp, kv: the fixed gains (7, 7) [1/s^2], [1/s].
+        threshold: the switching threshold [m]: the controller's ``threshold`` option if it sets one, else the case's.
+        controller_class: the controller's class.
+        controller_name: its short name (labels, tables).
+        options: its options, resolved (every declared option, the defaults filled in).
+        hardware: the hardware profile.
+        path: the tip path to follow, cut to the spec's duration.
+        holds_axis: whether the path holds the tool axis (the run then records the plant's tool axis).
+    """
+
+    task: Task
+    case: CaseStudy
+    kp: np.ndarray
+    kv: np.ndarray
+    threshold: float
+    controller_class: type
+    controller_name: str
+    options: dict
+    hardware: Hardware
+    path: TipPath
+    holds_axis: bool
+
+
+def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generator):
+    """The controller of a run, built as every controller is: ``cls(model, period, setup)``.
+
+    Raises:
+        ControllerError: a user's constructor raised, or what it built has no ``step()``/``reset()`` (named).
+    """
+    res = spec.resolved
+    cs = res.case
+    setup = Setup(kp=res.kp, kv=res.kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds, threshold=cs.threshold,
+                  rng=rng, options=dict(spec.controller_options), hardware=res.hardware.info())
+    try:
+        ctl = res.controller_class(model, spec.settings.control_period, setup)
+    except Vgt7Error:
+        raise
+    except Exception as exc:
+        raise ControllerError(f"controller {res.controller_name} raised {type(exc).__name__} in its constructor: "
+                              f"{exc}") from exc
+    if not (callable(getattr(ctl, "step", None)) and callable(getattr(ctl, "reset", None))):
+        raise ControllerError(f"controller {res.controller_name}: what its class built has no step()/reset()")
+    return ctl

@@ -1,0 +1,172 @@
+"""What a run is asked to do: the :class:`Task` interface, and the :class:`ForceModel` a task applies to the plant.
+
+A task is a part, as a controller is: the paper's case studies (:class:`~vgt7sim.tasks.cases.CaseTask`), a path
+file followed under a case's settings (:class:`~vgt7sim.tasks.path_task.PathFileTask`), the drilling task and a
+user's own (``--task FILE.py:Class``) all follow it, and nothing outside ``tasks/`` names one of them. A task gives
+
+* its **tip path** (:attr:`Task.path`, a :class:`~vgt7sim.planning.paths.TipPath`; one whose samples carry the
+  platform angles holds the tool axis too, and the run then records the plant's tool axis as ``tool_axis``);
+* the **case study** whose controller settings apply (:attr:`Task.case`: the fixed gains, the GA's bounds, the SCM
+  threshold);
+* its **force model** on the plant (:meth:`Task.force_model`), applied when the run's ``forces`` is on, and never
+  seen by a controller (architecture rule 6), with the named series it declares;
+* its **metrics** (:meth:`Task.metrics`: a block of the run's summary) and the table columns that show them;
+* optionally, what a render draws (:meth:`Task.overlay`) and a figure comparing the controllers
+  (:meth:`Task.figure`).
+
+A user's task subclasses :class:`Task` and overrides what it needs; the defaults are those of a plain path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+
+from vgt7sim.control.base import Diagnostic
+from vgt7sim.planning.paths import TipPath
+
+EMPTY: Mapping[str, object] = {}
+
+
+@runtime_checkable
+class TipState(Protocol):
+    """The plant's tool tip, as a force model sees it (read on access: a model pays only for what it reads)."""
+
+    @property
+    def position(self) -> np.ndarray:
+        """Tip position in {0} (3,) [m]."""
+        ...
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Tip velocity in {0} (3,) [m/s]."""
+        ...
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """Orientation of the tool frame {3} (3, 3); its third column is the tool axis."""
+        ...
+
+
+@dataclass(frozen=True)
+class ToolForce:
+    """What a force model returns each control period.
+
+    Attributes:
+        force: the force on the tool at the tip, in {0} (3,) [N], held over the period.
+        series: values of (some of) the model's declared series this period.
+    """
+
+    force: np.ndarray
+    series: Mapping[str, object] = field(default_factory=dict)
+
+
+@runtime_checkable
+class ForceModel(Protocol):
+    """A task's force on the tool (plant side only: no controller sees it).
+
+    ``series`` declares the named series it reports (recorded in the run's time series whether or not the forces
+    are applied, at their defaults when not). ``__call__`` is called once per control period with the time, the
+    plant's tip and the run's random source (its draws are the run's, seeded). A model may also offer
+    ``expected(t (N,), rd (N, 3)) -> (N, 3)`` [N], the force it expects along a planned path without its random
+    part, for plans that minimise the actuator forces.
+    """
+
+    series: Mapping[str, Diagnostic]
+
+    def __call__(self, t: float, tip: TipState, rng: np.random.Generator) -> ToolForce:
+        """The force on the tool over the period from ``t`` [s]."""
+        ...
+
+
+@dataclass(frozen=True)
+class Column:
+    """A column of a task's table: the metric ``key`` of its summary block, the header, and the decimals shown."""
+
+    key: str
+    header: str
+    digits: int = 2
+
+
+@dataclass(frozen=True)
+class Overlay:
+    """What a render draws for a task, beside the desired path and the tip's trace (all in {0}).
+
+    Attributes:
+        boxes: ``(centre (3,) [m], rotation (3, 3), half sizes (3,) [m], rgba)`` each.
+        lines: ``(points (n, 3) [m], rgba, width [px])`` each.
+        tool: ``(length [m], radius [m], rgba)`` of a tool drawn from the tip back along the recorded tool axis.
+        axis: ``(origin (3,) [m], direction (3,), planned depth [m])``: the frame shows the tip's depth along the
+            axis from the origin and its distance from the axis.
+    """
+
+    boxes: tuple = ()
+    lines: tuple = ()
+    tool: tuple | None = None
+    axis: tuple | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready (for the run's summary, which a render reads)."""
+
+        def arr(x):
+            return np.asarray(x, dtype=float).tolist()
+
+        return {"boxes": [{"centre": arr(c), "rotation": arr(r), "half_sizes": arr(h), "rgba": arr(k)}
+                          for c, r, h, k in self.boxes],
+                "lines": [{"points": arr(p), "rgba": arr(k), "width": float(w)} for p, k, w in self.lines],
+                "tool": None if self.tool is None else {"length": float(self.tool[0]), "radius": float(self.tool[1]),
+                                                        "rgba": arr(self.tool[2])},
+                "axis": None if self.axis is None else {"origin": arr(self.axis[0]), "direction": arr(self.axis[1]),
+                                                        "planned_depth_m": float(self.axis[2])}}
+
+
+class Task:
+    """The base of every task (see the module docstring); a subclass sets :attr:`name` and :attr:`path`.
+
+    Attributes:
+        name: the task's name (run labels, tables).
+        case: the case study whose controller settings apply (1 or 2).
+        columns: the columns of its table (keys of :meth:`metrics`), none by default.
+    """
+
+    name: str = "task"
+    case: int = 2
+    columns: ClassVar[tuple[Column, ...]] = ()
+
+    @property
+    def path(self) -> TipPath:
+        """The tip path to follow (with the tool axis, where the task holds one)."""
+        raise NotImplementedError(f"task {self.name!r} must define its path")
+
+    def force_model(self) -> ForceModel | None:
+        """A new force model for one run (None: no force on the tool)."""
+        return None
+
+    def metrics(self, series: Mapping[str, np.ndarray]) -> dict | None:
+        """The task's block of the run's summary, from its recorded series (None: no block)."""
+        return None
+
+    def overlay(self) -> Overlay | None:
+        """What a render draws for the task (None: nothing beyond the paths)."""
+        return None
+
+    def figure(self, runs: Mapping[str, Mapping[str, np.ndarray]], metrics: Mapping[str, dict],
+               color: Callable[[str, int], str]):
+        """A matplotlib figure comparing runs of the task (series and metric blocks by controller name), or None.
+
+        ``color(name, i)`` is the colour of the i-th run, named ``name``.
+        """
+        return None
+
+    def label(self, controller: str, forces: bool) -> str:
+        """The run's label (its directory's name), e.g. ``mytask_cfc`` (``mytask_cfc_no_forces`` without forces)."""
+        return f"{self.name}_{controller}" + ("" if forces else "_no_forces")
+
+    @property
+    def key(self) -> object:
+        """What the run's plan depends on of the task (hashable): runs of equal keys share one plan. The task itself
+        by default (a frozen dataclass compares by value, a plain class by identity)."""
+        return self
