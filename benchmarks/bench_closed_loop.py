@@ -18,6 +18,7 @@ from typing import ClassVar
 import numpy as np
 from _common import machine, median_time, table
 
+from vgt7sim import RunSpec, run
 from vgt7sim.control import kernels
 from vgt7sim.control.base import Action
 from vgt7sim.control.ga import Codec, GASettings, minimize, selection_weights
@@ -25,8 +26,9 @@ from vgt7sim.control.scm import DEFAULT_HORIZON, ErrorPredictor, SwitchingContro
 from vgt7sim.kernels import warm_up
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import ClosedLoop, Recorder, RunSpec, run
+from vgt7sim.sim.loop import ClosedLoop
 from vgt7sim.sim.plant import Plant
+from vgt7sim.sim.recorder import Recorder
 from vgt7sim.studies.case_runs import default_runs
 from vgt7sim.tasks.cases import case_study
 
@@ -62,7 +64,7 @@ def overhead_breakdown(params: Params, trajectory, forces: bool) -> list[list[st
     """Case 2 under CFC: the loop with a replaying controller, then with recording, then with CFC, against
     plant-only stepping of the same forces (best of 3 each)."""
     spec = RunSpec(case=2, controller="cfc", forces=forces)
-    r = run(spec, trajectory=trajectory)
+    r = run(spec, plan=trajectory)
     n = len(trajectory)
 
     def loop_time(record: bool, replay: bool) -> float:
@@ -139,7 +141,7 @@ def main() -> None:
     rows = []
     plans = {c: plan(case_study(c).path, params) for c in (1, 2)}
     for spec in default_runs(duration=1.0 if args.quick else None):
-        r = run(spec, trajectory=plans[spec.case])
+        r = run(spec, plan=plans[spec.case])
         sim = float(r.series["t"][-1])
         wall = float(r.timing["wall_s"])
         base = plant_only(r, params)
@@ -154,7 +156,7 @@ def main() -> None:
         print(table([f"where the CFC loop's time goes, Case 2 {'with' if forces else 'without'} forces", "wall [s]",
                      "on top of plant-only"], overhead_breakdown(params, plans[2], forces)))
     # one GA activation: the SCM's fitness at a real state (Case 2, forces, t = 0.3 s)
-    spec = RunSpec(case=2, controller="scm", forces=True, threshold=1e9)
+    spec = RunSpec(case=2, controller="scm", forces=True, controller_options={"threshold": 1e9})
     loop = ClosedLoop(spec, plans[2])
     for _ in range(300):
         loop.advance()

@@ -14,10 +14,9 @@ import time
 import numpy as np
 from _common import machine, table
 
-from vgt7sim import Params
+from vgt7sim import Params, RunSpec, plan_run
 from vgt7sim.kernels import warm_up
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import RunSpec, plan_run
 from vgt7sim.tasks.cases import case_study
 
 

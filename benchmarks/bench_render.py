@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 from _common import machine, table
 
-from vgt7sim.output.render import Replay, RenderSettings, Scene, overlay
+from vgt7sim import RunSpec, run
+from vgt7sim.output.render import RenderSettings, Replay, Scene, overlay
 from vgt7sim.output.run_dir import write_run
-from vgt7sim.sim.loop import RunSpec, run
 
 
 def main() -> None:

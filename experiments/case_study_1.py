@@ -15,7 +15,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from vgt7sim.sim.loop import RunSpec
+from vgt7sim import RunSpec
 from vgt7sim.studies.case_runs import run_all
 
 
@@ -30,7 +30,7 @@ def main() -> None:
     run_all(specs, out, progress=lambda m: print(m, file=sys.stderr, flush=True))
     extra = [float(x) for x in args.thresholds.split(",") if x.strip()]
     if extra:
-        sweep = [replace(specs[1], threshold=thr * 1e-3) for thr in extra]
+        sweep = [replace(specs[1], controller_options={"threshold": thr * 1e-3}) for thr in extra]
         for thr, spec in zip(extra, sweep, strict=True):
             run_all([spec], out / f"threshold_{thr:g}mm", progress=lambda m: print(m, file=sys.stderr, flush=True))
     print((out / "results.md").read_text())

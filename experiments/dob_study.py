@@ -16,12 +16,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from vgt7sim import RunSpec, run
 from vgt7sim.control.dob import critical_gains
 from vgt7sim.files import atomic_write_json, atomic_write_text
-from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import RunSpec, run
+from vgt7sim.sim.metrics import summarize
 from vgt7sim.studies.runner import run_study
 from vgt7sim.studies.spec import Study
 from vgt7sim.tasks.cases import case_study
@@ -37,19 +37,19 @@ def _um(x_mm: float) -> str:
 def forms_table(traj2) -> str:
     lines = ["| gains | observer | max abs(e) [um] | RMS [um] | largest leg force [N] | / CFC (case gains) |",
              "|---|---|---:|---:|---:|---:|"]
-    cfc = summarize(run(RunSpec(case=2, controller="cfc", forces=True), trajectory=traj2))
+    cfc = summarize(run(RunSpec(case=2, controller="cfc", forces=True), plan=traj2))
     ref = cfc["max_leg_force_N"]
     for g_label, fn in GAINS:
         if fn is not None:
             kp, kv = critical_gains(fn)
-            c = summarize(run(RunSpec(case=2, controller="cfc", forces=True, kp=kp, kv=kv), trajectory=traj2))
+            c = summarize(run(RunSpec(case=2, controller="cfc", forces=True, kp=kp, kv=kv), plan=traj2))
         else:
             c = cfc
         lines.append(f"| {g_label} | none (CFC) | {_um(c['max_error_mm'])} | {_um(c['rms_error_mm'])} | "
                      f"{c['max_leg_force_N']:.1f} | {c['max_leg_force_N'] / ref:.2f} |")
         for f_label, bw in FORMS:
             s = summarize(run(RunSpec(case=2, controller="dob", forces=True, controller_options={
-                "bandwidth_hz": bw, "natural_frequency_hz": fn}), trajectory=traj2))
+                "bandwidth_hz": bw, "natural_frequency_hz": fn}), plan=traj2))
             lines.append(f"| {g_label} | {f_label} | {_um(s['max_error_mm'])} | {_um(s['rms_error_mm'])} | "
                          f"{s['max_leg_force_N']:.1f} | {s['max_leg_force_N'] / ref:.2f} |")
             print(lines[-1], file=sys.stderr, flush=True)
@@ -59,9 +59,9 @@ def forms_table(traj2) -> str:
 def seeds_table(traj1, traj2, seeds: int) -> tuple[str, list[dict]]:
     rows = []
     for seed in range(seeds):
-        c2 = summarize(run(RunSpec(case=2, controller="cfc", forces=True, seed=seed), trajectory=traj2))
-        d2 = summarize(run(RunSpec(case=2, controller="dob", forces=True, seed=seed), trajectory=traj2))
-        d1 = run(RunSpec(case=1, controller="dob", seed=seed), trajectory=traj1)
+        c2 = summarize(run(RunSpec(case=2, controller="cfc", forces=True, seed=seed), plan=traj2))
+        d2 = summarize(run(RunSpec(case=2, controller="dob", forces=True, seed=seed), plan=traj2))
+        d1 = run(RunSpec(case=1, controller="dob", seed=seed), plan=traj1)
         after = d1.series["err"][d1.t >= 0.5].max()
         rows.append({"seed": seed, "case2_max_um": d2["max_error_mm"] * 1e3, "case2_rms_um": d2["rms_error_mm"] * 1e3,
                      "case2_force_N": d2["max_leg_force_N"], "case2_cfc_force_N": c2["max_leg_force_N"],

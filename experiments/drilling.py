@@ -35,15 +35,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from vgt7sim import RunSpec, run
 from vgt7sim.files import atomic_write_bytes, atomic_write_json, atomic_write_text
 from vgt7sim.kernels import warm_up
 from vgt7sim.output.figures import COLORS
-from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import RunSpec, run
+from vgt7sim.sim.metrics import summarize
 from vgt7sim.studies.factors import perturb
-from vgt7sim.tasks.drilling import load_task
+from vgt7sim.tasks.registry import load_task
 
 METRICS = (("lag_at_breakthrough_um", "lag at breakthrough [um]", 1), ("plunge_um", "plunge [um]", 1),
            ("plunge_speed_mm_s", "plunge speed [mm/s]", 2), ("overshoot_past_plan_um", "overshoot past plan [um]", 2),
@@ -60,9 +60,9 @@ def one_run(job: dict) -> dict:
         _PLAN[key] = plan(load_task(key).path, Params.nominal())
     plant = perturb(Params.nominal(), {"platform_mass": job["mass_error"]})
     r = run(RunSpec(task=job["task"], controller=job["controller"], forces=True, seed=job["seed"],
-                    plant_params=plant), trajectory=_PLAN[key])
+                    plant_params=plant), plan=_PLAN[key])
     s = summarize(r)
-    return {**job, **{k: s["drilling"][k] for k, _, _ in METRICS}, "rms_error_mm": s["rms_error_mm"],
+    return {**job, **{k: s["task_metrics"][k] for k, _, _ in METRICS}, "rms_error_mm": s["rms_error_mm"],
             "wall_s": float(r.timing["wall_s"])}
 
 

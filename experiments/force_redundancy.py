@@ -35,16 +35,16 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy.optimize import minimize
 
+from vgt7sim import RunSpec, plan_run, run
 from vgt7sim.errors import Vgt7Error
 from vgt7sim.files import atomic_write_bytes, atomic_write_json, atomic_write_text
 from vgt7sim.kernels import warm_up
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import tip_jets
-from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
 from vgt7sim.planning.redundancy import ForceObjective, force_optimal_plan, joint_limit_margin
-from vgt7sim.sim.loop import RunSpec, plan_run, run
+from vgt7sim.sim.metrics import summarize
 from vgt7sim.tasks.cases import case_study
 from vgt7sim.tasks.forces import expected_cutting_force
 
@@ -59,7 +59,7 @@ def part_plant() -> tuple[list[dict], list[str]]:
             clock = time.perf_counter()
             jt = plan_run(spec)
             plan_s = time.perf_counter() - clock
-            s = summarize(run(spec, trajectory=jt))
+            s = summarize(run(spec, plan=jt))
             rows.append({"case": case, "forces": forces, "redundancy": redundancy, "plan_s": plan_s,
                          "max_force_N": s["max_leg_force_after_transient_N"],
                          "rms_force_N": s["rms_leg_force_after_transient_N"], "max_force_all_N": s["max_leg_force_N"],

@@ -24,12 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
+from vgt7sim import RunSpec, run
 from vgt7sim.files import atomic_write_json, atomic_write_text
 from vgt7sim.kernels import warm_up
-from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import RunSpec, run
+from vgt7sim.sim.metrics import summarize
 from vgt7sim.tasks.cases import case_study
 
 LATENCIES = (0, 1, 2, 5, 10, 20)
@@ -40,8 +40,8 @@ def one_run(args: tuple[int, int, int]) -> dict:
     """One SCM run with forces: (seed, horizon, latency) -> its figures and the GA's timing."""
     seed, horizon, latency = args
     traj = plan(case_study(2).path, Params.nominal())
-    r = run(RunSpec(case=2, controller="scm", forces=True, seed=seed, horizon=horizon,
-                    controller_options={"latency": latency}), trajectory=traj)
+    r = run(RunSpec(case=2, controller="scm", forces=True, seed=seed,
+                    controller_options={"horizon": horizon, "latency": latency}), plan=traj)
     s = summarize(r)
     ga = np.asarray(r.timing["ga_time"])
     ga = ga[ga > 0]

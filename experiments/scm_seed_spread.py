@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from vgt7sim import RunSpec, run
 from vgt7sim.files import atomic_write_json, atomic_write_text
-from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import RunSpec, run
+from vgt7sim.sim.metrics import summarize
 from vgt7sim.sim.settings import PlantSettings
 from vgt7sim.tasks.cases import case_study
 
@@ -35,7 +35,7 @@ def main() -> None:
         vals = []
         for seed in range(args.seeds):
             s = summarize(run(RunSpec(case=2, controller="scm", forces=True, seed=seed, settings=settings),
-                              trajectory=traj))
+                              plan=traj))
             vals.append((s["max_error_mm"], s["rms_error_mm"]))
             print(f"{label} seed {seed}: max {vals[-1][0]:.4f} mm, RMS {vals[-1][1]:.4f} mm", file=sys.stderr,
                   flush=True)

@@ -21,12 +21,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+from vgt7sim import RunSpec, run
 from vgt7sim.errors import Vgt7Error
 from vgt7sim.files import atomic_write_json, atomic_write_text
-from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
+from vgt7sim.planning.paths import TimeWindow
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import RunSpec, desired_path, run
+from vgt7sim.sim.metrics import summarize
 from vgt7sim.tasks.cases import case_study
 
 #: (label, controller, options)
@@ -55,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     out = Path(args.out)
     (out / "points").mkdir(parents=True, exist_ok=True)
-    traj = plan(desired_path(case_study(2), args.duration), Params.nominal())
+    path = case_study(2).path
+    traj = plan(path if args.duration is None else TimeWindow(path, args.duration), Params.nominal())
     rows = []
     for seed in range(args.seeds):
         for label, ctl, opts in POINTS:
@@ -68,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
                            controller_options=opts)
             row = {"label": label, "controller": ctl, "options": opts, "seed": seed}
             try:
-                s = summarize(run(spec, trajectory=traj))
+                s = summarize(run(spec, plan=traj))
             except Vgt7Error as exc:  # a diverging setting is a result too: recorded, and the study goes on
                 row.update(status="failed", failure=f"{type(exc).__name__}: {exc}")
                 atomic_write_json(path, row)

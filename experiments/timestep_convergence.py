@@ -14,11 +14,11 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from vgt7sim import run
 from vgt7sim.files import atomic_write_json, atomic_write_text
-from vgt7sim.output.run_dir import summarize
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import run
+from vgt7sim.sim.metrics import summarize
 from vgt7sim.sim.settings import PlantSettings
 from vgt7sim.studies.case_runs import default_runs
 from vgt7sim.tasks.cases import case_study
@@ -42,7 +42,7 @@ def main() -> None:
     for spec in default_runs(controllers=args.controllers.split(","), duration=args.duration):
         res, viol = {}, {}
         for name, settings in (("dt", base), ("dt/2", half)):
-            r = run(replace(spec, settings=settings), trajectory=plans[spec.case])
+            r = run(replace(spec, settings=settings), plan=plans[spec.case])
             res[name] = summarize(r)
             viol[name] = res[name]["max_loop_violation_um"]
             print(f"{spec.label:18s} {name:5s} max {res[name]['max_error_mm']:.5f} mm  "

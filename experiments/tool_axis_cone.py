@@ -27,7 +27,7 @@ from vgt7sim.params import Params
 from vgt7sim.planning.ik import reachable_tilt
 from vgt7sim.planning.tool_axis import tilt_azimuth
 from vgt7sim.tasks.cases import case_study
-from vgt7sim.tasks.drilling import load_task
+from vgt7sim.tasks.registry import load_task
 
 
 def _tilt(job: tuple[tuple[float, float, float], float]) -> float:
@@ -58,7 +58,7 @@ def main() -> None:
         closed = np.append(az, az[0]), np.degrees(np.append(t, t[0]))
         ax.plot(*closed, lw=1.5, label=f"{name} ({p[0] * 1e3:.0f}, {p[1] * 1e3:.0f}, {p[2] * 1e3:.0f}) mm")
         print(f"{name}: reachable tilt {np.degrees(t.min()):.2f} .. {np.degrees(t.max()):.2f} deg over the azimuths")
-    tilt, azimuth = tilt_azimuth(task.a)
+    tilt, azimuth = tilt_azimuth(task.axis_vector)
     ax.plot([azimuth], [np.degrees(tilt)], "k*", ms=12, label="the drilling task's axis")
     ax.set_title("largest reachable tilt of the tool axis [deg], by azimuth", fontsize=10)
     ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(-0.1, -0.18))

@@ -124,6 +124,7 @@ def test_the_cycle_finder_finds_a_planted_cycle() -> None:
 def test_the_import_scanner_sees_function_local_imports(tmp_path) -> None:
     mods = modules()
     assert "vgt7sim.sim.plant" in imports("vgt7sim")  # imported inside vgt7sim.__getattr__ only
+    assert "vgt7sim.sim.plant" in imports("vgt7sim.cli")  # inside the subcommands' functions
     assert "vgt7sim.sim.mjcf" in imports("vgt7sim.sim.plant")  # ``from vgt7sim.sim import mjcf``
     assert len(mods) > 30
 

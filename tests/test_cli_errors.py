@@ -19,10 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vgt7sim import ParameterError, Params, forward_kinematics
+from vgt7sim import ParameterError, Params, RunSpec, forward_kinematics, run
 from vgt7sim.cli import main
 from vgt7sim.output.run_dir import write_run
-from vgt7sim.sim.loop import RunSpec, run
 from vgt7sim.sim.plant import Plant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,19 +56,19 @@ CASES = [
     (["run", "--controller", "no_such_module_xyz:Ctl"], "controller module 'no_such_module_xyz' cannot be imported"),
     (["run", "--seed=-1"], "seed must be a non-negative integer, got -1"),
     (["run", "--duration=-1"], "duration must be a finite number > 0 [s], got -1"),
-    (["run", "--ga-latency=-1", "--controller", "scm"], "--ga-latency must be an integer >= 0 [control periods], got -1"),
-    (["run", "--ga-latency", "2", "--controller", "cfc"], "--ga-latency applies to the GA-tuned controllers (scm, scm-smooth)"),
+    (["run", "--ga-latency=-1", "--controller", "scm"], "controller scm: option latency must be >= 0, got -1"),
+    (["run", "--ga-latency", "2", "--controller", "cfc"], "--ga-latency sets the option 'latency', which none of the controllers (cfc) declares"),
     (["run", "--ga-latency", "1.5"], "argument --ga-latency: invalid int value: '1.5'"),
     (["run", "--path", "nowhere.toml"], "path file nowhere.toml cannot be read"),
     (["run", "--path", "path.txt"], "path file path.txt: expected a .csv (t, x, y, z) or a .toml (waypoints), got '.txt'"),
-    (["run", "--ga-horizon", "0"], "--ga-horizon must be an integer >= 1 [control periods], got 0"),
-    (["run", "--task", "milling"], "unknown task 'milling'; valid: drilling, a .toml task file"),
-    (["run", "--task", "drilling", "--case", "1"], "--task runs a task (its file names the case whose gains it uses)"),
-    (["run", "--task", "{tmp}/none.toml"], "task file {tmp}/none.toml cannot be read"),
-    (["run", "--task", "{tmp}/good.toml"], "expected one [task] table; found ['study', 'sweep']"),
+    (["run", "--ga-horizon", "0"], "controller scm: option horizon must be >= 1, got 0"),
+    (["run", "--task", "milling"], "unknown task 'milling'; valid: drilling, a .toml task file, FILE.py:Class"),
+    (["run", "--task", "drilling", "--case", "1"], "--task runs a task (it names the case whose gains it uses)"),
+    (["run", "--task", "{tmp}/none.toml"], "task file {tmp}/none.toml does not exist"),
+    (["run", "--task", "{tmp}/good.toml"], "good.toml: has no key 'study'; valid: task"),
     (["run", "--task", "drilling", "--redundancy", "forces"], "--redundancy forces plans the tip alone"),
     (["run", "--redundancy", "torque"], "argument --redundancy: invalid choice: 'torque'"),
-    (["run", "--case", "1", "--duration", "100"], "duration 100 s is longer than Case 1's path (6.283 s)"),
+    (["run", "--case", "1", "--duration", "100"], "duration 100 s is longer than the path of case1 (6.283 s)"),
     (["run", "--timestep", "0"], "PlantSettings.timestep must be a finite number > 0, got 0.0"),
     (["run", "--timestep", "nan"], "PlantSettings.timestep must be a finite number > 0, got nan"),
     (["run", "--out", "{tmp}/afile"], "it is a file, expected a directory"),
@@ -101,7 +100,7 @@ CASES = [
     (["mismatch", "--factor", "payload_offset", "--levels", "0,10"], "payload_offset moves the tip payload"),
     (["mismatch", "{tmp}/none.toml"], "study file {tmp}/none.toml does not exist"),
     (["mismatch", "{tmp}/bad.toml"], "not valid TOML"),
-    (["mismatch", "{tmp}/unknown.toml"], "unknown key study.'colour'"),
+    (["mismatch", "{tmp}/unknown.toml"], "[study] has no key 'colour'; valid: case, controllers"),
     (["mismatch", "{tmp}/good.toml", "--factor", "friction"], "give either a study file or --factor/--levels"),
     ([*SWEEP, "--workers", "0"], "--workers must be >= 1, got 0"),
     ([*SWEEP, "--scheduler", "not an address"], "--scheduler 'not an address' is not a Dask scheduler address"),
@@ -110,7 +109,7 @@ CASES = [
     ([*SWEEP, "--perturb", "both"], "unknown perturb target 'both'; valid: plant, model"),
     ([*SWEEP, "--out", "{tmp}/afile"], "it is a file, expected a directory"),
     ([*SWEEP, "--task", "milling"], "unknown task 'milling'; valid: drilling"),
-    (["mismatch", "{tmp}/good.toml", "--task", "drilling"], "--path and --task are for command-line sweeps"),
+    (["mismatch", "{tmp}/good.toml", "--task", "drilling"], "--path, --task and --hardware are for command-line sweeps"),
     # crosscheck, mjcf
     (["crosscheck", "--seed=-3"], "--seed must be a non-negative integer, got -3"),
     (["crosscheck", "--states", "0"], "--states must be >= 1, got 0"),

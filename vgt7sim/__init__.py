@@ -47,28 +47,23 @@ from vgt7sim.tasks.base import Column, ForceModel, Overlay, Task, TipState, Tool
 from vgt7sim.tasks.cases import CaseStudy, case_study
 from vgt7sim.tasks.registry import load_task
 
-#: What ``import vgt7sim`` loads on first use, not at import: the MuJoCo side (the controller side must import
-#: without MuJoCo, architecture rule 1) and the results on disk (matplotlib).
-_LAZY = {
-    "Plant": "vgt7sim.sim.plant",
-    "ClosedLoop": "vgt7sim.sim.loop",
-    "Run": "vgt7sim.sim.run",
-    "run": "vgt7sim.sim.run",
-    "plan_run": "vgt7sim.sim.run",
-    "summarize": "vgt7sim.sim.metrics",
-    "load_run": "vgt7sim.output.run_dir",
-    "write_run": "vgt7sim.output.run_dir",
-    "RunRecord": "vgt7sim.output.run_dir",
-}
-
 
 def __getattr__(name: str):
-    # Deliberately lazy (not a hidden cycle): see _LAZY.
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'vgt7sim' has no attribute {name!r}")
+    # Deliberately lazy (not a hidden cycle): the MuJoCo side loads on first use (the controller side must import
+    # without MuJoCo, architecture rule 1), and so do the results on disk (matplotlib).
+    if name == "Plant":
+        from vgt7sim.sim import plant as module
+    elif name == "ClosedLoop":
+        from vgt7sim.sim import loop as module
+    elif name in ("Run", "run", "plan_run"):
+        from vgt7sim.sim import run as module
+    elif name == "summarize":
+        from vgt7sim.sim import metrics as module
+    elif name in ("load_run", "write_run", "RunRecord"):
+        from vgt7sim.output import run_dir as module
+    else:
+        raise AttributeError(f"module 'vgt7sim' has no attribute {name!r}")
+    return getattr(module, name)
 
 
 __all__ = [

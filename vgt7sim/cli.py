@@ -91,30 +91,48 @@ def _settings_from(args: argparse.Namespace):
     return s
 
 
-#: The command line's flags that set a controller option: flag (its argparse name) -> option. A flag applies to
-#: every run whose controller declares the option; it is an error when none does.
+#: The command line's flags that set a controller option: flag (its argparse name) -> option. A flag, like each
+#: ``--option NAME=VALUE``, applies to every run whose controller declares the option; it is an error when none does.
 OPTION_FLAGS = {"ga_latency": "latency", "ga_horizon": "horizon"}
 
 
+def _option_value(text: str) -> tuple[str, object]:
+    """``NAME=VALUE`` of ``--option``, the value read as a TOML value (``8``, ``2.5``, ``true``, ``"text"``; a bare
+    word is a string)."""
+    import tomllib
+
+    name, sep, raw = text.partition("=")
+    name = name.strip()
+    if not sep or not name.isidentifier():
+        raise ParameterError(f"--option {text!r} must look like NAME=VALUE (e.g. --option bandwidth_hz=50)")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return name, value
+
+
 def _with_options(specs: list, args: argparse.Namespace) -> list:
-    """The runs with the options of :data:`OPTION_FLAGS` that were given set on the controllers that declare them."""
+    """The runs with the controller options the command line gives (:data:`OPTION_FLAGS`, ``--option``) set on the
+    controllers that declare them."""
     import dataclasses
 
-    from vgt7sim.control.registry import declares
+    from vgt7sim.control.registry import controller_class, declares
 
-    for flag, option in OPTION_FLAGS.items():
-        value = getattr(args, flag, None)
-        if value is None:
-            continue
+    given = [(f"--{flag.replace('_', '-')}", option, getattr(args, flag)) for flag, option in OPTION_FLAGS.items()
+             if getattr(args, flag, None) is not None]
+    given += [(f"--option {text}", *_option_value(text)) for text in getattr(args, "option", None) or ()]
+    for what, option, value in given:
         hit = False
         for i, spec in enumerate(specs):
             if declares(spec.controller, option):
                 hit = True
                 specs[i] = dataclasses.replace(spec, controller_options={**spec.controller_options, option: value})
         if not hit:
-            names = ", ".join(sorted({str(s.controller) for s in specs}))
-            raise ParameterError(f"--{flag.replace('_', '-')} sets the option {option!r}, which none of the controllers "
-                                 f"({names}) declares; it applies to the GA-tuned ones (scm, scm-smooth)")
+            names = sorted({str(s.controller) for s in specs})
+            valid = sorted({o for s in specs for o in getattr(controller_class(s.controller), "options", {})})
+            raise ParameterError(f"{what} sets the option {option!r}, which none of the controllers ({', '.join(names)}) "
+                                 f"declares; their options: {', '.join(valid) or 'none'}")
     return specs
 
 
@@ -246,6 +264,9 @@ def _add_run_parser(sub) -> None:
     p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
                    help="the hardware between plant and controller: ideal (default), delay (one control period of "
                         "computation delay), or a .toml hardware file")
+    p.add_argument("--option", action="append", default=None, metavar="NAME=VALUE",
+                   help="set a controller option, e.g. --option bandwidth_hz=50 (repeatable; on every controller that "
+                        "declares it; the value as in TOML: 8, 2.5, true, \"text\")")
     p.add_argument("--ga-latency", type=int, default=None, metavar="L",
                    help="SCM: apply the gains the GA chose at period k from period k + L, as with the GA on its own "
                         "core beside the loop (default 0)")

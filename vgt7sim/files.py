@@ -168,13 +168,12 @@ class TomlTable:
 
     def name(self, key: str | None = None) -> str:
         """How the messages name the table (or its ``key``): ``FILE: [where] key``."""
-        head = f"{self.file}: " if self.file else ""
-        place = f"[{self.where}]" if self.where else ""
-        return head + " ".join(x for x in (place, key) if x)
+        parts = [f"{self.file}:" if self.file else "", f"[{self.where}]" if self.where else "", key or ""]
+        return " ".join(x for x in parts if x)
 
     def fail(self, message: str) -> Exception:
         """The file kind's error, prefixed with the table's name."""
-        return self.error(f"{self.name()} {message}" if self.where else f"{self.name()}{message}")
+        return self.error(f"{self.name()} {message}".strip())
 
     def __contains__(self, key: str) -> bool:
         return key in self.data
@@ -190,13 +189,13 @@ class TomlTable:
         valid = sorted(valid)
         bad = sorted(set(self.data) - set(valid))
         if bad:
-            raise self.error(f"{self.name() or 'the file'} has no key {bad[0]!r}; valid: {', '.join(valid)}")
+            raise self.error(f"{self.name() or 'the file:'} has no key {bad[0]!r}; valid: {', '.join(valid)}")
 
     def require(self, *keys: str) -> None:
         """Raise for a key of ``keys`` that is missing."""
         for key in keys:
             if key not in self.data:
-                raise self.error(f"{self.name() or 'the file'} needs {key!r}")
+                raise self.error(f"{self.name() or 'the file:'} needs {key!r}")
 
     def get(self, key: str, default: object = None) -> object:
         return self.data.get(key, default)

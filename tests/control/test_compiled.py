@@ -88,7 +88,7 @@ def _controller(backend: str = "compiled", **options) -> SwitchingControl:
     cs = case_study(2)
     setup = Setup(kp=cs.kp * np.eye(7), kv=cs.kv * np.eye(7), kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds,
                   threshold=1e-9, rng=np.random.default_rng(11), options={"backend": backend, **options})
-    return SwitchingControl.from_setup(DynamicsModel(Params.nominal()), 1e-3, setup)
+    return SwitchingControl(DynamicsModel(Params.nominal()), 1e-3, setup)
 
 
 def _obs(rng: np.random.Generator, params: Params, t: float = 0.0) -> Observation:
@@ -145,7 +145,7 @@ def test_scm_backends_choose_the_same_gains(params: Params) -> None:
         ctl = _controller(backend)
         chosen[backend] = [ctl.step(o).diagnostics["kp_norm"] for o in obs]
     np.testing.assert_allclose(chosen["compiled"], chosen["reference"], rtol=1e-12)
-    with pytest.raises(UnknownNameError, match="compiled"):
+    with pytest.raises(ParameterError, match="option backend = 'numba' is not one of compiled, reference"):
         _controller("numba")
 
 
@@ -183,7 +183,7 @@ def test_compiled_cfc_equals_the_numpy_law(params: Params, body_set: str) -> Non
     assert (model.kernel_inputs is None) == (body_set == "full")
     cs = case_study(1)
     kp = cs.kp * np.eye(7) + rng.uniform(0, 50, (7, 7))
-    ctl = ComputedForceControl(model, kp, cs.kv)
+    ctl = ComputedForceControl(model, 1e-3, Setup(kp=kp, kv=cs.kv))
     for _ in range(20):
         o = _obs(rng, params)
         ref, _, _ = ctl.computed_force(o.q, o.qd, o.q_des, o.qd_des, o.qdd_des, ctl.kp, ctl.kv)
@@ -193,7 +193,7 @@ def test_compiled_cfc_equals_the_numpy_law(params: Params, body_set: str) -> Non
 
 def test_a_latency_run_is_deterministic_and_differs_from_no_latency(tmp_path) -> None:
     """Same seed and latency: the same run, array for array; another latency: another run (the GA did act)."""
-    from vgt7sim.sim.loop import RunSpec, run
+    from vgt7sim import RunSpec, run
 
     def once(latency: int):
         spec = RunSpec(case=2, controller="scm", forces=True, duration=0.15, seed=3,
@@ -216,5 +216,5 @@ def test_the_cli_sets_the_ga_latency_on_the_scm_family_only(tmp_path) -> None:
     assert main(["run", "--case", "2", "--forces", "--duration", "0.05", "--ga-latency", "3", "--ga-horizon", "8",
                  "--no-figures", "--out", str(out)]) == 0
     options = {s["controller"]: s["controller_options"] for s in json.loads((out / "summary.json").read_text())}
-    assert options["scm"] == {"latency": 3} and options["scm-smooth"] == {"latency": 3}
+    assert options["scm"] == {"horizon": 8, "latency": 3} and options["scm-smooth"] == {"horizon": 8, "latency": 3}
     assert options["cfc"] == {} and options["dob"] == {}

@@ -5,13 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vgt7sim import DivergenceError, ParameterError, Params, PlantSettings, UnknownNameError, UnreachableError
+from vgt7sim import DivergenceError, ParameterError, Params, PlantSettings, RunSpec, UnknownNameError, UnreachableError, run
 from vgt7sim.cli import main as cli
-from vgt7sim.control.base import Observation
+from vgt7sim.control.base import Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.output.run_dir import write_run
-from vgt7sim.sim.loop import RunSpec, run
 from vgt7sim.sim.plant import Plant
 from vgt7sim.studies.case_runs import run_all
 from vgt7sim.validation.scm_fitness import validate_fitness
@@ -23,7 +22,7 @@ def test_cfc_error_follows_the_linear_error_dynamics(params: Params, kp: float, 
     e_{k+1} = A e_k, the exact zero-order-hold map of e-ddot = -Kp e - Kv e-dot, within 5 %."""
     settings = PlantSettings()
     plant = Plant(params, settings)
-    ctl = ComputedForceControl(DynamicsModel(params, "full"), kp, kv)
+    ctl = ComputedForceControl(DynamicsModel(params, "full"), settings.control_period, Setup(kp=kp, kv=kv))
     q_d = params.q_home.copy()
     e0 = np.array([1e-3, -1e-3, 0.5e-3, 1e-3, 0.8e-3, -0.5e-3, 0.01])
     plant.reset(q_d - e0)
@@ -81,9 +80,9 @@ def test_bad_input_is_refused_before_anything_runs(tmp_path) -> None:
     with pytest.raises(ParameterError, match="Kv must be finite"):
         run(RunSpec(kv=np.full(7, np.inf)))
     for thr in (0.0, -1e-4, float("nan")):
-        with pytest.raises(ParameterError, match="threshold must be a finite number > 0"):
-            run(RunSpec(controller="scm", threshold=thr))
-    specs = [RunSpec(case=1, duration=0.01), RunSpec(case=1, controller="scm", threshold=0.0)]
+        with pytest.raises(ParameterError, match="controller scm: option threshold must be (> 0|finite)"):
+            run(RunSpec(controller="scm", controller_options={"threshold": thr}))
+    specs = [RunSpec(case=1, duration=0.01), RunSpec(case=1, controller="scm", controller_options={"threshold": 0.0})]
     with pytest.raises(ParameterError):
         run_all(specs, tmp_path / "out")
     assert not (tmp_path / "out").exists()
@@ -102,8 +101,8 @@ def test_divergence_names_the_time_and_leaves_no_files(tmp_path) -> None:
         run(spec)
     out = tmp_path / "out"
     with pytest.raises(DivergenceError):
-        run_all([RunSpec(case=1, duration=0.01), spec], out, figures=False)
-    assert sorted(p.name for p in out.iterdir()) == ["case1_cfc"]  # the good run; nothing half-written
+        run_all([RunSpec(case=2, duration=0.01), spec], out, figures=False)
+    assert sorted(p.name for p in out.iterdir()) == ["case2_cfc"]  # the good run; nothing half-written
 
 
 def test_short_run_summary_and_cli(tmp_path, capsys) -> None:

@@ -10,11 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vgt7sim import DivergenceError, Params, UnknownNameError
+from vgt7sim import DivergenceError, Params, RunSpec, UnknownNameError, run
 from vgt7sim.control.base import Action
 from vgt7sim.errors import ControllerError
 from vgt7sim.output.run_dir import load_run
-from vgt7sim.sim.loop import RunSpec, run
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "experiments" / "custom_controller.py"
@@ -109,17 +108,18 @@ def test_dob_equals_cfc_when_the_model_is_the_plant() -> None:
 def test_observer_estimates_a_constant_tip_force() -> None:
     """A constant known force on the tool (model = plant): the observer's tip-force estimate converges to it
     within 2 % in 50 ms (asked), checked at 20 ms (measured: 0.07 %; a filter ten times slower: 8 %)."""
-    from vgt7sim.tasks import forces as tf
+    from vgt7sim import Task, ToolForce, case_study
 
     f_true = np.array([6.0, -8.0, 12.0])
-    orig = tf.external_force
-    try:
-        import vgt7sim.sim.loop as loop_mod
 
-        loop_mod.external_force = lambda forces, v, rng: f_true.copy()
-        r = run(RunSpec(case=1, controller="dob", body_set="full", forces=True, duration=0.1))
-    finally:
-        loop_mod.external_force = orig
+    class Constant(Task):
+        name, case = "constant", 1
+        path = case_study(1).path
+
+        def force_model(self):
+            return lambda t, tip, rng: ToolForce(f_true.copy())
+
+    r = run(RunSpec(task=Constant(), controller="dob", body_set="full", forces=True, duration=0.1))
     est = r.series["f_tip_est"]
     k20 = int(round(0.02 / 1e-3))
     rel = np.linalg.norm(est[k20:-1] - f_true, axis=1) / np.linalg.norm(f_true)
@@ -174,12 +174,12 @@ def test_a_user_controller_in_a_mismatch_study(tmp_path) -> None:
 def test_bad_controller_options_are_named() -> None:
     from vgt7sim import ParameterError
 
-    with pytest.raises(ParameterError, match=r"SCM blend must be in \(0, 1\], got 1.5"):
+    with pytest.raises(ParameterError, match=r"controller scm: option blend must be in \(0, 1\], got 1.5"):
         run(RunSpec(controller="scm", controller_options={"blend": 1.5}, duration=0.01))
-    with pytest.raises(ParameterError, match="force_weight must be a finite number >= 0"):
+    with pytest.raises(ParameterError, match="controller scm: option force_weight must be >= 0, got -1.0"):
         run(RunSpec(controller="scm", controller_options={"force_weight": -1.0}, duration=0.01))
-    with pytest.raises(ParameterError, match="observer bandwidth must be a finite number > 0"):
+    with pytest.raises(ParameterError, match="controller dob: option bandwidth_hz must be > 0, got 0.0"):
         run(RunSpec(controller="dob", controller_options={"bandwidth_hz": 0.0}, duration=0.01))
-    with pytest.raises(ParameterError, match="natural frequency must be a finite number > 0"):
+    with pytest.raises(ParameterError, match="controller dob: option natural_frequency_hz must be finite, got nan"):
         run(RunSpec(controller="dob", controller_options={"natural_frequency_hz": float("nan")}, duration=0.01))
     assert RunSpec(case=2, controller="scm-smooth", forces=True).label == "case2_scm-smooth_forces"

@@ -6,11 +6,10 @@ import mediapy
 import numpy as np
 import pytest
 
-from vgt7sim import ParameterError, UnknownNameError
+from vgt7sim import ParameterError, RunSpec, UnknownNameError, run
 from vgt7sim.errors import RenderError, RunDirectoryError
-from vgt7sim.output.render import Replay, RenderSettings, Scene, frame_times, project, render_run
+from vgt7sim.output.render import RenderSettings, Replay, Scene, frame_times, project, render_run
 from vgt7sim.output.run_dir import write_run
-from vgt7sim.sim.loop import RunSpec, run
 
 
 @pytest.fixture(scope="module")
@@ -142,7 +141,7 @@ def test_rendered_frames_carry_the_legend(run_dir) -> None:
 def test_a_drilling_render_draws_the_plate_on_the_axis(tmp_path) -> None:
     """The plate is drawn where it projects: pixels round the projection of its centre change when it is drawn, and
     the still of a drilling run carries its depth line."""
-    from vgt7sim.tasks.drilling import load_task
+    from vgt7sim.tasks.registry import load_task
 
     task = load_task("drilling")
     d = write_run(run(RunSpec(task="drilling", controller="cfc", forces=True, duration=0.3)), tmp_path / "drill",
@@ -152,11 +151,10 @@ def test_a_drilling_render_draws_the_plate_on_the_axis(tmp_path) -> None:
     try:
         k = 200
         s.set_state(rec.series["qpos"][k])
-        geometry = rec.summary["drilling"]
+        overlay = rec.summary["overlay"]
         plain = s.frame(hide_robot=True).astype(float)
-        drawn = s.frame(hide_robot=True, drilling=(geometry, rec.series["r_tip"][k],
-                                                   rec.series["tool_axis"][k])).astype(float)
-        centre = np.array(task.entry) + 0.5 * task.thickness * task.a
+        drawn = s.frame(hide_robot=True, task=(overlay, rec.series["r_tip"][k], rec.series["tool_axis"][k])).astype(float)
+        centre = np.array(task.entry) + 0.5 * task.thickness * task.axis_vector
         u, v = project(s.model, s.data, "follow", centre[None, :], 320, 240)[0]
         patch = (slice(int(v) - 3, int(v) + 4), slice(int(u) - 3, int(u) + 4))
         assert np.abs(drawn[patch] - plain[patch]).sum(axis=2).mean() > 30   # the plate covers its centre

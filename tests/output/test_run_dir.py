@@ -9,10 +9,9 @@ import shutil
 import numpy as np
 import pytest
 
-from vgt7sim import Params
+from vgt7sim import Params, RunSpec, run
 from vgt7sim.errors import RunDirectoryError
 from vgt7sim.output import run_dir as rd
-from vgt7sim.sim.loop import RunSpec, run
 
 
 @pytest.fixture(scope="module")

@@ -203,7 +203,7 @@ def test_a_mismatch_sweep_follows_a_path_file(tmp_path) -> None:
 
 def test_runs_on_a_users_path_get_figures_of_their_own(tmp_path) -> None:
     """A case's run and a path file's run in one directory: each desired path is drawn with its own runs."""
-    from vgt7sim.sim.loop import RunSpec
+    from vgt7sim import RunSpec
     from vgt7sim.studies.case_runs import run_all
 
     f = _toml(tmp_path, points=((0.0, 0.0, 0.6), (0.01, 0.005, 0.61)), durations=(0.1,), scaling="quintic")

@@ -66,7 +66,7 @@ def test_the_cutting_force_dissipates_power() -> None:
 
 def test_along_a_run_the_tool_force_takes_power_out(tmp_path) -> None:
     """Case 2 with forces under CFC: the mean power of the force on the tool is -F0 times the mean speed."""
-    from vgt7sim.sim.loop import RunSpec, run
+    from vgt7sim import RunSpec, run
 
     r = run(RunSpec(case=2, controller="cfc", forces=True, duration=1.0))
     v = np.gradient(r.series["r_tip"], r.t, axis=0)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from vgt7sim import RunSpec
 from vgt7sim.control.registry import SHIPPED
 from vgt7sim.output.run_dir import load_run
-from vgt7sim.sim.loop import RunSpec
 from vgt7sim.studies.case_runs import MAIN_CONTROLLERS, default_runs, results_table, run_all
 
 

@@ -14,8 +14,8 @@ import pytest
 
 from vgt7sim import Params
 from vgt7sim.model.dynamics import DynamicsModel
+from vgt7sim.planning.paths import TimeWindow
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import desired_path
 from vgt7sim.studies.factors import perturb
 from vgt7sim.studies.runner import run_study
 from vgt7sim.studies.spec import Study
@@ -32,7 +32,7 @@ def predicted_max_error(level: float, factor_name: str) -> float:
     plant = crosscheck_plant(perturb(nominal, {factor_name: level}))
     model = DynamicsModel(nominal, "lumped")
     cs = case_study(1)
-    traj = plan(desired_path(cs, DURATION), nominal)
+    traj = plan(TimeWindow(cs.path, DURATION), nominal)
     worst = 0.0
     for k in range(200, len(traj), 10):
         q, qd, qdd = traj.q[k], traj.qd[k], traj.qdd[k]

@@ -13,10 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vgt7sim import Params, UnknownNameError
+from vgt7sim import Params, RunSpec, UnknownNameError, run
 from vgt7sim.errors import DivergenceError, ParameterError, StudyFileError
-from vgt7sim.output.run_dir import summarize
-from vgt7sim.sim.loop import RunSpec, run
+from vgt7sim.sim.metrics import summarize
 from vgt7sim.studies.factors import FACTORS, factor, perturb
 from vgt7sim.studies.report import table_rows
 from vgt7sim.studies.runner import run_study, run_trial
@@ -149,17 +148,17 @@ high = 20.0
 @pytest.mark.parametrize(("text", "message"), [
     ("[study]\nkind = 'sweep'\n[sweep]\nfactor = 'platform_masss'\nlevels = [0]\n",
      "unknown factor 'platform_masss'; valid: platform_mass, platform1_mass"),
-    ("[study]\nkind = 'sweep'\ncolour = 'red'\n", "unknown key study.'colour'; valid: case, controllers"),
+    ("[study]\nkind = 'sweep'\ncolour = 'red'\n", "[study] has no key 'colour'; valid: case, controllers"),
     ("[study]\nkind = 'sweep'\n[sweep]\nfactor = 'friction'\nlevels = [0]\nstep = 2\n",
-     "unknown key sweep.'step'; valid: factor, levels"),
-    ("[study]\nkind = 'grid'\n", "unknown study kind 'grid'; valid: sweep, montecarlo"),
+     "[sweep] has no key 'step'; valid: factor, levels"),
+    ("[study]\nkind = 'grid'\n", "[study] kind = 'grid' is not one of sweep, montecarlo"),
     ("[study]\ncontrollers = ['pid']\n[sweep]\nfactor = 'friction'\nlevels = [0]\n",
      "unknown controller 'pid'; valid: cfc, scm"),
     ("[study]\n[sweep]\nfactor = 'friction'\nlevels = [900]\n", "level 900.0 of friction is outside"),
     ("[study\n", "not valid TOML"),
     ("[study]\nkind = 'montecarlo'\n[montecarlo]\nsamples = 4\n[montecarlo.factors.friction]\ndistribution = 'beta'\n",
-     "unknown distribution of friction 'beta'; valid: normal, uniform"),
-    ("[plan]\n", "unknown key 'plan'; valid: montecarlo, study, sweep"),
+     "[montecarlo.factors.friction] distribution = 'beta' is not one of normal, uniform"),
+    ("[plan]\n", "has no key 'plan'; valid: montecarlo, study, sweep"),
 ])
 def test_malformed_study_files_are_named(tmp_path, text: str, message: str) -> None:
     path = tmp_path / "bad.toml"
@@ -228,7 +227,7 @@ def test_monte_carlo_samples_follow_their_distributions() -> None:
 
     n = 400
     study = Study(kind="montecarlo", case=1, controllers=("cfc",), samples=n, seed=11, distributions={
-        "platform_mass": Distribution("normal", 5.0, 10.0), "friction": Distribution("uniform", -50.0, 50.0)})
+        "platform_mass": Distribution.normal(5.0, 10.0), "friction": Distribution.uniform(-50.0, 50.0)})
     levels = np.array([[t.levels["platform_mass"], t.levels["friction"]] for t in study.trials()])
     pm, fr = levels[:, 0], levels[:, 1]
     assert abs(pm.mean() - 5.0) < 5 * 10.0 / np.sqrt(n)
@@ -238,7 +237,7 @@ def test_monte_carlo_samples_follow_their_distributions() -> None:
     assert abs(fr.std() - 100 / np.sqrt(12)) < 0.1 * 100 / np.sqrt(12)
     assert abs(np.corrcoef(pm, fr)[0, 1]) < 5 / np.sqrt(n)  # drawn independently
     wide = Study(kind="montecarlo", case=1, controllers=("cfc",), samples=200, seed=1,
-                 distributions={"platform_mass": Distribution("normal", 0.0, 1000.0)})
+                 distributions={"platform_mass": Distribution.normal(0.0, 1000.0)})
     lo, hi = factor("platform_mass").low, factor("platform_mass").high
     vals = [t.levels["platform_mass"] for t in wide.trials()]
     assert min(vals) == lo and max(vals) == hi  # clipped to the factor's range

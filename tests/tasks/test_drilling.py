@@ -9,15 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vgt7sim import Params
+from vgt7sim import Params, RunSpec, run
 from vgt7sim.cli import main
 from vgt7sim.errors import ParameterError, TaskFileError, UnknownNameError
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import forward_kinematics
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim.loop import RunSpec, run
 from vgt7sim.tasks.cases import case_study
-from vgt7sim.tasks.drilling import DrillingTask, Layer, drilling_metrics, load_task
+from vgt7sim.tasks.drilling import DrillingTask, Layer, drilling_metrics
+from vgt7sim.tasks.registry import load_task
 
 #: A short task for closed-loop tests: one thick layer, fast feed, no lateral force and no disturbance, so that
 #: the thrust is known and constant while the whole drill point is in the layer (20 N at 2 mm/s).
@@ -110,7 +110,7 @@ def test_a_plunge_at_the_cap_fracture_releases_the_lag(tmp_path: Path) -> None:
     path.write_text(SHORT_TASK.replace("cap = 0.0", "cap = 0.3e-3"))
     task = load_task(path)
     s = run(RunSpec(task=str(path), controller="cfc", forces=True)).series
-    depth = (s["r_tip"] - np.array(task.entry)) @ task.a
+    depth = (s["r_tip"] - np.array(task.entry)) @ task.axis_vector
     peak = int(np.argmax(s["thrust"]))
     zero = peak + int(np.argmax(s["thrust"][peak:-1] == 0.0))
     assert s["thrust"][zero - 1] > 19.0   # full thrust the period before: a drop, not a ramp
@@ -126,10 +126,10 @@ def test_planned_axis_is_held_along_the_whole_drilling_path(params: Params) -> N
     jt = plan(task.path, params)
     pose = forward_kinematics(jt.q, params)
     u3 = pose.rotation[:, :, 2]
-    angle = np.arctan2(np.linalg.norm(np.cross(u3, task.a), axis=1), u3 @ task.a)
+    angle = np.arctan2(np.linalg.norm(np.cross(u3, task.axis_vector), axis=1), u3 @ task.axis_vector)
     assert angle.max() <= 1e-9
     assert np.abs(pose.tip - jt.r).max() <= 1e-9
-    depth = (jt.r - np.array(task.entry)) @ task.a
+    depth = (jt.r - np.array(task.entry)) @ task.axis_vector
     np.testing.assert_allclose(depth, task.profile(jt.t)[0], atol=1e-15)
 
 
@@ -138,7 +138,7 @@ def test_steady_lag_under_a_known_thrust_is_the_linear_prediction(short_runs, sh
     (M, J of the controller's model); the run without thrust takes out the lag of the model's own errors."""
     task, kp = load_task(short_file), case_study(2).kp
     on, off = short_runs[True].series, short_runs[False].series
-    e, a = np.array(task.entry), task.a
+    e, a = np.array(task.entry), task.axis_vector
     lag = ((on["r_des"] - on["r_tip"]) - (off["r_des"] - off["r_tip"])) @ a
     depth = (on["r_tip"] - e) @ a
     full = np.flatnonzero((on["thrust"] > 19.999) & (depth > task.point_length + 0.2e-3))  # settled, whole point in
@@ -155,7 +155,7 @@ def test_steady_lag_under_a_known_thrust_is_the_linear_prediction(short_runs, sh
 def test_breakthrough_happens_at_the_depth_of_the_task_file(short_runs, short_file: Path) -> None:
     task = load_task(short_file)
     s = short_runs[True].series
-    depth = (s["r_tip"] - np.array(task.entry)) @ task.a
+    depth = (s["r_tip"] - np.array(task.entry)) @ task.axis_vector
     thrust = s["thrust"][:-1]
     peak = int(np.argmax(thrust))
     falling = peak + int(np.argmax(thrust[peak:] < thrust[peak] - 1e-9))   # the first step the thrust falls
@@ -177,8 +177,8 @@ def test_metrics_of_a_synthetic_run() -> None:
     d = d_des - 100e-6 * ((d_des > 0) & (d_des < task.breakthrough_depth - 0.5e-3))
     bt = np.argmax(d >= task.breakthrough_depth)
     d[bt + 10: bt + 20] += 30e-6
-    r_des = np.array(task.entry) + d_des[:, None] * task.a
-    r_tip = np.array(task.entry) + d[:, None] * task.a + np.array([7e-6, 0.0, 0.0])
+    r_des = np.array(task.entry) + d_des[:, None] * task.axis_vector
+    r_tip = np.array(task.entry) + d[:, None] * task.axis_vector + np.array([7e-6, 0.0, 0.0])
     tilt = 2e-3
     u3 = np.tile([np.sin(tilt), 0.0, np.cos(tilt)], (len(t), 1))
     series = {"t": t, "r_des": r_des, "r_tip": r_tip, "tool_axis": u3, "thrust": np.zeros(len(t)),
@@ -200,7 +200,7 @@ def test_a_cli_run_of_a_task_file_writes_its_metrics(short_file: Path, tmp_path:
 
     summary = json.loads((tmp_path / "short_dob" / "summary.json").read_text())
     assert summary["task"] == str(short_file) and summary["case"] == 2
-    assert summary["drilling"]["breakthrough_s"] is not None
+    assert summary["task_metrics"]["breakthrough_s"] is not None
     assert (tmp_path / "fig_short.png").exists()
 
 
@@ -219,16 +219,16 @@ def test_task_runs_are_deterministic(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(("text", "error", "match"), [
     ("[task]\nfeed_rate = -1.0\n", TaskFileError, "feed_rate must be a finite number > 0, got -1.0"),
-    ("[task]\nfeed_rate = \"fast\"\n", TaskFileError, "feed_rate must be a number, got 'fast'"),
+    ("[task]\nfeed_rate = \"fast\"\n", TaskFileError, "\\[task\\] feed_rate must be a finite number, got 'fast'"),
     ("[task]\ncolour = 1\n", TaskFileError, "has no key 'colour'; valid:"),
     ("[task]\naxis = [0, 0, 2]\n", TaskFileError, "must be a unit vector, got one of norm 2"),
-    ("[task]\nentry = [0, 0]\n", TaskFileError, "entry must be a list \\[x, y, z\\] of 3 numbers"),
-    ("[task]\naxis = [0, 0, 1]\ntilt_deg = 3\n", TaskFileError, "either as axis"),
-    ("[task]\nkind = \"milling\"\n", TaskFileError, "kind 'milling' is not a known task; valid: drilling"),
-    ("[task]\n[[task.layers]]\nthickness = 1e-3\n", TaskFileError, "layer 0 must be a table with thickness"),
+    ("[task]\nentry = [0, 0]\n", TaskFileError, "\\[task\\] entry must be a list of 3 finite numbers, got \\[0, 0\\]"),
+    ("[task]\naxis = [0, 0, 1]\ntilt_deg = 3\n", TaskFileError, "gives the axis both as axis"),
+    ("[task]\nkind = \"milling\"\n", TaskFileError, "\\[task\\] kind = 'milling' is not one of drilling"),
+    ("[task]\n[[task.layers]]\nthickness = 1e-3\n", TaskFileError, "\\[task.layers\\[0\\]\\] needs 'thrust_coefficient'"),
     ("[task]\nramp_time = 10.0\n", TaskFileError, "shorter than its ramps"),
-    ("[task]\ncase = 7\n", TaskFileError, "unknown case 7; valid: 1, 2"),
-    ("[tsk]\n", TaskFileError, "expected one \\[task\\] table"),
+    ("[task]\ncase = 7\n", TaskFileError, "\\[task\\] case must be an integer in \\[1, 2\\], got 7"),
+    ("[tsk]\n", TaskFileError, "has no key 'tsk'; valid: task"),
     ("[task\n", TaskFileError, "not valid TOML"),
 ])
 def test_a_malformed_task_file_is_a_named_error(tmp_path: Path, text: str, error: type, match: str) -> None:

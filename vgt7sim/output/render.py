@@ -279,15 +279,15 @@ def render_frames(rec: Replay, settings: RenderSettings, times: np.ndarray,
     frames = []
     last = time.perf_counter()
     label = rec.summary.get("label", rec.dir.name)
-    overlay = rec.summary.get("overlay")
-    axis = None if overlay is None else overlay.get("axis")
+    drawing = rec.summary.get("overlay")  # what the run's task asks to be drawn
+    axis = None if drawing is None else drawing.get("axis")
     try:
         for i, t in enumerate(times):
             k = rec.index_at(float(t))
             scene.set_state(rec.series["qpos"][k])
             drawn = None
-            if overlay is not None:
-                drawn = (overlay, rec.series["r_tip"][k], rec.series["tool_axis"][k] if "tool_axis" in rec.series
+            if drawing is not None:
+                drawn = (drawing, rec.series["r_tip"][k], rec.series["tool_axis"][k] if "tool_axis" in rec.series
                          else None)
             img = scene.frame(path=path, trace=rec.trace_points(float(t), settings.trace_segments, settings.magnify),
                               task=drawn)

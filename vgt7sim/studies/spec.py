@@ -128,7 +128,7 @@ class Study:
         if not self.controllers:
             raise StudyFileError("controllers: give at least one of " + ", ".join(CONTROLLERS))
         for c in self.controllers:
-            registry.factory(c)  # a shipped name, or a FILE.py:Class / module:Class that loads and follows the interface
+            registry.controller_class(c)  # a shipped name, or a FILE.py:Class / module:Class that loads and follows the interface
         if self.perturb not in TARGETS:
             raise UnknownNameError("perturb target", self.perturb, TARGETS)
         try:

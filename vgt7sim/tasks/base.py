@@ -1,6 +1,6 @@
 """What a run is asked to do: the :class:`Task` interface, and the :class:`ForceModel` a task applies to the plant.
 
-A task is a part, as a controller is: the paper's case studies (:class:`~vgt7sim.tasks.cases.CaseTask`), a path
+A task is a part, as a controller is: the paper's case studies (:class:`~vgt7sim.tasks.case_task.CaseTask`), a path
 file followed under a case's settings (:class:`~vgt7sim.tasks.path_task.PathFileTask`), the drilling task and a
 user's own (``--task FILE.py:Class``) all follow it, and nothing outside ``tasks/`` names one of them. A task gives
 

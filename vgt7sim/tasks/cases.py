@@ -2,8 +2,8 @@
 
 ``case_study(1)`` and ``case_study(2)`` return frozen :class:`CaseStudy` objects: tip path,
 fixed CFC gains, GA gain bounds, SCM threshold and the external-force model. Items the paper
-does not give are the spec's *(assumed)* values. :class:`CaseTask` is a case study as a run's
-:class:`~vgt7sim.tasks.base.Task`: its path, and eq 16's forces when they are on.
+does not give are the spec's *(assumed)* values. A case study as a run's task is
+:class:`~vgt7sim.tasks.case_task.CaseTask`.
 """
 
 from __future__ import annotations
@@ -12,8 +12,7 @@ from dataclasses import dataclass, field
 
 from vgt7sim.errors import UnknownNameError
 from vgt7sim.planning.paths import Lissajous, TipPath, Waypoints
-from vgt7sim.tasks.base import Task
-from vgt7sim.tasks.forces import CuttingForce, ExternalForces
+from vgt7sim.tasks.forces import ExternalForces
 
 
 @dataclass(frozen=True)
@@ -103,32 +102,3 @@ def case_study(number: int | str) -> CaseStudy:
     if key not in CASES:
         raise UnknownNameError("case", number, [str(k) for k in CASES])
     return CASES[key]
-
-
-@dataclass(frozen=True)
-class CaseTask(Task):
-    """Case study ``number`` as a run's task: its tip path, with eq 16's cutting and disturbance forces when the
-    run's forces are on (labels ``case2_scm``, ``case2_scm_forces``)."""
-
-    number: int = 1
-
-    def __post_init__(self) -> None:
-        case_study(self.number)  # an unknown case is named here
-
-    @property
-    def name(self) -> str:  # type: ignore[override]
-        return f"case{self.number}"
-
-    @property
-    def case(self) -> int:  # type: ignore[override]
-        return self.number
-
-    @property
-    def path(self) -> TipPath:
-        return case_study(self.number).path
-
-    def force_model(self) -> CuttingForce:
-        return CuttingForce(case_study(self.number).forces)
-
-    def label(self, controller: str, forces: bool) -> str:
-        return f"case{self.number}_{controller}" + ("_forces" if forces else "")

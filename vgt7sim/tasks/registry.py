@@ -9,7 +9,7 @@ A run's task is given (in a :class:`~vgt7sim.RunSpec`, on the command line as ``
   :class:`~vgt7sim.tasks.base.Task` (or one with the same attributes) made with no arguments;
 * (from Python) a :class:`~vgt7sim.tasks.base.Task` object.
 
-With no task, a run follows its case study (:class:`~vgt7sim.tasks.cases.CaseTask`) or a path file under it
+With no task, a run follows its case study (:class:`~vgt7sim.tasks.case_task.CaseTask`) or a path file under it
 (:class:`~vgt7sim.tasks.path_task.PathFileTask`).
 """
 
@@ -22,7 +22,7 @@ from vgt7sim.errors import ParameterError, TaskFileError, UnknownNameError, Vgt7
 from vgt7sim.files import TomlTable, read_toml
 from vgt7sim.plugins import check_signature, is_reference, load_class
 from vgt7sim.tasks.base import Task
-from vgt7sim.tasks.cases import CaseTask
+from vgt7sim.tasks.case_task import CaseTask
 from vgt7sim.tasks.drilling import file as drilling_file
 from vgt7sim.tasks.path_task import PathFileTask
 
