@@ -175,3 +175,58 @@ def test_only_the_run_directory_module_names_its_files() -> None:
     offenders = [f"{m}: {n}" for m, p in modules().items() if m != "vgt7sim.output.run_dir"
                  for n in names if n in p.read_text()]
     assert not offenders, offenders
+
+
+#: The modules of ``tasks/`` that every part may use: the interface, the registry that finds a task, and the case
+#: studies' settings (the gains, bounds and thresholds a task names by its case). Every other module of ``tasks/`` is
+#: a task implementation.
+TASK_INTERFACE = ("vgt7sim.tasks", "vgt7sim.tasks.base", "vgt7sim.tasks.registry", "vgt7sim.tasks.cases")
+
+
+def _task_implementations() -> set[str]:
+    return {m for m in modules() if m.startswith("vgt7sim.tasks.") and m not in TASK_INTERFACE}
+
+
+def test_the_controller_side_never_reaches_a_task() -> None:
+    for m in [m for m in modules() if m.startswith("vgt7sim.control")]:
+        reached = {r for r in reach(m) if r.startswith("vgt7sim.tasks")}
+        assert not reached, f"{m} reaches {sorted(reached)}"
+
+
+def test_nothing_outside_tasks_imports_a_task_implementation() -> None:
+    impl = _task_implementations()
+    assert {"vgt7sim.tasks.drilling.task", "vgt7sim.tasks.case_task", "vgt7sim.tasks.path_task"} <= impl
+    offenders = [f"{m} imports {sorted(imports(m) & impl)}" for m in modules()
+                 if not m.startswith("vgt7sim.tasks") and imports(m) & impl]
+    assert not offenders, offenders
+
+
+def test_no_module_outside_tasks_names_a_task() -> None:
+    """A new task is one file in ``tasks/``: nothing else spells a task's name (the CLI's help text may, as an
+    example of a name to give)."""
+    offenders = [m for m, p in modules().items() if not m.startswith("vgt7sim.tasks") and m != "vgt7sim.cli"
+                 and "drill" in p.read_text().lower()]
+    assert not offenders, offenders
+
+
+def test_the_hardware_stage_lives_in_sim_and_the_loop_measures_through_it() -> None:
+    import vgt7sim
+
+    for name in ("Sensor", "Actuator", "Hardware", "IdealSensor", "IdealActuator", "ComputationDelay"):
+        assert getattr(vgt7sim, name).__module__ == "vgt7sim.sim.hardware", name
+    assert "mujoco" not in reach("vgt7sim.sim.hardware")  # a part of the hardware is plain code, like a controller
+    # the loop reads the plant's joints for the controller only through the sensor
+    tree = ast.parse(modules()["vgt7sim.sim.loop"].read_text())
+    observation = next(n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.name == "observation")
+    read = {n.attr for n in ast.walk(observation) if isinstance(n, ast.Attribute)}
+    assert "measure" in read and not read & {"q", "qd"}, read
+
+
+def test_import_vgt7sim_exports_the_workflow() -> None:
+    import vgt7sim
+
+    for name in ("RunSpec", "run", "load_run", "Controller", "Observation", "Action", "Setup", "Option", "Task",
+                 "ForceModel", "Sensor", "Actuator", "Hardware", "DynamicsModel", "Plant", "plan", "JointPlan",
+                 "ik_solve", "case_study", "load_task", "load_hardware", "summarize"):
+        assert name in vgt7sim.__all__ and getattr(vgt7sim, name) is not None, name
+    assert not hasattr(vgt7sim, "solve_ik")  # one IK entry point

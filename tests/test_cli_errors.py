@@ -41,6 +41,16 @@ def places(tmp_path_factory):
     (base / "bad.toml").write_text("[study\nkind = \n")
     (base / "unknown.toml").write_text('[study]\nkind = "sweep"\ncolour = "red"\n[sweep]\nfactor = "friction"\nlevels = [0]\n')
     (base / "good.toml").write_text('[study]\nkind = "sweep"\n[sweep]\nfactor = "friction"\nlevels = [0]\n')
+    (base / "parts.py").write_text(
+        "class TwoArgs:\n    def __init__(self, model, period): pass\n    def reset(self): pass\n"
+        "    def step(self, obs): pass\n"
+        "class BadStep:\n    def __init__(self, model, period, setup): pass\n    def reset(self): pass\n"
+        "    def step(self): pass\n"
+        "class Raises:\n    def __init__(self, model, period, setup): raise RuntimeError('no gains for me')\n"
+        "    def reset(self): pass\n    def step(self, obs): pass\n"
+        "class NeedsArgs:\n    def __init__(self, depth): pass\n"
+        "class NotATask:\n    pass\n")
+    (base / "hw.toml").write_text("[actuator]\ndelay_periods = 0.5\n")
     return base
 
 
@@ -57,7 +67,8 @@ CASES = [
     (["run", "--seed=-1"], "seed must be a non-negative integer, got -1"),
     (["run", "--duration=-1"], "duration must be a finite number > 0 [s], got -1"),
     (["run", "--ga-latency=-1", "--controller", "scm"], "controller scm: option latency must be >= 0, got -1"),
-    (["run", "--ga-latency", "2", "--controller", "cfc"], "--ga-latency sets the option 'latency', which none of the controllers (cfc) declares"),
+    (["run", "--ga-latency", "2", "--controller", "cfc"],
+     "--ga-latency sets the option 'latency', which none of the controllers (cfc) declares"),
     (["run", "--ga-latency", "1.5"], "argument --ga-latency: invalid int value: '1.5'"),
     (["run", "--path", "nowhere.toml"], "path file nowhere.toml cannot be read"),
     (["run", "--path", "path.txt"], "path file path.txt: expected a .csv (t, x, y, z) or a .toml (waypoints), got '.txt'"),
@@ -76,6 +87,31 @@ CASES = [
     (["run", "--workers", "0"], "--workers must be >= 1, got 0"),
     (["run", "--body-set", "heavy"], "argument --body-set: invalid choice: 'heavy'"),
     (["run", "--bogus"], "unrecognized arguments: --bogus"),
+    # run: the controller contract, its options, tasks and hardware from files
+    (["run", "--case", "1", "--controller", "dob", "--option", "bw=50"],
+     "--option bw=50 sets the option 'bw', which none of the controllers (dob) declares; their options: bandwidth_hz, "
+     "natural_frequency_hz"),
+    (["run", "--case", "1", "--controller", "scm", "--option", "horizon=8.5"],
+     "controller scm: option horizon must be int [control periods], got 8.5 (float)"),
+    (["run", "--case", "1", "--controller", "scm", "--option", "warm_start=1"],
+     "controller scm: option warm_start must be bool, got 1 (int)"),
+    (["run", "--case", "1", "--controller", "dob", "--option", "bandwidth_hz=fast"],
+     "controller dob: option bandwidth_hz must be float or None [Hz], got 'fast' (str)"),
+    (["run", "--case", "1", "--option", "horizon"], "--option 'horizon' must look like NAME=VALUE"),
+    (["run", "--case", "1", "--controller", "{tmp}/parts.py:TwoArgs"],
+     "parts.py:TwoArgs: its constructor (model, period) does not fit: expected __init__(self, model, period, "
+     "setup)"),
+    (["run", "--case", "1", "--controller", "{tmp}/parts.py:BadStep"],
+     "parts.py:BadStep: its step(self) does not fit: expected step(self, observation) -> Action"),
+    (["run", "--case", "1", "--controller", "{tmp}/parts.py:Raises"],
+     "controller raises raised RuntimeError in its constructor: no gains for me"),
+    (["run", "--task", "{tmp}/parts.py:NeedsArgs"],
+     "task class NeedsArgs: its constructor (depth) does not fit: expected __init__(self) (no arguments"),
+    (["run", "--task", "{tmp}/parts.py:NotATask"], "task {tmp}/parts.py:NotATask lacks name, case, path"),
+    (["run", "--task", "{tmp}/parts.py:Gone"], "has no class 'Gone'; classes there: BadStep, NeedsArgs"),
+    (["run", "--hardware", "perfect"], "unknown hardware profile 'perfect'; valid: ideal, delay, a .toml hardware file"),
+    (["run", "--hardware", "{tmp}/hw.toml"], "hw.toml: [actuator] delay_periods must be an integer, got 0.5"),
+    (["run", "--hardware", "{tmp}/none.toml"], "hardware file {tmp}/none.toml does not exist"),
     # render
     (["render", "{tmp}/nothing"], "is not a run directory (no such directory)"),
     (["render", "{tmp}/adir"], "is not a run directory: summary.json is missing"),
@@ -203,7 +239,10 @@ def test_a_diverging_plant_says_so_in_one_line_and_writes_no_log(tmp_path) -> No
 def _children(pid: int) -> list[int]:
     out = []
     for task in Path(f"/proc/{pid}/task").iterdir():
-        text = (task / "children").read_text().split()
+        try:
+            text = (task / "children").read_text().split()
+        except FileNotFoundError:  # a thread that ended between the listing and the read
+            continue
         out += [int(x) for x in text]
     return out
 

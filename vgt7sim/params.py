@@ -111,7 +111,7 @@ class Leg:
 
 @dataclass(frozen=True)
 class Payload:
-    """A point-like payload rigidly fixed to the end-effector (a drill, say).
+    """A point-like payload rigidly fixed to the end-effector (a tool, say).
 
     Attributes:
         mass: payload mass [kg]; 0 for none.

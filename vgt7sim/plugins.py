@@ -80,4 +80,6 @@ def check_signature(func, args: tuple, *, label: str, expected: str, error: type
     try:
         sig.bind(*args)
     except TypeError:
-        raise error(f"{label}{sig} does not fit: expected {expected}") from None
+        bare = sig.replace(parameters=[q.replace(annotation=q.empty, default=q.default) for q in sig.parameters.values()],
+                           return_annotation=sig.empty)
+        raise error(f"{label}{bare} does not fit: expected {expected}") from None

@@ -80,7 +80,7 @@ def test_bad_input_is_refused_before_anything_runs(tmp_path) -> None:
     with pytest.raises(ParameterError, match="Kv must be finite"):
         run(RunSpec(kv=np.full(7, np.inf)))
     for thr in (0.0, -1e-4, float("nan")):
-        with pytest.raises(ParameterError, match="controller scm: option threshold must be (> 0|finite)"):
+        with pytest.raises(ParameterError, match=r"controller scm: option threshold must be (> 0|finite)"):
             run(RunSpec(controller="scm", controller_options={"threshold": thr}))
     specs = [RunSpec(case=1, duration=0.01), RunSpec(case=1, controller="scm", controller_options={"threshold": 0.0})]
     with pytest.raises(ParameterError):

@@ -176,10 +176,100 @@ def test_bad_controller_options_are_named() -> None:
 
     with pytest.raises(ParameterError, match=r"controller scm: option blend must be in \(0, 1\], got 1.5"):
         run(RunSpec(controller="scm", controller_options={"blend": 1.5}, duration=0.01))
-    with pytest.raises(ParameterError, match="controller scm: option force_weight must be >= 0, got -1.0"):
+    with pytest.raises(ParameterError, match=r"controller scm: option force_weight must be >= 0, got -1\.0"):
         run(RunSpec(controller="scm", controller_options={"force_weight": -1.0}, duration=0.01))
-    with pytest.raises(ParameterError, match="controller dob: option bandwidth_hz must be > 0, got 0.0"):
+    with pytest.raises(ParameterError, match=r"controller dob: option bandwidth_hz must be > 0, got 0\.0"):
         run(RunSpec(controller="dob", controller_options={"bandwidth_hz": 0.0}, duration=0.01))
     with pytest.raises(ParameterError, match="controller dob: option natural_frequency_hz must be finite, got nan"):
         run(RunSpec(controller="dob", controller_options={"natural_frequency_hz": float("nan")}, duration=0.01))
     assert RunSpec(case=2, controller="scm-smooth", forces=True).label == "case2_scm-smooth_forces"
+
+
+@pytest.mark.parametrize("name", ["cfc", "scm", "scm-smooth", "dob"])
+def test_a_shipped_class_runs_as_its_name_does_bit_for_bit(name: str) -> None:
+    """One contract: ``RunSpec(controller=<the class>)`` is ``RunSpec(controller="<its name>")``, array for array (Case
+    2 with forces, where the GA acts)."""
+    from vgt7sim.control.registry import SHIPPED
+
+    cls = SHIPPED[name]
+    by_name = run(RunSpec(case=2, controller=name, forces=True, duration=0.12, seed=4))
+    by_class = run(RunSpec(case=2, controller=cls, forces=True, duration=0.12, seed=4))
+    assert by_class.spec.label == by_name.spec.label == f"case2_{name}_forces"
+    assert by_name.series.keys() == by_class.series.keys()
+    for key, value in by_name.series.items():
+        assert value.tobytes() == by_class.series[key].tobytes(), key
+    if name.startswith("scm"):
+        assert by_name.series["scm_active"].any()
+
+
+def test_options_are_declared_typed_and_checked_before_anything_runs() -> None:
+    from vgt7sim import ParameterError
+
+    with pytest.raises(ParameterError, match=r"controller scm has no option 'horizn'; valid: threshold \(float or None "
+                                             r"\[m\]\), ga \(GASettings\), horizon \(int \[control periods\]\)"):
+        RunSpec(controller="scm", controller_options={"horizn": 8}).validate()
+    with pytest.raises(ParameterError, match=r"controller cfc has no option 'bandwidth_hz'; valid: none"):
+        RunSpec(controller="cfc", controller_options={"bandwidth_hz": 50.0}).validate()
+    with pytest.raises(ParameterError, match=r"option latency must be int \[control periods\], got 1.0 \(float\)"):
+        RunSpec(controller="scm", controller_options={"latency": 1.0}).validate()
+    with pytest.raises(ParameterError, match=r"option warm_start must be bool, got 'no' \(str\)"):
+        RunSpec(controller="scm", controller_options={"warm_start": "no"}).validate()
+    opts = RunSpec(controller="dob", controller_options={"bandwidth_hz": 50}).validate().options
+    assert opts == {"bandwidth_hz": 50.0, "natural_frequency_hz": 90.0}  # an int where a float is asked: taken
+    assert RunSpec(controller="scm-smooth").validate().options["blend"] == 0.1  # its own default
+
+
+def test_a_user_class_with_the_wrong_constructor_or_step_is_one_named_error() -> None:
+    class TwoArgs(_NoStep):
+        def __init__(self, model, period) -> None:
+            pass
+
+        def step(self, obs):
+            return Action(force=np.zeros(7))
+
+    class NoObs(_NoStep):
+        def step(self):
+            return Action(force=np.zeros(7))
+
+    class Raises(_NoStep):
+        name = "raises"
+
+        def __init__(self, model, period, setup) -> None:
+            raise KeyError("kp")
+
+        def step(self, obs):
+            return Action(force=np.zeros(7))
+
+    class Fails(_NoStep):
+        name = "fails"
+
+        def step(self, obs):
+            if obs.t > 0.005:
+                raise ZeroDivisionError("division by zero")
+            return Action(force=np.zeros(7))
+
+    class Writes(_NoStep):
+        name = "writes"
+
+        def step(self, obs):
+            obs.q_des[0] += 1.0
+            return Action(force=np.zeros(7))
+
+    with pytest.raises(ControllerError, match=r"its constructor \(model, period\) does not fit: expected "
+                                              r"__init__\(self, model, period, setup\)"):
+        RunSpec(controller=TwoArgs).validate()
+    with pytest.raises(ControllerError, match=r"its step\(self\) does not fit: expected step\(self, observation\)"):
+        RunSpec(controller=NoObs).validate()
+    with pytest.raises(ControllerError, match=r"controller raises raised KeyError in its constructor: 'kp'"):
+        run(RunSpec(controller=Raises, duration=0.01))
+    with pytest.raises(ControllerError, match=r"controller fails raised ZeroDivisionError at t = 0\.006000 s"):
+        run(RunSpec(controller=Fails, duration=0.01))
+    from vgt7sim import plan_run
+
+    spec = RunSpec(controller=Writes, duration=0.01)
+    plan = plan_run(spec)
+    before = plan.q.copy()
+    with pytest.raises(ControllerError, match=r"controller writes raised ValueError at t = 0\.000000 s: assignment "
+                                              r"destination is read-only"):
+        run(spec, plan=plan)
+    np.testing.assert_array_equal(plan.q, before)  # the plan others share is untouched

@@ -52,7 +52,7 @@ class RunSpec:
         duration: simulate only the first ``duration`` seconds (the whole path if None).
         path: a ``.csv`` or ``.toml`` file of the tip path (:mod:`vgt7sim.planning.path_files`) to follow under the
             case's settings instead of the case's path.
-        task: a task instead of the case: a shipped name (``drilling``), a task file (``.toml``), a user's class
+        task: a task instead of the case: a shipped task's name, a task file (``.toml``), a user's class
             (``FILE.py:Class``) or a :class:`~vgt7sim.tasks.base.Task` (:mod:`vgt7sim.tasks.registry`).
         redundancy: what the plan spends the self-motion on: ``joint-limits`` (eq 12) or ``forces`` (the
             actuator forces over the path, :mod:`vgt7sim.planning.redundancy`; with ``forces`` on, expecting the
@@ -127,8 +127,8 @@ class RunSpec:
 
     @property
     def label(self) -> str:
-        """Short name, e.g. ``case1_cfc``, ``case2_scm_forces``; with a path file ``drill.toml`` ``case2_cfc_drill``;
-        with the task ``drilling`` ``drilling_cfc`` (``drilling_cfc_no_forces`` without its forces); ``_forceopt``
+        """Short name, e.g. ``case1_cfc``, ``case2_scm_forces``; with a path file ``mine.toml`` ``case2_cfc_mine``;
+        with a task ``mytask`` ``mytask_cfc`` (``mytask_cfc_no_forces`` without its forces); ``_forceopt``
         for a force-optimal plan and the hardware's name for hardware other than ``ideal``."""
         res = self.resolved
         return (res.task.label(res.controller_name, self.forces) + ("_forceopt" if self.redundancy == "forces" else "")
@@ -192,3 +192,9 @@ def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generato
     if not (callable(getattr(ctl, "step", None)) and callable(getattr(ctl, "reset", None))):
         raise ControllerError(f"controller {res.controller_name}: what its class built has no step()/reset()")
     return ctl
+
+
+def check_controller(spec: RunSpec) -> None:
+    """Build the run's controller once and drop it: a user's constructor that raises is named before any planning or
+    running (its random source is a throwaway; the run builds its own)."""
+    make_controller(spec, DynamicsModel(spec.model_params or Params.nominal(), spec.body_set), np.random.default_rng(0))

@@ -23,7 +23,7 @@ from vgt7sim.planning.planner import JointPlan
 from vgt7sim.sim.metrics import TRANSIENT, summarize, timing
 from vgt7sim.sim.plans import PlanCache
 from vgt7sim.sim.run import run
-from vgt7sim.sim.spec import RunSpec
+from vgt7sim.sim.spec import RunSpec, check_controller
 from vgt7sim.studies.execution import run_pool
 from vgt7sim.tasks.cases import case_study
 from vgt7sim.tasks.registry import MAIN_JOB_TASKS
@@ -109,8 +109,13 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
     Returns the list of summaries (with timing) in ``specs`` order.
     """
     say = progress or (lambda _m: None)
+    built = set()
     for s in specs:
         s.validate()
+        key = (s.controller, repr(sorted(s.controller_options.items())), s.body_set, s.model_params, s.case, s.task)
+        if key not in built:  # a controller whose constructor fails is named before any planning
+            check_controller(s)
+            built.add(key)
     if workers < 1:
         raise ParameterError(f"workers must be >= 1, got {workers!r}")
     labels = [s.label for s in specs]

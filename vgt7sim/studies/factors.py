@@ -88,7 +88,7 @@ FACTORS: dict[str, Factor] = {f.name: f for f in (
     Factor("leg_mass", "%", "mass of every leg cylinder and rod", -90, 1000, _legs),
     Factor("friction", "%", "viscous friction coefficient of the six legs", -100, 300,
            lambda p, x: p.replace(friction=p.friction * _pct(x))),
-    Factor("payload_mass", "kg", "point payload (a drill) at the tool tip, in {3}", 0, 5, _payload_mass),
+    Factor("payload_mass", "kg", "point payload (a tool) at the tool tip, in {3}", 0, 5, _payload_mass),
     Factor("payload_offset", "mm", "lateral offset of the payload along u1(3) (with payload_mass)", -100, 100,
            _payload_offset),
     Factor("b", "mm", "half base width b of both modules", -20, 20, _module((1, 2), "b")),
