@@ -54,6 +54,9 @@ class _Replay:
     def __init__(self, forces: np.ndarray) -> None:
         self.forces, self.k = forces, 0
 
+    def reset(self) -> None:
+        self.k = 0
+
     def step(self, obs):
         action = Action(force=self.forces[self.k], diagnostics={})
         self.k += 1
@@ -75,9 +78,22 @@ def overhead_breakdown(params: Params, trajectory, forces: bool) -> list[list[st
         for k in range(n - 1):
             if record:
                 rec.measure(k, loop.plant, trajectory.r[k])
-            action, f_ext = loop.advance(ctl)
+            step = loop.advance(ctl)
             if record:
-                rec.act(k, action, f_ext, 0.0)
+                rec.act(k, step)
+        return time.perf_counter() - start
+
+    def stage_time(hardware: str) -> float:
+        """The hardware stage alone, as the loop calls it: the sensor's measure and the actuator's apply, n times."""
+        hw = RunSpec(hardware=hardware).resolved.hardware
+        sensor, actuator = hw.sensor, hw.actuator
+        sensor.reset(np.random.default_rng(0))
+        actuator.reset()
+        q, qd, f = np.zeros(7), np.zeros(7), np.ones(7)
+        start = time.perf_counter()
+        for k in range(n - 1):
+            sensor.measure(k * 1e-3, q, qd)
+            actuator.apply(k * 1e-3, f)
         return time.perf_counter() - start
 
     base = min(plant_only(r, params) for _ in range(3))
@@ -87,6 +103,11 @@ def overhead_breakdown(params: Params, trajectory, forces: bool) -> list[list[st
                                   ("  + recording (the run)", True, False)):
         t = min(loop_time(record, replay) for _ in range(3))
         rows.append([label, f"{t:.3f}", f"{(t - base) / base:.0%}"])
+    run_s = t
+    for hardware in ("ideal", "delay"):
+        t = min(stage_time(hardware) for _ in range(3))
+        rows.append([f"the {hardware} hardware stage alone (share of the CFC run above)", f"{t:.4f}",
+                     f"{t / run_s:.2%}"])
     return rows
 
 

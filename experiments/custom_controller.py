@@ -12,8 +12,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control.base import Action, Diagnostic, Observation, Setup
-from vgt7sim.model.dynamics import DynamicsModel
+from vgt7sim import Action, Diagnostic, DynamicsModel, Observation, Setup
 
 
 class PDGravity:

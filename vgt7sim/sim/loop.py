@@ -169,7 +169,7 @@ class ClosedLoop:
             raise ControllerError(f"controller {name} returned {got} at t = {t:.6f} s; expected an "
                                   "Action whose force has shape (7,) [N, N m]")
         try:
-            total = float(np.sum(force))
+            total = float(force.sum() if isinstance(force, np.ndarray) else np.sum(force))
         except (TypeError, ValueError):
             name = getattr(ctl, "name", type(ctl).__name__)
             raise ControllerError(f"controller {name} returned a force that is not numeric at t = {t:.6f} s: "
@@ -178,7 +178,7 @@ class ClosedLoop:
             raise DivergenceError(f"controller produced non-finite forces {np.asarray(force)}", time=t)
         applied = self.actuator.apply(t, force)
         tool = self.force_model(t, self.tip, self.force_rng) if self.forces_on else None
-        if tool is not None and not math.isfinite(float(np.sum(tool.force))):
+        if tool is not None and not math.isfinite(float(np.asarray(tool.force).sum())):
             raise DivergenceError(f"the task's force on the tool is not finite: {np.asarray(tool.force)}", time=t)
         plant.step(applied, f_tip=None if tool is None else tool.force)
         self.k += 1
