@@ -70,7 +70,7 @@ CASES = [
     (["run", "--ga-latency", "2", "--controller", "cfc"],
      "--ga-latency sets the option 'latency', which none of the controllers (cfc) declares"),
     (["run", "--ga-latency", "1.5"], "argument --ga-latency: invalid int value: '1.5'"),
-    (["run", "--path", "nowhere.toml"], "path file nowhere.toml cannot be read"),
+    (["run", "--path", "nowhere.toml"], "path file nowhere.toml does not exist"),
     (["run", "--path", "path.txt"], "path file path.txt: expected a .csv (t, x, y, z) or a .toml (waypoints), got '.txt'"),
     (["run", "--ga-horizon", "0"], "controller scm: option horizon must be >= 1, got 0"),
     (["run", "--task", "milling"], "unknown task 'milling'; valid: drilling, a .toml task file, FILE.py:Class"),

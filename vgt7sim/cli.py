@@ -99,17 +99,13 @@ OPTION_FLAGS = {"ga_latency": "latency", "ga_horizon": "horizon"}
 def _option_value(text: str) -> tuple[str, object]:
     """``NAME=VALUE`` of ``--option``, the value read as a TOML value (``8``, ``2.5``, ``true``, ``"text"``; a bare
     word is a string)."""
-    import tomllib
+    from vgt7sim.files import toml_value
 
     name, sep, raw = text.partition("=")
     name = name.strip()
     if not sep or not name.isidentifier():
         raise ParameterError(f"--option {text!r} must look like NAME=VALUE (e.g. --option bandwidth_hz=50)")
-    try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw.strip()
-    return name, value
+    return name, toml_value(raw)
 
 
 def _with_options(specs: list, args: argparse.Namespace) -> list:

@@ -306,3 +306,12 @@ def read_toml(path: Path | str, *, what: str, error: type[Exception]) -> TomlTab
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{what} {path} is not valid TOML ({exc})") from None
     return TomlTable(doc, "", error, file=f"{what} {path}")
+
+
+def toml_value(text: str) -> object:
+    """One value written as in a TOML file (``8``, ``2.5``, ``true``, ``"text"``, ``[1, 2]``); a bare word is taken as
+    the string it is (``--option backend=reference``)."""
+    try:
+        return tomllib.loads(f"v = {text.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text.strip()

@@ -133,16 +133,16 @@ def test_a_sampled_path_whose_velocity_jumps_is_refused_naming_the_time(tmp_path
     ("", ".csv", "it is empty"),
     ("[path\n", ".toml", "not valid TOML"),
     ('[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [1]\ncolour = "red"\n', ".toml",
-     "no key 'colour'; valid: scaling, t0, waypoints, durations"),
+     "[path] has no key 'colour'; valid: axis, durations, scaling, t0, waypoints"),
     ('[path]\nscaling = "cubicc"\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [1]\n', ".toml",
-     "scaling 'cubicc' is not one of cubic, quintic, linear"),
+     "[path] scaling = 'cubicc' is not one of cubic, quintic, linear"),
     ("[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\n", ".toml", "needs 'durations'"),
     ("[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [-1]\n", ".toml", "durations must be 1 positive"),
     ("[study]\n", ".toml", "expected one [path] table"),
     ('[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [1]\naxis = [0, 1, 1]\n', ".toml",
      "must be a unit vector"),
     ('[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [1]\naxis = [0, 1]\n', ".toml",
-     "axis must be [x, y, z]"),
+     "[path] axis must be a list of 3 finite numbers, got [0, 1]"),
     ("t,x,y,z,ax,ay,az\n" + "".join(f"{k},0,0,0.6,0,0,{-1 if k == 2 else 1}\n" for k in range(5)), ".csv",
      "the axis of sample 2 (t = 2 s)"),
     ("t,x,y,z,ax\n0,0,0,0.6,0\n", ".csv", "optionally with ax, ay, az"),
@@ -154,7 +154,7 @@ def test_malformed_path_files_get_an_error_naming_the_file_and_the_fault(tmp_pat
     with pytest.raises(PathFileError) as exc:
         load_path(f)
     assert message in str(exc.value) and str(f) in str(exc.value)
-    with pytest.raises(PathFileError, match="cannot be read"):
+    with pytest.raises(PathFileError, match="missing.csv does not exist"):
         load_path(tmp_path / "missing.csv")
 
 

@@ -25,7 +25,6 @@ Both give a :class:`~vgt7sim.planning.paths.TipPath` for :func:`vgt7sim.planning
 from __future__ import annotations
 
 import csv
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,6 +32,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from vgt7sim.errors import PathFileError, Vgt7Error
+from vgt7sim.files import TomlTable, read_text, read_toml
 from vgt7sim.planning.paths import SCALINGS, PathSample, Waypoints, WithAxis, _times
 from vgt7sim.planning.tool_axis import axis_angles
 
@@ -121,21 +121,25 @@ def load_path(path: Path | str, *, max_acceleration: float = MAX_ACCELERATION) -
     """The tip path of a ``.csv`` or ``.toml`` file (see the module docstring).
 
     Raises:
-        PathFileError: a missing or unreadable file, another suffix, or a malformed path (named).
+        PathFileError: a missing or unreadable file, one that is not UTF-8, another suffix, or a malformed path
+            (named).
     """
     p = Path(path)
     if p.suffix.lower() not in (".csv", ".toml"):
         got = p.suffix or "no suffix"
         raise PathFileError(f"path file {p}: expected a .csv (t, x, y, z) or a .toml (waypoints), got {got!r}")
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise PathFileError(f"path file {p} cannot be read: {exc.strerror or exc}") from None
-    try:
-        if p.suffix.lower() == ".csv":
+    if p.suffix.lower() == ".csv":
+        text = read_text(p, what="path file", error=PathFileError)
+        try:
             return _csv_path(text, max_acceleration)
-        return _toml_path(text)
-    except (PathFileError, Vgt7Error) as exc:
+        except Vgt7Error as exc:
+            raise PathFileError(f"path file {p}: {exc}") from None
+    doc = read_toml(p, what="path file", error=PathFileError)  # its messages name the file, the table and the key
+    try:
+        return _toml_path(doc)
+    except PathFileError:
+        raise
+    except Vgt7Error as exc:
         raise PathFileError(f"path file {p}: {exc}") from None
 
 
@@ -162,36 +166,19 @@ def _csv_path(text: str, max_acceleration: float) -> SampledPath:
                        axis=axis)
 
 
-def _toml_path(text: str) -> Waypoints | WithAxis:
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise PathFileError(f"it is not valid TOML ({exc})") from None
-    table = doc.get("path")
-    if not isinstance(table, dict) or set(doc) != {"path"}:
-        raise PathFileError(f"expected one [path] table; found {sorted(doc) or 'nothing'}")
-    unknown = sorted(set(table) - set(TOML_KEYS))
-    if unknown:
-        raise PathFileError(f"[path] has no key {unknown[0]!r}; valid: {', '.join(TOML_KEYS)}")
-    for key in ("waypoints", "durations"):
-        if key not in table:
-            raise PathFileError(f"[path] needs {key!r}")
-    scaling = table.get("scaling", "cubic")
-    if scaling not in SCALINGS:
-        raise PathFileError(f"[path] scaling {scaling!r} is not one of {', '.join(SCALINGS)}")
-    try:
-        points = tuple(tuple(float(c) for c in w) for w in table["waypoints"])
-        durations = tuple(float(d) for d in table["durations"])
-        t0 = float(table.get("t0", 0.0))
-    except (TypeError, ValueError):
-        raise PathFileError("[path] waypoints must be [x, y, z] lists of numbers [m], durations and t0 numbers [s]") from None
-    path = Waypoints(points=points, durations=durations, t0=t0, scaling=scaling)
+def _toml_path(doc: TomlTable) -> Waypoints | WithAxis:
+    if "path" not in doc:
+        raise doc.fail(f"expected one [path] table; found {sorted(doc.keys()) or 'nothing'}")
+    doc.check_keys({"path"})
+    table = doc.table("path")
+    table.check_keys(TOML_KEYS)
+    table.require("waypoints", "durations")
+    scaling = table.string("scaling", "cubic", choices=SCALINGS)
+    waypoints = table.get("waypoints")
+    if not isinstance(waypoints, list):
+        raise table.fail(f"waypoints must be a list of [x, y, z] lists [m], got {waypoints!r}")
+    points = tuple(TomlTable({"w": w}, table.where, PathFileError, file=table.file).vector("w", 3) for w in waypoints)
+    path = Waypoints(points=points, durations=table.vector("durations"), t0=table.number("t0", 0.0), scaling=scaling)
     if "axis" not in table:
         return path
-    try:
-        axis = tuple(float(c) for c in table["axis"])
-    except (TypeError, ValueError):
-        raise PathFileError("[path] axis must be a list [x, y, z] of numbers (a unit vector)") from None
-    if len(axis) != 3:
-        raise PathFileError(f"[path] axis must be [x, y, z], got {len(axis)} numbers")
-    return WithAxis(path, axis)
+    return WithAxis(path, table.vector("axis", 3))
