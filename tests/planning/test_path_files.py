@@ -154,7 +154,7 @@ def test_malformed_path_files_get_an_error_naming_the_file_and_the_fault(tmp_pat
     with pytest.raises(PathFileError) as exc:
         load_path(f)
     assert message in str(exc.value) and str(f) in str(exc.value)
-    with pytest.raises(PathFileError, match="missing.csv does not exist"):
+    with pytest.raises(PathFileError, match=r"missing\.csv does not exist"):
         load_path(tmp_path / "missing.csv")
 
 
