@@ -54,14 +54,14 @@ def _cmd_mjcf(args: argparse.Namespace) -> int:
 def _cmd_crosscheck(args: argparse.Namespace) -> int:
     from vgt7sim.errors import check_seed
     from vgt7sim.files import atomic_write_json, check_writable_file
-    from vgt7sim.validation.crosscheck import crosscheck
+    from vgt7sim.validation.crosscheck import MAX_STATES, crosscheck
 
-    if args.states < 1:
-        raise ParameterError(f"--states must be >= 1, got {args.states}")
+    if not 1 <= args.states <= MAX_STATES:
+        raise ParameterError(f"--states must be in [1, {MAX_STATES}], got {args.states}")
     check_seed(args.seed, "--seed")
     if args.json:
         check_writable_file(args.json, suffix=".json")
-    report = crosscheck(states=args.states, seed=args.seed)
+    report = crosscheck(states=args.states, seed=args.seed, progress=_progress)
     print(report.table())
     if args.json:
         atomic_write_json(args.json, report.summary())
@@ -341,15 +341,53 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+class Terminated(BaseException):
+    """SIGTERM reached the command (raised in the main thread by its handler, like KeyboardInterrupt for SIGINT)."""
+
+
+def _terminate(signum, frame) -> None:
+    raise Terminated
+
+
+def _stopped_by(exc: BaseException) -> str | None:
+    """``interrupted`` or ``terminated`` when ``exc`` is, or was raised while handling, Ctrl-C or SIGTERM (a signal
+    that arrives inside compiled code can surface as the SystemError of the call it interrupted)."""
+    seen = 0
+    while exc is not None and seen < 8:
+        if isinstance(exc, KeyboardInterrupt):
+            return "interrupted"
+        if isinstance(exc, Terminated):
+            return "terminated"
+        exc = exc.__cause__ or exc.__context__
+        seen += 1
+    return None
+
+
+def debug_requested(flag: bool = False) -> bool:
+    """``--debug``, or ``VGT7SIM_DEBUG`` set to 1, true, yes or on (0, false, no, off and empty leave it off)."""
+    value = os.environ.get("VGT7SIM_DEBUG", "").strip().lower()
+    if value not in ("", "0", "false", "no", "off", "1", "true", "yes", "on"):
+        print(f"vgt7sim: note: VGT7SIM_DEBUG={value!r} is not one of 1, true, yes, on, 0, false, no, off; taken as off",
+              file=sys.stderr)
+    return flag or value in ("1", "true", "yes", "on")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``vgt7sim`` console script.
 
     Every expected failure (a vgt7sim error: bad input, an unreachable path, a diverging simulation, a damaged
-    input file; an OS error on a path the user gave) ends in one line on stderr and exit code 2. ``--debug``
-    (or ``VGT7SIM_DEBUG=1``) shows the traceback instead; an unexpected error always shows its own.
+    input file, a user's controller or task that raised; an OS error on a path the user gave) ends in one line on
+    stderr and exit code 2. Ctrl-C ends it with one line and exit code 130, SIGTERM with exit code 143, the worker
+    processes gone and nothing half-written. ``--debug`` (or ``VGT7SIM_DEBUG=1``) shows the traceback instead; an
+    unexpected error always shows its own.
     """
     args = build_parser().parse_args(argv)
-    debug = bool(args.debug or os.environ.get("VGT7SIM_DEBUG"))
+    debug = debug_requested(args.debug)
+    import signal
+    import threading
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
         return int(args.func(args) or 0)
     except (Vgt7Error, OSError) as exc:
@@ -357,9 +395,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"vgt7sim: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("vgt7sim: interrupted", file=sys.stderr)
-        return 130
+    except BaseException as exc:
+        how = _stopped_by(exc)
+        if how is None or debug:
+            raise
+        print(f"vgt7sim: {how}", file=sys.stderr)
+        return 130 if how == "interrupted" else 143
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _one_line(exc: BaseException) -> str:

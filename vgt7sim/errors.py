@@ -11,7 +11,20 @@ import numpy as np
 
 
 class Vgt7Error(Exception):
-    """Root of every error raised on purpose by vgt7sim."""
+    """Root of every error raised on purpose by vgt7sim.
+
+    Every one pickles and crosses a process boundary intact (a worker's error is the same one line in the parent):
+    a subclass whose constructor takes other arguments than the message keeps them in ``_init`` for
+    :meth:`__reduce__`.
+    """
+
+    _init: tuple = ()
+    _init_kw: dict | None = None
+
+    def __reduce__(self):
+        if self._init or self._init_kw:
+            return (_rebuild, (type(self), self._init, self._init_kw or {}))
+        return (type(self), self.args)
 
 
 class ParameterError(Vgt7Error, ValueError):
@@ -25,6 +38,7 @@ class UnknownNameError(Vgt7Error, KeyError):
         self.kind = kind
         self.name = name
         self.valid = tuple(valid)
+        self._init = (kind, name, self.valid)
         super().__init__(f"unknown {kind} {name!r}; valid: {', '.join(map(str, self.valid))}")
 
     def __str__(self) -> str:  # KeyError would quote the message
@@ -36,6 +50,7 @@ class JointLimitError(Vgt7Error, ValueError):
 
     def __init__(self, joint: str, value: float, lower: float, upper: float) -> None:
         self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
+        self._init = (joint, value, lower, upper)
         super().__init__(f"joint {joint} = {value:.9g} is outside its limits [{lower:.9g}, {upper:.9g}]")
 
 
@@ -52,6 +67,7 @@ class DivergenceError(Vgt7Error, RuntimeError):
 
     def __init__(self, message: str, *, time: float) -> None:
         self.time = time
+        self._init, self._init_kw = (message,), {"time": time}
         super().__init__(f"simulation diverged at t = {time:.6f} s: {message}")
 
 
@@ -65,6 +81,10 @@ class PathFileError(Vgt7Error, ValueError):
 
 class TaskFileError(Vgt7Error, ValueError):
     """A task file (TOML) is unreadable or malformed."""
+
+
+class TaskError(Vgt7Error, RuntimeError):
+    """A task's own code raised, or its force model returned something other than a finite force (3,) [N]."""
 
 
 class HardwareFileError(Vgt7Error, ValueError):
@@ -85,6 +105,25 @@ class OutputPathError(Vgt7Error, ValueError):
 
 class RenderError(Vgt7Error, RuntimeError):
     """Offscreen rendering is not possible (no working GL back end, no ffmpeg)."""
+
+
+def interruption(exc: BaseException) -> BaseException | None:
+    """The Ctrl-C (KeyboardInterrupt) or other signal-raised BaseException (not an Exception, not SystemExit) that
+    ``exc`` is or was raised while handling, or None. A signal that arrives inside compiled code surfaces as a
+    SystemError of the call it interrupted, with the KeyboardInterrupt as its context: user code wrappers re-raise
+    the interruption instead of reporting the SystemError as the code's fault."""
+    for _ in range(8):
+        if exc is None:
+            return None
+        if not isinstance(exc, Exception | SystemExit):
+            return exc
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def _rebuild(cls: type, args: tuple, kwargs: dict) -> Vgt7Error:
+    """Unpickle an error whose constructor takes more than its message (:meth:`Vgt7Error.__reduce__`)."""
+    return cls(*args, **kwargs)
 
 
 def check_finite_array(name: str, value: object, shape: tuple[int, ...] | None = None):

@@ -96,6 +96,18 @@ def write_run(r: Run, directory: Path | str, *, figures: bool = True, summary: d
     return directory
 
 
+def remove_partial_runs(out: Path | str, labels) -> None:
+    """What an interrupted :func:`write_run` of these runs leaves in ``out`` (a killed worker cannot clean up): the
+    temporary directories go; a previous run moved aside (``.LABEL.old-PID``) goes back if no new one replaced it."""
+    out = Path(out)
+    for label in labels:
+        for d in sorted(out.glob(f".{label}.*")):
+            if ".old-" in d.name and not (out / label).exists():
+                os.replace(d, out / label)
+            else:
+                shutil.rmtree(d, ignore_errors=True)
+
+
 @dataclass(frozen=True)
 class RunRecord:
     """A run directory read back.

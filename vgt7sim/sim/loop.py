@@ -17,7 +17,15 @@ from typing import NamedTuple
 import numpy as np
 
 from vgt7sim.control.base import Action, Observation
-from vgt7sim.errors import AssemblyError, ControllerError, DivergenceError, ParameterError, Vgt7Error
+from vgt7sim.errors import (
+    AssemblyError,
+    ControllerError,
+    DivergenceError,
+    ParameterError,
+    TaskError,
+    Vgt7Error,
+    interruption,
+)
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import JointPlan
@@ -142,6 +150,27 @@ class ClosedLoop:
         return Observation(t=self.plant.time, q=q, qd=qd, q_des=self._q[k], qd_des=self._qd[k], qdd_des=self._qdd[k],
                            r_des=self._r[k])
 
+    def _tool_force(self, t: float) -> ToolForce:
+        """The task's force on the tool this period, checked: a (3,) finite force [N] in a ToolForce."""
+        name = self.resolved.task.name
+        try:
+            tool = self.force_model(t, self.tip, self.force_rng)
+        except Vgt7Error:
+            raise
+        except (Exception, SystemExit) as exc:  # the task's own fault: one line, naming it and the time
+            if (stop := interruption(exc)) is not None:
+                raise stop from None
+            raise TaskError(f"the force model of task {name} raised {type(exc).__name__} at t = {t:.6f} s: {exc}") from exc
+        force = getattr(tool, "force", None)
+        try:
+            ok = isinstance(tool, ToolForce) and np.shape(force) == (3,) and math.isfinite(float(np.sum(force)))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise TaskError(f"the force model of task {name} returned {tool!r} at t = {t:.6f} s; expected a ToolForce "
+                            "whose force is a finite (3,) [N]")
+        return tool
+
     def advance(self, controller=None) -> Step:
         """One control step from sample k (with ``controller`` instead of the run's, if given).
 
@@ -159,7 +188,9 @@ class ClosedLoop:
             raise DivergenceError(f"measured configuration cannot be assembled ({exc})", time=t) from None
         except Vgt7Error:
             raise
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:  # a controller's own fault: one line, naming it and the time
+            if (stop := interruption(exc)) is not None:
+                raise stop from None
             name = getattr(ctl, "name", type(ctl).__name__)
             raise ControllerError(f"controller {name} raised {type(exc).__name__} at t = {t:.6f} s: {exc}") from exc
         force = getattr(action, "force", None)
@@ -177,9 +208,7 @@ class ClosedLoop:
         if not math.isfinite(total):  # a sum is finite iff every entry is (for sane magnitudes)
             raise DivergenceError(f"controller produced non-finite forces {np.asarray(force)}", time=t)
         applied = self.actuator.apply(t, force)
-        tool = self.force_model(t, self.tip, self.force_rng) if self.forces_on else None
-        if tool is not None and not math.isfinite(float(np.asarray(tool.force).sum())):
-            raise DivergenceError(f"the task's force on the tool is not finite: {np.asarray(tool.force)}", time=t)
+        tool = self._tool_force(t) if self.forces_on else None
         plant.step(applied, f_tip=None if tool is None else tool.force)
         self.k += 1
         return Step(obs, action, applied, tool)

@@ -9,6 +9,7 @@ import platform
 import numpy as np
 
 from vgt7sim._version import __version__
+from vgt7sim.errors import TaskError, Vgt7Error, interruption
 from vgt7sim.sim.run import Run
 
 #: Time after which the error is called "after the first instants" in the summaries [s].
@@ -21,6 +22,18 @@ def _options(options) -> dict:
     return {k: v if isinstance(v, bool | int | float | str) else repr(v) for k, v in sorted(options.items())}
 
 
+def _task_call(task, method: str, *args):
+    """A task's own method, its failure one line naming the task."""
+    try:
+        return getattr(task, method)(*args)
+    except Vgt7Error:
+        raise
+    except (Exception, SystemExit) as exc:  # the task's own fault
+        if (stop := interruption(exc)) is not None:
+            raise stop from None
+        raise TaskError(f"the {method} of task {task.name} raised {type(exc).__name__}: {exc}") from exc
+
+
 def summarize(r: Run) -> dict:
     """The deterministic summary of a run (no wall-clock figures)."""
     s, spec, res = r.series, r.spec, r.resolved
@@ -29,7 +42,10 @@ def summarize(r: Run) -> dict:
     active = s["scm_active"]
     episodes = int(np.count_nonzero(np.diff(np.concatenate(([0], active.astype(int)))) == 1))
     task = res.task
-    overlay = task.overlay() if hasattr(task, "overlay") else None
+    overlay = _task_call(task, "overlay") if hasattr(task, "overlay") else None
+    task_metrics = _task_call(task, "metrics", s)
+    if task_metrics is not None and not isinstance(task_metrics, dict):
+        raise TaskError(f"the metrics of task {task.name} must be a dict (or None), got {type(task_metrics).__name__}")
     return {
         "format_version": FORMAT_VERSION,
         "label": spec.label,
@@ -61,7 +77,7 @@ def summarize(r: Run) -> dict:
         "ga_evaluations": int(s["ga_evaluations"].sum()),
         "threshold_mm": float(res.threshold * 1e3),
         "max_loop_violation_um": float(s["violation"].max() * 1e6),
-        "task_metrics": task.metrics(s),
+        "task_metrics": task_metrics,
         "task_table": [[c.key, c.header, c.digits] for c in getattr(task, "columns", ())],
         "overlay": None if overlay is None else overlay.as_dict(),
         "plant": {"timestep_s": spec.settings.timestep, "integrator": spec.settings.integrator,

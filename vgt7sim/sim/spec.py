@@ -17,7 +17,15 @@ import numpy as np
 
 from vgt7sim.control import registry
 from vgt7sim.control.base import Setup, check_gains
-from vgt7sim.errors import ControllerError, ParameterError, UnknownNameError, Vgt7Error, check_seed
+from vgt7sim.errors import (
+    ControllerError,
+    ParameterError,
+    TaskError,
+    UnknownNameError,
+    Vgt7Error,
+    check_seed,
+    interruption,
+)
 from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.paths import TimeWindow, TipPath
@@ -103,7 +111,7 @@ class RunSpec:
         options = registry.check_options(cls, self.controller_options)
         if self.redundancy not in REDUNDANCIES:
             raise UnknownNameError("redundancy", self.redundancy, REDUNDANCIES)
-        path = task.path
+        path = _task_path(task)
         t0, t1 = path.t_span
         if self.redundancy == "forces" and path.sample(np.array([t0])).angles is not None:
             raise ParameterError(f"redundancy='forces' plans the tip alone; the task {task.name!r} holds the tool "
@@ -172,6 +180,24 @@ class Resolved:
     holds_axis: bool
 
 
+def _task_path(task: Task) -> TipPath:
+    """The task's tip path, checked to be one; the task's own failure one line naming it."""
+    try:
+        path = task.path
+        span = tuple(float(x) for x in path.t_span)
+    except Vgt7Error:
+        raise
+    except (Exception, SystemExit) as exc:  # a user's task's own fault
+        if (stop := interruption(exc)) is not None:
+            raise stop from None
+        raise TaskError(f"the path of task {task.name} raised {type(exc).__name__}: {exc}") from exc
+    if not callable(getattr(path, "sample", None)) or len(span) != 2 or not all(map(math.isfinite, span)) or \
+            not span[1] > span[0]:
+        raise TaskError(f"the path of task {task.name} must be a TipPath (t_span (t0, t1) finite with t1 > t0, and "
+                        f"sample(t)), got {path!r}")
+    return path
+
+
 def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generator):
     """The controller of a run, built as every controller is: ``cls(model, period, setup)``.
 
@@ -186,7 +212,9 @@ def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generato
         ctl = res.controller_class(model, spec.settings.control_period, setup)
     except Vgt7Error:
         raise
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # a user's constructor that raises: one line naming it
+        if (stop := interruption(exc)) is not None:
+            raise stop from None
         raise ControllerError(f"controller {res.controller_name} raised {type(exc).__name__} in its constructor: "
                               f"{exc}") from exc
     if not (callable(getattr(ctl, "step", None)) and callable(getattr(ctl, "reset", None))):

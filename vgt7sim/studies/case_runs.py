@@ -16,6 +16,7 @@ from vgt7sim.output.run_dir import (
     load_series,
     load_summary,
     load_timing,
+    remove_partial_runs,
     run_directories,
     write_run,
 )
@@ -140,17 +141,21 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         if on_run is not None:
             on_run(summ, d)
 
-    if workers == 1 or len(specs) == 1:
-        for i, spec, plan in jobs:
-            say(f"[{i + 1}/{len(specs)}] running {labels[i]}")
-            finished(i, _run_one(spec, plan, out / labels[i], figures, lambda f, m: say(f"    {m} ({f:.0%})")))
-    else:
-        jobs.sort(key=lambda job: _cost(job[1]))
-        say(f"running {len(specs)} runs, {workers} at a time: " + ", ".join(labels[i] for i, _, _ in jobs))
-        run_pool(_run_one, [(spec, plan, out / labels[i], figures) for i, spec, plan in jobs], workers=workers,
-                 on_result=lambda j, summ: finished(jobs[j][0], summ),  # type: ignore[arg-type]
-                 on_idle=lambda s, left: say(f"    still running ({s:.0f} s): "
-                                             + ", ".join(labels[jobs[j][0]] for j in left)))
+    try:
+        if workers == 1 or len(specs) == 1:
+            for i, spec, plan in jobs:
+                say(f"[{i + 1}/{len(specs)}] running {labels[i]}")
+                finished(i, _run_one(spec, plan, out / labels[i], figures, lambda f, m: say(f"    {m} ({f:.0%})")))
+        else:
+            jobs.sort(key=lambda job: _cost(job[1]))
+            say(f"running {len(specs)} runs, {workers} at a time: " + ", ".join(labels[i] for i, _, _ in jobs))
+            run_pool(_run_one, [(spec, plan, out / labels[i], figures) for i, spec, plan in jobs], workers=workers,
+                     on_result=lambda j, summ: finished(jobs[j][0], summ),  # type: ignore[arg-type]
+                     on_idle=lambda s, left: say(f"    still running ({s:.0f} s): "
+                                                 + ", ".join(labels[jobs[j][0]] for j in left)))
+    except BaseException:  # an error, Ctrl-C or SIGTERM: what a killed worker was writing goes, finished runs stay
+        remove_partial_runs(out, labels)
+        raise
     everything = _all_runs(out, results)  # type: ignore[arg-type]
     atomic_write_json(out / SUMMARY_FILE, [{k: v for k, v in r.items() if k != "timing"} for r in everything])
     atomic_write_json(out / TIMING_FILE, {r["label"]: r.get("timing", {}) for r in everything})

@@ -67,5 +67,9 @@ def run_pool(func: Callable, payloads: Sequence[tuple], *, workers: int, on_resu
                 if not done and on_idle is not None:
                     on_idle(time.perf_counter() - start, sorted(futures.values()))
         except BaseException:
+            # An error, Ctrl-C or SIGTERM: the workers go at once (a run in a worker can take a minute), then the pool.
+            for proc in dict(getattr(pool, "_processes", None) or {}).values():  # the executor's own processes
+                if proc.is_alive():
+                    proc.kill()
             pool.shutdown(wait=False, cancel_futures=True)
             raise

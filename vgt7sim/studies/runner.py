@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from vgt7sim.errors import StudyFileError, Vgt7Error
+from vgt7sim.errors import StudyFileError, Vgt7Error, interruption
 from vgt7sim.files import atomic_write_json
 from vgt7sim.params import Params
 from vgt7sim.sim.metrics import summarize
@@ -65,6 +65,8 @@ def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[st
         row.update({m: None for m in METRICS})
         row.update(status="failed", failure=f"{type(exc).__name__}: {exc}")
     except Exception as exc:  # noqa: BLE001 - a bug in one trial must not stop the study
+        if (stop := interruption(exc)) is not None:  # Ctrl-C inside compiled code: the study stops, not this trial
+            raise stop from None
         row.update({m: None for m in METRICS})
         row.update(status="failed", failure=f"{type(exc).__name__}: {exc} | {traceback.format_exc(limit=3)}")
     row["wall_s"] = time.perf_counter() - start
@@ -83,6 +85,12 @@ class StudyResult:
     skipped: int
 
 
+def remove_partial_files(directory: Path) -> None:
+    """The temporary files an interrupted atomic write leaves (``.NAME.*.tmp``, :mod:`vgt7sim.files`)."""
+    for f in directory.glob(".*.tmp"):
+        f.unlink(missing_ok=True)
+
+
 def _prepare(study: Study, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     meta = out / "study.json"
@@ -95,6 +103,7 @@ def _prepare(study: Study, out: Path) -> None:
     else:
         atomic_write_json(meta, record)
     (out / "trials").mkdir(exist_ok=True)
+    remove_partial_files(out / "trials")
 
 
 def _eta(pending: Sequence[Trial], done_wall: dict[str, list[float]], workers: int) -> float:
@@ -161,14 +170,17 @@ def _run_study(study: Study, out: Path, workers: int, client: Any, progress: Cal
             f"{ {k[6:]: round(v, 4) for k, v in row.items() if k.startswith('level_')} }: {metric}  (ETA {eta:.0f} s)")
 
     payloads = [(sd, asdict(t)) for t in pending]
-    if client is not None:
-        _run_dask(client, payloads, record)
-    elif workers <= 1:
-        for p in payloads:
-            say(f"    running {p[1]['index']:05d} {p[1]['controller']} ...")
-            record(run_trial(*p))
-    else:
-        _run_pool(payloads, workers, record, say)
+    try:
+        if client is not None:
+            _run_dask(client, payloads, record)
+        elif workers <= 1:
+            for p in payloads:
+                say(f"    running {p[1]['index']:05d} {p[1]['controller']} ...")
+                record(run_trial(*p))
+        else:
+            _run_pool(payloads, workers, record, say)
+    finally:  # a trial file a killed worker was writing is a hidden temporary one: gone, the finished ones kept
+        remove_partial_files(out / "trials")
     rows = collect(study, out)
     write_tables(study, rows, out)
     return StudyResult(study=study, rows=rows, out=out, ran=len(pending), skipped=len(trials) - len(pending))

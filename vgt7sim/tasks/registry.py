@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from vgt7sim.errors import ParameterError, TaskFileError, UnknownNameError, Vgt7Error
+from vgt7sim.errors import ParameterError, TaskFileError, UnknownNameError, Vgt7Error, interruption
 from vgt7sim.files import TomlTable, read_toml
 from vgt7sim.plugins import check_signature, is_reference, load_class
 from vgt7sim.tasks.base import Task
@@ -96,7 +96,9 @@ def load_task(task: str | Path | Task, *, base: Path | None = None) -> Task:
             made = cls()
         except Vgt7Error:
             raise
-        except Exception as exc:  # noqa: BLE001 - the user's constructor raised: one line, not a traceback
+        except (Exception, SystemExit) as exc:  # noqa: BLE001 - the user's constructor raised: one line, not a traceback
+            if (stop := interruption(exc)) is not None:
+                raise stop from None
             raise TaskFileError(f"task {key}: its constructor raised {type(exc).__name__}: {exc}") from None
         return check_task(made, key)
     if key.lower().endswith(".toml"):

@@ -18,6 +18,8 @@ inertial (q-dot = 0, no gravity), velocity (q-ddot = 0, no gravity, no damping),
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -194,19 +196,25 @@ class CrosscheckReport:
         return "\n".join(lines)
 
 
+#: The most random states a cross-check takes (about a millisecond each: some two minutes here).
+MAX_STATES = 100_000
+
+
 def crosscheck(*, states: int = 200, seed: int = 0, params: Params | None = None,
-               body_sets: tuple[str, ...] = ("full", "lumped")) -> CrosscheckReport:
+               body_sets: tuple[str, ...] = ("full", "lumped"),
+               progress: Callable[[str], None] | None = None) -> CrosscheckReport:
     """Compare the dynamics model's terms with MuJoCo's on random states.
 
     Args:
-        states: number of random states.
+        states: number of random states, 1 to :data:`MAX_STATES`.
         seed: seed of the generator of states.
         params: parameters of both the plant and the models (nominal if None).
         body_sets: which body sets to compare.
+        progress: called now and then with a status line.
     """
     check_seed(seed)
-    if not isinstance(states, (int, np.integer)) or states < 1:
-        raise ParameterError(f"states must be an integer >= 1, got {states!r}")
+    if isinstance(states, bool) or not isinstance(states, (int, np.integer)) or not 1 <= states <= MAX_STATES:
+        raise ParameterError(f"states must be an integer in [1, {MAX_STATES}], got {states!r}")
     params = params or Params.nominal()
     plant = crosscheck_plant(params)
     models = {name: DynamicsModel(params, name) for name in body_sets}
@@ -214,7 +222,11 @@ def crosscheck(*, states: int = 200, seed: int = 0, params: Params | None = None
     errors = {name: {t: [] for t in TERMS} for name in body_sets}
     scale = {t: [] for t in TERMS}
     lvf = []
-    for q, qd, qdd in random_states(rng, params, states):
+    last = time.perf_counter()
+    for i, (q, qd, qdd) in enumerate(random_states(rng, params, states)):
+        if progress is not None and time.perf_counter() - last > 2.0:
+            last = time.perf_counter()
+            progress(f"    state {i} of {states}")
         ref = mujoco_terms(plant, q, qd, qdd)
         for t in TERMS:
             scale[t].append(np.linalg.norm(ref[t]))
