@@ -211,9 +211,12 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
         if not args.factor or args.levels is None:
             raise StudyFileError("give a study file, or --factor NAME and --levels START:STOP:COUNT "
                                  "(see --list-factors)")
-        study = Study(kind="sweep", case=args.case, controllers=tuple(c.strip() for c in args.controllers.split(",")),
-                      forces=bool(args.forces) or args.task is not None, perturb=args.perturb, seed=args.seed, factor=args.factor,
-                      levels=parse_levels(args.levels), duration=args.duration,
+        if args.task is not None and args.case is not None:
+            raise StudyFileError("--task sweeps a task (it names the case whose gains it uses); give it without --case")
+        study = Study(kind="sweep", case=1 if args.case is None else args.case,
+                      controllers=tuple(c.strip() for c in args.controllers.split(",")),
+                      forces=bool(args.forces) or args.task is not None, perturb=args.perturb, seed=args.seed,
+                      factor=args.factor, levels=parse_levels(args.levels), duration=args.duration,
                       name=f"{args.factor} sweep", path=args.path, task=args.task, hardware=args.hardware).validate()
     if args.workers < 1:
         raise StudyFileError(f"--workers must be >= 1, got {args.workers}")
@@ -225,6 +228,11 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
                     retry_failed=args.retry_failed)
     print((res.out / "summary.md").read_text())
     print(f"{res.ran} trials run, {res.skipped} resumed from {res.out}; table in {res.out / 'results.csv'}")
+    failed = [r for r in res.rows if r.get("status") != "ok"]
+    if res.rows and len(failed) == len(res.rows):
+        print(f"vgt7sim: every trial failed ({len(failed)} of {len(res.rows)}); the first: "
+              f"{' '.join(str(failed[0].get('failure', '')).split())[:200]}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -313,7 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("study_file", nargs="?", default=None, help="a TOML study file (see experiments/studies/)")
     p.add_argument("--factor", default=None, help="factor of a single-factor sweep (see --list-factors)")
     p.add_argument("--levels", default=None, help="levels: START:STOP:COUNT or a,b,c (in the factor's unit)")
-    p.add_argument("--case", type=int, default=1, help="case study of a command-line sweep: 1 or 2 (default 1)")
+    p.add_argument("--case", type=int, default=None, help="case study of a command-line sweep: 1 or 2 (default 1)")
     p.add_argument("--controllers", default="cfc,scm",
                    help="comma-separated controllers to compare: cfc, scm, dob, scm-smooth or FILE.py:Class "
                         "(default cfc,scm)")
@@ -339,6 +347,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--list-factors", action="store_true", help="list the factors and exit")
     p.set_defaults(func=_cmd_mismatch)
     return ap
+
+
+#: The values of MUJOCO_GL MuJoCo accepts on Linux (``mujoco/rendering/classic/gl_context.py``).
+GL_BACKENDS = ("egl", "osmesa", "glfw", "glx", "", "enable", "enabled", "on", "true", "1", "disable", "disabled", "off",
+               "false", "0")
 
 
 class Terminated(BaseException):
@@ -383,6 +396,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = build_parser().parse_args(argv)
     debug = debug_requested(args.debug)
+    gl = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if gl not in GL_BACKENDS:  # MuJoCo itself would refuse it with a traceback at its first import
+        print(f"vgt7sim: error: MUJOCO_GL={gl!r} is not a GL back end MuJoCo knows here; valid: "
+              f"{', '.join(b for b in GL_BACKENDS if b)} (or unset: vgt7sim then takes egl)", file=sys.stderr)
+        return 2
     import signal
     import threading
 

@@ -234,6 +234,11 @@ class Params:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ParameterError(f"{name} must be a finite number >= 0, got {value!r}")
 
+        for name, kind in (("module1", Module), ("module2", Module), ("platform1", RigidBody), ("platform2", RigidBody),
+                           ("end_effector", RigidBody), ("leg", Leg), ("payload", Payload)):
+            value = getattr(self, name)
+            if not isinstance(value, kind):
+                raise ParameterError(f"Params.{name} must be a {kind.__name__}, got {value!r}")
         for i, mod in ((1, self.module1), (2, self.module2)):
             positive(f"module{i}.b", mod.b)
             positive(f"module{i}.d", mod.d)
@@ -251,9 +256,17 @@ class Params:
             positive(f"{name}.mass", body.mass)
             if len(body.com) != 3 or len(body.inertia) != 6:
                 raise ParameterError(f"{name}: com needs 3 entries and inertia 6, got {body.com!r}, {body.inertia!r}")
-            eig = np.linalg.eigvalsh(body.inertia_matrix())
+            try:
+                eig = np.linalg.eigvalsh(body.inertia_matrix())
+            except (TypeError, ValueError):
+                raise ParameterError(f"{name}.inertia must be 6 numbers, got {body.inertia!r}") from None
             if not np.all(np.isfinite(eig)) or eig.min() <= 0:
                 raise ParameterError(f"{name}.inertia must be positive definite, got {body.inertia!r}")
+            a, b, c = eig  # principal moments: a rigid body's satisfy the triangle inequalities (MuJoCo refuses others)
+            if a + b < c * (1 - 1e-9):
+                raise ParameterError(f"{name}.inertia {body.inertia!r} has principal moments {a:.6g}, {b:.6g}, {c:.6g} "
+                                     f"[kg m^2]: {a:.6g} + {b:.6g} < {c:.6g}, which no rigid body has (the triangle "
+                                     "inequality of principal moments)")
         for name in ("cylinder_mass", "rod_mass", "length", "cylinder_com", "rod_com_from_end", "radius"):
             positive(f"leg.{name}", getattr(self.leg, name))
         nonnegative("payload.mass", self.payload.mass)

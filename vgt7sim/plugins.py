@@ -19,6 +19,8 @@ def is_reference(name: object) -> bool:
 
 
 def _load_module(where: str, what: str, error: type[Vgt7Error]):
+    if not where.endswith(".py") and ("/" in where or "\\" in where):  # a path, but not to a Python file
+        raise error(f"{what} file {where!r} must be a Python file (.py), as in path/to/file.py:ClassName")
     if where.endswith(".py"):
         path = Path(where).expanduser().resolve()
         if not path.is_file():

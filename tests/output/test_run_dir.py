@@ -49,7 +49,7 @@ def test_another_format_version_is_refused(recorded, tmp_path) -> None:
         rd.load_run(d)
     del s["format_version"]
     (d / rd.SUMMARY_FILE).write_text(json.dumps(s))
-    with pytest.raises(RunDirectoryError, match="format version None"):
+    with pytest.raises(RunDirectoryError, match="format_version must be an integer, got None"):
         rd.load_run(d)
 
 

@@ -26,6 +26,10 @@ import numpy as np
 from vgt7sim.control import kernels
 from vgt7sim.errors import ParameterError, UnknownNameError
 
+#: The largest GA a run may ask for (the paper's is 50 x 50): 100 x as many evaluations is already seconds a period.
+MAX_POPULATION = 1000
+MAX_GENERATIONS = 1000
+
 
 @dataclass(frozen=True)
 class GASettings:
@@ -52,16 +56,22 @@ class GASettings:
     def __post_init__(self) -> None:
         if self.encoding not in ("gray", "binary"):
             raise UnknownNameError("GA encoding", self.encoding, ("gray", "binary"))
-        if self.population < 2 or self.population % 2:
-            raise ParameterError(f"GA population must be an even number >= 2, got {self.population!r}")
-        if self.generations < 0:
-            raise ParameterError(f"GA generations must be >= 0, got {self.generations!r}")
+        for name in ("population", "generations", "bits"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer):
+                raise ParameterError(f"GA {name} must be an integer, got {v!r}")
+        if not (2 <= self.population <= MAX_POPULATION) or self.population % 2:
+            raise ParameterError(f"GA population must be an even number in [2, {MAX_POPULATION}], got {self.population!r}")
+        if not 0 <= self.generations <= MAX_GENERATIONS:
+            raise ParameterError(f"GA generations must be in [0, {MAX_GENERATIONS}], got {self.generations!r}")
         if not 1 <= self.bits <= 30:
             raise ParameterError(f"GA bits per gene must be in [1, 30], got {self.bits!r}")
         for name in ("crossover_rate", "mutation_rate"):
             v = getattr(self, name)
-            if not (0.0 <= v <= 1.0):
-                raise ParameterError(f"GA {name} must be in [0, 1], got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (0.0 <= v <= 1.0):
+                raise ParameterError(f"GA {name} must be a number in [0, 1], got {v!r}")
+        if not isinstance(self.elitism, bool):
+            raise ParameterError(f"GA elitism must be True or False, got {self.elitism!r}")
 
 
 @dataclass(frozen=True)

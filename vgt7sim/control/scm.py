@@ -142,8 +142,18 @@ def _fraction(x: object) -> str | None:
     return None if 0 < x <= 1 else "must be in (0, 1]"  # type: ignore[operator]
 
 
-def _at_least_one(x: object) -> str | None:
-    return None if x >= 1 else "must be >= 1"  # type: ignore[operator]
+#: The longest prediction horizon and GA latency [control periods]: a second at 1 kHz, beyond every time constant of
+#: the error dynamics (a GA run's cost grows with the horizon: about 8 ms at 16 periods here).
+MAX_HORIZON = 1024
+MAX_LATENCY = 1000
+
+
+def _horizon(x: object) -> str | None:
+    return None if 1 <= x <= MAX_HORIZON else f"must be in [1, {MAX_HORIZON}]"  # type: ignore[operator]
+
+
+def _latency(x: object) -> str | None:
+    return None if 0 <= x <= MAX_LATENCY else f"must be in [0, {MAX_LATENCY}]"  # type: ignore[operator]
 
 
 def _positive_or_none(x: object) -> str | None:
@@ -182,14 +192,14 @@ class SwitchingControl(ComputedForceControl):
                             nullable=True, check=_positive_or_none),
         "ga": Option(GASettings(), (GASettings,), "", "the GA's settings (the paper's by default)"),
         "horizon": Option(DEFAULT_HORIZON, (int,), "control periods", "the GA's prediction horizon",
-                          check=_at_least_one),
+                          check=_horizon),
         "warm_start": Option(True, (bool,), "", "seed each GA run with the previous best gains"),
         "force_weight": Option(0.0, (float,), "m/N", "weight of the change of force in the GA's fitness",
                                check=_non_negative),
         "blend": Option(1.0, (float,), "", "fraction of the way to the GA's gains applied each period",
                         check=_fraction),
         "latency": Option(0, (int,), "control periods", "periods until the GA's gains apply",
-                          check=_non_negative),
+                          check=_latency),
         "backend": Option("compiled", (str,), "", "the GA's implementation", choices=BACKENDS),
     }
 

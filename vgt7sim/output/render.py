@@ -35,6 +35,10 @@ from vgt7sim.params import Params
 from vgt7sim.sim.mjcf import CAMERAS, JOINT_NAMES, load_model
 
 BACKENDS = ("egl", "osmesa")
+#: The ranges of the render settings that size the work, and the most frames one video may have (20 minutes at 30 fps;
+#: about 30 ms a frame here, so some 20 minutes of rendering).
+BOUNDS = {"fps": (0.1, 240.0), "speed": (0.001, 1000.0), "magnify": (0.001, 1.0e6)}
+MAX_FRAMES = 36_000
 #: colours (RGBA) of the drawn paths
 DESIRED_RGBA = (0.10, 0.10, 0.10, 1.0)
 TRACE_RGBA = (0.0, 0.85, 0.2, 1.0)
@@ -88,8 +92,12 @@ class RenderSettings:
             raise UnknownNameError("camera", self.camera, CAMERAS)
         for name in ("fps", "speed", "magnify"):
             v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (np.isfinite(v) and v > 0):
                 raise ParameterError(f"render {name} must be a finite number > 0, got {v!r}")
+        for name, (lo, hi) in BOUNDS.items():
+            v = getattr(self, name)
+            if not lo <= v <= hi:
+                raise ParameterError(f"render {name} must be in [{lo:g}, {hi:g}], got {v!r}")
         if not (16 <= self.width <= 1920 and 16 <= self.height <= 1080):
             raise ParameterError(f"render size must be within 16x16 and 1920x1080, got {self.width}x{self.height}")
 
@@ -336,13 +344,16 @@ def _render_here(run_dir: Path, out: Path | None, still: float | None, settings:
         Image.fromarray(frame).save(buf, format="PNG")
         return atomic_write_bytes(out, buf.getvalue())
     times = frame_times(float(rec.t[0]), float(rec.t[-1]), settings.fps, settings.speed)
-    frames = render_frames(rec, settings, times, progress)
+    frames = render_frames(rec, settings, times, progress)  # (the frame count was checked by render_run)
     _ffmpeg()
     out = out or run_dir / f"video_{settings.camera}.mp4"
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")
     try:
-        mediapy.write_video(tmp, frames, fps=settings.fps)
+        try:
+            mediapy.write_video(tmp, frames, fps=settings.fps)
+        except (RuntimeError, OSError, ValueError) as exc:  # ffmpeg missing, refusing its arguments, or failing
+            raise RenderError(f"ffmpeg could not write {out}: {' '.join(str(exc).split())[:200]}") from None
         os.replace(tmp, out)
     finally:
         if tmp.exists():
@@ -362,7 +373,12 @@ def render_run(run_dir: Path | str, *, out: Path | str | None = None, still: flo
     settings = settings or RenderSettings()
     settings.validate()
     run_dir = Path(run_dir)
-    load_run(run_dir)  # a missing, damaged or foreign run directory is named before any GL work
+    rec = load_run(run_dir)  # a missing, damaged or foreign run directory is named before any GL work
+    if still is None:
+        n = len(frame_times(float(rec.series["t"][0]), float(rec.series["t"][-1]), settings.fps, settings.speed))
+        if n > MAX_FRAMES:
+            raise ParameterError(f"a video of this run at {settings.fps:g} fps and speed {settings.speed:g} has {n} "
+                                 f"frames; at most {MAX_FRAMES} are rendered (raise --speed or lower --fps)")
     out = None if out is None else check_writable_file(out, suffix=".png" if still is not None else ".mp4")
     current = os.environ.get("MUJOCO_GL", "")
     tried = []

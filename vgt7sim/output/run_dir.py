@@ -180,6 +180,9 @@ def load_summary(run_dir: Path | str) -> dict:
     if not isinstance(summary, dict):
         raise RunDirectoryError(f"{path} is damaged: expected a JSON object, got {type(summary).__name__}")
     version = summary.get("format_version")
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise RunDirectoryError(f"{path} is damaged: format_version must be an integer, got {version!r} "
+                                f"({type(version).__name__}); this vgt7sim writes and reads version {FORMAT_VERSION}")
     if version != FORMAT_VERSION:
         raise RunDirectoryError(f"{path}: run-directory format version {version!r}, this vgt7sim reads version "
                                 f"{FORMAT_VERSION} (re-run the case with this version)")
@@ -204,6 +207,8 @@ def run_directories(out: Path | str) -> list[Path]:
 def load_run(run_dir: Path | str) -> RunRecord:
     """Read a whole run directory (summary first, so that a directory of another version is refused early)."""
     d = Path(run_dir)
+    if d.is_file():
+        raise RunDirectoryError(f"{d} is a file, not a run directory (give the directory `vgt7sim run` wrote)")
     if not d.is_dir():
         raise RunDirectoryError(f"{d} is not a run directory (no such directory)")
     summary = load_summary(d)

@@ -74,6 +74,13 @@ ANGLE_SCALE = 0.1
 FEASIBLE_TOL = 1e-9
 
 
+def max_reach(params: Params) -> float:
+    """A bound on the tip's distance from the origin of {0} [m]: the base half-width, both modules' longest legs and
+    platforms, and the tool, end to end (every reachable tip lies within it)."""
+    legs = float(np.max(params.upper[:6]))
+    return float(params.module1.b + params.module2.b + 2 * legs + params.module1.d + params.module2.d + params.h1)
+
+
 def ik_solve(r, params: Params, *, axis=None, q0=None, active=None, max_iter: int = 60,
              rng: np.random.Generator | None = None) -> IKSolution:
     """Solve the inverse kinematics of one tip position (and optionally the tool axis), with full diagnostics.
@@ -99,6 +106,11 @@ def ik_solve(r, params: Params, *, axis=None, q0=None, active=None, max_iter: in
             there (the message gives the tilt asked and the largest tilt reachable along its azimuth).
     """
     r = check_finite_array("r", r, (3,))
+    reach, scale = max_reach(params), float(np.max(np.abs(r)))
+    if scale > reach:  # far beyond the workspace: say so at once (continuation would crawl there)
+        dist = scale * float(np.linalg.norm(r / scale))  # without overflow for huge coordinates
+        raise UnreachableError(f"tip position r = ({', '.join(f'{x:.6g}' for x in r)}) m is {dist:.4g} m from the "
+                               f"base, beyond any reach of the manipulator (at most {reach:.3g} m)")
     target = r if axis is None else np.concatenate((r, axis_angles(check_finite_array("axis", axis, (3,)))))
     with_axis = axis is not None
     lo, hi = params.lower, params.upper

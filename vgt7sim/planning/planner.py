@@ -19,6 +19,7 @@ once. Samples whose active set differs are re-solved one by one.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -216,6 +217,26 @@ def _batched_newton(q: np.ndarray, r: np.ndarray, active: np.ndarray, params: Pa
     return q, lam, hess, ok
 
 
+#: The most samples a plan holds: 10 minutes at 1 kHz (a plan and a run's record take about 1.5 kB a sample, so this
+#: bounds one run's memory near a gigabyte).
+MAX_PLAN_SAMPLES = 600_001
+
+
+def check_plan_size(t_span: tuple[float, float], rate_hz: float) -> int:
+    """The number of samples of a plan of ``t_span`` at ``rate_hz``, or a :class:`ParameterError` beyond
+    :data:`MAX_PLAN_SAMPLES` (before anything is allocated)."""
+    t0, t1 = (float(x) for x in t_span)
+    if not (math.isfinite(t0) and math.isfinite(t1) and t1 >= t0):
+        raise ParameterError(f"the path's time span must be finite with t1 >= t0 [s], got ({t0!r}, {t1!r})")
+    if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and rate_hz > 0):
+        raise ParameterError(f"rate_hz must be a finite number > 0 [Hz], got {rate_hz!r}")
+    n = (t1 - t0) * rate_hz + 1
+    if n > MAX_PLAN_SAMPLES:
+        raise ParameterError(f"a path of {t1 - t0:.6g} s at {rate_hz:g} Hz needs {n:.4g} samples; a plan holds at most "
+                             f"{MAX_PLAN_SAMPLES} ({(MAX_PLAN_SAMPLES - 1) / rate_hz:g} s at this rate)")
+    return int(n)
+
+
 def plan(trajectory: TipPath, params: Params, *, rate_hz: float = 1000.0, q0=None,
          progress: Callable[[str], None] | None = None, redundancy: str = "joint-limits",
          objective: ForceObjective | None = None) -> JointPlan:
@@ -241,6 +262,12 @@ def plan(trajectory: TipPath, params: Params, *, rate_hz: float = 1000.0, q0=Non
             names its time.
         UnknownNameError: another ``redundancy``.
     """
+    if not (callable(getattr(trajectory, "sample", None)) and hasattr(trajectory, "t_span")):
+        raise ParameterError(f"plan() needs a tip path (a TipPath: t_span and sample(t), e.g. case_study(1).path), got "
+                             f"{trajectory!r}")
+    if not isinstance(params, Params):
+        raise ParameterError(f"plan() needs the controller model's Params (e.g. Params.nominal()), got {params!r}")
+    check_plan_size(trajectory.t_span, rate_hz)
     if redundancy not in REDUNDANCIES:
         raise UnknownNameError("redundancy", redundancy, REDUNDANCIES)
     if redundancy == "forces":

@@ -11,13 +11,14 @@ external force at the tool tip, and turns MuJoCo warnings and non-finite states 
 from __future__ import annotations
 
 import collections
+import math
 import re
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from vgt7sim.errors import DivergenceError, ParameterError, check_finite_array
+from vgt7sim.errors import DivergenceError, check_finite_array
 from vgt7sim.model.kinematics import passive_jacobian, passive_joints
 from vgt7sim.params import Params
 from vgt7sim.sim import mjcf
@@ -241,11 +242,12 @@ class Plant:
             f_tip: Cartesian force acting on the tool at the tip, in {0} (3,) [N]; applied to the end-effector
                 body as that force at its COM plus the moment of the force about the COM (arm COM -> tip).
         """
-        if np.shape(force) != (7,):
-            raise ParameterError(f"Plant: force must have shape (7,) (s1, v1, p1, s2, v2, p2, psi3) [N, N m], "
-                                 f"got {np.shape(force)}")
-        if f_tip is not None and np.shape(f_tip) != (3,):
-            raise ParameterError(f"Plant: f_tip must have shape (3,) [N], got {np.shape(f_tip)}")
+        if not (isinstance(force, np.ndarray) and force.dtype == np.float64 and force.shape == (7,)
+                and math.isfinite(float(force.sum()))):  # the loop's own forces pass at once; others are checked
+            force = check_finite_array("Plant: force", force, (7,))
+        if f_tip is not None and not (isinstance(f_tip, np.ndarray) and f_tip.dtype == np.float64
+                                      and f_tip.shape == (3,) and math.isfinite(float(f_tip.sum()))):
+            f_tip = check_finite_array("Plant: f_tip", f_tip, (3,))
         self._ctrl_v[:] = force
         if f_tip is not None:
             arm = (self._site_xpos_v[self._tip] - self._xipos_v[self._ee]).tolist()

@@ -29,7 +29,7 @@ from vgt7sim.errors import (
 from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.paths import TimeWindow, TipPath
-from vgt7sim.planning.planner import REDUNDANCIES
+from vgt7sim.planning.planner import REDUNDANCIES, check_plan_size
 from vgt7sim.sim.hardware import Hardware, load_hardware
 from vgt7sim.sim.settings import PlantSettings
 from vgt7sim.tasks.base import Task
@@ -128,6 +128,7 @@ class RunSpec:
                 raise ParameterError(f"duration {self.duration:g} s is longer than the path of {task.name} "
                                      f"({t1 - t0:.4g} s); leave it out to run the whole path")
             path = TimeWindow(path, t0 + self.duration)
+        check_plan_size(path.t_span, 1.0 / self.settings.control_period)  # a path too long to plan is named here
         hardware = load_hardware(self.hardware)
         return Resolved(task=task, case=cs, kp=kp, kv=kv, threshold=float(threshold), controller_class=cls,
                         controller_name=name, options=options, hardware=hardware, path=path,

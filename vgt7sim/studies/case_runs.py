@@ -25,7 +25,7 @@ from vgt7sim.sim.metrics import TRANSIENT, summarize, timing
 from vgt7sim.sim.plans import PlanCache
 from vgt7sim.sim.run import run
 from vgt7sim.sim.spec import RunSpec, check_controller
-from vgt7sim.studies.execution import run_pool
+from vgt7sim.studies.execution import run_pool, usable_workers
 from vgt7sim.tasks.cases import case_study
 from vgt7sim.tasks.registry import MAIN_JOB_TASKS
 
@@ -117,8 +117,7 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         if key not in built:  # a controller whose constructor fails is named before any planning
             check_controller(s)
             built.add(key)
-    if workers < 1:
-        raise ParameterError(f"workers must be >= 1, got {workers!r}")
+    workers = usable_workers(workers, say)
     labels = [s.label for s in specs]
     twice = sorted({x for x in labels if labels.count(x) > 1})
     if twice:
@@ -159,7 +158,9 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
     everything = _all_runs(out, results)  # type: ignore[arg-type]
     atomic_write_json(out / SUMMARY_FILE, [{k: v for k, v in r.items() if k != "timing"} for r in everything])
     atomic_write_json(out / TIMING_FILE, {r["label"]: r.get("timing", {}) for r in everything})
-    atomic_write_text(out / "results.md", results_table(everything))
+    mine = set(labels)
+    atomic_write_text(out / "results.md", results_table(everything, earlier=[r["label"] for r in everything
+                                                                             if r["label"] not in mine]))
     if figures:
         series = {res["label"]: load_series(out / res["label"]) for res in everything}
         fig.comparison_figures(out, everything, series)
@@ -214,8 +215,9 @@ def _sig(x, digits: int = 4) -> str:
     return "-" if x is None else f"{x:.{digits}g}"
 
 
-def results_table(results: Sequence[dict]) -> str:
-    """Markdown table of our figures next to the paper's."""
+def results_table(results: Sequence[dict], *, earlier: Sequence[str] = ()) -> str:
+    """Markdown table of our figures next to the paper's (``earlier``: runs of the table found in the output directory
+    from an earlier call, named in a footer)."""
     lines = [f"| run | max abs(e) [mm] | paper [mm] | RMS [mm] | max after {TRANSIENT:g} s [mm] | SCM steps (episodes) | "
              f"GA time [s] | max leg force [N] | leg force after {TRANSIENT:g} s: max, RMS [N] | max loop violation [um] |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -246,6 +248,8 @@ def results_table(results: Sequence[dict]) -> str:
     for name in names:
         rs = [r for r in results if r.get("task") and r.get("task_name") == name and r.get("task_metrics")]
         lines += ([""] if lines else []) + [task_table(rs).rstrip("\n")]
+    if earlier:
+        lines += ["", f"Also in this directory, from earlier runs (not run now): {', '.join(sorted(earlier))}."]
     return "\n".join(lines) + "\n"
 
 

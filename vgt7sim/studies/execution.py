@@ -12,6 +12,8 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
+from vgt7sim.errors import ParameterError
+
 
 def die_with_parent() -> None:
     """Initializer of the pool's worker processes: a worker dies with the process that started it, whatever kills it.
@@ -39,6 +41,18 @@ def die_with_parent() -> None:
         os._exit(1)
 
     threading.Thread(target=watch, daemon=True, name="vgt7sim-parent-watchdog").start()
+
+
+def usable_workers(workers: int, say: Callable[[str], None] | None = None) -> int:
+    """``workers`` checked (an integer >= 1) and capped at the cores of this machine, saying so in one line."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError(f"workers must be an integer >= 1, got {workers!r}")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if workers > cores:
+        if say is not None:
+            say(f"note: {workers} workers asked, {cores} core{'s' if cores > 1 else ''} here: {cores} used")
+        return cores
+    return workers
 
 
 def run_pool(func: Callable, payloads: Sequence[tuple], *, workers: int, on_result: Callable[[int, object], None],

@@ -30,7 +30,7 @@ from vgt7sim.sim.metrics import summarize
 from vgt7sim.sim.plans import PlanCache
 from vgt7sim.sim.run import run
 from vgt7sim.sim.spec import RunSpec
-from vgt7sim.studies.execution import run_pool
+from vgt7sim.studies.execution import run_pool, usable_workers
 from vgt7sim.studies.factors import perturb
 from vgt7sim.studies.report import write_tables
 from vgt7sim.studies.spec import METRICS, Study, Trial
@@ -133,8 +133,7 @@ def run_study(study: Study, out: Path | str, *, workers: int = 1, scheduler: Any
     study.validate()
     if isinstance(scheduler, str):
         scheduler = check_scheduler_address(scheduler)
-    if workers < 1:
-        raise StudyFileError(f"workers must be >= 1, got {workers!r}")
+    workers = usable_workers(workers, progress)
     client, owned = _connect(scheduler) if scheduler is not None else (None, False)
     try:
         return _run_study(study, Path(out), workers, client, progress, retry_failed)

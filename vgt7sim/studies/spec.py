@@ -23,6 +23,10 @@ from vgt7sim.studies.factors import FACTORS, factor
 from vgt7sim.tasks.cases import CASES
 
 KINDS = ("sweep", "montecarlo")
+#: The most levels of a sweep, samples of a Monte Carlo and trials of one study (a trial takes seconds to a minute).
+MAX_LEVELS = 10_000
+MAX_SAMPLES = 100_000
+MAX_TRIALS = 100_000
 TARGETS = ("plant", "model")
 DISTRIBUTIONS = ("normal", "uniform")
 METRICS = ("max_error_mm", "rms_error_mm", "max_error_after_transient_mm", "max_leg_force_N", "scm_active_steps",
@@ -125,6 +129,9 @@ class Study:
             raise UnknownNameError("study kind", self.kind, KINDS)
         if self.case not in CASES:
             raise UnknownNameError("case", self.case, [str(c) for c in CASES])
+        if isinstance(self.controllers, str) or not isinstance(self.controllers, tuple | list) or not all(
+                isinstance(c, str) for c in self.controllers):
+            raise StudyFileError(f"controllers must be a list of names (e.g. ['cfc', 'scm']), got {self.controllers!r}")
         if not self.controllers:
             raise StudyFileError("controllers: give at least one of " + ", ".join(CONTROLLERS))
         for c in self.controllers:
@@ -136,7 +143,8 @@ class Study:
         except ParameterError as exc:
             raise StudyFileError(str(exc)) from None
         self._validate_pairs()
-        if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
+        if self.duration is not None and (isinstance(self.duration, bool) or not isinstance(self.duration, int | float)
+                                          or not (math.isfinite(self.duration) and self.duration > 0)):
             raise StudyFileError(f"duration must be a number > 0 [s], got {self.duration!r}")
         if self.path is not None or self.task is not None or self.hardware != "ideal":
             try:  # the path, task or hardware file read, and the duration checked against it, before any trial
@@ -153,9 +161,16 @@ class Study:
             f = factor(self.factor)
             if not self.levels:
                 raise StudyFileError(f"a sweep of {self.factor} needs at least one level")
+            if len(self.levels) > MAX_LEVELS:
+                raise StudyFileError(f"a sweep takes at most {MAX_LEVELS} levels, got {len(self.levels)}")
             for lv in self.levels:
-                if not (math.isfinite(lv) and f.low <= lv <= f.high):
+                if isinstance(lv, bool) or not isinstance(lv, int | float) or not (math.isfinite(lv)
+                                                                                 and f.low <= lv <= f.high):
                     raise StudyFileError(f"level {lv!r} of {self.factor} is outside [{f.low:g}, {f.high:g}] {f.unit}")
+            twice = sorted({lv for lv in self.levels if self.levels.count(lv) > 1})
+            if twice:
+                raise StudyFileError(f"level {twice[0]:g} of {self.factor} is given twice (each trial file is named by "
+                                     "its level's index; a repeated level repeats a run)")
         else:
             if not self.distributions:
                 raise StudyFileError("a Monte Carlo study needs at least one factor distribution")
@@ -167,8 +182,11 @@ class Study:
                     raise StudyFileError(f"{name}: std must be >= 0, got {d.std!r}")
                 if d.kind == "uniform" and not d.low <= d.high:
                     raise StudyFileError(f"{name}: uniform needs low <= high, got {d.low!r}, {d.high!r}")
-            if self.samples < 1:
-                raise StudyFileError(f"samples must be >= 1, got {self.samples!r}")
+            if isinstance(self.samples, bool) or not isinstance(self.samples, int) or not 1 <= self.samples <= MAX_SAMPLES:
+                raise StudyFileError(f"samples must be an integer in [1, {MAX_SAMPLES}], got {self.samples!r}")
+        trials = (len(self.levels) if self.kind == "sweep" else self.samples) * len(self.controllers)
+        if trials > MAX_TRIALS:
+            raise StudyFileError(f"the study has {trials} trials; at most {MAX_TRIALS} are run (split it)")
         return self
 
     def _validate_pairs(self) -> None:
@@ -220,13 +238,16 @@ def parse_levels(text: str) -> tuple[float, ...]:
     try:
         if ":" in text:
             a, b, n = text.split(":")
-            count = int(n)
+            start, stop, count = float(a), float(b), int(n)
             if count < 1:
                 raise ValueError
-            return tuple(float(x) for x in np.linspace(float(a), float(b), count))
-        return tuple(float(x) for x in text.split(",") if x.strip())
+        else:
+            return tuple(float(x) for x in text.split(",") if x.strip())
     except ValueError:
         raise StudyFileError(f"levels must look like START:STOP:COUNT or a,b,c; got {text!r}") from None
+    if count > MAX_LEVELS:
+        raise StudyFileError(f"levels {text!r} asks for {count} levels; a sweep takes at most {MAX_LEVELS}")
+    return tuple(float(x) for x in np.linspace(start, stop, count))
 
 
 _STUDY_KEYS = {"name", "kind", "case", "controllers", "forces", "perturb", "seed", "duration", "path", "task", "hardware"}

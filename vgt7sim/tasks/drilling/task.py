@@ -49,6 +49,9 @@ from vgt7sim.planning.tool_axis import axis_from_tilt, check_axis
 from vgt7sim.tasks.base import Column, Overlay, Task, TipState, ToolForce
 from vgt7sim.tasks.drilling.metrics import COLUMNS, drilling_metrics
 
+#: Bounds of a task's values that no drilling reaches: the thrust [N] (also the disturbance's bound), the feed rate
+#: [m/s] and the spindle speed [rev/s] (60 000 rpm).
+MAX_THRUST, MAX_FEED_RATE, MAX_SPINDLE_SPEED = 500.0, 0.05, 1000.0
 #: colours (RGBA) of the rendered plate, planned axis and drill bit
 PLATE_RGBA = (0.93, 0.86, 0.70, 0.6)
 AXIS_RGBA = (0.85, 0.10, 0.10, 1.0)
@@ -138,6 +141,18 @@ class DrillingTask(Task):
                     and layer.thrust_coefficient >= 0):
                 raise ParameterError(f"layer {layer.name!r}: thickness must be > 0 [m] and thrust_coefficient >= 0 "
                                      f"[N/(m/s)], got {layer.thickness!r} and {layer.thrust_coefficient!r}")
+        for name, hi, unit in (("feed_rate", MAX_FEED_RATE, "m/s"), ("lateral_ratio", 1.0, "-"),
+                               ("spindle_speed", MAX_SPINDLE_SPEED, "rev/s"), ("eta", MAX_THRUST, "N")):
+            if getattr(self, name) > hi:
+                raise ParameterError(f"drilling task {name} must be at most {hi:g} [{unit}], got {getattr(self, name)!r}")
+        peak = self.feed_rate * max(layer.thrust_coefficient for layer in self.layers)
+        if peak > MAX_THRUST:
+            raise ParameterError(f"the drilling task's thrust reaches {peak:.4g} N (feed_rate x the largest "
+                                 f"thrust_coefficient); at most {MAX_THRUST:g} N is taken, well past what surgical "
+                                 "drilling needs (10-40 N) and what the legs hold steadily")
+        if self.point_length >= self.thickness:
+            raise ParameterError(f"the drill point ({self.point_length:g} m) must be shorter than the plate "
+                                 f"({self.thickness:g} m)")
         if self.cap >= self.layers[-1].thickness:
             raise ParameterError(f"cap ({self.cap:g} m) must be thinner than the last layer "
                                  f"({self.layers[-1].thickness:g} m)")
