@@ -168,6 +168,7 @@ FILES = {
     "mean_str.toml": _sweep(MC + 'mean = "zero"\nstd = 1\n', kind='"montecarlo"'),
     "factors_list.toml": _sweep('[montecarlo]\nsamples = 2\nfactors = ["friction"]\n', kind='"montecarlo"'),
     "hw_neg.toml": "[actuator]\ndelay_periods = -2\n",
+    "mixed.toml": _sweep(SWEEP_BODY) + "[montecarlo]\nsamples = 2\n",
     "hw_bool.toml": "[actuator]\ndelay_periods = true\n",
 }
 
@@ -290,6 +291,9 @@ CASES = [
     # hardware values
     (["run", *SHORT, "--hardware", "{tmp}/hw_neg.toml"], "delay_periods must be an integer in [0, 1000], got -2"),
     (["run", *SHORT, "--hardware", "{tmp}/hw_bool.toml"], "delay_periods must be an integer, got True"),
+    # found by experiments/hostile_inputs.py (tracebacks and silent acceptance before they were fixed)
+    (["run", *SHORT, "--out", ""], "--out '' is empty"),
+    (["mismatch", "{tmp}/mixed.toml"], "a sweep study has no [montecarlo] table"),
     # messages that misled
     (["render", "{tmp}/afile.txt"], "afile.txt is a file, not a run directory"),
     (["render", "{tmp}/oldformat"], "format_version must be an integer, got '1' (str)"),
@@ -300,7 +304,7 @@ CASES = [
 def test_hostile_input_is_one_line_and_exit_2(places, tmp_path, capsys, argv, expected) -> None:
     out = tmp_path / "out"
     argv = [a.replace("{tmp}", str(places)) for a in argv]
-    if argv[0] in ("run", "mismatch"):
+    if argv[0] in ("run", "mismatch") and "--out" not in argv:
         argv += ["--out", str(out)]
     expected = expected.replace("{tmp}", str(places))
     before = sorted(p.name for p in places.iterdir())
@@ -386,3 +390,45 @@ def test_user_files_are_read_as_given_by_the_package_not_as_a_path(places) -> No
 
     assert is_reference(f"{places}/parts.py:Hold") and not is_reference("C:/my.toml") and not is_reference("a.csv")
     assert Path(places / "parts.py").exists()
+
+
+def test_a_controller_that_writes_into_its_observation_cannot_change_another_trial(places, tmp_path, capsys) -> None:
+    """The study of the report: a user's controller that writes into obs.q_des fails (named), and CFC after it in the
+    same process tracks on the untouched plan as it does alone (0.165 mm, not 1.98 mm)."""
+    from vgt7sim import RunSpec, run, summarize
+
+    alone = summarize(run(RunSpec(case=1, controller="cfc", duration=0.3)))["max_error_mm"]
+    rc = main(["mismatch", "--factor", "friction", "--levels", "0", "--controllers", f"{places}/parts.py:Writes,cfc",
+               "--duration", "0.3", "--out", str(tmp_path / "o")])
+    assert rc == 0, capsys.readouterr().err
+    import json
+
+    rows = {r["controller"]: r for r in json.loads((tmp_path / "o" / "results.json").read_text())["rows"]}
+    assert rows["cfc"]["max_error_mm"] == alone and 0.16 < alone < 0.17
+    writes = rows[f"{places}/parts.py:Writes"]
+    assert writes["status"] == "failed" and "assignment destination is read-only" in writes["failure"]
+
+
+def test_api_misuse_is_a_named_error(places) -> None:
+    import vgt7sim
+    from vgt7sim import ParameterError, RunDirectoryError
+
+    p = vgt7sim.Params.nominal()
+    with pytest.raises(ParameterError, match="case must be the integer 1 or 2, got '1'"):
+        vgt7sim.RunSpec(case="1").validate()
+    with pytest.raises(ParameterError, match=r"run\(plan=...\) must be the run's JointPlan"):
+        vgt7sim.run(vgt7sim.RunSpec(duration=0.02), plan="x")
+    with pytest.raises(ParameterError, match=r"ik_solve\(\) needs the Params"):
+        vgt7sim.ik_solve([0.0, 0.0, 0.6], None)
+    with pytest.raises(RunDirectoryError, match=r"load_run\(\) needs the path of a run directory, got 5"):
+        vgt7sim.load_run(5)
+    with pytest.raises(ParameterError, match=r"summarize\(\) needs a Run"):
+        vgt7sim.summarize(5)
+    with pytest.raises(ParameterError, match=r"plan\(\) needs a tip path"):
+        vgt7sim.plan("circle", p)
+    with pytest.raises(ParameterError, match=r"plan\(\) needs the controller model's Params"):
+        vgt7sim.plan(vgt7sim.case_study(1).path, None)
+    with pytest.raises(ParameterError, match="duration must be a finite number > 0"):
+        vgt7sim.RunSpec(duration="1").validate()
+    with pytest.raises(ParameterError, match="forces must be True or False, got 'no'"):
+        vgt7sim.RunSpec(forces="no").validate()

@@ -161,6 +161,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     specs = _with_options(specs, args)
     for spec in specs:  # every run checked before the first one starts, and the output place too
         spec.validate()
+    if not args.out.strip():
+        raise ParameterError("--out '' is empty; give the directory the results go to (default: results)")
     out = check_writable_dir(Path(args.out))
     _warm_up()
     on_run = None

@@ -206,6 +206,8 @@ def run_directories(out: Path | str) -> list[Path]:
 
 def load_run(run_dir: Path | str) -> RunRecord:
     """Read a whole run directory (summary first, so that a directory of another version is refused early)."""
+    if not isinstance(run_dir, str | os.PathLike):
+        raise RunDirectoryError(f"load_run() needs the path of a run directory, got {run_dir!r}")
     d = Path(run_dir)
     if d.is_file():
         raise RunDirectoryError(f"{d} is a file, not a run directory (give the directory `vgt7sim run` wrote)")

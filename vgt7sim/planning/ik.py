@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares, minimize
 
-from vgt7sim.errors import UnreachableError, check_finite_array
+from vgt7sim.errors import ParameterError, UnreachableError, check_finite_array
 from vgt7sim.model.kinematics import tip_jets
 from vgt7sim.params import ACTUATED_NAMES, Params
 from vgt7sim.planning.kkt import KKT_TOL, TIP_TOL, joint_limit_cost, kkt_matrix, least_squares_multipliers, stationarity
@@ -105,6 +105,8 @@ def ik_solve(r, params: Params, *, axis=None, q0=None, active=None, max_iter: in
             the closest reachable point is and which limits or triangles stop it), or the axis cannot be held
             there (the message gives the tilt asked and the largest tilt reachable along its azimuth).
     """
+    if not isinstance(params, Params):
+        raise ParameterError(f"ik_solve() needs the Params of the kinematics (e.g. Params.nominal()), got {params!r}")
     r = check_finite_array("r", r, (3,))
     reach, scale = max_reach(params), float(np.max(np.abs(r)))
     if scale > reach:  # far beyond the workspace: say so at once (continuation would crawl there)

@@ -9,7 +9,7 @@ import platform
 import numpy as np
 
 from vgt7sim._version import __version__
-from vgt7sim.errors import TaskError, Vgt7Error, interruption
+from vgt7sim.errors import ParameterError, TaskError, Vgt7Error, interruption
 from vgt7sim.sim.run import Run
 
 #: Time after which the error is called "after the first instants" in the summaries [s].
@@ -36,6 +36,8 @@ def _task_call(task, method: str, *args):
 
 def summarize(r: Run) -> dict:
     """The deterministic summary of a run (no wall-clock figures)."""
+    if not isinstance(r, Run):
+        raise ParameterError(f"summarize() needs a Run (what run() returns), got {r!r}")
     s, spec, res = r.series, r.spec, r.resolved
     t, err = s["t"], s["err"]
     after = t >= TRANSIENT

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vgt7sim.errors import ParameterError
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import JointPlan, plan
 from vgt7sim.planning.redundancy import ForceObjective, joint_limit_margin
@@ -72,11 +73,15 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
         UnreachableError: the path leaves the workspace.
         DivergenceError: the simulation diverged (names the time).
     """
+    if not isinstance(spec, RunSpec):
+        raise ParameterError(f"run() needs a RunSpec, got {spec!r}")
     res = spec.validate()
     rate = 1.0 / spec.settings.control_period
     clock = time.perf_counter()
     if plan is None:
         plan = plan_run(spec)
+    elif not isinstance(plan, JointPlan):
+        raise ParameterError(f"run(plan=...) must be the run's JointPlan (plan_run(spec)), got {plan!r}")
     plan_s = time.perf_counter() - clock
     loop = ClosedLoop(spec, plan)
     plant = loop.plant

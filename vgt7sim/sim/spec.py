@@ -98,6 +98,8 @@ class RunSpec:
         if not isinstance(self.forces, bool | np.bool_):
             raise ParameterError(f"forces must be True or False, got {self.forces!r}")
         check_seed(self.seed)
+        if isinstance(self.case, bool) or not isinstance(self.case, int | np.integer):
+            raise ParameterError(f"case must be the integer 1 or 2, got {self.case!r}")
         for name in ("plant_params", "model_params"):
             value = getattr(self, name)
             if value is not None and not isinstance(value, Params):

@@ -300,6 +300,10 @@ def load_study(path: Path | str) -> Study:
                   seed=s.integer("seed", 0, lower=0), duration=duration,
                   path=_relative(path, s.string("path", None)), task=_relative(path, s.string("task", None)),
                   hardware=_relative(path, s.string("hardware", "ideal")))
+    other = {"sweep": "montecarlo", "montecarlo": "sweep"}[kind]
+    if other in doc:
+        raise StudyFileError(f"study file {path}: a {kind} study has no [{other}] table (kind = \"{other}\" would use "
+                             "it); remove one of them")
     if kind == "sweep":
         if "sweep" not in doc:
             raise StudyFileError(f"study file {path}: a sweep needs a [sweep] table with keys factor, levels")
