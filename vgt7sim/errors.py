@@ -5,7 +5,7 @@ Every message names the offending value and what was expected.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -119,6 +119,35 @@ def interruption(exc: BaseException) -> BaseException | None:
             return exc
         exc = exc.__cause__ or exc.__context__
     return None
+
+
+class guarded:
+    """Users' code held at arm's length: inside the block, an exception that is not a vgt7sim error (SystemExit
+    included) becomes one line of ``error``, ``"{who()} raised {Type}{where()}: {message}"``, chained to it for
+    ``--debug``; a vgt7sim error passes as it is, and Ctrl-C or SIGTERM (:func:`interruption`) is re-raised.
+
+    Args:
+        error: the vgt7sim error to raise.
+        who: names the code, evaluated only on a failure (``lambda: f"controller {name}"``).
+        where: where it was, the same way (``lambda: f" at t = {t:.6f} s"``; nothing if None).
+    """
+
+    __slots__ = ("error", "where", "who")
+
+    def __init__(self, error: type[Vgt7Error], who: Callable[[], str], where: Callable[[], str] | None = None) -> None:
+        self.error, self.who, self.where = error, who, where
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        if exc is None or isinstance(exc, Vgt7Error) or not isinstance(exc, Exception | SystemExit):
+            return False
+        stop = interruption(exc)
+        if stop is not None:
+            raise stop from None
+        where = self.where() if self.where is not None else ""
+        raise self.error(f"{self.who()} raised {type(exc).__name__}{where}: {exc}") from exc
 
 
 def _rebuild(cls: type, args: tuple, kwargs: dict) -> Vgt7Error:

@@ -23,8 +23,7 @@ from vgt7sim.errors import (
     DivergenceError,
     ParameterError,
     TaskError,
-    Vgt7Error,
-    interruption,
+    guarded,
 )
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
@@ -153,14 +152,8 @@ class ClosedLoop:
     def _tool_force(self, t: float) -> ToolForce:
         """The task's force on the tool this period, checked: a (3,) finite force [N] in a ToolForce."""
         name = self.resolved.task.name
-        try:
+        with guarded(TaskError, lambda: f"the force model of task {name}", lambda: f" at t = {t:.6f} s"):
             tool = self.force_model(t, self.tip, self.force_rng)
-        except Vgt7Error:
-            raise
-        except (Exception, SystemExit) as exc:  # the task's own fault: one line, naming it and the time
-            if (stop := interruption(exc)) is not None:
-                raise stop from None
-            raise TaskError(f"the force model of task {name} raised {type(exc).__name__} at t = {t:.6f} s: {exc}") from exc
         force = getattr(tool, "force", None)
         try:
             ok = isinstance(tool, ToolForce) and np.shape(force) == (3,) and math.isfinite(float(np.sum(force)))
@@ -183,16 +176,11 @@ class ClosedLoop:
         t = plant.time
         obs = self.observation()
         try:
-            action = ctl.step(obs)
+            with guarded(ControllerError, lambda: f"controller {getattr(ctl, 'name', type(ctl).__name__)}",
+                         lambda: f" at t = {t:.6f} s"):
+                action = ctl.step(obs)
         except AssemblyError as exc:  # the measured legs left the assemblable region: the plant ran away
             raise DivergenceError(f"measured configuration cannot be assembled ({exc})", time=t) from None
-        except Vgt7Error:
-            raise
-        except (Exception, SystemExit) as exc:  # a controller's own fault: one line, naming it and the time
-            if (stop := interruption(exc)) is not None:
-                raise stop from None
-            name = getattr(ctl, "name", type(ctl).__name__)
-            raise ControllerError(f"controller {name} raised {type(exc).__name__} at t = {t:.6f} s: {exc}") from exc
         force = getattr(action, "force", None)
         if force is None or np.shape(force) != (7,):
             name = getattr(ctl, "name", type(ctl).__name__)

@@ -9,7 +9,7 @@ import platform
 import numpy as np
 
 from vgt7sim._version import __version__
-from vgt7sim.errors import ParameterError, TaskError, Vgt7Error, interruption
+from vgt7sim.errors import ParameterError, TaskError, guarded
 from vgt7sim.sim.run import Run
 
 #: Time after which the error is called "after the first instants" in the summaries [s].
@@ -24,14 +24,8 @@ def _options(options) -> dict:
 
 def _task_call(task, method: str, *args):
     """A task's own method, its failure one line naming the task."""
-    try:
+    with guarded(TaskError, lambda: f"the {method} of task {task.name}"):
         return getattr(task, method)(*args)
-    except Vgt7Error:
-        raise
-    except (Exception, SystemExit) as exc:  # the task's own fault
-        if (stop := interruption(exc)) is not None:
-            raise stop from None
-        raise TaskError(f"the {method} of task {task.name} raised {type(exc).__name__}: {exc}") from exc
 
 
 def summarize(r: Run) -> dict:

@@ -22,9 +22,8 @@ from vgt7sim.errors import (
     ParameterError,
     TaskError,
     UnknownNameError,
-    Vgt7Error,
     check_seed,
-    interruption,
+    guarded,
 )
 from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
@@ -185,15 +184,9 @@ class Resolved:
 
 def _task_path(task: Task) -> TipPath:
     """The task's tip path, checked to be one; the task's own failure one line naming it."""
-    try:
+    with guarded(TaskError, lambda: f"the path of task {task.name}"):
         path = task.path
         span = tuple(float(x) for x in path.t_span)
-    except Vgt7Error:
-        raise
-    except (Exception, SystemExit) as exc:  # a user's task's own fault
-        if (stop := interruption(exc)) is not None:
-            raise stop from None
-        raise TaskError(f"the path of task {task.name} raised {type(exc).__name__}: {exc}") from exc
     if not callable(getattr(path, "sample", None)) or len(span) != 2 or not all(map(math.isfinite, span)) or \
             not span[1] > span[0]:
         raise TaskError(f"the path of task {task.name} must be a TipPath (t_span (t0, t1) finite with t1 > t0, and "
@@ -211,15 +204,8 @@ def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generato
     cs = res.case
     setup = Setup(kp=res.kp, kv=res.kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds, threshold=cs.threshold,
                   rng=rng, options=dict(spec.controller_options), hardware=res.hardware.info())
-    try:
+    with guarded(ControllerError, lambda: f"controller {res.controller_name}", lambda: " in its constructor"):
         ctl = res.controller_class(model, spec.settings.control_period, setup)
-    except Vgt7Error:
-        raise
-    except (Exception, SystemExit) as exc:  # a user's constructor that raises: one line naming it
-        if (stop := interruption(exc)) is not None:
-            raise stop from None
-        raise ControllerError(f"controller {res.controller_name} raised {type(exc).__name__} in its constructor: "
-                              f"{exc}") from exc
     if not (callable(getattr(ctl, "step", None)) and callable(getattr(ctl, "reset", None))):
         raise ControllerError(f"controller {res.controller_name}: what its class built has no step()/reset()")
     return ctl

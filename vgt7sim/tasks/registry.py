@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from vgt7sim.errors import ParameterError, TaskFileError, UnknownNameError, Vgt7Error, interruption
+from vgt7sim.errors import ParameterError, TaskFileError, UnknownNameError, Vgt7Error, guarded
 from vgt7sim.files import TomlTable, read_toml
 from vgt7sim.plugins import check_signature, is_reference, load_class
 from vgt7sim.tasks.base import Task
@@ -92,14 +92,8 @@ def load_task(task: str | Path | Task, *, base: Path | None = None) -> Task:
         cls = load_class(key, what="task", error=TaskFileError)
         check_signature(cls, (), label=f"task class {name}: its constructor ", expected="__init__(self) (no "
                         "arguments: a task's settings are its own)", error=TaskFileError)
-        try:
+        with guarded(TaskFileError, lambda: f"task {key}", lambda: " in its constructor"):
             made = cls()
-        except Vgt7Error:
-            raise
-        except (Exception, SystemExit) as exc:  # noqa: BLE001 - the user's constructor raised: one line, not a traceback
-            if (stop := interruption(exc)) is not None:
-                raise stop from None
-            raise TaskFileError(f"task {key}: its constructor raised {type(exc).__name__}: {exc}") from None
         return check_task(made, key)
     if key.lower().endswith(".toml"):
         return read_task_file(Path(key) if base is None or Path(key).is_absolute() else base / key)
