@@ -78,3 +78,18 @@ def test_a_divergence_in_the_pool_is_the_same_line_as_without(tmp_path, capsys) 
         lines[workers] = err[-1]
     assert lines["1"] == lines["2"]
     assert lines["1"].startswith("vgt7sim: error: simulation diverged at t = 0.100000 s: controller produced non-finite")
+
+
+def test_a_local_class_that_cannot_reach_a_worker_is_named(tmp_path) -> None:
+    from vgt7sim import RunSpec
+    from vgt7sim.control.cfc import ComputedForceControl
+    from vgt7sim.studies.case_runs import run_all
+
+    class Local(ComputedForceControl):
+        name = "local"
+
+    specs = [RunSpec(case=1, controller=Local, duration=0.02), RunSpec(case=1, duration=0.02)]
+    with pytest.raises(errors.ParameterError, match=r"the run case1_local cannot be sent to a worker process .*use one "
+                                                    r"worker"):
+        run_all(specs, tmp_path / "o", figures=False, workers=2)
+    assert len(run_all(specs, tmp_path / "o", figures=False, workers=1)) == 2

@@ -25,7 +25,7 @@ from vgt7sim.sim.metrics import TRANSIENT, summarize, timing
 from vgt7sim.sim.plans import PlanCache
 from vgt7sim.sim.run import run
 from vgt7sim.sim.spec import RunSpec, check_controller
-from vgt7sim.studies.execution import run_pool, usable_workers
+from vgt7sim.studies.execution import check_picklable, run_pool, usable_workers
 from vgt7sim.tasks.cases import case_study
 from vgt7sim.tasks.registry import MAIN_JOB_TASKS
 
@@ -147,6 +147,7 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
                 finished(i, _run_one(spec, plan, out / labels[i], figures, lambda f, m: say(f"    {m} ({f:.0%})")))
         else:
             jobs.sort(key=lambda job: _cost(job[1]))
+            check_picklable([(spec,) for _, spec, _ in jobs], lambda j: f"the run {labels[jobs[j][0]]}")
             say(f"running {len(specs)} runs, {workers} at a time: " + ", ".join(labels[i] for i, _, _ in jobs))
             run_pool(_run_one, [(spec, plan, out / labels[i], figures) for i, spec, plan in jobs], workers=workers,
                      on_result=lambda j, summ: finished(jobs[j][0], summ),  # type: ignore[arg-type]

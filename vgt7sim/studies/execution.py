@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import pickle
 import signal
 import sys
 import threading
@@ -53,6 +54,17 @@ def usable_workers(workers: int, say: Callable[[str], None] | None = None) -> in
             say(f"note: {workers} workers asked, {cores} core{'s' if cores > 1 else ''} here: {cores} used")
         return cores
     return workers
+
+
+def check_picklable(payloads: Sequence[tuple], what: Callable[[int], str]) -> None:
+    """Raise a named error unless every payload can be sent to a worker process (a class defined inside a function
+    cannot: define it in a module, or run in this process)."""
+    for i, p in enumerate(payloads):
+        try:
+            pickle.dumps(p)
+        except (pickle.PicklingError, AttributeError, TypeError) as exc:
+            raise ParameterError(f"{what(i)} cannot be sent to a worker process ({' '.join(str(exc).split())[:160]}): "
+                                 "define its classes at the top level of a module or file, or use one worker") from None
 
 
 def run_pool(func: Callable, payloads: Sequence[tuple], *, workers: int, on_result: Callable[[int, object], None],
