@@ -212,9 +212,14 @@ def test_no_module_outside_tasks_names_a_task() -> None:
 def test_the_hardware_stage_lives_in_sim_and_the_loop_measures_through_it() -> None:
     import vgt7sim
 
-    for name in ("Sensor", "Actuator", "Hardware", "IdealSensor", "IdealActuator", "ComputationDelay"):
+    for name in ("Sensor", "Actuator", "Hardware", "IdealSensor", "IdealActuator"):
         assert getattr(vgt7sim, name).__module__ == "vgt7sim.sim.hardware", name
-    assert "mujoco" not in reach("vgt7sim.sim.hardware")  # a part of the hardware is plain code, like a controller
+    for name in ("ComputationDelay", "ForceLimit", "ForceLag", "ActuatorChain"):
+        assert getattr(vgt7sim, name).__module__ == "vgt7sim.sim.actuators", name
+    assert getattr(vgt7sim, "Encoders").__module__ == "vgt7sim.sim.sensors"
+    for module in ("vgt7sim.sim.hardware", "vgt7sim.sim.sensors", "vgt7sim.sim.actuators"):
+        # a part of the hardware is plain code, like a controller (MuJoCo realises the drives from their attributes)
+        assert "mujoco" not in reach(module), module
     # the loop reads the plant's joints for the controller only through the sensor
     tree = ast.parse(modules()["vgt7sim.sim.loop"].read_text())
     observation = next(n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.name == "observation")

@@ -42,7 +42,9 @@ from vgt7sim.params import ACTUATED_NAMES, PASSIVE_NAMES, Params
 from vgt7sim.planning.ik import IKSolution, ik_solve
 from vgt7sim.planning.paths import FunctionPath, Lissajous, TipPath, Waypoints, WithAxis
 from vgt7sim.planning.planner import JointPlan, plan
-from vgt7sim.sim.hardware import Actuator, ComputationDelay, Hardware, IdealActuator, IdealSensor, Sensor, load_hardware
+from vgt7sim.sim.actuators import ActuatorChain, ComputationDelay, ForceLag, ForceLimit
+from vgt7sim.sim.hardware import Actuator, Hardware, IdealActuator, IdealSensor, Sensor, load_hardware
+from vgt7sim.sim.sensors import Encoders
 from vgt7sim.sim.settings import PlantSettings
 from vgt7sim.sim.spec import RunSpec
 from vgt7sim.tasks.base import Column, ForceModel, Overlay, Task, TipState, ToolForce
@@ -79,6 +81,10 @@ __all__ = [
     "ClosedLoop",
     "Column",
     "ComputationDelay",
+    "ActuatorChain",
+    "ForceLag",
+    "ForceLimit",
+    "Encoders",
     "Controller",
     "ControllerError",
     "Diagnostic",

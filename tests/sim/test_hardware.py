@@ -106,16 +106,17 @@ def test_a_one_period_delay_shifts_the_applied_force_by_exactly_one_period() -> 
     r = run(RunSpec(case=2, controller="cfc", duration=0.3, hardware="delay"))
     s = r.series
     assert r.spec.label == "case2_cfc_delay"
-    np.testing.assert_array_equal(s["force"][0], np.zeros(7))  # nothing computed yet
+    # the run starts in a steady state: before the first command arrives, the actuators apply it
+    np.testing.assert_array_equal(s["force"][0], s["force_cmd"][0])
     np.testing.assert_array_equal(s["force"][1:-1], s["force_cmd"][:-2])
     np.testing.assert_array_equal(s["q_meas"], s["q"])  # an ideal sensor
     ideal = run(RunSpec(case=2, controller="cfc", duration=0.3))
     assert "force_cmd" not in ideal.series and "q_meas" not in ideal.series  # ideal hardware records no copies
     assert not np.array_equal(ideal.series["err"], s["err"])
-    # CFC at Case 2's gains holds under one period: after the start-up sag of the first period without force
-    # (measured 22.6 um), it tracks as it does without the delay (5.71 um against 5.70 um)
-    late = s["t"] >= 0.25  # the slow mode of CFC at these gains decays with 38 ms
-    assert s["err"].max() < 50e-6
+    # CFC at Case 2's gains holds under one period: from its primed start it tracks as it does without the delay
+    # (within 2 %; before the drives were primed, a period of zero force cost a 22.6 um start-up sag)
+    assert s["err"].max() < 1.05 * ideal.series["err"].max()
+    late = s["t"] >= 0.25
     assert s["err"][late].max() < 1.02 * ideal.series["err"][late].max()
 
 
@@ -136,14 +137,14 @@ def test_a_hardware_file_and_the_controllers_knowledge_of_it(tmp_path) -> None:
     r = run(RunSpec(case=1, controller=Knows, duration=0.05, hardware=str(f)))
     assert seen["delay"] == 2
     np.testing.assert_array_equal(r.series["force"][2:-1], r.series["force_cmd"][:-3])
-    np.testing.assert_array_equal(r.series["force"][:2], np.zeros((2, 7)))
+    np.testing.assert_array_equal(r.series["force"][:2], np.tile(r.series["force_cmd"][0], (2, 1)))
     assert load_hardware("ideal").ideal and load_hardware("delay").info().delay_periods == 1
 
 
 @pytest.mark.parametrize(("text", "match"), [
     ("[actuator]\ndelay_periods = 1.5\n", r"\[actuator\] delay_periods must be an integer, got 1.5"),
     ("[actuator]\ndelay_periods = -1\n", r"delay_periods must be an integer in \[0, 1000\], got -1"),
-    ("[actuator]\nlag = 1\n", r"\[actuator\] has no key 'lag'; valid: delay_periods"),
+    ("[actuator]\nlag = 1\n", r"\[actuator\] has no key 'lag'; valid: delay_periods, leg_force_limit_N"),
     ("[sensor]\nkind = \"magic\"\n", r"\[sensor\] kind = 'magic' is not one of ideal"),
     ("[hardware\n", "is not valid TOML"),
 ])
@@ -155,7 +156,7 @@ def test_a_malformed_hardware_file_is_named(tmp_path, text, match) -> None:
 
 
 def test_bad_hardware_is_named() -> None:
-    with pytest.raises(UnknownNameError, match="unknown hardware profile 'perfect'; valid: ideal, delay"):
+    with pytest.raises(UnknownNameError, match="unknown hardware profile 'perfect'; valid: ideal, delay, industrial, budget"):
         RunSpec(hardware="perfect").validate()
     with pytest.raises(ParameterError, match="the sensor must have reset"):
         Hardware(name="x", sensor=object())

@@ -7,17 +7,23 @@ is a part of its own, not a branch in the loop. A :class:`Hardware` profile name
 
 * ``ideal`` (the default): the controller reads MuJoCo's exact q and q-dot at the instant it computes, and its
   force reaches the plant at once; every run is then what it was before the hardware stage existed, bit for bit.
-* ``delay``: a whole control period of computation delay (:class:`ComputationDelay`): the force computed from the
-  measurement at t_k reaches the plant at t_k+1.
+* ``delay``: a whole control period of computation delay (:class:`~vgt7sim.sim.actuators.ComputationDelay`): the
+  force computed from the measurement at t_k reaches the plant at t_k+1.
+* ``industrial``: 0.1 um linear encoders (2^20 counts per revolution on the twist), q-dot the backward difference
+  of the counts, one period of delay, +-200 N on the legs (+-20 N m on the twist), a 300 Hz first-order force lag.
+* ``budget``: 1 um encoders (2^16 counts per revolution), differenced q-dot, one period of delay, +-100 N (+-10 N
+  m), a 100 Hz lag.
 
-A profile is named (:data:`PROFILES`), read from a TOML file (:func:`load_hardware`), or built in Python from a
-user's own parts. A controller knows of its hardware only what :meth:`Hardware.info` tells it through its
+The parts are in :mod:`vgt7sim.sim.sensors` (encoders, velocity estimates) and :mod:`vgt7sim.sim.actuators`
+(delay, force limits, force lag); the limits and the lag act inside MuJoCo (an actuator part declares its MJCF
+attributes). A profile is named (:data:`PROFILES`; the shipped ones are TOML files in ``sim/profiles/``), read
+from a user's TOML file (:func:`load_hardware`), or built in Python from parts, shipped or a user's own. A controller knows of its hardware only what :meth:`Hardware.info` tells it through its
 :class:`~vgt7sim.control.base.Setup`, never the plant.
 """
 
 from __future__ import annotations
 
-from collections import deque
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
@@ -26,7 +32,15 @@ import numpy as np
 
 from vgt7sim.control.base import HardwareInfo
 from vgt7sim.errors import HardwareFileError, ParameterError, UnknownNameError
-from vgt7sim.files import read_toml
+from vgt7sim.files import TomlTable, read_toml
+from vgt7sim.sim.actuators import ActuatorChain, ComputationDelay, ForceLag, ForceLimit, merge_mjcf_attributes
+from vgt7sim.sim.sensors import VELOCITY_ESTIMATES, Encoders
+
+__all__ = ["PROFILES", "PROFILE_DIR", "Actuator", "ActuatorChain", "ComputationDelay", "Encoders", "ForceLag",
+           "ForceLimit", "Hardware", "IdealActuator", "IdealSensor", "Sensor", "load_hardware"]
+
+#: Where the shipped profiles' files are.
+PROFILE_DIR = Path(__file__).with_name("profiles")
 
 
 @runtime_checkable
@@ -77,33 +91,6 @@ class IdealActuator:
         return command
 
 
-@dataclass
-class ComputationDelay:
-    """A whole number of control periods between a measurement and the force computed from it reaching the plant.
-
-    The command of period k is applied over period k + ``periods``; before the first command arrives the actuators
-    apply ``initial`` (zero force: nothing has been computed yet).
-
-    Attributes:
-        periods: the delay [control periods], an integer >= 1.
-    """
-
-    periods: int = 1
-    _queue: deque = field(default_factory=deque, init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        if isinstance(self.periods, bool) or not isinstance(self.periods, int | np.integer) or self.periods < 1:
-            raise ParameterError(f"computation delay must be an integer >= 1 [control periods], got {self.periods!r}")
-        self.reset()
-
-    def reset(self) -> None:
-        self._queue = deque(np.zeros(7) for _ in range(self.periods))
-
-    def apply(self, t: float, command: np.ndarray) -> np.ndarray:
-        self._queue.append(np.array(command, dtype=float))
-        return self._queue.popleft()
-
-
 @dataclass(frozen=True)
 class Hardware:
     """A hardware profile: the sensor and the actuator between the plant and the controller.
@@ -137,30 +124,136 @@ class Hardware:
         return isinstance(self.sensor, IdealSensor) and isinstance(self.actuator, IdealActuator)
 
     def info(self) -> HardwareInfo:
-        """What a controller may know of this hardware (its :class:`~vgt7sim.control.base.Setup`)."""
-        return HardwareInfo(name=self.name, delay_periods=int(getattr(self.actuator, "periods", 0)))
+        """What a controller may know of this hardware (its :class:`~vgt7sim.control.base.Setup`): what each part's
+        ``info()`` says (a user's part without one tells nothing)."""
+        fields: dict = {}
+        for part in (self.sensor, self.actuator):
+            if callable(getattr(part, "info", None)):
+                fields.update(part.info())
+        known = set(HardwareInfo.__dataclass_fields__) - {"name"}
+        return HardwareInfo(name=self.name, **{k: v for k, v in fields.items() if k in known})
+
+    def mjcf_attributes(self) -> list[dict[str, str]] | None:
+        """The MJCF attributes of the seven actuators that the actuator's parts realise in MuJoCo (None: none)."""
+        return merge_mjcf_attributes([self.actuator])
 
     def describe(self) -> dict[str, str]:
         """For the run's summary: the profile's name and its parts."""
         return {"name": self.name, "sensor": repr(self.sensor), "actuator": repr(self.actuator)}
 
 
-#: The shipped hardware profiles.
-PROFILES: dict[str, Hardware] = {
-    "ideal": Hardware(),
-    "delay": Hardware(name="delay", actuator=ComputationDelay(1)),
+#: The hardware file's keys: section -> key -> what it is.
+HARDWARE_KEYS = {
+    "hardware": {"name": "the profile's name", "description": "one line"},
+    "sensor": {"kind": "ideal | encoders", "leg_resolution_um": "linear encoder count on a leg [um]",
+               "twist_counts_per_rev": "rotary encoder counts per revolution of the twist",
+               "leg_noise_um": "RMS white noise on a leg [um]", "twist_noise_urad": "RMS white noise on the twist [urad]",
+               "velocity": " | ".join(VELOCITY_ESTIMATES), "velocity_cutoff_hz": "low pass of the filtered velocity [Hz]"},
+    "actuator": {"delay_periods": "whole control periods of computation delay",
+                 "leg_force_limit_N": "most force of a leg [N]", "twist_torque_limit_Nm": "most twist torque [N m]",
+                 "leg_lag_hz": "first-order force lag bandwidth of a leg [Hz]",
+                 "twist_lag_hz": "first-order torque lag bandwidth of the twist [Hz]"},
 }
+
+
+def _sensor_from(table: TomlTable | None) -> Sensor:
+    if table is None:
+        return IdealSensor()
+    table.check_keys(set(HARDWARE_KEYS["sensor"]))
+    kind = table.string("kind", "encoders", choices=("ideal", "encoders"))
+    if kind == "ideal":
+        extra = sorted(set(table.keys()) - {"kind"})
+        if extra:
+            raise table.fail(f"kind = \"ideal\" takes no {extra[0]}")
+        return IdealSensor()
+    leg_um = table.number("leg_resolution_um", 0.0, lower=0.0, upper=1e4)
+    counts = table.integer("twist_counts_per_rev", 0, lower=0, upper=2**40)
+    leg_noise = table.number("leg_noise_um", 0.0, lower=0.0, upper=1e4)
+    twist_noise = table.number("twist_noise_urad", 0.0, lower=0.0, upper=1e6)
+    velocity = table.string("velocity", "true", choices=VELOCITY_ESTIMATES)
+    cutoff = table.number("velocity_cutoff_hz", None, positive=True, upper=1e6) \
+        if velocity == "filtered" else None
+    if velocity != "filtered" and table.get("velocity_cutoff_hz") is not None:
+        raise table.fail(f"velocity_cutoff_hz is for velocity = \"filtered\" only (velocity is {velocity!r})")
+    if velocity == "filtered" and cutoff is None:
+        raise table.fail("velocity = \"filtered\" needs velocity_cutoff_hz [Hz]")
+    twist = 2.0 * math.pi / counts if counts else 0.0
+    return Encoders(resolution=np.array([leg_um * 1e-6] * 6 + [twist]),
+                    noise=np.array([leg_noise * 1e-6] * 6 + [twist_noise * 1e-6]), velocity=velocity, cutoff_hz=cutoff)
+
+
+def _actuator_from(table: TomlTable | None) -> Actuator:
+    if table is None:
+        return IdealActuator()
+    table.check_keys(set(HARDWARE_KEYS["actuator"]))
+    delay = table.integer("delay_periods", 0, lower=0, upper=1000)
+    leg_limit = table.number("leg_force_limit_N", math.inf, positive=True, upper=1e9)
+    twist_limit = table.number("twist_torque_limit_Nm", math.inf, positive=True, upper=1e9)
+    leg_lag = table.number("leg_lag_hz", math.inf, positive=True, upper=1e9)
+    twist_lag = table.number("twist_lag_hz", math.inf, positive=True, upper=1e9)
+    parts: list = []
+    if delay:
+        parts.append(ComputationDelay(delay))
+    if math.isfinite(leg_limit) or math.isfinite(twist_limit):
+        parts.append(ForceLimit(np.array([leg_limit] * 6 + [twist_limit])))
+    if math.isfinite(leg_lag) or math.isfinite(twist_lag):
+        parts.append(ForceLag(np.array([leg_lag] * 6 + [twist_lag])))
+    if not parts:
+        return IdealActuator()
+    return parts[0] if len(parts) == 1 and isinstance(parts[0], ComputationDelay) else ActuatorChain(tuple(parts))
+
+
+def read_hardware_file(path: Path) -> Hardware:
+    """A hardware profile from a TOML file (see :func:`load_hardware`)."""
+    doc = read_toml(path, what="hardware file", error=HardwareFileError)
+    doc.check_keys(set(HARDWARE_KEYS))
+    head = doc.table("hardware", None)
+    name = path.stem
+    if head is not None:
+        head.check_keys(set(HARDWARE_KEYS["hardware"]))
+        name = head.string("name", path.stem)
+        head.string("description", "")
+    try:
+        return Hardware(name=name, sensor=_sensor_from(doc.table("sensor", None)),
+                        actuator=_actuator_from(doc.table("actuator", None)))
+    except ParameterError as exc:
+        raise HardwareFileError(f"hardware file {path}: {exc}") from None
+
+
+def _shipped() -> dict[str, Hardware]:
+    out = {"ideal": Hardware()}
+    order = {"delay": 0, "industrial": 1, "budget": 2}
+    for f in sorted(PROFILE_DIR.glob("*.toml"), key=lambda f: (order.get(f.stem, 9), f.stem)):
+        out[f.stem] = read_hardware_file(f)
+    return out
+
+
+#: The shipped hardware profiles, by name: ``ideal`` and the files in ``sim/profiles/``.
+PROFILES: dict[str, Hardware] = _shipped()
 
 
 def load_hardware(hardware: str | Path | Hardware) -> Hardware:
     """A hardware profile by name (:data:`PROFILES`), from a TOML file, or as given.
 
-    A hardware file::
+    A hardware file (every key optional; a missing section is ideal)::
 
         [hardware]
         name = "my_rig"              # the profile's name (default: the file's stem)
+        description = "..."
+        [sensor]
+        kind = "encoders"            # or "ideal"
+        leg_resolution_um = 0.1      # linear encoder count on the legs [um] (0: not quantized)
+        twist_counts_per_rev = 1048576
+        leg_noise_um = 0.0           # RMS white noise [um]
+        twist_noise_urad = 0.0       # [urad]
+        velocity = "difference"      # true | difference | filtered
+        velocity_cutoff_hz = 200.0   # the low pass of "filtered" [Hz]
         [actuator]
         delay_periods = 1            # whole control periods of computation delay (0: none)
+        leg_force_limit_N = 200.0    # (inf or absent: unlimited)
+        twist_torque_limit_Nm = 20.0
+        leg_lag_hz = 300.0           # first-order force lag bandwidth (absent: none)
+        twist_lag_hz = 300.0
 
     Raises:
         UnknownNameError: neither a profile's name nor a ``.toml`` file.
@@ -175,23 +268,4 @@ def load_hardware(hardware: str | Path | Hardware) -> Hardware:
         return PROFILES[key]
     if not key.lower().endswith(".toml"):
         raise UnknownNameError("hardware profile", key, [*PROFILES, "a .toml hardware file"])
-    path = Path(key)
-    doc = read_toml(path, what="hardware file", error=HardwareFileError)
-    doc.check_keys({"hardware", "sensor", "actuator"})
-    head = doc.table("hardware", None)
-    name = path.stem if head is None else head.string("name", path.stem)
-    if head is not None:
-        head.check_keys({"name"})
-    sensor = doc.table("sensor", None)
-    if sensor is not None:
-        sensor.check_keys({"kind"})
-        sensor.string("kind", "ideal", choices=("ideal",))
-    act = doc.table("actuator", None)
-    delay = 0
-    if act is not None:
-        act.check_keys({"delay_periods"})
-        delay = act.integer("delay_periods", 0, lower=0, upper=1000)
-    try:
-        return Hardware(name=name, actuator=ComputationDelay(delay) if delay else IdealActuator())
-    except ParameterError as exc:
-        raise HardwareFileError(f"hardware file {path}: {exc}") from None
+    return read_hardware_file(Path(key))

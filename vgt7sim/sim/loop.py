@@ -56,12 +56,14 @@ class PlantTip:
 
 
 class Step(NamedTuple):
-    """One control step: what the controller saw and returned, the force applied and the force on the tool."""
+    """One control step: what the controller saw and returned, the force applied (with drives in MuJoCo: its mean
+    over the period), the force on the tool and, with drives, which actuators' limits bound in the period."""
 
     observation: Observation
     action: Action
     applied: np.ndarray
     tool: ToolForce | None
+    at_limit: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -103,8 +105,13 @@ class ClosedLoop:
         self._q, self._qd, self._qdd, self._r = (_read_only(x) for x in (plan.q, plan.qd, plan.qdd, plan.r))
         self._seeds = np.random.SeedSequence(spec.seed).spawn(3)  # the forces, the controller, the sensor
         self.model = DynamicsModel(spec.model_params or Params.nominal(), spec.body_set)
-        self.plant = Plant(spec.plant_params or Params.nominal(), spec.settings)
+        self.plant = Plant(spec.plant_params or Params.nominal(), spec.settings,
+                           actuators=self.resolved.hardware.mjcf_attributes())
         self.tip = PlantTip(self.plant)
+        params = spec.plant_params or Params.nominal()
+        margin = spec.settings.runaway_joint_margin * (params.upper - params.lower)
+        self._q_lo, self._q_hi = params.lower - margin, params.upper + margin
+        self._max_err2 = spec.settings.runaway_tip_error ** 2
         self.reset()
 
     def reset(self) -> None:
@@ -164,12 +171,32 @@ class ClosedLoop:
                             "whose force is a finite (3,) [N]")
         return tool
 
+    def _check_runaway(self) -> None:
+        """A tip error or a joint beyond the settings' bounds is a divergence (the plant ran away), named with the
+        time, as MuJoCo's own warnings are."""
+        plant, k = self.plant, min(self.k, len(self.plan) - 1)
+        gap = plant.tip - self.plan.r[k]
+        err2 = float(gap.dot(gap))
+        if not err2 <= self._max_err2:
+            raise DivergenceError(f"runaway: the tip is {math.sqrt(err2) * 1e3:.1f} mm from its path, beyond "
+                                  f"runaway_tip_error = {self.spec.settings.runaway_tip_error * 1e3:g} mm",
+                                  time=plant.time)
+        q = plant.q
+        out = (q < self._q_lo) | (q > self._q_hi)
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            params = self.plant.params
+            raise DivergenceError(f"runaway: joint {i} at {q[i]:.6g} is beyond its limits [{params.lower[i]:.6g}, "
+                                  f"{params.upper[i]:.6g}] by more than runaway_joint_margin = "
+                                  f"{self.spec.settings.runaway_joint_margin:g} of its range", time=plant.time)
+
     def advance(self, controller=None) -> Step:
         """One control step from sample k (with ``controller`` instead of the run's, if given).
 
         Raises:
             ControllerError: the controller raised, or returned something other than an Action with a (7,) force.
-            DivergenceError: non-finite forces, or a measured configuration that cannot be assembled.
+            DivergenceError: non-finite forces, a measured configuration that cannot be assembled, or a runaway (the
+                tip or a joint beyond the settings' bounds).
         """
         ctl = controller or self.controller
         plant = self.plant
@@ -196,7 +223,12 @@ class ClosedLoop:
         if not math.isfinite(total):  # a sum is finite iff every entry is (for sane magnitudes)
             raise DivergenceError(f"controller produced non-finite forces {np.asarray(force)}", time=t)
         applied = self.actuator.apply(t, force)
+        if self.k == 0:
+            plant.prime(applied)  # the drives start in a steady state (sim.actuators)
         tool = self._tool_force(t) if self.forces_on else None
         plant.step(applied, f_tip=None if tool is None else tool.force)
         self.k += 1
+        self._check_runaway()
+        if plant.drives:
+            return Step(obs, action, plant.applied_force, tool, plant.at_limit)
         return Step(obs, action, applied, tool)

@@ -52,7 +52,7 @@ def summarize(r: Run) -> dict:
         "path": spec.path,
         "task": spec.task if spec.task is None or isinstance(spec.task, str) else task.name,
         "task_name": task.name,
-        "hardware": res.hardware.describe(),
+        "hardware": _hardware(res.hardware.describe(), s),
         "redundancy": spec.redundancy,
         "plan": r.plan_stats,
         "seed": spec.seed,
@@ -81,6 +81,19 @@ def summarize(r: Run) -> dict:
         "versions": {"vgt7sim": __version__, "mujoco": r.plant_summary["mujoco"], "numpy": np.__version__,
                      "python": platform.python_version()},
     }
+
+
+def _hardware(described: dict, s: dict) -> dict:
+    """The hardware's block of a summary: its parts and, where they differ from ideal, how often each actuator's
+    limit bound and the largest command beside the largest applied force."""
+    out = dict(described)
+    if "at_limit" in s:
+        lim = s["at_limit"][:-1] if len(s["at_limit"]) > 1 else s["at_limit"]
+        out["limit_fraction"] = [float(x) for x in lim.mean(axis=0)]
+        out["limit_fraction_any"] = float(lim.any(axis=1).mean())
+    if "force_cmd" in s:
+        out["max_leg_force_cmd_N"] = float(np.abs(s["force_cmd"][:, :6]).max())
+    return out
 
 
 def timing(r: Run) -> dict:

@@ -83,8 +83,8 @@ def _leg_inertia(params: Params, mass: float, module: int) -> str:
 class _RobotWriter:
     """Writes ``vgt7.xml`` line by line; each part of the file is one method."""
 
-    def __init__(self, params: Params, settings: PlantSettings) -> None:
-        self.params, self.settings = params, settings
+    def __init__(self, params: Params, settings: PlantSettings, actuators: list[dict[str, str]] | None = None) -> None:
+        self.params, self.settings, self.actuators = params, settings, actuators
         self.lines: list[str] = []
         self.order: list[str] = []  # joints in the order written = MuJoCo's qpos order
 
@@ -255,9 +255,15 @@ class _RobotWriter:
         w("  </equality>")
         w("")
         w("  <actuator>")
-        w("    <!-- force [N] on the six legs, torque [N m] on the twist; no limits (the controller decides) -->")
-        for name in ACTUATED_JOINTS:
-            w(f'    <motor name="{name}" joint="{name}" gear="1"/>')
+        if self.actuators is None:
+            w("    <!-- force [N] on the six legs, torque [N m] on the twist; no limits (the controller decides) -->")
+            for name in ACTUATED_JOINTS:
+                w(f'    <motor name="{name}" joint="{name}" gear="1"/>')
+        else:
+            w("    <!-- force [N] on the six legs, torque [N m] on the twist, through the hardware's drives (limits, lag) -->")
+            for name, attrs in zip(ACTUATED_JOINTS, self.actuators, strict=True):
+                extra = "".join(f' {k}="{v}"' for k, v in attrs.items())
+                w(f'    <general name="{name}" joint="{name}" gear="1"{extra}/>')
         w("  </actuator>")
         w("")
         w("  <sensor>")
@@ -277,9 +283,18 @@ class _RobotWriter:
         w("</mujoco>")
 
 
-def robot_xml(params: Params | None = None, settings: PlantSettings | None = None) -> str:
-    """Text of ``vgt7.xml`` for the given parameters and plant settings."""
-    writer = _RobotWriter(params or Params.nominal(), settings or PlantSettings())
+def robot_xml(params: Params | None = None, settings: PlantSettings | None = None,
+              actuators: list[dict[str, str]] | None = None) -> str:
+    """Text of ``vgt7.xml`` for the given parameters and plant settings.
+
+    Args:
+        actuators: MJCF attributes of the seven actuators, from a hardware profile's drives
+            (:meth:`~vgt7sim.sim.hardware.Hardware.mjcf_attributes`: ``forcerange``, ``dyntype`` ...); None: plain
+            unlimited motors (the ideal hardware).
+    """
+    if actuators is not None and len(actuators) != len(ACTUATED_JOINTS):
+        raise ValueError(f"actuators must give the attributes of {len(ACTUATED_JOINTS)} actuators, got {len(actuators)}")
+    writer = _RobotWriter(params or Params.nominal(), settings or PlantSettings(), actuators)
     writer.header()
     writer.defaults()
     writer.worldbody()
@@ -342,11 +357,12 @@ def write_mjcf(directory: Path | str = MJCF_DIR, params: Params | None = None,
     return paths
 
 
-def load_model(params: Params | None = None, settings: PlantSettings | None = None):
-    """Compile the scene in memory for the given (possibly perturbed) parameters.
+def load_model(params: Params | None = None, settings: PlantSettings | None = None,
+               actuators: list[dict[str, str]] | None = None):
+    """Compile the scene in memory for the given (possibly perturbed) parameters (and the hardware's drives).
 
     Returns:
         A ``mujoco.MjModel`` of ``scene.xml`` with ``vgt7.xml`` generated from ``params``.
     """
-    assets = {ROBOT_FILE: robot_xml(params, settings).encode()}
+    assets = {ROBOT_FILE: robot_xml(params, settings, actuators).encode()}
     return mujoco.MjModel.from_xml_string(scene_xml(), assets)

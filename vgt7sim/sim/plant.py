@@ -106,14 +106,19 @@ class Plant:
         settings: time step, integrator and constraint settings (defaults if None).
         diverged_violation: loop violation [m] beyond which :meth:`step` raises
             :class:`DivergenceError`; None to only measure it.
+        actuators: MJCF attributes of the seven actuators from the hardware's drives (force limits, lag:
+            :meth:`~vgt7sim.sim.hardware.Hardware.mjcf_attributes`); None: plain unlimited motors. With drives the
+            plant steps its sub-steps one at a time and reports the force it applied, averaged over the period
+            (:attr:`applied_force`), and whether a limit bound in it (:attr:`at_limit`).
     """
 
     def __init__(self, params: Params | None = None, settings: PlantSettings | None = None, *,
-                 diverged_violation: float | None = DIVERGED_VIOLATION) -> None:
+                 diverged_violation: float | None = DIVERGED_VIOLATION,
+                 actuators: list[dict[str, str]] | None = None) -> None:
         self.diverged_violation = diverged_violation
         self.params = params or Params.nominal()
         self.settings = settings or PlantSettings()
-        self.model = mjcf.load_model(self.params, self.settings)
+        self.model = mjcf.load_model(self.params, self.settings, actuators)
         self.data = mujoco.MjData(self.model)
         d = self.data  # views of its buffers, kept: MjData's attribute access builds a new view each time (~1 us)
         self._qpos_v, self._qvel_v, self._site_xpos_v, self._xipos_v = d.qpos, d.qvel, d.site_xpos, d.xipos
@@ -131,6 +136,17 @@ class Plant:
         self._violation: float | None = None  # of the current state, once computed
         self._substeps = self.settings.substeps
         self._warn_seen = np.zeros(int(mujoco.mjtWarning.mjNWARNING), dtype=int)
+        self.drives = actuators is not None
+        self._force_v = d.actuator_force
+        limited = m.actuator_forcelimited.astype(bool)
+        self.force_limit = np.where(limited, m.actuator_forcerange[:, 1], np.inf)
+        self._act_adr = np.array(m.actuator_actadr)  # -1: no activation (no lag)
+        self._lagged = self._act_adr >= 0
+        taus = m.actuator_dynprm[self._lagged, 0]
+        # exp(-n h / tau) for the sub-steps n of a period and each lagged drive, (substeps, n_lagged)
+        self._decay = np.exp(-np.arange(self.settings.substeps)[:, None] * m.opt.timestep / taus[None, :])
+        self.applied_force = np.zeros(7)
+        self.at_limit = np.zeros(7, dtype=bool)
         self.reset(self.params.q_home)
 
     # ------------------------------------------------------------------ state
@@ -153,6 +169,8 @@ class Plant:
         d.qpos[self._qadr] = mjcf.qpos_from_coordinates(q, passive)
         d.qvel[self._vadr] = joint_velocity_map(passive_jacobian(q, self.params)) @ qd
         mujoco.mj_forward(self.model, d)
+        self.applied_force = np.zeros(7)
+        self.at_limit = np.zeros(7, dtype=bool)
         self._warn_seen[:] = self._warning_numbers()
         self._messages_at_reset = MUJOCO_MESSAGES.copy()
 
@@ -266,9 +284,40 @@ class Plant:
                 loop violation over 1 mm, naming the time.
         """
         self.apply(force, f_tip=f_tip)
-        mujoco.mj_step(self.model, self.data, self._substeps)
+        if not self.drives:
+            mujoco.mj_step(self.model, self.data, self._substeps)
+        else:
+            start = self.data.act[self._act_adr[self._lagged]] if self._lagged.any() else None
+            mujoco.mj_step(self.model, self.data, self._substeps)
+            self._drive_forces(start)
         self._refresh()
         self._check()
+
+    def _drive_forces(self, start: np.ndarray | None) -> None:
+        """The mean of the drives' force over the period just stepped, and whether a limit bound in it.
+
+        With the command c held, MuJoCo's ``filterexact`` lag gives sub-step n the force ``clamp(a_n)``,
+        ``a_n = c + (a_0 - c) exp(-n h / tau)`` (the activation at the sub-step's start; tested against stepping one
+        sub-step at a time), so the period's forces follow from the activation at its start, in closed form.
+        """
+        c = self._ctrl_v.copy()
+        lim = self.force_limit
+        if start is None:
+            forces = np.clip(c, -lim, lim)[None, :]
+        else:
+            levels = np.broadcast_to(c, (self._substeps, 7)).copy()
+            lag = self._lagged
+            levels[:, lag] = c[lag] + (start - c[lag]) * self._decay
+            forces = np.clip(levels, -lim, lim)
+        self.applied_force = forces.mean(axis=0)
+        self.at_limit = (np.abs(forces) >= lim * (1.0 - 1e-12)).any(axis=0)
+
+    def prime(self, force) -> None:
+        """Put each lagged drive in the steady state of applying ``force`` (7,) [N, N m]: the run starts as if the
+        hardware had been applying it before t = 0 (:mod:`vgt7sim.sim.actuators`). Nothing for plain motors."""
+        if self._lagged.any():
+            force = check_finite_array("Plant: force", force, (7,))
+            self.data.act[self._act_adr[self._lagged]] = force[self._lagged]
 
     def _refresh(self) -> None:
         # mj_step leaves positions-derived quantities one step behind; bring them up to date.

@@ -29,10 +29,13 @@ class Recorder:
             off).
         hardware: record what the hardware measured and the controller commanded besides the true joints and the
             applied force (``q_meas``, ``qd_meas``, ``force_cmd``): for hardware other than ideal, where they differ.
+        limits: record which actuators' limits bound in each period (``at_limit``, (N, 7) bool): for hardware whose
+            drives MuJoCo models.
     """
 
     def __init__(self, plan: JointPlan, n: int, controller, *, tool_axis: bool = False,
-                 task_series: Mapping[str, Diagnostic] | None = None, hardware: bool = False) -> None:
+                 task_series: Mapping[str, Diagnostic] | None = None, hardware: bool = False,
+                 limits: bool = False) -> None:
         declared = dict(getattr(controller, "diagnostics", {}) or {})
         self.name = getattr(controller, "name", type(controller).__name__)
         self.specs = {**STANDARD_DIAGNOSTICS, **declared}
@@ -59,6 +62,9 @@ class Recorder:
         if hardware:
             for key, shape in (("q_meas", 7), ("qd_meas", 7), ("force_cmd", 7)):
                 self.series[key] = np.zeros((n, shape))
+        self.limits = limits
+        if limits:
+            self.series["at_limit"] = np.zeros((n, 7), dtype=bool)
 
     def measure(self, k: int, plant: Plant, r_des: np.ndarray) -> None:
         """The plant's true state at sample k."""
@@ -85,6 +91,8 @@ class Recorder:
         if self.hardware:
             self.measured(k, step.observation.q, step.observation.qd)
             s["force_cmd"][k] = action.force
+        if step.at_limit is not None and self.limits:
+            s["at_limit"][k] = step.at_limit
         if step.tool is not None:
             s["f_ext"][k] = step.tool.force
             for key, value in step.tool.series.items():

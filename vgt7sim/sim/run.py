@@ -28,7 +28,8 @@ class Run:
     (N,), the controller's own diagnostics, ``violation`` (N,) [m] and ``qpos`` (N, 15) (the full plant state, for
     renders); ``tool_axis`` (N, 3) where the task holds the axis; the series the task's force model declares; and,
     for hardware other than ideal, ``q_meas``, ``qd_meas`` (what the controller observed) and ``force_cmd`` (what
-    it commanded). ``timing`` holds the wall-clock figures: ``wall_s``, ``plan_s`` and the controller's timing
+    it commanded) and, with drives in MuJoCo, ``at_limit`` (N, 7) bool (which limits bound in each period; ``force``
+    is then the applied force averaged over the period). ``timing`` holds the wall-clock figures: ``wall_s``, ``plan_s`` and the controller's timing
     diagnostics (SCM: ``ga_time`` (N,) [s]). ``plan_stats`` describes the joint plan: its ``redundancy``, the
     smallest ``margin`` of a joint to a limit (fraction of its range) and the largest leg velocity
     ``max_joint_velocity`` [m/s].
@@ -91,7 +92,7 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
     model = loop.force_model
     rec = Recorder(plan, n, loop.controller, tool_axis=res.holds_axis,
                    task_series=getattr(model, "series", None) if model is not None else None,
-                   hardware=not res.hardware.ideal)
+                   hardware=not res.hardware.ideal, limits=plant.drives)
     start = time.perf_counter()
     last_report = start
     for k in range(n):

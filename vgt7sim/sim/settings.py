@@ -33,6 +33,9 @@ class PlantSettings:
         eq_timeconst: equality-constraint time constant (solref[0]) [s].
         eq_dampratio: equality-constraint damping ratio (solref[1]) [-].
         eq_solimp: equality-constraint impedance (solimp: dmin, dmax, width [m], mid, power).
+        runaway_tip_error: a tip error beyond this is a runaway, a :class:`~vgt7sim.DivergenceError` naming the time
+            [m] (an honest run stays under about 6 mm: an uncalibrated robot in the geometric Monte Carlo).
+        runaway_joint_margin: a joint beyond its limits by more than this fraction of its range is a runaway [-].
     """
 
     timestep: float = 1.0e-4
@@ -44,9 +47,12 @@ class PlantSettings:
     eq_timeconst: float = 2.0e-4
     eq_dampratio: float = 1.0
     eq_solimp: tuple[float, float, float, float, float] = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+    runaway_tip_error: float = 0.05
+    runaway_joint_margin: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("timestep", "control_period", "tolerance", "eq_timeconst", "eq_dampratio"):
+        for name in ("timestep", "control_period", "tolerance", "eq_timeconst", "eq_dampratio", "runaway_tip_error",
+                     "runaway_joint_margin"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ParameterError(f"PlantSettings.{name} must be a finite number > 0, got {value!r}")

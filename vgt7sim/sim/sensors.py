@@ -1,0 +1,142 @@
+"""Sensor parts: encoders (quantization and white noise on q) and the velocity the controller gets.
+
+A real VGT-7 measures its legs with linear encoders and its twist with a rotary one; the controller's q-dot is
+then not measured at all but estimated from the encoder counts. :class:`Encoders` is that sensor:
+
+* **quantization**: ``q_m = res * round((q + n) / res)`` per joint (``res`` [m] for a leg, ``2 pi / counts`` [rad]
+  for the twist; 0: not quantized), rounding to the nearest count (an encoder whose zero is calibrated);
+* **white noise** ``n ~ N(0, noise^2)`` per joint and sample, drawn from the run's sensor random source (seeded);
+* **velocity** (:data:`VELOCITY_ESTIMATES`):
+
+  - ``true``: MuJoCo's exact q-dot (an ideal tachometer);
+  - ``difference``: the backward difference of the measured positions, ``(q_m,k - q_m,k-1) / T``; it is the mean
+    velocity over the last period, so it lags the true one by half a period;
+  - ``filtered``: that difference through a first-order low pass of cut-off ``cutoff_hz``, discretised exactly at
+    the control rate, ``v_k = v_k-1 + beta (d_k - v_k-1)``, ``beta = 1 - exp(-2 pi f_c T)``; its transfer function
+    is :func:`filtered_difference_tf`.
+
+  The first sample has no previous one: the estimate is zero there (every run starts at rest).
+
+The controller learns how its q-dot is estimated from :meth:`Encoders.info` (its ``Setup.hardware``), never from
+the plant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vgt7sim.errors import ParameterError
+
+#: How the controller's q-dot may be estimated.
+VELOCITY_ESTIMATES = ("true", "difference", "filtered")
+
+
+def _per_joint(name: str, value, *, allow_inf: bool = False) -> np.ndarray:
+    """A (7,) array of finite numbers >= 0 from a scalar or 7 values, else a named error."""
+    try:
+        arr = np.array(np.broadcast_to(np.asarray(value, dtype=float), (7,)))
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number or 7 numbers, got {value!r}") from None
+    ok = (arr >= 0) & (np.isfinite(arr) | (allow_inf & np.isposinf(arr)))
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        raise ParameterError(f"{name}[{i}] = {float(arr[i])!r} must be a finite number >= 0")
+    return arr
+
+
+def difference_blend(cutoff_hz: float, period: float) -> float:
+    """``beta`` of the filtered difference: the exact discretisation of a first-order low pass at ``period``."""
+    return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * period)
+
+
+def filtered_difference_tf(cutoff_hz: float | None, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """The transfer function from the measured position to the velocity estimate, in ``z^-1``:
+    ``(num, den)`` with ``V(z) = num(z^-1) / den(z^-1) Q(z)``; ``cutoff_hz=None`` gives the plain difference
+    ``(1 - z^-1) / T``."""
+    if cutoff_hz is None:
+        return np.array([1.0, -1.0]) / period, np.array([1.0, 0.0])
+    beta = difference_blend(cutoff_hz, period)
+    return np.array([beta, -beta]) / period, np.array([1.0, -(1.0 - beta)])
+
+
+@dataclass
+class Encoders:
+    """Encoders on the seven joints, and the velocity estimate the controller gets (see the module docstring).
+
+    Attributes:
+        resolution: one count per joint (7,) (or one number for all) [m for a leg, rad for the twist]; 0: none.
+        noise: RMS white noise per joint (7,) [m, rad], added before quantization; 0: none.
+        velocity: one of :data:`VELOCITY_ESTIMATES`.
+        cutoff_hz: the low pass of the ``filtered`` estimate [Hz] (only for it).
+    """
+
+    resolution: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    noise: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    velocity: str = "true"
+    cutoff_hz: float | None = None
+    _rng: np.random.Generator | None = field(default=None, init=False, repr=False, compare=False)
+    _prev: tuple | None = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self.resolution = _per_joint("encoder resolution", self.resolution)
+        self.noise = _per_joint("encoder noise", self.noise)
+        if self.velocity not in VELOCITY_ESTIMATES:
+            raise ParameterError(f"velocity estimate must be one of {', '.join(VELOCITY_ESTIMATES)}, "
+                                 f"got {self.velocity!r}")
+        if self.velocity == "filtered":
+            c = self.cutoff_hz
+            if isinstance(c, bool) or not isinstance(c, int | float) or not (math.isfinite(c) and c > 0):
+                raise ParameterError(f"the filtered velocity estimate needs cutoff_hz, a finite number > 0 [Hz], "
+                                     f"got {c!r}")
+            self.cutoff_hz = float(c)
+        elif self.cutoff_hz is not None:
+            raise ParameterError(f"cutoff_hz is for the filtered velocity estimate only (velocity = "
+                                 f"{self.velocity!r}), got {self.cutoff_hz!r}")
+        self._quantized = self.resolution > 0
+        self._res = np.where(self._quantized, self.resolution, 1.0)
+        self._noisy = bool((self.noise > 0).any())
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self._rng = rng
+        self._prev = None
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        """The measured positions of the true ``q`` (noise drawn from the run's source, then quantized)."""
+        if self._noisy:
+            q = q + self._rng.normal(0.0, 1.0, 7) * self.noise
+        if self._quantized.any():
+            q = np.where(self._quantized, np.round(q / self._res) * self._res, q)
+        return q
+
+    def measure(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        qm = self.position(q)
+        if self.velocity == "true":
+            return qm, qd
+        prev = self._prev
+        if prev is None:
+            v = np.zeros(7)
+        else:
+            t0, q0, v0 = prev
+            dt = t - t0
+            if not dt > 0:
+                raise ParameterError(f"encoders measured twice at t = {t!r} s: a velocity estimate needs time to "
+                                     "advance between measurements")
+            v = (qm - q0) / dt
+            if self.velocity == "filtered":
+                v = v0 + difference_blend(self.cutoff_hz, dt) * (v - v0)
+        self._prev = (t, qm, v)
+        return qm, v
+
+    def info(self) -> dict:
+        """What a controller may know of this sensor (:class:`~vgt7sim.control.base.HardwareInfo` fields)."""
+        return {"resolution": tuple(self.resolution.tolist()), "noise": tuple(self.noise.tolist()),
+                "velocity": self.velocity, "velocity_cutoff_hz": self.cutoff_hz}
+
+    def __repr__(self) -> str:
+        res = ", ".join(f"{x:.3g}" for x in self.resolution)
+        noise = "" if not self._noisy else ", noise [" + ", ".join(f"{x:.3g}" for x in self.noise) + "]"
+        vel = self.velocity + ("" if self.cutoff_hz is None else f" {self.cutoff_hz:g} Hz")
+        return f"Encoders(resolution [{res}]{noise}, velocity {vel})"
