@@ -216,7 +216,7 @@ def test_the_hardware_stage_lives_in_sim_and_the_loop_measures_through_it() -> N
         assert getattr(vgt7sim, name).__module__ == "vgt7sim.sim.hardware", name
     for name in ("ComputationDelay", "ForceLimit", "ForceLag", "ActuatorChain"):
         assert getattr(vgt7sim, name).__module__ == "vgt7sim.sim.actuators", name
-    assert getattr(vgt7sim, "Encoders").__module__ == "vgt7sim.sim.sensors"
+    assert vgt7sim.Encoders.__module__ == "vgt7sim.sim.sensors"
     for module in ("vgt7sim.sim.hardware", "vgt7sim.sim.sensors", "vgt7sim.sim.actuators"):
         # a part of the hardware is plain code, like a controller (MuJoCo realises the drives from their attributes)
         assert "mujoco" not in reach(module), module

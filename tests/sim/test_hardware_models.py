@@ -33,7 +33,8 @@ def test_encoders_quantize_to_whole_counts_and_count_every_step() -> None:
     assert np.abs(meas - q).max() <= 0.5 * res.max() * (1 + 1e-9)
     assert (np.abs(meas - q) <= 0.5 * res * (1 + 1e-9)).all()
     # every count passed on the way is seen once: 37 or 38 levels on a leg, 13 or 14 on the twist
-    assert len(np.unique(np.round(counts[:, 0]))) == int(np.floor(ramp[-1] / 1e-6 + 0.5) - np.floor(ramp[0] / 1e-6 + 0.5)) + 1
+    first, last = (int(np.floor(x / 1e-6 + 0.5)) for x in (ramp[0], ramp[-1]))
+    assert len(np.unique(np.round(counts[:, 0]))) == last - first + 1
     assert len(np.unique(np.round(counts[:, 6]))) == 14
 
 
@@ -186,8 +187,9 @@ def test_a_runaway_is_a_divergence_naming_the_time() -> None:
         run(RunSpec(case=2, controller="scm", forces=True, hardware="industrial", duration=1.5))
     # a joint beyond its limits by more than the margin (the tip's bound set out of the way)
     settings = PlantSettings(runaway_tip_error=10.0, runaway_joint_margin=0.01)
-    with pytest.raises(DivergenceError, match=r"diverged at t = 0\.\d+ s: runaway: joint \d at [0-9.]+ is beyond its limits \[[0-9.]+, [0-9.]+\] "
-                                              "by more than runaway_joint_margin = 0.01 of its range"):
+    with pytest.raises(DivergenceError, match=r"diverged at t = 0\.\d+ s: runaway: joint \d at [0-9.]+ is beyond "
+                                              r"its limits \[[0-9.]+, [0-9.]+\] by more than runaway_joint_margin = "
+                                              "0.01 of its range"):
         run(RunSpec(case=1, controller=Pushes, duration=1.0, settings=settings, kp=0.0, kv=0.0))
 
 

@@ -20,6 +20,7 @@ from vgt7sim.control.base import (
     check_period,
     resolve_options,
 )
+from vgt7sim.control.linear import LinearJoint, linear_map
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kernels import computed_force as computed_force_kernel
 
@@ -79,3 +80,14 @@ class ComputedForceControl:
         """Forces for one control period (eq 20) with the fixed gains."""
         force, _ = self.law(obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des, self.kp, self.kv)
         return Action(force=force, diagnostics={"kp_norm": self._kp_norm, "kv_norm": self._kv_norm})
+
+    def linear_joint(self, joint: int) -> LinearJoint:
+        """One joint's law as a linear state space (input the measured ``[q, q-dot]``, output the commanded
+        acceleration, the desired motion zero): ``u = -Kp_jj q - Kv_jj q-dot`` (the diagonal of the gains; see
+        :mod:`vgt7sim.analysis`)."""
+        kp, kv = float(self.kp[joint, joint]), float(self.kv[joint, joint])
+        return linear_map(lambda x, y: (x, np.array([-kp * y[0] - kv * y[1]])), 0, 2)
+
+    def linear_variants(self) -> dict[str, object]:
+        """The linear models the analysis checks, by name: one, at the fixed gains."""
+        return {"": self.linear_joint}

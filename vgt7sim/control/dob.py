@@ -32,6 +32,7 @@ import numpy as np
 
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Option, Setup
 from vgt7sim.control.cfc import ComputedForceControl
+from vgt7sim.control.linear import LinearJoint, linear_map
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 
@@ -105,3 +106,16 @@ class DisturbanceObserverControl(ComputedForceControl):
         f_est = np.linalg.solve(jac @ jac.T, jac @ (terms.mass_matrix @ self._estimate))
         return Action(force=force, diagnostics={"kp_norm": self._kp_norm, "kv_norm": self._kv_norm,
                                                 "disturbance": self._estimate.copy(), "f_tip_est": f_est})
+
+    def linear_joint(self, joint: int) -> LinearJoint:
+        """One joint as a linear state space (input the measured ``[q, q-dot]``, output the commanded acceleration,
+        the desired motion zero; states: the last q-dot, the last command, the estimate)."""
+        kp, kv, b, period = float(self.kp[joint, joint]), float(self.kv[joint, joint]), self._blend, self.period
+
+        def step(x: np.ndarray, y: np.ndarray):
+            v_prev, cmd_prev, est = x
+            est = est + b * ((y[1] - v_prev) / period - cmd_prev - est)
+            u = -kp * y[0] - kv * y[1] - est
+            return np.array([y[1], u, est]), np.array([u])
+
+        return linear_map(step, 3, 2)

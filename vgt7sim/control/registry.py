@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from vgt7sim.control.base import Diagnostic, Option, resolve_options
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.dob import DisturbanceObserverControl
+from vgt7sim.control.hdob import HardwareObserverControl
 from vgt7sim.control.scm import SmoothSwitchingControl, SwitchingControl
 from vgt7sim.errors import ControllerError, UnknownNameError
 from vgt7sim.plugins import check_signature, is_reference, load_class
@@ -24,6 +25,7 @@ SHIPPED: dict[str, type] = {
     "scm": SwitchingControl,
     "dob": DisturbanceObserverControl,
     "scm-smooth": SmoothSwitchingControl,
+    "dob-hw": HardwareObserverControl,
 }
 CONTROLLERS = tuple(SHIPPED)
 #: The constructor every controller has.

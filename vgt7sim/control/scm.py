@@ -43,6 +43,7 @@ from vgt7sim.control import kernels
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Option, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.ga import Codec, GASettings, initial_population, minimize
+from vgt7sim.control.linear import linear_map
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import tip_jets
@@ -331,6 +332,17 @@ class SwitchingControl(ComputedForceControl):
             "scm_active": active, "ga_evaluations": evals, "predicted": predicted, "ga_time": ga_time,
             "kp_norm": self._kp_norm if fixed else float(np.linalg.norm(kp)),
             "kv_norm": self._kv_norm if fixed else float(np.linalg.norm(kv))})
+
+
+    def linear_variants(self) -> dict[str, object]:
+        """The linear models the analysis checks: the fixed gains, and the largest diagonal gains of the GA's search
+        box (the GA switches among full matrices within it; the two bracket what it may choose)."""
+        kp_max, kv_max = self.setup.kp_bounds[1], self.setup.kv_bounds[1]
+
+        def largest(joint: int):
+            return linear_map(lambda x, y: (x, np.array([-kp_max * y[0] - kv_max * y[1]])), 0, 2)
+
+        return {"fixed gains": self.linear_joint, "largest gains of the search": largest}
 
 
 class SmoothSwitchingControl(SwitchingControl):

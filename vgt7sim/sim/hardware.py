@@ -17,7 +17,8 @@ is a part of its own, not a branch in the loop. A :class:`Hardware` profile name
 The parts are in :mod:`vgt7sim.sim.sensors` (encoders, velocity estimates) and :mod:`vgt7sim.sim.actuators`
 (delay, force limits, force lag); the limits and the lag act inside MuJoCo (an actuator part declares its MJCF
 attributes). A profile is named (:data:`PROFILES`; the shipped ones are TOML files in ``sim/profiles/``), read
-from a user's TOML file (:func:`load_hardware`), or built in Python from parts, shipped or a user's own. A controller knows of its hardware only what :meth:`Hardware.info` tells it through its
+from a user's TOML file (:func:`load_hardware`), or built in Python from parts, shipped or a user's own. A
+controller knows of its hardware only what :meth:`Hardware.info` tells it through its
 :class:`~vgt7sim.control.base.Setup`, never the plant.
 """
 

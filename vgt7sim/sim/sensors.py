@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vgt7sim.control.linear import difference_blend
 from vgt7sim.errors import ParameterError
 
 #: How the controller's q-dot may be estimated.
@@ -45,11 +46,6 @@ def _per_joint(name: str, value, *, allow_inf: bool = False) -> np.ndarray:
         i = int(np.flatnonzero(~ok)[0])
         raise ParameterError(f"{name}[{i}] = {float(arr[i])!r} must be a finite number >= 0")
     return arr
-
-
-def difference_blend(cutoff_hz: float, period: float) -> float:
-    """``beta`` of the filtered difference: the exact discretisation of a first-order low pass at ``period``."""
-    return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * period)
 
 
 def filtered_difference_tf(cutoff_hz: float | None, period: float) -> tuple[np.ndarray, np.ndarray]:

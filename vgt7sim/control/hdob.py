@@ -1,0 +1,245 @@
+"""A disturbance observer that knows its hardware (``dob-hw``): computed-force control with an extended-state
+observer of each joint, designed for the delay, the drive lag, the encoders and the force limits its ``Setup``
+names.
+
+Why ``dob`` fails on real hardware: its time-delay estimate ``(q-dot_k - q-dot_k-1) / T - q-ddot_cmd_k-1`` assumes
+that the last command acted over the last period at once and that q-dot is measured. A computation delay, a force
+lag or a differenced velocity breaks that assumption, and the observer feeds its own command changes back as a
+disturbance, which diverges (``vgt7sim analyze`` predicts it).
+
+``dob-hw`` models what its hardware does instead. Per joint, under computed force the plant is
+``q'' = f + d``, ``tau f' = a - f`` (``tau``: the drive lag, 0 for none), ``d`` a constant disturbance
+acceleration, ``a`` the commanded acceleration applied D periods after it was computed
+(:func:`~vgt7sim.control.linear.joint_plant`, exact under the zero-order hold). Each period it
+
+1. **estimates** ``[q, v, f, d]`` from the measured positions (a steady-state Kalman filter in current form: white
+   acceleration that no one can predict and should not be chased, a disturbance that drifts, the encoders' count
+   as measurement noise), driving its model with the acceleration actually applied over the last period: the
+   command of D periods before, as clipped at the force limits, not the one computed now. A velocity the sensor
+   estimates is not used (differenced from encoder counts it is the mean of the last period, half a period late);
+   a true one is measured too;
+2. **predicts** the state D periods ahead, at the time its command will act, from the commands already on their
+   way (a Smith predictor);
+3. **commands** ``a = a_r - d_hat + tau j_r - K [q - q_r, v - v_r, f - f_r]`` at that time, ``K`` placing the
+   tracking poles at about ``natural_frequency_hz`` (the lag's own pole kept where it is fast), the reference
+   extrapolated D periods ahead along the plan (``j_r``: its jerk), and ``F = M a + C`` from its model;
+4. **respects the limits**: the force is clipped to the hardware's limits, and the clipped acceleration is what it
+   remembers as applied (no wind-up, no disturbance invented by the clamp).
+
+It knows its hardware only from ``setup.hardware`` (architecture rule 8), never from the plant. On ideal hardware
+(no delay, no lag, exact joints) it is the same design with D = 0 and tau = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import ClassVar
+
+import numpy as np
+from scipy.linalg import solve_discrete_are
+from scipy.signal import place_poles
+
+from vgt7sim.control.base import Action, Diagnostic, Observation, Option, Setup
+from vgt7sim.control.cfc import ComputedForceControl
+from vgt7sim.control.linear import (
+    LinearJoint,
+    continuous_poles,
+    joint_plant,
+    linear_map,
+)
+from vgt7sim.errors import ParameterError
+from vgt7sim.model.dynamics import DynamicsModel
+
+#: The defaults, chosen with ``experiments/hardware_study.py`` (stable under every shipped profile and under
+#: encoders with a differenced velocity alone; see the module docstring for what limits them).
+DEFAULT_NATURAL_FREQUENCY_HZ = 60.0
+DEFAULT_ACCELERATION_NOISE = 1.0
+DEFAULT_DRIFT = 1.0
+#: The least position noise the observer assumes [m, rad]: a floor for its Kalman design, which with exact joints
+#: would cancel the zero at z = -1 of the sampled double integrator, with a huge gain near half the control rate
+#: that the plant's unmodelled dynamics (the loops' constraint compliance, the sub-steps) turn into a divergence.
+NOISE_FLOOR = 1e-7
+
+
+def _positive(x: object) -> str | None:
+    return None if x > 0 else "must be > 0"  # type: ignore[operator]
+
+
+class _Group:
+    """The joints that share one design (one drive lag), and their observer and tracking matrices."""
+
+    def __init__(self, joints: np.ndarray, tau: float, period: float, delay: int, fn_hz: float, noise: dict) -> None:
+        self.fn_hz, self.drift = fn_hz, noise["drift"]
+        self.joints, self.tau, self.delay = joints, tau, delay
+        self.lag = tau > 0
+        a, b = joint_plant(tau, period, disturbance=True)
+        self.A, self.B = a, b[:, 0]
+        n = a.shape[0]
+        self.n = n
+        # the observer: the steady-state Kalman gain (current form) of white acceleration (unpredictable: not to
+        # be chased), a drifting disturbance (to be cancelled) and the encoders' quantization
+        g = joint_plant(0.0, period)[1][:, 0]  # [T^2 / 2, T]: one period of unit acceleration
+        gw = np.zeros(n)
+        gw[:2] = g
+        gd = np.zeros(n)
+        gd[-1] = 1.0
+        q = noise["acceleration"] ** 2 * np.outer(gw, gw) + noise["drift"] ** 2 * np.outer(gd, gd)
+        self.velocity = noise["velocity"]
+        c = np.eye(n)[:2] if self.velocity else np.eye(n)[:1]
+        r = np.diag([noise["position"] ** 2, noise["rate"] ** 2][: c.shape[0]])
+        p = solve_discrete_are(a.T, c.T, q + 1e-30 * np.eye(n), r)
+        self.L = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)  # (n, outputs)
+        self.C = c
+        ac, bc = joint_plant(tau, period)
+        lag_hz = 1.0 / (2.0 * math.pi * tau) if self.lag else None
+        extra = max(lag_hz, 1.5 * fn_hz) if lag_hz else None
+        z_ctl = np.exp(continuous_poles(fn_hz, ac.shape[0], extra_hz=extra) * period)
+        self.K = place_poles(ac, bc, z_ctl).gain_matrix[0]
+        # prediction over the delay: x_k+D = A^D x_k + sum_j A^(D-1-j) B a_k+j
+        self.AD = np.linalg.matrix_power(a, delay)
+        self.AB = [np.linalg.matrix_power(a, delay - 1 - j) @ self.B for j in range(delay)]
+
+    def predict(self, x: np.ndarray, queued: list[np.ndarray]) -> np.ndarray:
+        """The state D periods ahead (n, g) from ``x`` (n, g) and the accelerations on their way (D of (g,))."""
+        out = self.AD @ x
+        for ab, a in zip(self.AB, queued, strict=True):
+            out = out + ab[:, None] * a[None, :]
+        return out
+
+    def linear(self) -> LinearJoint:
+        """This design as a linear state space (input the measured ``[q, q-dot]``, output the commanded
+        acceleration, the desired motion zero, the limits not reached): states the estimate, the applied
+        acceleration of the last period and the D on their way."""
+        n, dly = self.n, self.delay
+
+        def step(s: np.ndarray, y: np.ndarray):
+            x, queued = s[:n], list(s[n:])
+            x = self.A @ x + self.B * queued[0]
+            innov = np.array([y[0] - x[0]]) if not self.velocity else np.array([y[0] - x[0], y[1] - x[1]])
+            x = x + self.L @ innov
+            pred = self.predict(x[:, None], [np.array([a]) for a in queued[1:]])[:, 0]
+            u = self.law(pred, 0.0, 0.0, 0.0, 0.0)
+            return np.concatenate([x, queued[1:], [u]]), np.array([u])
+
+        return linear_map(step, n + dly + 1, 2)
+
+    def law(self, pred: np.ndarray, q_r, v_r, a_r, j_r) -> np.ndarray:
+        """The commanded acceleration (g,) from the predicted state (n, g) and the reference there."""
+        d = pred[-1]
+        err = [pred[0] - q_r, pred[1] - v_r]
+        ff = a_r - d
+        if self.lag:
+            err.append(pred[2] - ff)
+            ff = ff + self.tau * j_r
+        return ff - sum(k * e for k, e in zip(self.K, err, strict=True))
+
+
+class HardwareObserverControl(ComputedForceControl):
+    """CFC with an extended-state observer and a predictor designed for the run's hardware (module docstring).
+
+    Options: ``natural_frequency_hz`` (the tracking poles); ``acceleration_noise`` and ``disturbance_drift`` (the
+    observer's noise model: how much of the unexplained acceleration is white, not to be chased, and how fast the
+    disturbance to cancel drifts).
+    """
+
+    name = "dob-hw"
+    diagnostics: ClassVar[dict[str, Diagnostic]] = {
+        "disturbance": Diagnostic(shape=(7,), unit="m/s^2, rad/s^2"),
+        "saturated": Diagnostic(dtype="bool", default=False),
+    }
+    options: ClassVar[dict[str, Option]] = {
+        "natural_frequency_hz": Option(DEFAULT_NATURAL_FREQUENCY_HZ, (float,), "Hz",
+                                       "tracking poles (a pair of damping 0.8 at this frequency)", check=_positive),
+        "acceleration_noise": Option(DEFAULT_ACCELERATION_NOISE, (float,), "m/s^2",
+                                     "RMS of the unpredictable acceleration, redrawn every period", check=_positive),
+        "disturbance_drift": Option(DEFAULT_DRIFT, (float,), "m/s^2",
+                                    "RMS change per period of the disturbance to cancel", check=_positive),
+        "noise_floor": Option(NOISE_FLOOR, (float,), "m, rad",
+                              "the least position noise the observer assumes (its robustness at high frequency)",
+                              check=_positive),
+    }
+
+    def __init__(self, model: DynamicsModel, period: float, setup: Setup) -> None:
+        super().__init__(model, period, setup)
+        hw = setup.hardware
+        fn = self.opts["natural_frequency_hz"]
+        nyquist = 0.5 / self.period
+        if fn * 1.6 >= nyquist:
+            raise ParameterError(f"controller {self.name}: option natural_frequency_hz = {fn:g} Hz is too fast for "
+                                 f"the control rate (its poles must stay below {nyquist / 1.6:.0f} Hz)")
+        res = np.asarray(hw.resolution, dtype=float)
+        pos_noise = np.sqrt(res**2 / 12.0 + np.asarray(hw.noise, dtype=float) ** 2)  # a count's uniform error
+        self.delay = int(hw.delay_periods)
+        taus = np.asarray(hw.lag_time_constant, dtype=float)
+        self.limit = np.asarray(hw.force_limit, dtype=float)
+        self.groups = []
+        for key in sorted({(float(t), float(p)) for t, p in zip(taus, pos_noise, strict=True)}):
+            joints = np.flatnonzero((taus == key[0]) & (pos_noise == key[1]))
+            noise = {"acceleration": self.opts["acceleration_noise"], "drift": self.opts["disturbance_drift"],
+                     "position": max(key[1], self.opts["noise_floor"]), "rate": self.opts["noise_floor"] / self.period,
+                     "velocity": hw.velocity == "true"}
+            self.groups.append(_Group(joints, key[0], self.period, self.delay, fn, noise))
+        self._zero = np.zeros((7, 7))
+        self.reset()
+
+    def reset(self) -> None:
+        self._x: list[np.ndarray] | None = None
+        self._queued: deque = deque()
+        self._a_prev: np.ndarray | None = None
+
+    def step(self, obs: Observation) -> Action:
+        """Estimate, predict over the delay, command, clip."""
+        y = np.asarray(obs.q, dtype=float)
+        first = self._x is None
+        if first:
+            self._x = []
+            for g in self.groups:
+                x = np.zeros((g.n, len(g.joints)))
+                x[0] = y[g.joints]
+                self._x.append(x)
+        else:
+            applied = self._queued.popleft()
+            v = np.asarray(obs.qd, dtype=float)
+            for i, g in enumerate(self.groups):
+                j = g.joints
+                x = g.A @ self._x[i] + g.B[:, None] * applied[None, j]
+                innov = (y[j] - x[0])[None, :] if not g.velocity else np.stack([y[j] - x[0], v[j] - x[1]])
+                self._x[i] = x + g.L @ innov
+        a_d = np.asarray(obs.qdd_des, dtype=float)
+        jerk = np.zeros(7) if self._a_prev is None else (a_d - self._a_prev) / self.period
+        self._a_prev = a_d
+        h = self.delay * self.period
+        q_r = obs.q_des + h * obs.qd_des + 0.5 * h * h * a_d
+        v_r = obs.qd_des + h * a_d
+        a_r = a_d + h * jerk
+        queued = list(self._queued) if not first else [np.zeros(7)] * self.delay
+        u = np.empty(7)
+        v_now = np.empty(7)
+        dist = np.empty(7)
+        for i, g in enumerate(self.groups):
+            j = g.joints
+            pred = g.predict(self._x[i], [a[j] for a in queued])
+            u[j] = g.law(pred, q_r[j], v_r[j], a_r[j], jerk[j])
+            v_now[j] = self._x[i][1]
+            dist[j] = self._x[i][-1]
+        force, _ = self.law(y, v_now, obs.q_des, obs.qd_des, u, self._zero, self._zero)
+        over = np.abs(force) > self.limit
+        saturated = bool(over.any())
+        if saturated:
+            clipped = np.clip(force, -self.limit, self.limit)
+            mass = self.model.terms(y, v_now, check=False).mass_matrix
+            u = u + np.linalg.solve(mass, clipped - force)
+            force = clipped
+        if first:
+            self._queued.extend(u.copy() for _ in range(self.delay))  # the hardware starts primed with it
+        self._queued.append(u)
+        return Action(force=force, diagnostics={"disturbance": dist, "saturated": saturated})
+
+    def linear_joint(self, joint: int) -> LinearJoint:
+        """The controller of one joint as a linear state space, input ``[q, q-dot]`` measured, output the commanded
+        acceleration, the desired motion zero and the limits not reached (for :mod:`vgt7sim.analysis`)."""
+        return next(g for g in self.groups if joint in g.joints).linear()
+
+    def linear_variants(self) -> dict[str, object]:
+        return {"": self.linear_joint}
