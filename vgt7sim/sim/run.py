@@ -30,8 +30,8 @@ class Run:
     for hardware other than ideal, ``q_meas``, ``qd_meas`` (what the controller observed) and ``force_cmd`` (what
     it commanded) and, with drives in MuJoCo, ``at_limit`` (N, 7) bool (which limits bound in each period; ``force``
     is then the applied force averaged over the period). ``timing`` holds the wall-clock figures: ``wall_s``,
-    ``plan_s`` and the controller's timing diagnostics (SCM: ``ga_time`` (N,) [s]). ``plan_stats`` describes the joint plan: its ``redundancy``, the
-    smallest ``margin`` of a joint to a limit (fraction of its range) and the largest leg velocity
+    ``plan_s`` and the controller's timing diagnostics (SCM: ``ga_time`` (N,) [s]). ``plan_stats`` describes the
+    joint plan: its ``redundancy``, the smallest ``margin`` of a joint to a limit (fraction of its range) and the largest leg velocity
     ``max_joint_velocity`` [m/s].
     """
 
