@@ -31,8 +31,8 @@ class Run:
     it commanded) and, with drives in MuJoCo, ``at_limit`` (N, 7) bool (which limits bound in each period; ``force``
     is then the applied force averaged over the period). ``timing`` holds the wall-clock figures: ``wall_s``,
     ``plan_s`` and the controller's timing diagnostics (SCM: ``ga_time`` (N,) [s]). ``plan_stats`` describes the
-    joint plan: its ``redundancy``, the smallest ``margin`` of a joint to a limit (fraction of its range) and the largest leg velocity
-    ``max_joint_velocity`` [m/s].
+    joint plan: its ``redundancy``, the smallest ``margin`` of a joint to a limit (fraction of its range) and the
+    largest leg velocity ``max_joint_velocity`` [m/s].
     """
 
     spec: RunSpec
