@@ -164,6 +164,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.out.strip():
         raise ParameterError("--out '' is empty; give the directory the results go to (default: results)")
     out = check_writable_dir(Path(args.out))
+    _warn_unstable(specs)
     _warm_up()
     on_run = None
     if args.render:
@@ -177,6 +178,72 @@ def _cmd_run(args: argparse.Namespace) -> int:
     what = "summary.json, results.md, " + ("figures, " if not args.no_figures else "")
     print(f"results in {out}/ ({len(results)} run{'s' if len(results) != 1 else ''}): {what}one directory per run")
     return 0
+
+
+def _warn_unstable(specs: list) -> None:
+    """One line before the runs for each controller and hardware that the linear analysis calls unstable."""
+    from vgt7sim.analysis.stability import analyze
+
+    seen = set()
+    for spec in specs:
+        res = spec.resolved
+        key = (res.controller_name, res.hardware.name, res.case.number, tuple(sorted(spec.controller_options.items(),
+                                                                                   key=lambda kv: kv[0])).__repr__())
+        if key in seen:
+            continue
+        seen.add(key)
+        report = analyze(spec)
+        if report.stable is False:
+            print(f"warning: the linear analysis calls this loop unstable: {report.verdict()}; "
+                  f"see vgt7sim analyze --controller {res.controller_name} --hardware {res.hardware.name}",
+                  file=sys.stderr, flush=True)
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from vgt7sim.analysis.stability import analyze
+    from vgt7sim.control.registry import CONTROLLERS
+    from vgt7sim.files import atomic_write_text
+    from vgt7sim.sim.hardware import PROFILES
+    from vgt7sim.sim.spec import RunSpec
+
+    controllers = [args.controller] if args.controller else list(CONTROLLERS)
+    hardware = [args.hardware] if args.hardware else list(PROFILES)
+    specs = [RunSpec(case=args.case, controller=c, hardware=h) for c in controllers for h in hardware]
+    specs = _with_options(specs, args)
+    reports = [analyze(spec) for spec in specs]
+    print(f"Linear analysis of the sampled loop, Case {args.case} gains, per joint (double integrators under computed "
+          f"force, with the hardware's delay, lag and velocity estimate; quantization, limits and coupling left out)")
+    print()
+    print("| controller | hardware | stable | spectral radius | critical mode [Hz] | gain margin [dB] | "
+          "phase margin [deg] | crossover [Hz] | worst joint |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---|")
+    for r in reports:
+        w = r.worst
+        if w is None:
+            print(f"| {r.controller} | {r.hardware} | no linear model | | | | | | |")
+            continue
+        which = f"{w.joint}" + (f" ({w.variant})" if w.variant else "")
+        gm = min(j.gain_margin_db for j in r.joints)
+        pm = min(j.phase_margin_deg for j in r.joints)
+        print(f"| {r.controller} | {r.hardware} | {'yes' if r.stable else '**no**'} | {w.spectral_radius:.4f} | "
+              f"{w.critical_hz:.1f} | {gm:.1f} | {pm:.1f} | {w.crossover_hz:.1f} | {which} |")
+    if len(reports) == 1 and reports[0].joints:
+        print()
+        print("| joint | model | spectral radius | critical mode [Hz] | gain margin [dB] | phase margin [deg] |")
+        print("|---|---|---:|---:|---:|---:|")
+        for j in reports[0].joints:
+            print(f"| {j.joint} | {j.variant or '-'} | {j.spectral_radius:.4f} | {j.critical_hz:.1f} | "
+                  f"{j.gain_margin_db:.1f} | {j.phase_margin_deg:.1f} |")
+    print()
+    for r in reports:
+        print(r.verdict())
+    if args.json:
+        atomic_write_text(Path(args.json), json.dumps([r.as_dict() for r in reports], indent=1, default=str) + "\n")
+        print(f"wrote {args.json}")
+    return 0 if all(r.stable is not False for r in reports) else 3
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
@@ -251,7 +318,7 @@ def _add_run_parser(sub) -> None:
                                    "Case 2 with and without forces; and the drilling task)")
     p.add_argument("--case", type=int, choices=[1, 2], default=None, help="case study (default: both)")
     p.add_argument("--controller", default=None, metavar="NAME",
-                   help="cfc, scm, scm-smooth, dob, or your own class as path/to/file.py:ClassName or "
+                   help="cfc, scm, scm-smooth, dob, dob-hw, or your own class as path/to/file.py:ClassName or "
                         "package.module:ClassName (default: cfc, scm, scm-smooth and dob)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--forces", dest="forces", action="store_true", default=None,
@@ -269,7 +336,8 @@ def _add_run_parser(sub) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
                    help="the hardware between plant and controller: ideal (default), delay (one control period of "
-                        "computation delay), or a .toml hardware file")
+                        "computation delay), industrial, budget, or a .toml hardware file (a combination that the "
+                        "linear analysis calls unstable gets a warning first)")
     p.add_argument("--option", action="append", default=None, metavar="NAME=VALUE",
                    help="set a controller option, e.g. --option bandwidth_hz=50 (repeatable; on every controller that "
                         "declares it; the value as in TOML: 8, 2.5, true, \"text\")")
@@ -296,6 +364,18 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--debug", action="store_true",
                     help="show the traceback of an error instead of one line (or set VGT7SIM_DEBUG=1)")
     sub = ap.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("analyze", help="linear stability of the sampled loop of controllers on hardware profiles "
+                                       "(exit 3 if one is unstable)")
+    p.add_argument("--controller", default=None, metavar="NAME",
+                   help="a controller (default: every shipped one); a user's class without linear_variants() has "
+                        "no linear model")
+    p.add_argument("--hardware", default=None, metavar="NAME|FILE",
+                   help="a hardware profile or .toml file (default: every shipped profile)")
+    p.add_argument("--case", type=int, choices=[1, 2], default=2, help="whose gains (default 2)")
+    p.add_argument("--option", action="append", default=None, metavar="NAME=VALUE",
+                   help="set a controller option (as for run)")
+    p.add_argument("--json", default=None, metavar="FILE", help="also write the analysis as JSON")
+    p.set_defaults(func=_cmd_analyze, ga_latency=None, ga_horizon=None)
     p = sub.add_parser("info", help="load the plant and print its summary")
     p.set_defaults(func=_cmd_info)
     p = sub.add_parser("mjcf", help="regenerate the MJCF files from Params")
@@ -342,7 +422,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sweep on a task instead of the case: 'drilling', a task file (.toml) or FILE.py:ClassName, "
                         "with its forces; its metrics join the table")
     p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
-                   help="the hardware of every trial: ideal (default), delay, or a .toml hardware file")
+                   help="the hardware of every trial: ideal (default), delay, industrial, budget, or a .toml hardware "
+                        "file")
     p.add_argument("--out", default=None, help="results directory (resumes a study it already holds)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")

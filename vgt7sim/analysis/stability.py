@@ -6,8 +6,9 @@ The model (per joint, in acceleration units): computed-force control makes each 
 periods), its drive lag (``tau f' = a - f``), and its velocity estimate (true, the backward difference of the
 measured positions, or that difference low-passed); the controller is its own linear model
 (``linear_variants()``: CFC's and SCM's ``-Kp q - Kv q-dot`` on the gains' diagonal, ``dob``'s time-delay
-estimate and filter, ``dob-hw``'s observer and predictor). Everything is exact under the zero-order hold of one
-control period (:func:`~vgt7sim.control.linear.joint_plant`). What it leaves out: the encoders' quantization and
+estimate and filter, ``dob-hw``'s observer and predictor). The plant is integrated as MuJoCo integrates it, in
+the run's sub-steps (:func:`~vgt7sim.control.linear.sub_stepped_plant`): a continuous joint under the hold has no
+response at half the control rate, MuJoCo's has a little, and a controller with much gain there diverges on it. What it leaves out: the encoders' quantization and
 noise (they do not change stability, only the error floor), the force limits (a limit bounds a runaway but cannot
 stabilise it), the coupling between joints and the task's forces.
 
@@ -26,7 +27,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from vgt7sim.control.base import HardwareInfo
-from vgt7sim.control.linear import LinearJoint, loop_systems, margins
+from vgt7sim.control.linear import LinearJoint, loop_systems, margins, sub_stepped_plant
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
@@ -112,9 +113,11 @@ def _deg(x: float) -> str:
     return "inf" if math.isinf(x) else f"{x:.1f} deg"
 
 
-def analyze_joint(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float, variant: str = "") -> JointLoop:
-    """The analysis of one joint's loop (:class:`JointLoop`)."""
-    a_cl, open_loop = loop_systems(ctl, info, joint, period)
+def analyze_joint(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float, variant: str = "",
+                  substeps: int = 10) -> JointLoop:
+    """The analysis of one joint's loop (:class:`JointLoop`), the plant integrated in ``substeps`` sub-steps."""
+    plant = sub_stepped_plant(float(info.lag_time_constant[joint]), period, substeps)
+    a_cl, open_loop = loop_systems(ctl, info, joint, period, plant)
     eig = np.linalg.eigvals(a_cl)
     k = int(np.argmax(np.abs(eig)))
     radius = float(abs(eig[k]))
@@ -146,7 +149,7 @@ def analyze(spec: RunSpec) -> StabilityReport:
     joints = []
     for variant, fn in variants().items():
         for j in range(7):
-            joints.append(analyze_joint(fn(j), info, j, period, variant))
+            joints.append(analyze_joint(fn(j), info, j, period, variant, spec.settings.substeps))
     note = ""
     if hasattr(ctl, "kp") and np.count_nonzero(ctl.kp - np.diag(np.diag(ctl.kp))):
         note = " (the gains' off-diagonal terms are left out)"

@@ -32,6 +32,7 @@ It knows its hardware only from ``setup.hardware`` (architecture rule 8), never 
 
 from __future__ import annotations
 
+import copy
 import math
 from collections import deque
 from typing import ClassVar
@@ -40,20 +41,29 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 from scipy.signal import place_poles
 
-from vgt7sim.control.base import Action, Diagnostic, Observation, Option, Setup
+from vgt7sim.control.base import Action, Diagnostic, HardwareInfo, Observation, Option, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.linear import (
     LinearJoint,
     continuous_poles,
     joint_plant,
     linear_map,
+    loop_systems,
+    margins,
 )
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 
-#: The defaults, chosen with ``experiments/hardware_study.py`` (stable under every shipped profile and under
-#: encoders with a differenced velocity alone; see the module docstring for what limits them).
-DEFAULT_NATURAL_FREQUENCY_HZ = 60.0
+#: The tracking frequencies [Hz] the design tries, fastest first, and the margins it keeps on the linear model of its
+#: loop (:func:`~vgt7sim.control.linear.loop_systems`). The VGT-7 in MuJoCo is not quite that model: under two
+#: periods of delay with a true velocity the 60 Hz and 50 Hz designs, with gain margins of 2.7 and 3.1 dB on the
+#: model, diverge at half the control rate within 0.5 s, while every design with 3.4 dB or more held
+#: (``experiments/stability_check.py``); what the per-joint model misses there is not known (not the sub-steps, the
+#: integrator, the constraints' compliance, the task's forces nor the model's masses: each was varied).
+TRACKING_FREQUENCIES_HZ = (60.0, 50.0, 40.0, 30.0, 20.0)
+MIN_GAIN_MARGIN_DB = 3.3
+MIN_PHASE_MARGIN_DEG = 15.0
+#: The other defaults, chosen with ``experiments/hardware_study.py``.
 DEFAULT_ACCELERATION_NOISE = 1.0
 DEFAULT_DRIFT = 1.0
 #: The least position noise the observer assumes [m, rad]: a floor for its Kalman design, which with exact joints
@@ -135,6 +145,28 @@ class _Group:
         return ff - sum(k * e for k, e in zip(self.K, err, strict=True))
 
 
+def _design(info: HardwareInfo, joints: np.ndarray, tau: float, period: float, delay: int, fn: float | None,
+            noise: dict) -> _Group:
+    """The design of a group of joints: at ``fn``, or (None) at the fastest of :data:`TRACKING_FREQUENCIES_HZ` whose
+    loop keeps :data:`MIN_GAIN_MARGIN_DB` and :data:`MIN_PHASE_MARGIN_DEG` (the slowest if none does)."""
+    key = (info, tuple(joints.tolist()), tau, period, delay, fn, tuple(sorted(noise.items())))
+    if key not in _DESIGNS:
+        group = None
+        for f in (fn,) if fn is not None else TRACKING_FREQUENCIES_HZ:
+            group = _Group(joints, tau, period, delay, f, noise)
+            if fn is not None:
+                break
+            _, open_loop = loop_systems(group.linear(), info, int(joints[0]), period)
+            gm, pm, _ = margins(open_loop, period, points=600)
+            if gm >= MIN_GAIN_MARGIN_DB and pm >= MIN_PHASE_MARGIN_DEG:
+                break
+        _DESIGNS[key] = group
+    return copy.copy(_DESIGNS[key])
+
+
+_DESIGNS: dict = {}
+
+
 class HardwareObserverControl(ComputedForceControl):
     """CFC with an extended-state observer and a predictor designed for the run's hardware (module docstring).
 
@@ -149,8 +181,10 @@ class HardwareObserverControl(ComputedForceControl):
         "saturated": Diagnostic(dtype="bool", default=False),
     }
     options: ClassVar[dict[str, Option]] = {
-        "natural_frequency_hz": Option(DEFAULT_NATURAL_FREQUENCY_HZ, (float,), "Hz",
-                                       "tracking poles (a pair of damping 0.8 at this frequency)", check=_positive),
+        "natural_frequency_hz": Option(None, (float,), "Hz",
+                                       "tracking poles, a pair of damping 0.8 at this frequency (None: the fastest "
+                                       "of 60, 50, 40, 30, 20 Hz that keeps the margins on its hardware)",
+                                       nullable=True, check=_positive),
         "acceleration_noise": Option(DEFAULT_ACCELERATION_NOISE, (float,), "m/s^2",
                                      "RMS of the unpredictable acceleration, redrawn every period", check=_positive),
         "disturbance_drift": Option(DEFAULT_DRIFT, (float,), "m/s^2",
@@ -165,7 +199,7 @@ class HardwareObserverControl(ComputedForceControl):
         hw = setup.hardware
         fn = self.opts["natural_frequency_hz"]
         nyquist = 0.5 / self.period
-        if fn * 1.6 >= nyquist:
+        if fn is not None and fn * 1.6 >= nyquist:
             raise ParameterError(f"controller {self.name}: option natural_frequency_hz = {fn:g} Hz is too fast for "
                                  f"the control rate (its poles must stay below {nyquist / 1.6:.0f} Hz)")
         res = np.asarray(hw.resolution, dtype=float)
@@ -179,7 +213,7 @@ class HardwareObserverControl(ComputedForceControl):
             noise = {"acceleration": self.opts["acceleration_noise"], "drift": self.opts["disturbance_drift"],
                      "position": max(key[1], self.opts["noise_floor"]), "rate": self.opts["noise_floor"] / self.period,
                      "velocity": hw.velocity == "true"}
-            self.groups.append(_Group(joints, key[0], self.period, self.delay, fn, noise))
+            self.groups.append(_design(hw, joints, key[0], self.period, self.delay, fn, noise))
         self._zero = np.zeros((7, 7))
         self.reset()
 

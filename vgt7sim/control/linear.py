@@ -101,12 +101,40 @@ def difference_blend(cutoff_hz: float, period: float) -> float:
     return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * period)
 
 
-def loop_systems(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float) -> tuple[np.ndarray, LinearJoint]:
+def sub_stepped_plant(tau: float, period: float, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """One joint as the plant integrates it: ``substeps`` semi-implicit Euler steps of ``h = period / substeps``
+    (``v += h a``, then ``q += h v``: MuJoCo's Euler and discrete integrators) with the command held, the lag's
+    state integrated exactly and its value at each sub-step's start applied (MuJoCo's ``filterexact``).
+
+    Unlike :func:`joint_plant` (the continuous joint under the hold, whose position responds to a period's
+    acceleration with ``T^2 / 2`` now and ``T^2 / 2`` a period later: a zero at z = -1), this one gives
+    ``(1 + 1/n) T^2 / 2`` and ``(1 - 1/n) T^2 / 2``: some response at half the control rate, which a controller with
+    much gain there turns into a divergence. States as :func:`joint_plant`'s; returns ``(A, B)``.
+    """
+    h = period / substeps
+    lag = tau > 0
+    n = 3 if lag else 2
+    a = np.eye(n)
+    b = np.zeros((n, 1))
+    if lag:
+        r = math.exp(-h / tau)
+        a_s = np.array([[1.0, h, h * h], [0.0, 1.0, h], [0.0, 0.0, r]])
+        b_s = np.array([[0.0], [0.0], [1.0 - r]])
+    else:
+        a_s = np.array([[1.0, h], [0.0, 1.0]])
+        b_s = np.array([[h * h], [h]])
+    for _ in range(substeps):
+        a, b = a_s @ a, a_s @ b + b_s
+    return a, b
+
+
+def loop_systems(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float,
+                 plant: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, LinearJoint]:
     """The closed loop's state matrix and the open loop broken at the controller's output (input: the command that
     enters the hardware, output: the controller's command), for one joint (the plant's states first: ``[q, v]`` or
-    ``[q, v, f]``)."""
+    ``[q, v, f]``). ``plant``: the joint's ``(A, B)`` (default: :func:`joint_plant`, the continuous joint)."""
     tau = float(info.lag_time_constant[joint])
-    ap, bp = joint_plant(tau, period)
+    ap, bp = joint_plant(tau, period) if plant is None else plant
     npl = ap.shape[0]
     dly = int(info.delay_periods)
     kind = info.velocity
