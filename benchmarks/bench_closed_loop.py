@@ -104,11 +104,26 @@ def overhead_breakdown(params: Params, trajectory, forces: bool) -> list[list[st
         t = min(loop_time(record, replay) for _ in range(3))
         rows.append([label, f"{t:.3f}", f"{(t - base) / base:.0%}"])
     run_s = t
-    for hardware in ("ideal", "delay"):
+    for hardware in ("ideal", "delay", "industrial"):
         t = min(stage_time(hardware) for _ in range(3))
         rows.append([f"the {hardware} hardware stage alone (share of the CFC run above)", f"{t:.4f}",
                      f"{t / run_s:.2%}"])
     return rows
+
+
+def profile_cost(trajectory, repeats: int = 3) -> list[list[str]]:
+    """CFC on Case 2 with forces under each shipped profile: the whole run's wall time (best of ``repeats``,
+    interleaved), against the ideal profile's. Goals (issue 23): the ideal stage at most 2 % of a CFC run, the
+    industrial one at most 15 %."""
+    from vgt7sim.sim.hardware import PROFILES
+
+    best = dict.fromkeys(PROFILES, float("inf"))
+    for _ in range(repeats):
+        for name in PROFILES:
+            r = run(RunSpec(case=2, controller="cfc", forces=True, hardware=name), plan=trajectory)
+            best[name] = min(best[name], float(r.timing["wall_s"]))
+    base = best["ideal"]
+    return [[name, f"{t:.3f}", f"{(t - base) / base:+.1%}"] for name, t in best.items()]
 
 
 def deap_ga(fitness, lower, upper, rng_seed: int, settings: GASettings) -> float:
@@ -176,6 +191,10 @@ def main() -> None:
         print()
         print(table([f"where the CFC loop's time goes, Case 2 {'with' if forces else 'without'} forces", "wall [s]",
                      "on top of plant-only"], overhead_breakdown(params, plans[2], forces)))
+    print()
+    print(table(["CFC, Case 2 with forces, under the profile", "wall [s] (best of 3)", "vs ideal"],
+                profile_cost(plans[2])))
+    print("goals: the ideal stage at most 2 % of a CFC run (its share above), industrial at most 15 % (this table)")
     # one GA activation: the SCM's fitness at a real state (Case 2, forces, t = 0.3 s)
     spec = RunSpec(case=2, controller="scm", forces=True, controller_options={"threshold": 1e9})
     loop = ClosedLoop(spec, plans[2])

@@ -187,7 +187,7 @@ def _figure(rows: list[dict], path: Path) -> None:
     a.set_xlabel("predicted spectral radius (worst joint)")
     a.set_ylabel("time of divergence [s] (4.2: none within 4 s)")
     a.set_xscale("log")
-    a.set_title("stability: prediction (x) vs run (colour: green stable, red diverged)")
+    a.set_title("runs: green finished, red diverged (o: as predicted, x: not)")
     us = [r for r in rows if r.get("simulated_hz")]
     b.scatter([r["predicted_hz"] for r in us], [r["simulated_hz"] for r in us], color="tab:red")
     for r in us:

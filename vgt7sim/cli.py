@@ -157,7 +157,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         extra["redundancy"] = args.redundancy
     specs = default_runs(cases, controllers, forces=args.forces, seed=args.seed, body_set=args.body_set,
                          settings=_settings_from(args), duration=args.duration, tasks=tasks,
-                         force_plans=main_job and args.duration is None, **extra)
+                         force_plans=main_job and args.duration is None,
+                         hardware_runs=main_job and args.hardware == "ideal" and args.controller is None, **extra)
     specs = _with_options(specs, args)
     for spec in specs:  # every run checked before the first one starts, and the output place too
         spec.validate()
@@ -315,11 +316,12 @@ class _Parser(argparse.ArgumentParser):
 def _add_run_parser(sub) -> None:
     """The ``run`` subcommand's arguments."""
     p = sub.add_parser("run", help="run the case studies (with no arguments: both cases, every shipped controller; "
-                                   "Case 2 with and without forces; and the drilling task)")
+                                   "Case 2 with and without forces; the drilling task; and CFC and dob-hw on the "
+                                   "industrial hardware, on Case 2 with forces and on drilling)")
     p.add_argument("--case", type=int, choices=[1, 2], default=None, help="case study (default: both)")
     p.add_argument("--controller", default=None, metavar="NAME",
                    help="cfc, scm, scm-smooth, dob, dob-hw, or your own class as path/to/file.py:ClassName or "
-                        "package.module:ClassName (default: cfc, scm, scm-smooth and dob)")
+                        "package.module:ClassName (default: cfc, scm, scm-smooth, dob and dob-hw)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--forces", dest="forces", action="store_true", default=None,
                    help="apply the cutting and disturbance forces (default: Case 1 without, Case 2 both ways)")
@@ -405,12 +407,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--levels", default=None, help="levels: START:STOP:COUNT or a,b,c (in the factor's unit)")
     p.add_argument("--case", type=int, default=None, help="case study of a command-line sweep: 1 or 2 (default 1)")
     p.add_argument("--controllers", default="cfc,scm",
-                   help="comma-separated controllers to compare: cfc, scm, dob, scm-smooth or FILE.py:Class "
+                   help="comma-separated controllers to compare: cfc, scm, dob, scm-smooth, dob-hw or FILE.py:Class "
                         "(default cfc,scm)")
     p.add_argument("--forces", action="store_true", help="apply the cutting and disturbance forces")
     p.add_argument("--perturb", default="plant",
-                   help="what the factor perturbs: plant (MuJoCo; the controller keeps its nominal model, default) "
-                        "or model (the controller's model and planner; MuJoCo stays nominal)")
+                   help="what the factor perturbs: plant (MuJoCo or the robot's hardware; the controller keeps its "
+                        "nominal model or is told the study's hardware, default), model (the controller's model and "
+                        "planner, or what it is told of its hardware) or both (a changed robot the controller knows)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the runs and of the Monte Carlo sampling (default 0)")
     p.add_argument("--retry-failed", action="store_true",

@@ -18,7 +18,8 @@ import numpy as np
 from vgt7sim.files import atomic_write_bytes
 from vgt7sim.params import ACTUATED_NAMES
 
-COLORS = {"cfc": "#1f77b4", "scm": "#d62728", "dob": "#2ca02c", "scm-smooth": "#9467bd", "desired": "#222222"}
+COLORS = {"cfc": "#1f77b4", "scm": "#d62728", "dob": "#2ca02c", "scm-smooth": "#9467bd", "dob-hw": "#ff7f0e",
+          "desired": "#222222"}
 PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22")
 
 
@@ -147,6 +148,12 @@ def run_figures(series: dict[str, np.ndarray], directory: Path | str, *, title: 
     return out
 
 
+def hardware_suffix(summary: dict) -> str:
+    """`` [industrial]`` for a run on hardware other than ideal ('' for ideal): legends name the hardware."""
+    name = (summary.get("hardware") or {}).get("name", "ideal")
+    return "" if name == "ideal" else f" [{name}]"
+
+
 def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label: dict[str, dict]) -> list[Path]:
     """Per case: path (Figs 4 / 7), |e(t)| of every controller with and without forces (5 / 8), leg forces
     (6 / 9), and the tool force against an observer's estimate where a run with forces has one. (A task's own
@@ -175,7 +182,7 @@ def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label
         series = {}
         for r in rs:
             name = r["controller"].upper() + ("" if r["case"] == 1 else (", forces" if r["forces"] else ", no forces"))
-            series[name] = series_by_label[r["label"]]
+            series[name + hardware_suffix(r)] = series_by_label[r["label"]]
         nums = {1: (4, 5, 6), 2: (7, 8, 9)}.get(case, (0, 0, 0))
         if path:
             stem = Path(path).stem

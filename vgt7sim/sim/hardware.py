@@ -143,6 +143,34 @@ class Hardware:
         return {"name": self.name, "sensor": repr(self.sensor), "actuator": repr(self.actuator)}
 
 
+def rebuild(hardware: Hardware, *, name: str | None = None, **changes) -> Hardware:
+    """A profile built again from what ``hardware.info()`` says, with some of it changed (the
+    :class:`~vgt7sim.control.base.HardwareInfo` fields: ``resolution``, ``noise``, ``velocity``,
+    ``velocity_cutoff_hz``, ``delay_periods``, ``lag_time_constant``, ``force_limit``). The parts are the shipped
+    ones: a user's own part, which tells nothing of itself, is not carried over."""
+    info = hardware.info()
+    unknown = sorted(set(changes) - (set(HardwareInfo.__dataclass_fields__) - {"name"}))
+    if unknown:
+        raise ParameterError(f"rebuild() has no field {unknown[0]!r}; valid: "
+                             + ", ".join(sorted(set(HardwareInfo.__dataclass_fields__) - {"name"})))
+    f = {**{k: getattr(info, k) for k in HardwareInfo.__dataclass_fields__}, **changes}
+    resolution, noise = np.asarray(f["resolution"], float), np.asarray(f["noise"], float)
+    exact = not resolution.any() and not noise.any() and f["velocity"] == "true"
+    sensor = IdealSensor() if exact else Encoders(resolution=resolution, noise=noise, velocity=f["velocity"],
+                                                  cutoff_hz=f["velocity_cutoff_hz"])
+    parts: list = []
+    if f["delay_periods"]:
+        parts.append(ComputationDelay(int(f["delay_periods"])))
+    limit = np.asarray(f["force_limit"], float)
+    if np.isfinite(limit).any():
+        parts.append(ForceLimit(limit))
+    tau = np.asarray(f["lag_time_constant"], float)
+    if (tau > 0).any():
+        parts.append(ForceLag(np.where(tau > 0, 1.0 / (2.0 * math.pi * np.where(tau > 0, tau, 1.0)), math.inf)))
+    actuator: Actuator = IdealActuator() if not parts else ActuatorChain(tuple(parts))
+    return Hardware(name=name or hardware.name, sensor=sensor, actuator=actuator)
+
+
 #: The hardware file's keys: section -> key -> what it is.
 HARDWARE_KEYS = {
     "hardware": {"name": "the profile's name", "description": "one line"},

@@ -51,8 +51,12 @@ class RunSpec:
         seed: seed of the run's random sources (the forces, the controller's, the sensor's).
         body_set: the controller's dynamics model (``lumped`` or ``full``).
         settings: plant settings.
-        hardware: the hardware between plant and controller: a profile's name (``ideal``, ``delay``), a ``.toml``
-            hardware file, or a :class:`~vgt7sim.sim.hardware.Hardware` (:mod:`vgt7sim.sim.hardware`).
+        hardware: the hardware between plant and controller: a profile's name (``ideal``, ``delay``,
+            ``industrial``, ``budget``), a ``.toml`` hardware file, or a :class:`~vgt7sim.sim.hardware.Hardware`
+            (:mod:`vgt7sim.sim.hardware`).
+        controller_hardware: what the controller is told of its hardware (its ``Setup.hardware``), as ``hardware``
+            is given; None: the run's hardware. Another profile makes the controller's model of its hardware wrong
+            (a hardware mismatch study).
         plant_params: parameters of the MuJoCo plant (nominal if None).
         model_params: parameters of the controller's model and planner (nominal if None).
         kp, kv: fixed gains (the case's if None), scalars, diagonals (7,) or matrices (7, 7).
@@ -74,6 +78,7 @@ class RunSpec:
     body_set: str = "lumped"
     settings: PlantSettings = field(default_factory=PlantSettings)
     hardware: str | Hardware = "ideal"
+    controller_hardware: str | Hardware | None = None
     plant_params: Params | None = None
     model_params: Params | None = None
     kp: object = None
@@ -131,8 +136,9 @@ class RunSpec:
             path = TimeWindow(path, t0 + self.duration)
         check_plan_size(path.t_span, 1.0 / self.settings.control_period)  # a path too long to plan is named here
         hardware = load_hardware(self.hardware)
+        believed = hardware if self.controller_hardware is None else load_hardware(self.controller_hardware)
         return Resolved(task=task, case=cs, kp=kp, kv=kv, threshold=float(threshold), controller_class=cls,
-                        controller_name=name, options=options, hardware=hardware, path=path,
+                        controller_name=name, options=options, hardware=hardware, believed_hardware=believed, path=path,
                         holds_axis=path.sample(np.array([t0])).angles is not None)
 
     @property
@@ -165,6 +171,7 @@ class Resolved:
         controller_name: its short name (labels, tables).
         options: its options, resolved (every declared option, the defaults filled in).
         hardware: the hardware profile.
+        believed_hardware: what the controller is told of it (the profile itself unless the spec says otherwise).
         path: the tip path to follow, cut to the spec's duration.
         holds_axis: whether the path holds the tool axis (the run then records the plant's tool axis).
     """
@@ -178,6 +185,7 @@ class Resolved:
     controller_name: str
     options: dict
     hardware: Hardware
+    believed_hardware: Hardware
     path: TipPath
     holds_axis: bool
 
@@ -203,7 +211,7 @@ def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generato
     res = spec.resolved
     cs = res.case
     setup = Setup(kp=res.kp, kv=res.kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds, threshold=cs.threshold,
-                  rng=rng, options=dict(spec.controller_options), hardware=res.hardware.info())
+                  rng=rng, options=dict(spec.controller_options), hardware=res.believed_hardware.info())
     with guarded(ControllerError, lambda: f"controller {res.controller_name}", lambda: " in its constructor"):
         ctl = res.controller_class(model, spec.settings.control_period, setup)
     if not (callable(getattr(ctl, "step", None)) and callable(getattr(ctl, "reset", None))):

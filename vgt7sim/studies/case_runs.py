@@ -30,14 +30,16 @@ from vgt7sim.tasks.cases import case_study
 from vgt7sim.tasks.registry import MAIN_JOB_TASKS
 
 #: The controllers of the main job.
-MAIN_CONTROLLERS = ("cfc", "scm", "scm-smooth", "dob")
+MAIN_CONTROLLERS = ("cfc", "scm", "scm-smooth", "dob", "dob-hw")
+#: The main job's runs on real hardware: (profile, controllers), on Case 2 with forces and on each task.
+MAIN_HARDWARE = ("industrial", ("cfc", "dob-hw"))
 #: The tasks of the main job, after the case studies.
 MAIN_TASKS = MAIN_JOB_TASKS
 
 
 def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAIN_CONTROLLERS,
                  forces: bool | None = None, seed: int = 0, tasks: Sequence[str] = (), force_plans: bool = False,
-                 **kwargs) -> list[RunSpec]:
+                 hardware_runs: bool = False, **kwargs) -> list[RunSpec]:
     """The main job's runs: each case with each controller; Case 2 also with forces; then each task with each
     controller (with the task's forces unless ``forces`` is False).
 
@@ -46,6 +48,8 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
         tasks: tasks by name, file or ``FILE.py:Class`` (:mod:`vgt7sim.tasks.registry`).
         force_plans: also CFC on force-optimal plans (``redundancy="forces"``) of each case's last force
             variant (Case 1 without forces, Case 2 with them), when CFC is among the controllers.
+        hardware_runs: also the controllers of :data:`MAIN_HARDWARE` on its profile, on Case 2 with forces (when
+            Case 2 is among the cases) and on each task.
         kwargs: further RunSpec fields.
     """
     specs = []
@@ -62,6 +66,14 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
     for task in tasks:
         for ctl in controllers:
             specs.append(RunSpec(task=task, controller=ctl, forces=forces is not False, seed=seed, **task_kwargs))
+    if hardware_runs:
+        profile, ctls = MAIN_HARDWARE
+        extra = {**task_kwargs, "hardware": profile}
+        for ctl in ctls:
+            if 2 in cases and forces is not False:
+                specs.append(RunSpec(case=2, controller=ctl, forces=True, seed=seed, **extra))
+            for task in tasks:
+                specs.append(RunSpec(task=task, controller=ctl, forces=forces is not False, seed=seed, **extra))
     return specs
 
 
@@ -177,8 +189,9 @@ def _task_figures(specs: Sequence[RunSpec], results: Sequence[dict], series: dic
         rs = [r for r in results if r.get("task_name") == name and r.get("task_metrics") and r["forces"]]
         if not rs:
             continue
-        figure = task.figure({r["controller"].upper(): series[r["label"]] for r in rs},
-                             {r["controller"].upper(): r["task_metrics"] for r in rs}, fig.run_color)
+        names = {r["label"]: r["controller"].upper() + fig.hardware_suffix(r) for r in rs}
+        figure = task.figure({names[r["label"]]: series[r["label"]] for r in rs},
+                             {names[r["label"]]: r["task_metrics"] for r in rs}, fig.run_color)
         if figure is not None:
             written.append(fig.save_figure(figure, out / f"fig_{name}.png"))
     return written
@@ -186,8 +199,9 @@ def _task_figures(specs: Sequence[RunSpec], results: Sequence[dict], series: dic
 
 def _order(summary: dict) -> tuple:
     ctl = summary["controller"]
+    hw = (summary.get("hardware") or {}).get("name", "ideal")
     return (summary.get("task") or "", summary["case"], summary["forces"], summary.get("redundancy") == "forces",
-            MAIN_CONTROLLERS.index(ctl) if ctl in MAIN_CONTROLLERS else 99, summary["label"])
+            hw != "ideal", hw, MAIN_CONTROLLERS.index(ctl) if ctl in MAIN_CONTROLLERS else 99, summary["label"])
 
 
 def _all_runs(out: Path, results: list[dict]) -> list[dict]:
@@ -219,15 +233,18 @@ def _sig(x, digits: int = 4) -> str:
 def results_table(results: Sequence[dict], *, earlier: Sequence[str] = ()) -> str:
     """Markdown table of our figures next to the paper's (``earlier``: runs of the table found in the output directory
     from an earlier call, named in a footer)."""
-    lines = [f"| run | max abs(e) [mm] | paper [mm] | RMS [mm] | max after {TRANSIENT:g} s [mm] | SCM steps (episodes) | "
-             f"GA time [s] | max leg force [N] | leg force after {TRANSIENT:g} s: max, RMS [N] | max loop violation [um] |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [f"| run | hardware | max abs(e) [mm] | paper [mm] | RMS [mm] | max after {TRANSIENT:g} s [mm] | "
+             f"SCM steps (episodes) | GA time [s] | max leg force [N] | leg force after {TRANSIENT:g} s: max, RMS [N] | "
+             "max loop violation [um] |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
         if r.get("task"):
             continue
         p = case_study(r["case"]).paper
-        if r["controller"] not in ("cfc", "scm") or r.get("path") or r.get("redundancy", "joint-limits") != "joint-limits":
-            # the paper has only these two, on its paths, with eq 12
+        hw = (r.get("hardware") or {}).get("name", "ideal")
+        if r["controller"] not in ("cfc", "scm") or r.get("path") or r.get("redundancy", "joint-limits") != "joint-limits" \
+                or hw != "ideal":
+            # the paper has only these two, on its paths, with eq 12, on ideal hardware
             paper = None
         elif r["case"] == 1:
             paper = p.cfc_max_mm if r["controller"] == "cfc" else p.scm_max_mm
@@ -239,7 +256,7 @@ def results_table(results: Sequence[dict], *, earlier: Sequence[str] = ()) -> st
         paper_txt = "-" if paper is None else (f"< {paper:g}" if (r["case"] == 2 and r["controller"] == "scm")
                                                else f"{paper:g}")
         ga = r.get("timing", {}).get("ga_total_s")
-        lines.append(f"| {r['label']} | {_sig(r['max_error_mm'])} | {paper_txt} | {_sig(r['rms_error_mm'])} | "
+        lines.append(f"| {r['label']} | {hw} | {_sig(r['max_error_mm'])} | {paper_txt} | {_sig(r['rms_error_mm'])} | "
                      f"{_sig(r['max_error_after_transient_mm'])} | {r['scm_active_steps']} ({r['scm_activations']}) | "
                      f"{_fmt(ga, 1)} | {_fmt(r['max_leg_force_N'], 1)} | {_fmt(r.get('max_leg_force_after_transient_N'), 1)}, "
                      f"{_fmt(r.get('rms_leg_force_after_transient_N'), 1)} | {_fmt(r['max_loop_violation_um'], 3)} |")
@@ -257,9 +274,11 @@ def results_table(results: Sequence[dict], *, earlier: Sequence[str] = ()) -> st
 def task_table(results: Sequence[dict]) -> str:
     """Markdown table of a task's metrics (its summaries' ``task_metrics``, in the columns of their ``task_table``)."""
     columns = results[0]["task_table"]
-    lines = ["| task run | " + " | ".join(header for _, header, _ in columns) + " |",
-             "|---|" + "---:|" * len(columns)]
+    lines = ["| task run | hardware | " + " | ".join(header for _, header, _ in columns) + " |",
+             "|---|---|" + "---:|" * len(columns)]
     for r in results:
         m = r["task_metrics"]
-        lines.append(f"| {r['label']} | " + " | ".join(_fmt(m.get(key), digits) for key, _, digits in columns) + " |")
+        hw = (r.get("hardware") or {}).get("name", "ideal")
+        lines.append(f"| {r['label']} | {hw} | " + " | ".join(_fmt(m.get(key), digits) for key, _, digits in columns)
+                     + " |")
     return "\n".join(lines) + "\n"

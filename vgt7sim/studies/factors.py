@@ -1,19 +1,27 @@
-"""Model-mismatch factors: named perturbations of a :class:`~vgt7sim.Params`.
+"""Model-mismatch factors: named perturbations of a :class:`~vgt7sim.Params` or of the hardware.
 
-Each factor maps a *level* (in the factor's unit) to a perturbed copy of the parameters. Level
+Each parameter factor maps a *level* (in the factor's unit) to a perturbed copy of the parameters. Level
 0 is always the nominal value, exactly. Applied to the plant, the perturbed ``Params`` is
 compiled into the MuJoCo model at load time (the MJCF files on disk stay nominal); applied to
 the controller, it changes the planner's kinematics and the dynamics model.
+
+A hardware factor (``target == "hardware"``: encoder resolution, computation delay, force lag, force limit,
+velocity filter) maps a level to a changed hardware profile (:func:`~vgt7sim.sim.hardware.rebuild`). Applied to the
+plant, the robot's hardware changes and the controller is told the study's profile; applied to the model, the
+controller is told the changed one; applied to both, the robot changes and the controller knows it. Level 0 of a
+hardware factor means the feature is absent (exact joints, no delay, no lag, no limit, a plain difference).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 from vgt7sim.errors import ParameterError, UnknownNameError
 from vgt7sim.params import Module, Params, Payload
+from vgt7sim.sim.hardware import Hardware, rebuild
 
 
 @dataclass(frozen=True)
@@ -25,7 +33,9 @@ class Factor:
         unit: unit of the level (``%`` for relative changes).
         description: what it changes.
         low, high: the valid range of levels.
-        apply: (params, level) -> perturbed params.
+        apply: (params, level) -> perturbed params (a hardware factor: (hardware, level) -> hardware).
+        target: ``params`` or ``hardware``: what it perturbs.
+        integer: its levels are whole numbers.
     """
 
     name: str
@@ -33,13 +43,17 @@ class Factor:
     description: str
     low: float
     high: float
-    apply: Callable[[Params, float], Params]
+    apply: Callable
+    target: str = "params"
+    integer: bool = False
 
-    def __call__(self, params: Params, level: float) -> Params:
+    def __call__(self, what, level: float):
         if not (self.low <= level <= self.high):
             raise ParameterError(f"level {level!r} of factor {self.name} is outside its range "
                                  f"[{self.low:g}, {self.high:g}] {self.unit}")
-        return self.apply(params, float(level))
+        if self.integer and float(level) != round(level):
+            raise ParameterError(f"level {level!r} of factor {self.name} must be a whole number [{self.unit}]")
+        return self.apply(what, float(level))
 
 
 def _pct(level: float) -> float:
@@ -102,6 +116,45 @@ FACTORS: dict[str, Factor] = {f.name: f for f in (
 )}
 
 
+def _legs_and_twist(value: float, twist: float) -> tuple[float, ...]:
+    return (value,) * 6 + (twist,)
+
+
+def _encoder(hw: Hardware, level: float) -> Hardware:
+    info = hw.info()
+    return rebuild(hw, resolution=_legs_and_twist(level * 1e-6, info.resolution[6] if level else 0.0))
+
+
+def _lag(hw: Hardware, level: float) -> Hardware:
+    tau = 0.0 if level == 0 else 1.0 / (2.0 * math.pi * level)
+    return rebuild(hw, lag_time_constant=(tau,) * 7)
+
+
+def _limit(hw: Hardware, level: float) -> Hardware:
+    info = hw.info()
+    return rebuild(hw, force_limit=_legs_and_twist(level if level else math.inf, info.force_limit[6] if level else
+                                                    math.inf))
+
+
+def _velocity_filter(hw: Hardware, level: float) -> Hardware:
+    return rebuild(hw, velocity="filtered" if level else "difference", velocity_cutoff_hz=level or None)
+
+
+HARDWARE_FACTORS: dict[str, Factor] = {f.name: f for f in (
+    Factor("encoder_resolution", "um", "count of the legs' linear encoders (0: exact; the twist's kept)", 0, 100,
+           _encoder, target="hardware"),
+    Factor("computation_delay", "periods", "whole control periods of computation delay", 0, 20,
+           lambda hw, x: rebuild(hw, delay_periods=int(round(x))), target="hardware", integer=True),
+    Factor("force_lag_bandwidth", "Hz", "bandwidth of every drive's first-order force lag (0: none)", 0, 100000,
+           _lag, target="hardware"),
+    Factor("force_limit", "N", "the legs' force limit (0: none; the twist's kept)", 0, 100000, _limit,
+           target="hardware"),
+    Factor("velocity_filter", "Hz", "cut-off of the low pass on the differenced velocity (0: the plain difference)",
+           0, 100000, _velocity_filter, target="hardware"),
+)}
+FACTORS.update(HARDWARE_FACTORS)
+
+
 def factor(name: str) -> Factor:
     """The factor called ``name``.
 
@@ -114,7 +167,20 @@ def factor(name: str) -> Factor:
 
 
 def perturb(params: Params, levels: dict[str, float]) -> Params:
-    """Apply several factors in turn (in the order given)."""
+    """Apply several parameter factors in turn (in the order given; hardware factors are left to
+    :func:`perturb_hardware`)."""
     for name, level in levels.items():
-        params = factor(name)(params, level)
+        f = factor(name)
+        if f.target == "params":
+            params = f(params, level)
     return params
+
+
+def perturb_hardware(hardware: Hardware, levels: dict[str, float]) -> Hardware:
+    """Apply the hardware factors of ``levels`` in turn (the parameter factors are left to :func:`perturb`); the
+    profile unchanged (the same object) when there are none."""
+    for name, level in levels.items():
+        f = factor(name)
+        if f.target == "hardware":
+            hardware = f(hardware, level)
+    return hardware

@@ -17,7 +17,7 @@ import numpy as np
 
 from vgt7sim.files import atomic_write_bytes, atomic_write_json, atomic_write_text
 from vgt7sim.output.figures import COLORS
-from vgt7sim.studies.factors import factor
+from vgt7sim.studies.factors import FACTORS, factor
 from vgt7sim.studies.spec import Study
 
 
@@ -49,8 +49,15 @@ def _ok(rows, controller: str) -> list[dict[str, Any]]:
 
 def summary_markdown(study: Study, rows: Sequence[dict[str, Any]]) -> str:
     """Which controller holds up better, and where."""
-    target = "the plant (MuJoCo), controller nominal" if study.perturb == "plant" else \
-        "the controller's model and planner, plant nominal"
+    hardware = any(FACTORS[n].target == "hardware" for n in study.factor_names if n in FACTORS)
+    target = {"plant": "the robot's hardware, the controller told the study's" if hardware else
+              "the plant (MuJoCo), controller nominal",
+              "model": "what the controller is told of its hardware, the robot's unchanged" if hardware else
+              "the controller's model and planner, plant nominal",
+              "both": "the robot's hardware, and the controller knows it" if hardware else
+              "the plant and the controller's model alike"}[study.perturb]
+    if study.hardware != "ideal":
+        target += f"; hardware {study.hardware}"
     lines = [f"# Mismatch study: {study.name or study.kind}", "",
              (f"the task {study.task}" if study.task else f"Case {study.case}")
              + (f" on the path of {study.path}" if study.path else "")
@@ -125,12 +132,18 @@ def plot(study: Study, rows: Sequence[dict[str, Any]], out: Path) -> Path:
             failed = [r[f"level_{f.name}"] for r in rows if r["controller"] == c and r["status"] != "ok"]
             if failed:
                 axes[0].plot(failed, [0] * len(failed), "x", color=COLORS.get(c), ms=10, label=f"{c.upper()} failed")
+        values = [r[m] for r in rows if r["status"] == "ok" for m in ("max_error_mm", "rms_error_mm")]
+        spread = bool(values) and min(values) > 0 and max(values) / min(values) > 30
         for ax, what in zip(axes, ("max", "RMS"), strict=True):
             ax.set_xlabel(f"{f.name} [{f.unit}]")
             ax.set_ylabel(f"{what} |e| [mm]")
+            if spread:  # errors from micrometres to millimetres: on a log scale
+                ax.set_yscale("log")
             ax.grid(alpha=0.3)
             ax.legend()
-        fig.suptitle(f"Case {study.case}: tracking error vs {f.description} ({study.perturb} perturbed)")
+        where = f"the task {study.task}" if study.task else f"Case {study.case}"
+        hw = "" if study.hardware == "ideal" else f", hardware {study.hardware}"
+        fig.suptitle(f"{where}: tracking error vs {f.description} ({study.perturb} perturbed{hw})")
     else:
         data = [[r["max_error_mm"] for r in _ok(rows, c)] for c in study.controllers]
         for c, d in zip(study.controllers, data, strict=True):

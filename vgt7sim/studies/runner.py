@@ -26,12 +26,13 @@ from typing import Any
 from vgt7sim.errors import StudyFileError, Vgt7Error, interruption
 from vgt7sim.files import atomic_write_json
 from vgt7sim.params import Params
+from vgt7sim.sim.hardware import load_hardware
 from vgt7sim.sim.metrics import summarize
 from vgt7sim.sim.plans import PlanCache
 from vgt7sim.sim.run import run
 from vgt7sim.sim.spec import RunSpec
 from vgt7sim.studies.execution import run_pool, usable_workers
-from vgt7sim.studies.factors import perturb
+from vgt7sim.studies.factors import perturb, perturb_hardware
 from vgt7sim.studies.report import write_tables
 from vgt7sim.studies.spec import METRICS, Study, Trial
 
@@ -51,11 +52,15 @@ def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[st
     try:
         nominal = Params.nominal()
         perturbed = perturb(nominal, trial.levels)
-        plant_params, model_params = (perturbed, nominal) if target == "plant" else (nominal, perturbed)
+        base = load_hardware(study_dict.get("hardware", "ideal"))
+        changed = perturb_hardware(base, trial.levels)
+        plant_params, model_params = {"plant": (perturbed, nominal), "model": (nominal, perturbed),
+                                      "both": (perturbed, perturbed)}[target]
+        hardware, believed = {"plant": (changed, base), "model": (base, changed), "both": (changed, changed)}[target]
         spec = RunSpec(case=case, controller=trial.controller, forces=study_dict["forces"], seed=trial.seed,
                        plant_params=plant_params, model_params=model_params, duration=duration,
-                       path=study_dict.get("path"), task=study_dict.get("task"),
-                       hardware=study_dict.get("hardware", "ideal"))
+                       path=study_dict.get("path"), task=study_dict.get("task"), hardware=hardware,
+                       controller_hardware=None if believed is hardware else believed)
         s = summarize(run(spec, plan=_PLANS.get(spec)))
         row.update({m: s[m] for m in METRICS})
         for column in s["task_table"] if s["task_metrics"] is not None else ():

@@ -27,7 +27,7 @@ KINDS = ("sweep", "montecarlo")
 MAX_LEVELS = 10_000
 MAX_SAMPLES = 100_000
 MAX_TRIALS = 100_000
-TARGETS = ("plant", "model")
+TARGETS = ("plant", "model", "both")
 DISTRIBUTIONS = ("normal", "uniform")
 METRICS = ("max_error_mm", "rms_error_mm", "max_error_after_transient_mm", "max_leg_force_N", "scm_active_steps",
            "scm_activations", "max_loop_violation_um")
@@ -83,7 +83,9 @@ class Study:
         case: case study (1 or 2).
         controllers: controllers to compare.
         forces: external forces on or off.
-        perturb: what is perturbed: ``plant`` (controller keeps its nominal model) or ``model``.
+        perturb: what is perturbed: ``plant`` (controller keeps its nominal model, or is told the study's hardware),
+            ``model`` (the controller's model, or what it is told of its hardware), or ``both`` (a changed robot
+            that the controller knows).
         seed: seed of the runs and of the Monte Carlo sampling.
         factor: the swept factor (sweep).
         levels: its levels (sweep).
