@@ -109,7 +109,8 @@ CASES = [
      "task class NeedsArgs: its constructor (depth) does not fit: expected __init__(self) (no arguments"),
     (["run", "--task", "{tmp}/parts.py:NotATask"], "task {tmp}/parts.py:NotATask lacks name, case, path"),
     (["run", "--task", "{tmp}/parts.py:Gone"], "has no class 'Gone'; classes there: BadStep, NeedsArgs"),
-    (["run", "--hardware", "perfect"], "unknown hardware profile 'perfect'; valid: ideal, delay, a .toml hardware file"),
+    (["run", "--hardware", "perfect"],
+     "unknown hardware profile 'perfect'; valid: ideal, delay, industrial, budget, a .toml hardware file"),
     (["run", "--hardware", "{tmp}/hw.toml"], "hw.toml: [actuator] delay_periods must be an integer, got 0.5"),
     (["run", "--hardware", "{tmp}/none.toml"], "hardware file {tmp}/none.toml does not exist"),
     # render
@@ -142,7 +143,7 @@ CASES = [
     ([*SWEEP, "--scheduler", "not an address"], "--scheduler 'not an address' is not a Dask scheduler address"),
     ([*SWEEP, "--controllers", "cfc,pid"], "unknown controller 'pid'"),
     ([*SWEEP, "--case", "5"], "unknown case 5; valid: 1, 2"),
-    ([*SWEEP, "--perturb", "both"], "unknown perturb target 'both'; valid: plant, model"),
+    ([*SWEEP, "--perturb", "sideways"], "unknown perturb target 'sideways'; valid: plant, model, both"),
     ([*SWEEP, "--out", "{tmp}/afile"], "it is a file, expected a directory"),
     ([*SWEEP, "--task", "milling"], "unknown task 'milling'; valid: drilling"),
     (["mismatch", "{tmp}/good.toml", "--task", "drilling"], "--path, --task and --hardware are for command-line sweeps"),

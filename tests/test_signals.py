@@ -106,9 +106,9 @@ def test_run_in_process_inside_the_compiled_ga(tmp_path, sig) -> None:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_mismatch_with_its_pool_and_its_resume(tmp_path, sig) -> None:
     out = tmp_path / "study"
-    args = ["mismatch", "--factor", "friction", "--levels", "0:50:6", "--controllers", "cfc,dob", "--duration", "0.4",
+    args = ["mismatch", "--factor", "friction", "--levels", "0:50:6", "--controllers", "cfc,dob", "--duration", "1.5",
             "--workers", "2", "--out", str(out)]
-    rc, seconds, err, kids = _stop(args, "to run", sig, after=4.0)
+    rc, seconds, err, kids = _stop(args, "to run", sig, after=2.0)  # the study takes about 6 s on a fast machine
     _check(rc, seconds, err, kids, sig)
     assert not list((out / "trials").glob(".*")), "a half-written trial file"
     done = len(list((out / "trials").glob("*.json")))

@@ -24,7 +24,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from vgt7sim.errors import ParameterError, Vgt7Error
+from vgt7sim.errors import ParameterError, Terminated, Vgt7Error, stopped_by
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -111,25 +111,12 @@ def _option_value(text: str) -> tuple[str, object]:
 def _with_options(specs: list, args: argparse.Namespace) -> list:
     """The runs with the controller options the command line gives (:data:`OPTION_FLAGS`, ``--option``) set on the
     controllers that declare them."""
-    import dataclasses
-
-    from vgt7sim.control.registry import controller_class, declares
+    from vgt7sim.sim.spec import with_options
 
     given = [(f"--{flag.replace('_', '-')}", option, getattr(args, flag)) for flag, option in OPTION_FLAGS.items()
              if getattr(args, flag, None) is not None]
     given += [(f"--option {text}", *_option_value(text)) for text in getattr(args, "option", None) or ()]
-    for what, option, value in given:
-        hit = False
-        for i, spec in enumerate(specs):
-            if declares(spec.controller, option):
-                hit = True
-                specs[i] = dataclasses.replace(spec, controller_options={**spec.controller_options, option: value})
-        if not hit:
-            names = sorted({str(s.controller) for s in specs})
-            valid = sorted({o for s in specs for o in getattr(controller_class(s.controller), "options", {})})
-            raise ParameterError(f"{what} sets the option {option!r}, which none of the controllers ({', '.join(names)}) "
-                                 f"declares; their options: {', '.join(valid) or 'none'}")
-    return specs
+    return with_options(specs, given)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -183,67 +170,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _warn_unstable(specs: list) -> None:
     """One line before the runs for each controller and hardware that the linear analysis calls unstable."""
-    from vgt7sim.analysis.stability import analyze
+    from vgt7sim.analysis.report import unstable_warnings
 
-    seen = set()
-    for spec in specs:
-        res = spec.resolved
-        key = (res.controller_name, res.hardware.name, res.case.number, tuple(sorted(spec.controller_options.items(),
-                                                                                   key=lambda kv: kv[0])).__repr__())
-        if key in seen:
-            continue
-        seen.add(key)
-        report = analyze(spec)
-        if report.stable is False:
-            print(f"warning: the linear analysis calls this loop unstable: {report.verdict()}; "
-                  f"see vgt7sim analyze --controller {res.controller_name} --hardware {res.hardware.name}",
-                  file=sys.stderr, flush=True)
+    for line in unstable_warnings(specs):
+        print(line, file=sys.stderr, flush=True)
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    import json
     from pathlib import Path
 
-    from vgt7sim.analysis.stability import analyze
-    from vgt7sim.control.registry import CONTROLLERS
-    from vgt7sim.files import atomic_write_text
-    from vgt7sim.sim.hardware import PROFILES
-    from vgt7sim.sim.spec import RunSpec
+    from vgt7sim.analysis.report import analyze_all, markdown, write_json
 
-    controllers = [args.controller] if args.controller else list(CONTROLLERS)
-    hardware = [args.hardware] if args.hardware else list(PROFILES)
-    specs = [RunSpec(case=args.case, controller=c, hardware=h) for c in controllers for h in hardware]
-    specs = _with_options(specs, args)
-    reports = [analyze(spec) for spec in specs]
-    print(f"Linear analysis of the sampled loop, Case {args.case} gains, per joint (double integrators under computed "
-          f"force, with the hardware's delay, lag and velocity estimate; quantization, limits and coupling left out)")
-    print()
-    print("| controller | hardware | stable | spectral radius | critical mode [Hz] | gain margin [dB] | "
-          "phase margin [deg] | crossover [Hz] | worst joint |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---|")
-    for r in reports:
-        w = r.worst
-        if w is None:
-            print(f"| {r.controller} | {r.hardware} | no linear model | | | | | | |")
-            continue
-        which = f"{w.joint}" + (f" ({w.variant})" if w.variant else "")
-        gm = min(j.gain_margin_db for j in r.joints)
-        pm = min(j.phase_margin_deg for j in r.joints)
-        print(f"| {r.controller} | {r.hardware} | {'yes' if r.stable else '**no**'} | {w.spectral_radius:.4f} | "
-              f"{w.critical_hz:.1f} | {gm:.1f} | {pm:.1f} | {w.crossover_hz:.1f} | {which} |")
-    if len(reports) == 1 and reports[0].joints:
-        print()
-        print("| joint | model | spectral radius | critical mode [Hz] | gain margin [dB] | phase margin [deg] |")
-        print("|---|---|---:|---:|---:|---:|")
-        for j in reports[0].joints:
-            print(f"| {j.joint} | {j.variant or '-'} | {j.spectral_radius:.4f} | {j.critical_hz:.1f} | "
-                  f"{j.gain_margin_db:.1f} | {j.phase_margin_deg:.1f} |")
-    print()
-    for r in reports:
-        print(r.verdict())
+    reports = analyze_all(args.controller, args.hardware, args.case, lambda specs: _with_options(specs, args))
+    print(markdown(reports, args.case))
     if args.json:
-        atomic_write_text(Path(args.json), json.dumps([r.as_dict() for r in reports], indent=1, default=str) + "\n")
-        print(f"wrote {args.json}")
+        print(f"wrote {write_json(reports, Path(args.json))}")
     return 0 if all(r.stable is not False for r in reports) else 3
 
 
@@ -440,28 +381,6 @@ GL_BACKENDS = ("egl", "osmesa", "glfw", "glx", "", "enable", "enabled", "on", "t
                "false", "0")
 
 
-class Terminated(BaseException):
-    """SIGTERM reached the command (raised in the main thread by its handler, like KeyboardInterrupt for SIGINT)."""
-
-
-def _terminate(signum, frame) -> None:
-    raise Terminated
-
-
-def _stopped_by(exc: BaseException) -> str | None:
-    """``interrupted`` or ``terminated`` when ``exc`` is, or was raised while handling, Ctrl-C or SIGTERM (a signal
-    that arrives inside compiled code can surface as the SystemError of the call it interrupted)."""
-    seen = 0
-    while exc is not None and seen < 8:
-        if isinstance(exc, KeyboardInterrupt):
-            return "interrupted"
-        if isinstance(exc, Terminated):
-            return "terminated"
-        exc = exc.__cause__ or exc.__context__
-        seen += 1
-    return None
-
-
 def debug_requested(flag: bool = False) -> bool:
     """``--debug``, or ``VGT7SIM_DEBUG`` set to 1, true, yes or on (0, false, no, off and empty leave it off)."""
     value = os.environ.get("VGT7SIM_DEBUG", "").strip().lower()
@@ -491,7 +410,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     import threading
 
     main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
+    previous = signal.signal(signal.SIGTERM, Terminated.raise_it) if main_thread else None
     try:
         return int(args.func(args) or 0)
     except (Vgt7Error, OSError) as exc:
@@ -500,7 +419,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"vgt7sim: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except BaseException as exc:
-        how = _stopped_by(exc)
+        how = stopped_by(exc)
         if how is None or debug:
             raise
         print(f"vgt7sim: {how}", file=sys.stderr)

@@ -121,6 +121,26 @@ def interruption(exc: BaseException) -> BaseException | None:
     return None
 
 
+class Terminated(BaseException):
+    """SIGTERM reached the command (raised in the main thread by its handler, like KeyboardInterrupt for SIGINT)."""
+
+    @staticmethod
+    def raise_it(signum, frame) -> None:
+        """A SIGTERM handler: raise :class:`Terminated` in the main thread."""
+        raise Terminated
+
+
+def stopped_by(exc: BaseException) -> str | None:
+    """``interrupted`` or ``terminated`` when ``exc`` is, or was raised while handling, Ctrl-C or SIGTERM (a signal
+    that arrives inside compiled code can surface as the SystemError of the call it interrupted)."""
+    stop = interruption(exc)
+    if isinstance(stop, KeyboardInterrupt):
+        return "interrupted"
+    if isinstance(stop, Terminated):
+        return "terminated"
+    return None
+
+
 class guarded:
     """Users' code held at arm's length: inside the block, an exception that is not a vgt7sim error (SystemExit
     included) becomes one line of ``error``, ``"{who()} raised {Type}{where()}: {message}"``, chained to it for

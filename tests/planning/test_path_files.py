@@ -177,7 +177,8 @@ def test_a_run_follows_the_path_of_a_file_through_the_cli(tmp_path, capsys) -> N
     assert summary["max_error_after_transient_mm"] < 0.05  # CFC follows it
     table = capsys.readouterr().out
     assert "| case2_cfc_path_quintic |" in table
-    assert table.split("| case2_cfc_path_quintic |")[1].split("|")[1].strip() == "-"  # no paper figure for a user's path
+    cells = table.split("| case2_cfc_path_quintic |")[1].split("|")
+    assert cells[0].strip() == "ideal" and cells[2].strip() == "-"  # the hardware; no paper figure for a user's path
 
 
 def test_a_mismatch_sweep_follows_a_path_file(tmp_path) -> None:

@@ -26,15 +26,21 @@ def test_parallel_runs_equal_sequential_runs(tmp_path) -> None:
 def test_the_main_job_has_every_shipped_controller_and_the_paper_beside() -> None:
     specs = default_runs()
     assert [s.label for s in specs] == [f"case{c}_{k}{f}" for c, f in ((1, ""), (2, ""), (2, "_forces"))
-                                        for k in ("cfc", "scm", "scm-smooth", "dob")]
+                                        for k in ("cfc", "scm", "scm-smooth", "dob", "dob-hw")]
     assert set(MAIN_CONTROLLERS) == set(SHIPPED)
+    # the main job's runs on real hardware: CFC and dob-hw on the industrial profile, Case 2 with forces and drilling
+    hw = [s.label for s in default_runs(tasks=["drilling"], hardware_runs=True) if not s.resolved.hardware.ideal]
+    assert hw == ["case2_cfc_forces_industrial", "drilling_cfc_industrial", "case2_dob-hw_forces_industrial",
+                  "drilling_dob-hw_industrial"]
     row = {"case": 1, "controller": "dob", "forces": False, "label": "case1_dob", "max_error_mm": 0.0247,
            "rms_error_mm": 4.3e-4, "max_error_after_transient_mm": 4.4e-5, "scm_active_steps": 0,
            "scm_activations": 0, "max_leg_force_N": 455.8, "max_loop_violation_um": 0.136}
     table = results_table([row, {**row, "controller": "cfc", "label": "case1_cfc"}])
     lines = table.splitlines()
-    assert lines[2].startswith("| case1_dob | 0.0247 | - | 0.00043 | 4.4e-05 |")  # no paper figure for dob
-    assert "| case1_cfc | 0.0247 | 0.53 |" in lines[3]
+    assert lines[2].startswith("| case1_dob | ideal | 0.0247 | - | 0.00043 | 4.4e-05 |")  # no paper figure for dob
+    assert "| case1_cfc | ideal | 0.0247 | 0.53 |" in lines[3]
+    real = results_table([{**row, "controller": "cfc", "label": "case1_cfc_industrial", "hardware": {"name": "industrial"}}])
+    assert "| case1_cfc_industrial | industrial | 0.0247 | - |" in real  # the paper's figures are for ideal hardware
 
 
 def test_two_runs_into_one_place_are_both_in_the_table(tmp_path) -> None:

@@ -31,11 +31,15 @@ def _sweep(levels=(-20.0, 0.0, 20.0), controllers=("cfc",), factor_name="platfor
 
 def test_every_factor_is_exact_at_zero_and_changes_what_it_says() -> None:
     p = Params.nominal()
-    for name, f in FACTORS.items():
-        q = f(p, 0.0)
-        from vgt7sim.sim.mjcf import robot_xml
+    from vgt7sim.sim.hardware import PROFILES
+    from vgt7sim.sim.mjcf import robot_xml
 
+    for name, f in FACTORS.items():
+        if f.target == "hardware":  # level 0: the feature absent (checked in the hardware factors' test)
+            continue
+        q = f(p, 0.0)
         assert robot_xml(q) == robot_xml(p), name  # level 0: the very same plant
+    assert PROFILES  # (imported for the hardware factors' test below)
     assert factor("platform_mass")(p, 20.0).platform1.mass == pytest.approx(3.3)
     assert factor("friction")(p, -50.0).friction == pytest.approx(100.0)
     assert factor("b1")(p, 1.0).module1.b == pytest.approx(0.101) and factor("b1")(p, 1.0).module2.b == 0.1
@@ -241,3 +245,46 @@ def test_monte_carlo_samples_follow_their_distributions() -> None:
     lo, hi = factor("platform_mass").low, factor("platform_mass").high
     vals = [t.levels["platform_mass"] for t in wide.trials()]
     assert min(vals) == lo and max(vals) == hi  # clipped to the factor's range
+
+
+def test_the_hardware_factors_change_what_they_say() -> None:
+    from vgt7sim.sim.hardware import PROFILES
+    from vgt7sim.studies.factors import HARDWARE_FACTORS, perturb_hardware
+
+    ind = PROFILES["industrial"]
+    assert set(HARDWARE_FACTORS) == {"encoder_resolution", "computation_delay", "force_lag_bandwidth", "force_limit",
+                                     "velocity_filter"}
+    assert factor("encoder_resolution")(ind, 0.5).info().resolution[:6] == (5e-7,) * 6
+    assert factor("encoder_resolution")(ind, 0.0).info().resolution == (0.0,) * 7
+    assert factor("computation_delay")(ind, 3).info().delay_periods == 3
+    assert factor("computation_delay")(ind, 0).info().delay_periods == 0
+    assert factor("force_lag_bandwidth")(ind, 100.0).info().lag_time_constant[0] == pytest.approx(1 / (200 * 3.14159265))
+    assert factor("force_lag_bandwidth")(ind, 0.0).info().lag_time_constant == (0.0,) * 7
+    assert factor("force_limit")(ind, 80.0).info().force_limit[:6] == (80.0,) * 6
+    assert factor("velocity_filter")(ind, 150.0).info().velocity_cutoff_hz == 150.0
+    assert factor("velocity_filter")(ind, 0.0).info().velocity == "difference"
+    # every other field unchanged
+    changed = factor("computation_delay")(ind, 2).info()
+    assert {k: v for k, v in vars(changed).items() if k != "delay_periods"} == \
+        {k: v for k, v in vars(ind.info()).items() if k != "delay_periods"}
+    assert perturb_hardware(ind, {"friction": 10.0}) is ind  # a parameter factor leaves the hardware alone
+    assert perturb(p := Params.nominal(), {"computation_delay": 1.0}) is p  # and a hardware factor the parameters
+    with pytest.raises(ParameterError, match="must be a whole number"):
+        factor("computation_delay")(ind, 1.5)
+
+
+def test_a_hardware_sweep_tells_the_controller_as_the_target_says() -> None:
+    """perturb = plant: the robot's hardware changes, the controller is told the study's; model: the reverse;
+    both: the robot changes and the controller knows."""
+    from vgt7sim.studies.spec import Study
+
+    rows = {}
+    for target in ("plant", "model", "both"):
+        study = Study(kind="sweep", case=2, controllers=("dob-hw",), forces=False, perturb=target, seed=0,
+                      duration=0.3, factor="computation_delay", levels=(2.0,), name="delay sweep")
+        rows[target] = run_trial(study.as_dict(), next(iter(study.trials())).__dict__)
+    # told of no delay where there are two periods, the observer diverges; told of the two, it holds
+    assert rows["plant"]["status"] == "failed" and "DivergenceError" in rows["plant"]["failure"]
+    assert rows["both"]["status"] == "ok" and rows["both"]["max_error_mm"] < 0.01
+    # told of two periods where there are none, it predicts a motion that does not come
+    assert rows["model"]["status"] == "failed" or rows["model"]["max_error_mm"] > rows["both"]["max_error_mm"]

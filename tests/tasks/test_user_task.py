@@ -83,7 +83,7 @@ def test_a_user_task_runs_from_the_command_line(tmp_path, capsys) -> None:
     assert main(["run", "--task", f"{__file__}:ConstantPush", "--controller", "dob", "--no-figures",
                  "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "| task run | deflection along the push [um] |" in printed
+    assert "| task run | hardware | deflection along the push [um] |" in printed
     summary = json.loads((out / "push_dob" / "summary.json").read_text())
     assert summary["task_name"] == "push" and summary["task"] == f"{__file__}:ConstantPush"
     again = vgt7sim.summarize(run(RunSpec(task=ConstantPush(), controller="dob", forces=True)))

@@ -8,6 +8,7 @@ the metrics), a **hardware** profile (:mod:`vgt7sim.sim.hardware`: sensor and ac
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -223,3 +224,25 @@ def check_controller(spec: RunSpec) -> None:
     """Build the run's controller once and drop it: a user's constructor that raises is named before any planning or
     running (its random source is a throwaway; the run builds its own)."""
     make_controller(spec, DynamicsModel(spec.model_params or Params.nominal(), spec.body_set), np.random.default_rng(0))
+
+
+def with_options(specs: list[RunSpec], given) -> list[RunSpec]:
+    """The runs with each ``(what, option, value)`` of ``given`` set on every run whose controller declares the
+    option (``what``: how the messages name where it came from, e.g. ``--option bandwidth_hz=50``).
+
+    Raises:
+        ParameterError: an option that none of the runs' controllers declares, listing theirs.
+    """
+    specs = list(specs)
+    for what, option, value in given:
+        hit = False
+        for i, spec in enumerate(specs):
+            if registry.declares(spec.controller, option):
+                hit = True
+                specs[i] = dataclasses.replace(spec, controller_options={**spec.controller_options, option: value})
+        if not hit:
+            names = sorted({str(s.controller) for s in specs})
+            valid = sorted({o for s in specs for o in getattr(registry.controller_class(s.controller), "options", {})})
+            raise ParameterError(f"{what} sets the option {option!r}, which none of the controllers ({', '.join(names)}) "
+                                 f"declares; their options: {', '.join(valid) or 'none'}")
+    return specs

@@ -1,0 +1,70 @@
+"""The stability analysis as people read it: the table of ``vgt7sim analyze``, the warnings of ``vgt7sim run``
+and the JSON file."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from vgt7sim.analysis.stability import StabilityReport, analyze
+from vgt7sim.control.registry import CONTROLLERS
+from vgt7sim.files import atomic_write_text
+from vgt7sim.sim.hardware import PROFILES
+from vgt7sim.sim.spec import RunSpec
+
+
+def analyze_all(controller: str | None, hardware: str | None, case: int,
+                with_options: Callable[[list], list] = lambda specs: specs) -> list[StabilityReport]:
+    """The analysis of a controller (None: every shipped one) on a profile (None: every shipped one)."""
+    controllers = [controller] if controller else list(CONTROLLERS)
+    profiles = [hardware] if hardware else list(PROFILES)
+    specs = with_options([RunSpec(case=case, controller=c, hardware=h) for c in controllers for h in profiles])
+    return [analyze(spec) for spec in specs]
+
+
+def unstable_warnings(specs: Sequence[RunSpec]) -> list[str]:
+    """One line for each distinct controller, options and hardware among ``specs`` that the analysis calls
+    unstable."""
+    seen, lines = set(), []
+    for spec in specs:
+        res = spec.resolved
+        key = (res.controller_name, res.hardware.name, res.case.number, repr(sorted(spec.controller_options.items())))
+        if key in seen:
+            continue
+        seen.add(key)
+        report = analyze(spec)
+        if report.stable is False:
+            lines.append(f"warning: the linear analysis calls this loop unstable: {report.verdict()}; see vgt7sim "
+                         f"analyze --controller {res.controller_name} --hardware {res.hardware.name}")
+    return lines
+
+
+def markdown(reports: Sequence[StabilityReport], case: int) -> str:
+    """The table of every report (the worst joint of each), the joints of a single one, and the verdicts."""
+    out = [f"Linear analysis of the sampled loop, Case {case} gains, per joint (double integrators under computed "
+           "force, integrated in the plant's sub-steps, with the hardware's delay, lag and velocity estimate; "
+           "quantization, limits and coupling left out)", "",
+           "| controller | hardware | stable | spectral radius | critical mode [Hz] | gain margin [dB] | "
+           "phase margin [deg] | crossover [Hz] | worst joint |", "|---|---|---|---:|---:|---:|---:|---:|---|"]
+    for r in reports:
+        w = r.worst
+        if w is None:
+            out.append(f"| {r.controller} | {r.hardware} | no linear model | | | | | | |")
+            continue
+        which = f"{w.joint}" + (f" ({w.variant})" if w.variant else "")
+        gm = min(j.gain_margin_db for j in r.joints)
+        pm = min(j.phase_margin_deg for j in r.joints)
+        out.append(f"| {r.controller} | {r.hardware} | {'yes' if r.stable else '**no**'} | {w.spectral_radius:.4f} | "
+                   f"{w.critical_hz:.1f} | {gm:.1f} | {pm:.1f} | {w.crossover_hz:.1f} | {which} |")
+    if len(reports) == 1 and reports[0].joints:
+        out += ["", "| joint | model | spectral radius | critical mode [Hz] | gain margin [dB] | phase margin [deg] |",
+                "|---|---|---:|---:|---:|---:|"]
+        out += [f"| {j.joint} | {j.variant or '-'} | {j.spectral_radius:.4f} | {j.critical_hz:.1f} | "
+                f"{j.gain_margin_db:.1f} | {j.phase_margin_deg:.1f} |" for j in reports[0].joints]
+    return "\n".join([*out, "", *(r.verdict() for r in reports)])
+
+
+def write_json(reports: Sequence[StabilityReport], path: Path) -> Path:
+    """The reports as JSON (atomically)."""
+    return atomic_write_text(path, json.dumps([r.as_dict() for r in reports], indent=1, default=str) + "\n")
