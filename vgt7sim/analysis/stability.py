@@ -97,9 +97,10 @@ class StabilityReport:
         which = f"joint {w.joint}" + (f", {w.variant}" if w.variant else "")
         if self.stable:
             return (f"{self.controller} on {self.hardware}: stable (spectral radius {w.spectral_radius:.4f} at "
-                    f"{which}; gain margin {_db(w.gain_margin_db)}, phase margin {_deg(w.phase_margin_deg)})")
+                    f"{which}; gain margin {_db(w.gain_margin_db)}, phase margin {_deg(w.phase_margin_deg)}){self.note}")
         return (f"{self.controller} on {self.hardware}: UNSTABLE (spectral radius {w.spectral_radius:.4f} at {which}: "
-                f"a mode at {w.critical_hz:.1f} Hz grows by {100 * (w.spectral_radius - 1):.2f} % per period)")
+                f"a mode at {w.critical_hz:.1f} Hz grows by {100 * (w.spectral_radius - 1):.2f} % per period)"
+                f"{self.note}")
 
     def as_dict(self) -> dict:
         return {"controller": self.controller, "hardware": self.hardware, "period_s": self.period,
@@ -154,4 +155,6 @@ def analyze(spec: RunSpec) -> StabilityReport:
     note = ""
     if hasattr(ctl, "kp") and np.count_nonzero(ctl.kp - np.diag(np.diag(ctl.kp))):
         note = " (the gains' off-diagonal terms are left out)"
+    if getattr(ctl, "linear_note", ""):
+        note += f" ({ctl.linear_note})"
     return StabilityReport(res.controller_name, res.hardware.name, period, tuple(joints), note=note)

@@ -334,6 +334,10 @@ class SwitchingControl(ComputedForceControl):
             "kv_norm": self._kv_norm if fixed else float(np.linalg.norm(kv))})
 
 
+    #: What the linear analysis of :meth:`linear_variants` does not cover.
+    linear_note = ("the full gain matrices its GA switches to are not covered: it predicts their error without the "
+                   "hardware's delay and lag, and may pick gains that diverge on it")
+
     def linear_variants(self) -> dict[str, object]:
         """The linear models the analysis checks: the fixed gains, and the largest diagonal gains of the GA's search
         box (the GA switches among full matrices within it; the two bracket what it may choose)."""
