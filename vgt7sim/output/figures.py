@@ -20,7 +20,8 @@ from vgt7sim.params import ACTUATED_NAMES
 
 COLORS = {"cfc": "#1f77b4", "scm": "#d62728", "dob": "#2ca02c", "scm-smooth": "#9467bd", "dob-hw": "#ff7f0e",
           "desired": "#222222"}
-PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22")
+PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22",
+           "#000000", "#aec7e8", "#ff9896", "#98df8a", "#c5b0d5", "#ffbb78", "#c49c94", "#f7b6d2", "#9edae5", "#dbdb8d")
 
 
 def run_color(name: str, i: int) -> str:
