@@ -89,8 +89,13 @@ def test_mujocos_filtered_actuator_is_the_exact_first_order_step_response_at_eac
     assert (np.abs(np.array(force) - cont) <= 0.5 * h * slope[None, :]).all()
 
 
-def test_the_period_mean_and_limit_flags_match_stepping_one_sub_step_at_a_time() -> None:
-    attrs = PROFILES["budget"].mjcf_attributes()
+@pytest.mark.parametrize("drives", ["budget", "limits only", "lag on the legs only"])
+def test_the_period_mean_and_limit_flags_match_stepping_one_sub_step_at_a_time(drives) -> None:
+    attrs = {"budget": PROFILES["budget"].mjcf_attributes(),
+             "limits only": ForceLimit(np.array([100.0] * 6 + [10.0])).mjcf_attributes(),
+             "lag on the legs only": [{**a, **b} for a, b in zip(
+                 ForceLimit(np.array([100.0] * 6 + [10.0])).mjcf_attributes(),
+                 ForceLag(np.array([150.0] * 6 + [np.inf])).mjcf_attributes(), strict=True)]}[drives]
     a, b = Plant(actuators=attrs), Plant(actuators=attrs)
     rng = np.random.default_rng(1)
     for p in (a, b):

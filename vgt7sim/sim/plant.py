@@ -142,9 +142,23 @@ class Plant:
         self.force_limit = np.where(limited, m.actuator_forcerange[:, 1], np.inf)
         self._act_adr = np.array(m.actuator_actadr)  # -1: no activation (no lag)
         self._lagged = self._act_adr >= 0
-        taus = m.actuator_dynprm[self._lagged, 0]
-        # exp(-n h / tau) for the sub-steps n of a period and each lagged drive, (substeps, n_lagged)
-        self._decay = np.exp(-np.arange(self.settings.substeps)[:, None] * m.opt.timestep / taus[None, :])
+        self._any_lag = bool(self._lagged.any())
+        self._lag_adr = self._act_adr[self._lagged]
+        self._act_state = d.act
+        n_sub = self.settings.substeps
+        # exp(-n h / tau) for the sub-steps n of a period and each drive (0 for a drive without lag: its force is c)
+        taus = np.where(self._lagged, m.actuator_dynprm[:, 0], 1.0)
+        decay = np.exp(-np.arange(n_sub)[:, None] * m.opt.timestep / taus[None, :])
+        decay[:, ~self._lagged] = 0.0
+        self._decay = decay
+        self._mean_decay = decay.mean(axis=0)
+        self._no_limit = np.zeros(7, dtype=bool)
+        self._no_limit.flags.writeable = False
+        self._levels = np.empty((n_sub, 7))
+        self._mean = np.full(n_sub, 1.0 / n_sub)
+        self._start = np.zeros(7)
+        self._neg_limit = -self.force_limit
+        self._bound = self.force_limit * (1.0 - 1e-12)
         self.applied_force = np.zeros(7)
         self.at_limit = np.zeros(7, dtype=bool)
         self.reset(self.params.q_home)
@@ -287,30 +301,41 @@ class Plant:
         if not self.drives:
             mujoco.mj_step(self.model, self.data, self._substeps)
         else:
-            start = self.data.act[self._act_adr[self._lagged]] if self._lagged.any() else None
+            start = self._start
+            if self._any_lag:
+                start[self._lagged] = self._act_state[self._lag_adr]
             mujoco.mj_step(self.model, self.data, self._substeps)
             self._drive_forces(start)
         self._refresh()
         self._check()
 
-    def _drive_forces(self, start: np.ndarray | None) -> None:
+    def _drive_forces(self, start: np.ndarray) -> None:
         """The mean of the drives' force over the period just stepped, and whether a limit bound in it.
 
         With the command c held, MuJoCo's ``filterexact`` lag gives sub-step n the force ``clamp(a_n)``,
         ``a_n = c + (a_0 - c) exp(-n h / tau)`` (the activation at the sub-step's start; tested against stepping one
-        sub-step at a time), so the period's forces follow from the activation at its start, in closed form.
+        sub-step at a time), so the period's forces follow from the activation at its start, in closed form (a
+        drive without lag: ``exp(...) = 0`` past n = 0 and ``a_0 = c``).
         """
-        c = self._ctrl_v.copy()
-        lim = self.force_limit
-        if start is None:
-            forces = np.clip(c, -lim, lim)[None, :]
-        else:
-            levels = np.broadcast_to(c, (self._substeps, 7)).copy()
-            lag = self._lagged
-            levels[:, lag] = c[lag] + (start - c[lag]) * self._decay
-            forces = np.clip(levels, -lim, lim)
-        self.applied_force = forces.mean(axis=0)
-        self.at_limit = (np.abs(forces) >= lim * (1.0 - 1e-12)).any(axis=0)
+        c = self._ctrl_v
+        if not self._any_lag:
+            f = np.minimum(np.maximum(c, self._neg_limit), self.force_limit)
+            self.applied_force = f
+            self.at_limit = np.abs(c) >= self._bound
+            return
+        gap = start - c
+        # the activation moves from start to c monotonically: no limit reached if neither is at one
+        if (np.maximum(np.abs(start), np.abs(c)) < self._bound).all():
+            self.applied_force = c + gap * self._mean_decay
+            self.at_limit = self._no_limit
+            return
+        levels = self._levels
+        np.multiply(self._decay, gap, out=levels)
+        levels += c
+        np.minimum(levels, self.force_limit, out=levels)
+        np.maximum(levels, self._neg_limit, out=levels)
+        self.applied_force = self._mean @ levels
+        self.at_limit = (np.abs(levels) >= self._bound).any(axis=0)
 
     def prime(self, force) -> None:
         """Put each lagged drive in the steady state of applying ``force`` (7,) [N, N m]: the run starts as if the

@@ -92,6 +92,8 @@ class Encoders:
             raise ParameterError(f"cutoff_hz is for the filtered velocity estimate only (velocity = "
                                  f"{self.velocity!r}), got {self.cutoff_hz!r}")
         self._quantized = self.resolution > 0
+        self._all_quantized = bool(self._quantized.all())
+        self._any_quantized = bool(self._quantized.any())
         self._res = np.where(self._quantized, self.resolution, 1.0)
         self._noisy = bool((self.noise > 0).any())
 
@@ -103,7 +105,9 @@ class Encoders:
         """The measured positions of the true ``q`` (noise drawn from the run's source, then quantized)."""
         if self._noisy:
             q = q + self._rng.normal(0.0, 1.0, 7) * self.noise
-        if self._quantized.any():
+        if self._all_quantized:
+            q = np.round(q / self._res) * self._res
+        elif self._any_quantized:
             q = np.where(self._quantized, np.round(q / self._res) * self._res, q)
         return q
 
