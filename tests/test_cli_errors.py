@@ -153,6 +153,15 @@ CASES = [
     (["crosscheck", "--states", "1", "--json", "{tmp}/adir"], "it is a directory, expected a file name"),
     (["crosscheck", "--states", "1", "--json", "{tmp}/report.txt"], "expected a .json file name, got suffix '.txt'"),
     (["mjcf", "--out", "{tmp}/afile"], "it is a file, expected a directory"),
+    (["analyze", "--controller", "pid"], "unknown controller 'pid'"),
+    (["analyze", "--hardware", "perfect"], "unknown hardware profile 'perfect'"),
+    (["analyze", "--case", "3"], "argument --case: invalid choice: 3"),
+    (["analyze", "--controller", "cfc", "--option", "bandwidth_hz=5"], "none of the controllers (cfc) declares"),
+    (["analyze", "--controller", "dob-hw", "--option", "natural_frequency_hz=400"], "is too fast for the control rate"),
+    (["mismatch", "--factor", "computation_delay", "--levels", "1.5", "--duration", "0.05"],
+     "level 1.5 of factor computation_delay must be a whole number"),
+    (["mismatch", "--factor", "encoder_resolution", "--levels", "-1", "--duration", "0.05"],
+     "level -1.0 of encoder_resolution is outside [0, 100] um"),
     (["frobnicate"], "argument command: invalid choice: 'frobnicate'"),
 ]
 

@@ -169,6 +169,8 @@ class Study:
                 if isinstance(lv, bool) or not isinstance(lv, int | float) or not (math.isfinite(lv)
                                                                                  and f.low <= lv <= f.high):
                     raise StudyFileError(f"level {lv!r} of {self.factor} is outside [{f.low:g}, {f.high:g}] {f.unit}")
+                if f.integer and lv != round(lv):
+                    raise StudyFileError(f"level {lv!r} of factor {self.factor} must be a whole number [{f.unit}]")
             twice = sorted({lv for lv in self.levels if self.levels.count(lv) > 1})
             if twice:
                 raise StudyFileError(f"level {twice[0]:g} of {self.factor} is given twice (each trial file is named by "
@@ -208,7 +210,7 @@ class Study:
             rng = np.random.default_rng(np.random.SeedSequence([self.seed, 1]))
             points = []
             for _ in range(self.samples):
-                points.append({name: d.sample(rng, factor(name).low, factor(name).high)
+                points.append({name: _whole(factor(name), d.sample(rng, factor(name).low, factor(name).high))
                                for name, d in self.distributions.items()})
         out = []
         for i, lv in enumerate(points):
@@ -235,6 +237,11 @@ class Study:
 
 
 # ----------------------------------------------------------------------------- parsing
+def _whole(f, level: float) -> float:
+    """A sampled level, rounded to a whole number for a factor whose levels are (a computation delay)."""
+    return float(round(level)) if f.integer else level
+
+
 def parse_levels(text: str) -> tuple[float, ...]:
     """``"-30:30:7"`` (start:stop:count, inclusive) or ``"0,10,20"``."""
     try:
