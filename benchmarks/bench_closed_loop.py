@@ -111,7 +111,7 @@ def overhead_breakdown(params: Params, trajectory, forces: bool) -> list[list[st
     return rows
 
 
-def profile_cost(trajectory, repeats: int = 3) -> list[list[str]]:
+def profile_cost(trajectory, repeats: int = 5) -> list[list[str]]:
     """CFC on Case 2 with forces under each shipped profile: the whole run's wall time (best of ``repeats``,
     interleaved), against the ideal profile's. Goals (issue 23): the ideal stage at most 2 % of a CFC run, the
     industrial one at most 15 %."""
@@ -192,7 +192,7 @@ def main() -> None:
         print(table([f"where the CFC loop's time goes, Case 2 {'with' if forces else 'without'} forces", "wall [s]",
                      "on top of plant-only"], overhead_breakdown(params, plans[2], forces)))
     print()
-    print(table(["CFC, Case 2 with forces, under the profile", "wall [s] (best of 3)", "vs ideal"],
+    print(table(["CFC, Case 2 with forces, under the profile", "wall [s] (best of 5, interleaved)", "vs ideal"],
                 profile_cost(plans[2])))
     print("goals: the ideal stage at most 2 % of a CFC run (its share above), industrial at most 15 % (this table)")
     # one GA activation: the SCM's fitness at a real state (Case 2, forces, t = 0.3 s)

@@ -111,6 +111,8 @@ class ClosedLoop:
         params = spec.plant_params or Params.nominal()
         margin = spec.settings.runaway_joint_margin * (params.upper - params.lower)
         self._q_lo, self._q_hi = params.lower - margin, params.upper + margin
+        self._q_mid, self._q_half = 0.5 * (self._q_lo + self._q_hi), 0.5 * (self._q_hi - self._q_lo)
+        self._last = len(plan) - 1
         self._max_err2 = spec.settings.runaway_tip_error ** 2
         self.reset()
 
@@ -174,21 +176,22 @@ class ClosedLoop:
     def _check_runaway(self) -> None:
         """A tip error or a joint beyond the settings' bounds is a divergence (the plant ran away), named with the
         time, as MuJoCo's own warnings are."""
-        plant, k = self.plant, min(self.k, len(self.plan) - 1)
-        gap = plant.tip - self.plan.r[k]
-        err2 = float(gap.dot(gap))
+        plant = self.plant
+        gap = plant.tip_view - self._r[min(self.k, self._last)]
+        err2 = float(gap @ gap)
+        q = plant.q
+        if err2 <= self._max_err2 and (np.abs(q - self._q_mid) <= self._q_half).all():
+            return
         if not err2 <= self._max_err2:
             raise DivergenceError(f"runaway: the tip is {math.sqrt(err2) * 1e3:.1f} mm from its path, beyond "
                                   f"runaway_tip_error = {self.spec.settings.runaway_tip_error * 1e3:g} mm",
                                   time=plant.time)
-        q = plant.q
-        out = (q < self._q_lo) | (q > self._q_hi)
-        if out.any():
-            i = int(np.flatnonzero(out)[0])
-            params = self.plant.params
-            raise DivergenceError(f"runaway: joint {i} at {q[i]:.6g} is beyond its limits [{params.lower[i]:.6g}, "
-                                  f"{params.upper[i]:.6g}] by more than runaway_joint_margin = "
-                                  f"{self.spec.settings.runaway_joint_margin:g} of its range", time=plant.time)
+        out = (q < self._q_lo) | (q > self._q_hi) | ~np.isfinite(q)
+        i = int(np.flatnonzero(out)[0])
+        params = self.plant.params
+        raise DivergenceError(f"runaway: joint {i} at {q[i]:.6g} is beyond its limits [{params.lower[i]:.6g}, "
+                              f"{params.upper[i]:.6g}] by more than runaway_joint_margin = "
+                              f"{self.spec.settings.runaway_joint_margin:g} of its range", time=plant.time)
 
     def advance(self, controller=None) -> Step:
         """One control step from sample k (with ``controller`` instead of the run's, if given).

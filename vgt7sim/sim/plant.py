@@ -219,6 +219,14 @@ class Plant:
         return self._site_xpos_v[self._tip].copy()
 
     @property
+    def tip_view(self) -> np.ndarray:
+        """The ``tip`` site's position as a read-only view into MuJoCo's data (3,) [m]: valid until the next step
+        (:attr:`tip` is a copy)."""
+        view = self._site_xpos_v[self._tip]
+        view.flags.writeable = False
+        return view
+
+    @property
     def tip_rotation(self) -> np.ndarray:
         """Orientation of the ``tip`` site: frame {3} (C03) moved to P, shape (3, 3)."""
         return self.data.site_xmat[self._tip].reshape(3, 3).copy()
