@@ -15,7 +15,10 @@ within 1.5x of it meets the target where the floor is above the target (the issu
 Writes ``results/hardware_study/{hardware_study.csv, hardware_study.json, hardware_study.md}``. About 6 minutes on
 2 cores::
 
-    python experiments/hardware_study.py [--seeds 0-4] [--workers 2] [--controllers cfc,dob,dob-hw]
+    python experiments/hardware_study.py [--seeds 0-4] [--workers 2] [--controllers cfc,dob,dob-hw] [--out DIR]
+
+SCM and scm-smooth (their GA makes each run 5-15 s): ``--controllers scm,scm-smooth --seeds 0-1 --out
+results/hardware_study_scm``.
 """
 
 from __future__ import annotations
@@ -145,7 +148,9 @@ def main() -> int:
     ap.add_argument("--controllers", default="cfc,dob,dob-hw")
     ap.add_argument("--hardware", default=",".join(PROFILES))
     ap.add_argument("--tasks", default=",".join(TASKS))
+    ap.add_argument("--out", default=str(OUT))
     args = ap.parse_args()
+    out = Path(args.out)
     payloads = [(t, c, h, s) for t in args.tasks.split(",") for h in args.hardware.split(",")
                 for c in args.controllers.split(",") for s in _range(args.seeds)]
     rows: list[dict] = []
@@ -159,19 +164,19 @@ def main() -> int:
               f"{what}", flush=True)
 
     run_pool(one, payloads, workers=usable_workers(args.workers), on_result=done)
-    OUT.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     meta = {"wall_s": time.perf_counter() - start, "machine": platform.processor() or platform.machine(),
             "python": sys.version.split()[0], "blind_time_s": {p: blind_time(p, 1e-3) for p in PROFILES}}
-    atomic_write_text(OUT / "hardware_study.json", json.dumps({"meta": meta, "rows": rows}, indent=1) + "\n")
+    atomic_write_text(out / "hardware_study.json", json.dumps({"meta": meta, "rows": rows}, indent=1) + "\n")
     keys = sorted({k for r in rows for k in r})
     lines = [",".join(keys)] + [",".join("" if r.get(k) is None else str(r[k]).replace(",", ";") for k in keys)
                                 for r in rows]
-    atomic_write_text(OUT / "hardware_study.csv", "\n".join(lines) + "\n")
+    atomic_write_text(out / "hardware_study.csv", "\n".join(lines) + "\n")
     md = table(rows)
-    atomic_write_text(OUT / "hardware_study.md", md + "\n")
+    atomic_write_text(out / "hardware_study.md", md + "\n")
     print()
     print(md)
-    print(f"\n{meta['wall_s']:.0f} s on {meta['machine']}; wrote {OUT}/hardware_study.{{csv,json,md}}")
+    print(f"\n{meta['wall_s']:.0f} s on {meta['machine']}; wrote {out}/hardware_study.{{csv,json,md}}")
     return 0
 
 
