@@ -38,8 +38,11 @@ def _alive(pid: int) -> bool:
 def _stop(args: list[str], marker: str, sig: int, *, after: float = 1.5) -> tuple[int, float, str, list[int]]:
     """Start ``vgt7sim ARGS``, wait for ``marker`` on stderr and ``after`` seconds more, send ``sig``; returns
     (exit code, seconds from the signal to the exit, stderr, the worker processes it had)."""
+    # SIGINT at its default, as for a command typed at a terminal: a suite started in the background of a shell
+    # (``.ci/run &``) inherits SIGINT ignored, and Python then never raises KeyboardInterrupt
     p = subprocess.Popen([sys.executable, "-m", "vgt7sim", *args], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                         text=True, start_new_session=True, env=ENV)
+                         text=True, start_new_session=True, env=ENV,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     seen, deadline = "", time.time() + 150
     try:
         while marker not in seen:

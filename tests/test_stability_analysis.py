@@ -90,6 +90,7 @@ def test_the_closed_loop_of_cfc_is_the_hand_built_one() -> None:
 
 def test_the_margins_agree_with_python_control() -> None:
     control = pytest.importorskip("control")
+    assert hasattr(control, "margin"), f"'control' is not python-control here: {control!r}"  # (a test extra)
     for hardware in ("delay", "industrial"):
         spec = RunSpec(case=2, controller="cfc", hardware=hardware)
         ctl = make_controller(spec, DynamicsModel(Params.nominal()), np.random.default_rng(0))
