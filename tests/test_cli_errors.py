@@ -154,6 +154,8 @@ CASES = [
     (["crosscheck", "--states", "1", "--json", "{tmp}/report.txt"], "expected a .json file name, got suffix '.txt'"),
     (["mjcf", "--out", "{tmp}/afile"], "it is a file, expected a directory"),
     (["analyze", "--controller", "pid"], "unknown controller 'pid'"),
+    (["analyze", "--controller", "cfc", "--json", "{tmp}/adir"], "it is a directory, expected a file name"),
+    (["analyze", "--controller", "cfc", "--json", "{tmp}/report.txt"], "expected a .json file name"),
     (["analyze", "--hardware", "perfect"], "unknown hardware profile 'perfect'"),
     (["analyze", "--case", "3"], "argument --case: invalid choice: 3"),
     (["analyze", "--controller", "cfc", "--option", "bandwidth_hz=5"], "none of the controllers (cfc) declares"),

@@ -180,7 +180,10 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from vgt7sim.analysis.report import analyze_all, markdown, write_json
+    from vgt7sim.files import check_writable_file
 
+    if args.json:  # checked before any analysis
+        check_writable_file(args.json, suffix=".json")
     reports = analyze_all(args.controller, args.hardware, args.case, lambda specs: _with_options(specs, args))
     print(markdown(reports, args.case))
     if args.json:
