@@ -1,5 +1,6 @@
 """The linear stability analysis against simulation: a grid of controllers, gains and hardware, from stable to
-unstable, each predicted by ``vgt7sim.analysis`` and then run in MuJoCo (Case 2 with its forces, 4 s).
+unstable, each predicted by ``vgt7sim.analysis`` (the seven joints coupled through the legs' friction) and then run
+in MuJoCo (Case 2 with its forces, 4 s): 36 combinations and two of dob-hw's faster designs.
 
 A run counts as unstable when it diverges (MuJoCo's own warnings, a loop violation, a runaway tip or joint) within
 the 4 s; stable when it finishes. For each unstable run the frequency of the growing oscillation is measured from
@@ -55,6 +56,12 @@ CONTROLLERS = [
 ]
 
 
+#: Two more: dob-hw's faster designs under two periods of delay with a true velocity, which the joints alone call
+#: stable and the coupled loop (the legs' friction, compensated with a stale velocity) unstable.
+EXTRA = [(("dob-hw 60 Hz", "dob-hw", {"natural_frequency_hz": 60.0}, None), HARDWARE[2]),
+         (("dob-hw 50 Hz", "dob-hw", {"natural_frequency_hz": 50.0}, None), HARDWARE[2])]
+
+
 def hardware(name: str, delay: int, lag: float | None, velocity: str) -> Hardware:
     parts = ([ComputationDelay(delay)] if delay else []) + ([ForceLag(lag)] if lag else [])
     sensor = Encoders(velocity=velocity)
@@ -106,8 +113,10 @@ def one(ctl: tuple, hw: tuple, duration: float) -> dict:
     spec = spec_of(ctl, hw, duration)
     report = analyze(spec)
     worst = report.worst
+    rho, hz, _ = report.critical
     row = {"controller": ctl[0], "hardware": hw[0], "predicted_stable": bool(report.stable),
-           "spectral_radius": worst.spectral_radius, "predicted_hz": worst.critical_hz, "worst_joint": worst.joint,
+           "spectral_radius": rho, "predicted_hz": hz, "worst_joint": worst.joint,
+           "joint_alone_spectral_radius": worst.spectral_radius,
            "gain_margin_db": min(j.gain_margin_db for j in report.joints),
            "phase_margin_deg": min(j.phase_margin_deg for j in report.joints)}
     loop = ClosedLoop(spec, plan_run(spec))
@@ -136,7 +145,7 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="the first controller of each kind only (a smoke test)")
     args = ap.parse_args()
     ctls = CONTROLLERS[::2] if args.quick else CONTROLLERS
-    payloads = [(c, h, args.duration) for c in ctls for h in HARDWARE]
+    payloads = [(c, h, args.duration) for c in ctls for h in HARDWARE] + [(c, h, args.duration) for c, h in EXTRA]
     rows: list[dict | None] = [None] * len(payloads)
     start = time.perf_counter()
 
@@ -184,7 +193,7 @@ def _figure(rows: list[dict], path: Path) -> None:
         a.scatter(r["spectral_radius"], r["diverged_at_s"] if r["diverged_at_s"] is not None else 4.2,
                   marker="o" if agree else "x", color="tab:green" if r["simulated_stable"] else "tab:red")
     a.axvline(1.0, color="k", lw=0.8)
-    a.set_xlabel("predicted spectral radius (worst joint)")
+    a.set_xlabel("predicted spectral radius (the seven joints coupled)")
     a.set_ylabel("time of divergence [s] (4.2: none within 4 s)")
     a.set_xscale("log")
     a.set_title("runs: green finished, red diverged (o: as predicted, x: not)")

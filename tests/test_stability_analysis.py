@@ -157,3 +157,21 @@ def test_vgt7sim_run_warns_before_an_unstable_combination(tmp_path) -> None:
                             "0.01", "--no-figures", "--workers", "1", "--out", str(tmp_path / "b")],
                            capture_output=True, text=True, timeout=300)
     assert quiet.returncode == 0 and "warning: the linear analysis" not in quiet.stderr
+
+
+def test_the_friction_coupling_decides_where_the_joints_alone_are_wrong() -> None:
+    """dob-hw at 60 Hz under two periods of delay with a true velocity: each joint alone is stable (0.74), but the
+    legs' viscous friction, which the force compensates at a velocity two periods old, couples them into an
+    unstable loop (1.06); the run diverges."""
+    from vgt7sim import ComputationDelay, Encoders, Hardware
+
+    hw = Hardware(name="delay2", sensor=Encoders(), actuator=ComputationDelay(2))
+    spec = RunSpec(case=2, controller="dob-hw", hardware=hw, forces=True, duration=1.0,
+                   controller_options={"natural_frequency_hz": 60.0})
+    report = analyze(spec)
+    assert report.worst.spectral_radius < 0.8  # the joints alone
+    assert report.stable is False and report.critical[0] > 1.03  # coupled
+    with pytest.raises(DivergenceError):
+        run(spec)
+    slower = analyze(RunSpec(case=2, controller="dob-hw", hardware=hw))  # its own design rule picks 40 Hz
+    assert slower.stable is True

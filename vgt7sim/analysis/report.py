@@ -42,21 +42,23 @@ def unstable_warnings(specs: Sequence[RunSpec]) -> list[str]:
 
 def markdown(reports: Sequence[StabilityReport], case: int) -> str:
     """The table of every report (the worst joint of each), the joints of a single one, and the verdicts."""
-    out = [f"Linear analysis of the sampled loop, Case {case} gains, per joint (double integrators under computed "
-           "force, integrated in the plant's sub-steps, with the hardware's delay, lag and velocity estimate; "
-           "quantization, limits and coupling left out)", "",
-           "| controller | hardware | stable | spectral radius | critical mode [Hz] | gain margin [dB] | "
-           "phase margin [deg] | crossover [Hz] | worst joint |", "|---|---|---|---:|---:|---:|---:|---:|---|"]
+    out = [f"Linear analysis of the sampled loop, Case {case} gains: double integrators under computed force, "
+           "integrated in the plant's sub-steps, with the hardware's delay, lag and velocity estimate, each joint alone "
+           "and the seven coupled through the legs' friction (quantization and limits left out)", "",
+           "| controller | hardware | stable | spectral radius (coupled) | critical mode [Hz] | spectral radius, "
+           "worst joint alone | gain margin [dB] | phase margin [deg] | crossover [Hz] |",
+           "|---|---|---|---:|---:|---:|---:|---:|---:|"]
     for r in reports:
         w = r.worst
         if w is None:
             out.append(f"| {r.controller} | {r.hardware} | no linear model | | | | | | |")
             continue
-        which = f"{w.joint}" + (f" ({w.variant})" if w.variant else "")
+        rho, hz, variant = r.critical
         gm = min(j.gain_margin_db for j in r.joints)
         pm = min(j.phase_margin_deg for j in r.joints)
-        out.append(f"| {r.controller} | {r.hardware} | {'yes' if r.stable else '**no**'} | {w.spectral_radius:.4f} | "
-                   f"{w.critical_hz:.1f} | {gm:.1f} | {pm:.1f} | {w.crossover_hz:.1f} | {which} |")
+        out.append(f"| {r.controller} | {r.hardware} | {'yes' if r.stable else '**no**'} | {rho:.4f}"
+                   f"{f' ({variant})' if variant else ''} | {hz:.1f} | {w.spectral_radius:.4f} (joint {w.joint}) | "
+                   f"{gm:.1f} | {pm:.1f} | {w.crossover_hz:.1f} |")
     if len(reports) == 1 and reports[0].joints:
         out += ["", "| joint | model | spectral radius | critical mode [Hz] | gain margin [dB] | phase margin [deg] |",
                 "|---|---|---:|---:|---:|---:|"]

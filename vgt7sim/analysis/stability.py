@@ -15,7 +15,12 @@ forces.
 
 For each joint it reports the closed loop's spectral radius (stable below 1), the frequency of its critical mode
 (the eigenvalue of largest modulus; the frequency at which an unstable run's oscillation grows), and the gain and
-phase margins of the loop broken at the controller's output. :func:`analyze` does it for a
+phase margins of the loop broken at the controller's output. Then the seven joints together
+(:func:`coupled_loop`): the legs' viscous friction couples them, in the plant (``M^-1 C_f``, 491 1/s in its
+fastest direction, against 74-187 1/s on the diagonal) and in every controller's force, which compensates it at
+the velocity the controller uses, when the force acts; under a delay that compensation is stale. The coupled
+loop's spectral radius decides stable or not: the joints alone called dob-hw's 60 Hz design stable under two
+periods of delay, the coupled loop calls it unstable (1.063), as the run is. :func:`analyze` does it for a
 :class:`~vgt7sim.RunSpec`; ``vgt7sim analyze`` prints it, and ``vgt7sim run`` warns before a run it calls
 unstable.
 """
@@ -23,12 +28,12 @@ unstable.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from vgt7sim.control.base import HardwareInfo
-from vgt7sim.control.linear import LinearJoint, loop_systems, margins, sub_stepped_plant
+from vgt7sim.control.linear import LinearJoint, difference_blend, loop_systems, margins, sub_stepped_plant
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
@@ -75,6 +80,8 @@ class StabilityReport:
     period: float
     joints: tuple[JointLoop, ...]
     note: str = ""
+    #: variant -> (spectral radius, critical mode [Hz]) of the seven joints' loop coupled through the friction
+    coupled: dict = field(default_factory=dict)
 
     @property
     def available(self) -> bool:
@@ -86,25 +93,44 @@ class StabilityReport:
         return max(self.joints, key=lambda j: j.spectral_radius) if self.joints else None
 
     @property
+    def critical(self) -> tuple[float, float, str] | None:
+        """``(spectral radius, critical mode [Hz], variant)`` of the coupled loop of the worst variant (the joints
+        alone where there is no coupled loop)."""
+        if self.coupled:
+            variant = max(self.coupled, key=lambda k: self.coupled[k][0])
+            return (*self.coupled[variant], variant)
+        w = self.worst
+        return None if w is None else (w.spectral_radius, w.critical_hz, w.variant)
+
+    @property
     def stable(self) -> bool | None:
-        return None if not self.joints else all(j.stable for j in self.joints)
+        """Whether every loop is stable: the seven joints coupled through the friction (the joints alone when the
+        coupled loop was not built)."""
+        if not self.joints:
+            return None
+        if self.coupled:
+            return all(rho < UNSTABLE_RADIUS for rho, _ in self.coupled.values())
+        return all(j.stable for j in self.joints)
 
     def verdict(self) -> str:
         """One line: stable or not, with the worst joint's figures."""
         w = self.worst
         if w is None:
             return f"{self.controller} on {self.hardware}: no linear model to analyse{self.note}"
-        which = f"joint {w.joint}" + (f", {w.variant}" if w.variant else "")
+        rho, hz, variant = self.critical
+        which = f", {variant}" if variant else ""
+        gm = min(j.gain_margin_db for j in self.joints)
+        pm = min(j.phase_margin_deg for j in self.joints)
         if self.stable:
-            return (f"{self.controller} on {self.hardware}: stable (spectral radius {w.spectral_radius:.4f} at "
-                    f"{which}; gain margin {_db(w.gain_margin_db)}, phase margin {_deg(w.phase_margin_deg)}){self.note}")
-        return (f"{self.controller} on {self.hardware}: UNSTABLE (spectral radius {w.spectral_radius:.4f} at {which}: "
-                f"a mode at {w.critical_hz:.1f} Hz grows by {100 * (w.spectral_radius - 1):.2f} % per period)"
-                f"{self.note}")
+            return (f"{self.controller} on {self.hardware}: stable (spectral radius {rho:.4f}{which}, the joints "
+                    f"coupled; alone, the least margins {_db(gm)} and {_deg(pm)}){self.note}")
+        return (f"{self.controller} on {self.hardware}: UNSTABLE (spectral radius {rho:.4f}{which}: a mode at "
+                f"{hz:.1f} Hz grows by {100 * (rho - 1):.2f} % per period){self.note}")
 
     def as_dict(self) -> dict:
         return {"controller": self.controller, "hardware": self.hardware, "period_s": self.period,
-                "stable": self.stable, "note": self.note, "joints": [asdict(j) for j in self.joints]}
+                "stable": self.stable, "note": self.note, "joints": [asdict(j) for j in self.joints],
+                "coupled": {k: {"spectral_radius": r, "critical_hz": f} for k, (r, f) in self.coupled.items()}}
 
 
 def _db(x: float) -> str:
@@ -113,6 +139,65 @@ def _db(x: float) -> str:
 
 def _deg(x: float) -> str:
     return "inf" if math.isinf(x) else f"{x:.1f} deg"
+
+
+def coupled_loop(controllers: list[LinearJoint], velocity_used: list[tuple[np.ndarray, np.ndarray]],
+                 info: HardwareInfo, period: float, substeps: int, friction: np.ndarray,
+                 compensation: np.ndarray) -> np.ndarray:
+    """The closed loop of all seven joints at once, coupled through the legs' viscous friction: the state matrix.
+
+    Each joint's controller is ``controllers[j]`` (input its measured ``[q, q-dot]``, output its commanded
+    acceleration); its force also carries the friction compensation ``compensation @ v_used``, ``v_used`` the
+    velocity it evaluates C at (``velocity_used[j] = (Cv, Dv)``: ``v_used = Cv x + Dv y``). The command passes the
+    delay and the lag joint by joint; the plant integrates ``v' = f - friction @ v`` in sub-steps, the friction
+    implicitly, as MuJoCo does (``friction = M^-1 C_f`` in acceleration units).
+    """
+    n_j = 7
+    tau = np.asarray(info.lag_time_constant, dtype=float)
+    lag = tau > 0
+    h = period / substeps
+    r = np.where(lag, np.exp(-h / np.where(lag, tau, 1.0)), 0.0)
+    k_imp = np.linalg.inv(np.eye(n_j) + h * friction)
+    dly = int(info.delay_periods)
+    kind = info.velocity
+    beta = difference_blend(info.velocity_cutoff_hz, period) if kind == "filtered" else 1.0
+    ns = 0 if kind == "true" else 2
+    nc = [c.states for c in controllers]
+    offs = np.cumsum([0, *nc])
+    n_plant, n_buf, n_sens = 3 * n_j, dly * n_j, ns * n_j
+    n = n_plant + n_buf + n_sens + int(offs[-1])
+
+    # the step of every state at once: the columns of the identity, propagated (the map is linear)
+    s = np.eye(n)
+    m = n
+    q, v, f = s[:n_j], s[n_j:2 * n_j], s[2 * n_j:3 * n_j]
+    buf = s[n_plant:n_plant + n_buf].reshape(dly, n_j, m) if dly else None
+    sens = s[n_plant + n_buf:n_plant + n_buf + n_sens].reshape(ns, n_j, m) if ns else None
+    xc = s[n_plant + n_buf + n_sens:]
+    vm = v if kind == "true" else (1.0 - beta) * sens[1] + beta * (q - sens[0]) / period
+    u, vu, xc_next = np.zeros((n_j, m)), np.zeros((n_j, m)), []
+    for j, c in enumerate(controllers):
+        x = xc[offs[j]:offs[j + 1]]
+        y = np.vstack([q[j], vm[j]])
+        u[j] = (c.C @ x + c.D @ y)[0]
+        cv, dv = velocity_used[j]
+        vu[j] = cv @ x + dv @ y
+        xc_next.append(c.A @ x + c.B @ y)
+    cmd = u + compensation @ vu
+    a = buf[0] if dly else cmd
+    lag_col, r_col = lag[:, None], r[:, None]
+    for _ in range(substeps):
+        force = np.where(lag_col, f, a)
+        v = k_imp @ (v + h * force)
+        q = q + h * v
+        f = np.where(lag_col, a + (f - a) * r_col, 0.0)
+    rows = [q, v, f]
+    if dly:
+        rows.append(np.concatenate([buf[1:], cmd[None]]).reshape(dly * n_j, m))
+    if ns:
+        rows += [s[:n_j], vm]  # the last measured q, the last estimate
+    rows += xc_next
+    return np.vstack(rows)
 
 
 def analyze_joint(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float, variant: str = "",
@@ -149,12 +234,25 @@ def analyze(spec: RunSpec) -> StabilityReport:
         return StabilityReport(res.controller_name, res.hardware.name, period, (),
                                note=" (it declares no linear_variants())")
     joints = []
+    plant_params = spec.plant_params or Params.nominal()
+    model_params = spec.model_params or Params.nominal()
+    inv = np.linalg.inv(model.terms(model_params.q_home, np.zeros(7), check=False).mass_matrix)
+    friction = inv @ np.diag([plant_params.friction] * 6 + [0.0])
+    compensation = inv @ np.diag([model_params.friction] * 6 + [0.0])
+    used = getattr(ctl, "linear_velocity_used", None)
+    coupled = {}
     for variant, fn in variants().items():
+        lins = [fn(j) for j in range(7)]
         for j in range(7):
-            joints.append(analyze_joint(fn(j), info, j, period, variant, spec.settings.substeps))
+            joints.append(analyze_joint(lins[j], info, j, period, variant, spec.settings.substeps))
+        vel = [used(j) if callable(used) else (np.zeros(lins[j].states), np.array([0.0, 1.0])) for j in range(7)]
+        a_cl = coupled_loop(lins, vel, info, period, spec.settings.substeps, friction, compensation)
+        eig = np.linalg.eigvals(a_cl)
+        k = int(np.argmax(np.abs(eig)))
+        coupled[variant] = (float(abs(eig[k])), abs(float(np.angle(eig[k]))) / (2 * math.pi * period))
     note = ""
     if hasattr(ctl, "kp") and np.count_nonzero(ctl.kp - np.diag(np.diag(ctl.kp))):
         note = " (the gains' off-diagonal terms are left out)"
     if getattr(ctl, "linear_note", ""):
         note += f" ({ctl.linear_note})"
-    return StabilityReport(res.controller_name, res.hardware.name, period, tuple(joints), note=note)
+    return StabilityReport(res.controller_name, res.hardware.name, period, tuple(joints), note=note, coupled=coupled)

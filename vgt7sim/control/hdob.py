@@ -55,11 +55,11 @@ from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 
 #: The tracking frequencies [Hz] the design tries, fastest first, and the margins it keeps on the linear model of its
-#: loop (:func:`~vgt7sim.control.linear.loop_systems`). The VGT-7 in MuJoCo is not quite that model: under two
-#: periods of delay with a true velocity the 60 Hz and 50 Hz designs, with gain margins of 2.7 and 3.1 dB on the
-#: model, diverge at half the control rate within 0.5 s, while every design with 3.4 dB or more held
-#: (``experiments/stability_check.py``); what the per-joint model misses there is not known (not the sub-steps, the
-#: integrator, the constraints' compliance, the task's forces nor the model's masses: each was varied).
+#: loop (:func:`~vgt7sim.control.linear.loop_systems`, one joint alone). One joint alone is not the robot: the legs'
+#: viscous friction, which the force compensates at a velocity D periods old, couples the joints. Under two periods
+#: of delay with a true velocity the 60 Hz and 50 Hz designs, with 2.7 and 3.1 dB on a joint alone, diverge at about
+#: 248 Hz, as the coupled analysis (:func:`vgt7sim.analysis.stability.coupled_loop`) predicts; every design with
+#: 3.4 dB or more held (``experiments/stability_check.py``).
 TRACKING_FREQUENCIES_HZ = (60.0, 50.0, 40.0, 30.0, 20.0)
 MIN_GAIN_MARGIN_DB = 3.3
 MIN_PHASE_MARGIN_DEG = 15.0
@@ -117,10 +117,11 @@ class _Group:
             out = out + ab[:, None] * a[None, :]
         return out
 
-    def linear(self) -> LinearJoint:
+    def linear(self, output: str = "command") -> LinearJoint:
         """This design as a linear state space (input the measured ``[q, q-dot]``, output the commanded
         acceleration, the desired motion zero, the limits not reached): states the estimate, the applied
-        acceleration of the last period and the D on their way."""
+        acceleration of the last period and the D on their way. ``output="velocity"``: the velocity estimate its
+        force's C is evaluated at instead (the analysis' friction coupling)."""
         n, dly = self.n, self.delay
 
         def step(s: np.ndarray, y: np.ndarray):
@@ -130,7 +131,7 @@ class _Group:
             x = x + self.L @ innov
             pred = self.predict(x[:, None], [np.array([a]) for a in queued[1:]])[:, 0]
             u = self.law(pred, 0.0, 0.0, 0.0, 0.0)
-            return np.concatenate([x, queued[1:], [u]]), np.array([u])
+            return np.concatenate([x, queued[1:], [u]]), np.array([u if output == "command" else x[1]])
 
         return linear_map(step, n + dly + 1, 2)
 
@@ -277,3 +278,9 @@ class HardwareObserverControl(ComputedForceControl):
 
     def linear_variants(self) -> dict[str, object]:
         return {"": self.linear_joint}
+
+    def linear_velocity_used(self, joint: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(Cv, Dv)``: the velocity its force's C is evaluated at, ``Cv x + Dv y`` in :meth:`linear_joint`'s state
+        and input (its own estimate, not the measured velocity)."""
+        lin = next(g for g in self.groups if joint in g.joints).linear("velocity")
+        return lin.C[0], lin.D[0]

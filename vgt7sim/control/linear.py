@@ -171,14 +171,15 @@ def loop_systems(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float
 
 def response(sys: LinearJoint, z: np.ndarray) -> np.ndarray:
     """The frequency response of a single-input single-output system at the points ``z``: ``C (zI - A)^-1 B + D``
-    (through the eigenvectors of A where they are well conditioned, else one solve per point)."""
+    (through the eigenvectors of A where they are well conditioned, else one batched solve)."""
     lam, vec = np.linalg.eig(sys.A)
     if np.linalg.cond(vec) < 1e8:
         left = sys.C @ vec
         right = np.linalg.solve(vec, sys.B)
         return (left[0][None, :] * right[:, 0][None, :] / (z[:, None] - lam[None, :])).sum(axis=1) + sys.D[0, 0]
     eye = np.eye(sys.states)
-    return np.array([(sys.C @ np.linalg.solve(zk * eye - sys.A, sys.B) + sys.D)[0, 0] for zk in z])
+    x = np.linalg.solve(z[:, None, None] * eye[None] - sys.A[None], np.broadcast_to(sys.B, (len(z), *sys.B.shape)))
+    return (sys.C[None] @ x)[:, 0, 0] + sys.D[0, 0]
 
 
 def margins(open_loop: LinearJoint, period: float, points: int = 4000) -> tuple[float, float, float]:
