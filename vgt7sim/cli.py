@@ -7,10 +7,13 @@
     vgt7sim run [--case 1|2] [--controller NAME|FILE.py:Class] [--task NAME|FILE] [--hardware NAME|FILE]
                 [--forces|--no-forces] [--seed N] [--out DIR] [--render]
                                       the case studies and tasks (default: the main job), table and figures
+    vgt7sim analyze [--controller C] [--hardware H] [--case 1|2] [--json FILE]
+                                      linear stability of the sampled loop (exit 3 if one is unstable)
     vgt7sim render RUN_DIR [--camera NAME] [--fps 30] [--size 640x480] [--speed X] [--out FILE.mp4] [--still T]
                                       offscreen video (or still) of a recorded run
     vgt7sim mismatch [STUDY.toml] [--factor F --levels=A:B:N] [--case] [--controllers] [--hardware]
-                     [--workers N] [--scheduler ADDR] [--out DIR]   model-mismatch sweeps and Monte Carlo (resumable)
+                     [--perturb plant|model|both] [--workers N] [--scheduler ADDR] [--out DIR]
+                                      model-mismatch sweeps and Monte Carlo (resumable)
 """
 
 # Each subcommand imports what it needs inside its function, on purpose (not to hide a cycle): `vgt7sim --help`,
