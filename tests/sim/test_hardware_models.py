@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from vgt7sim import Action, Encoders, ForceLag, ForceLimit, PlantSettings, RunSpec, load_hardware, run, summarize
+from vgt7sim import Action, Encoders, ForceLag, ForceLimit, Hardware, PlantSettings, RunSpec, load_hardware, run, summarize
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.errors import DivergenceError, HardwareFileError, ParameterError
 from vgt7sim.sim.hardware import PROFILES
@@ -206,3 +206,34 @@ class Pushes(ComputedForceControl):
     def step(self, obs):
         action = super().step(obs)
         return Action(force=action.force + np.array([400.0, 0, 0, 0, 0, 0, 0]), diagnostics=action.diagnostics)
+
+
+def test_an_encoder_offset_is_read_and_costs_the_tip_its_jacobian_times_the_offset(tmp_path) -> None:
+    """A leg's encoder that reads 0.3 mm long: the measured joint is the true one plus the offset (differences cancel
+    it), and CFC, tracking the measured joints, holds the true leg 0.3 mm short; the tip moves by J times that."""
+    from vgt7sim import DynamicsModel, Params
+
+    off = np.array([0.0, 3e-4, 0.0, 0.0, 0.0, 0.0, 0.0])
+    enc = Encoders(offset=off, velocity="difference")
+    enc.reset(np.random.default_rng(0))
+    q0 = np.full(7, 0.25)
+    qm, _ = enc.measure(0.0, q0, np.zeros(7))
+    np.testing.assert_allclose(qm - q0, off, rtol=0, atol=1e-15)
+    _, v = enc.measure(1e-3, q0 + 1e-6, np.zeros(7))
+    np.testing.assert_allclose(v, 1e-3, rtol=1e-9)  # the offset cancels in the difference
+    hw = Hardware(name="offset", sensor=Encoders(offset=off))
+    r = run(RunSpec(case=2, controller="cfc", duration=0.5, hardware=hw))
+    s = r.series
+    np.testing.assert_allclose(s["q_meas"], s["q"] + off, rtol=0, atol=1e-15)
+    nominal = run(RunSpec(case=2, controller="cfc", duration=0.5)).series
+    k = len(s["t"]) - 1
+    shift = s["q"][k] - nominal["q"][k]
+    np.testing.assert_allclose(shift, -off, rtol=0, atol=2e-6)  # the true leg held 0.3 mm short, the rest as before
+    jac = DynamicsModel(Params.nominal()).terms(s["q"][k], np.zeros(7), check=False).tip_jacobian
+    np.testing.assert_allclose(s["r_tip"][k] - nominal["r_tip"][k], -jac @ off, rtol=0,
+                               atol=0.05 * np.linalg.norm(jac @ off))  # the tip off by J times the offset
+    f = tmp_path / "off.toml"
+    f.write_text('[sensor]\nleg_offset_um = [0, 300, 0, 0, 0, 0]\ntwist_offset_urad = -50\n')
+    assert load_hardware(str(f)).info().offset == pytest.approx((0, 3e-4, 0, 0, 0, 0, -5e-5))
+    with pytest.raises(ParameterError, match=r"encoder offset\[0\] = 0.5 must be finite and within \+-0.1"):
+        Encoders(offset=np.array([0.5] + [0.0] * 6))

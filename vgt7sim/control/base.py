@@ -86,6 +86,8 @@ class HardwareInfo:
         velocity_cutoff_hz: the low pass of the ``filtered`` estimate [Hz] (None otherwise).
         resolution: the encoders' count per joint (7,) [m, rad] (0: not quantized).
         noise: RMS white noise on each measured joint (7,) [m, rad].
+        offset: the encoders' zero offsets the controller is told of (7,) [m, rad] (the measured joint is the true one
+            plus the offset; 0: none known).
     """
 
     name: str = "ideal"
@@ -96,6 +98,7 @@ class HardwareInfo:
     velocity_cutoff_hz: float | None = None
     resolution: tuple[float, ...] = _NONE7
     noise: tuple[float, ...] = _NONE7
+    offset: tuple[float, ...] = _NONE7
 
     @property
     def ideal(self) -> bool:

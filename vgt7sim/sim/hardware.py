@@ -146,7 +146,7 @@ class Hardware:
 def rebuild(hardware: Hardware, *, name: str | None = None, **changes) -> Hardware:
     """A profile built again from what ``hardware.info()`` says, with some of it changed (the
     :class:`~vgt7sim.control.base.HardwareInfo` fields: ``resolution``, ``noise``, ``velocity``,
-    ``velocity_cutoff_hz``, ``delay_periods``, ``lag_time_constant``, ``force_limit``). The parts are the shipped
+    ``velocity_cutoff_hz``, ``offset``, ``delay_periods``, ``lag_time_constant``, ``force_limit``). The parts are the shipped
     ones: a user's own part, which tells nothing of itself, is not carried over."""
     info = hardware.info()
     unknown = sorted(set(changes) - (set(HardwareInfo.__dataclass_fields__) - {"name"}))
@@ -155,9 +155,10 @@ def rebuild(hardware: Hardware, *, name: str | None = None, **changes) -> Hardwa
                              + ", ".join(sorted(set(HardwareInfo.__dataclass_fields__) - {"name"})))
     f = {**{k: getattr(info, k) for k in HardwareInfo.__dataclass_fields__}, **changes}
     resolution, noise = np.asarray(f["resolution"], float), np.asarray(f["noise"], float)
-    exact = not resolution.any() and not noise.any() and f["velocity"] == "true"
+    offset = np.asarray(f["offset"], float)
+    exact = not resolution.any() and not noise.any() and not offset.any() and f["velocity"] == "true"
     sensor = IdealSensor() if exact else Encoders(resolution=resolution, noise=noise, velocity=f["velocity"],
-                                                  cutoff_hz=f["velocity_cutoff_hz"])
+                                                  cutoff_hz=f["velocity_cutoff_hz"], offset=offset)
     parts: list = []
     if f["delay_periods"]:
         parts.append(ComputationDelay(int(f["delay_periods"])))
@@ -177,6 +178,8 @@ HARDWARE_KEYS = {
     "sensor": {"kind": "ideal | encoders", "leg_resolution_um": "linear encoder count on a leg [um]",
                "twist_counts_per_rev": "rotary encoder counts per revolution of the twist",
                "leg_noise_um": "RMS white noise on a leg [um]", "twist_noise_urad": "RMS white noise on the twist [urad]",
+               "leg_offset_um": "zero offset of each leg's encoder, 6 numbers [um]",
+               "twist_offset_urad": "zero offset of the twist's encoder [urad]",
                "velocity": " | ".join(VELOCITY_ESTIMATES), "velocity_cutoff_hz": "low pass of the filtered velocity [Hz]"},
     "actuator": {"delay_periods": "whole control periods of computation delay",
                  "leg_force_limit_N": "most force of a leg [N]", "twist_torque_limit_Nm": "most twist torque [N m]",
@@ -207,8 +210,13 @@ def _sensor_from(table: TomlTable | None) -> Sensor:
     if velocity == "filtered" and cutoff is None:
         raise table.fail("velocity = \"filtered\" needs velocity_cutoff_hz [Hz]")
     twist = 2.0 * math.pi / counts if counts else 0.0
+    legs_off = table.vector("leg_offset_um", 6, (0.0,) * 6)
+    if any(abs(x) > 1e5 for x in legs_off):
+        raise table.fail(f"leg_offset_um must be within +-1e5 um, got {list(legs_off)}")
+    twist_off = table.number("twist_offset_urad", 0.0, lower=-1e5, upper=1e5)
     return Encoders(resolution=np.array([leg_um * 1e-6] * 6 + [twist]),
-                    noise=np.array([leg_noise * 1e-6] * 6 + [twist_noise * 1e-6]), velocity=velocity, cutoff_hz=cutoff)
+                    noise=np.array([leg_noise * 1e-6] * 6 + [twist_noise * 1e-6]), velocity=velocity, cutoff_hz=cutoff,
+                    offset=np.array([x * 1e-6 for x in legs_off] + [twist_off * 1e-6]))
 
 
 def _actuator_from(table: TomlTable | None) -> Actuator:
@@ -275,6 +283,8 @@ def load_hardware(hardware: str | Path | Hardware) -> Hardware:
         twist_counts_per_rev = 1048576
         leg_noise_um = 0.0           # RMS white noise [um]
         twist_noise_urad = 0.0       # [urad]
+        leg_offset_um = [0, 0, 0, 0, 0, 0]   # each leg's encoder reads its length plus this [um]
+        twist_offset_urad = 0.0      # [urad]
         velocity = "difference"      # true | difference | filtered
         velocity_cutoff_hz = 200.0   # the low pass of "filtered" [Hz]
         [actuator]

@@ -6,6 +6,9 @@ then not measured at all but estimated from the encoder counts. :class:`Encoders
 * **quantization**: ``q_m = res * round((q + n) / res)`` per joint (``res`` [m] for a leg, ``2 pi / counts`` [rad]
   for the twist; 0: not quantized), rounding to the nearest count (an encoder whose zero is calibrated);
 * **white noise** ``n ~ N(0, noise^2)`` per joint and sample, drawn from the run's sensor random source (seeded);
+* **zero offsets**: each encoder reads its joint plus a constant ``offset`` (the leg length or twist angle where it
+  reads zero is not where the model thinks; a calibration identifies it), ``q_m = q + offset`` before the noise and
+  the counts;
 * **velocity** (:data:`VELOCITY_ESTIMATES`):
 
   - ``true``: MuJoCo's exact q-dot (an ideal tachometer);
@@ -65,6 +68,7 @@ class Encoders:
     Attributes:
         resolution: one count per joint (7,) (or one number for all) [m for a leg, rad for the twist]; 0: none.
         noise: RMS white noise per joint (7,) [m, rad], added before quantization; 0: none.
+        offset: the zero offset of each encoder (7,) [m, rad]: it reads the true joint plus this; 0: none.
         velocity: one of :data:`VELOCITY_ESTIMATES`.
         cutoff_hz: the low pass of the ``filtered`` estimate [Hz] (only for it).
     """
@@ -73,12 +77,22 @@ class Encoders:
     noise: np.ndarray = field(default_factory=lambda: np.zeros(7))
     velocity: str = "true"
     cutoff_hz: float | None = None
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(7))
     _rng: np.random.Generator | None = field(default=None, init=False, repr=False, compare=False)
     _prev: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.resolution = _per_joint("encoder resolution", self.resolution)
         self.noise = _per_joint("encoder noise", self.noise)
+        try:
+            off = np.array(np.broadcast_to(np.asarray(self.offset, dtype=float), (7,)))
+        except (TypeError, ValueError):
+            raise ParameterError(f"encoder offset must be a number or 7 numbers [m, rad], got {self.offset!r}") from None
+        if not np.isfinite(off).all() or (np.abs(off) > 0.1).any():
+            i = int(np.flatnonzero(~np.isfinite(off) | (np.abs(off) > 0.1))[0])
+            raise ParameterError(f"encoder offset[{i}] = {float(off[i])!r} must be finite and within +-0.1 [m, rad]")
+        self.offset = off
+        self._offset = bool(off.any())
         if self.velocity not in VELOCITY_ESTIMATES:
             raise ParameterError(f"velocity estimate must be one of {', '.join(VELOCITY_ESTIMATES)}, "
                                  f"got {self.velocity!r}")
@@ -102,7 +116,10 @@ class Encoders:
         self._prev = None
 
     def position(self, q: np.ndarray) -> np.ndarray:
-        """The measured positions of the true ``q`` (noise drawn from the run's source, then quantized)."""
+        """The measured positions of the true ``q`` (the offset added, noise drawn from the run's source, then
+        quantized)."""
+        if self._offset:
+            q = q + self.offset
         if self._noisy:
             q = q + self._rng.normal(0.0, 1.0, 7) * self.noise
         if self._all_quantized:
@@ -133,10 +150,13 @@ class Encoders:
     def info(self) -> dict:
         """What a controller may know of this sensor (:class:`~vgt7sim.control.base.HardwareInfo` fields)."""
         return {"resolution": tuple(self.resolution.tolist()), "noise": tuple(self.noise.tolist()),
+                "offset": tuple(self.offset.tolist()),
                 "velocity": self.velocity, "velocity_cutoff_hz": self.cutoff_hz}
 
     def __repr__(self) -> str:
         res = ", ".join(f"{x:.3g}" for x in self.resolution)
         noise = "" if not self._noisy else ", noise [" + ", ".join(f"{x:.3g}" for x in self.noise) + "]"
+        if self._offset:
+            noise += ", offset [" + ", ".join(f"{x:.3g}" for x in self.offset) + "]"
         vel = self.velocity + ("" if self.cutoff_hz is None else f" {self.cutoff_hz:g} Hz")
         return f"Encoders(resolution [{res}]{noise}, velocity {vel})"

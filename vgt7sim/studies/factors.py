@@ -140,7 +140,21 @@ def _velocity_filter(hw: Hardware, level: float) -> Hardware:
     return rebuild(hw, velocity="filtered" if level else "difference", velocity_cutoff_hz=level or None)
 
 
+def _offset(joint: int, scale: float) -> Callable[[Hardware, float], Hardware]:
+    """A factor setting one encoder's zero offset (``scale``: the level's unit in m or rad)."""
+
+    def apply(hw: Hardware, level: float) -> Hardware:
+        offset = list(hw.info().offset)
+        offset[joint] = level * scale
+        return rebuild(hw, offset=tuple(offset))
+
+    return apply
+
+
 HARDWARE_FACTORS: dict[str, Factor] = {f.name: f for f in (
+    *(Factor(f"leg{i + 1}_offset", "mm", f"zero offset of leg {i + 1}'s encoder (it reads its length plus this)", -10,
+             10, _offset(i, 1e-3), target="hardware") for i in range(6)),
+    Factor("twist_offset", "mrad", "zero offset of the twist's encoder", -100, 100, _offset(6, 1e-3), target="hardware"),
     Factor("encoder_resolution", "um", "count of the legs' linear encoders (0: exact; the twist's kept)", 0, 100,
            _encoder, target="hardware"),
     Factor("computation_delay", "periods", "whole control periods of computation delay", 0, 20,
