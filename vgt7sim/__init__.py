@@ -45,9 +45,9 @@ from vgt7sim.planning.planner import JointPlan, plan
 from vgt7sim.sim.actuators import ActuatorChain, ComputationDelay, ForceLag, ForceLimit
 from vgt7sim.sim.hardware import Actuator, Hardware, IdealActuator, IdealSensor, Sensor, load_hardware
 from vgt7sim.sim.sensors import Encoders
-from vgt7sim.sim.tracker import Tracker
 from vgt7sim.sim.settings import PlantSettings
 from vgt7sim.sim.spec import RunSpec
+from vgt7sim.sim.tracker import Tracker
 from vgt7sim.tasks.base import Column, ForceModel, Overlay, Task, TipState, ToolForce
 from vgt7sim.tasks.cases import CaseStudy, case_study
 from vgt7sim.tasks.registry import load_task
@@ -89,7 +89,6 @@ __all__ = [
     "DivergenceError",
     "DynamicsModel",
     "Encoders",
-    "Tracker",
     "ForceLag",
     "ForceLimit",
     "ForceModel",
@@ -122,6 +121,7 @@ __all__ = [
     "TipPath",
     "TipState",
     "ToolForce",
+    "Tracker",
     "UnknownNameError",
     "UnreachableError",
     "Vgt7Error",
