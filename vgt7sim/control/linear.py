@@ -207,22 +207,3 @@ def margins(open_loop: LinearJoint, period: float, points: int = 4000) -> tuple[
         if m < 1.0:  # how far the gain may grow (a crossover above 1: how far it may shrink, not reported)
             gm = min(gm, -20.0 * math.log10(m))
     return gm, pm, fc
-
-
-def disturbance_rms(a_cl: np.ndarray, tau: float, period: float) -> float:
-    """The RMS position error [m] of the closed loop ``a_cl`` (:func:`loop_systems`) under a white acceleration
-    disturbance of unit RMS [m/s^2], drawn each period and held over it (as a task's random force is)."""
-    g = joint_plant(0.0, period)[1][:, 0]  # [T^2 / 2, T]: one period of unit acceleration on q, v
-    b = np.zeros(a_cl.shape[0])
-    b[:2] = g
-    if np.max(np.abs(np.linalg.eigvals(a_cl))) >= 1.0:
-        return math.inf
-    # sum_k A^k b b' A'^k by doubling (the states' scales differ by orders of magnitude: no linear solve)
-    cov, power = np.outer(b, b), a_cl.copy()
-    for _ in range(40):
-        step = power @ cov @ power.T
-        cov = cov + step
-        if abs(step[0, 0]) <= 1e-15 * cov[0, 0]:
-            break
-        power = power @ power
-    return float(math.sqrt(max(cov[0, 0], 0.0)))
