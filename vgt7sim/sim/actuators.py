@@ -30,6 +30,15 @@ from vgt7sim.errors import ParameterError
 from vgt7sim.sim.sensors import _per_joint
 
 
+def _positive_per_joint(name: str, value, unit: str, inf_means: str) -> np.ndarray:
+    """A (7,) array of numbers > 0 (inf allowed) from a scalar or 7 values, else a named error."""
+    arr = _per_joint(name, value, allow_inf=True)
+    if (arr <= 0).any():
+        i = int(np.flatnonzero(arr <= 0)[0])
+        raise ParameterError(f"{name}[{i}] = {float(arr[i])!r} must be > 0 [{unit}] (inf: {inf_means})")
+    return arr
+
+
 @dataclass
 class ComputationDelay:
     """A whole number of control periods between a measurement and the force computed from it reaching the plant.
@@ -75,11 +84,7 @@ class ForceLimit:
     limit: np.ndarray
 
     def __post_init__(self) -> None:
-        limit = _per_joint("force limit", self.limit, allow_inf=True)
-        if (limit <= 0).any():
-            i = int(np.flatnonzero(limit <= 0)[0])
-            raise ParameterError(f"force limit[{i}] = {float(limit[i])!r} must be > 0 [N, N m] (inf: unlimited)")
-        object.__setattr__(self, "limit", limit)
+        object.__setattr__(self, "limit", _positive_per_joint("force limit", self.limit, "N, N m", "unlimited"))
 
     def reset(self) -> None:
         """Nothing to reset (MuJoCo applies the limit)."""
@@ -109,11 +114,8 @@ class ForceLag:
     bandwidth_hz: np.ndarray
 
     def __post_init__(self) -> None:
-        bw = _per_joint("force lag bandwidth", self.bandwidth_hz, allow_inf=True)
-        if (bw <= 0).any():
-            i = int(np.flatnonzero(bw <= 0)[0])
-            raise ParameterError(f"force lag bandwidth[{i}] = {float(bw[i])!r} must be > 0 [Hz] (inf: no lag)")
-        object.__setattr__(self, "bandwidth_hz", bw)
+        object.__setattr__(self, "bandwidth_hz", _positive_per_joint("force lag bandwidth", self.bandwidth_hz, "Hz",
+                                                                     "no lag"))
 
     @property
     def time_constant(self) -> np.ndarray:

@@ -159,17 +159,25 @@ def rebuild(hardware: Hardware, *, name: str | None = None, **changes) -> Hardwa
     exact = not resolution.any() and not noise.any() and not offset.any() and f["velocity"] == "true"
     sensor = IdealSensor() if exact else Encoders(resolution=resolution, noise=noise, velocity=f["velocity"],
                                                   cutoff_hz=f["velocity_cutoff_hz"], offset=offset)
+    tau = np.asarray(f["lag_time_constant"], float)
+    lag_hz = np.where(tau > 0, 1.0 / (2.0 * math.pi * np.where(tau > 0, tau, 1.0)), math.inf)
+    actuator = _actuator(int(f["delay_periods"]), np.asarray(f["force_limit"], float), lag_hz)
+    return Hardware(name=name or hardware.name, sensor=sensor, actuator=actuator)
+
+
+def _actuator(delay: int, limit: np.ndarray, lag_hz: np.ndarray) -> Actuator:
+    """The shipped parts for a delay [periods], force limits and lag bandwidths (7,) [Hz] (inf: none): ideal when
+    there is nothing, the delay alone, or a chain."""
     parts: list = []
-    if f["delay_periods"]:
-        parts.append(ComputationDelay(int(f["delay_periods"])))
-    limit = np.asarray(f["force_limit"], float)
+    if delay:
+        parts.append(ComputationDelay(delay))
     if np.isfinite(limit).any():
         parts.append(ForceLimit(limit))
-    tau = np.asarray(f["lag_time_constant"], float)
-    if (tau > 0).any():
-        parts.append(ForceLag(np.where(tau > 0, 1.0 / (2.0 * math.pi * np.where(tau > 0, tau, 1.0)), math.inf)))
-    actuator: Actuator = IdealActuator() if not parts else ActuatorChain(tuple(parts))
-    return Hardware(name=name or hardware.name, sensor=sensor, actuator=actuator)
+    if np.isfinite(lag_hz).any():
+        parts.append(ForceLag(lag_hz))
+    if not parts:
+        return IdealActuator()
+    return parts[0] if len(parts) == 1 and isinstance(parts[0], ComputationDelay) else ActuatorChain(tuple(parts))
 
 
 #: The hardware file's keys: section -> key -> what it is.
@@ -228,16 +236,7 @@ def _actuator_from(table: TomlTable | None) -> Actuator:
     twist_limit = table.number("twist_torque_limit_Nm", math.inf, positive=True, upper=1e9)
     leg_lag = table.number("leg_lag_hz", math.inf, positive=True, upper=1e9)
     twist_lag = table.number("twist_lag_hz", math.inf, positive=True, upper=1e9)
-    parts: list = []
-    if delay:
-        parts.append(ComputationDelay(delay))
-    if math.isfinite(leg_limit) or math.isfinite(twist_limit):
-        parts.append(ForceLimit(np.array([leg_limit] * 6 + [twist_limit])))
-    if math.isfinite(leg_lag) or math.isfinite(twist_lag):
-        parts.append(ForceLag(np.array([leg_lag] * 6 + [twist_lag])))
-    if not parts:
-        return IdealActuator()
-    return parts[0] if len(parts) == 1 and isinstance(parts[0], ComputationDelay) else ActuatorChain(tuple(parts))
+    return _actuator(delay, np.array([leg_limit] * 6 + [twist_limit]), np.array([leg_lag] * 6 + [twist_lag]))
 
 
 def read_hardware_file(path: Path) -> Hardware:
