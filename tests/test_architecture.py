@@ -16,7 +16,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "vgt7sim"
 #: Subpackages that hold the controller's side: they must never reach MuJoCo (architecture rule 1).
-MUJOCO_FREE = ("vgt7sim.model", "vgt7sim.planning", "vgt7sim.control")
+MUJOCO_FREE = ("vgt7sim.model", "vgt7sim.planning", "vgt7sim.control", "vgt7sim.calibration.model",
+               "vgt7sim.calibration.identify", "vgt7sim.calibration.poses", "vgt7sim.calibration.files")
 MAX_MODULE_LINES = 450
 MAX_FUNCTION_LINES = 80
 

@@ -103,6 +103,11 @@ class OutputPathError(Vgt7Error, ValueError):
     """An output path cannot be written (a file where a directory is expected, no permission, a wrong suffix)."""
 
 
+class CalibrationError(Vgt7Error, ValueError):
+    """A calibration cannot be done or means nothing: too few poses for the parameters, a pose out of reach, a
+    tracker too noisy for the poses (the condition number says so), a calibrated parameter file of another format."""
+
+
 class RenderError(Vgt7Error, RuntimeError):
     """Offscreen rendering is not possible (no working GL back end, no ffmpeg)."""
 

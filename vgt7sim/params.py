@@ -30,6 +30,8 @@ ACTUATED_NAMES: tuple[str, ...] = ("s1", "v1", "p1", "s2", "v2", "p2", "psi3")
 PASSIVE_NAMES: tuple[str, ...] = (
     "alpha1", "beta1", "gamma1", "theta1", "alpha2", "beta2", "gamma2", "theta2",
 )
+#: The largest encoder zero offset a Params accepts [m, rad] (as the sensor's own bound).
+ENCODER_OFFSET_LIMIT = 0.1
 #: Units of the actuated coordinates.
 ACTUATED_UNITS: tuple[str, ...] = ("m", "m", "m", "m", "m", "m", "rad")
 
@@ -154,6 +156,11 @@ class Params:
         payload: extra mass on the end-effector (none by default).
         friction: viscous friction on each of the six prismatic joints [N s/m].
         gravity: magnitude of gravity, acting along -u3 [m/s^2].
+        encoder_offset: the zero offsets of the seven encoders as a *controller's model* believes them
+            (7,) [m for a leg, rad for the twist]: the model reads a joint as its encoder's value minus this (a
+            calibration identifies them, :mod:`vgt7sim.calibration`). The plant's true offsets are a property of its
+            sensor (:class:`~vgt7sim.sim.sensors.Encoders`, a hardware file's ``leg_offset_um``), so a plant's
+            ``Params`` keeps them zero.
     """
 
     module1: Module = field(default_factory=Module)
@@ -168,6 +175,7 @@ class Params:
     payload: Payload = field(default_factory=Payload)
     friction: float = 200.0
     gravity: float = 9.81
+    encoder_offset: tuple[float, ...] = (0.0,) * 7
 
     def __post_init__(self) -> None:
         self.validate()
@@ -272,6 +280,14 @@ class Params:
         nonnegative("payload.mass", self.payload.mass)
         nonnegative("friction", self.friction)
         nonnegative("gravity", self.gravity)
+        try:
+            off = np.asarray(self.encoder_offset, dtype=float)
+        except (TypeError, ValueError):
+            off = np.full(1, np.nan)
+        if off.shape != (7,) or not np.all(np.isfinite(off)) or np.abs(off).max() > ENCODER_OFFSET_LIMIT:
+            raise ParameterError(f"encoder_offset must be 7 finite numbers within +-{ENCODER_OFFSET_LIMIT:g} "
+                                 f"[m, rad], got {self.encoder_offset!r}")
+        object.__setattr__(self, "encoder_offset", tuple(float(x) for x in off))  # hashable, whatever was given
 
     def as_dict(self) -> dict[str, Any]:
         """A JSON-ready nested dict of every value (for summaries)."""

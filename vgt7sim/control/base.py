@@ -86,8 +86,9 @@ class HardwareInfo:
         velocity_cutoff_hz: the low pass of the ``filtered`` estimate [Hz] (None otherwise).
         resolution: the encoders' count per joint (7,) [m, rad] (0: not quantized).
         noise: RMS white noise on each measured joint (7,) [m, rad].
-        offset: the encoders' zero offsets the controller is told of (7,) [m, rad] (the measured joint is the true one
-            plus the offset; 0: none known).
+        offset: the encoders' zero offsets [m, rad] (7,): a profile's own (``Hardware.info()``: its encoder reads the
+            true joint plus this); in a controller's ``Setup``, the offsets its model believes
+            (``Params.encoder_offset``), which the run has already subtracted from every reading it observes.
     """
 
     name: str = "ideal"

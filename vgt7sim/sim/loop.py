@@ -114,13 +114,18 @@ class ClosedLoop:
         self._q_mid, self._q_half = 0.5 * (self._q_lo + self._q_hi), 0.5 * (self._q_hi - self._q_lo)
         self._last = len(plan) - 1
         self._max_err2 = spec.settings.runaway_tip_error ** 2
+        believed = np.asarray(self.model.params.encoder_offset)
+        self._zero = believed if believed.any() else None  # the model's encoder offsets, subtracted from readings
+        # the run starts where the controller reads the plan's first sample: the true joints differ from it by the
+        # encoders' true offsets less those the model believes (Params.encoder_offset)
+        self._start_shift = believed - np.asarray(self.resolved.hardware.info().offset)
         self.reset()
 
     def reset(self) -> None:
         """Start the run again: the plant at rest at the plan's first sample, fresh random sources, a new
         controller, the hardware and the force model reset."""
         res = self.resolved
-        self.plant.reset(self.plan.q[0])
+        self.plant.reset(self.plan.q[0] + self._start_shift if self._start_shift.any() else self.plan.q[0])
         self.k = 0
         self.force_rng = np.random.default_rng(self._seeds[0])
         self.sensor_rng = np.random.default_rng(self._seeds[2])
@@ -147,9 +152,11 @@ class ClosedLoop:
         self.sensor, self.actuator, self.force_model = copy.deepcopy(state.parts)
 
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
-        """What the sensor measures now: ``(q, q-dot)`` (7,) each."""
+        """What the controller reads now: ``(q, q-dot)`` (7,) each, the sensor's measurement less the encoder offsets
+        its model believes (``Params.encoder_offset`` of the model; a constant, so q-dot is the sensor's)."""
         plant = self.plant
-        return self.sensor.measure(plant.time, plant.q, plant.qd)
+        q, qd = self.sensor.measure(plant.time, plant.q, plant.qd)
+        return (q, qd) if self._zero is None else (q - self._zero, qd)
 
     def observation(self) -> Observation:
         """What the controller sees at sample k: the measured joints and the desired motion."""

@@ -259,6 +259,21 @@ class Plant:
             rows.append(self.site_jacobian(a) - self.site_jacobian(b))
         return np.vstack(rows)
 
+    def holding_force(self) -> np.ndarray:
+        """The actuator forces (7,) [N, N m] that hold the mechanism at rest where it is: gravity's generalized force
+        on MuJoCo's joints, mapped onto the actuated coordinates by the loops' velocity map (virtual work,
+        ``G^T qfrc_bias`` at zero velocity). A robot standing still at a pose, as a calibration measures it."""
+        q = self.q
+        gmap = joint_velocity_map(passive_jacobian(q, self.params, check=False))
+        d = self.data
+        saved = d.qvel.copy()
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, d)
+        force = gmap.T @ d.qfrc_bias[self._vadr]
+        d.qvel[:] = saved
+        mujoco.mj_forward(self.model, d)
+        return force
+
     def get_state(self) -> np.ndarray:
         """A snapshot of everything a step depends on (for :meth:`set_state`): the physics state, the inputs
         (controls, applied forces) and the constraint solver's warm start. Without the warm start, a state

@@ -33,6 +33,7 @@ import numpy as np
 
 from vgt7sim.control.linear import difference_blend
 from vgt7sim.errors import ParameterError
+from vgt7sim.params import ENCODER_OFFSET_LIMIT
 
 #: How the controller's q-dot may be estimated.
 VELOCITY_ESTIMATES = ("true", "difference", "filtered")
@@ -88,9 +89,10 @@ class Encoders:
             off = np.array(np.broadcast_to(np.asarray(self.offset, dtype=float), (7,)))
         except (TypeError, ValueError):
             raise ParameterError(f"encoder offset must be a number or 7 numbers [m, rad], got {self.offset!r}") from None
-        if not np.isfinite(off).all() or (np.abs(off) > 0.1).any():
-            i = int(np.flatnonzero(~np.isfinite(off) | (np.abs(off) > 0.1))[0])
-            raise ParameterError(f"encoder offset[{i}] = {float(off[i])!r} must be finite and within +-0.1 [m, rad]")
+        if not np.isfinite(off).all() or (np.abs(off) > ENCODER_OFFSET_LIMIT).any():
+            i = int(np.flatnonzero(~np.isfinite(off) | (np.abs(off) > ENCODER_OFFSET_LIMIT))[0])
+            raise ParameterError(f"encoder offset[{i}] = {float(off[i])!r} must be finite and within "
+                                 f"+-{ENCODER_OFFSET_LIMIT:g} [m, rad]")
         self.offset = off
         self._offset = bool(off.any())
         if self.velocity not in VELOCITY_ESTIMATES:

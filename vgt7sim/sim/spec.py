@@ -59,7 +59,9 @@ class RunSpec:
             is given; None: the run's hardware. Another profile makes the controller's model of its hardware wrong
             (a hardware mismatch study).
         plant_params: parameters of the MuJoCo plant (nominal if None).
-        model_params: parameters of the controller's model and planner (nominal if None).
+        model_params: parameters of the controller's model and planner (nominal if None), with the encoder offsets
+            it believes (``Params.encoder_offset``, subtracted from every reading; a calibration's result,
+            :func:`vgt7sim.calibration.load_model_params`).
         kp, kv: fixed gains (the case's if None), scalars, diagonals (7,) or matrices (7, 7).
         duration: simulate only the first ``duration`` seconds (the whole path if None).
         path: a ``.csv`` or ``.toml`` file of the tip path (:mod:`vgt7sim.planning.path_files`) to follow under the
@@ -109,6 +111,11 @@ class RunSpec:
             value = getattr(self, name)
             if value is not None and not isinstance(value, Params):
                 raise ParameterError(f"{name} must be a vgt7sim.Params or None, got {type(value).__name__}")
+        if self.plant_params is not None and any(self.plant_params.encoder_offset):
+            raise ParameterError(f"plant_params.encoder_offset = {list(self.plant_params.encoder_offset)} must be zero: "
+                                 "Params.encoder_offset is what a controller's model believes; the plant's encoder "
+                                 "offsets belong to its hardware (Encoders(offset=...), a hardware file's "
+                                 "leg_offset_um and twist_offset_urad, the legN_offset factors)")
         if not isinstance(self.settings, PlantSettings):
             raise ParameterError(f"settings must be a vgt7sim.PlantSettings, got {type(self.settings).__name__}")
         task = run_task(case=self.case, path=self.path, task=self.task)
@@ -211,8 +218,9 @@ def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generato
     """
     res = spec.resolved
     cs = res.case
+    told = dataclasses.replace(res.believed_hardware.info(), offset=model.params.encoder_offset)
     setup = Setup(kp=res.kp, kv=res.kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds, threshold=cs.threshold,
-                  rng=rng, options=dict(spec.controller_options), hardware=res.believed_hardware.info())
+                  rng=rng, options=dict(spec.controller_options), hardware=told)
     with guarded(ControllerError, lambda: f"controller {res.controller_name}", lambda: " in its constructor"):
         ctl = res.controller_class(model, spec.settings.control_period, setup)
     if not (callable(getattr(ctl, "step", None)) and callable(getattr(ctl, "reset", None))):

@@ -57,6 +57,8 @@ def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[st
         plant_params, model_params = {"plant": (perturbed, nominal), "model": (nominal, perturbed),
                                       "both": (perturbed, perturbed)}[target]
         hardware, believed = {"plant": (changed, base), "model": (base, changed), "both": (changed, changed)}[target]
+        if target != "plant" and any(changed.info().offset):  # encoder offsets the model believes: it corrects by them
+            model_params = model_params.replace(encoder_offset=changed.info().offset)
         spec = RunSpec(case=case, controller=trial.controller, forces=study_dict["forces"], seed=trial.seed,
                        plant_params=plant_params, model_params=model_params, duration=duration,
                        path=study_dict.get("path"), task=study_dict.get("task"), hardware=hardware,
