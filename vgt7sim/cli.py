@@ -11,17 +11,14 @@
                                       linear stability of the sampled loop (exit 3 if one is unstable)
     vgt7sim render RUN_DIR [--camera NAME] [--fps 30] [--size 640x480] [--speed X] [--out FILE.mp4] [--still T]
                                       offscreen video (or still) of a recorded run
-    vgt7sim calibrate [--random-robot SEED | --plant NAME=LEVEL ...] [--hardware H] [--poses N] [--selection S]
-                      [--tracker-noise UM] [--out FILE.toml]
-                                      kinematic calibration from tracker readings; writes a --model-params file
+    vgt7sim calibrate [--random-robot SEED | --plant NAME=LEVEL] [--poses N] [--out FILE]   (vgt7sim.cli_calibrate)
     vgt7sim mismatch [STUDY.toml] [--factor F --levels=A:B:N] [--case] [--controllers] [--hardware]
                      [--perturb plant|model|both] [--workers N] [--scheduler ADDR] [--out DIR]
                                       model-mismatch sweeps and Monte Carlo (resumable)
 """
 
-# Each subcommand imports what it needs inside its function, on purpose (not to hide a cycle): `vgt7sim --help`,
-# `vgt7sim mjcf` or `vgt7sim mismatch --list-factors` should not pay for MuJoCo, matplotlib, scipy and Dask.
-# The import-graph test counts these imports too.
+# Each subcommand imports what it needs inside its function, on purpose (not to hide a cycle): `vgt7sim --help` or
+# `vgt7sim mismatch --list-factors` should not pay for MuJoCo, matplotlib, scipy and Dask (the import test counts them).
 
 from __future__ import annotations
 
@@ -30,6 +27,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from vgt7sim import cli_calibrate
 from vgt7sim.errors import ParameterError, Terminated, Vgt7Error, stopped_by
 
 
@@ -125,74 +123,6 @@ def _with_options(specs: list, args: argparse.Namespace) -> list:
     return with_options(specs, given)
 
 
-def _plant_from(items, hardware):
-    """The robot as built from ``--plant`` items (``NAME=LEVEL`` mismatch factor levels [mm, mrad], or a calibrated
-    parameter file whose [plant] table holds them): ``(plant_params, hardware, levels)``."""
-    from vgt7sim.calibration import load_plant_levels
-    from vgt7sim.files import toml_value
-    from vgt7sim.params import Params
-    from vgt7sim.sim.hardware import load_hardware, rebuild
-    from vgt7sim.studies.factors import factor, perturb, perturb_hardware
-
-    levels: dict[str, float] = {}
-    for item in items or ():
-        if "=" not in item:
-            levels.update(load_plant_levels(item))
-            continue
-        name, _, text = item.partition("=")
-        value = toml_value(text)
-        f = factor(name.strip())
-        if isinstance(value, bool) or not isinstance(value, int | float) or not f.low <= value <= f.high:
-            raise ParameterError(f"--plant {item}: the level of {f.name} must be a number in [{f.low:g}, {f.high:g}] "
-                                 f"{f.unit}, got {text!r}")
-        levels[f.name] = float(value)
-    for name, value in levels.items():
-        factor(name)  # a file's unknown factor is named too
-    base = load_hardware(hardware)
-    hw = perturb_hardware(base, levels)
-    if hw is not base:
-        hw = rebuild(hw, name=f"{base.name}-asbuilt")
-    return perturb(Params.nominal(), levels), hw, levels
-
-
-def _cmd_calibrate(args: argparse.Namespace) -> int:
-    import json
-    from pathlib import Path
-
-    import numpy as np
-
-    from vgt7sim.calibration import calibrate, random_robot, write_calibration
-    from vgt7sim.files import atomic_write_json, check_writable_file
-    from vgt7sim.sim.tracker import Tracker
-
-    out = check_writable_file(args.out, suffix=".toml")
-    if args.random_robot is not None and args.plant:
-        raise ParameterError("give --random-robot SEED or --plant NAME=LEVEL, not both")
-    if args.random_robot is not None:
-        plant_params, hw, levels = random_robot(np.random.default_rng(args.random_robot), hardware=args.hardware)
-    else:
-        plant_params, hw, levels = _plant_from(args.plant, args.hardware)
-    rng = np.random.default_rng(np.random.SeedSequence([args.seed, 1]))
-    noise = args.tracker_noise
-    if not (noise >= 0 and noise < 1e5):
-        raise ParameterError(f"--tracker-noise must be a number of micrometres in [0, 1e5), got {noise!r}")
-    tracker = Tracker.placed_at_random(rng, noise=noise * 1e-6, rate_hz=args.tracker_rate,
-                                       latency_s=args.tracker_latency)
-    fix = tuple(f.strip() for f in args.fix.split(",") if f.strip()) if args.fix else ()
-    cal = calibrate(plant_params, hw, tracker, poses=args.poses, selection=args.selection,
-                    validation_poses=args.validation_poses, seed=args.seed, fix=fix, progress=_progress)
-    print(cal.report())
-    record = cal.as_dict()
-    record["plant_levels"] = levels
-    write_calibration(out, cal.params, plant_levels=levels or None,
-                      report={k: record[k] for k in ("poses", "selection", "noise_um", "residual_rms_um",
-                                                      "condition_number", "fixed", "weakest", "validation_rms_um")})
-    report = Path(out).with_suffix(".json")
-    atomic_write_json(report, json.loads(json.dumps(record, default=float)))
-    print(f"wrote {out} (the calibrated model: vgt7sim run --model-params {out}) and {report}")
-    return 0
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -209,12 +139,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     tasks = [args.task] if args.task is not None else list(MAIN_TASKS) if main_job else []
     controllers = [args.controller] if args.controller is not None else list(MAIN_CONTROLLERS)
     extra: dict = {"hardware": args.hardware}
-    if args.model_params is not None:
-        from vgt7sim.calibration import load_model_params
-
-        extra["model_params"] = load_model_params(args.model_params)
-    if args.plant:
-        extra["plant_params"], extra["hardware"], _ = _plant_from(args.plant, args.hardware)
+    extra.update(cli_calibrate.robot_fields(args))
     if args.path is not None:
         extra["path"] = args.path
     if args.redundancy != "joint-limits":
@@ -357,9 +282,8 @@ def _add_run_parser(sub) -> None:
     p.add_argument("--timestep", type=float, default=None, help="plant time step [s] (solref follows at 2 dt)")
     p.add_argument("--duration", type=float, default=None, help="simulate only the first T seconds")
     p.add_argument("--render", action="store_true", help="also render a video of each run")
-    p.add_argument("--workers", type=int, default=2,
-                   help="runs at a time, each in its own process (default 2; 1: one after the other, with progress "
-                        "inside each run); the results do not depend on it")
+    p.add_argument("--workers", type=int, default=2, help="runs at a time, each in its own process (default 2; 1: "
+                   "one after the other, with progress inside each run); the results do not depend on it")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
                    help="the hardware between plant and controller: ideal (default), delay (one control period of "
@@ -383,40 +307,8 @@ def _add_run_parser(sub) -> None:
                         "forces over the whole path")
     p.add_argument("--ga-horizon", type=int, default=None, metavar="H",
                    help="SCM: the GA's prediction horizon in control periods (default 16)")
-    p.add_argument("--model-params", default=None, metavar="FILE",
-                   help="the controller's model and planner from a calibrated parameter file (vgt7sim calibrate): "
-                        "its geometry and the encoder offsets it corrects by (default: the nominal model)")
-    p.add_argument("--plant", action="append", default=None, metavar="NAME=LEVEL|FILE",
-                   help="the robot as built: a mismatch factor level (b1=0.8, leg3_offset=-0.4 [mm, mrad]; "
-                        "repeatable), or a calibrated parameter file's [plant] (the robot it calibrated)")
+    cli_calibrate.add_robot_arguments(p)
     p.set_defaults(func=_cmd_run)
-
-
-def _add_calibrate_parser(sub) -> None:
-    """The ``calibrate`` subcommand's arguments."""
-    p = sub.add_parser("calibrate", help="kinematic calibration of a simulated robot as built, from an external "
-                                         "tracker's readings of the tip; writes the calibrated model")
-    p.add_argument("--random-robot", type=int, default=None, metavar="SEED",
-                   help="a robot as built with random errors: b, d, h1 1 mm, the legs' encoder offsets 0.5 mm, the "
-                        "twist's 1 mrad (standard deviations)")
-    p.add_argument("--plant", action="append", default=None, metavar="NAME=LEVEL|FILE",
-                   help="or the robot's errors as mismatch factor levels (b1=0.8, leg2_offset=-0.3 [mm, mrad]; "
-                        "repeatable)")
-    p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
-                   help="the robot's hardware: its encoders read the poses (default ideal)")
-    p.add_argument("--poses", type=int, default=50, help="poses of the fit (default 50)")
-    p.add_argument("--selection", default="d-optimal", choices=["d-optimal", "random"],
-                   help="how the poses are chosen (default d-optimal)")
-    p.add_argument("--validation-poses", type=int, default=30, help="random poses to validate on (default 30)")
-    p.add_argument("--tracker-noise", type=float, default=10.0, metavar="UM",
-                   help="the tracker's white noise per axis [um] (default 10)")
-    p.add_argument("--tracker-rate", type=float, default=None, metavar="HZ", help="the tracker's sample rate [Hz]")
-    p.add_argument("--tracker-latency", type=float, default=0.0, metavar="S", help="the tracker's latency [s]")
-    p.add_argument("--fix", default=None, metavar="NAMES", help="parameters to hold at nominal, comma-separated")
-    p.add_argument("--seed", type=int, default=0, help="seed of the poses, the tracker's pose and the noises")
-    p.add_argument("--out", default="calibration.toml",
-                   help="the calibrated parameter file (default calibration.toml; a .json report beside it)")
-    p.set_defaults(func=_cmd_calibrate)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -447,7 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", default=None, help="also write the summary to this JSON file")
     p.set_defaults(func=_cmd_crosscheck)
     _add_run_parser(sub)
-    _add_calibrate_parser(sub)
+    cli_calibrate.add_parser(sub)
     p = sub.add_parser("render", help="render a recorded run to MP4 (or a PNG still), headless")
     p.add_argument("run_dir", help="a run directory written by `vgt7sim run`")
     p.add_argument("--camera", default="front", help="camera preset: front, side, top, follow (default front)")

@@ -245,9 +245,11 @@ def identify(readings, measurements, base: Params | None = None, *, noise: float
     x0 = pack(base, rot, trans)
     scale_noise = noise if noise > 0 else 1e-6
     ident = identifiability(readings, x0, base, noise=scale_noise, fix=fix)
-    if 3 * n < ident.rank:
-        raise CalibrationError(f"{n} poses give {3 * n} equations for the {ident.rank} parameters they see; use at "
-                               f"least {math.ceil(ident.rank / 3)} poses (tens in practice: 50 reach micrometres)")
+    seen = int(np.count_nonzero(np.abs(_jacobian(x0, readings, base)).max(axis=(0, 1)) > 0)) - sum(
+        1 for f in fix if f in PARAMETER_NAMES)
+    if 3 * n < seen:
+        raise CalibrationError(f"{n} poses give {3 * n} equations for the {seen} parameters a tip can see; use at "
+                               f"least {math.ceil(seen / 3)} poses (tens in practice: 50 reach micrometres)")
     worst = int(np.argmax(ident.std_expected[_ROBOT] / PARAMETER_SCALES[_ROBOT]))
     ratio = ident.std_expected[worst] / PARAMETER_SCALES[worst]
     if noise > 0 and ratio > MEANINGLESS:

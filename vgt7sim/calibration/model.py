@@ -136,7 +136,7 @@ def module_geometry_rates(s, v, p, b: float, d: float) -> tuple[np.ndarray, ...]
         ``(alpha, theta, d_alpha/d_b, d_theta/d_b, d_alpha/d_d, d_theta/d_d)`` [rad, rad/m], each shape B.
     """
     ang = module_angles(s, v, p, b, d, strict=False)
-    e_a, e_t, e_g = np.exp(1j * ang.alpha), np.exp(1j * ang.theta), np.exp(1j * ang.gamma)
+    e_t, e_g = np.exp(1j * ang.theta), np.exp(1j * ang.gamma)
     sin_d = np.sin(ang.beta - ang.gamma)
     sin_e, cos_e = np.sin(ang.alpha - ang.theta), np.cos(ang.alpha - ang.theta)
 

@@ -1,0 +1,134 @@
+"""The ``calibrate`` subcommand, and ``--plant`` (a robot as built) for ``run`` and ``calibrate``: a thin layer over
+:mod:`vgt7sim.calibration`, kept apart from :mod:`vgt7sim.cli` for its size.
+
+Each function imports what it needs inside it, as :mod:`vgt7sim.cli` does (``vgt7sim --help`` pays for nothing).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from vgt7sim.errors import ParameterError
+
+
+def progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def plant_from(items, hardware):
+    """The robot as built from ``--plant`` items (``NAME=LEVEL`` mismatch factor levels [mm, mrad], or a calibrated
+    parameter file whose [plant] table holds them): ``(plant_params, hardware, levels)``."""
+    from vgt7sim.calibration import load_plant_levels
+    from vgt7sim.files import toml_value
+    from vgt7sim.params import Params
+    from vgt7sim.sim.hardware import load_hardware, rebuild
+    from vgt7sim.studies.factors import factor, perturb, perturb_hardware
+
+    levels: dict[str, float] = {}
+    for item in items or ():
+        if "=" not in item:
+            levels.update(load_plant_levels(item))
+            continue
+        name, _, text = item.partition("=")
+        value = toml_value(text)
+        f = factor(name.strip())
+        if isinstance(value, bool) or not isinstance(value, int | float) or not f.low <= value <= f.high:
+            raise ParameterError(f"--plant {item}: the level of {f.name} must be a number in [{f.low:g}, {f.high:g}] "
+                                 f"{f.unit}, got {text!r}")
+        levels[f.name] = float(value)
+    for name in levels:
+        factor(name)  # a file's unknown factor is named too
+    base = load_hardware(hardware)
+    hw = perturb_hardware(base, levels)
+    if hw is not base:
+        hw = rebuild(hw, name=f"{base.name}-asbuilt")
+    return perturb(Params.nominal(), levels), hw, levels
+
+
+def robot_fields(args: argparse.Namespace) -> dict:
+    """The RunSpec fields of ``run``'s ``--model-params`` and ``--plant``."""
+    fields: dict = {}
+    if args.model_params is not None:
+        from vgt7sim.calibration import load_model_params
+
+        fields["model_params"] = load_model_params(args.model_params)
+    if args.plant:
+        fields["plant_params"], fields["hardware"], _ = plant_from(args.plant, args.hardware)
+    return fields
+
+
+def add_robot_arguments(p: argparse.ArgumentParser) -> None:
+    """``run``'s ``--model-params`` and ``--plant``."""
+    p.add_argument("--model-params", default=None, metavar="FILE",
+                   help="the controller's model and planner from a calibrated parameter file (vgt7sim calibrate): "
+                        "its geometry and the encoder offsets it corrects by (default: the nominal model)")
+    p.add_argument("--plant", action="append", default=None, metavar="NAME=LEVEL|FILE",
+                   help="the robot as built: a mismatch factor level (b1=0.8, leg3_offset=-0.4 [mm, mrad]; "
+                        "repeatable), or a calibrated parameter file's [plant] (the robot it calibrated)")
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from vgt7sim.calibration import calibrate, random_robot, write_calibration
+    from vgt7sim.files import atomic_write_json, check_writable_file
+    from vgt7sim.sim.tracker import Tracker
+
+    out = check_writable_file(args.out, suffix=".toml")
+    if args.random_robot is not None and args.plant:
+        raise ParameterError("give --random-robot SEED or --plant NAME=LEVEL, not both")
+    if args.random_robot is not None:
+        plant_params, hw, levels = random_robot(np.random.default_rng(args.random_robot), hardware=args.hardware)
+    else:
+        plant_params, hw, levels = plant_from(args.plant, args.hardware)
+    rng = np.random.default_rng(np.random.SeedSequence([args.seed, 1]))
+    noise = args.tracker_noise
+    if not (noise >= 0 and noise < 1e5):
+        raise ParameterError(f"--tracker-noise must be a number of micrometres in [0, 1e5), got {noise!r}")
+    tracker = Tracker.placed_at_random(rng, noise=noise * 1e-6, rate_hz=args.tracker_rate,
+                                       latency_s=args.tracker_latency)
+    fix = tuple(f.strip() for f in args.fix.split(",") if f.strip()) if args.fix else ()
+    cal = calibrate(plant_params, hw, tracker, poses=args.poses, selection=args.selection,
+                    validation_poses=args.validation_poses, seed=args.seed, fix=fix, progress=progress)
+    print(cal.report())
+    record = cal.as_dict()
+    record["plant_levels"] = levels
+    write_calibration(out, cal.params, plant_levels=levels or None,
+                      report={k: record[k] for k in ("poses", "selection", "noise_um", "residual_rms_um",
+                                                      "condition_number", "fixed", "weakest", "validation_rms_um")})
+    report = Path(out).with_suffix(".json")
+    atomic_write_json(report, json.loads(json.dumps(record, default=float)))
+    print(f"wrote {out} (the calibrated model: vgt7sim run --model-params {out}) and {report}")
+    return 0
+
+
+
+def add_parser(sub) -> None:
+    """The ``calibrate`` subcommand's arguments."""
+    p = sub.add_parser("calibrate", help="kinematic calibration of a simulated robot as built, from an external "
+                                         "tracker's readings of the tip; writes the calibrated model")
+    p.add_argument("--random-robot", type=int, default=None, metavar="SEED",
+                   help="a robot as built with random errors: b, d, h1 1 mm, the legs' encoder offsets 0.5 mm, the "
+                        "twist's 1 mrad (standard deviations)")
+    p.add_argument("--plant", action="append", default=None, metavar="NAME=LEVEL|FILE",
+                   help="or the robot's errors as mismatch factor levels (b1=0.8, leg2_offset=-0.3 [mm, mrad]; "
+                        "repeatable)")
+    p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
+                   help="the robot's hardware: its encoders read the poses (default ideal)")
+    p.add_argument("--poses", type=int, default=50, help="poses of the fit (default 50)")
+    p.add_argument("--selection", default="d-optimal", choices=["d-optimal", "random"],
+                   help="how the poses are chosen (default d-optimal)")
+    p.add_argument("--validation-poses", type=int, default=30, help="random poses to validate on (default 30)")
+    p.add_argument("--tracker-noise", type=float, default=10.0, metavar="UM",
+                   help="the tracker's white noise per axis [um] (default 10)")
+    p.add_argument("--tracker-rate", type=float, default=None, metavar="HZ", help="the tracker's sample rate [Hz]")
+    p.add_argument("--tracker-latency", type=float, default=0.0, metavar="S", help="the tracker's latency [s]")
+    p.add_argument("--fix", default=None, metavar="NAMES", help="parameters to hold at nominal, comma-separated")
+    p.add_argument("--seed", type=int, default=0, help="seed of the poses, the tracker's pose and the noises")
+    p.add_argument("--out", default="calibration.toml",
+                   help="the calibrated parameter file (default calibration.toml; a .json report beside it)")
+    p.set_defaults(func=cmd_calibrate)
