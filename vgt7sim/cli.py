@@ -237,7 +237,8 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
                       controllers=tuple(c.strip() for c in args.controllers.split(",")),
                       forces=bool(args.forces) or args.task is not None, perturb=args.perturb, seed=args.seed,
                       factor=args.factor, levels=parse_levels(args.levels), duration=args.duration,
-                      name=f"{args.factor} sweep", path=args.path, task=args.task, hardware=args.hardware).validate()
+                      name=f"{args.factor} sweep", path=args.path, task=args.task, hardware=args.hardware,
+                      model_params=args.model_params).validate()
     if args.workers < 1:
         raise StudyFileError(f"--workers must be >= 1, got {args.workers}")
     if args.scheduler is not None:
@@ -365,19 +366,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="what the factor perturbs: plant (MuJoCo or the robot's hardware; the controller keeps its "
                         "nominal model or is told the study's hardware, default), model (the controller's model and "
                         "planner, or what it is told of its hardware) or both (a changed robot the controller knows)")
-    p.add_argument("--seed", type=int, default=0,
-                   help="seed of the runs and of the Monte Carlo sampling (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the runs and of the Monte Carlo sampling (default 0)")
     p.add_argument("--retry-failed", action="store_true",
                    help="when resuming, run again the trials that failed (otherwise they are kept as failed)")
     p.add_argument("--duration", type=float, default=None, help="simulate only the first T seconds")
-    p.add_argument("--path", default=None, metavar="FILE",
-                   help="a command-line sweep follows the tip path of a .csv or .toml file instead of the case's")
+    p.add_argument("--path", default=None, metavar="FILE", help="a command-line sweep follows the tip path of a "
+                   ".csv or .toml file instead of the case's")
     p.add_argument("--task", default=None, metavar="NAME|FILE",
                    help="sweep on a task instead of the case: 'drilling', a task file (.toml) or FILE.py:ClassName, "
                         "with its forces; its metrics join the table")
-    p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
-                   help="the hardware of every trial: ideal (default), delay, industrial, budget, or a .toml hardware "
-                        "file")
+    p.add_argument("--hardware", default="ideal", metavar="NAME|FILE", help="the hardware of every trial: ideal "
+                   "(default), delay, industrial, budget, or a .toml hardware file")
+    p.add_argument("--model-params", default=None, metavar="FILE", help="every trial's model from a calibrated file")
     p.add_argument("--out", default=None, help="results directory (resumes a study it already holds)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")

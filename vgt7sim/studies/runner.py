@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from vgt7sim.calibration.files import load_model_params
 from vgt7sim.errors import StudyFileError, Vgt7Error, interruption
 from vgt7sim.files import atomic_write_json
 from vgt7sim.params import Params
@@ -52,10 +53,12 @@ def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[st
     try:
         nominal = Params.nominal()
         perturbed = perturb(nominal, trial.levels)
+        calibrated = study_dict.get("model_params")
+        model = nominal if calibrated is None else load_model_params(calibrated)
         base = load_hardware(study_dict.get("hardware", "ideal"))
         changed = perturb_hardware(base, trial.levels)
-        plant_params, model_params = {"plant": (perturbed, nominal), "model": (nominal, perturbed),
-                                      "both": (perturbed, perturbed)}[target]
+        plant_params, model_params = {"plant": (perturbed, model), "model": (nominal, perturb(model, trial.levels)),
+                                      "both": (perturbed, perturb(model, trial.levels))}[target]
         hardware, believed = {"plant": (changed, base), "model": (base, changed), "both": (changed, changed)}[target]
         if target != "plant" and any(changed.info().offset):  # encoder offsets the model believes: it corrects by them
             model_params = model_params.replace(encoder_offset=changed.info().offset)

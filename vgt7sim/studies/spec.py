@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from vgt7sim.calibration.files import load_model_params
 from vgt7sim.control import registry
 from vgt7sim.control.registry import CONTROLLERS
 from vgt7sim.errors import ParameterError, StudyFileError, UnknownNameError, Vgt7Error, check_seed
@@ -99,6 +100,8 @@ class Study:
             :mod:`vgt7sim.tasks.registry`; in a study file, a file relative to the study file); its metrics join the
             table.
         hardware: the hardware profile of every trial (a name or a hardware file, :mod:`vgt7sim.sim.hardware`).
+        model_params: a calibrated parameter file (:func:`vgt7sim.calibration.load_model_params`): the controller's
+            model every trial starts from instead of the nominal one.
     """
 
     kind: str = "sweep"
@@ -116,6 +119,7 @@ class Study:
     path: str | None = None
     task: str | None = None
     hardware: str = "ideal"
+    model_params: str | None = None
 
     @property
     def metrics(self) -> tuple[str, ...]:
@@ -152,6 +156,11 @@ class Study:
             try:  # the path, task or hardware file read, and the duration checked against it, before any trial
                 RunSpec(case=self.case, path=self.path, task=self.task, duration=self.duration,
                         hardware=self.hardware).validate()
+            except Vgt7Error as exc:
+                raise StudyFileError(str(exc)) from None
+        if self.model_params is not None:
+            try:
+                load_model_params(self.model_params)
             except Vgt7Error as exc:
                 raise StudyFileError(str(exc)) from None
         if len(set(self.controllers)) != len(self.controllers):
@@ -225,6 +234,8 @@ class Study:
             del d["task"]
         if d["hardware"] == "ideal":  # likewise without hardware
             del d["hardware"]
+        if d["model_params"] is None:  # and without a calibrated model
+            del d["model_params"]
         return d
 
     def fingerprint(self) -> str:
@@ -259,7 +270,8 @@ def parse_levels(text: str) -> tuple[float, ...]:
     return tuple(float(x) for x in np.linspace(start, stop, count))
 
 
-_STUDY_KEYS = {"name", "kind", "case", "controllers", "forces", "perturb", "seed", "duration", "path", "task", "hardware"}
+_STUDY_KEYS = {"name", "kind", "case", "controllers", "forces", "perturb", "seed", "duration", "path", "task", "hardware",
+               "model_params"}
 _TOP_KEYS = {"study", "sweep", "montecarlo"}
 
 
@@ -308,7 +320,8 @@ def load_study(path: Path | str) -> Study:
                   forces=s.boolean("forces", False), perturb=s.string("perturb", "plant", choices=TARGETS),
                   seed=s.integer("seed", 0, lower=0), duration=duration,
                   path=_relative(path, s.string("path", None)), task=_relative(path, s.string("task", None)),
-                  hardware=_relative(path, s.string("hardware", "ideal")))
+                  hardware=_relative(path, s.string("hardware", "ideal")),
+                  model_params=_relative(path, s.string("model_params", None)))
     other = {"sweep": "montecarlo", "montecarlo": "sweep"}[kind]
     if other in doc:
         raise StudyFileError(f"study file {path}: a {kind} study has no [{other}] table (kind = \"{other}\" would use "
