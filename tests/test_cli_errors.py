@@ -57,6 +57,20 @@ def places(tmp_path_factory):
 SWEEP = ["mismatch", "--factor", "platform_mass", "--levels", "0", "--duration", "0.05"]
 
 CASES = [
+    # calibrate (each refused before any pose is measured)
+    (["calibrate", "--poses", "3", "--out", "{tmp}/c.toml"], "3 poses give 9 equations for the 17 parameters"),
+    (["calibrate", "--tracker-noise", "20000", "--out", "{tmp}/c.toml"],
+     "a tracker noise of 20000 um makes this fit meaningless: the scaled identification Jacobian's condition number"),
+    (["calibrate", "--plant", "b9=1", "--out", "{tmp}/c.toml"], "unknown factor 'b9'; valid:"),
+    (["calibrate", "--plant", "b1=100", "--out", "{tmp}/c.toml"], "the level of b1 must be a number in [-20, 20] mm"),
+    (["calibrate", "--random-robot", "1", "--plant", "b1=1", "--out", "{tmp}/c.toml"], "not both"),
+    (["calibrate", "--fix", "b9", "--out", "{tmp}/c.toml"], "cannot fix 'b9': not a calibration parameter"),
+    (["calibrate", "--tracker-noise=-1", "--out", "{tmp}/c.toml"], "--tracker-noise must be a number of micrometres"),
+    (["calibrate", "--out", "{tmp}/c.txt"], "expected a .toml file name, got suffix '.txt'"),
+    (["calibrate", "--selection", "best"], "invalid choice: 'best'"),
+    (["run", "--model-params", "{tmp}/good.toml"], "is a file of another format (format = None)"),
+    (["run", "--model-params", "{tmp}/none.toml"], "calibrated parameter file {tmp}/none.toml does not exist"),
+    (["run", "--plant", "b1=x"], "the level of b1 must be a number in [-20, 20] mm, got 'x'"),
     # run
     (["run", "--case", "3"], "argument --case: invalid choice: 3"),
     (["run", "--case", "x"], "invalid int value: 'x'"),

@@ -144,6 +144,35 @@ def identifiability(readings: np.ndarray, x: np.ndarray, base: Params, *, noise:
                            std_expected=std)
 
 
+def check_design(readings: np.ndarray, x: np.ndarray, base: Params, *, noise: float,
+                 fix: tuple[str, ...] = ()) -> Identifiability:
+    """The identifiability of a set of poses, refused when the fit could not mean anything: fewer equations than
+    parameters a tip can see, or a tracker noise that leaves a geometric parameter more uncertain than the error it
+    is meant to correct (a calibration checks its poses so before measuring any).
+
+    Raises:
+        CalibrationError: naming the count, or the condition number, the weakest direction and the parameter.
+    """
+    n = len(readings)
+    ident = identifiability(readings, x, base, noise=noise if noise > 0 else 1e-6, fix=fix)
+    seen = int(np.count_nonzero(np.abs(_jacobian(x, readings, base)).max(axis=(0, 1)) > 0)) - sum(
+        1 for f in fix if f in PARAMETER_NAMES)
+    if 3 * n < seen:
+        raise CalibrationError(f"{n} poses give {3 * n} equations for the {seen} parameters a tip can see; use at "
+                               f"least {math.ceil(seen / 3)} poses (tens in practice: 50 reach micrometres)")
+    worst = int(np.argmax(ident.std_expected[_ROBOT] / PARAMETER_SCALES[_ROBOT]))
+    ratio = ident.std_expected[worst] / PARAMETER_SCALES[worst]
+    if noise > 0 and ratio > MEANINGLESS:
+        unit, k = DISPLAY[worst]
+        raise CalibrationError(
+            f"a tracker noise of {noise * 1e6:g} um makes this fit meaningless: the scaled identification Jacobian's "
+            f"condition number is {ident.condition_number:.3g} (its weakest direction {ident.weakest}), so {n} poses "
+            f"would determine {PARAMETER_NAMES[worst]} only to +-{ident.std_expected[worst] * k:.3g} {unit}, more than "
+            f"the {PARAMETER_SCALES[worst] * k:g} {unit} error it is meant to correct; use more or better-chosen poses "
+            "or a better tracker")
+    return ident
+
+
 def kabsch(points: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The rotation Q and translation c that best map ``points`` (N, 3) onto ``targets`` (N, 3) in least squares
     (``targets ~ points Q^T + c``), in closed form (the SVD of the cross-covariance, with the reflection removed)."""
@@ -244,22 +273,7 @@ def identify(readings, measurements, base: Params | None = None, *, noise: float
     rot, trans = kabsch(tips, measurements)
     x0 = pack(base, rot, trans)
     scale_noise = noise if noise > 0 else 1e-6
-    ident = identifiability(readings, x0, base, noise=scale_noise, fix=fix)
-    seen = int(np.count_nonzero(np.abs(_jacobian(x0, readings, base)).max(axis=(0, 1)) > 0)) - sum(
-        1 for f in fix if f in PARAMETER_NAMES)
-    if 3 * n < seen:
-        raise CalibrationError(f"{n} poses give {3 * n} equations for the {seen} parameters a tip can see; use at "
-                               f"least {math.ceil(seen / 3)} poses (tens in practice: 50 reach micrometres)")
-    worst = int(np.argmax(ident.std_expected[_ROBOT] / PARAMETER_SCALES[_ROBOT]))
-    ratio = ident.std_expected[worst] / PARAMETER_SCALES[worst]
-    if noise > 0 and ratio > MEANINGLESS:
-        unit, k = DISPLAY[worst]
-        raise CalibrationError(
-            f"a tracker noise of {noise * 1e6:g} um makes this fit meaningless: the scaled identification Jacobian's "
-            f"condition number is {ident.condition_number:.3g} (its weakest direction {ident.weakest}), so {n} poses "
-            f"would determine {PARAMETER_NAMES[worst]} only to +-{ident.std_expected[worst] * k:.3g} {unit}, more than "
-            f"the {PARAMETER_SCALES[worst] * k:g} {unit} error it is meant to correct; use more or better-chosen poses "
-            "or a better tracker")
+    ident = check_design(readings, x0, base, noise=noise, fix=fix)
     basis = PARAMETER_SCALES[:, None] * ident.basis  # parameter change per unit of z
 
     def residual(z):

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vgt7sim.calibration.identify import Identification, identify
+from vgt7sim.calibration.identify import Identification, check_design, identify
 from vgt7sim.calibration.measure import SETTLE_S, Measurements, measure_poses
 from vgt7sim.calibration.model import DISPLAY, PARAMETER_NAMES, pack, predict
 from vgt7sim.calibration.poses import candidate_poses, observability, select_poses
@@ -178,6 +178,7 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
     start = time.perf_counter()
     cand = candidate_poses(model, candidates + validation_poses, rng_poses)
     chosen = select_poses(cand[:candidates], poses, model, selection=selection)
+    check_design(cand[chosen], pack(model, np.eye(3), np.zeros(3)), model, noise=tracker.noise, fix=fix)
     t_select = time.perf_counter()
     say(f"calibration: {poses} poses chosen ({selection}) of {candidates}; measuring")
     fit = measure_poses(cand[chosen], plant_params, hardware, tracker, rng_measure, settings=settings)
