@@ -3,6 +3,8 @@ tracker, identifiability, pose selection, the plant-side measurement, the calibr
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 import pytest
 
@@ -210,3 +212,31 @@ def test_bad_calibration_input_is_a_named_error(poses, call, match) -> None:
     with pytest.raises((CalibrationError, Exception), match=match) as info:
         call(poses)
     assert "Traceback" not in str(info.value)
+
+
+def test_a_tracker_with_a_rate_and_a_latency_reads_the_resting_pose_all_the_same() -> None:
+    targets = candidate_poses(NOMINAL, 3, np.random.default_rng(5))
+    quick = measure_poses(targets, None, "ideal", Tracker(noise=0.0), np.random.default_rng(0))
+    slow = measure_poses(targets, None, "ideal", Tracker(noise=0.0, rate_hz=100.0, latency_s=0.015),
+                         np.random.default_rng(0))
+    np.testing.assert_allclose(slow.tracker, quick.tracker, atol=1e-9)  # at rest, a late sample is the same point
+
+
+def test_a_mismatch_study_starts_its_models_from_a_calibrated_file(tmp_path) -> None:
+    """A sweep of b1 on the plant with the model from a file that knows b1 + 2 mm: at the 2 mm level the error is
+    the nominal model's at level 0, and at level 0 about what the nominal model makes at -2 mm."""
+    from vgt7sim.studies.runner import run_trial
+    from vgt7sim.studies.spec import Study
+
+    path = write_calibration(tmp_path / "cal.toml", NOMINAL.replace(module1=Module(b=0.102, d=0.075)))
+    study = Study(kind="sweep", case=1, controllers=("cfc",), factor="b1", levels=(0.0, 2.0), duration=0.05,
+                  model_params=str(path)).validate()
+    plain = Study(kind="sweep", case=1, controllers=("cfc",), factor="b1", levels=(0.0, -2.0), duration=0.05)
+    rows = [run_trial(study.as_dict(), asdict(t)) for t in study.trials()]
+    ref = [run_trial(plain.as_dict(), asdict(t)) for t in plain.trials()]
+    assert all(r["status"] == "ok" for r in rows + ref), rows + ref
+    by = {r["level_b1"]: r["max_error_mm"] for r in rows}
+    ref_by = {r["level_b1"]: r["max_error_mm"] for r in ref}
+    assert by[2.0] == pytest.approx(ref_by[0.0], rel=0.05, abs=2e-3)
+    assert by[0.0] == pytest.approx(ref_by[-2.0], rel=0.15)  # not exactly: the plans differ by the 2 mm
+    assert by[0.0] > 0.5  # a 2 mm model error costs the tip millimetres
