@@ -38,9 +38,14 @@ from vgt7sim.sim.metrics import summarize
 from vgt7sim.sim.run import plan_run, run
 from vgt7sim.sim.tracker import Tracker
 
-POSE_COUNTS = (15, 20, 25, 35, 50, 75, 100)
+LABELS = {"nominal": "nominal", "calibrated": "calibrated\n50 poses\n10 um", "calibrated_100": "calibrated\n100 poses\n10 um",
+          "calibrated_50um": "calibrated\n100 poses\n50 um", "calibrated_50um_300": "calibrated\n300 poses\n50 um",
+          "true": "true\nparameters"}
+POSE_COUNTS = (15, 20, 25, 35, 50, 75, 100, 150, 200, 300)
+#: More calibrations of each robot, each run by dob on Case 2 with forces: name -> (poses, tracker noise [um]).
+VARIANTS = {"calibrated_100": (100, 10.0), "calibrated_50um_300": (300, 50.0)}
 NOISES_UM = (10.0, 50.0)
-CANDIDATES = 400
+CANDIDATES = 600
 
 
 def _tracker(seed: int, noise_um: float) -> Tracker:
@@ -115,9 +120,29 @@ def one_robot(seed: int, drilling: bool) -> dict:
     for name, model in models.items():
         row[f"kinematic_{name}_max_um"] = float(model_tip_error(model, plant, off, joints).max() * 1e6)
     row.update(_runs(plant, hw, models, drilling))
-    row["curve"] = _poses_curve(seed, plant, hw, joints)
+    row.update(more(seed, {}))
     row["wall_s"] = time.perf_counter() - start
     return row
+
+
+def more(seed: int, row: dict) -> dict:
+    """The :data:`VARIANTS` and the poses curve, for a robot whose record lacks them."""
+    plant, hw, _ = random_robot(np.random.default_rng(seed))
+    off = hw.info().offset
+    joints = _case2_joints()
+    out: dict = {}
+    for name, (poses, noise_um) in VARIANTS.items():
+        if f"case2_dob_{name}_max_um" in row:
+            continue
+        cal = calibrate(plant, hw, _tracker(seed, noise_um), poses=poses, seed=seed)
+        out[f"kinematic_{name}_max_um"] = float(model_tip_error(cal.params, plant, off, joints).max() * 1e6)
+        s = summarize(run(RunSpec(case=2, controller="dob", forces=True, plant_params=plant, model_params=cal.params,
+                                  hardware=hw)))
+        out[f"case2_dob_{name}_max_um"] = s["max_error_mm"] * 1e3
+        out[f"{name}_s"] = cal.seconds["total"]
+    if set(row.get("curve", {})) < {f"d-optimal_{n}_10um" for n in POSE_COUNTS}:
+        out["curve"] = _poses_curve(seed, plant, hw, joints)
+    return out
 
 
 def _median_p95(values) -> tuple[float, float]:
@@ -160,13 +185,13 @@ def _figures(rows: list[dict], curve: dict, out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig, ax = plt.subplots(1, 2, figsize=(14, 5), gridspec_kw={"width_ratios": [2, 1]})
     for i, ctl in enumerate(("dob", "cfc")):
-        names = ["nominal", "calibrated", "calibrated_50um", "true"] if ctl == "dob" else ["nominal", "calibrated",
-                                                                                          "true"]
+        names = (["nominal", "calibrated", "calibrated_100", "calibrated_50um", "calibrated_50um_300", "true"]
+                 if ctl == "dob" else ["nominal", "calibrated", "true"])
         data = [[r[f"case2_{ctl}_{n}_max_um"] for r in rows if f"case2_{ctl}_{n}_max_um" in r] for n in names]
         ax[i].boxplot(data, showfliers=True)
-        ax[i].set_xticks(range(1, len(names) + 1), [n.replace("_", "\n") for n in names])
+        ax[i].set_xticks(range(1, len(names) + 1), [LABELS.get(n, n) for n in names])
         ax[i].set_yscale("log")
         ax[i].set_ylabel("Case 2 with forces: max |e| [um]")
         ax[i].set_title(f"{ctl}: {len(rows)} robots as built, ideal hardware")
@@ -210,6 +235,14 @@ def main(argv=None) -> int:
             print(f"[{i}/{len(todo)}] robot {row['robot']}: dob nominal {row['case2_dob_nominal_max_um']:.0f} um, "
                   f"calibrated {row['case2_dob_calibrated_max_um']:.1f} um, true {row['case2_dob_true_max_um']:.1f} "
                   f"um ({row['wall_s']:.0f} s)", file=sys.stderr, flush=True)
+        done = {s: json.loads((out / "robots" / f"robot{s:03d}.json").read_text()) for s in range(args.robots)}
+        futures = {pool.submit(more, s, r): s for s, r in done.items()}
+        for i, f in enumerate(as_completed(futures), 1):  # records of an earlier version get what they lack
+            s = futures[f]
+            extra = f.result()
+            if extra:
+                atomic_write_json(out / "robots" / f"robot{s:03d}.json", {**done[s], **extra})
+                print(f"[{i}/{len(done)}] robot {s}: completed", file=sys.stderr, flush=True)
     rows = [json.loads((out / "robots" / f"robot{s:03d}.json").read_text()) for s in range(args.robots)]
     summarise(rows, out)
     print((out / "summary.md").read_text())

@@ -93,7 +93,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                                        latency_s=args.tracker_latency)
     fix = tuple(f.strip() for f in args.fix.split(",") if f.strip()) if args.fix else ()
     cal = calibrate(plant_params, hw, tracker, poses=args.poses, selection=args.selection,
-                    validation_poses=args.validation_poses, seed=args.seed, fix=fix, progress=progress)
+                    validation_poses=args.validation_poses, seed=args.seed, fix=fix, samples=args.samples,
+                    progress=progress)
     print(cal.report())
     record = cal.as_dict()
     record["plant_levels"] = levels
@@ -127,6 +128,8 @@ def add_parser(sub) -> None:
                    help="the tracker's white noise per axis [um] (default 10)")
     p.add_argument("--tracker-rate", type=float, default=None, metavar="HZ", help="the tracker's sample rate [Hz]")
     p.add_argument("--tracker-latency", type=float, default=0.0, metavar="S", help="the tracker's latency [s]")
+    p.add_argument("--samples", type=int, default=1, metavar="K",
+                   help="the tracker's samples averaged at each pose (default 1; the noise falls as 1/sqrt(K))")
     p.add_argument("--fix", default=None, metavar="NAMES", help="parameters to hold at nominal, comma-separated")
     p.add_argument("--seed", type=int, default=0, help="seed of the poses, the tracker's pose and the noises")
     p.add_argument("--out", default="calibration.toml",

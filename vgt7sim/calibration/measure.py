@@ -54,7 +54,7 @@ class Measurements:
 
 def measure_poses(targets: np.ndarray, plant_params: Params | None, hardware: str | Hardware, tracker: Tracker,
                   rng: np.random.Generator, *, settings: PlantSettings | None = None,
-                  settle_s: float = SETTLE_S) -> Measurements:
+                  settle_s: float = SETTLE_S, samples: int = 1) -> Measurements:
     """Bring the plant to each target reading and read its encoders and the tracker (module docstring).
 
     Args:
@@ -65,11 +65,15 @@ def measure_poses(targets: np.ndarray, plant_params: Params | None, hardware: st
         rng: the random source (seeded): the encoders' noise and the tracker's.
         settings: the plant's settings.
         settle_s: how long each pose is held before it is read [s].
+        samples: how many of the tracker's samples (at its rate; every period without one) are averaged per pose,
+            with the encoders read at each (a static pose read for longer: the noise falls as 1 / sqrt(samples)).
 
     Raises:
         CalibrationError: a target whose true joints are outside the limits or cannot be assembled (naming it).
     """
     targets = np.asarray(targets, dtype=float)
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= 10000:
+        raise CalibrationError(f"samples must be an integer in [1, 10000], got {samples!r}")
     plant_params = plant_params or Params.nominal()
     hw = load_hardware(hardware)
     offset = np.asarray(hw.info().offset)
@@ -96,14 +100,18 @@ def measure_poses(targets: np.ndarray, plant_params: Params | None, hardware: st
         hold = plant.holding_force()
         for _ in range(steps):
             plant.step(hold)
-        got = None
-        for _ in range(wait):
-            got = tracker.measure(plant.time, plant.tip)
-            if got is not None:
-                break
+        got: list[np.ndarray] = []
+        read: list[np.ndarray] = []
+        for _ in range(wait * samples):
+            sample = tracker.measure(plant.time, plant.tip)
+            if sample is not None:
+                got.append(sample)
+                read.append(sensor.measure(plant.time, plant.q, plant.qd)[0])
+                if len(got) == samples:
+                    break
             plant.step(hold)
-        if got is None:  # pragma: no cover - wait covers the rate and the latency
-            raise CalibrationError(f"the tracker gave no reading at pose {k}")
-        readings[k] = sensor.measure(plant.time, plant.q, plant.qd)[0]
-        seen[k], q_true[k], tips[k] = got, plant.q, plant.tip
+        if len(got) < samples:  # pragma: no cover - wait covers the rate and the latency
+            raise CalibrationError(f"the tracker gave {len(got)} of {samples} readings at pose {k}")
+        readings[k] = np.mean(read, axis=0)
+        seen[k], q_true[k], tips[k] = np.mean(got, axis=0), plant.q, plant.tip
     return Measurements(targets=targets, readings=readings, tracker=seen, q_true=q_true, tip_true=tips)

@@ -109,7 +109,10 @@ class Calibration:
         """The calibration as text: poses, fit, identifiability, each parameter, validation, time."""
         ident = self.identification
         idf = ident.identifiability
-        lines = [f"calibration: {ident.poses} poses ({self.selection}), tracker noise {ident.noise * 1e6:g} um, "
+        n = self.settings.get("samples", 1)
+        lines = [f"calibration: {ident.poses} poses ({self.selection}), tracker noise "
+                 f"{ident.noise * math.sqrt(n) * 1e6:.4g} um" + (f" (the mean of {n} samples per pose: "
+                                                                  f"{ident.noise * 1e6:.3g} um)" if n > 1 else "") + ", "
                  f"{self.settings.get('hardware', 'ideal')} encoders, statically settled ({SETTLE_S * 1e3:g} ms hold)",
                  f"fit: residual RMS {ident.residual_rms * 1e6:.3f} um per axis, largest {ident.residual_max * 1e6:.3f}"
                  f" um, {ident.evaluations} evaluations",
@@ -143,7 +146,8 @@ class Calibration:
 def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "ideal", tracker: Tracker | None = None,
               *, poses: int = 50, selection: str = "d-optimal", validation_poses: int = 30, candidates: int = 2000,
               model: Params | None = None, seed: int = 0, fix: tuple[str, ...] = (),
-              settings: PlantSettings | None = None, progress: Callable[[str], None] | None = None) -> Calibration:
+              settings: PlantSettings | None = None, samples: int = 1,
+              progress: Callable[[str], None] | None = None) -> Calibration:
     """Calibrate a robot: choose poses, measure them on the plant, identify, validate.
 
     Args:
@@ -158,6 +162,7 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
         seed: seeds every random draw (the candidates, the tracker's pose when drawn, the noises).
         fix: parameters to hold at the model's values, by name.
         settings: the plant's settings.
+        samples: the tracker's samples averaged per pose (:func:`~vgt7sim.calibration.measure.measure_poses`).
         progress: called with a status line at each stage.
 
     Raises:
@@ -165,7 +170,7 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
             :func:`~vgt7sim.calibration.identify.identify`).
     """
     for name, value, low in (("poses", poses, 2), ("validation_poses", validation_poses, 1),
-                             ("candidates", candidates, 1)):
+                             ("candidates", candidates, 1), ("samples", samples, 1)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise CalibrationError(f"{name} must be an integer >= {low}, got {value!r}")
     if candidates < poses:
@@ -178,14 +183,16 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
     start = time.perf_counter()
     cand = candidate_poses(model, candidates + validation_poses, rng_poses)
     chosen = select_poses(cand[:candidates], poses, model, selection=selection)
-    check_design(cand[chosen], pack(model, np.eye(3), np.zeros(3)), model, noise=tracker.noise, fix=fix)
+    check_design(cand[chosen], pack(model, np.eye(3), np.zeros(3)), model, noise=tracker.noise / math.sqrt(samples),
+                 fix=fix)
     t_select = time.perf_counter()
     say(f"calibration: {poses} poses chosen ({selection}) of {candidates}; measuring")
-    fit = measure_poses(cand[chosen], plant_params, hardware, tracker, rng_measure, settings=settings)
-    val = measure_poses(cand[candidates:], plant_params, hardware, tracker, rng_measure, settings=settings)
+    fit = measure_poses(cand[chosen], plant_params, hardware, tracker, rng_measure, settings=settings, samples=samples)
+    val = measure_poses(cand[candidates:], plant_params, hardware, tracker, rng_measure, settings=settings,
+                        samples=samples)
     t_measure = time.perf_counter()
     say("calibration: identifying")
-    ident = identify(fit.readings, fit.tracker, model, noise=tracker.noise, fix=fix)
+    ident = identify(fit.readings, fit.tracker, model, noise=tracker.noise / math.sqrt(samples), fix=fix)
     t_identify = time.perf_counter()
     residual = np.linalg.norm(predict(ident.x, val.readings, model) - val.tracker, axis=-1)
     hw_name = load_hardware(hardware).name
@@ -194,7 +201,7 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
                        observability=observability(fit.readings, model, noise=tracker.noise or 1e-6),
                        seconds={"select": t_select - start, "measure": t_measure - t_select,
                                 "identify": t_identify - t_measure, "total": time.perf_counter() - start},
-                       settings={"hardware": hw_name, "seed": seed, "candidates": candidates,
+                       settings={"hardware": hw_name, "seed": seed, "candidates": candidates, "samples": samples,
                                  "validation_poses": validation_poses, "fix": list(fix),
                                  "tracker_rate_hz": tracker.rate_hz, "tracker_latency_s": tracker.latency_s})
 
