@@ -40,12 +40,17 @@ from vgt7sim.sim.tracker import Tracker
 
 LABELS = {"nominal": "nominal", "calibrated": "calibrated\n50 poses\n10 um", "calibrated_100": "calibrated\n100 poses\n10 um",
           "calibrated_50um": "calibrated\n100 poses\n50 um", "calibrated_50um_300": "calibrated\n300 poses\n50 um",
+          "calibrated_50um_100x10": "calibrated\n100 poses\n50 um x10", "calibrated_task_50": "task\n50 poses\n10 um",
+          "calibrated_task_100": "task\n100 poses\n10 um", "calibrated_task_50um_300": "task\n300 poses\n50 um",
           "true": "true\nparameters"}
 POSE_COUNTS = (15, 20, 25, 35, 50, 75, 100, 150, 200, 300)
 #: More calibrations of each robot, each run by dob on Case 2 with forces: name -> (poses, tracker noise [um]).
-VARIANTS = {"calibrated_100": (100, 10.0), "calibrated_50um_300": (300, 50.0)}
+#: (poses, tracker noise [um], samples averaged per pose)
+VARIANTS = {"calibrated_100": (100, 10.0, 1, "d-optimal"), "calibrated_50um_300": (300, 50.0, 1, "d-optimal"),
+            "calibrated_50um_100x10": (100, 50.0, 10, "d-optimal"), "calibrated_task_50": (50, 10.0, 1, "i-optimal"),
+            "calibrated_task_100": (100, 10.0, 1, "i-optimal"), "calibrated_task_50um_300": (300, 50.0, 1, "i-optimal")}
 NOISES_UM = (10.0, 50.0)
-CANDIDATES = 600
+CANDIDATES = 2000
 
 
 def _tracker(seed: int, noise_um: float) -> Tracker:
@@ -77,22 +82,25 @@ def _runs(plant, hw, models: dict[str, Params], drilling: bool) -> dict:
 
 
 def _poses_curve(seed: int, plant, hw, joints: np.ndarray) -> dict:
-    """Kinematic tip error along Case 2 of the model calibrated from the first N poses, D-optimal and random."""
+    """Kinematic tip error along Case 2 of the model calibrated from the first N poses, D-optimal (greedy, so the
+    first N of 300 are its choice of N) and random, among the 2000 candidates ``calibrate`` chooses from; the
+    tracker's noise is added to one noise-free measurement of the poses (white noise: the same as measuring with it)."""
     nominal = Params.nominal()
-    rng = np.random.default_rng([seed, 11])
-    cand = candidate_poses(nominal, CANDIDATES, rng)
+    cand = candidate_poses(nominal, CANDIDATES, np.random.default_rng([seed, 11]))
+    top = max(POSE_COUNTS)
+    order = {"d-optimal": select_poses(cand, top, nominal, selection="d-optimal"), "random": np.arange(top)}
+    union = np.unique(np.concatenate(list(order.values())))
+    where = {int(c): i for i, c in enumerate(union)}
     exact = Tracker.placed_at_random(np.random.default_rng([seed, 7]), noise=0.0)
-    m = measure_poses(cand, plant, hw, exact, np.random.default_rng([seed, 12]))
+    m = measure_poses(cand[union], plant, hw, exact, np.random.default_rng([seed, 12]))
     off = hw.info().offset
-    order = {"d-optimal": select_poses(cand, max(POSE_COUNTS), nominal, selection="d-optimal"),
-             "random": np.arange(CANDIDATES)}
     noise_rng = np.random.default_rng([seed, 13])
     curve: dict = {}
     for noise_um in NOISES_UM:
         noisy = m.tracker + noise_rng.normal(0.0, noise_um * 1e-6, m.tracker.shape)
         for sel, idx in order.items():
             for n in POSE_COUNTS:
-                k = idx[:n]
+                k = [where[int(c)] for c in idx[:n]]
                 try:
                     ident = identify(m.readings[k], noisy[k], nominal, noise=noise_um * 1e-6)
                     err = float(model_tip_error(ident.params, plant, off, joints).max() * 1e6)
@@ -131,17 +139,18 @@ def more(seed: int, row: dict) -> dict:
     off = hw.info().offset
     joints = _case2_joints()
     out: dict = {}
-    for name, (poses, noise_um) in VARIANTS.items():
+    for name, (poses, noise_um, samples, selection) in VARIANTS.items():
         if f"case2_dob_{name}_max_um" in row:
             continue
-        cal = calibrate(plant, hw, _tracker(seed, noise_um), poses=poses, seed=seed)
+        cal = calibrate(plant, hw, _tracker(seed, noise_um), poses=poses, seed=seed, samples=samples,
+                        selection=selection, task_joints=joints[::10] if selection == "i-optimal" else None)
         out[f"kinematic_{name}_max_um"] = float(model_tip_error(cal.params, plant, off, joints).max() * 1e6)
         s = summarize(run(RunSpec(case=2, controller="dob", forces=True, plant_params=plant, model_params=cal.params,
                                   hardware=hw)))
         out[f"case2_dob_{name}_max_um"] = s["max_error_mm"] * 1e3
         out[f"{name}_s"] = cal.seconds["total"]
-    if set(row.get("curve", {})) < {f"d-optimal_{n}_10um" for n in POSE_COUNTS}:
-        out["curve"] = _poses_curve(seed, plant, hw, joints)
+    if row.get("curve", {}).get("candidates") != CANDIDATES:
+        out["curve"] = {**_poses_curve(seed, plant, hw, joints), "candidates": CANDIDATES}
     return out
 
 
@@ -185,9 +194,10 @@ def _figures(rows: list[dict], curve: dict, out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 2, figsize=(14, 5), gridspec_kw={"width_ratios": [2, 1]})
+    fig, ax = plt.subplots(1, 2, figsize=(16, 5.5), gridspec_kw={"width_ratios": [3, 1]})
     for i, ctl in enumerate(("dob", "cfc")):
-        names = (["nominal", "calibrated", "calibrated_100", "calibrated_50um", "calibrated_50um_300", "true"]
+        names = (["nominal", "calibrated", "calibrated_100", "calibrated_task_50", "calibrated_task_100",
+                  "calibrated_50um", "calibrated_50um_300", "calibrated_task_50um_300", "calibrated_50um_100x10", "true"]
                  if ctl == "dob" else ["nominal", "calibrated", "true"])
         data = [[r[f"case2_{ctl}_{n}_max_um"] for r in rows if f"case2_{ctl}_{n}_max_um" in r] for n in names]
         ax[i].boxplot(data, showfliers=True)

@@ -92,9 +92,17 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     tracker = Tracker.placed_at_random(rng, noise=noise * 1e-6, rate_hz=args.tracker_rate,
                                        latency_s=args.tracker_latency)
     fix = tuple(f.strip() for f in args.fix.split(",") if f.strip()) if args.fix else ()
+    task_joints = None
+    if args.for_case is not None:
+        if args.selection != "i-optimal":
+            raise ParameterError("--for-case chooses the poses for a case's path: it goes with --selection i-optimal")
+        from vgt7sim.sim.run import plan_run
+        from vgt7sim.sim.spec import RunSpec
+
+        task_joints = plan_run(RunSpec(case=args.for_case)).q[::10]
     cal = calibrate(plant_params, hw, tracker, poses=args.poses, selection=args.selection,
                     validation_poses=args.validation_poses, seed=args.seed, fix=fix, samples=args.samples,
-                    progress=progress)
+                    task_joints=task_joints, progress=progress)
     print(cal.report())
     record = cal.as_dict()
     record["plant_levels"] = levels
@@ -121,8 +129,11 @@ def add_parser(sub) -> None:
     p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
                    help="the robot's hardware: its encoders read the poses (default ideal)")
     p.add_argument("--poses", type=int, default=50, help="poses of the fit (default 50)")
-    p.add_argument("--selection", default="d-optimal", choices=["d-optimal", "random"],
-                   help="how the poses are chosen (default d-optimal)")
+    p.add_argument("--selection", default="d-optimal", choices=["d-optimal", "i-optimal", "random"],
+                   help="how the poses are chosen: d-optimal (every parameter alike, default), i-optimal (the tip's "
+                        "predicted error over the workspace, or over --for-case's path), random")
+    p.add_argument("--for-case", type=int, choices=[1, 2], default=None,
+                   help="i-optimal: choose the poses for the accuracy along this case's planned path")
     p.add_argument("--validation-poses", type=int, default=30, help="random poses to validate on (default 30)")
     p.add_argument("--tracker-noise", type=float, default=10.0, metavar="UM",
                    help="the tracker's white noise per axis [um] (default 10)")

@@ -240,3 +240,27 @@ def test_a_mismatch_study_starts_its_models_from_a_calibrated_file(tmp_path) -> 
     assert by[2.0] == pytest.approx(ref_by[0.0], rel=0.05, abs=2e-3)
     assert by[0.0] == pytest.approx(ref_by[-2.0], rel=0.15)  # not exactly: the plans differ by the 2 mm
     assert by[0.0] > 0.5  # a 2 mm model error costs the tip millimetres
+
+
+def test_i_optimal_poses_predict_the_task_tip_best() -> None:
+    """The I-optimal choice for a set of task joints has a lower predicted tip variance there, computed directly
+    as trace(W (J^T J)^-1), than the D-optimal and the random choice of as many poses (the greedy's Woodbury
+    update held to the direct inverse)."""
+    from vgt7sim.calibration.identify import identifiability
+    from vgt7sim.calibration.poses import _scaled_rows
+
+    cand = candidate_poses(NOMINAL, 500, np.random.default_rng(21))
+    task = candidate_poses(NOMINAL, 40, np.random.default_rng(22)) * 0.98 + 0.02 * NOMINAL.q_home
+    x0 = pack(NOMINAL, np.eye(3), np.zeros(3))
+    basis = identifiability(cand, x0, NOMINAL, noise=1.0).basis
+    tips = _scaled_rows(task, NOMINAL, basis, robot_only=True)
+    weight = np.einsum("mij,mik->jk", tips, tips) / len(tips)
+
+    def predicted(idx):
+        rows = _scaled_rows(cand[idx], NOMINAL, basis)
+        return float(np.trace(weight @ np.linalg.inv(np.einsum("nij,nik->jk", rows, rows))))
+
+    best = select_poses(cand, 30, NOMINAL, selection="i-optimal", task_joints=task)
+    dopt = select_poses(cand, 30, NOMINAL, selection="d-optimal")
+    rand = select_poses(cand, 30, NOMINAL, selection="random", rng=np.random.default_rng(3))
+    assert predicted(best) < predicted(dopt) < predicted(rand)

@@ -11,6 +11,12 @@ flat: the sines of the angles at which the legs meet (beta - gamma, alpha - thet
 * ``d-optimal``: greedy D-optimal design on the scaled identification Jacobian restricted to the directions the tip
   sees: each next pose is the candidate that most increases ``log det(J^T J)``, by the matrix determinant lemma
   ``det(A + Jc^T Jc) = det(A) det(I + Jc A^-1 Jc^T)`` (a 3 x 3 determinant per candidate);
+* ``i-optimal``: greedy I-optimal design for the tool: each next pose is the one that most lowers the tip's
+  predicted variance averaged over a set of joints (``task_joints``: the joints a task will drive, e.g. Case 2's
+  planned path; the candidates themselves, the workspace, when not given), ``trace(W (J^T J)^-1)`` with
+  ``W = mean_q T_q^T T_q`` and ``T_q`` the tip's derivative with respect to the robot's parameters at q (the
+  registration, which moves no tip, left out), by the Woodbury identity (a 3 x 3 solve per candidate). It spends
+  the poses on what the task's accuracy depends on rather than on every parameter alike;
 * ``random``: the first N candidates (they are drawn at random).
 
 :func:`observability` gives the indices a user compares sets by: the smallest singular value, the condition
@@ -28,7 +34,7 @@ from vgt7sim.model.vgt import module_angles
 from vgt7sim.params import Params
 
 #: How poses may be chosen.
-SELECTIONS = ("d-optimal", "random")
+SELECTIONS = ("d-optimal", "i-optimal", "random")
 
 
 def assembly_quality(readings: np.ndarray, params: Params) -> np.ndarray:
@@ -71,14 +77,19 @@ def candidate_poses(params: Params, n: int, rng: np.random.Generator, *, margin:
                            f"less {margin:.0%}: lower min_sine or margin")
 
 
-def _scaled_rows(readings: np.ndarray, params: Params, basis: np.ndarray) -> np.ndarray:
+def _scaled_rows(readings: np.ndarray, params: Params, basis: np.ndarray, *, robot_only: bool = False) -> np.ndarray:
+    """The scaled Jacobian's rows at ``readings`` in the fitted directions (N, 3, r); ``robot_only``: the tip's own
+    (the registration's columns zero)."""
     x = pack(params, np.eye(3), np.zeros(3))
     _, jac = measurement_jacobian(x, readings, params)
-    return (jac * PARAMETER_SCALES) @ basis  # (N, 3, r)
+    jac = jac * PARAMETER_SCALES
+    if robot_only:
+        jac[:, :, 12:] = 0.0
+    return jac @ basis
 
 
 def select_poses(candidates: np.ndarray, n: int, params: Params, *, selection: str = "d-optimal",
-                 rng: np.random.Generator | None = None) -> np.ndarray:
+                 rng: np.random.Generator | None = None, task_joints: np.ndarray | None = None) -> np.ndarray:
     """Indices of ``n`` poses chosen among ``candidates`` (module docstring).
 
     Args:
@@ -87,6 +98,8 @@ def select_poses(candidates: np.ndarray, n: int, params: Params, *, selection: s
         params: the model the choice is made with.
         selection: one of :data:`SELECTIONS`.
         rng: for ``random``: the order (None: the candidates' own order).
+        task_joints: for ``i-optimal``: the joints (M, 7) whose tip the poses should predict best (None: the
+            candidates).
     """
     if selection not in SELECTIONS:
         raise UnknownNameError("pose selection", selection, SELECTIONS)
@@ -99,11 +112,21 @@ def select_poses(candidates: np.ndarray, n: int, params: Params, *, selection: s
     rows = _scaled_rows(candidates, params, ident.basis)
     r = rows.shape[-1]
     info = 1e-9 * np.trace(np.einsum("nij,nik->jk", rows, rows)) / r * np.eye(r)
+    weight = None
+    if selection == "i-optimal":
+        task = candidates if task_joints is None else np.asarray(task_joints, dtype=float)
+        tips = _scaled_rows(task, params, ident.basis, robot_only=True)
+        weight = np.einsum("mij,mik->jk", tips, tips) / len(tips)
     chosen: list[int] = []
     free = np.ones(len(candidates), dtype=bool)
     for _ in range(n):
         inv = np.linalg.inv(info)
-        gain = np.linalg.slogdet(np.eye(3) + np.einsum("nij,jk,nlk->nil", rows, inv, rows))[1]
+        if weight is None:  # D: log det(I + Jc A^-1 Jc^T)
+            gain = np.linalg.slogdet(np.eye(3) + np.einsum("nij,jk,nlk->nil", rows, inv, rows))[1]
+        else:  # I: trace(W A^-1) falls by trace(S^-1 B W B^T), B = Jc A^-1, S = I + B Jc^T
+            b = rows @ inv
+            s = np.eye(3) + np.einsum("nir,njr->nij", b, rows)
+            gain = np.einsum("nij,nji->n", np.linalg.inv(s), np.einsum("nir,rs,njs->nij", b, weight, b))
         gain[~free] = -np.inf
         k = int(np.argmax(gain))
         chosen.append(k)

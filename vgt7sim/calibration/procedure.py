@@ -146,7 +146,7 @@ class Calibration:
 def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "ideal", tracker: Tracker | None = None,
               *, poses: int = 50, selection: str = "d-optimal", validation_poses: int = 30, candidates: int = 2000,
               model: Params | None = None, seed: int = 0, fix: tuple[str, ...] = (),
-              settings: PlantSettings | None = None, samples: int = 1,
+              settings: PlantSettings | None = None, samples: int = 1, task_joints: np.ndarray | None = None,
               progress: Callable[[str], None] | None = None) -> Calibration:
     """Calibrate a robot: choose poses, measure them on the plant, identify, validate.
 
@@ -155,13 +155,15 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
         hardware: the robot's hardware; its encoders' zero offsets are found too.
         tracker: the tracker (a default 10 um tracker at a random pose a few degrees and centimetres off if None).
         poses: how many poses the fit uses.
-        selection: ``d-optimal`` or ``random`` (:mod:`vgt7sim.calibration.poses`).
+        selection: ``d-optimal``, ``i-optimal`` or ``random`` (:mod:`vgt7sim.calibration.poses`).
         validation_poses: how many other poses, drawn at random, validate the result.
         candidates: how many candidate poses the selection chooses among.
         model: the nominal model the calibration starts from (what the controller had).
         seed: seeds every random draw (the candidates, the tracker's pose when drawn, the noises).
         fix: parameters to hold at the model's values, by name.
         settings: the plant's settings.
+        task_joints: for ``i-optimal``: the joints whose tip the calibration should serve best (a task's planned
+            path; None: the workspace).
         samples: the tracker's samples averaged per pose (:func:`~vgt7sim.calibration.measure.measure_poses`).
         progress: called with a status line at each stage.
 
@@ -182,7 +184,7 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
     tracker = tracker or Tracker.placed_at_random(rng_tracker)
     start = time.perf_counter()
     cand = candidate_poses(model, candidates + validation_poses, rng_poses)
-    chosen = select_poses(cand[:candidates], poses, model, selection=selection)
+    chosen = select_poses(cand[:candidates], poses, model, selection=selection, task_joints=task_joints)
     check_design(cand[chosen], pack(model, np.eye(3), np.zeros(3)), model, noise=tracker.noise / math.sqrt(samples),
                  fix=fix)
     t_select = time.perf_counter()
