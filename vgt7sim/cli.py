@@ -2,8 +2,7 @@
 
     vgt7sim info                      load the plant and print its summary
     vgt7sim mjcf [--out DIR]          regenerate mjcf/vgt7.xml and mjcf/scene.xml from Params
-    vgt7sim crosscheck [--states N] [--seed S] [--json FILE]
-                                      dynamics model vs MuJoCo's inverse dynamics
+    vgt7sim crosscheck [--states N] [--seed S] [--json FILE]   dynamics model vs MuJoCo's inverse dynamics
     vgt7sim run [--case 1|2] [--controller NAME|FILE.py:Class] [--task NAME|FILE] [--hardware NAME|FILE]
                 [--forces|--no-forces] [--seed N] [--out DIR] [--render]
                                       the case studies and tasks (default: the main job), table and figures
@@ -11,7 +10,7 @@
                                       linear stability of the sampled loop (exit 3 if one is unstable)
     vgt7sim render RUN_DIR [--camera NAME] [--fps 30] [--size 640x480] [--speed X] [--out FILE.mp4] [--still T]
                                       offscreen video (or still) of a recorded run
-    vgt7sim calibrate [--random-robot SEED | --plant NAME=LEVEL] [--poses N] [--out FILE]   (vgt7sim.cli_calibrate)
+    vgt7sim calibrate ... (vgt7sim.cli_calibrate) · view RUN_DIR · export RUN_DIR --rerun FILE (vgt7sim.cli_replay)
     vgt7sim mismatch [STUDY.toml] [--factor F --levels=A:B:N] [--case] [--controllers] [--hardware]
                      [--perturb plant|model|both] [--workers N] [--scheduler ADDR] [--out DIR]
                                       model-mismatch sweeps and Monte Carlo (resumable)
@@ -27,7 +26,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from vgt7sim import cli_calibrate
+from vgt7sim import cli_calibrate, cli_replay
 from vgt7sim.errors import ParameterError, Terminated, Vgt7Error, stopped_by
 
 
@@ -341,6 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_crosscheck)
     _add_run_parser(sub)
     cli_calibrate.add_parser(sub)
+    cli_replay.add_parsers(sub)
     p = sub.add_parser("render", help="render a recorded run to MP4 (or a PNG still), headless")
     p.add_argument("run_dir", help="a run directory written by `vgt7sim run`")
     p.add_argument("--camera", default="front", help="camera preset: front, side, top, follow (default front)")

@@ -108,6 +108,10 @@ class CalibrationError(Vgt7Error, ValueError):
     tracker too noisy for the poses (the condition number says so), a calibrated parameter file of another format."""
 
 
+class ViewerError(Vgt7Error, RuntimeError):
+    """MuJoCo's interactive viewer cannot open: no display, or an offscreen-only GL back end."""
+
+
 class RenderError(Vgt7Error, RuntimeError):
     """Offscreen rendering is not possible (no working GL back end, no ffmpeg)."""
 
