@@ -206,6 +206,11 @@ def _figures(rows: list[dict], curve: dict, out: Path) -> None:
         ax[i].set_ylabel("Case 2 with forces: max |e| [um]")
         ax[i].set_title(f"{ctl}: {len(rows)} robots as built, ideal hardware")
         ax[i].grid(True, which="both", alpha=0.3)
+        if ctl == "dob":
+            for level, style, text in ((20, ":", "target, median (10 um)"), (40, "--", "target, 95th percentile"),
+                                       (60, "-.", "target, median (50 um)")):
+                ax[i].axhline(level, color="tab:red", lw=0.9, ls=style, label=text)
+            ax[i].legend(loc="upper right", fontsize=8)
     fig.suptitle("Tip error before and after calibration (nominal / calibrated / the plant's own parameters)")
     fig.tight_layout()
     fig.savefig(out / "before_after.png", dpi=110)

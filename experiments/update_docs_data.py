@@ -1,0 +1,100 @@
+"""Copy the numbers the docs quote from the files the main job and the experiments write into ``docs/data/``.
+
+The docs quote a number as ``24.7<!--data:NAME:KEY:FORMAT-->``; ``tests/test_docs.py`` holds it to ``docs/data/
+NAME.json``. After running an experiment again, run this and the docs test says which quoted numbers went stale.
+
+    python experiments/update_docs_data.py [--results results] [--main results/main]
+
+Each data file is the source file's content (or, for per-seed tables, the worst over the seeds, as the page says),
+with the path it came from.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from collections import defaultdict
+from pathlib import Path
+
+from vgt7sim.files import atomic_write_json
+
+DOCS_DATA = Path(__file__).resolve().parents[1] / "docs" / "data"
+
+
+def _worst_hardware(path: Path) -> dict:
+    """The hardware study's rows as the page's table shows them: the worst over the seeds of each task, hardware and
+    controller (and how many diverged)."""
+    rows = json.loads(path.read_text())["rows"]
+    groups: dict[str, list] = defaultdict(list)
+    for r in rows:
+        groups[f"{r['task']}/{r['hardware']}/{r['controller']}"].append(r)
+    out = {}
+    for key, rs in groups.items():
+        ok = [r for r in rs if r["diverged_at_s"] is None]
+        worst = {m: max(r[m] for r in ok) for m in ("max_um", "rms_um", "plunge_um", "lateral_um", "floor_um",
+                                                    "max_leg_force_N") if ok and ok[0].get(m) is not None}
+        out[key] = {**worst, "diverged": len(rs) - len(ok), "seeds": len(rs)}
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--results", default="results", help="where the experiments wrote (default results)")
+    ap.add_argument("--main", default="results/main", help="the main job's output (default results/main)")
+    ap.add_argument("--fill", action="store_true",
+                    help="also rewrite every quoted number of the README and docs/ from the data (review the diff: the "
+                         "prose around a number is not rewritten)")
+    args = ap.parse_args()
+    res, main_job = Path(args.results), Path(args.main)
+    sources = {
+        "calibration_study": (res / "calibration_study" / "summary.json", None),
+        "hardware_study": (res / "hardware_study" / "hardware_study.json", _worst_hardware),
+        "stability_check": (res / "stability_check" / "stability_check.json", None),
+        "platform_mass_sweep": (res / "mismatch_platform_mass_sweep" / "results.json", None),
+        "main_job": (main_job / "summary.json", lambda p: {r["label"]: r for r in json.loads(p.read_text())}),
+    }
+    DOCS_DATA.mkdir(exist_ok=True)
+    for name, (path, derive) in sources.items():
+        if not path.exists():
+            print(f"skipped {name}: {path} does not exist (run its experiment first)")
+            continue
+        data = derive(path) if derive else json.loads(path.read_text())
+        atomic_write_json(DOCS_DATA / f"{name}.json", {"source": str(path), "data": data})
+        print(f"wrote {DOCS_DATA / f'{name}.json'} from {path}")
+    if args.fill:
+        fill()
+
+
+QUOTED = re.compile(r"(-?[\d.,]+(?:e-?\d+)?|TBD)\s*<!--data:([\w-]+):([\w./\[\]-]+):([^>]*?)-->")
+
+
+def render(value, fmt: str) -> str:
+    """``format(value, fmt)``; a format ``xK:SPEC`` shows the value times K (mm as um: ``x1000:.1f``)."""
+    if fmt.startswith("x"):
+        factor, _, fmt = fmt[1:].partition(":")
+        value = value * float(factor)
+    return format(value, fmt)
+
+
+def fill() -> None:
+    """Rewrite each quoted number from its data file."""
+    root = DOCS_DATA.parents[1]
+    cache: dict[str, dict] = {}
+    for page in [root / "README.md", *sorted((root / "docs").rglob("*.md"))]:
+        text = page.read_text()
+
+        def value(m: re.Match) -> str:
+            data = cache.setdefault(m.group(2), json.loads((DOCS_DATA / f"{m.group(2)}.json").read_text()))
+            for part in m.group(3).split("."):
+                data = data[int(part)] if isinstance(data, list) else data[part]
+            return f"{render(data, m.group(4))}<!--data:{m.group(2)}:{m.group(3)}:{m.group(4)}-->"
+
+        new = QUOTED.sub(value, text)
+        if new != text:
+            page.write_text(new)
+            print(f"filled {page}")
+
+
+if __name__ == "__main__":
+    main()
