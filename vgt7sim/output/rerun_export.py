@@ -2,7 +2,7 @@
 
 One timeline, ``time`` (the run's simulated time), carries
 
-* **every recorded series** of ``timeseries.npz`` under ``series/NAME`` (one scalar per component: the error, the
+* **every recorded series** of the run directory under ``series/NAME`` (one scalar per component: the error, the
   leg forces, the tool force and a controller's estimate of it, SCM's activity and gains, the plant's ``qpos``...),
   sample for sample;
 * **the 3D scene** under ``scene/``: each body of the truss as its MJCF geoms (capsules, cylinders, boxes) moving
