@@ -205,7 +205,9 @@ def test_a_plants_params_may_not_carry_encoder_offsets() -> None:
     (lambda p: identify(p[:10], predict(X_TRUE, p[:10], NOMINAL), fix=("b9",)), "cannot fix 'b9'"),
     (lambda p: measure_poses(np.array([[0.5, 0.25, 0.3, 0.25, 0.25, 0.3, 0.0]]), None, "ideal",
                              Tracker(), np.random.default_rng(0)), "pose 0 is out of reach"),
-    (lambda p: calibrate(poses=1), "poses must be an integer >= 2"),
+    (lambda p: calibrate(poses=1), r"poses must be an integer in \[2, 5000\]"),
+    (lambda p: calibrate(poses=60, candidates=50), r"candidates \(50\) must be at least poses \(60\)"),
+    (lambda p: calibrate(samples=0), r"samples must be an integer in \[1, 10000\]"),
     (lambda p: select_poses(p, 5, NOMINAL, selection="best"), "pose selection"),
 ])
 def test_bad_calibration_input_is_a_named_error(poses, call, match) -> None:

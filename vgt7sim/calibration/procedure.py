@@ -171,10 +171,10 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
         CalibrationError: too few poses, a pose out of reach, a tracker too noisy for the poses (see
             :func:`~vgt7sim.calibration.identify.identify`).
     """
-    for name, value, low in (("poses", poses, 2), ("validation_poses", validation_poses, 1),
-                             ("candidates", candidates, 1), ("samples", samples, 1)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise CalibrationError(f"{name} must be an integer >= {low}, got {value!r}")
+    for name, value, low, high in (("poses", poses, 2, 5000), ("validation_poses", validation_poses, 1, 10000),
+                                   ("candidates", candidates, 1, 100000), ("samples", samples, 1, 10000)):
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise CalibrationError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
     if candidates < poses:
         raise CalibrationError(f"candidates ({candidates}) must be at least poses ({poses})")
     say = progress or (lambda _msg: None)
