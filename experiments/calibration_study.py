@@ -38,11 +38,13 @@ from vgt7sim.sim.metrics import summarize
 from vgt7sim.sim.run import plan_run, run
 from vgt7sim.sim.tracker import Tracker
 
-LABELS = {"nominal": "nominal", "calibrated": "calibrated\n50 poses\n10 um", "calibrated_100": "calibrated\n100 poses\n10 um",
-          "calibrated_50um": "calibrated\n100 poses\n50 um", "calibrated_50um_300": "calibrated\n300 poses\n50 um",
-          "calibrated_50um_100x10": "calibrated\n100 poses\n50 um x10", "calibrated_task_50": "I-optimal\nCase 2\n50 poses\n10 um",
-          "calibrated_task_100": "I-optimal\nCase 2\n100 poses\n10 um", "calibrated_task_50um_300": "I-optimal\nCase 2\n300 poses\n50 um",
-          "true": "true\nparameters"}
+LABELS = {"nominal": "nominal", "calibrated": "calibrated\n50 poses\n10 um",
+          "calibrated_100": "calibrated\n100 poses\n10 um", "calibrated_50um": "calibrated\n100 poses\n50 um",
+          "calibrated_50um_300": "calibrated\n300 poses\n50 um",
+          "calibrated_50um_100x10": "calibrated\n100 poses\n50 um x10",
+          "calibrated_task_50": "I-optimal\nCase 2\n50 poses\n10 um",
+          "calibrated_task_100": "I-optimal\nCase 2\n100 poses\n10 um",
+          "calibrated_task_50um_300": "I-optimal\nCase 2\n300 poses\n50 um", "true": "true\nparameters"}
 POSE_COUNTS = (15, 20, 25, 35, 50, 75, 100, 150, 200, 300)
 #: More calibrations of each robot, each run by dob on Case 2 with forces: name -> (poses, tracker noise [um]).
 #: (poses, tracker noise [um], samples averaged per pose)

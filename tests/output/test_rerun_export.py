@@ -9,12 +9,12 @@ import pytest
 pytest.importorskip("rerun")
 pytest.importorskip("datafusion")
 
-from vgt7sim import Params, RunSpec, run  # noqa: E402
-from vgt7sim.cli import main  # noqa: E402
-from vgt7sim.output.rerun_export import body_poses, export_rerun, read_series  # noqa: E402
-from vgt7sim.output.run_dir import load_run, write_run  # noqa: E402
-from vgt7sim.sim.mjcf import load_model  # noqa: E402
-from vgt7sim.sim.plant import Plant  # noqa: E402
+from vgt7sim import Params, RunSpec, run
+from vgt7sim.cli import main
+from vgt7sim.output.rerun_export import body_poses, export_rerun, read_series
+from vgt7sim.output.run_dir import load_run, write_run
+from vgt7sim.sim.mjcf import load_model
+from vgt7sim.sim.plant import Plant
 
 
 @pytest.fixture(scope="module")
