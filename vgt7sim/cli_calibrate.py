@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from vgt7sim.errors import ParameterError
+from vgt7sim.errors import ParameterError, check_seed
 
 
 def progress(msg: str) -> None:
@@ -79,6 +79,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from vgt7sim.sim.tracker import Tracker
 
     out = check_writable_file(args.out, suffix=".toml")
+    check_seed(args.seed)
+    if args.random_robot is not None:
+        try:
+            check_seed(args.random_robot)
+        except ParameterError:
+            raise ParameterError(f"--random-robot must be a non-negative integer seed, got {args.random_robot}") from None
     if args.random_robot is not None and args.plant:
         raise ParameterError("give --random-robot SEED or --plant NAME=LEVEL, not both")
     if args.random_robot is not None:
