@@ -110,3 +110,69 @@ def test_without_a_display_the_viewer_is_one_line(recorded, monkeypatch, capsys)
     assert main(["view", str(recorded[0])]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "neither DISPLAY nor WAYLAND_DISPLAY is set" in err[0]
+
+
+def test_the_viewer_loop_drives_mujocos_viewer(recorded, monkeypatch) -> None:
+    """The loop of ``view`` against a stand-in for MuJoCo's passive viewer (no display here): the recorded joints
+    reach the viewer's data, the path and the trace reach its user scene as line geoms, and the text is the
+    overlay's; it ends when the window closes."""
+    import contextlib
+
+    import mujoco
+    import mujoco.viewer
+
+    from vgt7sim.output import viewer as viewer_module
+
+    class Handle:
+        def __init__(self, model, data, key_callback):
+            self.model, self.data, self.key = model, data, key_callback
+            self.user_scn = mujoco.MjvScene(model, maxgeom=2000)
+            self.frames, self.texts = 0, None
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def is_running(self):
+            return self.frames < 5
+
+        def lock(self):
+            return contextlib.nullcontext()
+
+        def set_texts(self, texts):
+            self.texts = texts
+
+        def sync(self):
+            self.frames += 1
+            if self.frames == 2:
+                self.key(KEY_SPACE)  # paused from here on
+
+    made = {}
+
+    def launch_passive(model, data, key_callback=None):
+        made["handle"] = Handle(model, data, key_callback)
+        return made["handle"]
+
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setenv("MUJOCO_GL", "glfw")
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", launch_passive)
+    clock = iter(np.arange(100) / 60.0)  # a 60 Hz wall clock, one tick per call
+    monkeypatch.setattr(viewer_module.time, "perf_counter", lambda: next(clock))
+    monkeypatch.setattr(viewer_module.time, "sleep", lambda s: None)
+    viewer_module.view(recorded[0], speed=0.25)
+    h = made["handle"]
+    assert h.frames == 5
+    assert h.user_scn.ngeom > 100  # the path's and the trace's segments
+    assert int(h.user_scn.geoms[0].type) == int(mujoco.mjtGeom.mjGEOM_LINE)
+    s = recorded[1]
+    _, _, left, right = h.texts
+    assert "paused" in right and "time" in left
+    k = int(right.split("(")[1].split("/")[0]) - 1  # the sample shown, as the text says
+    assert k == int(np.searchsorted(s["t"], s["t"][0] + 2 * 0.25 / 60.0 + 1e-9, side="right")) - 1  # 2 frames, x0.25
+    assert f"{s['err'][k] * 1e6:.2f} um" in right
+    from vgt7sim.sim.mjcf import JOINT_NAMES
+
+    qadr = [h.model.jnt_qposadr[h.model.joint(n).id] for n in JOINT_NAMES]
+    np.testing.assert_array_equal(h.data.qpos[qadr], s["qpos"][k])  # the recorded joints of that sample
