@@ -38,6 +38,15 @@ def _worst_hardware(path: Path) -> dict:
     return out
 
 
+def _by_level(path: Path) -> dict:
+    """A sweep's rows by controller and level (``cfc.-30``), as the page's table reads them."""
+    data = json.loads(path.read_text())
+    factor = data["study"]["factor"]
+    return {"study": data["study"], "rows": {r["controller"]: {} for r in data["rows"]} | {
+        c: {f"{r[f'level_{factor}']:g}": r for r in data["rows"] if r["controller"] == c}
+        for c in {r["controller"] for r in data["rows"]}}}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--results", default="results", help="where the experiments wrote (default results)")
@@ -51,7 +60,7 @@ def main() -> None:
         "calibration_study": (res / "calibration_study" / "summary.json", None),
         "hardware_study": (res / "hardware_study" / "hardware_study.json", _worst_hardware),
         "stability_check": (res / "stability_check" / "stability_check.json", None),
-        "platform_mass_sweep": (res / "mismatch_platform_mass_sweep" / "results.json", None),
+        "platform_mass_sweep": (res / "mismatch_platform_mass_sweep" / "results.json", _by_level),
         "main_job": (main_job / "summary.json", lambda p: {r["label"]: r for r in json.loads(p.read_text())}),
     }
     DOCS_DATA.mkdir(exist_ok=True)
