@@ -99,13 +99,17 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                                        latency_s=args.tracker_latency)
     fix = tuple(f.strip() for f in args.fix.split(",") if f.strip()) if args.fix else ()
     task_joints = None
-    if args.for_case is not None:
+    if args.for_case is not None or args.for_task is not None:
+        if args.for_case is not None and args.for_task is not None:
+            raise ParameterError("give --for-case N or --for-task NAME|FILE, not both")
         if args.selection != "i-optimal":
-            raise ParameterError("--for-case chooses the poses for a case's path: it goes with --selection i-optimal")
+            raise ParameterError("--for-case and --for-task choose the poses for a path: they go with --selection "
+                                 "i-optimal")
         from vgt7sim.sim.run import plan_run
         from vgt7sim.sim.spec import RunSpec
 
-        task_joints = plan_run(RunSpec(case=args.for_case)).q[::10]
+        spec = RunSpec(case=args.for_case) if args.for_case is not None else RunSpec(task=args.for_task)
+        task_joints = plan_run(spec).q[::10]
     cal = calibrate(plant_params, hw, tracker, poses=args.poses, selection=args.selection,
                     validation_poses=args.validation_poses, seed=args.seed, fix=fix, samples=args.samples,
                     task_joints=task_joints, progress=progress)
@@ -140,6 +144,8 @@ def add_parser(sub) -> None:
                         "predicted error over the workspace, or over --for-case's path), random")
     p.add_argument("--for-case", type=int, choices=[1, 2], default=None,
                    help="i-optimal: choose the poses for the accuracy along this case's planned path")
+    p.add_argument("--for-task", default=None, metavar="NAME|FILE",
+                   help="i-optimal: ... or along a task's planned path (drilling, a task file, FILE.py:Class)")
     p.add_argument("--validation-poses", type=int, default=30, help="random poses to validate on (default 30)")
     p.add_argument("--tracker-noise", type=float, default=10.0, metavar="UM",
                    help="the tracker's white noise per axis [um] (default 10)")
