@@ -121,6 +121,22 @@ def cli_cases(base: Path) -> list[list[str]]:
         ["mismatch", "--factor", "friction", "--levels", "0", "--workers", "0", *out],
         ["mismatch", f"{b}/other_b.toml", "--out", f"{b}/study"],
         ["crosscheck", "--states=-1"], ["crosscheck", "--states", "2", "--json", "/proc/x.json"], ["mjcf", "--out", "/proc/x"],
+        # calibrate, view, export, --plant, --model-params
+        ["calibrate", "--poses", "5000", "--out", f"{b}/c.toml"], ["calibrate", "--poses", "6", "--validation-poses",
+                                                                    "1", "--out", f"{b}/c.toml"],
+        ["calibrate", "--tracker-noise", "1e-9", "--poses", "8", "--validation-poses", "2", "--out", f"{b}/c2.toml"],
+        ["calibrate", "--plant", "b1=", "--out", f"{b}/c.toml"], ["calibrate", "--plant", "=1", "--out", f"{b}/c.toml"],
+        ["calibrate", "--plant", f"{b}/empty.toml", "--out", f"{b}/c.toml"],
+        ["calibrate", "--plant", "platform_mass=10", "--poses", "8", "--validation-poses", "2", "--out", f"{b}/c3.toml"],
+        ["calibrate", "--fix", "b1,b1", "--poses", "8", "--validation-poses", "2", "--out", f"{b}/c4.toml"],
+        ["calibrate", "--fix", "rot_x,rot_y,rot_z,trans_x,trans_y,trans_z", "--poses", "8", "--validation-poses", "2",
+         "--out", f"{b}/c5.toml"],
+        ["calibrate", "--tracker-rate", "1e-9", "--poses", "6", "--validation-poses", "1", "--out", f"{b}/c6.toml"],
+        ["calibrate", "--samples", "99999", "--out", f"{b}/c.toml"], ["calibrate", "--out", "/proc/x.toml"],
+        ["run", *S, "--model-params", f"{b}/empty.toml", *out], ["run", *S, "--model-params", f"{b}/dir.toml", *out],
+        ["run", *S, "--plant", "b1=1e-300", "--controller", "cfc", "--no-figures", *out],
+        ["view", f"{b}/noqpos"], ["view", run, "--speed", "-1"], ["export", run, "--rerun", "/proc/x.rrd"],
+        ["export", f"{b}/listsum", "--rerun", f"{b}/x.rrd"], ["export", run, "--rerun", ""],
     ]
 
 

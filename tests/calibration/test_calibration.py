@@ -208,6 +208,8 @@ def test_a_plants_params_may_not_carry_encoder_offsets() -> None:
     (lambda p: calibrate(poses=1), r"poses must be an integer in \[2, 5000\]"),
     (lambda p: calibrate(poses=60, candidates=50), r"candidates \(50\) must be at least poses \(60\)"),
     (lambda p: calibrate(samples=0), r"samples must be an integer in \[1, 10000\]"),
+    (lambda p: measure_poses(p[:1], None, "ideal", Tracker(rate_hz=1e-3), np.random.default_rng(0), samples=2),
+     r"needs 2e\+03 s of holding per pose"),
     (lambda p: select_poses(p, 5, NOMINAL, selection="best"), "pose selection"),
 ])
 def test_bad_calibration_input_is_a_named_error(poses, call, match) -> None:

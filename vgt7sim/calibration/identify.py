@@ -116,6 +116,7 @@ def identifiability(readings: np.ndarray, x: np.ndarray, base: Params, *, noise:
         noise: the tracker's noise per axis [m] (> 0; it scales the singular values, not the directions).
         fix: parameters to hold at their value by name (besides the ones nothing sees).
     """
+    fix = tuple(dict.fromkeys(fix))  # each once
     unknown = [f for f in fix if f not in PARAMETER_NAMES]
     if unknown:
         raise CalibrationError(f"cannot fix {unknown[0]!r}: not a calibration parameter; they are "
@@ -154,6 +155,7 @@ def check_design(readings: np.ndarray, x: np.ndarray, base: Params, *, noise: fl
         CalibrationError: naming the count, or the condition number, the weakest direction and the parameter.
     """
     n = len(readings)
+    fix = tuple(dict.fromkeys(fix))
     ident = identifiability(readings, x, base, noise=noise if noise > 0 else 1e-6, fix=fix)
     seen = int(np.count_nonzero(np.abs(_jacobian(x, readings, base)).max(axis=(0, 1)) > 0)) - sum(
         1 for f in fix if f in PARAMETER_NAMES)

@@ -31,6 +31,8 @@ from vgt7sim.sim.tracker import Tracker
 
 #: How long a pose is held before it is read [s].
 SETTLE_S = 0.02
+#: The longest a pose may be held for its tracker samples [s].
+MAX_HOLD_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,11 @@ def measure_poses(targets: np.ndarray, plant_params: Params | None, hardware: st
         int(rng.integers(2**63))).spawn(2))
     period = plant.settings.control_period
     steps = max(1, math.ceil(settle_s / period - 1e-9))
+    per_pose = (samples / tracker.rate_hz if tracker.rate_hz else samples * period) + tracker.latency_s
+    if per_pose > MAX_HOLD_S:
+        raise CalibrationError(f"the tracker ({tracker.rate_hz} Hz, latency {tracker.latency_s:g} s) needs "
+                               f"{per_pose:.3g} s of holding per pose for {samples} sample(s); more than "
+                               f"{MAX_HOLD_S:g} s is not a calibration a robot would do (fewer samples, a faster tracker)")
     wait = math.ceil(((1.0 / tracker.rate_hz if tracker.rate_hz else 0.0) + tracker.latency_s) / period) + 2
     readings, seen, q_true, tips = (np.empty((len(targets), n)) for n in (7, 3, 7, 3))
     for k, target in enumerate(targets):
