@@ -145,7 +145,7 @@ def add_parser(sub) -> None:
     p.add_argument("--for-case", type=int, choices=[1, 2], default=None,
                    help="i-optimal: choose the poses for the accuracy along this case's planned path")
     p.add_argument("--for-task", default=None, metavar="NAME|FILE",
-                   help="i-optimal: ... or along a task's planned path (drilling, a task file, FILE.py:Class)")
+                   help="i-optimal: ... or along a task's planned path (a task's name, a task file, FILE.py:Class)")
     p.add_argument("--validation-poses", type=int, default=30, help="random poses to validate on (default 30)")
     p.add_argument("--tracker-noise", type=float, default=10.0, metavar="UM",
                    help="the tracker's white noise per axis [um] (default 10)")
