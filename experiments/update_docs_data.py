@@ -75,7 +75,18 @@ def main() -> None:
         fill()
 
 
-QUOTED = re.compile(r"(-?[\d.,]+(?:e-?\d+)?|TBD)\s*<!--data:([\w-]+):([\w./\[\]-]+):([^>]*?)-->")
+#: A number the docs quote, and its marker: ``NUMBER<!--data:NAME:KEY:FORMAT-->`` (tests/test_docs.py reads it too).
+MARKER = r"\s*<!--data:([\w-]+):([\w./\[\]-]+):([^>]*?)-->"
+QUOTED = re.compile(r"(-?[\d.,]+(?:e-?\d+)?)" + MARKER)
+#: The same, where the number is still to be filled (``TBD``).
+FILLABLE = re.compile(r"(-?[\d.,]+(?:e-?\d+)?|TBD)" + MARKER)
+
+
+def lookup(data, key: str):
+    """The value at a dotted key (list indices as numbers)."""
+    for part in key.split("."):
+        data = data[int(part)] if isinstance(data, list) else data[part]
+    return data
 
 
 def render(value, fmt: str) -> str:
@@ -95,11 +106,9 @@ def fill() -> None:
 
         def value(m: re.Match) -> str:
             data = cache.setdefault(m.group(2), json.loads((DOCS_DATA / f"{m.group(2)}.json").read_text()))
-            for part in m.group(3).split("."):
-                data = data[int(part)] if isinstance(data, list) else data[part]
-            return f"{render(data, m.group(4))}<!--data:{m.group(2)}:{m.group(3)}:{m.group(4)}-->"
+            return f"{render(lookup(data, m.group(3)), m.group(4))}<!--data:{m.group(2)}:{m.group(3)}:{m.group(4)}-->"
 
-        new = QUOTED.sub(value, text)
+        new = FILLABLE.sub(value, text)
         if new != text:
             page.write_text(new)
             print(f"filled {page}")

@@ -28,10 +28,12 @@ import pytest
 from vgt7sim.cli import build_parser
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "experiments"))
+from update_docs_data import QUOTED, lookup, render  # noqa: E402  (the maintainer's tool: one reading of a marker)
+
 PAGES = [ROOT / "README.md", ROOT / "CHANGELOG.md", *sorted((ROOT / "docs").rglob("*.md"))]
 FENCE = re.compile(r"^```([\w+-]*)[^\n]*\n(.*?)^```", re.M | re.S)
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
-QUOTED = re.compile(r"(-?[\d.,]+(?:e-?\d+)?)\s*<!--data:([\w-]+):([\w./\[\]-]+):([^>]*?)-->")
 SUBSTITUTE = re.compile(r"#\s*docs-test:\s*(.+?)\s*->\s*(.+?)\s*$")
 
 
@@ -81,21 +83,6 @@ def commands(code: str) -> list[tuple[list[str], bool]]:
 
 def quoted_numbers(text: str) -> list[tuple[str, str, str, str]]:
     return QUOTED.findall(text)
-
-
-def lookup(data: dict, key: str):
-    value = data
-    for part in key.split("."):
-        value = value[int(part)] if isinstance(value, list) else value[part]
-    return value
-
-
-def render(value, fmt: str) -> str:
-    """``format(value, fmt)``; a format ``xK:SPEC`` shows the value times K (mm as um: ``x1000:.1f``)."""
-    if fmt.startswith("x"):
-        factor, _, fmt = fmt[1:].partition(":")
-        value = value * float(factor)
-    return format(value, fmt)
 
 
 def stale_numbers(text: str, data_dir: Path) -> list[str]:

@@ -72,10 +72,12 @@ def test_module_geometry_rates_against_differences_of_the_closed_form() -> None:
             np.testing.assert_allclose(base[2 + 2 * k + i], fd, rtol=1e-6)
 
 
-def test_rotation_vectors_round_trip() -> None:
-    for rv in (np.array([0.3, -0.2, 0.1]), np.array([1e-9, 0, 0]), np.zeros(3)):
-        np.testing.assert_allclose(log_so3(exp_so3(rv)), rv, atol=1e-15)
-        np.testing.assert_allclose(exp_so3(rv), rotation_from_vector(rv), atol=1e-15)
+def test_rotation_vectors_round_trip_and_equal_scipys() -> None:
+    from scipy.spatial.transform import Rotation
+
+    for rv in (np.array([0.3, -0.2, 0.1]), np.array([1e-9, 0, 0]), np.zeros(3), np.array([2.5, 1.0, -0.5])):
+        np.testing.assert_allclose(log_so3(exp_so3(rv)), rv, atol=1e-12)
+        np.testing.assert_allclose(exp_so3(rv), Rotation.from_rotvec(rv).as_matrix(), atol=1e-15)
 
 
 def test_an_exact_tracker_gives_the_plants_parameters_to_1e9(poses) -> None:

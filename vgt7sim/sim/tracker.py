@@ -17,19 +17,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vgt7sim.calibration.model import exp_so3
 from vgt7sim.errors import ParameterError, check_finite_array
 
 
 def rotation_from_vector(rv: np.ndarray) -> np.ndarray:
-    """The rotation matrix of a rotation vector (axis times angle [rad]; Rodrigues)."""
-    rv = np.asarray(rv, dtype=float)
-    angle = float(np.linalg.norm(rv))
-    if angle < 1e-12:
-        k = np.array([[0.0, -rv[2], rv[1]], [rv[2], 0.0, -rv[0]], [-rv[1], rv[0], 0.0]])
-        return np.eye(3) + k
-    axis = rv / angle
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+    """The rotation matrix of a rotation vector (axis times angle [rad]; Rodrigues): the calibration's ``Exp``."""
+    return exp_so3(rv)
 
 
 @dataclass
