@@ -24,7 +24,7 @@ Steps (:func:`identify`):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -80,6 +80,7 @@ class Identifiability:
         weakest: the direction with the smallest singular value fitted, described.
         std_expected: each parameter's standard deviation the poses promise at the stated noise [its unit] (0 for a
             fixed one).
+        visible: how many parameters, of those not fixed by request, move a tip at these poses at all.
     """
 
     singular_values: np.ndarray
@@ -88,6 +89,7 @@ class Identifiability:
     condition_number: float
     weakest: str
     std_expected: np.ndarray
+    visible: int
 
     @property
     def rank(self) -> int:
@@ -123,6 +125,7 @@ def identifiability(readings: np.ndarray, x: np.ndarray, base: Params, *, noise:
                                f"{', '.join(PARAMETER_NAMES)}")
     jac = _jacobian(x, readings, base).reshape(-1, N_PARAMETERS) * PARAMETER_SCALES / noise
     keep = np.array([n not in fix for n in PARAMETER_NAMES])
+    visible = int(np.count_nonzero(np.abs(jac[:, keep]).max(axis=0) > 0))
     _, sv, vt = np.linalg.svd(jac[:, keep], full_matrices=True)
     sv = np.concatenate((sv, np.zeros(int(keep.sum()) - len(sv))))  # fewer rows than columns: the rest is zero
     full = np.zeros((N_PARAMETERS, int(keep.sum())))
@@ -142,7 +145,7 @@ def identifiability(readings: np.ndarray, x: np.ndarray, base: Params, *, noise:
     std = np.sqrt(np.clip(np.diag(cov), 0.0, None)) * PARAMETER_SCALES
     return Identifiability(singular_values=sv, basis=basis, fixed=tuple(fixed),
                            condition_number=float(s_fit[0] / s_fit[-1]), weakest=describe(basis[:, -1]),
-                           std_expected=std)
+                           std_expected=std, visible=visible)
 
 
 def check_design(readings: np.ndarray, x: np.ndarray, base: Params, *, noise: float,
@@ -157,8 +160,7 @@ def check_design(readings: np.ndarray, x: np.ndarray, base: Params, *, noise: fl
     n = len(readings)
     fix = tuple(dict.fromkeys(fix))
     ident = identifiability(readings, x, base, noise=noise if noise > 0 else 1e-6, fix=fix)
-    seen = int(np.count_nonzero(np.abs(_jacobian(x, readings, base)).max(axis=(0, 1)) > 0)) - sum(
-        1 for f in fix if f in PARAMETER_NAMES)
+    seen = ident.visible
     if 3 * n < seen:
         raise CalibrationError(f"{n} poses give {3 * n} equations for the {seen} parameters a tip can see; use at "
                                f"least {math.ceil(seen / 3)} poses (tens in practice: 50 reach micrometres)")
@@ -214,7 +216,6 @@ class Identification:
     evaluations: int
     poses: int
     noise: float
-    x_start: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(N_PARAMETERS))
 
     def table(self, truth: np.ndarray | None = None) -> list[dict]:
         """One row per parameter: name, unit, estimate, standard deviation and (given the truth) the error."""
@@ -306,4 +307,4 @@ def identify(readings, measurements, base: Params | None = None, *, noise: float
     return Identification(x=x, std=std, params=g.params, rotation=g.rotation, translation=g.translation,
                           identifiability=ident, residual_rms=float(np.sqrt(np.mean(res**2))),
                           residual_max=float(np.sqrt((res**2).sum(axis=1)).max()), evaluations=int(sol.nfev),
-                          poses=n, noise=noise, x_start=x0)
+                          poses=n, noise=noise)

@@ -17,7 +17,7 @@ import numpy as np
 
 from vgt7sim.calibration.identify import Identification, check_design, identify
 from vgt7sim.calibration.measure import SETTLE_S, Measurements, measure_poses
-from vgt7sim.calibration.model import DISPLAY, PARAMETER_NAMES, pack, predict
+from vgt7sim.calibration.model import PARAMETER_NAMES, pack, predict
 from vgt7sim.calibration.poses import candidate_poses, observability, select_poses
 from vgt7sim.errors import CalibrationError
 from vgt7sim.model.kinematics import tip_jets
@@ -206,8 +206,3 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
                        settings={"hardware": hw_name, "seed": seed, "candidates": candidates, "samples": samples,
                                  "validation_poses": validation_poses, "fix": list(fix),
                                  "tracker_rate_hz": tracker.rate_hz, "tracker_latency_s": tracker.latency_s})
-
-
-def describe_parameter(i: int) -> str:
-    """A parameter's name with its display unit, e.g. ``b1 [mm]``."""
-    return f"{PARAMETER_NAMES[i]} [{DISPLAY[i][0]}]"

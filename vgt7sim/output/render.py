@@ -111,6 +111,13 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def trace_indices(k: int, segments: int) -> np.ndarray:
+    """The recorded samples that draw the actual tip's trace up to sample ``k``: every stride-th, thinned to at most
+    ``segments`` segments, always ending at ``k`` (the render, the viewer and the rerun export draw the same)."""
+    stride = max(1, int(np.ceil((k + 1) / segments)))
+    return np.unique(np.concatenate((np.arange(0, k + 1, stride), [k])))
+
+
 class Replay:
     """A run directory opened for replay."""
 
@@ -129,9 +136,7 @@ class Replay:
     def trace_points(self, t: float, segments: int, magnify: float = 1.0) -> np.ndarray:
         """Points of the actual-tip trace up to time t, shape (m, 3) [m]: recorded samples,
         thinned to at most ``segments`` segments, always ending at the sample at t."""
-        k = self.index_at(t)
-        stride = max(1, int(np.ceil((k + 1) / segments)))
-        idx = np.unique(np.concatenate((np.arange(0, k + 1, stride), [k])))
+        idx = trace_indices(self.index_at(t), segments)
         r_des, r_tip = self.series["r_des"][idx], self.series["r_tip"][idx]
         return r_des + magnify * (r_tip - r_des)
 

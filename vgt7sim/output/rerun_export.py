@@ -15,13 +15,13 @@ dataframe API) for the tests.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from vgt7sim.errors import OutputPathError, ParameterError
 from vgt7sim.files import check_writable_file
+from vgt7sim.output.render import trace_indices
 from vgt7sim.output.run_dir import load_run
 from vgt7sim.sim.mjcf import JOINT_NAMES, load_model
 
@@ -119,8 +119,7 @@ def export_rerun(run_dir: Path | str, out: Path | str) -> Path:
     stream.send_columns("scene/tip", indexes=index, columns=rr.Points3D.columns(positions=s["r_tip"]))
     updates = np.unique(np.linspace(0, len(t) - 1, min(TRACE_UPDATES, len(t))).astype(int))
     for k in updates:
-        stride = max(1, math.ceil((k + 1) / TRACE_POINTS))
-        idx = np.unique(np.concatenate((np.arange(0, k + 1, stride), [k])))
+        idx = trace_indices(int(k), TRACE_POINTS)
         stream.set_time(TIMELINE, duration=float(t[k]))
         stream.log("scene/trace", rr.LineStrips3D([s["r_tip"][idx]], colors=[[0, 200, 50]]))
     stream.flush()

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from vgt7sim.errors import ParameterError, ViewerError
+from vgt7sim.output.render import trace_indices
 from vgt7sim.output.run_dir import load_run
 from vgt7sim.sim.mjcf import JOINT_NAMES, load_model
 
@@ -127,17 +128,12 @@ def samples_at(times: np.ndarray, wall_times: np.ndarray, *, speed: float = 1.0,
     return np.array(shown, dtype=int)
 
 
-def _thinned(points: np.ndarray, k: int, segments: int) -> np.ndarray:
-    stride = max(1, math.ceil((k + 1) / segments))
-    return points[np.unique(np.concatenate((np.arange(0, k + 1, stride), [k])))]
-
-
 def drawn(series: dict, k: int) -> list[tuple[str, np.ndarray, tuple]]:
     """What is drawn with sample ``k``: ``(name, points (m, 3) [m], rgba)`` polylines, the desired path whole and
     the actual tip's trace up to the sample (both thinned to a few hundred segments, the sample's own point last)."""
     n = len(series["t"])
     path = series["r_des"][np.unique(np.linspace(0, n - 1, PATH_SEGMENTS + 1).astype(int))]
-    return [("desired path", path, DESIRED_RGBA), ("actual tip", _thinned(series["r_tip"], k, TRACE_SEGMENTS),
+    return [("desired path", path, DESIRED_RGBA), ("actual tip", series["r_tip"][trace_indices(k, TRACE_SEGMENTS)],
                                                     TRACE_RGBA)]
 
 
