@@ -115,7 +115,7 @@ def profile_cost(trajectory, repeats: int = 5) -> list[list[str]]:
     """CFC on Case 2 with forces under each shipped profile: the whole run's wall time (best of ``repeats``,
     interleaved), against the ideal profile's. Goals (issue 23): the ideal stage at most 2 % of a CFC run, the
     industrial one at most 15 %."""
-    from vgt7sim.sim.hardware import PROFILES
+    from vgt7sim.hardware import PROFILES
 
     best = dict.fromkeys(PROFILES, float("inf"))
     for _ in range(repeats):

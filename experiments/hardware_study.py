@@ -36,7 +36,7 @@ import numpy as np
 from vgt7sim import DynamicsModel, Params, RunSpec, run, summarize
 from vgt7sim.errors import DivergenceError
 from vgt7sim.files import atomic_write_text
-from vgt7sim.sim.hardware import PROFILES
+from vgt7sim.hardware import PROFILES
 from vgt7sim.studies.execution import run_pool, usable_workers
 
 OUT = Path("results/hardware_study")

@@ -26,7 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 MUTANTS = ROOT / "mutation" / "mutants.toml"
 #: What a scratch copy needs to run the suite.
-COPIED = ("vgt7sim", "tests", "mjcf", "experiments", "pyproject.toml")
+COPIED = ("vgt7sim", "tests", "mjcf", "experiments", "examples", "pyproject.toml")
 
 
 def load_mutants(path: Path = MUTANTS) -> list[dict]:

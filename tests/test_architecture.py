@@ -210,22 +210,93 @@ def test_no_module_outside_tasks_names_a_task() -> None:
     assert not offenders, offenders
 
 
-def test_the_hardware_stage_lives_in_sim_and_the_loop_measures_through_it() -> None:
+def test_the_hardware_parts_live_in_hardware_and_the_loop_measures_through_them() -> None:
     import vgt7sim
 
-    for name in ("Sensor", "Actuator", "Hardware", "IdealSensor", "IdealActuator"):
-        assert getattr(vgt7sim, name).__module__ == "vgt7sim.sim.hardware", name
-    for name in ("ComputationDelay", "ForceLimit", "ForceLag", "ActuatorChain"):
-        assert getattr(vgt7sim, name).__module__ == "vgt7sim.sim.actuators", name
-    assert vgt7sim.Encoders.__module__ == "vgt7sim.sim.sensors"
-    for module in ("vgt7sim.sim.hardware", "vgt7sim.sim.sensors", "vgt7sim.sim.actuators"):
+    for name in ("Sensor", "ActuatorStage", "Hardware", "IdealSensor", "IdealActuator", "ComputationDelay", "ForceLimit",
+                 "ForceLag", "ActuatorChain", "Encoders"):
+        assert getattr(vgt7sim, name).__module__.startswith("vgt7sim.hardware."), name
+    for module in [m for m in modules() if m.startswith("vgt7sim.hardware")]:
         # a part of the hardware is plain code, like a controller (MuJoCo realises the drives from their attributes)
         assert "mujoco" not in reach(module), module
+        assert not any(r.startswith("vgt7sim.sim") for r in reach(module)), module
     # the loop reads the plant's joints for the controller only through the sensor
     tree = ast.parse(modules()["vgt7sim.sim.loop"].read_text())
     observation = next(n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.name == "observation")
     read = {n.attr for n in ast.walk(observation) if isinstance(n, ast.Attribute)}
     assert "measure" in read and not read & {"q", "qd"}, read
+
+
+#: The package order (architecture rule 11), lowest first: a module imports only from its own package or from a
+#: lower row. The root's own modules of the first and last rows may import each other.
+PACKAGE_ORDER = (
+    ("vgt7sim._version", "vgt7sim.errors", "vgt7sim.params", "vgt7sim.files", "vgt7sim.plugins", "vgt7sim.gl"),
+    ("vgt7sim.model",),
+    ("vgt7sim.planning", "vgt7sim.control"),
+    ("vgt7sim.tasks",),
+    ("vgt7sim.hardware",),
+    ("vgt7sim.sim",),
+    ("vgt7sim.analysis", "vgt7sim.calibration", "vgt7sim.validation"),
+    ("vgt7sim.output",),
+    ("vgt7sim.studies",),
+    ("vgt7sim.kernels", "vgt7sim.cli", "vgt7sim.cli_calibrate", "vgt7sim.cli_replay", "vgt7sim.__main__", "vgt7sim"),
+)
+MUTUAL_ROWS = (0, len(PACKAGE_ORDER) - 1)
+
+
+def _package(module: str) -> str:
+    """The row entry of a module: its subpackage (``vgt7sim.sim``), or itself for the root's modules."""
+    for row in PACKAGE_ORDER:
+        for entry in row:
+            if module == entry or (entry.count(".") == 1 and module.startswith(entry + ".")):
+                return entry
+    raise AssertionError(f"{module} is in no row of PACKAGE_ORDER: add it")
+
+
+def _row(entry: str) -> int:
+    return next(i for i, row in enumerate(PACKAGE_ORDER) if entry in row)
+
+
+@cache
+def module_imports(module: str) -> frozenset[str]:
+    """The package's modules that ``module`` imports (``from vgt7sim import gl`` is ``vgt7sim.gl``, not the root)."""
+    mods = modules()
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(mods[module].read_text())):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level:
+            names = [f"{node.module}.{a.name}" for a in node.names]
+        else:
+            continue
+        found |= {_target(n) for n in names if n.split(".")[0] == "vgt7sim"}
+    found.discard(module)
+    return frozenset(f for f in found if f in mods)
+
+
+def order_violations(graph: dict[str, frozenset[str]]) -> list[str]:
+    out = []
+    for m, targets in graph.items():
+        src = _package(m)
+        for t in targets:
+            dst = _package(t)
+            if dst == src or _row(dst) < _row(src) or (_row(dst) == _row(src) in MUTUAL_ROWS):
+                continue
+            out.append(f"{m} imports {t} ({dst} is not below {src})")
+    return sorted(out)
+
+
+def test_the_package_order_is_held() -> None:
+    assert not order_violations({m: module_imports(m) for m in modules()})
+
+
+def test_the_package_order_check_finds_an_upward_import() -> None:
+    """The checker itself: a planted import of sim from hardware, of calibration from analysis (a package-level
+    cycle has one such edge) is named."""
+    assert order_violations({"vgt7sim.hardware.part": frozenset({"vgt7sim.sim.plant"})}) == [
+        "vgt7sim.hardware.part imports vgt7sim.sim.plant (vgt7sim.sim is not below vgt7sim.hardware)"]
+    assert order_violations({"vgt7sim.analysis.stability": frozenset({"vgt7sim.calibration.model"})})
+    assert not order_violations({"vgt7sim.sim.loop": frozenset({"vgt7sim.hardware.part", "vgt7sim.sim.plant"})})
 
 
 def test_import_vgt7sim_exports_the_workflow() -> None:

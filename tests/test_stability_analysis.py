@@ -14,8 +14,9 @@ import pytest
 from vgt7sim import DynamicsModel, Observation, Params, RunSpec, run
 from vgt7sim.analysis.stability import analyze
 from vgt7sim.control.base import HardwareInfo
-from vgt7sim.control.linear import joint_plant, linear_map, loop_systems, margins, sub_stepped_plant
+from vgt7sim.control.linear import joint_plant, linear_map, loop_systems, margins
 from vgt7sim.errors import DivergenceError
+from vgt7sim.hardware import DelayInfo, LagInfo
 from vgt7sim.sim.spec import make_controller
 
 T = 1e-3
@@ -79,13 +80,44 @@ def test_the_closed_loop_of_cfc_is_the_hand_built_one() -> None:
     a_cl, _ = loop_systems(ctl, HardwareInfo(), 0, T)
     np.testing.assert_allclose(a_cl, want, rtol=1e-12, atol=1e-15)
     # one period of delay: the state [q, v, u_prev]
-    a_d, _ = loop_systems(ctl, HardwareInfo(delay_periods=1), 0, T)
+    a_d, _ = loop_systems(ctl, HardwareInfo(parts=(DelayInfo(delay_periods=1),)), 0, T)
     want_d = np.block([[a, b], [-np.array([[kp, kv]]), np.zeros((1, 1))]])
     np.testing.assert_allclose(a_d, want_d, rtol=1e-12, atol=1e-15)
-    # the sub-stepped plant: the response of semi-implicit Euler to a period of unit acceleration
-    ap, bp = sub_stepped_plant(0.0, T, 10)
-    np.testing.assert_allclose(bp[:, 0], [0.55 * T * T, T], rtol=1e-12)
-    np.testing.assert_allclose(ap, a, rtol=1e-12)
+    # the sub-stepped plant composed from the parts: the response of semi-implicit Euler to a period of unit
+    # acceleration, (1 + 1/n) T^2 / 2 and T (the open loop of a controller that commands nothing)
+    zero = linear_map(lambda x, y: (x, np.zeros(1)), 0, 2)
+    _, plant = loop_systems(zero, HardwareInfo(), 0, T, substeps=10)
+    np.testing.assert_allclose(plant.B[:, 0], [0.55 * T * T, T], rtol=1e-12)
+    np.testing.assert_allclose(plant.A, a, rtol=1e-12)
+
+
+def _sub_stepped_reference(tau: float, period: float, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """The joint and its drive lag in closed form, sub-step by sub-step (the formula the analysis had before the
+    parts linearised themselves): states [q, v, f], the lag's force at each sub-step's start applied."""
+    h = period / substeps
+    r = math.exp(-h / tau)
+    a_s = np.array([[1.0, h, h * h], [0.0, 1.0, h], [0.0, 0.0, r]])
+    b_s = np.array([[0.0], [0.0], [1.0 - r]])
+    a, b = np.eye(3), np.zeros((3, 1))
+    for _ in range(substeps):
+        a, b = a_s @ a, a_s @ b + b_s
+    return a, b
+
+
+@pytest.mark.parametrize("bandwidth", [100.0, 300.0, 2000.0])
+def test_the_lag_part_composed_in_sub_steps_is_the_closed_form_joint(bandwidth) -> None:
+    """The force lag's own linear model (LagInfo.linearize, per sub-step), composed with the sub-stepped joint, is
+    the closed-form sub-stepped joint with its lag: the same eigenvalues and the same response to a command."""
+    zero = linear_map(lambda x, y: (x, np.zeros(1)), 0, 2)
+    tau = 1.0 / (2 * math.pi * bandwidth)
+    info = HardwareInfo(parts=(LagInfo(lag_time_constant=(tau,) * 7),))
+    _, plant = loop_systems(zero, info, 0, T, substeps=10)
+    a, b = _sub_stepped_reference(tau, T, 10)
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(plant.A)), np.sort_complex(np.linalg.eigvals(a)),
+                               rtol=1e-12, atol=1e-14)
+    # the states are [q, v, f] in both: the same matrices
+    np.testing.assert_allclose(plant.A, a, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(plant.B, b, rtol=1e-12, atol=1e-18)
 
 
 def test_the_margins_agree_with_python_control() -> None:

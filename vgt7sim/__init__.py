@@ -1,14 +1,9 @@
 """vgt7sim: a MuJoCo-validated simulator of the 7-DOF VGT hybrid manipulator."""
 
-import os as _os
+from vgt7sim import gl as _gl
 
-# Headless by default: offscreen rendering through EGL (Mesa renders on the CPU) unless the user
-# chose a back end. MuJoCo reads MUJOCO_GL when it is first imported, so this comes first.
-_USER_MUJOCO_GL = _os.environ.get("MUJOCO_GL")
-if _USER_MUJOCO_GL is None:
-    _os.environ["MUJOCO_GL"] = "egl"
-if _os.environ["MUJOCO_GL"].lower() in ("egl", "osmesa"):  # PyOpenGL must load the matching platform
-    _os.environ.setdefault("PYOPENGL_PLATFORM", _os.environ["MUJOCO_GL"].lower())
+# Headless by default (vgt7sim.gl): MuJoCo reads MUJOCO_GL when it is first imported, so this comes first.
+_gl.choose_default()
 
 from vgt7sim._version import __version__
 from vgt7sim.control.base import Action, Controller, Diagnostic, HardwareInfo, Observation, Option, Setup
@@ -24,6 +19,20 @@ from vgt7sim.errors import (
     UnknownNameError,
     UnreachableError,
     Vgt7Error,
+)
+from vgt7sim.hardware import (
+    ActuatorChain,
+    ActuatorStage,
+    ComputationDelay,
+    Encoders,
+    ForceLag,
+    ForceLimit,
+    Hardware,
+    IdealActuator,
+    IdealSensor,
+    PartInfo,
+    Sensor,
+    load_hardware,
 )
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.frames import frame_motion
@@ -42,10 +51,10 @@ from vgt7sim.params import ACTUATED_NAMES, PASSIVE_NAMES, Params
 from vgt7sim.planning.ik import IKSolution, ik_solve
 from vgt7sim.planning.paths import FunctionPath, Lissajous, TipPath, Waypoints, WithAxis
 from vgt7sim.planning.planner import JointPlan, plan
-from vgt7sim.sim.actuators import ActuatorChain, ComputationDelay, ForceLag, ForceLimit
-from vgt7sim.sim.hardware import Actuator, Hardware, IdealActuator, IdealSensor, Sensor, load_hardware
-from vgt7sim.sim.sensors import Encoders
 from vgt7sim.sim.settings import PlantSettings
+
+#: The base class of an actuator stage (:class:`~vgt7sim.hardware.part.ActuatorStage`), by its older name.
+Actuator = ActuatorStage
 from vgt7sim.sim.spec import RunSpec
 from vgt7sim.sim.tracker import Tracker
 from vgt7sim.tasks.base import Column, ForceModel, Overlay, Task, TipState, ToolForce
@@ -78,6 +87,7 @@ __all__ = [
     "Action",
     "Actuator",
     "ActuatorChain",
+    "ActuatorStage",
     "AssemblyError",
     "CaseStudy",
     "ClosedLoop",
@@ -106,6 +116,7 @@ __all__ = [
     "Overlay",
     "ParameterError",
     "Params",
+    "PartInfo",
     "Plant",
     "PlantSettings",
     "Pose",

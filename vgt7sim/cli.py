@@ -26,7 +26,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from vgt7sim import cli_calibrate, cli_replay
+from vgt7sim import cli_calibrate, cli_replay, gl
 from vgt7sim.errors import ParameterError, Terminated, Vgt7Error, stopped_by
 
 
@@ -386,11 +386,6 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-#: The values of MUJOCO_GL MuJoCo accepts on Linux (``mujoco/rendering/classic/gl_context.py``).
-GL_BACKENDS = ("egl", "osmesa", "glfw", "glx", "", "enable", "enabled", "on", "true", "1", "disable", "disabled", "off",
-               "false", "0")
-
-
 def debug_requested(flag: bool = False) -> bool:
     """``--debug``, or ``VGT7SIM_DEBUG`` set to 1, true, yes or on (0, false, no, off and empty leave it off)."""
     value = os.environ.get("VGT7SIM_DEBUG", "").strip().lower()
@@ -411,10 +406,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = build_parser().parse_args(argv)
     debug = debug_requested(args.debug)
-    gl = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if gl not in GL_BACKENDS:  # MuJoCo itself would refuse it with a traceback at its first import
-        print(f"vgt7sim: error: MUJOCO_GL={gl!r} is not a GL back end MuJoCo knows here; valid: "
-              f"{', '.join(b for b in GL_BACKENDS if b)} (or unset: vgt7sim then takes egl)", file=sys.stderr)
+    bad_gl = gl.check()
+    if bad_gl:  # MuJoCo itself would refuse it with a traceback at its first import
+        print(f"vgt7sim: error: {bad_gl}", file=sys.stderr)
         return 2
     import signal
     import threading

@@ -21,8 +21,8 @@ def plant_from(items, hardware):
     parameter file whose [plant] table holds them): ``(plant_params, hardware, levels)``."""
     from vgt7sim.calibration import load_plant_levels
     from vgt7sim.files import toml_value
+    from vgt7sim.hardware import load_hardware
     from vgt7sim.params import Params
-    from vgt7sim.sim.hardware import load_hardware, rebuild
     from vgt7sim.studies.factors import factor, perturb, perturb_hardware
 
     levels: dict[str, float] = {}
@@ -42,7 +42,7 @@ def plant_from(items, hardware):
     base = load_hardware(hardware)
     hw = perturb_hardware(base, levels)
     if hw is not base:
-        hw = rebuild(hw, name=f"{base.name}-asbuilt")
+        hw = hw.renamed(f"{base.name}-asbuilt")
     return perturb(Params.nominal(), levels), hw, levels
 
 

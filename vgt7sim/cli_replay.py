@@ -6,15 +6,12 @@ for its size). Each function imports what it needs inside it, as :mod:`vgt7sim.c
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    import vgt7sim
+    from vgt7sim import gl
 
-    if vgt7sim._USER_MUJOCO_GL is None and "mujoco" not in sys.modules:  # before MuJoCo is imported: it reads it once
-        os.environ["MUJOCO_GL"] = "glfw"  # a window, where vgt7sim's own default is offscreen EGL
+    gl.prefer_window()  # a window, where vgt7sim's own default is offscreen EGL (before MuJoCo is imported)
     from vgt7sim.output.viewer import view
 
     view(args.run_dir, speed=args.speed, loop=args.loop)

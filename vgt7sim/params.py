@@ -159,7 +159,7 @@ class Params:
         encoder_offset: the zero offsets of the seven encoders as a *controller's model* believes them
             (7,) [m for a leg, rad for the twist]: the model reads a joint as its encoder's value minus this (a
             calibration identifies them, :mod:`vgt7sim.calibration`). The plant's true offsets are a property of its
-            sensor (:class:`~vgt7sim.sim.sensors.Encoders`, a hardware file's ``leg_offset_um``), so a plant's
+            sensor (:class:`~vgt7sim.hardware.sensors.Encoders`, a hardware file's ``leg_offset_um``), so a plant's
             ``Params`` keeps them zero.
     """
 

@@ -25,11 +25,12 @@ from vgt7sim.calibration import (
     select_poses,
     write_calibration,
 )
-from vgt7sim.calibration.model import exp_so3, log_so3, module_geometry_rates
+from vgt7sim.calibration.model import module_geometry_rates
 from vgt7sim.errors import CalibrationError, ParameterError
+from vgt7sim.hardware import Hardware
+from vgt7sim.hardware.sensors import Encoders
+from vgt7sim.model.rotations import exp_so3, log_so3
 from vgt7sim.params import Module
-from vgt7sim.sim.hardware import Hardware
-from vgt7sim.sim.sensors import Encoders
 from vgt7sim.sim.tracker import Tracker, rotation_from_vector
 
 NOMINAL = Params.nominal()
@@ -151,7 +152,7 @@ def test_calibration_on_the_plant_removes_the_millimetres() -> None:
     plant, hw, _ = random_robot(np.random.default_rng(7))
     cal = calibrate(plant, hw, poses=40, validation_poses=10, candidates=600, seed=0)
     joints = candidate_poses(NOMINAL, 200, np.random.default_rng(9))
-    off = hw.info().offset
+    off = hw.encoder_offset
     before = model_tip_error(NOMINAL, plant, off, joints).max()
     after = model_tip_error(cal.params, plant, off, joints).max()
     assert before > 1e-3 and after < 40e-6, (before, after)

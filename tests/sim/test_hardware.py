@@ -162,5 +162,5 @@ def test_bad_hardware_is_named() -> None:
         Hardware(name="x", sensor=object())
     with pytest.raises(ParameterError, match="computation delay must be an integer >= 1"):
         ComputationDelay(0)
-    with pytest.raises(ParameterError, match="hardware name must be a non-empty word"):
+    with pytest.raises(ParameterError, match="hardware name must be a word of at most 64"):
         Hardware(name="../up")

@@ -12,10 +12,10 @@ import pytest
 
 from vgt7sim import Action, Encoders, ForceLag, ForceLimit, Hardware, PlantSettings, RunSpec, load_hardware, run, summarize
 from vgt7sim.control.cfc import ComputedForceControl
+from vgt7sim.control.linear import LinearJoint, response
 from vgt7sim.errors import DivergenceError, HardwareFileError, ParameterError
-from vgt7sim.sim.hardware import PROFILES
+from vgt7sim.hardware import PROFILES
 from vgt7sim.sim.plant import Plant
-from vgt7sim.sim.sensors import filtered_difference_tf
 
 T = 1e-3
 
@@ -39,9 +39,11 @@ def test_encoders_quantize_to_whole_counts_and_count_every_step() -> None:
 
 
 @pytest.mark.parametrize(("velocity", "cutoff"), [("difference", None), ("filtered", 80.0), ("filtered", 250.0)])
-def test_the_velocity_estimate_has_the_frequency_response_of_its_transfer_function(velocity, cutoff) -> None:
+def test_the_velocity_estimate_has_the_frequency_response_of_its_linear_model(velocity, cutoff) -> None:
+    """The sensor's own linear model (EncoderInfo.linearize, what the analysis composes) against the sensor run."""
     enc = Encoders(velocity=velocity, cutoff_hz=cutoff)
-    num, den = filtered_difference_tf(cutoff, T)
+    lin = enc.describe().linearize(T, 10)[0]
+    from_q_to_v = LinearJoint(lin.A, lin.B[:, :1], lin.C[1:], lin.D[1:, :1])
     for f in (5.0, 37.0, 140.0, 400.0):
         enc.reset(np.random.default_rng(0))
         w = 2 * math.pi * f
@@ -51,8 +53,7 @@ def test_the_velocity_estimate_has_the_frequency_response_of_its_transfer_functi
         basis = np.column_stack([np.sin(w * t[tail]), np.cos(w * t[tail])])
         (a, b), *_ = np.linalg.lstsq(basis, v[tail], rcond=None)
         measured = complex(a, b)  # a sin + b cos = Im((a + j b) e^{jwt}): the phasor of the response to sin
-        z1 = np.exp(-1j * w * T)
-        h = (num[0] + num[1] * z1) / (den[0] + den[1] * z1)
+        h = response(from_q_to_v, np.array([np.exp(1j * w * T)]))[0]
         assert abs(measured - h) < 1e-9 * abs(h), (f, measured, h)
 
 
@@ -234,6 +235,6 @@ def test_an_encoder_offset_is_read_and_costs_the_tip_its_jacobian_times_the_offs
                                atol=0.05 * np.linalg.norm(jac @ off))  # the tip off by J times the offset
     f = tmp_path / "off.toml"
     f.write_text('[sensor]\nleg_offset_um = [0, 300, 0, 0, 0, 0]\ntwist_offset_urad = -50\n')
-    assert load_hardware(str(f)).info().offset == pytest.approx((0, 3e-4, 0, 0, 0, 0, -5e-5))
+    assert load_hardware(str(f)).encoder_offset == pytest.approx((0, 3e-4, 0, 0, 0, 0, -5e-5))
     with pytest.raises(ParameterError, match=r"encoder offset\[0\] = 0.5 must be finite and within \+-0.1"):
         Encoders(offset=np.array([0.5] + [0.0] * 6))

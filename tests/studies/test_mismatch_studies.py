@@ -31,7 +31,7 @@ def _sweep(levels=(-20.0, 0.0, 20.0), controllers=("cfc",), factor_name="platfor
 
 def test_every_factor_is_exact_at_zero_and_changes_what_it_says() -> None:
     p = Params.nominal()
-    from vgt7sim.sim.hardware import PROFILES
+    from vgt7sim.hardware import PROFILES
     from vgt7sim.sim.mjcf import robot_xml
 
     for name, f in FACTORS.items():
@@ -248,13 +248,13 @@ def test_monte_carlo_samples_follow_their_distributions() -> None:
 
 
 def test_the_hardware_factors_change_what_they_say() -> None:
-    from vgt7sim.sim.hardware import PROFILES
+    from vgt7sim.hardware import PROFILES
     from vgt7sim.studies.factors import HARDWARE_FACTORS, perturb_hardware
 
     ind = PROFILES["industrial"]
     assert set(HARDWARE_FACTORS) == {"encoder_resolution", "computation_delay", "force_lag_bandwidth", "force_limit",
                                      "velocity_filter", "twist_offset", *(f"leg{i}_offset" for i in range(1, 7))}
-    off = perturb_hardware(ind, {"leg2_offset": 0.5, "twist_offset": -1.0}).info().offset
+    off = perturb_hardware(ind, {"leg2_offset": 0.5, "twist_offset": -1.0}).encoder_offset
     assert off == pytest.approx((0.0, 5e-4, 0.0, 0.0, 0.0, 0.0, -1e-3))
     assert factor("encoder_resolution")(ind, 0.5).info().resolution[:6] == (5e-7,) * 6
     assert factor("encoder_resolution")(ind, 0.0).info().resolution == (0.0,) * 7
@@ -267,8 +267,8 @@ def test_the_hardware_factors_change_what_they_say() -> None:
     assert factor("velocity_filter")(ind, 0.0).info().velocity == "difference"
     # every other field unchanged
     changed = factor("computation_delay")(ind, 2).info()
-    assert {k: v for k, v in vars(changed).items() if k != "delay_periods"} == \
-        {k: v for k, v in vars(ind.info()).items() if k != "delay_periods"}
+    assert [p for p in changed.parts if p.kind != "computation-delay"] == \
+        [p for p in ind.info().parts if p.kind != "computation-delay"]
     assert perturb_hardware(ind, {"friction": 10.0}) is ind  # a parameter factor leaves the hardware alone
     assert perturb(p := Params.nominal(), {"computation_delay": 1.0}) is p  # and a hardware factor the parameters
     with pytest.raises(ParameterError, match="must be a whole number"):

@@ -10,7 +10,7 @@ from pathlib import Path
 from vgt7sim.analysis.stability import StabilityReport, analyze
 from vgt7sim.control.registry import CONTROLLERS
 from vgt7sim.files import atomic_write_text
-from vgt7sim.sim.hardware import PROFILES
+from vgt7sim.hardware import PROFILES
 from vgt7sim.sim.spec import RunSpec
 
 

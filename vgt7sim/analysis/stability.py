@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from vgt7sim.control.base import HardwareInfo
-from vgt7sim.control.linear import LinearJoint, difference_blend, loop_systems, margins, sub_stepped_plant
+from vgt7sim.control.linear import LinearJoint, compose_loop, hardware_model, loop_systems, margins
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
@@ -149,62 +149,18 @@ def coupled_loop(controllers: list[LinearJoint], velocity_used: list[tuple[np.nd
     Each joint's controller is ``controllers[j]`` (input its measured ``[q, q-dot]``, output its commanded
     acceleration); its force also carries the friction compensation ``compensation @ v_used``, ``v_used`` the
     velocity it evaluates C at (``velocity_used[j] = (Cv, Dv)``: ``v_used = Cv x + Dv y``). The command passes the
-    delay and the lag joint by joint; the plant integrates ``v' = f - friction @ v`` in sub-steps, the friction
-    implicitly, as MuJoCo does (``friction = M^-1 C_f`` in acceleration units).
+    hardware's parts joint by joint (their own linear models); the plant integrates ``v' = f - friction @ v`` in
+    sub-steps, the friction implicitly, as MuJoCo does (``friction = M^-1 C_f`` in acceleration units).
     """
-    n_j = 7
-    tau = np.asarray(info.lag_time_constant, dtype=float)
-    lag = tau > 0
-    h = period / substeps
-    r = np.where(lag, np.exp(-h / np.where(lag, tau, 1.0)), 0.0)
-    k_imp = np.linalg.inv(np.eye(n_j) + h * friction)
-    dly = int(info.delay_periods)
-    kind = info.velocity
-    beta = difference_blend(info.velocity_cutoff_hz, period) if kind == "filtered" else 1.0
-    ns = 0 if kind == "true" else 2
-    nc = [c.states for c in controllers]
-    offs = np.cumsum([0, *nc])
-    n_plant, n_buf, n_sens = 3 * n_j, dly * n_j, ns * n_j
-    n = n_plant + n_buf + n_sens + int(offs[-1])
-
-    # the step of every state at once: the columns of the identity, propagated (the map is linear)
-    s = np.eye(n)
-    m = n
-    q, v, f = s[:n_j], s[n_j:2 * n_j], s[2 * n_j:3 * n_j]
-    buf = s[n_plant:n_plant + n_buf].reshape(dly, n_j, m) if dly else None
-    sens = s[n_plant + n_buf:n_plant + n_buf + n_sens].reshape(ns, n_j, m) if ns else None
-    xc = s[n_plant + n_buf + n_sens:]
-    vm = v if kind == "true" else (1.0 - beta) * sens[1] + beta * (q - sens[0]) / period
-    u, vu, xc_next = np.zeros((n_j, m)), np.zeros((n_j, m)), []
-    for j, c in enumerate(controllers):
-        x = xc[offs[j]:offs[j + 1]]
-        y = np.vstack([q[j], vm[j]])
-        u[j] = (c.C @ x + c.D @ y)[0]
-        cv, dv = velocity_used[j]
-        vu[j] = cv @ x + dv @ y
-        xc_next.append(c.A @ x + c.B @ y)
-    cmd = u + compensation @ vu
-    a = buf[0] if dly else cmd
-    lag_col, r_col = lag[:, None], r[:, None]
-    for _ in range(substeps):
-        force = np.where(lag_col, f, a)
-        v = k_imp @ (v + h * force)
-        q = q + h * v
-        f = np.where(lag_col, a + (f - a) * r_col, 0.0)
-    rows = [q, v, f]
-    if dly:
-        rows.append(np.concatenate([buf[1:], cmd[None]]).reshape(dly * n_j, m))
-    if ns:
-        rows += [s[:n_j], vm]  # the last measured q, the last estimate
-    rows += xc_next
-    return np.vstack(rows)
+    hw = hardware_model(info, period, substeps)
+    return compose_loop(controllers, hw, list(range(7)), period, substeps, friction=friction,
+                        compensation=compensation, velocity_used=velocity_used)[0]
 
 
 def analyze_joint(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float, variant: str = "",
                   substeps: int = 10) -> JointLoop:
     """The analysis of one joint's loop (:class:`JointLoop`), the plant integrated in ``substeps`` sub-steps."""
-    plant = sub_stepped_plant(float(info.lag_time_constant[joint]), period, substeps)
-    a_cl, open_loop = loop_systems(ctl, info, joint, period, plant)
+    a_cl, open_loop = loop_systems(ctl, info, joint, period, substeps=substeps)
     eig = np.linalg.eigvals(a_cl)
     k = int(np.argmax(np.abs(eig)))
     radius = float(abs(eig[k]))
@@ -233,6 +189,11 @@ def analyze(spec: RunSpec) -> StabilityReport:
     if not callable(variants):
         return StabilityReport(res.controller_name, res.hardware.name, period, (),
                                note=" (it declares no linear_variants())")
+    missing = hardware_model(info, period, spec.settings.substeps).missing
+    if missing:
+        return StabilityReport(res.controller_name, res.hardware.name, period, (),
+                               note=f" (hardware part {', '.join(missing)} has no linear model: linearize() returned "
+                                    "None, so the loop is not analysed)")
     joints = []
     plant_params = spec.plant_params or Params.nominal()
     model_params = spec.model_params or Params.nominal()

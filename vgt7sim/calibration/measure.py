@@ -22,9 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vgt7sim.errors import AssemblyError, CalibrationError, JointLimitError
+from vgt7sim.hardware import Hardware, load_hardware
 from vgt7sim.model.kinematics import check_limits
 from vgt7sim.params import Params
-from vgt7sim.sim.hardware import Hardware, load_hardware
 from vgt7sim.sim.plant import Plant
 from vgt7sim.sim.settings import PlantSettings
 from vgt7sim.sim.tracker import Tracker
@@ -78,7 +78,7 @@ def measure_poses(targets: np.ndarray, plant_params: Params | None, hardware: st
         raise CalibrationError(f"samples must be an integer in [1, 10000], got {samples!r}")
     plant_params = plant_params or Params.nominal()
     hw = load_hardware(hardware)
-    offset = np.asarray(hw.info().offset)
+    offset = np.asarray(hw.encoder_offset)
     plant = Plant(plant_params, settings)
     sensor = copy.deepcopy(hw.sensor)
     sensor_rng, tracker_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(

@@ -20,9 +20,9 @@ from vgt7sim.calibration.measure import SETTLE_S, Measurements, measure_poses
 from vgt7sim.calibration.model import PARAMETER_NAMES, pack, predict
 from vgt7sim.calibration.poses import candidate_poses, observability, select_poses
 from vgt7sim.errors import CalibrationError
+from vgt7sim.hardware import Hardware, load_hardware
 from vgt7sim.model.kinematics import tip_jets
 from vgt7sim.params import Module, Params
-from vgt7sim.sim.hardware import Hardware, load_hardware, rebuild
 from vgt7sim.sim.settings import PlantSettings
 from vgt7sim.sim.tracker import Tracker
 
@@ -47,7 +47,7 @@ def random_robot(rng: np.random.Generator, *, base: Params | None = None, hardwa
     m1, m2 = base.module1, base.module2
     params = base.replace(module1=Module(b=m1.b + g[0], d=m1.d + g[1]), module2=Module(b=m2.b + g[2], d=m2.d + g[3]),
                           h1=base.h1 + g[4])
-    hw = rebuild(load_hardware(hardware), offset=tuple(float(v) for v in off))
+    hw = load_hardware(hardware).with_encoder_offset(off)
     levels = {**{n: float(v * 1e3) for n, v in zip(("b1", "d1", "b2", "d2", "h1"), g, strict=True)},
               **{f"leg{i + 1}_offset": float(off[i] * 1e3) for i in range(6)}, "twist_offset": float(off[6] * 1e3)}
     return params, hw, levels
@@ -55,7 +55,7 @@ def random_robot(rng: np.random.Generator, *, base: Params | None = None, hardwa
 
 def true_vector(plant_params: Params, hardware: str | Hardware, tracker: Tracker) -> np.ndarray:
     """The parameter vector of the plant itself (its geometry, its encoders' true offsets, the tracker's pose)."""
-    offsets = load_hardware(hardware).info().offset
+    offsets = load_hardware(hardware).encoder_offset
     return pack(plant_params.replace(encoder_offset=offsets), tracker.rotation.T, -tracker.rotation.T @ tracker.position)
 
 

@@ -11,7 +11,11 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from vgt7sim.control.hardware_info import HardwareInfo, PartInfo
 from vgt7sim.errors import ParameterError, check_finite_array
+
+__all__ = ["Action", "Controller", "Diagnostic", "HardwareInfo", "Observation", "Option", "PartInfo", "Setup",
+           "check_gains", "check_period", "resolve_options"]
 
 
 @dataclass(frozen=True)
@@ -65,46 +69,6 @@ class Action:
 
     force: np.ndarray
     diagnostics: Mapping[str, object] = field(default_factory=dict)
-
-
-_NONE7 = (0.0,) * 7
-_INF7 = (math.inf,) * 7
-
-
-@dataclass(frozen=True)
-class HardwareInfo:
-    """What a controller may know of the hardware it runs on (from its :class:`Setup`, never from the plant).
-
-    Attributes:
-        name: the hardware profile's name (``ideal``: MuJoCo's exact joints, the force applied at once).
-        delay_periods: whole control periods between a measurement and the force computed from it reaching the
-            plant (0: none).
-        lag_time_constant: the first-order lag of each actuator's force behind its command (7,) [s] (0: none).
-        force_limit: the most force each actuator delivers (7,) [N, N m] (inf: unlimited).
-        velocity: how the measured q-dot is estimated: ``true``, ``difference`` (backward difference of the
-            measured q) or ``filtered`` (that difference through a first-order low pass).
-        velocity_cutoff_hz: the low pass of the ``filtered`` estimate [Hz] (None otherwise).
-        resolution: the encoders' count per joint (7,) [m, rad] (0: not quantized).
-        noise: RMS white noise on each measured joint (7,) [m, rad].
-        offset: the encoders' zero offsets [m, rad] (7,): a profile's own (``Hardware.info()``: its encoder reads the
-            true joint plus this); in a controller's ``Setup``, the offsets its model believes
-            (``Params.encoder_offset``), which the run has already subtracted from every reading it observes.
-    """
-
-    name: str = "ideal"
-    delay_periods: int = 0
-    lag_time_constant: tuple[float, ...] = _NONE7
-    force_limit: tuple[float, ...] = _INF7
-    velocity: str = "true"
-    velocity_cutoff_hz: float | None = None
-    resolution: tuple[float, ...] = _NONE7
-    noise: tuple[float, ...] = _NONE7
-    offset: tuple[float, ...] = _NONE7
-
-    @property
-    def ideal(self) -> bool:
-        """Exact joints, no delay, no lag, no limits."""
-        return self == HardwareInfo(name=self.name)
 
 
 @dataclass(frozen=True)

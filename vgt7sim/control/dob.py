@@ -33,6 +33,7 @@ import numpy as np
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Option, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.linear import LinearJoint, linear_map
+from vgt7sim.control.statespace import difference_blend
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 
@@ -84,7 +85,7 @@ class DisturbanceObserverControl(ComputedForceControl):
             self.set_gains(*(np.diag(g) for g in critical_gains(fn)))
         self.bandwidth_hz = bw
         # exact discretisation of a first-order low pass at the control rate (1: no filter)
-        self._blend = 1.0 if bw is None else 1.0 - math.exp(-2.0 * math.pi * bw * self.period)
+        self._blend = 1.0 if bw is None else difference_blend(bw, self.period)
         self.reset()
 
     def reset(self) -> None:

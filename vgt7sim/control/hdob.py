@@ -33,7 +33,6 @@ It knows its hardware only from ``setup.hardware`` (architecture rule 8), never 
 from __future__ import annotations
 
 import copy
-import math
 from collections import deque
 from typing import ClassVar
 
@@ -51,6 +50,7 @@ from vgt7sim.control.linear import (
     loop_systems,
     margins,
 )
+from vgt7sim.control.statespace import lag_bandwidth_hz
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 
@@ -102,7 +102,7 @@ class _Group:
         self.L = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)  # (n, outputs)
         self.C = c
         ac, bc = joint_plant(tau, period)
-        lag_hz = 1.0 / (2.0 * math.pi * tau) if self.lag else None
+        lag_hz = lag_bandwidth_hz(tau) if self.lag else None
         extra = max(lag_hz, 1.5 * fn_hz) if lag_hz else None
         z_ctl = np.exp(continuous_poles(fn_hz, ac.shape[0], extra_hz=extra) * period)
         self.K = place_poles(ac, bc, z_ctl).gain_matrix[0]
@@ -151,8 +151,11 @@ def _design(info: HardwareInfo, joints: np.ndarray, tau: float, period: float, d
     """The design of a group of joints: at ``fn``, or (None) at the fastest of :data:`TRACKING_FREQUENCIES_HZ` whose
     loop keeps :data:`MIN_GAIN_MARGIN_DB` and :data:`MIN_PHASE_MARGIN_DEG` (the slowest if none does)."""
     key = (info, tuple(joints.tolist()), tau, period, delay, fn, tuple(sorted(noise.items())))
-    if key not in _DESIGNS:
-        group = None
+    try:
+        group = _DESIGNS.get(key)
+    except TypeError:  # a user's part described with unhashable fields: designed afresh, not kept
+        key, group = None, None
+    if group is None:
         for f in (fn,) if fn is not None else TRACKING_FREQUENCIES_HZ:
             group = _Group(joints, tau, period, delay, f, noise)
             if fn is not None:
@@ -161,8 +164,9 @@ def _design(info: HardwareInfo, joints: np.ndarray, tau: float, period: float, d
             gm, pm, _ = margins(open_loop, period, points=600)
             if gm >= MIN_GAIN_MARGIN_DB and pm >= MIN_PHASE_MARGIN_DEG:
                 break
-        _DESIGNS[key] = group
-    return copy.copy(_DESIGNS[key])
+        if key is not None:
+            _DESIGNS[key] = group
+    return copy.copy(group)
 
 
 _DESIGNS: dict = {}

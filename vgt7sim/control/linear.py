@@ -4,60 +4,27 @@ stability analysis (:mod:`vgt7sim.analysis`) composes.
 Under computed-force control the controller's model is exact to about 1 %, so each joint moves as a double
 integrator driven by the commanded acceleration ``a``: ``q'' = a + d``. A drive with a first-order force lag of
 time constant ``tau`` turns that into ``q'' = f + d``, ``tau f' = a - f``. :func:`joint_plant` discretises it exactly
-under the zero-order hold of one control period. :class:`LinearJoint` is a discrete state space
-``x+ = A x + B y``, ``u = C x + D y``; :func:`linear_map` reads one off any linear step function.
+under the zero-order hold of one control period (a controller's own design model).
+
+The loop as the plant runs it is composed from the hardware's parts (:func:`compose_loop`): each part's linear model
+(:meth:`~vgt7sim.control.hardware_info.PartInfo.linearize`: the sensor's at the control rate, each actuator stage's
+at the control rate or in every sub-step) around the joints integrated as MuJoCo integrates them (semi-implicit
+Euler in the run's sub-steps, the legs' viscous friction implicitly). :class:`LinearJoint` (a discrete state space
+``x+ = A x + B y``, ``u = C x + D y``) and :func:`linear_map` are in :mod:`vgt7sim.control.statespace`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
-from vgt7sim.control.base import HardwareInfo
+from vgt7sim.control.hardware_info import HardwareInfo
+from vgt7sim.control.statespace import LinearJoint, difference_blend, linear_map, zoh
 
-
-@dataclass(frozen=True)
-class LinearJoint:
-    """A discrete-time state space ``x_k+1 = A x_k + B y_k``, ``u_k = C x_k + D y_k`` (one joint).
-
-    For a controller the input ``y`` is the measured ``[q, q-dot]`` of the joint and the output ``u`` its
-    commanded acceleration, the desired motion set to zero (the loop's stability does not depend on it).
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-
-    @property
-    def states(self) -> int:
-        return self.A.shape[0]
-
-
-def linear_map(step: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]], n_state: int, n_in: int,
-               ) -> LinearJoint:
-    """The state space of a linear ``step(x, y) -> (x_next, u)``, read off its response to unit vectors."""
-    cols_x = [step(e, np.zeros(n_in)) for e in np.eye(n_state)] if n_state else []
-    cols_y = [step(np.zeros(n_state), e) for e in np.eye(n_in)]
-    n_out = np.atleast_1d(cols_y[0][1]).size
-    A = np.array([c[0] for c in cols_x]).T.reshape(n_state, n_state)
-    C = np.array([np.atleast_1d(c[1]) for c in cols_x]).T.reshape(n_out, n_state)
-    B = np.array([c[0] for c in cols_y]).T.reshape(n_state, n_in)
-    D = np.array([np.atleast_1d(c[1]) for c in cols_y]).T.reshape(n_out, n_in)
-    return LinearJoint(A, B, C, D)
-
-
-def zoh(a: np.ndarray, b: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
-    """The exact discretisation of ``x' = a x + b u`` with ``u`` held over ``period``."""
-    n, m = a.shape[0], b.shape[1]
-    big = np.zeros((n + m, n + m))
-    big[:n, :n], big[:n, n:] = a, b
-    e = expm(big * period)
-    return e[:n, :n], e[:n, n:]
+__all__ = ["HardwareModel", "LinearJoint", "compose_loop", "continuous_poles", "difference_blend", "hardware_model",
+           "joint_plant", "linear_map", "loop_systems", "margins", "response", "zoh"]
 
 
 def joint_plant(tau: float, period: float, *, disturbance: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -96,76 +63,161 @@ def continuous_poles(natural_frequency_hz: float, n: int, *, damping: float = 0.
     return np.array(poles[:n])
 
 
-def difference_blend(cutoff_hz: float, period: float) -> float:
-    """``beta`` of a filtered difference: the exact discretisation of a first-order low pass at ``period``."""
-    return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * period)
+@dataclass(frozen=True)
+class HardwareModel:
+    """The linear models of a hardware's parts (:meth:`~vgt7sim.control.hardware_info.PartInfo.linearize`), each a
+    tuple of seven per-joint systems: what :func:`compose_loop` closes the loop with.
 
-
-def sub_stepped_plant(tau: float, period: float, substeps: int) -> tuple[np.ndarray, np.ndarray]:
-    """One joint as the plant integrates it: ``substeps`` semi-implicit Euler steps of ``h = period / substeps``
-    (``v += h a``, then ``q += h v``: MuJoCo's Euler and discrete integrators) with the command held, the lag's
-    state integrated exactly and its value at each sub-step's start applied (MuJoCo's ``filterexact``).
-
-    Unlike :func:`joint_plant` (the continuous joint under the hold, whose position responds to a period's
-    acceleration with ``T^2 / 2`` now and ``T^2 / 2`` a period later: a zero at z = -1), this one gives
-    ``(1 + 1/n) T^2 / 2`` and ``(1 - 1/n) T^2 / 2``: some response at half the control rate, which a controller with
-    much gain there turns into a divergence. States as :func:`joint_plant`'s; returns ``(A, B)``.
+    Attributes:
+        sensor: the sensor's (input the true ``[q, q-dot]``, output the measured ones); None: the exact joints.
+        period_stages: the actuator stages that act once per control period, in the order they act.
+        substep_stages: the stages that act in every plant sub-step, in order (none when the plant's own model
+            already holds them: :func:`hardware_model` with ``substeps=None``).
+        missing: the kinds of the parts without a linear model (left out: the analysis says so).
     """
-    h = period / substeps
-    lag = tau > 0
-    n = 3 if lag else 2
-    a = np.eye(n)
-    b = np.zeros((n, 1))
-    if lag:
-        r = math.exp(-h / tau)
-        a_s = np.array([[1.0, h, h * h], [0.0, 1.0, h], [0.0, 0.0, r]])
-        b_s = np.array([[0.0], [0.0], [1.0 - r]])
-    else:
-        a_s = np.array([[1.0, h], [0.0, 1.0]])
-        b_s = np.array([[h * h], [h]])
-    for _ in range(substeps):
-        a, b = a_s @ a, a_s @ b + b_s
-    return a, b
+
+    sensor: tuple[LinearJoint, ...] | None
+    period_stages: tuple[tuple[LinearJoint, ...], ...]
+    substep_stages: tuple[tuple[LinearJoint, ...], ...]
+    missing: tuple[str, ...] = ()
 
 
-def loop_systems(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float,
-                 plant: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, LinearJoint]:
-    """The closed loop's state matrix and the open loop broken at the controller's output (input: the command that
-    enters the hardware, output: the controller's command), for one joint (the plant's states first: ``[q, v]`` or
-    ``[q, v, f]``). ``plant``: the joint's ``(A, B)`` (default: :func:`joint_plant`, the continuous joint)."""
-    tau = float(info.lag_time_constant[joint])
-    ap, bp = joint_plant(tau, period) if plant is None else plant
-    npl = ap.shape[0]
-    dly = int(info.delay_periods)
-    kind = info.velocity
-    beta = difference_blend(info.velocity_cutoff_hz, period) if kind == "filtered" else 1.0
-    ns = 0 if kind == "true" else 2  # the last measured q and the last estimate
-    nc = ctl.states
-    n = npl + dly + ns + nc
-
-    def parts(s: np.ndarray):
-        xp, buf, xs, xc = s[:npl], s[npl:npl + dly], s[npl + dly:npl + dly + ns], s[npl + dly + ns:]
-        q = xp[0]
-        if kind == "true":
-            v = xp[1]
+def hardware_model(info: HardwareInfo, period: float, substeps: int | None) -> HardwareModel:
+    """The linear models of the parts of ``info`` at the control ``period`` [s] and ``substeps`` plant sub-steps per
+    period (None: the stages that act in the sub-steps are left to the plant's model, :func:`joint_plant`)."""
+    sensor, per_period, per_substep, missing = None, [], [], []
+    for part in info.parts:
+        if part.role == "actuator" and part.acts == "substep" and substeps is None:
+            continue
+        lin = part.linearize(period, substeps if substeps is not None else 1)
+        if lin is None:
+            missing.append(part.kind)
+            continue
+        lin = tuple(lin)
+        if len(lin) != 7 or not all(isinstance(x, LinearJoint) for x in lin):
+            raise ValueError(f"hardware part {part.kind}: linearize() must return 7 LinearJoint, got {lin!r}")
+        if part.role == "sensor":
+            sensor = lin
+        elif part.acts == "period":
+            per_period.append(lin)
         else:
-            v = (1.0 - beta) * xs[1] + beta * (q - xs[0]) / period
-        y = np.array([q, v])
-        u = float((ctl.C @ xc + ctl.D @ y)[0])
-        return xp, buf, xc, y, u, (np.array([q, v]) if ns else np.zeros(0))
+            per_substep.append(lin)
+    return HardwareModel(sensor, tuple(per_period), tuple(per_substep), tuple(missing))
 
-    def advance(s: np.ndarray, w: float):
-        xp, buf, xc, y, u, xs_next = parts(s)
-        a = buf[0] if dly else w
-        buf_next = np.concatenate([buf[1:], [w]]) if dly else buf
-        return np.concatenate([ap @ xp + bp[:, 0] * a, buf_next, xs_next, ctl.A @ xc + ctl.B @ y]), u
 
-    def closed(s: np.ndarray, _y: np.ndarray):
-        _, _, _, _, u, _ = parts(s)
-        return advance(s, u)[0], np.zeros(1)
+class _Layout:
+    """Where each block's states sit in the loop's state vector."""
 
-    a_cl = linear_map(closed, n, 1).A
-    open_loop = linear_map(lambda s, w: advance(s, float(w[0])), n, 1)
+    def __init__(self) -> None:
+        self.size = 0
+
+    def take(self, n: int) -> slice:
+        out = slice(self.size, self.size + n)
+        self.size += n
+        return out
+
+
+def compose_loop(controllers: list[LinearJoint], hw: HardwareModel, joints: list[int], period: float,
+                 substeps: int | None = None, *, plant: list[tuple[np.ndarray, np.ndarray]] | None = None,
+                 friction: np.ndarray | None = None, compensation: np.ndarray | None = None,
+                 velocity_used: list[tuple[np.ndarray, np.ndarray]] | None = None,
+                 ) -> tuple[np.ndarray, LinearJoint | None]:
+    """The loop of the ``joints`` (one or all seven) closed through their hardware: its state matrix, and (one
+    joint) the open loop broken at the controller's output (input: the command that enters the hardware; output:
+    the controller's command).
+
+    Each period: the sensor measures the joint (its model at the control rate), the controller computes its
+    commanded acceleration (``controllers[i]``: input the measured ``[q, q-dot]``, output the command) plus, if
+    given, the friction compensation ``compensation @ v_used`` at the velocity it uses (``velocity_used[i] = (Cv,
+    Dv)``: ``v_used = Cv x + Dv y``), the period stages pass it on in order, and the plant integrates the period:
+    ``plant[i] = (A, B)`` at the control rate, or ``substeps`` semi-implicit Euler steps (``v += h f``, then ``q +=
+    h v``: MuJoCo's Euler) with each sub-step stage's output applied, the legs' viscous friction ``friction``
+    (acceleration units, ``M^-1 C_f``, n x n) implicitly, as MuJoCo does.
+    """
+    n = len(joints)
+    lay = _Layout()
+    if plant is None:
+        s_q, s_v = lay.take(n), lay.take(n)
+    else:
+        s_p = [lay.take(a.shape[0]) for a, _ in plant]
+    s_sub = [[lay.take(st[j].states) for j in joints] for st in hw.substep_stages] if plant is None else []
+    s_per = [[lay.take(st[j].states) for j in joints] for st in hw.period_stages]
+    s_sen = [lay.take(hw.sensor[j].states) for j in joints] if hw.sensor is not None else []
+    s_ctl = [lay.take(c.states) for c in controllers]
+    big_n = lay.size
+    h = period / substeps if substeps else period
+    k_imp = None if friction is None else np.linalg.inv(np.eye(n) + h * np.asarray(friction))
+
+    def step(s: np.ndarray, w: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        out = np.zeros_like(s)
+        qv = [(s[s_q][i], s[s_v][i]) if plant is None else (s[s_p[i]][0], s[s_p[i]][1]) for i in range(n)]
+        u, vu = [], []
+        for i, j in enumerate(joints):
+            true = np.vstack(qv[i])
+            if hw.sensor is not None:
+                sen, x = hw.sensor[j], s[s_sen[i]]
+                y = sen.C @ x + sen.D @ true
+                out[s_sen[i]] = sen.A @ x + sen.B @ true
+            else:
+                y = true
+            ctl, x = controllers[i], s[s_ctl[i]]
+            u.append((ctl.C @ x + ctl.D @ y)[0])
+            out[s_ctl[i]] = ctl.A @ x + ctl.B @ y
+            if velocity_used is not None:
+                cv, dv = velocity_used[i]
+                vu.append(cv @ x + dv @ y)
+        u = np.array(u)
+        cmd = w if w is not None else (u if compensation is None else u + np.asarray(compensation) @ np.array(vu))
+        a = [cmd[i][None, :] for i in range(n)]
+        for st, sl in zip(hw.period_stages, s_per, strict=True):
+            for i, j in enumerate(joints):
+                sys, x = st[j], s[sl[i]]
+                a[i], out[sl[i]] = sys.C @ x + sys.D @ a[i], sys.A @ x + sys.B @ a[i]
+        if plant is not None:
+            for i, (ap, bp) in enumerate(plant):
+                out[s_p[i]] = ap @ s[s_p[i]] + bp @ a[i]
+            return out, u
+        xs = [[s[sl[i]] for i in range(n)] for sl in s_sub]
+        out[s_q], out[s_v] = _sub_steps(a, s[s_q], s[s_v], xs, hw.substep_stages, joints, substeps, h, k_imp)
+        for k, sl in enumerate(s_sub):
+            for i in range(n):
+                out[sl[i]] = xs[k][i]
+        return out, u
+
+    a_cl = step(np.eye(big_n), None)[0]
+    if n != 1:
+        return a_cl, None
+    cols, u = step(np.hstack([np.eye(big_n), np.zeros((big_n, 1))]),
+                   np.hstack([np.zeros((1, big_n)), np.ones((1, 1))]))
+    return a_cl, LinearJoint(cols[:, :big_n], cols[:, big_n:], u[:, :big_n], u[:, big_n:])
+
+
+def _sub_steps(a: list[np.ndarray], q: np.ndarray, v: np.ndarray, xs: list[list[np.ndarray]], stages, joints,
+               substeps: int, h: float, k_imp: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The joints over one period of ``substeps`` semi-implicit Euler steps, the held command ``a`` passing the
+    sub-step stages (their states ``xs`` updated in place) in each: the joints' ``(q, v)`` at its end."""
+    for _ in range(substeps):
+        f = list(a)
+        for k, st in enumerate(stages):
+            for i, j in enumerate(joints):
+                sys, x = st[j], xs[k][i]
+                f[i], xs[k][i] = sys.C @ x + sys.D @ f[i], sys.A @ x + sys.B @ f[i]
+        v = v + h * np.vstack(f)
+        if k_imp is not None:
+            v = k_imp @ v
+        q = q + h * v
+    return q, v
+
+
+def loop_systems(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float, *,
+                 substeps: int | None = None) -> tuple[np.ndarray, LinearJoint]:
+    """One joint's closed loop (state matrix) and its open loop broken at the controller's output, composed from the
+    hardware's parts (:func:`compose_loop`). ``substeps``: the plant integrated as MuJoCo integrates it, in that many
+    sub-steps per period, with the stages that act in them; None: the continuous joint under the hold with the drive
+    lag of ``info`` (:func:`joint_plant`: a controller's design model)."""
+    hw = hardware_model(info, period, substeps)
+    plant = None if substeps is not None else [joint_plant(float(info.lag_time_constant[joint]), period)]
+    a_cl, open_loop = compose_loop([ctl], hw, [joint], period, substeps, plant=plant)
     return a_cl, open_loop
 
 

@@ -50,3 +50,40 @@ def cross_cols(jac: np.ndarray, r: np.ndarray) -> np.ndarray:
 def matvec(mat: np.ndarray, vec: np.ndarray) -> np.ndarray:
     """Matrix-vector products over leading dimensions: (..., i, j) x (..., j) -> (..., i)."""
     return np.einsum("...ij,...j->...i", mat, vec)
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """``[v]x`` (..., 3, 3) of vectors (..., 3): ``skew(a) @ b = a x b``."""
+    v = np.asarray(v, dtype=float)
+    z = np.zeros(v.shape[:-1])
+    x, y, w = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack((np.stack((z, -w, y), -1), np.stack((w, z, -x), -1), np.stack((-y, x, z), -1)), -2)
+
+
+def exp_so3(omega: np.ndarray) -> np.ndarray:
+    """The rotation matrix ``Exp(omega)`` of a rotation vector (3,) [rad] (Rodrigues)."""
+    omega = np.asarray(omega, dtype=float)
+    th = float(np.linalg.norm(omega))
+    k = skew(omega)
+    if th < 1e-8:
+        return np.eye(3) + k + 0.5 * (k @ k)
+    return np.eye(3) + np.sin(th) / th * k + (1.0 - np.cos(th)) / th**2 * (k @ k)
+
+
+def log_so3(rot: np.ndarray) -> np.ndarray:
+    """The rotation vector (3,) [rad] of a rotation matrix (inverse of :func:`exp_so3` for angles below pi)."""
+    rot = np.asarray(rot, dtype=float)
+    cos = np.clip(0.5 * (np.trace(rot) - 1.0), -1.0, 1.0)
+    th = float(np.arccos(cos))
+    w = 0.5 * np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
+    return w if th < 1e-8 else w * th / np.sin(th)
+
+
+def right_jacobian_so3(omega: np.ndarray) -> np.ndarray:
+    """``J_r(omega)``: ``Exp(omega + delta) = Exp(omega) Exp(J_r(omega) delta)`` to first order."""
+    omega = np.asarray(omega, dtype=float)
+    th = float(np.linalg.norm(omega))
+    k = skew(omega)
+    if th < 1e-6:
+        return np.eye(3) - 0.5 * k + (k @ k) / 6.0
+    return np.eye(3) - (1.0 - np.cos(th)) / th**2 * k + (th - np.sin(th)) / th**3 * (k @ k)

@@ -27,21 +27,19 @@ import mediapy
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-import vgt7sim
+from vgt7sim import gl
 from vgt7sim.errors import ParameterError, RenderError, UnknownNameError
 from vgt7sim.files import atomic_write_bytes, check_writable_file
+from vgt7sim.output.replay import DESIRED_RGBA, TRACE_RGBA, path_indices, qpos_addresses, trace_indices
 from vgt7sim.output.run_dir import load_run
 from vgt7sim.params import Params
-from vgt7sim.sim.mjcf import CAMERAS, JOINT_NAMES, load_model
+from vgt7sim.sim.mjcf import CAMERAS, load_model
 
-BACKENDS = ("egl", "osmesa")
+BACKENDS = gl.OFFSCREEN
 #: The ranges of the render settings that size the work, and the most frames one video may have (20 minutes at 30 fps;
 #: about 30 ms a frame here, so some 20 minutes of rendering).
 BOUNDS = {"fps": (0.1, 240.0), "speed": (0.001, 1000.0), "magnify": (0.001, 1.0e6)}
 MAX_FRAMES = 36_000
-#: colours (RGBA) of the drawn paths
-DESIRED_RGBA = (0.10, 0.10, 0.10, 1.0)
-TRACE_RGBA = (0.0, 0.85, 0.2, 1.0)
 
 
 def _frame_along(axis: np.ndarray) -> np.ndarray:
@@ -53,15 +51,11 @@ def _frame_along(axis: np.ndarray) -> np.ndarray:
 
 def _loaded_backend() -> str | None:
     """The GL back end MuJoCo loaded in this process (it reads MUJOCO_GL once, at import)."""
-    try:  # an internal module of mujoco's python bindings, absent from some builds: optional on purpose
-        from mujoco.rendering.classic import gl_context
-    except Exception:  # noqa: BLE001
-        return None
-    return getattr(gl_context, "_MUJOCO_GL", None) or "glfw"
+    return gl.loaded_backend()
 
 
 def _user_backend() -> str | None:
-    return vgt7sim._USER_MUJOCO_GL
+    return gl.USER_CHOICE
 
 
 @dataclass(frozen=True)
@@ -111,13 +105,6 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def trace_indices(k: int, segments: int) -> np.ndarray:
-    """The recorded samples that draw the actual tip's trace up to sample ``k``: every stride-th, thinned to at most
-    ``segments`` segments, always ending at ``k`` (the render, the viewer and the rerun export draw the same)."""
-    stride = max(1, int(np.ceil((k + 1) / segments)))
-    return np.unique(np.concatenate((np.arange(0, k + 1, stride), [k])))
-
-
 class Replay:
     """A run directory opened for replay."""
 
@@ -142,9 +129,7 @@ class Replay:
 
     def path_points(self, segments: int) -> np.ndarray:
         """Points of the desired path, shape (m, 3) [m]."""
-        n = len(self.t)
-        idx = np.unique(np.linspace(0, n - 1, segments + 1).astype(int))
-        return self.series["r_des"][idx]
+        return self.series["r_des"][path_indices(len(self.t), segments)]
 
 
 def project(model, data, camera: str, points: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -175,7 +160,7 @@ class Scene:
         self.settings = settings
         self.model = load_model(params)
         self.data = mujoco.MjData(self.model)
-        self._qadr = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in JOINT_NAMES])
+        self._qadr = qpos_addresses(self.model)
         try:
             self.renderer = mujoco.Renderer(self.model, settings.height, settings.width)
         except Exception as exc:
@@ -385,7 +370,7 @@ def render_run(run_dir: Path | str, *, out: Path | str | None = None, still: flo
             raise ParameterError(f"a video of this run at {settings.fps:g} fps and speed {settings.speed:g} has {n} "
                                  f"frames; at most {MAX_FRAMES} are rendered (raise --speed or lower --fps)")
     out = None if out is None else check_writable_file(out, suffix=".png" if still is not None else ".mp4")
-    current = os.environ.get("MUJOCO_GL", "")
+    current = gl.current()
     tried = []
     try:
         tried.append(f"{_loaded_backend() or current} (in process)")

@@ -21,9 +21,9 @@ import numpy as np
 
 from vgt7sim.errors import OutputPathError, ParameterError
 from vgt7sim.files import check_writable_file
-from vgt7sim.output.render import trace_indices
+from vgt7sim.output.replay import qpos_addresses, trace_indices
 from vgt7sim.output.run_dir import load_run
-from vgt7sim.sim.mjcf import JOINT_NAMES, load_model
+from vgt7sim.sim.mjcf import load_model
 
 #: The timeline of the recording.
 TIMELINE = "time"
@@ -74,7 +74,7 @@ def body_poses(model, qpos15: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     import mujoco
 
     data = mujoco.MjData(model)
-    qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in JOINT_NAMES])
+    qadr = qpos_addresses(model)
     pos = np.empty((len(qpos15), model.nbody, 3))
     quat = np.empty((len(qpos15), model.nbody, 4))
     for k, q in enumerate(qpos15):

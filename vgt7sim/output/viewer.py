@@ -27,10 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
+from vgt7sim import gl
 from vgt7sim.errors import ParameterError, ViewerError
-from vgt7sim.output.render import trace_indices
+from vgt7sim.output.replay import DESIRED_RGBA, TRACE_RGBA, qpos_addresses, trace_indices
 from vgt7sim.output.run_dir import load_run
-from vgt7sim.sim.mjcf import JOINT_NAMES, load_model
+from vgt7sim.sim.mjcf import load_model
 
 #: GLFW key codes the viewer answers (GLFW's own numbering, as MuJoCo's viewer passes them on).
 KEY_SPACE, KEY_RIGHT, KEY_LEFT, KEY_DOWN, KEY_UP, KEY_HOME = 32, 262, 263, 264, 265, 268
@@ -38,8 +39,6 @@ KEY_SPACE, KEY_RIGHT, KEY_LEFT, KEY_DOWN, KEY_UP, KEY_HOME = 32, 262, 263, 264, 
 SPEED_RANGE = (1.0 / 64.0, 64.0)
 #: Segments of the drawn path and of the trace (the viewer's scene holds a few thousand geoms).
 PATH_SEGMENTS, TRACE_SEGMENTS = 400, 600
-DESIRED_RGBA = (0.1, 0.1, 0.1, 1.0)
-TRACE_RGBA = (0.0, 0.85, 0.2, 1.0)
 
 
 def check_speed(speed: float) -> float:
@@ -153,9 +152,9 @@ def check_display() -> None:
         raise ViewerError("vgt7sim view opens MuJoCo's interactive viewer, which needs a display, and neither "
                           "DISPLAY nor WAYLAND_DISPLAY is set; headless, use vgt7sim render RUN_DIR (a video) or "
                           "vgt7sim export RUN_DIR --rerun FILE.rrd")
-    gl = os.environ.get("MUJOCO_GL", "").lower()
-    if gl in ("egl", "osmesa"):
-        raise ViewerError(f"MUJOCO_GL={gl} renders offscreen only; vgt7sim view needs a window (unset MUJOCO_GL or "
+    backend = gl.current()
+    if backend in gl.OFFSCREEN:
+        raise ViewerError(f"MUJOCO_GL={backend} renders offscreen only; vgt7sim view needs a window (unset MUJOCO_GL or "
                           "set it to glfw)")
 
 
@@ -188,7 +187,7 @@ def view(run_dir: Path | str, *, speed: float = 1.0, loop: bool = False) -> None
 
     model = load_model(rec.plant_params)
     data = mujoco.MjData(model)
-    qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in JOINT_NAMES])
+    qadr = qpos_addresses(model)
     play = Playback(rec.series["t"], speed=speed, loop=loop)
     label = rec.summary.get("label", rec.dir.name)
     try:

@@ -105,8 +105,11 @@ class ClosedLoop:
         self._q, self._qd, self._qdd, self._r = (_read_only(x) for x in (plan.q, plan.qd, plan.qdd, plan.r))
         self._seeds = np.random.SeedSequence(spec.seed).spawn(3)  # the forces, the controller, the sensor
         self.model = DynamicsModel(spec.model_params or Params.nominal(), spec.body_set)
-        self.plant = Plant(spec.plant_params or Params.nominal(), spec.settings,
-                           actuators=self.resolved.hardware.mjcf_attributes())
+        hardware = self.resolved.hardware
+        attrs = hardware.mjcf_attributes()
+        if attrs is None and getattr(hardware.actuator, "substep", None) is not None:
+            attrs = [{} for _ in range(7)]  # a stage acts in the sub-steps: the plant records the force it applies
+        self.plant = Plant(spec.plant_params or Params.nominal(), spec.settings, actuators=attrs)
         self.tip = PlantTip(self.plant)
         params = spec.plant_params or Params.nominal()
         margin = spec.settings.runaway_joint_margin * (params.upper - params.lower)
@@ -118,7 +121,7 @@ class ClosedLoop:
         self._zero = believed if believed.any() else None  # the model's encoder offsets, subtracted from readings
         # the run starts where the controller reads the plan's first sample: the true joints differ from it by the
         # encoders' true offsets less those the model believes (Params.encoder_offset)
-        self._start_shift = believed - np.asarray(self.resolved.hardware.info().offset)
+        self._start_shift = believed - np.asarray(self.resolved.hardware.encoder_offset)
         self.reset()
 
     def reset(self) -> None:
@@ -134,6 +137,7 @@ class ClosedLoop:
         self.actuator = copy.deepcopy(res.hardware.actuator)
         self.sensor.reset(self.sensor_rng)
         self.actuator.reset()
+        self._wire_actuator()
         self.force_model = res.task.force_model()
         self.forces_on = bool(self.spec.forces) and self.force_model is not None
 
@@ -150,6 +154,13 @@ class ClosedLoop:
         self.force_rng.bit_generator.state = state.force_rng
         self.sensor_rng.bit_generator.state = state.sensor_rng
         self.sensor, self.actuator, self.force_model = copy.deepcopy(state.parts)
+        self._wire_actuator()
+
+    def _wire_actuator(self) -> None:
+        """Whether the actuator's stages read the joints' state, and its stages that act in the plant's
+        sub-steps (:attr:`~vgt7sim.hardware.actuators.ActuatorChain.substep`)."""
+        self._needs_state = bool(getattr(self.actuator, "needs_state", False))
+        self._substep = getattr(self.actuator, "substep", None)
 
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
         """What the controller reads now: ``(q, q-dot)`` (7,) each, the sensor's measurement less the encoder offsets
@@ -232,11 +243,11 @@ class ClosedLoop:
                                   f"{force!r}") from None
         if not math.isfinite(total):  # a sum is finite iff every entry is (for sane magnitudes)
             raise DivergenceError(f"controller produced non-finite forces {np.asarray(force)}", time=t)
-        applied = self.actuator.apply(t, force)
+        applied = self.actuator.apply(t, force, plant.q, plant.qd) if self._needs_state else self.actuator.apply(t, force)
         if self.k == 0:
             plant.prime(applied)  # the drives start in a steady state (sim.actuators)
         tool = self._tool_force(t) if self.forces_on else None
-        plant.step(applied, f_tip=None if tool is None else tool.force)
+        plant.step(applied, f_tip=None if tool is None else tool.force, substep=self._substep)
         self.k += 1
         self._check_runaway()
         if plant.drives:

@@ -289,7 +289,7 @@ def robot_xml(params: Params | None = None, settings: PlantSettings | None = Non
 
     Args:
         actuators: MJCF attributes of the seven actuators, from a hardware profile's drives
-            (:meth:`~vgt7sim.sim.hardware.Hardware.mjcf_attributes`: ``forcerange``, ``dyntype`` ...); None: plain
+            (:meth:`~vgt7sim.hardware.profile.Hardware.mjcf_attributes`: ``forcerange``, ``dyntype`` ...); None: plain
             unlimited motors (the ideal hardware).
     """
     if actuators is not None and len(actuators) != len(ACTUATED_JOINTS):

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from vgt7sim.errors import DivergenceError, check_finite_array
+from vgt7sim.errors import DivergenceError, ParameterError, check_finite_array
+from vgt7sim.hardware.actuators import CLOSED_FORM_ATTRIBUTES, RECORDED_ATTRIBUTES
 from vgt7sim.model.kinematics import passive_jacobian, passive_joints
 from vgt7sim.params import Params
 from vgt7sim.sim import mjcf
@@ -107,7 +108,7 @@ class Plant:
         diverged_violation: loop violation [m] beyond which :meth:`step` raises
             :class:`DivergenceError`; None to only measure it.
         actuators: MJCF attributes of the seven actuators from the hardware's drives (force limits, lag:
-            :meth:`~vgt7sim.sim.hardware.Hardware.mjcf_attributes`); None: plain unlimited motors. With drives the
+            :meth:`~vgt7sim.hardware.profile.Hardware.mjcf_attributes`); None: plain unlimited motors. With drives the
             plant steps its sub-steps one at a time and reports the force it applied, averaged over the period
             (:attr:`applied_force`), and whether a limit bound in it (:attr:`at_limit`).
     """
@@ -118,6 +119,11 @@ class Plant:
         self.diverged_violation = diverged_violation
         self.params = params or Params.nominal()
         self.settings = settings or PlantSettings()
+        for attrs in actuators or ():
+            unknown = sorted(set(attrs) - RECORDED_ATTRIBUTES)
+            if unknown:
+                raise ParameterError(f"Plant: the actuator attribute {unknown[0]!r} has an applied force the plant cannot "
+                                     "record; it records: " + ", ".join(sorted(RECORDED_ATTRIBUTES)))
         self.model = mjcf.load_model(self.params, self.settings, actuators)
         self.data = mujoco.MjData(self.model)
         d = self.data  # views of its buffers, kept: MjData's attribute access builds a new view each time (~1 us)
@@ -137,6 +143,9 @@ class Plant:
         self._substeps = self.settings.substeps
         self._warn_seen = np.zeros(int(mujoco.mjtWarning.mjNWARNING), dtype=int)
         self.drives = actuators is not None
+        known = CLOSED_FORM_ATTRIBUTES
+        self._closed_form = actuators is None or all(set(a) <= known and a.get("dyntype", "filterexact") == "filterexact"
+                                                     for a in actuators)
         self._force_v = d.actuator_force
         limited = m.actuator_forcelimited.astype(bool)
         self.force_limit = np.where(limited, m.actuator_forcerange[:, 1], np.inf)
@@ -195,12 +204,12 @@ class Plant:
 
     @property
     def q(self) -> np.ndarray:
-        """Measured actuated coordinates (7,) [m, rad] (MuJoCo's joint values)."""
+        """The true actuated coordinates (7,) [m, rad] (MuJoCo's joint values; what a sensor measures from)."""
         return self._qpos_v[self._act_q]  # an index array: numpy returns a copy
 
     @property
     def qd(self) -> np.ndarray:
-        """Measured actuated velocities (7,) [m/s, rad/s]."""
+        """The true actuated velocities (7,) [m/s, rad/s]."""
         return self._qvel_v[self._act_v]  # an index array: numpy returns a copy
 
     @property
@@ -309,19 +318,24 @@ class Plant:
             (ax, ay, az), (fx, fy, fz) = arm, np.asarray(f_tip).tolist()
             self._xfrc_v[self._ee] = (fx, fy, fz, ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx)
 
-    def step(self, force, *, f_tip=None) -> None:
+    def step(self, force, *, f_tip=None, substep=None) -> None:
         """Advance one control period with the actuator forces held (:meth:`apply`, then the MuJoCo steps).
 
         Args:
             force: actuator forces (7,) [N for the legs, N m for psi3].
             f_tip: Cartesian force acting on the tool at the tip, in {0} (3,) [N]; held too.
+            substep: the actuator stages that act in every sub-step, ``substep(t, force, q, qd) -> force`` with the
+                true actuated joints (7,) at the sub-step's start (:attr:`~vgt7sim.hardware.actuators.ActuatorChain.
+                substep`); MuJoCo's drives then act on its output.
 
         Raises:
             DivergenceError: non-finite state, a MuJoCo warning (instability, bad qacc) or a
                 loop violation over 1 mm, naming the time.
         """
         self.apply(force, f_tip=f_tip)
-        if not self.drives:
+        if substep is not None or not self._closed_form:
+            self._step_each(substep)
+        elif not self.drives:
             mujoco.mj_step(self.model, self.data, self._substeps)
         else:
             start = self._start
@@ -331,6 +345,29 @@ class Plant:
             self._drive_forces(start)
         self._refresh()
         self._check()
+
+    def _step_each(self, substep) -> None:
+        """The period one sub-step at a time, the force read from MuJoCo's own ``actuator_force`` in each (the
+        drives' attributes have no closed form here, or a stage acts in the sub-steps), its mean recorded; a limit
+        bound where MuJoCo's force reached its ``forcerange`` or a stage lowered its command's magnitude."""
+        m, d = self.model, self.data
+        command = self._ctrl_v.copy()
+        total = np.zeros(7)
+        limited = np.zeros(7, dtype=bool)
+        for _ in range(self._substeps):
+            if substep is not None:
+                out = substep(float(d.time), command, self.q, self.qd)
+                if not (isinstance(out, np.ndarray) and out.shape == (7,) and np.isfinite(out).all()):
+                    out = check_finite_array("an actuator stage's force", out, (7,))
+                limited |= np.abs(out) < np.abs(command) * (1.0 - 1e-12)
+                self._ctrl_v[:] = out
+            mujoco.mj_step(m, d, 1)
+            force = self._force_v
+            total += force
+            limited |= np.abs(force) >= self._bound
+        self._ctrl_v[:] = command
+        self.applied_force = total / self._substeps
+        self.at_limit = limited
 
     def _drive_forces(self, start: np.ndarray) -> None:
         """The mean of the drives' force over the period just stepped, and whether a limit bound in it.
@@ -362,7 +399,7 @@ class Plant:
 
     def prime(self, force) -> None:
         """Put each lagged drive in the steady state of applying ``force`` (7,) [N, N m]: the run starts as if the
-        hardware had been applying it before t = 0 (:mod:`vgt7sim.sim.actuators`). Nothing for plain motors."""
+        hardware had been applying it before t = 0 (:mod:`vgt7sim.hardware.actuators`). Nothing for plain motors."""
         if self._lagged.any():
             force = check_finite_array("Plant: force", force, (7,))
             self.data.act[self._act_adr[self._lagged]] = force[self._lagged]

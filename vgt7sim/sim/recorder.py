@@ -66,7 +66,7 @@ class Recorder:
         if limits:
             self.series["at_limit"] = np.zeros((n, 7), dtype=bool)
 
-    def measure(self, k: int, plant: Plant, r_des: np.ndarray) -> None:
+    def record_true(self, k: int, plant: Plant, r_des: np.ndarray) -> None:
         """The plant's true state at sample k."""
         s = self.series
         tip = plant.tip
@@ -78,7 +78,7 @@ class Recorder:
         if self.tool_axis:
             s["tool_axis"][k] = plant.tip_rotation[:, 2]
 
-    def measured(self, k: int, q: np.ndarray, qd: np.ndarray) -> None:
+    def record_measured(self, k: int, q: np.ndarray, qd: np.ndarray) -> None:
         """What the sensor measured at sample k (recorded with non-ideal hardware only)."""
         if self.hardware:
             self.series["q_meas"][k], self.series["qd_meas"][k] = q, qd
@@ -89,7 +89,7 @@ class Recorder:
         action, time_s = step.action, step.observation.t
         s["force"][k] = step.applied
         if self.hardware:
-            self.measured(k, step.observation.q, step.observation.qd)
+            self.record_measured(k, step.observation.q, step.observation.qd)
             s["force_cmd"][k] = action.force
         if step.at_limit is not None and self.limits:
             s["at_limit"][k] = step.at_limit

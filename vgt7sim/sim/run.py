@@ -96,9 +96,9 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
     start = time.perf_counter()
     last_report = start
     for k in range(n):
-        rec.measure(k, plant, plan.r[k])
+        rec.record_true(k, plant, plan.r[k])
         if k == n - 1:
-            rec.measured(k, *loop.measure())
+            rec.record_measured(k, *loop.measure())
             break
         rec.act(k, loop.advance())
         if progress is not None and time.perf_counter() - last_report > 1.0:

@@ -2,7 +2,7 @@
 (:class:`Resolved`): the task, the controller with its options, the hardware, the case study's settings.
 
 A run is built from parts users swap: a **task** (:mod:`vgt7sim.tasks`: the path, the force model on the plant,
-the metrics), a **hardware** profile (:mod:`vgt7sim.sim.hardware`: sensor and actuator) and a **controller**
+the metrics), a **hardware** profile (:mod:`vgt7sim.hardware`: sensor and actuator) and a **controller**
 (:mod:`vgt7sim.control`). Everything here is checked before anything runs, and none of it imports MuJoCo.
 """
 
@@ -26,11 +26,11 @@ from vgt7sim.errors import (
     check_seed,
     guarded,
 )
+from vgt7sim.hardware import Hardware, load_hardware
 from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.paths import TimeWindow, TipPath
 from vgt7sim.planning.planner import REDUNDANCIES, check_plan_size
-from vgt7sim.sim.hardware import Hardware, load_hardware
 from vgt7sim.sim.settings import PlantSettings
 from vgt7sim.tasks.base import Task
 from vgt7sim.tasks.cases import CaseStudy, case_study
@@ -53,8 +53,8 @@ class RunSpec:
         body_set: the controller's dynamics model (``lumped`` or ``full``).
         settings: plant settings.
         hardware: the hardware between plant and controller: a profile's name (``ideal``, ``delay``,
-            ``industrial``, ``budget``), a ``.toml`` hardware file, or a :class:`~vgt7sim.sim.hardware.Hardware`
-            (:mod:`vgt7sim.sim.hardware`).
+            ``industrial``, ``budget``), a ``.toml`` hardware file, or a :class:`~vgt7sim.hardware.profile.Hardware`
+            (:mod:`vgt7sim.hardware`).
         controller_hardware: what the controller is told of its hardware (its ``Setup.hardware``), as ``hardware``
             is given; None: the run's hardware. Another profile makes the controller's model of its hardware wrong
             (a hardware mismatch study).
@@ -218,7 +218,7 @@ def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generato
     """
     res = spec.resolved
     cs = res.case
-    told = dataclasses.replace(res.believed_hardware.info(), offset=model.params.encoder_offset)
+    told = res.believed_hardware.info(believed_offset=model.params.encoder_offset)
     setup = Setup(kp=res.kp, kv=res.kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds, threshold=cs.threshold,
                   rng=rng, options=dict(spec.controller_options), hardware=told)
     with guarded(ControllerError, lambda: f"controller {res.controller_name}", lambda: " in its constructor"):

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vgt7sim.calibration.model import exp_so3
 from vgt7sim.errors import ParameterError, check_finite_array
+from vgt7sim.model.rotations import exp_so3
 
 
 def rotation_from_vector(rv: np.ndarray) -> np.ndarray:

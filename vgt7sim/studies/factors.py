@@ -6,7 +6,8 @@ compiled into the MuJoCo model at load time (the MJCF files on disk stay nominal
 the controller, it changes the planner's kinematics and the dynamics model.
 
 A hardware factor (``target == "hardware"``: encoder resolution, computation delay, force lag, force limit,
-velocity filter) maps a level to a changed hardware profile (:func:`~vgt7sim.sim.hardware.rebuild`). Applied to the
+velocity filter) maps a level to a changed hardware profile: it changes a field of the part that has it
+(:meth:`~vgt7sim.hardware.profile.Hardware.changed_part`), and a user's part is changed, never replaced. Applied to the
 plant, the robot's hardware changes and the controller is told the study's profile; applied to the model, the
 controller is told the changed one; applied to both, the robot changes and the controller knows it. Level 0 of a
 hardware factor means the feature is absent (exact joints, no delay, no lag, no limit, a plain difference).
@@ -19,9 +20,11 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from vgt7sim.errors import ParameterError, UnknownNameError
+from vgt7sim.hardware import ComputationDelay, Encoders, ForceLag, ForceLimit, Hardware, IdealSensor
 from vgt7sim.params import Module, Params, Payload
-from vgt7sim.sim.hardware import Hardware, rebuild
 
 
 @dataclass(frozen=True)
@@ -116,37 +119,68 @@ FACTORS: dict[str, Factor] = {f.name: f for f in (
 )}
 
 
-def _legs_and_twist(value: float, twist: float) -> tuple[float, ...]:
-    return (value,) * 6 + (twist,)
+def _legs_and_twist(value: float, twist: float) -> np.ndarray:
+    return np.array([value] * 6 + [twist])
+
+
+def _sensor_field(hw: Hardware, field: str, make) -> Hardware:
+    """The profile with its sensor's ``field`` set to ``make(old value)``; an ideal sensor becomes encoders."""
+    sensor = hw.sensor
+    if isinstance(sensor, IdealSensor):
+        return hw.with_sensor(Encoders(**{field: make(getattr(Encoders(), field))}))
+    if not hasattr(sensor, field):
+        raise ParameterError(f"hardware {hw.name}: its sensor {type(sensor).__name__} has no field {field!r} for "
+                             "this factor to change")
+    return hw.changed_part(sensor, **{field: make(getattr(sensor, field))})
 
 
 def _encoder(hw: Hardware, level: float) -> Hardware:
-    info = hw.info()
-    return rebuild(hw, resolution=_legs_and_twist(level * 1e-6, info.resolution[6] if level else 0.0))
+    return _sensor_field(hw, "resolution", lambda old: _legs_and_twist(level * 1e-6, old[6] if level else 0.0))
+
+
+def _stage(hw: Hardware, cls: type, level: float, field: str, value, *, at: int | None = None) -> Hardware:
+    """The profile with the stage of class ``cls`` given ``value`` in ``field`` (level 0: the stage removed; none
+    there: one added, at ``at``)."""
+    stage = hw.find(cls)
+    if level == 0:
+        return hw if stage is None else hw.without(stage)
+    if stage is None:
+        return hw.with_part(None, cls(value), at=at)
+    return hw.changed_part(stage, **{field: value})
+
+
+def _before(hw: Hardware, cls: type) -> int | None:
+    """The index of the first stage of class ``cls`` (None: none, at the end)."""
+    return next((i for i, s in enumerate(hw.stages) if isinstance(s, cls)), None)
 
 
 def _lag(hw: Hardware, level: float) -> Hardware:
-    tau = 0.0 if level == 0 else 1.0 / (2.0 * math.pi * level)
-    return rebuild(hw, lag_time_constant=(tau,) * 7)
+    return _stage(hw, ForceLag, level, "bandwidth_hz", np.full(7, float(level)))
 
 
 def _limit(hw: Hardware, level: float) -> Hardware:
-    info = hw.info()
-    return rebuild(hw, force_limit=_legs_and_twist(level if level else math.inf, info.force_limit[6] if level else
-                                                    math.inf))
+    old = hw.find(ForceLimit)
+    twist = float(old.limit[6]) if old is not None else math.inf
+    return _stage(hw, ForceLimit, level, "limit", _legs_and_twist(level, twist), at=_before(hw, ForceLag))
+
+
+def _delay(hw: Hardware, level: float) -> Hardware:
+    return _stage(hw, ComputationDelay, int(round(level)), "periods", int(round(level)), at=0)
 
 
 def _velocity_filter(hw: Hardware, level: float) -> Hardware:
-    return rebuild(hw, velocity="filtered" if level else "difference", velocity_cutoff_hz=level or None)
+    if isinstance(hw.sensor, IdealSensor) or not hasattr(hw.sensor, "cutoff_hz"):
+        hw = _sensor_field(hw, "velocity", lambda old: "difference")
+    return hw.changed_part(hw.sensor, velocity="filtered" if level else "difference", cutoff_hz=level or None)
 
 
 def _offset(joint: int, scale: float) -> Callable[[Hardware, float], Hardware]:
     """A factor setting one encoder's zero offset (``scale``: the level's unit in m or rad)."""
 
     def apply(hw: Hardware, level: float) -> Hardware:
-        offset = list(hw.info().offset)
+        offset = np.array(hw.encoder_offset)
         offset[joint] = level * scale
-        return rebuild(hw, offset=tuple(offset))
+        return hw.with_encoder_offset(offset)
 
     return apply
 
@@ -158,7 +192,7 @@ HARDWARE_FACTORS: dict[str, Factor] = {f.name: f for f in (
     Factor("encoder_resolution", "um", "count of the legs' linear encoders (0: exact; the twist's kept)", 0, 100,
            _encoder, target="hardware"),
     Factor("computation_delay", "periods", "whole control periods of computation delay", 0, 20,
-           lambda hw, x: rebuild(hw, delay_periods=int(round(x))), target="hardware", integer=True),
+           _delay, target="hardware", integer=True),
     Factor("force_lag_bandwidth", "Hz", "bandwidth of every drive's first-order force lag (0: none)", 0, 100000,
            _lag, target="hardware"),
     Factor("force_limit", "N", "the legs' force limit (0: none; the twist's kept)", 0, 100000, _limit,

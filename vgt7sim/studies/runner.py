@@ -26,8 +26,8 @@ from typing import Any
 from vgt7sim.calibration.files import load_model_params
 from vgt7sim.errors import StudyFileError, Vgt7Error, interruption
 from vgt7sim.files import atomic_write_json
+from vgt7sim.hardware import load_hardware
 from vgt7sim.params import Params
-from vgt7sim.sim.hardware import load_hardware
 from vgt7sim.sim.metrics import summarize
 from vgt7sim.sim.plans import PlanCache
 from vgt7sim.sim.run import run
@@ -60,8 +60,8 @@ def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[st
         plant_params, model_params = {"plant": (perturbed, model), "model": (nominal, perturb(model, trial.levels)),
                                       "both": (perturbed, perturb(model, trial.levels))}[target]
         hardware, believed = {"plant": (changed, base), "model": (base, changed), "both": (changed, changed)}[target]
-        if target != "plant" and any(changed.info().offset):  # encoder offsets the model believes: it corrects by them
-            model_params = model_params.replace(encoder_offset=changed.info().offset)
+        if target != "plant" and any(changed.encoder_offset):  # encoder offsets the model believes: it corrects by them
+            model_params = model_params.replace(encoder_offset=changed.encoder_offset)
         spec = RunSpec(case=case, controller=trial.controller, forces=study_dict["forces"], seed=trial.seed,
                        plant_params=plant_params, model_params=model_params, duration=duration,
                        path=study_dict.get("path"), task=study_dict.get("task"), hardware=hardware,

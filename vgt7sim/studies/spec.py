@@ -99,7 +99,7 @@ class Study:
         task: a task to run instead of the case (a name, a task file or ``FILE.py:Class``,
             :mod:`vgt7sim.tasks.registry`; in a study file, a file relative to the study file); its metrics join the
             table.
-        hardware: the hardware profile of every trial (a name or a hardware file, :mod:`vgt7sim.sim.hardware`).
+        hardware: the hardware profile of every trial (a name or a hardware file, :mod:`vgt7sim.hardware`).
         model_params: a calibrated parameter file (:func:`vgt7sim.calibration.load_model_params`): the controller's
             model every trial starts from instead of the nominal one.
     """

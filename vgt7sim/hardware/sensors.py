@@ -15,55 +15,80 @@ then not measured at all but estimated from the encoder counts. :class:`Encoders
   - ``difference``: the backward difference of the measured positions, ``(q_m,k - q_m,k-1) / T``; it is the mean
     velocity over the last period, so it lags the true one by half a period;
   - ``filtered``: that difference through a first-order low pass of cut-off ``cutoff_hz``, discretised exactly at
-    the control rate, ``v_k = v_k-1 + beta (d_k - v_k-1)``, ``beta = 1 - exp(-2 pi f_c T)``; its transfer function
-    is :func:`filtered_difference_tf`.
+    the control rate, ``v_k = v_k-1 + beta (d_k - v_k-1)``, ``beta = 1 - exp(-2 pi f_c T)``; its linear model
+    is :meth:`EncoderInfo.linearize`.
 
   The first sample has no previous one: the estimate is zero there (every run starts at rest).
 
-The controller learns how its q-dot is estimated from :meth:`Encoders.info` (its ``Setup.hardware``), never from
-the plant.
+The controller learns how its q-dot is estimated from :meth:`Encoders.describe` (an :class:`EncoderInfo` in its
+``Setup.hardware``), never from the plant; the zero offsets are the plant's truth, not told (a controller knows the
+offsets its model believes, ``Params.encoder_offset``). :meth:`EncoderInfo.linearize` is the estimate's linear model
+(quantization and noise left out: they set an error floor, not stability).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control.linear import difference_blend
+from vgt7sim.control.hardware_info import PartInfo
+from vgt7sim.control.statespace import LinearJoint, difference_blend
 from vgt7sim.errors import ParameterError
+from vgt7sim.hardware.part import Sensor, per_joint
 from vgt7sim.params import ENCODER_OFFSET_LIMIT
 
 #: How the controller's q-dot may be estimated.
 VELOCITY_ESTIMATES = ("true", "difference", "filtered")
 
 
-def _per_joint(name: str, value, *, allow_inf: bool = False) -> np.ndarray:
-    """A (7,) array of finite numbers >= 0 from a scalar or 7 values, else a named error."""
-    try:
-        arr = np.array(np.broadcast_to(np.asarray(value, dtype=float), (7,)))
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number or 7 numbers, got {value!r}") from None
-    ok = (arr >= 0) & (np.isfinite(arr) | (allow_inf & np.isposinf(arr)))
-    if not ok.all():
-        i = int(np.flatnonzero(~ok)[0])
-        raise ParameterError(f"{name}[{i}] = {float(arr[i])!r} must be a finite number >= 0")
-    return arr
+@dataclass(frozen=True)
+class IdealSensor(Sensor):
+    """The plant's exact joints, at the instant of the control step (nothing to describe: exact)."""
+
+    def measure(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return q, qd
+
+    def describe(self) -> None:
+        return None
 
 
-def filtered_difference_tf(cutoff_hz: float | None, period: float) -> tuple[np.ndarray, np.ndarray]:
-    """The transfer function from the measured position to the velocity estimate, in ``z^-1``:
-    ``(num, den)`` with ``V(z) = num(z^-1) / den(z^-1) Q(z)``; ``cutoff_hz=None`` gives the plain difference
-    ``(1 - z^-1) / T``."""
-    if cutoff_hz is None:
-        return np.array([1.0, -1.0]) / period, np.array([1.0, 0.0])
-    beta = difference_blend(cutoff_hz, period)
-    return np.array([beta, -beta]) / period, np.array([1.0, -(1.0 - beta)])
+@dataclass(frozen=True)
+class EncoderInfo(PartInfo):
+    """What a controller may know of :class:`Encoders`: the counts, the noise and how q-dot is estimated.
+
+    Attributes:
+        resolution: one count per joint (7,) [m, rad] (0: not quantized).
+        noise: RMS white noise per joint (7,) [m, rad].
+        velocity: one of :data:`VELOCITY_ESTIMATES`.
+        velocity_cutoff_hz: the low pass of the ``filtered`` estimate [Hz] (None otherwise).
+    """
+
+    kind: ClassVar[str] = "encoders"
+    role: ClassVar[str] = "sensor"
+
+    resolution: tuple[float, ...] = (0.0,) * 7
+    noise: tuple[float, ...] = (0.0,) * 7
+    velocity: str = "true"
+    velocity_cutoff_hz: float | None = None
+
+    def linearize(self, period: float, substeps: int) -> tuple[LinearJoint, ...]:
+        """Per joint: the exact joints (``true``: no state), or the estimate ``v_k = (1 - beta) v_k-1 + beta (q_k -
+        q_k-1) / T`` (``beta`` 1 for the plain difference) with the states ``[q_k-1, v_k-1]``; input the true
+        ``[q, q-dot]``, output the measured ones."""
+        if self.velocity == "true":
+            sys = LinearJoint(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), np.eye(2))
+            return (sys,) * 7
+        beta = difference_blend(self.velocity_cutoff_hz, period) if self.velocity == "filtered" else 1.0
+        c = np.array([[0.0, 0.0], [-beta / period, 1.0 - beta]])
+        d = np.array([[1.0, 0.0], [beta / period, 0.0]])
+        return (LinearJoint(c, d, c, d),) * 7  # the next state is [q, v] measured now: the output itself
 
 
 @dataclass
-class Encoders:
+class Encoders(Sensor):
     """Encoders on the seven joints, and the velocity estimate the controller gets (see the module docstring).
 
     Attributes:
@@ -83,8 +108,8 @@ class Encoders:
     _prev: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        self.resolution = _per_joint("encoder resolution", self.resolution)
-        self.noise = _per_joint("encoder noise", self.noise)
+        self.resolution = per_joint("encoder resolution", self.resolution)
+        self.noise = per_joint("encoder noise", self.noise)
         try:
             off = np.array(np.broadcast_to(np.asarray(self.offset, dtype=float), (7,)))
         except (TypeError, ValueError):
@@ -149,11 +174,10 @@ class Encoders:
         self._prev = (t, qm, v)
         return qm, v
 
-    def info(self) -> dict:
-        """What a controller may know of this sensor (:class:`~vgt7sim.control.base.HardwareInfo` fields)."""
-        return {"resolution": tuple(self.resolution.tolist()), "noise": tuple(self.noise.tolist()),
-                "offset": tuple(self.offset.tolist()),
-                "velocity": self.velocity, "velocity_cutoff_hz": self.cutoff_hz}
+    def describe(self) -> EncoderInfo:
+        """What a controller may know of this sensor (the offsets are not told: they are the plant's truth)."""
+        return EncoderInfo(resolution=tuple(self.resolution.tolist()), noise=tuple(self.noise.tolist()),
+                           velocity=self.velocity, velocity_cutoff_hz=self.cutoff_hz)
 
     def __repr__(self) -> str:
         res = ", ".join(f"{x:.3g}" for x in self.resolution)

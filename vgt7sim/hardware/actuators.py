@@ -1,0 +1,306 @@
+"""Actuator parts: a computation delay (in the loop) and the drives' force limits and first-order lag (in MuJoCo).
+
+* :class:`ComputationDelay`: the command computed from the measurement at t_k reaches the actuators at
+  t_k+D (a whole number D of control periods).
+* :class:`ForceLimit`: each actuator delivers at most ``limit`` [N for a leg, N m for the twist]; MuJoCo's
+  ``forcerange`` clamps the force inside every sub-step.
+* :class:`ForceLag`: each actuator's force follows its command through a first-order lag of bandwidth
+  ``bandwidth_hz``, ``tau F' = F_cmd - F``; MuJoCo's ``dyntype="filterexact"`` integrates it exactly in every
+  plant sub-step, so the lag acts within the control period, not as its mean.
+
+The limits and the lag are written into the MJCF of the run's plant (:meth:`mjcf_attributes`), since MuJoCo
+models them where they act; the plant then reports the force it applied, averaged over each period, and whether a
+limit bound in it. Each is an :class:`~vgt7sim.hardware.part.ActuatorStage`: it describes itself (a
+:class:`~vgt7sim.control.hardware_info.PartInfo` of its fields) and its linear model is in that description
+(the delay a shift register at the control rate; the limit the identity, below it; the lag ``f+ = r f + (1 - r) a``
+in every sub-step of ``h``, ``r = exp(-h / tau)``, its output the force at the sub-step's start, as
+``filterexact`` applies it). :class:`ActuatorChain` joins stages in order: those acting once per period first,
+then those acting in every sub-step (in the plant, or in MuJoCo from their attributes).
+
+Every run starts in a steady state: before t = 0 the hardware has been applying the controller's first command
+(:meth:`ComputationDelay.apply` fills its queue with it; the plant's lag state starts at it), so a run measures
+how the hardware follows the path, not how it starts from zero force.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from vgt7sim.control.hardware_info import PartInfo
+from vgt7sim.control.statespace import LinearJoint, lag_time_constant, static
+from vgt7sim.errors import ParameterError
+from vgt7sim.hardware.part import ActuatorStage, describe_part, positive_per_joint
+
+#: The MJCF attributes of an actuator whose applied force the plant computes in closed form (the limits and the
+#: first-order lag); any other that :data:`RECORDED_ATTRIBUTES` names, the plant reads from MuJoCo in every sub-step.
+CLOSED_FORM_ATTRIBUTES = frozenset({"forcelimited", "forcerange", "dyntype", "dynprm"})
+#: Every MJCF attribute of an actuator that a stage may set: the plant records the force MuJoCo applies for them.
+RECORDED_ATTRIBUTES = CLOSED_FORM_ATTRIBUTES | frozenset({"gaintype", "gainprm", "biastype", "biasprm", "ctrllimited",
+                                                          "ctrlrange", "actlimited", "actrange", "actearly"})
+
+
+@dataclass(frozen=True)
+class IdealActuator(ActuatorStage):
+    """The command, applied at once and in full (nothing to describe)."""
+
+    uses_state: ClassVar[bool] = False
+
+    def apply(self, t: float, command: np.ndarray, q: np.ndarray | None = None,
+              qd: np.ndarray | None = None) -> np.ndarray:
+        return command
+
+    def describe(self) -> None:
+        return None
+
+
+@dataclass(frozen=True)
+class DelayInfo(PartInfo):
+    """A computation delay of ``delay_periods`` whole control periods."""
+
+    kind: ClassVar[str] = "computation-delay"
+    delay_periods: int = 1
+
+    def linearize(self, period: float, substeps: int) -> tuple[LinearJoint, ...]:
+        """A shift register of D states: the output is the command of D periods before."""
+        d = self.delay_periods
+        a, b, c = np.eye(d, k=1), np.zeros((d, 1)), np.zeros((1, d))
+        b[-1, 0], c[0, 0] = 1.0, 1.0
+        return (LinearJoint(a, b, c, np.zeros((1, 1))),) * 7
+
+
+@dataclass(frozen=True)
+class LimitInfo(PartInfo):
+    """The most force each actuator delivers, ``force_limit`` (7,) [N, N m] (inf: unlimited)."""
+
+    kind: ClassVar[str] = "force-limit"
+    acts: ClassVar[str] = "substep"
+    force_limit: tuple[float, ...] = (math.inf,) * 7
+
+    def linearize(self, period: float, substeps: int) -> tuple[LinearJoint, ...]:
+        """Below its limit, the identity (a limit bounds a runaway, it cannot stabilise one)."""
+        return (static(1.0),) * 7
+
+
+@dataclass(frozen=True)
+class LagInfo(PartInfo):
+    """Each actuator's first-order force lag, ``lag_time_constant`` (7,) [s] (0: none)."""
+
+    kind: ClassVar[str] = "force-lag"
+    acts: ClassVar[str] = "substep"
+    lag_time_constant: tuple[float, ...] = (0.0,) * 7
+
+    def linearize(self, period: float, substeps: int) -> tuple[LinearJoint, ...]:
+        """Per sub-step of ``h = period / substeps``: ``f+ = r f + (1 - r) a``, ``r = exp(-h / tau)``, the output
+        the force at the sub-step's start (MuJoCo's ``filterexact``); no state where there is no lag."""
+        h = period / substeps
+        out = []
+        for tau in self.lag_time_constant:
+            if tau > 0:
+                r = math.exp(-h / tau)
+                out.append(LinearJoint(np.array([[r]]), np.array([[1.0 - r]]), np.ones((1, 1)), np.zeros((1, 1))))
+            else:
+                out.append(static(1.0))
+        return tuple(out)
+
+
+@dataclass
+class ComputationDelay(ActuatorStage):
+    """A whole number of control periods between a measurement and the force computed from it reaching the plant.
+
+    The command of period k is applied over period k + ``periods``; before the first command arrives the actuators
+    apply the first command (the run starts in a steady state).
+
+    Attributes:
+        periods: the delay [control periods], an integer >= 1.
+    """
+
+    periods: int = 1
+    uses_state: ClassVar[bool] = False
+    _queue: deque = field(default_factory=deque, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.periods, bool) or not isinstance(self.periods, int | np.integer) or self.periods < 1:
+            raise ParameterError(f"computation delay must be an integer >= 1 [control periods], got {self.periods!r}")
+        self.periods = int(self.periods)
+        self.reset()
+
+    def reset(self) -> None:
+        self._queue = deque()
+
+    def apply(self, t: float, command: np.ndarray, q: np.ndarray | None = None,
+              qd: np.ndarray | None = None) -> np.ndarray:
+        command = np.array(command, dtype=float)
+        if not self._queue:
+            self._queue.extend(command.copy() for _ in range(self.periods))
+        self._queue.append(command)
+        return self._queue.popleft()
+
+    def describe(self) -> DelayInfo:
+        return DelayInfo(delay_periods=self.periods)
+
+
+@dataclass(frozen=True)
+class ForceLimit(ActuatorStage):
+    """The most force each actuator delivers (MuJoCo's ``forcerange``, inside every sub-step).
+
+    Attributes:
+        limit: per actuator (7,) (or one number) [N for a leg, N m for the twist]; ``inf``: unlimited.
+    """
+
+    limit: np.ndarray
+    acts: ClassVar[str] = "substep"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "limit", positive_per_joint("force limit", self.limit, "N, N m", "unlimited"))
+
+    def mjcf_attributes(self) -> list[dict[str, str]]:
+        return [{} if math.isinf(x) else {"forcelimited": "true", "forcerange": f"{-x!r} {x!r}"} for x in self.limit.tolist()]
+
+    def describe(self) -> LimitInfo:
+        return LimitInfo(force_limit=tuple(self.limit.tolist()))
+
+    def __repr__(self) -> str:
+        return "ForceLimit([" + ", ".join(f"{x:g}" for x in self.limit) + "])"
+
+
+@dataclass(frozen=True)
+class ForceLag(ActuatorStage):
+    """A first-order lag from each actuator's command to its force, ``tau F' = F_cmd - F``, ``tau = 1 / (2 pi f)``
+    (MuJoCo's ``dyntype="filterexact"``, integrated exactly in every sub-step).
+
+    Attributes:
+        bandwidth_hz: per actuator (7,) (or one number) [Hz]; ``inf``: no lag.
+    """
+
+    bandwidth_hz: np.ndarray
+    acts: ClassVar[str] = "substep"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "bandwidth_hz", positive_per_joint("force lag bandwidth", self.bandwidth_hz, "Hz",
+                                                                    "no lag"))
+
+    @property
+    def time_constant(self) -> np.ndarray:
+        """tau per actuator (7,) [s] (0: no lag)."""
+        return np.array([lag_time_constant(f) for f in self.bandwidth_hz.tolist()])
+
+    def mjcf_attributes(self) -> list[dict[str, str]]:
+        return [{} if tau == 0 else {"dyntype": "filterexact", "dynprm": f"{tau!r}"} for tau in self.time_constant.tolist()]
+
+    def describe(self) -> LagInfo:
+        return LagInfo(lag_time_constant=tuple(self.time_constant.tolist()))
+
+    def __repr__(self) -> str:
+        return "ForceLag([" + ", ".join(f"{x:g}" for x in self.bandwidth_hz) + "] Hz)"
+
+
+def _takes_state(part: object) -> bool:
+    """Whether ``part.apply`` takes the joints' state (``apply(t, command, q, qd)``), not only ``(t, command)``."""
+    try:
+        inspect.signature(part.apply).bind(0.0, None, None, None)
+    except TypeError:
+        return False
+    except ValueError:  # a builtin whose signature cannot be read: the current contract
+        return True
+    return True
+
+
+@dataclass
+class ActuatorChain:
+    """Actuator stages applied in order (each one's output is the next one's command): those that act once per
+    control period (``acts = "period"``, in the loop) first, then those that act in every plant sub-step
+    (``acts = "substep"``: in the plant, or in MuJoCo from their MJCF attributes).
+
+    Attributes:
+        parts: the stages, e.g. ``(ComputationDelay(1), ForceLimit(200), ForceLag(300))``.
+    """
+
+    parts: tuple
+
+    def __post_init__(self) -> None:
+        self.parts = tuple(self.parts)
+        seen_substep = None
+        for p in self.parts:
+            if not (callable(getattr(p, "reset", None)) and callable(getattr(p, "apply", None))):
+                raise ParameterError(f"an actuator stage must have reset() and apply(t, command, q, qd), got {p!r}")
+            acts = getattr(p, "acts", "period")
+            if acts not in ("period", "substep"):
+                raise ParameterError(f"actuator stage {p!r}: acts must be 'period' or 'substep', got {acts!r}")
+            if acts == "substep":
+                seen_substep = p
+            elif seen_substep is not None:
+                raise ParameterError(f"actuator stage {p!r} acts once per control period and cannot follow "
+                                     f"{seen_substep!r}, which acts in every plant sub-step")
+        self._per_period = [p for p in self.parts if getattr(p, "acts", "period") == "period"]
+        self._state = [_takes_state(p) for p in self._per_period]
+        self.needs_state = any(s and getattr(p, "uses_state", True) for p, s in zip(self._per_period, self._state,
+                                                                                     strict=True))
+        self._in_plant = [p for p in self.parts if getattr(p, "acts", "period") == "substep"
+                          and not (callable(getattr(p, "mjcf_attributes", None)) and p.mjcf_attributes() is not None)]
+
+    def reset(self) -> None:
+        for p in self.parts:
+            p.reset()
+
+    def apply(self, t: float, command: np.ndarray, q: np.ndarray | None = None,
+              qd: np.ndarray | None = None) -> np.ndarray:
+        """The stages that act once per period, in order (the others act in the plant)."""
+        for p, state in zip(self._per_period, self._state, strict=True):
+            command = p.apply(t, command, q, qd) if state else p.apply(t, command)
+        return command
+
+    @property
+    def substep(self):
+        """The stages that act in every plant sub-step in the plant's own code (not MuJoCo's), as one function
+        ``(t, command, q, qd) -> force`` for :meth:`~vgt7sim.sim.plant.Plant.step`; None: there is none."""
+        if not self._in_plant:
+            return None
+        stages = self._in_plant
+
+        def substep(t: float, command: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+            for p in stages:
+                command = p.apply(t, command, q, qd)
+            return command
+
+        return substep
+
+    def mjcf_attributes(self) -> list[dict[str, str]] | None:
+        return merge_mjcf_attributes(self.parts)
+
+    def descriptions(self) -> tuple:
+        """Each stage's description, in order (an ideal stage's None dropped)."""
+        return tuple(d for d in (describe_part(p, "actuator") for p in self.parts) if d is not None)
+
+    def __repr__(self) -> str:
+        return " -> ".join(repr(p) for p in self.parts)
+
+
+def merge_mjcf_attributes(parts) -> list[dict[str, str]] | None:
+    """The MJCF attributes of the seven actuators that ``parts`` declare, merged (None: none declares any)."""
+    merged: list[dict[str, str]] | None = None
+    for p in parts:
+        attrs = p.mjcf_attributes() if callable(getattr(p, "mjcf_attributes", None)) else None
+        if attrs is None:
+            continue
+        if len(attrs) != 7:
+            raise ParameterError(f"actuator part {p!r} declares MJCF attributes for {len(attrs)} actuators, not 7")
+        merged = [{} for _ in range(7)] if merged is None else merged
+        for m, a in zip(merged, attrs, strict=True):
+            for key, value in a.items():
+                if key not in RECORDED_ATTRIBUTES:
+                    raise ParameterError(f"actuator stage {p!r} sets the MJCF attribute {key!r}, whose applied force "
+                                         "the plant cannot record; it records: " + ", ".join(sorted(RECORDED_ATTRIBUTES)))
+                if not isinstance(value, str) or any(c in value for c in '<>&"'):
+                    raise ParameterError(f"actuator stage {p!r}: MJCF attribute {key} = {value!r} must be a string "
+                                         "without <, >, & or quotes")
+            clash = set(m) & set(a)
+            if clash:
+                raise ParameterError(f"two actuator parts both set the MJCF attribute {sorted(clash)[0]!r}")
+            m.update(a)
+    return None if merged is None or not any(merged) else merged

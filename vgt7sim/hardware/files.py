@@ -1,0 +1,193 @@
+"""Hardware profiles from TOML files: the shipped ones (``hardware/profiles/*.toml``) and a user's own, with the
+user's own parts named by ``kind = "FILE.py:Class"``.
+
+A hardware file (every key optional; a missing section is ideal)::
+
+    [hardware]
+    name = "my_rig"              # the profile's name (default: the file's stem)
+    description = "..."
+    [sensor]
+    kind = "encoders"            # "ideal", "encoders", or a part of one's own: "my_sensor.py:MySensor"
+    leg_resolution_um = 0.1      # linear encoder count on the legs [um] (0: not quantized)
+    twist_counts_per_rev = 1048576
+    leg_noise_um = 0.0           # RMS white noise [um]
+    twist_noise_urad = 0.0       # [urad]
+    leg_offset_um = [0, 0, 0, 0, 0, 0]   # each leg's encoder reads its length plus this [um]
+    twist_offset_urad = 0.0      # [urad]
+    velocity = "difference"      # true | difference | filtered
+    velocity_cutoff_hz = 200.0   # the low pass of "filtered" [Hz]
+    [actuator]
+    delay_periods = 1            # whole control periods of computation delay (0: none)
+    leg_force_limit_N = 200.0    # (inf or absent: unlimited)
+    twist_torque_limit_Nm = 20.0
+    leg_lag_hz = 300.0           # first-order force lag bandwidth (absent: none)
+    twist_lag_hz = 300.0
+    [[actuator.stage]]           # a stage of one's own (any number, in order), after the delay, before the drives
+    kind = "my_motor.py:DcMotor" # its other keys are the options the class declares (``options``)
+    supply_voltage_V = 48.0
+
+A part of one's own (:mod:`vgt7sim.hardware.part`): a file path is read relative to the hardware file's folder; the
+other keys of its table are checked against the ``options`` its class declares (typed, with defaults) and passed
+to its constructor.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from vgt7sim.control.base import resolve_options
+from vgt7sim.errors import HardwareFileError, ParameterError, UnknownNameError
+from vgt7sim.files import TomlTable, read_toml
+from vgt7sim.hardware.actuators import ActuatorChain, ComputationDelay, ForceLag, ForceLimit, IdealActuator
+from vgt7sim.hardware.part import ActuatorStage, Sensor
+from vgt7sim.hardware.profile import Hardware
+from vgt7sim.hardware.sensors import VELOCITY_ESTIMATES, Encoders, IdealSensor
+from vgt7sim.plugins import is_reference, load_class
+
+__all__ = ["HARDWARE_KEYS", "PROFILES", "PROFILE_DIR", "load_hardware", "load_part", "read_hardware_file"]
+
+#: Where the shipped profiles' files are.
+PROFILE_DIR = Path(__file__).with_name("profiles")
+
+
+#: The hardware file's keys: section -> key -> what it is.
+HARDWARE_KEYS = {
+    "hardware": {"name": "the profile's name", "description": "one line"},
+    "sensor": {"kind": "ideal | encoders | FILE.py:Class", "leg_resolution_um": "linear encoder count on a leg [um]",
+               "twist_counts_per_rev": "rotary encoder counts per revolution of the twist",
+               "leg_noise_um": "RMS white noise on a leg [um]", "twist_noise_urad": "RMS white noise on the twist [urad]",
+               "leg_offset_um": "zero offset of each leg's encoder, 6 numbers [um]",
+               "twist_offset_urad": "zero offset of the twist's encoder [urad]",
+               "velocity": " | ".join(VELOCITY_ESTIMATES), "velocity_cutoff_hz": "low pass of the filtered velocity [Hz]"},
+    "actuator": {"delay_periods": "whole control periods of computation delay",
+                 "leg_force_limit_N": "most force of a leg [N]", "twist_torque_limit_Nm": "most twist torque [N m]",
+                 "leg_lag_hz": "first-order force lag bandwidth of a leg [Hz]",
+                 "twist_lag_hz": "first-order torque lag bandwidth of the twist [Hz]",
+                 "stage": "stages of one's own, [[actuator.stage]] tables with kind = \"FILE.py:Class\""},
+}
+
+
+def load_part(table: TomlTable, base: type, *, folder: Path, what: str) -> object:
+    """A user's part from its table: ``kind = "FILE.py:Class"`` (a path relative to ``folder``) or
+    ``"package.module:Class"``, its other keys the options the class declares."""
+    ref = table.string("kind")
+    where, _, cls_name = ref.rpartition(":")
+    if where.endswith(".py") and not Path(where).expanduser().is_absolute():
+        ref = f"{folder / where}:{cls_name}"
+    cls = load_class(ref, what=what, error=HardwareFileError)
+    needed = ("reset", "measure") if base is Sensor else ("reset", "apply")
+    if not all(callable(getattr(cls, m, None)) for m in needed):
+        raise HardwareFileError(f"{table.name('kind')}: {cls.__name__} is not a {what}: it must have "
+                                f"{' and '.join(needed)} (subclass vgt7sim.hardware.{base.__name__})")
+    declared = getattr(cls, "options", {})
+    given = {k: table.get(k) for k in table.keys() if k != "kind"}
+    try:
+        options = resolve_options(f"{what} {cls.__name__}", declared, given)
+        return cls(**options)
+    except ParameterError as exc:
+        raise HardwareFileError(f"{table.name()}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - whatever a user's constructor raises, named
+        raise HardwareFileError(f"{table.name()}: {what} {cls.__name__}(**options) raised "
+                                f"{type(exc).__name__}: {exc}") from None
+
+
+def _sensor_from(table: TomlTable | None, folder: Path) -> object:
+    if table is None:
+        return IdealSensor()
+    if is_reference(table.get("kind")):
+        return load_part(table, Sensor, folder=folder, what="sensor")
+    table.check_keys(set(HARDWARE_KEYS["sensor"]))
+    kind = table.string("kind", "encoders", choices=("ideal", "encoders"))
+    if kind == "ideal":
+        extra = sorted(set(table.keys()) - {"kind"})
+        if extra:
+            raise table.fail(f"kind = \"ideal\" takes no {extra[0]}")
+        return IdealSensor()
+    leg_um = table.number("leg_resolution_um", 0.0, lower=0.0, upper=1e4)
+    counts = table.integer("twist_counts_per_rev", 0, lower=0, upper=2**40)
+    leg_noise = table.number("leg_noise_um", 0.0, lower=0.0, upper=1e4)
+    twist_noise = table.number("twist_noise_urad", 0.0, lower=0.0, upper=1e6)
+    velocity = table.string("velocity", "true", choices=VELOCITY_ESTIMATES)
+    cutoff = table.number("velocity_cutoff_hz", None, positive=True, upper=1e6) \
+        if velocity == "filtered" else None
+    if velocity != "filtered" and table.get("velocity_cutoff_hz") is not None:
+        raise table.fail(f"velocity_cutoff_hz is for velocity = \"filtered\" only (velocity is {velocity!r})")
+    if velocity == "filtered" and cutoff is None:
+        raise table.fail("velocity = \"filtered\" needs velocity_cutoff_hz [Hz]")
+    twist = 2.0 * math.pi / counts if counts else 0.0
+    legs_off = table.vector("leg_offset_um", 6, (0.0,) * 6)
+    if any(abs(x) > 1e5 for x in legs_off):
+        raise table.fail(f"leg_offset_um must be within +-1e5 um, got {list(legs_off)}")
+    twist_off = table.number("twist_offset_urad", 0.0, lower=-1e5, upper=1e5)
+    return Encoders(resolution=np.array([leg_um * 1e-6] * 6 + [twist]),
+                    noise=np.array([leg_noise * 1e-6] * 6 + [twist_noise * 1e-6]), velocity=velocity, cutoff_hz=cutoff,
+                    offset=np.array([x * 1e-6 for x in legs_off] + [twist_off * 1e-6]))
+
+
+def _actuator_from(table: TomlTable | None, folder: Path) -> object:
+    if table is None:
+        return IdealActuator()
+    table.check_keys(set(HARDWARE_KEYS["actuator"]))
+    delay = table.integer("delay_periods", 0, lower=0, upper=1000)
+    leg_limit = table.number("leg_force_limit_N", math.inf, positive=True, upper=1e9)
+    twist_limit = table.number("twist_torque_limit_Nm", math.inf, positive=True, upper=1e9)
+    leg_lag = table.number("leg_lag_hz", math.inf, positive=True, upper=1e9)
+    twist_lag = table.number("twist_lag_hz", math.inf, positive=True, upper=1e9)
+    own = [load_part(t, ActuatorStage, folder=folder, what="actuator stage") for t in table.tables("stage")] \
+        if "stage" in table else []
+    limit, lag = np.array([leg_limit] * 6 + [twist_limit]), np.array([leg_lag] * 6 + [twist_lag])
+    parts = ([ComputationDelay(delay)] if delay else []) + own + ([ForceLimit(limit)] if np.isfinite(limit).any()
+                                                                   else []) \
+        + ([ForceLag(lag)] if np.isfinite(lag).any() else [])
+    return ActuatorChain(tuple(parts)) if parts else IdealActuator()
+
+
+def read_hardware_file(path: Path) -> Hardware:
+    """A hardware profile from a TOML file (see :func:`load_hardware`)."""
+    doc = read_toml(path, what="hardware file", error=HardwareFileError)
+    doc.check_keys(set(HARDWARE_KEYS))
+    head = doc.table("hardware", None)
+    name = path.stem
+    if head is not None:
+        head.check_keys(set(HARDWARE_KEYS["hardware"]))
+        name = head.string("name", path.stem)
+        head.string("description", "")
+    try:
+        return Hardware(name=name, sensor=_sensor_from(doc.table("sensor", None), path.parent),
+                        actuator=_actuator_from(doc.table("actuator", None), path.parent))
+    except ParameterError as exc:
+        raise HardwareFileError(f"hardware file {path}: {exc}") from None
+
+
+def _shipped() -> dict[str, Hardware]:
+    out = {"ideal": Hardware()}
+    order = {"delay": 0, "industrial": 1, "budget": 2}
+    for f in sorted(PROFILE_DIR.glob("*.toml"), key=lambda f: (order.get(f.stem, 9), f.stem)):
+        out[f.stem] = read_hardware_file(f)
+    return out
+
+
+#: The shipped hardware profiles, by name: ``ideal`` and the files in ``hardware/profiles/``.
+PROFILES: dict[str, Hardware] = _shipped()
+
+
+def load_hardware(hardware: str | Path | Hardware) -> Hardware:
+    """A hardware profile by name (:data:`PROFILES`), from a TOML file (the module docstring), or as given.
+
+    Raises:
+        UnknownNameError: neither a profile's name nor a ``.toml`` file.
+        HardwareFileError: a malformed file (naming the file, the key and what was expected).
+    """
+    if isinstance(hardware, Hardware):
+        return hardware
+    if not isinstance(hardware, str | Path):
+        raise ParameterError(f"hardware must be a profile's name, a .toml file or a Hardware, got {hardware!r}")
+    key = str(hardware)
+    if key in PROFILES:
+        return PROFILES[key]
+    if not key.lower().endswith(".toml"):
+        raise UnknownNameError("hardware profile", key, [*PROFILES, "a .toml hardware file"])
+    return read_hardware_file(Path(key))
