@@ -77,7 +77,7 @@ def overhead_breakdown(params: Params, trajectory, forces: bool) -> list[list[st
         start = time.perf_counter()
         for k in range(n - 1):
             if record:
-                rec.measure(k, loop.plant, trajectory.r[k])
+                rec.record_true(k, loop.plant, trajectory.r[k])
             step = loop.advance(ctl)
             if record:
                 rec.act(k, step)

@@ -6,7 +6,8 @@
 * hang: no answer within the time limit;
 * other: anything else (another exit code, several lines).
 
-    python experiments/hostile_inputs.py [--out results/hostile]
+    python experiments/hostile_inputs.py [--out results/hostile]            # rounds 2-3 (_hostile_cases.py)
+    python experiments/hostile_inputs.py --round 4 --out results/hostile4   # round 4 (_hostile_cases4.py)
 
 Writes ``results.json`` and ``results.md`` (one row per input: what was typed, the class, the last line).
 """
@@ -22,7 +23,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _hostile_cases import api_cases, cli_cases, make_files
+import _hostile_cases
+import _hostile_cases4
 
 from vgt7sim.files import atomic_write_json, atomic_write_text
 
@@ -47,12 +49,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="results/hostile")
     ap.add_argument("--timeout", type=float, default=60.0)
+    ap.add_argument("--round", type=int, choices=[3, 4], default=3, help="which set of inputs (default 3)")
     a = ap.parse_args()
+    cases_module = _hostile_cases4 if a.round == 4 else _hostile_cases
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
-        make_files(base)
-        cases = [(c, False) for c in cli_cases(base)] + [(c, True) for c in api_cases()]
+        cases_module.make_files(base)
+        cases = [(c, False) for c in cases_module.cli_cases(base)] + [(c, True) for c in cases_module.api_cases()]
         for i, (case, api) in enumerate(cases):
             cmd = ([sys.executable, "-c", case] if api else [sys.executable, "-m", "vgt7sim", *case])
             start = time.perf_counter()

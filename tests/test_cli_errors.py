@@ -214,10 +214,14 @@ def test_at_least_forty_cases_cover_every_subcommand() -> None:
     assert {a[0] for a, _ in CASES} >= {"run", "render", "mismatch", "crosscheck", "mjcf"}
 
 
-def test_output_place_is_checked_before_the_simulation(places, capsys) -> None:
-    start = time.perf_counter()
+def test_output_place_is_checked_before_the_simulation(places, capsys, monkeypatch) -> None:
+    import vgt7sim.studies.case_runs as case_runs
+
+    def no_runs(*args, **kwargs):
+        raise AssertionError("the runs started before the output place was checked")
+
+    monkeypatch.setattr(case_runs, "run_all", no_runs)
     assert main(["run", "--out", str(places / "afile")]) == 2  # nine runs if it went ahead
-    assert time.perf_counter() - start < 5.0
 
 
 def test_debug_shows_the_traceback(places) -> None:
@@ -307,10 +311,10 @@ def test_killed_study_leaves_no_worker_running_and_resumes(tmp_path) -> None:
     assert len(workers) >= 2, "the pool's workers were not seen"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    deadline = time.time() + 5.0
+    deadline = time.time() + 30.0  # a bound for a hang (PR_SET_PDEATHSIG acts at once), not a speed
     while time.time() < deadline and any(_alive(w) for w in workers):
         time.sleep(0.05)
-    assert not any(_alive(w) for w in workers), "a worker outlived its parent by more than 5 s"
+    assert not any(_alive(w) for w in workers), "a worker outlived its parent by more than 30 s"
     resumed = subprocess.run(args + ["--out", str(out)], capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr
     ref = subprocess.run(args + ["--workers", "1", "--out", str(tmp_path / "ref")], capture_output=True, text=True)

@@ -205,7 +205,7 @@ CASES = [
     (["run", *SHORT, "--controller", f"{P}:BadShape"], "diagnostic 'x' must have a shape of positive integers"),
     (["run", *SHORT, "--controller", f"{P}:WrongValue"], "diagnostic 'x' at t = 0.000000 s must have shape (3,) "
                                                          "(float64), got [1.0, 2.0]"),
-    (["run", *SHORT, "--controller", f"{P}:Strings"], "controller strings returned a force that is not numeric at "
+    (["run", *SHORT, "--controller", f"{P}:Strings"], "controller strings returned a force that is not real numbers at "
                                                       "t = 0.000000 s"),
     (["run", *SHORT, "--controller", f"{P}:ReturnsNone"], "controller returnsnone returned NoneType at t = 0.000000 s; "
                                                           "expected an Action"),
@@ -260,7 +260,8 @@ CASES = [
     (["mismatch", "{tmp}/ctl_twice.toml"], "controllers: 'cfc' is given twice"),
     (["mismatch", "{tmp}/dur_short.toml"], "[study] duration must be a finite number, got 'short'"),
     (["mismatch", "{tmp}/forces_no.toml"], "[study] forces must be true or false, got 'no'"),
-    (["mismatch", "{tmp}/name_up.toml"], "[study] name '../../escape' must be letters, digits, spaces"),
+    (["mismatch", "{tmp}/name_up.toml"], "[study] name must be a word of at most 64 letters, digits, '-', '_', "
+                                          "spaces or '.', not starting with '.' (it names a file), got '../../escape'"),
     (["mismatch", "{tmp}/levels_twice.toml"], "level 0 of friction is given twice"),
     (["mismatch", "{tmp}/levels_many.toml"], "asks for 100000000 levels; a sweep takes at most 10000"),
     (["mismatch", "{tmp}/samples_str.toml"], "[montecarlo] samples must be an integer, got 'many'"),
@@ -289,7 +290,7 @@ CASES = [
     (["render", "{tmp}/run", "--magnify", "1e12"], "render magnify must be in [0.001, 1e+06], got 1000000000000.0"),
     (["crosscheck", "--states", "100000000"], "--states must be in [1, 100000], got 100000000"),
     # hardware values
-    (["run", *SHORT, "--hardware", "{tmp}/hw_neg.toml"], "delay_periods must be an integer in [0, 1000], got -2"),
+    (["run", *SHORT, "--hardware", "{tmp}/hw_neg.toml"], "delay_periods must be an integer in [0, 100], got -2"),
     (["run", *SHORT, "--hardware", "{tmp}/hw_bool.toml"], "delay_periods must be an integer, got True"),
     # found by experiments/hostile_inputs.py (tracebacks and silent acceptance before they were fixed)
     (["run", *SHORT, "--out", ""], "--out '' is empty"),

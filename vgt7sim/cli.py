@@ -27,7 +27,7 @@ import sys
 from collections.abc import Sequence
 
 from vgt7sim import cli_calibrate, cli_replay, gl
-from vgt7sim.errors import ParameterError, Terminated, Vgt7Error, stopped_by
+from vgt7sim.errors import Interrupts, ParameterError, Terminated, Vgt7Error, stopped_by
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -73,6 +73,7 @@ def _cmd_crosscheck(args: argparse.Namespace) -> int:
 
 
 def _progress(msg: str) -> None:
+    Interrupts.check()
     print(msg, file=sys.stderr, flush=True)
 
 
@@ -415,8 +416,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, Terminated.raise_it) if main_thread else None
+    previous_int = signal.signal(signal.SIGINT, Interrupts.handler) if main_thread else None
+    Interrupts.clear()
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        return Interrupts.check() or code  # a Ctrl-C swallowed on the way (in a compiled library's callback) counts
     except (Vgt7Error, OSError) as exc:
         if debug:
             raise
@@ -429,8 +433,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"vgt7sim: {how}", file=sys.stderr)
         return 130 if how == "interrupted" else 143
     finally:
+        Interrupts.clear()
         if main_thread:
             signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGINT, previous_int)
 
 
 def _one_line(exc: BaseException) -> str:

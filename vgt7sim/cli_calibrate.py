@@ -9,10 +9,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from vgt7sim.errors import ParameterError, check_seed
+from vgt7sim.errors import Interrupts, ParameterError, check_seed
 
 
 def progress(msg: str) -> None:
+    Interrupts.check()
     print(msg, file=sys.stderr, flush=True)
 
 
@@ -79,6 +80,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from vgt7sim.sim.tracker import Tracker
 
     out = check_writable_file(args.out, suffix=".toml")
+    check_writable_file(out.with_suffix(".json"), suffix=".json")  # the report beside it, before any work
     check_seed(args.seed)
     if args.random_robot is not None:
         try:
@@ -138,7 +140,8 @@ def add_parser(sub) -> None:
                         "repeatable)")
     p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
                    help="the robot's hardware: its encoders read the poses (default ideal)")
-    p.add_argument("--poses", type=int, default=50, help="poses of the fit (default 50)")
+    p.add_argument("--poses", type=int, default=50, help="poses of the fit (default 50): at least 6 for the 17 "
+                   "parameters a tip sees (3 equations a pose; fewer with --fix), at most the 2000 candidate poses")
     p.add_argument("--selection", default="d-optimal", choices=["d-optimal", "i-optimal", "random"],
                    help="how the poses are chosen: d-optimal (every parameter alike, default), i-optimal (the tip's "
                         "predicted error over the workspace, or over --for-case's path), random")

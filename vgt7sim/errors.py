@@ -130,6 +130,30 @@ def interruption(exc: BaseException) -> BaseException | None:
     return None
 
 
+class Interrupts:
+    """Ctrl-C as the command line sees it: :meth:`handler` (its SIGINT handler) raises KeyboardInterrupt and also
+    remembers it, so that an interrupt raised where it is swallowed (inside a compiled library's callback, which
+    prints "Exception ignored" and carries on) still ends the command: :meth:`check` raises it again at the next
+    progress line and before any result is written."""
+
+    seen = False
+
+    @classmethod
+    def handler(cls, signum, frame) -> None:
+        cls.seen = True
+        raise KeyboardInterrupt
+
+    @classmethod
+    def check(cls) -> None:
+        """Raise KeyboardInterrupt if Ctrl-C came since :meth:`clear` (and was swallowed)."""
+        if cls.seen:
+            raise KeyboardInterrupt
+
+    @classmethod
+    def clear(cls) -> None:
+        cls.seen = False
+
+
 class Terminated(BaseException):
     """SIGTERM reached the command (raised in the main thread by its handler, like KeyboardInterrupt for SIGINT)."""
 

@@ -13,6 +13,7 @@ import io
 import json
 import math
 import os
+import stat
 import tempfile
 import tomllib
 from collections.abc import Callable
@@ -21,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from vgt7sim.errors import OutputPathError
+from vgt7sim.errors import Interrupts, OutputPathError, ParameterError
 
 
 def _umask() -> int:
@@ -31,6 +32,7 @@ def _umask() -> int:
 
 
 def _atomic(path: Path | str, write: Callable[[Any], None], mode: str) -> Path:
+    Interrupts.check()  # a Ctrl-C that a compiled library swallowed writes nothing more
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -104,6 +106,11 @@ def check_writable_dir(path: Path | str) -> Path:
         raise OutputPathError(f"cannot write results to {p}: it is a file, expected a directory")
     try:
         p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        parent = next((a for a in p.absolute().parents if a.exists()), None)
+        why = f"{parent} does not accept a new directory there" if parent is not None else "no parent exists"
+        raise OutputPathError(f"cannot create the results directory {p}: {why} ({exc.strerror or exc})") from None
+    try:
         with tempfile.TemporaryFile(dir=p):
             pass
     except OSError as exc:
@@ -129,21 +136,62 @@ def check_writable_file(path: Path | str, *, suffix: str | None = None) -> Path:
 
 
 # ----------------------------------------------------------------------------- reading users' files
-def read_text(path: Path | str, *, what: str, error: type[Exception]) -> str:
-    """The text of a user's file, UTF-8 (a byte-order mark is skipped).
+#: The longest name a profile, task, controller, study or run may have: it becomes part of a file name.
+NAME_LENGTH = 64
+#: The largest user file vgt7sim reads (a hardware, task, path, study or calibration file) [bytes].
+MAX_USER_FILE = 16 * 2**20
+
+
+def check_name(what: str, name: object, *, error: type[Exception] = ParameterError, spaces: bool = False,
+               length: int = NAME_LENGTH) -> str:
+    """``name`` if it can become a file name inside the folder the user gave: a non-empty word of ASCII letters,
+    digits, '-', '_' and '.' (and spaces if ``spaces``), not starting with '.' (so no '..', no separator, no
+    absolute path), at most :data:`NAME_LENGTH` characters; else ``error`` naming it."""
+    ok = isinstance(name, str) and 0 < len(name) <= length and not name.startswith(".") and all(
+        (c.isascii() and c.isalnum()) or c in "-_." or (spaces and c == " ") for c in name) and name.strip() == name
+    if not ok:
+        allowed = "letters, digits, '-', '_'" + (", spaces" if spaces else "") + " or '.'"
+        raise error(f"{what} name must be a word of at most {length} {allowed}, not starting with '.' (it "
+                    f"names a file), got {name!r}")
+    return name
+
+
+def read_bytes(path: Path | str, *, what: str, error: type[Exception], limit: int = MAX_USER_FILE) -> bytes:
+    """The bytes of a user's regular file of at most ``limit`` bytes (no device, FIFO or endless stream is read).
 
     Raises:
-        ``error``: the file is missing, unreadable, or not UTF-8 (naming the file and the first bad byte).
+        ``error``: missing, a directory, not a regular file, too large, or unreadable (naming the file).
     """
     p = Path(path)
     try:
-        data = p.read_bytes()
+        mode = p.stat().st_mode
     except FileNotFoundError:
         raise error(f"{what} {p} does not exist") from None
-    except IsADirectoryError:
-        raise error(f"{what} {p} is a directory, expected a file") from None
     except OSError as exc:
         raise error(f"{what} {p} cannot be read: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(mode):
+        raise error(f"{what} {p} is a directory, expected a file")
+    if not stat.S_ISREG(mode):
+        raise error(f"{what} {p} is not a regular file (a device, a FIFO or a socket), expected a file")
+    try:
+        with open(p, "rb") as f:
+            data = f.read(limit + 1)
+    except OSError as exc:
+        raise error(f"{what} {p} cannot be read: {exc.strerror or exc}") from None
+    if len(data) > limit:
+        raise error(f"{what} {p} is larger than {limit // 2**20} MiB; that is not a file vgt7sim reads")
+    return data
+
+
+def read_text(path: Path | str, *, what: str, error: type[Exception]) -> str:
+    """The text of a user's file, UTF-8 (a byte-order mark is skipped), read as :func:`read_bytes` reads it.
+
+    Raises:
+        ``error``: the file is missing, not a regular file, too large, unreadable, or not UTF-8 (naming the file
+        and the first bad byte).
+    """
+    p = Path(path)
+    data = read_bytes(p, what=what, error=error)
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

@@ -31,6 +31,10 @@ def _load_module(where: str, what: str, error: type[Vgt7Error]):
         spec = importlib.util.spec_from_file_location(key, path)
         module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
         sys.modules[key] = module
+        folder = str(path.parent)
+        added = folder not in sys.path
+        if added:  # the modules beside the file import while it loads (here and in every worker that loads it)
+            sys.path.insert(0, folder)
         try:
             spec.loader.exec_module(module)  # type: ignore[union-attr]
         except BaseException as exc:
@@ -38,6 +42,9 @@ def _load_module(where: str, what: str, error: type[Vgt7Error]):
             if isinstance(exc, KeyboardInterrupt):
                 raise
             raise error(f"{what} file {where!r} failed to import: {type(exc).__name__}: {exc}") from None
+        finally:
+            if added and folder in sys.path:
+                sys.path.remove(folder)
         return module
     try:
         return importlib.import_module(where)

@@ -208,8 +208,9 @@ def test_a_plants_params_may_not_carry_encoder_offsets() -> None:
     (lambda p: identify(p[:10], predict(X_TRUE, p[:10], NOMINAL), fix=("b9",)), "cannot fix 'b9'"),
     (lambda p: measure_poses(np.array([[0.5, 0.25, 0.3, 0.25, 0.25, 0.3, 0.0]]), None, "ideal",
                              Tracker(), np.random.default_rng(0)), "pose 0 is out of reach"),
-    (lambda p: calibrate(poses=1), r"poses must be an integer in \[2, 5000\]"),
-    (lambda p: calibrate(poses=60, candidates=50), r"candidates \(50\) must be at least poses \(60\)"),
+    (lambda p: calibrate(poses=1), "1 poses give 3 equations for the 17 parameters a tip can see; use at least 6"),
+    (lambda p: calibrate(poses=60, candidates=50), r"poses must be an integer in \[1, 50\] \(at most the 50 candidate "
+                                                   r"poses they are chosen from\), got 60"),
     (lambda p: calibrate(samples=0), r"samples must be an integer in \[1, 10000\]"),
     (lambda p: measure_poses(p[:1], None, "ideal", Tracker(rate_hz=1e-3), np.random.default_rng(0), samples=2),
      r"needs 2e\+03 s of holding per pose"),

@@ -143,7 +143,7 @@ def test_a_hardware_file_and_the_controllers_knowledge_of_it(tmp_path) -> None:
 
 @pytest.mark.parametrize(("text", "match"), [
     ("[actuator]\ndelay_periods = 1.5\n", r"\[actuator\] delay_periods must be an integer, got 1.5"),
-    ("[actuator]\ndelay_periods = -1\n", r"delay_periods must be an integer in \[0, 1000\], got -1"),
+    ("[actuator]\ndelay_periods = -1\n", r"delay_periods must be an integer in \[0, 100\], got -1"),
     ("[actuator]\nlag = 1\n", r"\[actuator\] has no key 'lag'; valid: delay_periods, leg_force_limit_N"),
     ("[sensor]\nkind = \"magic\"\n", r"\[sensor\] kind = 'magic' is not one of ideal"),
     ("[hardware\n", "is not valid TOML"),
@@ -160,7 +160,7 @@ def test_bad_hardware_is_named() -> None:
         RunSpec(hardware="perfect").validate()
     with pytest.raises(ParameterError, match="the sensor must have reset"):
         Hardware(name="x", sensor=object())
-    with pytest.raises(ParameterError, match="computation delay must be an integer >= 1"):
+    with pytest.raises(ParameterError, match=r"computation delay must be an integer in \[1, 100\]"):
         ComputationDelay(0)
     with pytest.raises(ParameterError, match="hardware name must be a word of at most 64"):
         Hardware(name="../up")

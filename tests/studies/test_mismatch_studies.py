@@ -225,8 +225,8 @@ def test_a_bad_seed_is_refused_before_any_trial(tmp_path) -> None:
 
 
 def test_monte_carlo_samples_follow_their_distributions() -> None:
-    """400 samples: the sample mean and spread of each factor within their sampling error (5 sigma), the clip
-    of a normal to the factor's range, and the bounds of a uniform."""
+    """400 samples: the sample mean and spread of each factor within their sampling error (5 sigma), and the bounds
+    of a uniform; a normal that would reach outside the factor's range (to 4 sigma) is refused, not clipped."""
     from vgt7sim.studies.spec import Distribution
 
     n = 400
@@ -242,9 +242,12 @@ def test_monte_carlo_samples_follow_their_distributions() -> None:
     assert abs(np.corrcoef(pm, fr)[0, 1]) < 5 / np.sqrt(n)  # drawn independently
     wide = Study(kind="montecarlo", case=1, controllers=("cfc",), samples=200, seed=1,
                  distributions={"platform_mass": Distribution.normal(0.0, 1000.0)})
-    lo, hi = factor("platform_mass").low, factor("platform_mass").high
-    vals = [t.levels["platform_mass"] for t in wide.trials()]
-    assert min(vals) == lo and max(vals) == hi  # clipped to the factor's range
+    with pytest.raises(StudyFileError, match=r"platform_mass: the normal \(mean 0, std 1000: its draws reach "
+                                             r"\[-4000, 4000\] to 4 std\) reaches outside the factor's range"):
+        wide.trials()
+    edge = Study(kind="montecarlo", case=1, controllers=("cfc",), samples=2, seed=1,
+                 distributions={"platform_mass": Distribution.normal(210.0, 22.0)})  # 298 %: just inside
+    assert len(edge.trials()) == 2
 
 
 def test_the_hardware_factors_change_what_they_say() -> None:

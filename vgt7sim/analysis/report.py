@@ -54,17 +54,24 @@ def markdown(reports: Sequence[StabilityReport], case: int) -> str:
             out.append(f"| {r.controller} | {r.hardware} | no linear model | | | | | | |")
             continue
         rho, hz, variant = r.critical
-        gm = min(j.gain_margin_db for j in r.joints)
-        pm = min(j.phase_margin_deg for j in r.joints)
+        gm = _margin(min(j.gain_margin_db for j in r.joints), w.stable)
+        pm = _margin(min(j.phase_margin_deg for j in r.joints), w.stable)
         out.append(f"| {r.controller} | {r.hardware} | {'yes' if r.stable else '**no**'} | {rho:.4f}"
                    f"{f' ({variant})' if variant else ''} | {hz:.1f} | {w.spectral_radius:.4f} (joint {w.joint}) | "
-                   f"{gm:.1f} | {pm:.1f} | {w.crossover_hz:.1f} |")
+                   f"{gm} | {pm} | {w.crossover_hz:.1f} |")
     if len(reports) == 1 and reports[0].joints:
         out += ["", "| joint | model | spectral radius | critical mode [Hz] | gain margin [dB] | phase margin [deg] |",
                 "|---|---|---:|---:|---:|---:|"]
         out += [f"| {j.joint} | {j.variant or '-'} | {j.spectral_radius:.4f} | {j.critical_hz:.1f} | "
-                f"{j.gain_margin_db:.1f} | {j.phase_margin_deg:.1f} |" for j in reports[0].joints]
+                f"{_margin(j.gain_margin_db, j.stable)} | {_margin(j.phase_margin_deg, j.stable)} |"
+                for j in reports[0].joints]
     return "\n".join([*out, "", *(r.verdict() for r in reports)])
+
+
+def _margin(x: float, stable: bool) -> str:
+    """A margin for the table: none for an unstable loop (a margin measures how far a stable loop is from
+    instability), ``inf`` where no crossover bounds it."""
+    return "- (unstable)" if not stable else f"{x:.1f}"
 
 
 def write_json(reports: Sequence[StabilityReport], path: Path) -> Path:

@@ -116,7 +116,7 @@ class StabilityReport:
         """One line: stable or not, with the worst joint's figures."""
         w = self.worst
         if w is None:
-            return f"{self.controller} on {self.hardware}: no linear model to analyse{self.note}"
+            return f"{self.controller} on {self.hardware}: not analysed{self.note}"
         rho, hz, variant = self.critical
         which = f", {variant}" if variant else ""
         gm = min(j.gain_margin_db for j in self.joints)
@@ -124,8 +124,8 @@ class StabilityReport:
         if self.stable:
             return (f"{self.controller} on {self.hardware}: stable (spectral radius {rho:.4f}{which}, the joints "
                     f"coupled; alone, the least margins {_db(gm)} and {_deg(pm)}){self.note}")
-        return (f"{self.controller} on {self.hardware}: UNSTABLE (spectral radius {rho:.4f}{which}: a mode at "
-                f"{hz:.1f} Hz grows by {100 * (rho - 1):.2f} % per period){self.note}")
+        return (f"{self.controller} on {self.hardware}: UNSTABLE (spectral radius {rho:.6g}{which}: a mode at "
+                f"{hz:.1f} Hz grows by {100 * (rho - 1):.3g} % per period){self.note}")
 
     def as_dict(self) -> dict:
         return {"controller": self.controller, "hardware": self.hardware, "period_s": self.period,
@@ -188,12 +188,12 @@ def analyze(spec: RunSpec) -> StabilityReport:
     variants = getattr(ctl, "linear_variants", None)
     if not callable(variants):
         return StabilityReport(res.controller_name, res.hardware.name, period, (),
-                               note=" (it declares no linear_variants())")
+                               note=": it declares no linear model (linear_variants())")
     missing = hardware_model(info, period, spec.settings.substeps).missing
     if missing:
         return StabilityReport(res.controller_name, res.hardware.name, period, (),
-                               note=f" (hardware part {', '.join(missing)} has no linear model: linearize() returned "
-                                    "None, so the loop is not analysed)")
+                               note=f": hardware part {', '.join(missing)} has no linear model (its linearize() "
+                                    "returns None)")
     joints = []
     plant_params = spec.plant_params or Params.nominal()
     model_params = spec.model_params or Params.nominal()

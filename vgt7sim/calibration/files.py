@@ -88,11 +88,13 @@ def load_model_params(path: Path | str, base: Params | None = None) -> Params:
     """
     model = _read(path).table("model")
     model.check_keys(set(GEOMETRY_NAMES) | {"encoder_offset"})
+    missing = [k for k in (*GEOMETRY_NAMES, "encoder_offset") if k not in model]
+    if missing:  # a damaged (truncated) file: every key of the format is written, so every one is read
+        raise CalibrationError(f"{path}: [model] lacks {', '.join(missing)}; a {FORMAT} file holds "
+                               f"{', '.join(GEOMETRY_NAMES)} and encoder_offset (is it truncated?)")
     base = base or Params.nominal()
-    m1, m2 = base.module1, base.module2
-    values = {n: model.number(n, default, positive=True)
-              for n, default in zip(GEOMETRY_NAMES, (m1.b, m1.d, m2.b, m2.d, base.h1), strict=True)}
-    offset = model.vector("encoder_offset", 7, base.encoder_offset)
+    values = {n: model.number(n, positive=True, upper=10.0) for n in GEOMETRY_NAMES}
+    offset = model.vector("encoder_offset", 7)
     try:
         return base.replace(module1=Module(b=values["b1"], d=values["d1"]), module2=Module(b=values["b2"],
                             d=values["d2"]), h1=values["h1"], encoder_offset=offset)

@@ -149,10 +149,11 @@ def identifiability(readings: np.ndarray, x: np.ndarray, base: Params, *, noise:
 
 
 def check_design(readings: np.ndarray, x: np.ndarray, base: Params, *, noise: float,
-                 fix: tuple[str, ...] = ()) -> Identifiability:
+                 fix: tuple[str, ...] = (), what: str | None = None) -> Identifiability:
     """The identifiability of a set of poses, refused when the fit could not mean anything: fewer equations than
     parameters a tip can see, or a tracker noise that leaves a geometric parameter more uncertain than the error it
-    is meant to correct (a calibration checks its poses so before measuring any).
+    is meant to correct (a calibration checks its poses so before measuring any). ``what``: what makes the noise,
+    for the message (default: the tracker).
 
     Raises:
         CalibrationError: naming the count, or the condition number, the weakest direction and the parameter.
@@ -169,7 +170,8 @@ def check_design(readings: np.ndarray, x: np.ndarray, base: Params, *, noise: fl
     if noise > 0 and ratio > MEANINGLESS:
         unit, k = DISPLAY[worst]
         raise CalibrationError(
-            f"a tracker noise of {noise * 1e6:g} um makes this fit meaningless: the scaled identification Jacobian's "
+            f"{what or f'a tracker noise of {noise * 1e6:g} um'} makes this fit meaningless: the scaled "
+            "identification Jacobian's "
             f"condition number is {ident.condition_number:.3g} (its weakest direction {ident.weakest}), so {n} poses "
             f"would determine {PARAMETER_NAMES[worst]} only to +-{ident.std_expected[worst] * k:.3g} {unit}, more than "
             f"the {PARAMETER_SCALES[worst] * k:g} {unit} error it is meant to correct; use more or better-chosen poses "

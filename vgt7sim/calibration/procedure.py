@@ -171,12 +171,11 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
         CalibrationError: too few poses, a pose out of reach, a tracker too noisy for the poses (see
             :func:`~vgt7sim.calibration.identify.identify`).
     """
-    for name, value, low, high in (("poses", poses, 2, 5000), ("validation_poses", validation_poses, 1, 10000),
-                                   ("candidates", candidates, 1, 100000), ("samples", samples, 1, 10000)):
+    for name, value, low, high in (("candidates", candidates, 1, 100000), ("validation_poses", validation_poses, 1, 10000),
+                                   ("samples", samples, 1, 10000), ("poses", poses, 1, candidates)):
         if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-            raise CalibrationError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
-    if candidates < poses:
-        raise CalibrationError(f"candidates ({candidates}) must be at least poses ({poses})")
+            extra = f" (at most the {candidates} candidate poses they are chosen from)" if name == "poses" else ""
+            raise CalibrationError(f"{name} must be an integer in [{low}, {high}]{extra}, got {value!r}")
     say = progress or (lambda _msg: None)
     model = model or Params.nominal()
     plant_params = plant_params or Params.nominal()
@@ -185,8 +184,15 @@ def calibrate(plant_params: Params | None = None, hardware: str | Hardware = "id
     start = time.perf_counter()
     cand = candidate_poses(model, candidates + validation_poses, rng_poses)
     chosen = select_poses(cand[:candidates], poses, model, selection=selection, task_joints=task_joints)
-    check_design(cand[chosen], pack(model, np.eye(3), np.zeros(3)), model, noise=tracker.noise / math.sqrt(samples),
-                 fix=fix)
+    # the encoders' counts and noise read the legs: about one to one at the tip, and a count's error, the same at
+    # every sample of a resting pose, does not average away
+    info = load_hardware(hardware).info()
+    encoder = float(np.max(np.sqrt(np.asarray(info.resolution[:6]) ** 2 / 12.0 + np.asarray(info.noise[:6]) ** 2)))
+    tracked = tracker.noise / math.sqrt(samples)
+    noise = math.hypot(tracked, encoder)
+    what = (f"a tracker noise of {tracked * 1e6:g} um" if encoder <= tracked else
+            f"encoders whose counts of {max(info.resolution[:6]) * 1e6:g} um read the legs to +-{encoder * 1e6:.3g} um")
+    check_design(cand[chosen], pack(model, np.eye(3), np.zeros(3)), model, noise=noise, fix=fix, what=what)
     t_select = time.perf_counter()
     say(f"calibration: {poses} poses chosen ({selection}) of {candidates}; measuring")
     fit = measure_poses(cand[chosen], plant_params, hardware, tracker, rng_measure, settings=settings, samples=samples)

@@ -81,6 +81,10 @@ class DisturbanceObserverControl(ComputedForceControl):
     def __init__(self, model: DynamicsModel, period: float, setup: Setup) -> None:
         super().__init__(model, period, setup)
         fn, bw = self.opts["natural_frequency_hz"], self.opts["bandwidth_hz"]
+        nyquist = 0.5 / self.period
+        if fn is not None and fn * 1.6 >= nyquist:
+            raise ParameterError(f"controller {self.name}: option natural_frequency_hz = {fn:g} Hz is too fast for the "
+                                 f"control rate (its poles must stay below {nyquist / 1.6:.0f} Hz)")
         if fn is not None:
             self.set_gains(*(np.diag(g) for g in critical_gains(fn)))
         self.bandwidth_hz = bw

@@ -76,6 +76,11 @@ def _positive(x: object) -> str | None:
     return None if x > 0 else "must be > 0"  # type: ignore[operator]
 
 
+def _within(low: float, high: float):
+    """An option's check: ``low <= x <= high`` (the range the observer's Riccati design is solved over)."""
+    return lambda x: None if low <= x <= high else f"must be in [{low:g}, {high:g}]"
+
+
 class _Group:
     """The joints that share one design (one drive lag), and their observer and tracking matrices."""
 
@@ -157,7 +162,12 @@ def _design(info: HardwareInfo, joints: np.ndarray, tau: float, period: float, d
         key, group = None, None
     if group is None:
         for f in (fn,) if fn is not None else TRACKING_FREQUENCIES_HZ:
-            group = _Group(joints, tau, period, delay, f, noise)
+            try:
+                group = _Group(joints, tau, period, delay, f, noise)
+            except (np.linalg.LinAlgError, ValueError, OverflowError, FloatingPointError) as exc:
+                raise ParameterError(f"controller dob-hw: its observer cannot be designed at {f:g} Hz for this "
+                                     f"hardware and noise model ({', '.join(f'{k} {v:g}' for k, v in noise.items())}): "
+                                     f"{type(exc).__name__}: {exc}") from None
             if fn is not None:
                 break
             _, open_loop = loop_systems(group.linear(), info, int(joints[0]), period)
@@ -191,12 +201,13 @@ class HardwareObserverControl(ComputedForceControl):
                                        "of 60, 50, 40, 30, 20 Hz that keeps the margins on its hardware)",
                                        nullable=True, check=_positive),
         "acceleration_noise": Option(DEFAULT_ACCELERATION_NOISE, (float,), "m/s^2",
-                                     "RMS of the unpredictable acceleration, redrawn every period", check=_positive),
+                                     "RMS of the unpredictable acceleration, redrawn every period",
+                                     check=_within(1e-6, 1e6)),
         "disturbance_drift": Option(DEFAULT_DRIFT, (float,), "m/s^2",
-                                    "RMS change per period of the disturbance to cancel", check=_positive),
+                                    "RMS change per period of the disturbance to cancel", check=_within(1e-6, 1e6)),
         "noise_floor": Option(NOISE_FLOOR, (float,), "m, rad",
                               "the least position noise the observer assumes (its robustness at high frequency)",
-                              check=_positive),
+                              check=_within(1e-12, 1e-2)),
     }
 
     def __init__(self, model: DynamicsModel, period: float, setup: Setup) -> None:

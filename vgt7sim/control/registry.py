@@ -16,7 +16,8 @@ from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.dob import DisturbanceObserverControl
 from vgt7sim.control.hdob import HardwareObserverControl
 from vgt7sim.control.scm import SmoothSwitchingControl, SwitchingControl
-from vgt7sim.errors import ControllerError, UnknownNameError
+from vgt7sim.errors import ControllerError, ParameterError, UnknownNameError
+from vgt7sim.files import check_name
 from vgt7sim.plugins import check_signature, is_reference, load_class
 
 #: The shipped controllers: name -> class.
@@ -66,6 +67,11 @@ def check_class(cls: object, label: str | None = None) -> type:
     opts = getattr(cls, "options", {})
     if not isinstance(opts, Mapping) or not all(isinstance(k, str) and isinstance(v, Option) for k, v in opts.items()):
         raise ControllerError(f"controller class {label}: options must map names to vgt7sim.Option")
+    for key, o in opts.items():  # each default must be a value the option itself accepts
+        try:
+            o.convert(f"controller class {label}", key, o.default)
+        except ParameterError as exc:
+            raise ControllerError(f"{exc} (its declared default)") from None
     return cls
 
 
@@ -92,7 +98,10 @@ def controller_name(controller: str | type) -> str:
     if isinstance(controller, str) and not is_reference(controller):
         return controller
     cls = controller_class(controller)
-    return str(getattr(cls, "name", None) or cls.__name__).lower()
+    name = getattr(cls, "name", None) or cls.__name__
+    if not isinstance(name, str):
+        raise ControllerError(f"controller class {cls.__name__}: name must be a string, got {name!r}")
+    return check_name("controller", name.lower(), error=ControllerError)
 
 
 def check_options(controller: str | type, options: Mapping[str, object]) -> dict[str, object]:

@@ -35,8 +35,10 @@ import numpy as np
 from vgt7sim.control.hardware_info import PartInfo
 from vgt7sim.control.statespace import LinearJoint, lag_time_constant, static
 from vgt7sim.errors import ParameterError
-from vgt7sim.hardware.part import ActuatorStage, describe_part, positive_per_joint
+from vgt7sim.hardware.part import ActuatorStage, positive_per_joint
 
+#: The longest computation delay [control periods]: the loop's linear model holds seven states per period of it.
+MAX_DELAY_PERIODS = 100
 #: The MJCF attributes of an actuator whose applied force the plant computes in closed form (the limits and the
 #: first-order lag); any other that :data:`RECORDED_ATTRIBUTES` names, the plant reads from MuJoCo in every sub-step.
 CLOSED_FORM_ATTRIBUTES = frozenset({"forcelimited", "forcerange", "dyntype", "dynprm"})
@@ -125,8 +127,10 @@ class ComputationDelay(ActuatorStage):
     _queue: deque = field(default_factory=deque, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if isinstance(self.periods, bool) or not isinstance(self.periods, int | np.integer) or self.periods < 1:
-            raise ParameterError(f"computation delay must be an integer >= 1 [control periods], got {self.periods!r}")
+        if isinstance(self.periods, bool) or not isinstance(self.periods, int | np.integer) or not (
+                1 <= self.periods <= MAX_DELAY_PERIODS):
+            raise ParameterError(f"computation delay must be an integer in [1, {MAX_DELAY_PERIODS}] [control periods] "
+                                 f"(the analysis and dob-hw's design hold 7 states a period of it), got {self.periods!r}")
         self.periods = int(self.periods)
         self.reset()
 
@@ -272,10 +276,6 @@ class ActuatorChain:
 
     def mjcf_attributes(self) -> list[dict[str, str]] | None:
         return merge_mjcf_attributes(self.parts)
-
-    def descriptions(self) -> tuple:
-        """Each stage's description, in order (an ideal stage's None dropped)."""
-        return tuple(d for d in (describe_part(p, "actuator") for p in self.parts) if d is not None)
 
     def __repr__(self) -> str:
         return " -> ".join(repr(p) for p in self.parts)

@@ -41,7 +41,14 @@ import numpy as np
 from vgt7sim.control.base import resolve_options
 from vgt7sim.errors import HardwareFileError, ParameterError, UnknownNameError
 from vgt7sim.files import TomlTable, read_toml
-from vgt7sim.hardware.actuators import ActuatorChain, ComputationDelay, ForceLag, ForceLimit, IdealActuator
+from vgt7sim.hardware.actuators import (
+    MAX_DELAY_PERIODS,
+    ActuatorChain,
+    ComputationDelay,
+    ForceLag,
+    ForceLimit,
+    IdealActuator,
+)
 from vgt7sim.hardware.part import ActuatorStage, Sensor
 from vgt7sim.hardware.profile import Hardware
 from vgt7sim.hardware.sensors import VELOCITY_ESTIMATES, Encoders, IdealSensor
@@ -80,7 +87,8 @@ def load_part(table: TomlTable, base: type, *, folder: Path, what: str) -> objec
     cls = load_class(ref, what=what, error=HardwareFileError)
     needed = ("reset", "measure") if base is Sensor else ("reset", "apply")
     if not all(callable(getattr(cls, m, None)) for m in needed):
-        raise HardwareFileError(f"{table.name('kind')}: {cls.__name__} is not a {what}: it must have "
+        article = "an" if what[0] in "aeiou" else "a"
+        raise HardwareFileError(f"{table.name('kind')}: {cls.__name__} is not {article} {what}: it must have "
                                 f"{' and '.join(needed)} (subclass vgt7sim.hardware.{base.__name__})")
     declared = getattr(cls, "options", {})
     given = {k: table.get(k) for k in table.keys() if k != "kind"}
@@ -131,7 +139,7 @@ def _actuator_from(table: TomlTable | None, folder: Path) -> object:
     if table is None:
         return IdealActuator()
     table.check_keys(set(HARDWARE_KEYS["actuator"]))
-    delay = table.integer("delay_periods", 0, lower=0, upper=1000)
+    delay = table.integer("delay_periods", 0, lower=0, upper=MAX_DELAY_PERIODS)
     leg_limit = table.number("leg_force_limit_N", math.inf, positive=True, upper=1e9)
     twist_limit = table.number("twist_torque_limit_Nm", math.inf, positive=True, upper=1e9)
     leg_lag = table.number("leg_lag_hz", math.inf, positive=True, upper=1e9)
@@ -155,11 +163,18 @@ def read_hardware_file(path: Path) -> Hardware:
         head.check_keys(set(HARDWARE_KEYS["hardware"]))
         name = head.string("name", path.stem)
         head.string("description", "")
+    if name in _SHIPPED_NAMES and path.parent.resolve() != PROFILE_DIR.resolve():
+        raise HardwareFileError(f"hardware file {path}: its name {name!r} is a shipped profile's; give your profile "
+                                "a name of its own ([hardware] name = ...: it labels every run and table)")
     try:
         return Hardware(name=name, sensor=_sensor_from(doc.table("sensor", None), path.parent),
                         actuator=_actuator_from(doc.table("actuator", None), path.parent))
     except ParameterError as exc:
         raise HardwareFileError(f"hardware file {path}: {exc}") from None
+
+
+#: The names of the shipped profiles (a user's file may not take one).
+_SHIPPED_NAMES = frozenset({"ideal", *(f.stem for f in PROFILE_DIR.glob("*.toml"))})
 
 
 def _shipped() -> dict[str, Hardware]:

@@ -29,25 +29,12 @@ import numpy as np
 
 from vgt7sim.control.hardware_info import HardwareInfo, PartInfo
 from vgt7sim.errors import ParameterError
+from vgt7sim.files import check_name
 from vgt7sim.hardware.actuators import ActuatorChain, IdealActuator, merge_mjcf_attributes
 from vgt7sim.hardware.part import describe_part
 from vgt7sim.hardware.sensors import Encoders, IdealSensor
 
-__all__ = ["Hardware", "check_name"]
-
-#: The longest name a profile, task, controller or study may have (it becomes part of a file name).
-NAME_LENGTH = 64
-
-
-def check_name(what: str, name: object) -> str:
-    """``name`` if it can become part of a file name: a non-empty word of letters, digits, '-', '_', '.' (not
-    starting with '.'), at most :data:`NAME_LENGTH` characters; else a named error."""
-    if (not isinstance(name, str) or not name or len(name) > NAME_LENGTH or name.startswith(".")
-            or not all((c.isalnum() and c.isascii()) or c in "-_." for c in name)):
-        raise ParameterError(f"{what} name must be a word of at most {NAME_LENGTH} letters, digits, '-', '_' or '.' "
-                             f"(not starting with '.'), got {name!r}")
-    return name
-
+__all__ = ["Hardware"]
 
 def _check_sensor(name: str, sensor: object) -> None:
     if not (callable(getattr(sensor, "reset", None)) and callable(getattr(sensor, "measure", None))):

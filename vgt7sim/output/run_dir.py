@@ -204,6 +204,67 @@ def run_directories(out: Path | str) -> list[Path]:
     return sorted(d for d in out.iterdir() if d.is_dir() and not d.name.startswith(".") and (d / SUMMARY_FILE).exists())
 
 
+#: The columns of each recorded series a replay reads (None: a scalar per sample).
+SERIES_WIDTHS = {"r_des": 3, "r_tip": 3, "err": None, "q": 7, "qd": 7, "q_des": 7, "qd_des": 7, "force": 7,
+                 "f_ext": 3, "violation": None, "qpos": 15}
+#: What an overlay (a task's drawing in the summary) may hold: kind -> field -> shape of its numbers (() a number).
+OVERLAY_FIELDS = {"boxes": {"centre": (3,), "rotation": (3, 3), "half_sizes": (3,), "rgba": (4,)},
+                  "lines": {"points": (-1, 3), "rgba": (4,), "width": ()},
+                  "tool": {"length": (), "radius": (), "rgba": (4,)},
+                  "axis": {"origin": (3,), "direction": (3,), "planned_depth_m": ()}}
+
+
+def _check_numbers(where: str, value: object, shape: tuple[int, ...]) -> None:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise RunDirectoryError(f"{where} must be numbers of shape {shape}, got {value!r:.80}") from None
+    if arr.ndim != len(shape) or not all(s in (-1, n) for s, n in zip(shape, arr.shape, strict=True)):
+        shown = tuple("n" if s < 0 else s for s in shape)
+        raise RunDirectoryError(f"{where} must be numbers of shape {shown}, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise RunDirectoryError(f"{where} holds non-finite numbers")
+
+
+def check_overlay(where: str, overlay: object) -> None:
+    """A summary's ``overlay`` checked against :data:`OVERLAY_FIELDS` (None: nothing drawn)."""
+    if overlay is None:
+        return
+    if not isinstance(overlay, dict):
+        raise RunDirectoryError(f"{where}: overlay must be a JSON object, got {type(overlay).__name__}")
+    unknown = sorted(set(overlay) - set(OVERLAY_FIELDS))
+    if unknown:
+        raise RunDirectoryError(f"{where}: overlay has an unknown kind {unknown[0]!r}; known: "
+                                + ", ".join(OVERLAY_FIELDS))
+    for kind, fields in OVERLAY_FIELDS.items():
+        items = overlay.get(kind)
+        if items is None:
+            continue
+        items = items if kind in ("boxes", "lines") else [items]
+        if not isinstance(items, list):
+            raise RunDirectoryError(f"{where}: overlay {kind} must be a list, got {type(items).__name__}")
+        for i, item in enumerate(items):
+            if not isinstance(item, dict) or set(item) != set(fields):
+                raise RunDirectoryError(f"{where}: overlay {kind}[{i}] must hold exactly {', '.join(fields)}, got "
+                                        f"{sorted(item) if isinstance(item, dict) else item!r}")
+            for name, shape in fields.items():
+                _check_numbers(f"{where}: overlay {kind}[{i}].{name}", item[name], shape)
+
+
+def check_series(path: Path, series: dict[str, np.ndarray]) -> None:
+    """The series a replay reads: finite times in increasing order, and each series of its width, finite."""
+    t = series["t"]
+    if t.ndim != 1 or len(t) < 1 or not np.isfinite(t).all() or (np.diff(t) <= 0).any():
+        raise RunDirectoryError(f"{path} is damaged: t must be finite times in increasing order")
+    for key, width in SERIES_WIDTHS.items():
+        arr = series[key]
+        shape = (len(t),) if width is None else (len(t), width)
+        if arr.shape != shape:
+            raise RunDirectoryError(f"{path} is damaged: {key} has shape {arr.shape}, expected {shape}")
+        if not np.issubdtype(arr.dtype, np.number) or not np.isfinite(arr).all():
+            raise RunDirectoryError(f"{path} is damaged: {key} holds non-finite or non-numeric values")
+
+
 def load_run(run_dir: Path | str) -> RunRecord:
     """Read a whole run directory (summary first, so that a directory of another version is refused early)."""
     if not isinstance(run_dir, str | os.PathLike):
@@ -214,5 +275,8 @@ def load_run(run_dir: Path | str) -> RunRecord:
     if not d.is_dir():
         raise RunDirectoryError(f"{d} is not a run directory (no such directory)")
     summary = load_summary(d)
+    check_overlay(str(d / SUMMARY_FILE), summary.get("overlay"))
     plant, model = load_params(d)
-    return RunRecord(dir=d, summary=summary, series=load_series(d), plant_params=plant, model_params=model)
+    series = load_series(d)
+    check_series(d / SERIES_FILE, series)
+    return RunRecord(dir=d, summary=summary, series=series, plant_params=plant, model_params=model)

@@ -91,8 +91,8 @@ class ClosedLoop:
         spec: the run.
         plan: the desired joint plan at the control rate.
 
-    The controller receives read-only views of the plan: a controller that writes into its observation gets an
-    error, and the plan that other runs share stays as it was.
+    The controller receives read-only views of its measurements and of the plan: a controller that writes into its
+    observation gets an error, and the sensor's state and the plan that other runs share stay as they were.
     """
 
     def __init__(self, spec: RunSpec, plan: JointPlan) -> None:
@@ -170,11 +170,13 @@ class ClosedLoop:
         return (q, qd) if self._zero is None else (q - self._zero, qd)
 
     def observation(self) -> Observation:
-        """What the controller sees at sample k: the measured joints and the desired motion."""
+        """What the controller sees at sample k: the measured joints and the desired motion, every array read-only
+        (a controller that writes into its observation gets an error: it cannot reach the sensor's, the plan's or
+        the loop's state)."""
         k = self.k
         q, qd = self.measure()
-        return Observation(t=self.plant.time, q=q, qd=qd, q_des=self._q[k], qd_des=self._qd[k], qdd_des=self._qdd[k],
-                           r_des=self._r[k])
+        return Observation(t=self.plant.time, q=_read_only(q), qd=_read_only(qd), q_des=self._q[k], qd_des=self._qd[k],
+                           qdd_des=self._qdd[k], r_des=self._r[k])
 
     def _tool_force(self, t: float) -> ToolForce:
         """The task's force on the tool this period, checked: a (3,) finite force [N] in a ToolForce."""
@@ -236,10 +238,12 @@ class ClosedLoop:
             raise ControllerError(f"controller {name} returned {got} at t = {t:.6f} s; expected an "
                                   "Action whose force has shape (7,) [N, N m]")
         try:
+            if np.iscomplexobj(force):
+                raise TypeError("complex")
             total = float(force.sum() if isinstance(force, np.ndarray) else np.sum(force))
         except (TypeError, ValueError):
             name = getattr(ctl, "name", type(ctl).__name__)
-            raise ControllerError(f"controller {name} returned a force that is not numeric at t = {t:.6f} s: "
+            raise ControllerError(f"controller {name} returned a force that is not real numbers at t = {t:.6f} s: "
                                   f"{force!r}") from None
         if not math.isfinite(total):  # a sum is finite iff every entry is (for sane magnitudes)
             raise DivergenceError(f"controller produced non-finite forces {np.asarray(force)}", time=t)

@@ -19,6 +19,12 @@ INTEGRATORS = ("euler", "implicitfast", "implicit", "rk4", "discrete")
 SOLVERS = ("newton", "cg", "pgs")
 
 
+#: The finest plant time step [s], the slowest control period [s], and the most plant steps a control period.
+MIN_TIMESTEP = 1.0e-6
+MAX_CONTROL_PERIOD = 0.1
+MAX_SUBSTEPS = 1000
+
+
 @dataclass(frozen=True)
 class PlantSettings:
     """Simulation settings of the plant.
@@ -60,17 +66,27 @@ class PlantSettings:
             raise UnknownNameError("integrator", self.integrator, INTEGRATORS)
         if self.solver not in SOLVERS:
             raise UnknownNameError("solver", self.solver, SOLVERS)
+        if self.timestep < MIN_TIMESTEP:
+            raise ParameterError(f"PlantSettings.timestep = {self.timestep!r} s must be >= {MIN_TIMESTEP:g} s (a finer "
+                                 "step would take hours a run)")
+        if self.control_period > MAX_CONTROL_PERIOD:
+            raise ParameterError(f"PlantSettings.control_period = {self.control_period!r} s must be <= "
+                                 f"{MAX_CONTROL_PERIOD:g} s (a slower control rate holds no tool)")
         ratio = self.control_period / self.timestep
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
             raise ParameterError(
                 f"PlantSettings.timestep = {self.timestep!r} s must divide control_period = "
                 f"{self.control_period!r} s into a whole number of steps"
             )
+        if round(ratio) > MAX_SUBSTEPS:
+            raise ParameterError(f"PlantSettings.timestep = {self.timestep!r} s makes {round(ratio)} plant steps a "
+                                 f"control period; at most {MAX_SUBSTEPS} (a timestep >= "
+                                 f"{self.control_period / MAX_SUBSTEPS:g} s)")
         if len(self.eq_solimp) != 5 or not all(0 < x < 1 for x in self.eq_solimp[:2]):
             raise ParameterError(f"PlantSettings.eq_solimp must be 5 numbers with 0 < dmin, dmax < 1, "
                                  f"got {self.eq_solimp!r}")
-        if self.iterations < 1:
-            raise ParameterError(f"PlantSettings.iterations must be >= 1, got {self.iterations!r}")
+        if isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or not 1 <= self.iterations <= 10000:
+            raise ParameterError(f"PlantSettings.iterations must be an integer in [1, 10000], got {self.iterations!r}")
 
     @property
     def substeps(self) -> int:

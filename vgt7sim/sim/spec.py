@@ -26,6 +26,7 @@ from vgt7sim.errors import (
     check_seed,
     guarded,
 )
+from vgt7sim.files import NAME_LENGTH, check_name
 from vgt7sim.hardware import Hardware, load_hardware
 from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
@@ -155,8 +156,9 @@ class RunSpec:
         with a task ``mytask`` ``mytask_cfc`` (``mytask_cfc_no_forces`` without its forces); ``_forceopt``
         for a force-optimal plan and the hardware's name for hardware other than ``ideal``."""
         res = self.resolved
-        return (res.task.label(res.controller_name, self.forces) + ("_forceopt" if self.redundancy == "forces" else "")
-                + ("" if res.hardware.ideal else f"_{res.hardware.name}"))
+        label = (res.task.label(res.controller_name, self.forces) + ("_forceopt" if self.redundancy == "forces" else "")
+                 + ("" if res.hardware.ideal else f"_{res.hardware.name}"))
+        return check_name(f"the run (task {res.task.name}'s label()):", label, length=3 * NAME_LENGTH)
 
     @property
     def plan_key(self) -> tuple:
@@ -220,7 +222,7 @@ def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generato
     cs = res.case
     told = res.believed_hardware.info(believed_offset=model.params.encoder_offset)
     setup = Setup(kp=res.kp, kv=res.kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds, threshold=cs.threshold,
-                  rng=rng, options=dict(spec.controller_options), hardware=told)
+                  rng=rng, options=dict(res.options), hardware=told)
     with guarded(ControllerError, lambda: f"controller {res.controller_name}", lambda: " in its constructor"):
         ctl = res.controller_class(model, spec.settings.control_period, setup)
     if not (callable(getattr(ctl, "step", None)) and callable(getattr(ctl, "reset", None))):

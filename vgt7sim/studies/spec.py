@@ -17,7 +17,7 @@ from vgt7sim.calibration.files import load_model_params
 from vgt7sim.control import registry
 from vgt7sim.control.registry import CONTROLLERS
 from vgt7sim.errors import ParameterError, StudyFileError, UnknownNameError, Vgt7Error, check_seed
-from vgt7sim.files import TomlTable, read_toml
+from vgt7sim.files import TomlTable, check_name, read_toml
 from vgt7sim.plugins import is_reference
 from vgt7sim.sim.spec import RunSpec
 from vgt7sim.studies.factors import FACTORS, factor
@@ -152,12 +152,11 @@ class Study:
         if self.duration is not None and (isinstance(self.duration, bool) or not isinstance(self.duration, int | float)
                                           or not (math.isfinite(self.duration) and self.duration > 0)):
             raise StudyFileError(f"duration must be a number > 0 [s], got {self.duration!r}")
-        if self.path is not None or self.task is not None or self.hardware != "ideal":
-            try:  # the path, task or hardware file read, and the duration checked against it, before any trial
-                RunSpec(case=self.case, path=self.path, task=self.task, duration=self.duration,
-                        hardware=self.hardware).validate()
-            except Vgt7Error as exc:
-                raise StudyFileError(str(exc)) from None
+        try:  # the path, task or hardware file read, and the duration checked against the path, before any trial
+            RunSpec(case=self.case, path=self.path, task=self.task, duration=self.duration,
+                    hardware=self.hardware).validate()
+        except Vgt7Error as exc:
+            raise StudyFileError(str(exc)) from None
         if self.model_params is not None:
             try:
                 load_model_params(self.model_params)
@@ -195,6 +194,7 @@ class Study:
                     raise StudyFileError(f"{name}: std must be >= 0, got {d.std!r}")
                 if d.kind == "uniform" and not d.low <= d.high:
                     raise StudyFileError(f"{name}: uniform needs low <= high, got {d.low!r}, {d.high!r}")
+                _check_within(name, d)
             if isinstance(self.samples, bool) or not isinstance(self.samples, int) or not 1 <= self.samples <= MAX_SAMPLES:
                 raise StudyFileError(f"samples must be an integer in [1, {MAX_SAMPLES}], got {self.samples!r}")
         trials = (len(self.levels) if self.kind == "sweep" else self.samples) * len(self.controllers)
@@ -248,6 +248,18 @@ class Study:
 
 
 # ----------------------------------------------------------------------------- parsing
+def _check_within(name: str, d: Distribution) -> None:
+    """A distribution whose draws stay inside its factor's range (a normal's to four standard deviations): a draw
+    outside would be clipped to the range, and the study would not be the one its file says."""
+    f = factor(name)
+    lo, hi = (d.low, d.high) if d.kind == "uniform" else (d.mean - 4.0 * d.std, d.mean + 4.0 * d.std)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < f.low or hi > f.high:
+        what = f"uniform [{d.low:g}, {d.high:g}]" if d.kind == "uniform" else \
+            f"normal (mean {d.mean:g}, std {d.std:g}: its draws reach [{lo:g}, {hi:g}] to 4 std)"
+        raise StudyFileError(f"{name}: the {what} reaches outside the factor's range [{f.low:g}, {f.high:g}] {f.unit}, "
+                             "where its draws would be clipped; narrow it")
+
+
 def _whole(f, level: float) -> float:
     """A sampled level, rounded to a whole number for a factor whose levels are (a computation delay)."""
     return float(round(level)) if f.integer else level
@@ -312,11 +324,10 @@ def load_study(path: Path | str) -> Study:
     s.check_keys(_STUDY_KEYS)
     kind = s.string("kind", "sweep", choices=KINDS)
     name = s.string("name", path.stem)
-    if not re.fullmatch(r"[A-Za-z0-9_. -]+", name) or name.strip(". ") == "" or ".." in name:
-        raise StudyFileError(f"study file {path}: [study] name {name!r} must be letters, digits, spaces and _ . - "
-                             "(it names the results directory)")
+    check_name(f"study file {path}: [study]", name, error=StudyFileError, spaces=True)
     duration = s.number("duration", None, positive=True)
-    common = dict(name=name, kind=kind, case=s.integer("case", 1), controllers=s.strings("controllers", ("cfc", "scm")),
+    controllers = tuple(_relative(path, c) for c in s.strings("controllers", ("cfc", "scm")))
+    common = dict(name=name, kind=kind, case=s.integer("case", 1), controllers=controllers,
                   forces=s.boolean("forces", False), perturb=s.string("perturb", "plant", choices=TARGETS),
                   seed=s.integer("seed", 0, lower=0), duration=duration,
                   path=_relative(path, s.string("path", None)), task=_relative(path, s.string("task", None)),

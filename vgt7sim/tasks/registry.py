@@ -15,11 +15,12 @@ With no task, a run follows its case study (:class:`~vgt7sim.tasks.case_task.Cas
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from pathlib import Path
 
 from vgt7sim.errors import ParameterError, TaskFileError, UnknownNameError, Vgt7Error, guarded
-from vgt7sim.files import TomlTable, read_toml
+from vgt7sim.files import TomlTable, check_name, read_toml
 from vgt7sim.plugins import check_signature, is_reference, load_class
 from vgt7sim.tasks.base import Task
 from vgt7sim.tasks.case_task import CaseTask
@@ -42,6 +43,7 @@ def check_task(task: object, label: str) -> Task:
     missing = [a for a in REQUIRED if not hasattr(type(task), a) and not hasattr(task, a)]
     if missing:
         raise TaskFileError(f"task {label} lacks {', '.join(missing)} of the interface; subclass vgt7sim.Task")
+    check_name(f"task {label}:", getattr(task, "name", None), error=TaskFileError)
     case = getattr(task, "case", None)
     if case not in (1, 2):
         raise TaskFileError(f"task {label}: case must be 1 or 2 (the case study whose gains apply), got {case!r}")
@@ -102,6 +104,11 @@ def load_task(task: str | Path | Task, *, base: Path | None = None) -> Task:
 
 def run_task(*, case: int, path: str | None, task: str | Path | Task | None) -> Task:
     """A run's task: ``task`` if given, else the ``path`` file under ``case``, else the case study itself."""
+    if path is not None and not isinstance(path, str | os.PathLike):
+        raise ParameterError(f"path must be the name of a path file (a str or a Path) or None, got {path!r}")
+    if task is not None and not isinstance(task, str | os.PathLike | Task) and not hasattr(task, "path"):
+        raise ParameterError(f"task must be a task's name, a .toml file, a FILE.py:Class reference or a Task, got "
+                             f"{task!r}")
     if task is not None:
         if path is not None:
             raise ParameterError(f"a run follows either a task ({task!r}) or a path file ({path!r}), not both")
