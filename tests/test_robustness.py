@@ -107,6 +107,41 @@ class Sometimes(ActuatorStage):
 class Raises(ActuatorStage):
     def __init__(self):
         raise RuntimeError("no motor here")
+
+
+class ApplyRaises(ActuatorStage):
+    def apply(self, t, command, q, qd):
+        raise ZeroDivisionError("stage broke")
+
+
+class SubstepRaises(ActuatorStage):
+    acts = "substep"
+    def apply(self, t, command, q, qd):
+        raise OverflowError("current loop")
+
+
+class MeasureRaises(Sensor):
+    def measure(self, t, q, qd):
+        raise KeyError("no count")
+
+
+class MeasureShort(Sensor):
+    def measure(self, t, q, qd):
+        return q[:3], qd
+
+
+class BadLinear(Sensor):
+    def measure(self, t, q, qd):
+        return q, qd
+    def describe(self):
+        from vgt7sim import PartInfo
+
+        class Info(PartInfo):
+            kind = "badlinear"
+            role = "sensor"
+            def linearize(self, period, substeps):
+                return [1, 2, 3]
+        return Info()
 '''
 
 
@@ -129,6 +164,11 @@ FILES = {
     "stage_gear.toml": '[[actuator.stage]]\nkind = "parts4.py:Gear"\n',
     "stage_sometimes.toml": '[[actuator.stage]]\nkind = "parts4.py:Sometimes"\n',
     "stage_raises.toml": '[[actuator.stage]]\nkind = "parts4.py:Raises"\n',
+    "apply_raises.toml": '[[actuator.stage]]\nkind = "parts4.py:ApplyRaises"\n',
+    "substep_raises.toml": '[[actuator.stage]]\nkind = "parts4.py:SubstepRaises"\n',
+    "measure_raises.toml": '[sensor]\nkind = "parts4.py:MeasureRaises"\n',
+    "measure_short.toml": '[sensor]\nkind = "parts4.py:MeasureShort"\n',
+    "bad_linear.toml": '[sensor]\nkind = "parts4.py:BadLinear"\n',
     "sensor_option.toml": f'[sensor]\nkind = "{BACKLASH}:BacklashEncoder"\nplay = 2.0\n',
     "sensor_option_type.toml": f'[sensor]\nkind = "{BACKLASH}:BacklashEncoder"\ndead_band_counts = "wide"\n',
     "study_abs.toml": _study('[sweep]\nfactor = "friction"\nlevels = [0]\n', name='"/abs"'),
@@ -286,6 +326,13 @@ CASES = [
     (["run", *SHORT, "--hardware", "{tmp}/stage_sometimes.toml"], "acts must be 'period' or 'substep', got 'sometimes'"),
     (["run", *SHORT, "--hardware", "{tmp}/stage_raises.toml"], "Raises(**options) raised RuntimeError: no motor here"),
     (["run", *SHORT, "--hardware", "{tmp}/sensor_option.toml"], "has no option 'play'; valid: resolution"),
+    (["run", *SHORT, "--hardware", "{tmp}/apply_raises.toml"], "actuator stage ApplyRaises raised ZeroDivisionError at t = "
+                                                               "0.000000 s: stage broke"),
+    (["run", *SHORT, "--hardware", "{tmp}/substep_raises.toml"], "raised OverflowError in the sub-step at t = 0.000000 s"),
+    (["run", *SHORT, "--hardware", "{tmp}/measure_raises.toml"], "sensor MeasureRaises raised KeyError at t = 0.000000 s"),
+    (["run", *SHORT, "--hardware", "{tmp}/measure_short.toml"], "sensor MeasureShort measured q of shape (3,)"),
+    (["run", *SHORT, "--hardware", "{tmp}/bad_linear.toml"], "hardware part badlinear: linearize() must return 7 "
+                                                             "LinearJoint"),
     (["run", *SHORT, "--hardware", "{tmp}/sensor_option_type.toml"],
      "option dead_band_counts must be float [counts], got 'wide'"),
 ]

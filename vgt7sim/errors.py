@@ -91,6 +91,10 @@ class HardwareFileError(Vgt7Error, ValueError):
     """A hardware file (TOML) is unreadable or malformed."""
 
 
+class HardwareError(Vgt7Error, RuntimeError):
+    """A hardware part's own code raised, or it returned something other than what its role returns."""
+
+
 class ControllerError(Vgt7Error, ValueError):
     """A user's controller cannot be loaded, does not follow the interface, or returned a malformed action."""
 

@@ -21,6 +21,7 @@ from typing import ClassVar
 import numpy as np
 
 from vgt7sim.control.statespace import LinearJoint
+from vgt7sim.errors import ParameterError
 
 _NONE7 = (0.0,) * 7
 _INF7 = (math.inf,) * 7
@@ -72,6 +73,14 @@ class HardwareInfo:
     name: str = "ideal"
     parts: tuple[PartInfo, ...] = ()
     believed_offset: tuple[float, ...] = _NONE7
+
+    def __post_init__(self) -> None:
+        bad = next((p for p in self.parts if not isinstance(p, PartInfo)), None) if isinstance(self.parts, tuple) \
+            else self.parts
+        if bad is not None:
+            raise ParameterError(f"HardwareInfo.parts must be a tuple of PartInfo, got {bad!r:.80}")
+        if len(self.believed_offset) != 7:
+            raise ParameterError(f"HardwareInfo.believed_offset must be 7 numbers [m, rad], got {self.believed_offset!r}")
 
     @property
     def ideal(self) -> bool:

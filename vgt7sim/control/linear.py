@@ -22,6 +22,7 @@ import numpy as np
 
 from vgt7sim.control.hardware_info import HardwareInfo
 from vgt7sim.control.statespace import LinearJoint, difference_blend, linear_map, zoh
+from vgt7sim.errors import ParameterError
 
 __all__ = ["HardwareModel", "LinearJoint", "compose_loop", "continuous_poles", "difference_blend", "hardware_model",
            "joint_plant", "linear_map", "loop_systems", "margins", "response", "zoh"]
@@ -95,7 +96,8 @@ def hardware_model(info: HardwareInfo, period: float, substeps: int | None) -> H
             continue
         lin = tuple(lin)
         if len(lin) != 7 or not all(isinstance(x, LinearJoint) for x in lin):
-            raise ValueError(f"hardware part {part.kind}: linearize() must return 7 LinearJoint, got {lin!r}")
+            raise ParameterError(f"hardware part {part.kind}: linearize() must return 7 LinearJoint (one a joint), "
+                                 f"got {lin!r:.120}")
         if part.role == "sensor":
             sensor = lin
         elif part.acts == "period":

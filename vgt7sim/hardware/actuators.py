@@ -34,7 +34,7 @@ import numpy as np
 
 from vgt7sim.control.hardware_info import PartInfo
 from vgt7sim.control.statespace import LinearJoint, lag_time_constant, static
-from vgt7sim.errors import ParameterError
+from vgt7sim.errors import HardwareError, ParameterError, guarded
 from vgt7sim.hardware.part import ActuatorStage, positive_per_joint
 
 #: The longest computation delay [control periods]: the loop's linear model holds seven states per period of it.
@@ -254,9 +254,11 @@ class ActuatorChain:
 
     def apply(self, t: float, command: np.ndarray, q: np.ndarray | None = None,
               qd: np.ndarray | None = None) -> np.ndarray:
-        """The stages that act once per period, in order (the others act in the plant)."""
+        """The stages that act once per period, in order (the others act in the plant); a stage's own error is named
+        (:class:`~vgt7sim.errors.HardwareError`)."""
         for p, state in zip(self._per_period, self._state, strict=True):
-            command = p.apply(t, command, q, qd) if state else p.apply(t, command)
+            with guarded(HardwareError, lambda p=p: f"actuator stage {type(p).__name__}", lambda: f" at t = {t:.6f} s"):
+                command = p.apply(t, command, q, qd) if state else p.apply(t, command)
         return command
 
     @property
@@ -269,7 +271,9 @@ class ActuatorChain:
 
         def substep(t: float, command: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
             for p in stages:
-                command = p.apply(t, command, q, qd)
+                with guarded(HardwareError, lambda p=p: f"actuator stage {type(p).__name__}",
+                             lambda: f" in the sub-step at t = {t:.6f} s"):
+                    command = p.apply(t, command, q, qd)
             return command
 
         return substep

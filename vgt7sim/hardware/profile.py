@@ -124,7 +124,11 @@ class Hardware:
     def with_encoder_offset(self, offset) -> Hardware:
         """The profile whose encoders read each joint plus ``offset`` (7,) [m, rad] (an ideal sensor becomes exact
         encoders with these offsets; a sensor of one's own must have an ``offset`` field)."""
-        offset = np.array(np.broadcast_to(np.asarray(offset, dtype=float), (7,)))
+        try:
+            offset = np.array(np.broadcast_to(np.asarray(offset, dtype=float), (7,)))
+        except (TypeError, ValueError):
+            raise ParameterError(f"hardware {self.name}: encoder offsets must be a number or 7 numbers [m, rad], got "
+                                 f"{offset!r}") from None
         if isinstance(self.sensor, IdealSensor):
             return self.with_sensor(Encoders(offset=offset))
         if not hasattr(self.sensor, "offset"):
@@ -152,6 +156,8 @@ class Hardware:
 
     def without(self, stage: object) -> Hardware:
         """The profile without the stage ``stage`` (by identity); the ideal actuator when none is left."""
+        if not any(s is stage for s in self.stages):
+            raise ParameterError(f"hardware {self.name} has no stage {stage!r}; its stages: {self.actuator!r}")
         stages = tuple(s for s in self.stages if s is not stage)
         return dataclasses.replace(self, actuator=ActuatorChain(stages) if stages else IdealActuator())
 

@@ -21,6 +21,7 @@ from vgt7sim.errors import (
     AssemblyError,
     ControllerError,
     DivergenceError,
+    HardwareError,
     ParameterError,
     TaskError,
     guarded,
@@ -166,7 +167,12 @@ class ClosedLoop:
         """What the controller reads now: ``(q, q-dot)`` (7,) each, the sensor's measurement less the encoder offsets
         its model believes (``Params.encoder_offset`` of the model; a constant, so q-dot is the sensor's)."""
         plant = self.plant
-        q, qd = self.sensor.measure(plant.time, plant.q, plant.qd)
+        t = plant.time
+        with guarded(HardwareError, lambda: f"sensor {type(self.sensor).__name__}", lambda: f" at t = {t:.6f} s"):
+            q, qd = self.sensor.measure(t, plant.q, plant.qd)
+        if not (np.shape(q) == (7,) and np.shape(qd) == (7,)):
+            raise HardwareError(f"sensor {type(self.sensor).__name__} measured q of shape {np.shape(q)} and qd of shape "
+                                f"{np.shape(qd)} at t = {t:.6f} s; expected (7,) each [m, rad], [m/s, rad/s]")
         return (q, qd) if self._zero is None else (q - self._zero, qd)
 
     def observation(self) -> Observation:
