@@ -44,6 +44,7 @@ nav:
       - Drilling: results/drilling.md
       - Force-optimal plans: results/force-plans.md
       - Hardware: results/hardware.md
+      - The drive train: results/drive.md
       - Mismatch studies: results/mismatch.md
       - Calibration: results/calibration.md
   - Validation:

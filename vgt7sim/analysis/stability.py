@@ -35,9 +35,8 @@ import numpy as np
 from vgt7sim.control.base import HardwareInfo
 from vgt7sim.control.linear import LinearJoint, compose_loop, hardware_model, loop_systems, margins
 from vgt7sim.errors import ParameterError
-from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
-from vgt7sim.sim.spec import RunSpec, make_controller
+from vgt7sim.sim.spec import RunSpec, controller_model, make_controller
 
 #: Spectral radius above which a loop is called unstable (1 + a margin for the eigenvalues' rounding).
 UNSTABLE_RADIUS = 1.0 + 1e-9
@@ -181,7 +180,7 @@ def analyze(spec: RunSpec) -> StabilityReport:
     if not isinstance(spec, RunSpec):
         raise ParameterError(f"analyze() needs a RunSpec, got {spec!r}")
     res = spec.validate()
-    model = DynamicsModel(spec.model_params or Params.nominal(), spec.body_set)
+    model = controller_model(spec)
     ctl = make_controller(spec, model, np.random.default_rng(0))
     info = res.hardware.info()
     period = spec.settings.control_period

@@ -71,6 +71,9 @@ class ComputedForceControl:
         if inputs is not None:
             status, force, qdd_ref = computed_force_kernel(q, qd, q_d, qd_d, qdd_d, kp, kv, *inputs)
             if not status:
+                drive = self.model.drive
+                if drive is not None:  # the drive the model believes: its inertia on M's diagonal, its friction in C
+                    force = force + drive.inertia * qdd_ref + drive.friction(qd)
                 return force, qdd_ref
         # another body set, or a state the kernel refused: the numpy route (which names the error)
         force, _, qdd_ref = self.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, terms)

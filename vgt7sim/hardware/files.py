@@ -22,6 +22,14 @@ A hardware file (every key optional; a missing section is ideal)::
     twist_torque_limit_Nm = 20.0
     leg_lag_hz = 300.0           # first-order force lag bandwidth (absent: none)
     twist_lag_hz = 300.0
+    [drive]                      # the drive train behind each joint (absent: none; hardware/drive.py)
+    source = "..."               # where the numbers come from
+    leg_rotor_inertia_kgm2 = 2e-5    # a leg motor's rotor [kg m^2], through a ball screw of
+    leg_lead_mm = 5.0                # lead [mm]: J (2 pi / lead)^2 = 31.6 kg (or leg_reflected_inertia_kg)
+    twist_rotor_inertia_kgm2 = 1e-6  # with twist_gear (or twist_reflected_inertia_kgm2) [kg m^2]
+    twist_gear = 50.0
+    leg_viscous_Ns_per_m = 0.0       # added to the legs' own viscous friction [N s/m]
+    leg_coulomb_N = 10.0             # dry friction [N] (twist_viscous_Nms_per_rad, twist_coulomb_Nm)
     [[actuator.stage]]           # a stage of one's own (any number, in order), after the delay, before the drives
     kind = "my_motor.py:DcMotor" # its other keys are the options the class declares (``options``)
     supply_voltage_V = 48.0
@@ -49,6 +57,7 @@ from vgt7sim.hardware.actuators import (
     ForceLimit,
     IdealActuator,
 )
+from vgt7sim.hardware.drive import Drive, reflected_inertia
 from vgt7sim.hardware.part import ActuatorStage, Sensor
 from vgt7sim.hardware.profile import Hardware
 from vgt7sim.hardware.sensors import VELOCITY_ESTIMATES, Encoders, IdealSensor
@@ -74,6 +83,16 @@ HARDWARE_KEYS = {
                  "leg_lag_hz": "first-order force lag bandwidth of a leg [Hz]",
                  "twist_lag_hz": "first-order torque lag bandwidth of the twist [Hz]",
                  "stage": "stages of one's own, [[actuator.stage]] tables with kind = \"FILE.py:Class\""},
+    "drive": {"source": "where the numbers come from (a motor's and a screw's datasheet)",
+              "leg_rotor_inertia_kgm2": "a leg motor's rotor inertia [kg m^2] (with leg_lead_mm)",
+              "leg_lead_mm": "the legs' ball-screw lead [mm]",
+              "leg_reflected_inertia_kg": "or the inertia reflected onto a leg directly [kg]",
+              "twist_rotor_inertia_kgm2": "the twist motor's rotor inertia [kg m^2] (with twist_gear)",
+              "twist_gear": "the twist's gear ratio",
+              "twist_reflected_inertia_kgm2": "or the inertia reflected onto the twist directly [kg m^2]",
+              "leg_viscous_Ns_per_m": "a leg drive's viscous friction [N s/m]",
+              "twist_viscous_Nms_per_rad": "the twist drive's viscous friction [N m s/rad]",
+              "leg_coulomb_N": "a leg drive's dry friction [N]", "twist_coulomb_Nm": "the twist drive's dry friction [N m]"},
 }
 
 
@@ -153,6 +172,36 @@ def _actuator_from(table: TomlTable | None, folder: Path) -> object:
     return ActuatorChain(tuple(parts)) if parts else IdealActuator()
 
 
+def _reflected(table: TomlTable, joint: str, unit: str, ratio_key: str, ratio_name: str) -> float:
+    """A joint's reflected inertia: given directly, or from the rotor's inertia through the screw or the gear."""
+    direct, rotor = f"{joint}_reflected_inertia_{unit}", f"{joint}_rotor_inertia_kgm2"
+    if direct in table and (rotor in table or ratio_key in table):
+        raise table.fail(f"give {direct}, or {rotor} with {ratio_key}, not both")
+    if direct in table:
+        return table.number(direct, lower=0.0, upper=1e6)
+    if (rotor in table) != (ratio_key in table):
+        raise table.fail(f"{rotor} and {ratio_key} go together (the rotor's inertia through the {ratio_name})")
+    if rotor not in table:
+        return 0.0
+    j = table.number(rotor, lower=0.0, upper=1.0)
+    ratio = table.number(ratio_key, positive=True, upper=1e6)
+    return reflected_inertia(j, lead=ratio * 1e-3) if joint == "leg" else reflected_inertia(j, gear=ratio)
+
+
+def _drive_from(table: TomlTable | None) -> Drive | None:
+    if table is None:
+        return None
+    table.check_keys(set(HARDWARE_KEYS["drive"]))
+    table.string("source", "")
+    leg = _reflected(table, "leg", "kg", "leg_lead_mm", "ball screw")
+    twist = _reflected(table, "twist", "kgm2", "twist_gear", "gear")
+    return Drive(reflected_inertia=np.array([leg] * 6 + [twist]),
+                 viscous=np.array([table.number("leg_viscous_Ns_per_m", 0.0, lower=0.0, upper=1e6)] * 6
+                                  + [table.number("twist_viscous_Nms_per_rad", 0.0, lower=0.0, upper=1e6)]),
+                 coulomb=np.array([table.number("leg_coulomb_N", 0.0, lower=0.0, upper=1e6)] * 6
+                                  + [table.number("twist_coulomb_Nm", 0.0, lower=0.0, upper=1e6)]))
+
+
 def read_hardware_file(path: Path) -> Hardware:
     """A hardware profile from a TOML file (see :func:`load_hardware`)."""
     doc = read_toml(path, what="hardware file", error=HardwareFileError)
@@ -167,8 +216,12 @@ def read_hardware_file(path: Path) -> Hardware:
         raise HardwareFileError(f"hardware file {path}: its name {name!r} is a shipped profile's; give your profile "
                                 "a name of its own ([hardware] name = ...: it labels every run and table)")
     try:
-        return Hardware(name=name, sensor=_sensor_from(doc.table("sensor", None), path.parent),
-                        actuator=_actuator_from(doc.table("actuator", None), path.parent))
+        actuator = _actuator_from(doc.table("actuator", None), path.parent)
+        drive = _drive_from(doc.table("drive", None))
+        if drive is not None:
+            stages = actuator.parts if isinstance(actuator, ActuatorChain) else ()
+            actuator = ActuatorChain((*stages, drive))
+        return Hardware(name=name, sensor=_sensor_from(doc.table("sensor", None), path.parent), actuator=actuator)
     except ParameterError as exc:
         raise HardwareFileError(f"hardware file {path}: {exc}") from None
 

@@ -23,6 +23,7 @@ that has it and never replaces a user's part.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,7 +31,7 @@ import numpy as np
 from vgt7sim.control.hardware_info import HardwareInfo, PartInfo
 from vgt7sim.errors import ParameterError
 from vgt7sim.files import check_name
-from vgt7sim.hardware.actuators import ActuatorChain, IdealActuator, merge_mjcf_attributes
+from vgt7sim.hardware.actuators import JOINT_ATTRIBUTES, ActuatorChain, IdealActuator, merge_mjcf_attributes
 from vgt7sim.hardware.part import describe_part
 from vgt7sim.hardware.sensors import Encoders, IdealSensor
 
@@ -108,6 +109,27 @@ class Hardware:
     def mjcf_attributes(self) -> list[dict[str, str]] | None:
         """The MJCF attributes of the seven actuators that the actuator's stages realise in MuJoCo (None: none)."""
         return merge_mjcf_attributes(self.stages)
+
+    def mjcf_joint_attributes(self) -> list[dict[str, float]] | None:
+        """The attributes of the seven actuated joints that the stages realise in MuJoCo (a drive's ``armature``,
+        ``frictionloss``, added ``damping``; several stages: added up), None: none."""
+        merged: list[dict[str, float]] | None = None
+        for stage in self.stages:
+            fn = getattr(stage, "mjcf_joint_attributes", None)
+            attrs = fn() if callable(fn) else None
+            if attrs is None:
+                continue
+            if len(attrs) != 7 or any(set(a) - JOINT_ATTRIBUTES for a in attrs):
+                raise ParameterError(f"actuator stage {stage!r}: mjcf_joint_attributes() must give 7 dicts of "
+                                     f"{', '.join(sorted(JOINT_ATTRIBUTES))}, got {attrs!r:.120}")
+            merged = merged or [{} for _ in range(7)]
+            for m, a in zip(merged, attrs, strict=True):
+                for k, v in a.items():
+                    if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                        raise ParameterError(f"actuator stage {stage!r}: joint attribute {k} = {v!r} must be a finite "
+                                             "number >= 0")
+                    m[k] = m.get(k, 0.0) + float(v)
+        return None if merged is None or not any(merged) else merged
 
     def describe(self) -> dict[str, str]:
         """For the run's summary: the profile's name and its parts."""

@@ -23,11 +23,12 @@ of the MJCF). Never imports MuJoCo (architecture rule 1).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from vgt7sim.errors import UnknownNameError, check_finite_array
+from vgt7sim.errors import ParameterError, UnknownNameError, check_finite_array
 from vgt7sim.model.frames import frame_motion
 from vgt7sim.model.jets import DynamicsTerms
 from vgt7sim.model.kernels import geometry, lumped_terms, pack_bodies
@@ -87,16 +88,51 @@ class BodySet:
                    inertia=np.array([b[3] for b in bodies], dtype=float))
 
 
+#: The speed [m/s, rad/s] over which the model's dry friction turns from one sign to the other (``F_c tanh(v / v_c)``):
+#: a compensation that does not chatter about rest.
+COULOMB_VELOCITY = 1.0e-3
+
+
+@dataclass(frozen=True)
+class DriveModel:
+    """The drive train a model believes behind each joint (7,) each: reflected inertia [kg, kg m^2] on M's diagonal,
+    viscous [N s/m, N m s/rad] and dry [N, N m] friction in C (``b q-dot + F_c tanh(q-dot / v_c)``,
+    :data:`COULOMB_VELOCITY`)."""
+
+    inertia: np.ndarray
+    viscous: np.ndarray
+    coulomb: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("inertia", "viscous", "coulomb"):
+            arr = np.array(np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (7,)))
+            if not (np.isfinite(arr).all() and (arr >= 0).all()):
+                raise ParameterError(f"DriveModel.{name} must be 7 finite numbers >= 0, got {arr.tolist()}")
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+
+    def friction(self, qd: np.ndarray) -> np.ndarray:
+        """The drive's friction force at ``qd`` (..., 7) [N, N m]."""
+        return self.viscous * qd + self.coulomb * np.tanh(np.asarray(qd) / COULOMB_VELOCITY)
+
+    def added(self, terms: DynamicsTerms, qd: np.ndarray) -> DynamicsTerms:
+        """``terms`` with the drive in M and C."""
+        return dataclasses.replace(terms, mass_matrix=terms.mass_matrix + np.diag(self.inertia),
+                                   friction=terms.friction + self.friction(qd))
+
+
 class DynamicsModel:
     """M(q) and C(q, q-dot) of the VGT-7 by virtual work.
 
     Args:
         params: the model's parameters (may differ from the plant's: model mismatch).
         body_set: ``"lumped"`` (paper, default), ``"full"`` (every MJCF body) or a :class:`BodySet`.
+        drive: the drive train the model believes behind the joints (None: none, the paper's model).
     """
 
-    def __init__(self, params: Params, body_set: str | BodySet = "lumped") -> None:
+    def __init__(self, params: Params, body_set: str | BodySet = "lumped", drive: DriveModel | None = None) -> None:
         self.params = params
+        self.drive = drive
         self.bodies = body_set if isinstance(body_set, BodySet) else BodySet.build(params, body_set)
         self._friction = np.array([params.friction] * 6 + [0.0])
         self._g = np.array([0.0, 0.0, params.gravity])
@@ -135,8 +171,9 @@ class DynamicsModel:
         gravity = np.einsum("n,...nki,k->...i", m, jc, self._g)
         friction = self._friction * qd
         jtip = fm.jv[..., fm.index("tip"), :, :]
-        return DynamicsTerms(mass_matrix=mass_matrix, velocity=velocity, gravity=gravity, friction=friction,
-                             tip_jacobian=jtip)
+        terms = DynamicsTerms(mass_matrix=mass_matrix, velocity=velocity, gravity=gravity, friction=friction,
+                              tip_jacobian=jtip)
+        return terms if self.drive is None else self.drive.added(terms, qd)
 
     # ------------------------------------------------------------------ API
     def terms(self, q, qd, *, check: bool = True) -> DynamicsTerms:
@@ -152,7 +189,8 @@ class DynamicsModel:
         if self._kernel is not None and q.shape == (7,) and qd.shape == (7,):
             if check:
                 check_limits(q, self.params)
-            return lumped_terms(q, qd, self.params, *self._kernel)
+            terms = lumped_terms(q, qd, self.params, *self._kernel)
+            return terms if self.drive is None else self.drive.added(terms, qd)
         return self.terms_reference(q, qd, check=check)
 
     def mass_matrix(self, q) -> np.ndarray:

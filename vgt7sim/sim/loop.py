@@ -26,11 +26,10 @@ from vgt7sim.errors import (
     TaskError,
     guarded,
 )
-from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import JointPlan
 from vgt7sim.sim.plant import Plant
-from vgt7sim.sim.spec import Resolved, RunSpec, make_controller
+from vgt7sim.sim.spec import Resolved, RunSpec, controller_model, make_controller
 from vgt7sim.tasks.base import ToolForce
 
 
@@ -105,12 +104,13 @@ class ClosedLoop:
         self.plan = plan
         self._q, self._qd, self._qdd, self._r = (_read_only(x) for x in (plan.q, plan.qd, plan.qdd, plan.r))
         self._seeds = np.random.SeedSequence(spec.seed).spawn(3)  # the forces, the controller, the sensor
-        self.model = DynamicsModel(spec.model_params or Params.nominal(), spec.body_set)
+        self.model = controller_model(spec)
         hardware = self.resolved.hardware
         attrs = hardware.mjcf_attributes()
         if attrs is None and getattr(hardware.actuator, "substep", None) is not None:
             attrs = [{} for _ in range(7)]  # a stage acts in the sub-steps: the plant records the force it applies
-        self.plant = Plant(spec.plant_params or Params.nominal(), spec.settings, actuators=attrs)
+        self.plant = Plant(spec.plant_params or Params.nominal(), spec.settings, actuators=attrs,
+                           joints=hardware.mjcf_joint_attributes())
         self.tip = PlantTip(self.plant)
         params = spec.plant_params or Params.nominal()
         margin = spec.settings.runaway_joint_margin * (params.upper - params.lower)

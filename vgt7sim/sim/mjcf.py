@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from vgt7sim.files import atomic_write_text
+from vgt7sim.hardware.actuators import JOINT_ATTRIBUTES
 from vgt7sim.model.vgt import module_angles
 from vgt7sim.params import Params
 from vgt7sim.sim.settings import PlantSettings
@@ -80,16 +81,33 @@ def _leg_inertia(params: Params, mass: float, module: int) -> str:
     return _v(it, ia, it) if module == 1 else _v(ia, it, it)
 
 
+
+
 class _RobotWriter:
     """Writes ``vgt7.xml`` line by line; each part of the file is one method."""
 
-    def __init__(self, params: Params, settings: PlantSettings, actuators: list[dict[str, str]] | None = None) -> None:
+    def __init__(self, params: Params, settings: PlantSettings, actuators: list[dict[str, str]] | None = None,
+                 joints: list[dict[str, float]] | None = None) -> None:
         self.params, self.settings, self.actuators = params, settings, actuators
+        self.drive = joints  # a drive's armature, frictionloss and added damping on the seven actuated joints
         self.lines: list[str] = []
         self.order: list[str] = []  # joints in the order written = MuJoCo's qpos order
 
     def w(self, text: str) -> None:
         self.lines.append(text)
+
+    def _drive(self, j: int, damping: float) -> str:
+        """The drive's attributes of actuated joint ``j`` (its ``damping`` added to the joint's own ``damping``)."""
+        if self.drive is None or not self.drive[j]:
+            return ""
+        attrs = dict(self.drive[j])
+        if "damping" in attrs:
+            attrs["damping"] = damping + attrs["damping"]
+        out = "".join(f' {k}="{_f(v)}"' for k, v in attrs.items())
+        if attrs.get("frictionloss"):  # dry friction as stiff as the loops: at rest below breakaway, not creeping
+            s = self.settings
+            out += f' solreffriction="{_v(s.eq_timeconst, s.eq_dampratio)}"'
+        return out
 
     def joint(self, text: str, name: str) -> None:
         self.order.append(name)
@@ -190,7 +208,7 @@ class _RobotWriter:
         self.w(f'{pad}  <body name="m{m}_{name}_rod" pos="{_v(*along(length))}">')
         j = ACTUATED_JOINTS.index(f"{name}{m}")
         self.joint(f'{pad}    <joint name="{name}{m}" class="leg" axis="{_v(*leg_dir)}" ref="{_f(length)}" '
-                   f'range="{_v(params.q_min[j], params.q_max[j])}"/>', f"{name}{m}")
+                   f'range="{_v(params.q_min[j], params.q_max[j])}"{self._drive(j, params.friction)}/>', f"{name}{m}")
         self.inertial(along(-leg.rod_com_from_end), leg.rod_mass,
                       diag=_leg_inertia(params, leg.rod_mass, m), indent=parent_indent + 4)
         self.w(f'{pad}    <geom class="rod" fromto="0 0 0 {_v(*along(-leg.length))}"/>')
@@ -226,8 +244,9 @@ class _RobotWriter:
         pad, params, ee = " " * indent, self.params, self.params.end_effector_total()
         self.w(f'{pad}<!-- twist joint and end-effector: frame {{3}} = {{2}} turned by psi3 about u3(2) -->')
         self.w(f'{pad}<body name="end_effector">')
+        drive = self._drive(6, 0.0)
         self.joint(f'{pad}  <joint name="psi3" type="hinge" axis="0 0 1" ref="0" range="{_v(params.q_min[6], params.q_max[6])}" '
-                   f'damping="0"/>', "psi3")
+                   f'{"" if "damping" in drive else "damping=" + chr(34) + "0" + chr(34)}{drive}/>', "psi3")
         self.inertial(ee.com, ee.mass, full=ee.inertia, indent=indent + 2)
         self.w(f'{pad}  <geom name="twist_housing" type="cylinder" size="0.025 0.02" pos="0 0 0.028" rgba="0.85 0.45 0.15 1"/>')
         self.w(f'{pad}  <geom name="tool" type="capsule" fromto="0 0 0.048 0 0 {_f(params.h1 - 0.004)}" size="0.004" rgba="0.9 0.9 0.9 1"/>')
@@ -284,17 +303,22 @@ class _RobotWriter:
 
 
 def robot_xml(params: Params | None = None, settings: PlantSettings | None = None,
-              actuators: list[dict[str, str]] | None = None) -> str:
+              actuators: list[dict[str, str]] | None = None, joints: list[dict[str, float]] | None = None) -> str:
     """Text of ``vgt7.xml`` for the given parameters and plant settings.
 
     Args:
         actuators: MJCF attributes of the seven actuators, from a hardware profile's drives
             (:meth:`~vgt7sim.hardware.profile.Hardware.mjcf_attributes`: ``forcerange``, ``dyntype`` ...); None: plain
             unlimited motors (the ideal hardware).
+        joints: a drive's attributes of the seven actuated joints (:meth:`~vgt7sim.hardware.profile.Hardware.
+            mjcf_joint_attributes`: ``armature`` [kg, kg m^2], ``frictionloss`` [N, N m], ``damping`` added to the
+            joint's own [N s/m, N m s/rad]); None: none.
     """
+    if joints is not None and (len(joints) != len(ACTUATED_JOINTS) or any(set(a) - JOINT_ATTRIBUTES for a in joints)):
+        raise ValueError(f"joints must give {len(ACTUATED_JOINTS)} dicts of {sorted(JOINT_ATTRIBUTES)}, got {joints!r}")
     if actuators is not None and len(actuators) != len(ACTUATED_JOINTS):
         raise ValueError(f"actuators must give the attributes of {len(ACTUATED_JOINTS)} actuators, got {len(actuators)}")
-    writer = _RobotWriter(params or Params.nominal(), settings or PlantSettings(), actuators)
+    writer = _RobotWriter(params or Params.nominal(), settings or PlantSettings(), actuators, joints)
     writer.header()
     writer.defaults()
     writer.worldbody()
@@ -358,11 +382,11 @@ def write_mjcf(directory: Path | str = MJCF_DIR, params: Params | None = None,
 
 
 def load_model(params: Params | None = None, settings: PlantSettings | None = None,
-               actuators: list[dict[str, str]] | None = None):
+               actuators: list[dict[str, str]] | None = None, joints: list[dict[str, float]] | None = None):
     """Compile the scene in memory for the given (possibly perturbed) parameters (and the hardware's drives).
 
     Returns:
         A ``mujoco.MjModel`` of ``scene.xml`` with ``vgt7.xml`` generated from ``params``.
     """
-    assets = {ROBOT_FILE: robot_xml(params, settings, actuators).encode()}
+    assets = {ROBOT_FILE: robot_xml(params, settings, actuators, joints).encode()}
     return mujoco.MjModel.from_xml_string(scene_xml(), assets)

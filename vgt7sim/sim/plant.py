@@ -111,11 +111,13 @@ class Plant:
             :meth:`~vgt7sim.hardware.profile.Hardware.mjcf_attributes`); None: plain unlimited motors. With drives the
             plant steps its sub-steps one at a time and reports the force it applied, averaged over the period
             (:attr:`applied_force`), and whether a limit bound in it (:attr:`at_limit`).
+        joints: a drive's attributes of the seven actuated joints (:meth:`~vgt7sim.hardware.profile.Hardware.
+            mjcf_joint_attributes`: ``armature``, ``frictionloss``, added ``damping``); None: none.
     """
 
     def __init__(self, params: Params | None = None, settings: PlantSettings | None = None, *,
                  diverged_violation: float | None = DIVERGED_VIOLATION,
-                 actuators: list[dict[str, str]] | None = None) -> None:
+                 actuators: list[dict[str, str]] | None = None, joints: list[dict[str, float]] | None = None) -> None:
         self.diverged_violation = diverged_violation
         self.params = params or Params.nominal()
         self.settings = settings or PlantSettings()
@@ -124,7 +126,7 @@ class Plant:
             if unknown:
                 raise ParameterError(f"Plant: the actuator attribute {unknown[0]!r} has an applied force the plant cannot "
                                      "record; it records: " + ", ".join(sorted(RECORDED_ATTRIBUTES)))
-        self.model = mjcf.load_model(self.params, self.settings, actuators)
+        self.model = mjcf.load_model(self.params, self.settings, actuators, joints)
         self.data = mujoco.MjData(self.model)
         d = self.data  # views of its buffers, kept: MjData's attribute access builds a new view each time (~1 us)
         self._qpos_v, self._qvel_v, self._site_xpos_v, self._xipos_v = d.qpos, d.qvel, d.site_xpos, d.xipos

@@ -28,7 +28,7 @@ from vgt7sim.errors import (
 )
 from vgt7sim.files import NAME_LENGTH, check_name
 from vgt7sim.hardware import Hardware, load_hardware
-from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
+from vgt7sim.model.dynamics import BODY_SETS, DriveModel, DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.paths import TimeWindow, TipPath
 from vgt7sim.planning.planner import REDUNDANCIES, check_plan_size
@@ -212,6 +212,15 @@ def _task_path(task: Task) -> TipPath:
     return path
 
 
+def controller_model(spec: RunSpec) -> DynamicsModel:
+    """The controller's dynamics model of a run: its parameters (``model_params``), its body set, and the drive
+    train its hardware tells it of (the believed profile's ``drive`` part: its M and C include it)."""
+    drive = spec.resolved.believed_hardware.info().part("drive")
+    believed = None if drive is None else DriveModel(inertia=drive.reflected_inertia, viscous=drive.viscous,
+                                                     coulomb=drive.coulomb)
+    return DynamicsModel(spec.model_params or Params.nominal(), spec.body_set, drive=believed)
+
+
 def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generator):
     """The controller of a run, built as every controller is: ``cls(model, period, setup)``.
 
@@ -233,7 +242,7 @@ def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generato
 def check_controller(spec: RunSpec) -> None:
     """Build the run's controller once and drop it: a user's constructor that raises is named before any planning or
     running (its random source is a throwaway; the run builds its own)."""
-    make_controller(spec, DynamicsModel(spec.model_params or Params.nominal(), spec.body_set), np.random.default_rng(0))
+    make_controller(spec, controller_model(spec), np.random.default_rng(0))
 
 
 def with_options(specs: list[RunSpec], given) -> list[RunSpec]:

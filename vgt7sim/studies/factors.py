@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vgt7sim.errors import ParameterError, UnknownNameError
-from vgt7sim.hardware import ComputationDelay, Encoders, ForceLag, ForceLimit, Hardware, IdealSensor
+from vgt7sim.hardware import ComputationDelay, Drive, Encoders, ForceLag, ForceLimit, Hardware, IdealSensor
 from vgt7sim.params import Module, Params, Payload
 
 
@@ -168,6 +168,18 @@ def _delay(hw: Hardware, level: float) -> Hardware:
     return _stage(hw, ComputationDelay, int(round(level)), "periods", int(round(level)), at=0)
 
 
+def _drive(field: str) -> Callable[[Hardware, float], Hardware]:
+    """A factor setting every leg's drive ``field`` (the twist's kept); a profile without a drive gets one."""
+
+    def apply(hw: Hardware, level: float) -> Hardware:
+        drive = hw.find(Drive)
+        if drive is None:
+            return hw if level == 0 else hw.with_part(None, Drive(**{field: _legs_and_twist(level, 0.0)}))
+        return hw.changed_part(drive, **{field: _legs_and_twist(level, float(getattr(drive, field)[6]))})
+
+    return apply
+
+
 def _velocity_filter(hw: Hardware, level: float) -> Hardware:
     if isinstance(hw.sensor, IdealSensor) or not hasattr(hw.sensor, "cutoff_hz"):
         hw = _sensor_field(hw, "velocity", lambda old: "difference")
@@ -196,6 +208,10 @@ HARDWARE_FACTORS: dict[str, Factor] = {f.name: f for f in (
     Factor("force_lag_bandwidth", "Hz", "bandwidth of every drive's first-order force lag (0: none)", 0, 100000,
            _lag, target="hardware"),
     Factor("force_limit", "N", "the legs' force limit (0: none; the twist's kept)", 0, 100000, _limit,
+           target="hardware"),
+    Factor("drive_inertia", "kg", "inertia each leg's drive reflects onto it (J (2 pi / lead)^2; the twist's kept)", 0,
+           100, _drive("reflected_inertia"), target="hardware"),
+    Factor("drive_friction", "N", "dry friction of each leg's drive (the twist's kept)", 0, 500, _drive("coulomb"),
            target="hardware"),
     Factor("velocity_filter", "Hz", "cut-off of the low pass on the differenced velocity (0: the plain difference)",
            0, 100000, _velocity_filter, target="hardware"),

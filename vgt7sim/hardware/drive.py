@@ -1,0 +1,105 @@
+"""The drive train behind each joint: a motor turning a ball screw on a leg (a gear on the twist), as MuJoCo models
+it on the actuated joint itself.
+
+* **reflected inertia** ``m = J (2 pi / lead)^2`` on a leg [kg] (``J`` the rotor's inertia [kg m^2], ``lead`` the
+  screw's lead [m]), ``J G^2`` on the twist [kg m^2] (``G`` its gear ratio), or given directly: MuJoCo's joint
+  ``armature``, which adds ``m`` to the joint's diagonal of the mass matrix, so to the actuated coordinate's own;
+* **dry (Coulomb) friction** ``F_c`` at the joint [N, N m]: MuJoCo's joint ``frictionloss``, a friction force that
+  the constraint solver keeps within ``+-F_c``: the joint stays at rest while the other forces on it stay below
+  ``F_c`` (breakaway), and moves against ``F_c`` once they exceed it;
+* **viscous friction** ``b`` at the joint [N s/m, N m s/rad]: added to the joint's own damping (the legs' ``Params.
+  friction``).
+
+The drive acts inside MuJoCo (:meth:`Drive.mjcf_joint_attributes`); the force the plant records is the actuator's,
+the motor's force before the drive's inertia and friction take their share. A controller is told the drive
+(:class:`DriveInfo`), and what it does with it is its own: its model's M and C are not changed by this part (a
+controller that compensates the drive adds ``m`` to M's diagonal and the friction to C). The drive has no linear
+model of its own here (it changes the plant, not the command: :meth:`DriveInfo.linearize` returns None, and
+``vgt7sim analyze`` says so).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from vgt7sim.control.hardware_info import PartInfo
+from vgt7sim.errors import ParameterError
+from vgt7sim.hardware.part import ActuatorStage, per_joint
+
+__all__ = ["Drive", "DriveInfo", "reflected_inertia"]
+
+
+def reflected_inertia(rotor_inertia: float, *, lead: float | None = None, gear: float | None = None) -> float:
+    """The inertia a rotor of ``rotor_inertia`` [kg m^2] reflects onto its joint: ``J (2 pi / lead)^2`` [kg] through
+    a screw of ``lead`` [m], or ``J gear^2`` [kg m^2] through a gear."""
+    if (lead is None) == (gear is None):
+        raise ParameterError("reflected_inertia() needs a screw lead [m] or a gear ratio, one of the two")
+    ratio = 2.0 * math.pi / lead if lead is not None else gear
+    if not (math.isfinite(rotor_inertia) and rotor_inertia >= 0 and math.isfinite(ratio) and ratio > 0):
+        raise ParameterError(f"reflected_inertia(): rotor inertia {rotor_inertia!r} kg m^2 must be >= 0 and the "
+                             f"lead or gear must be > 0, got lead {lead!r}, gear {gear!r}")
+    return rotor_inertia * ratio * ratio
+
+
+@dataclass(frozen=True)
+class DriveInfo(PartInfo):
+    """What a controller may know of its drives (7,) each: reflected inertia [kg, kg m^2], viscous friction
+    [N s/m, N m s/rad] and dry friction [N, N m] at the joint."""
+
+    kind: ClassVar[str] = "drive"
+    acts: ClassVar[str] = "substep"
+    reflected_inertia: tuple[float, ...] = (0.0,) * 7
+    viscous: tuple[float, ...] = (0.0,) * 7
+    coulomb: tuple[float, ...] = (0.0,) * 7
+
+    def linearize(self, period: float, substeps: int) -> None:
+        return None  # the drive changes the plant's joints, not the command (module docstring)
+
+
+@dataclass(frozen=True)
+class Drive(ActuatorStage):
+    """The drive train of each joint, realised by MuJoCo on the actuated joints (module docstring).
+
+    Attributes:
+        reflected_inertia: (7,) or one number [kg on a leg, kg m^2 on the twist] (:func:`reflected_inertia`).
+        viscous: viscous friction (7,) [N s/m, N m s/rad], added to the joint's own.
+        coulomb: dry friction (7,) [N, N m].
+    """
+
+    reflected_inertia: object = 0.0
+    viscous: object = 0.0
+    coulomb: object = 0.0
+    acts: ClassVar[str] = "substep"
+    uses_state: ClassVar[bool] = False
+
+    def __post_init__(self) -> None:
+        for name in ("reflected_inertia", "viscous", "coulomb"):
+            value = per_joint(f"drive {name}", getattr(self, name))
+            if (value > 1e6).any():
+                raise ParameterError(f"drive {name} {value.tolist()} must be at most 1e6 per joint")
+            object.__setattr__(self, name, value)
+
+    def mjcf_attributes(self) -> list[dict[str, str]]:
+        return [{} for _ in range(7)]  # realised on the joints (mjcf_joint_attributes), not on the actuators
+
+    def mjcf_joint_attributes(self) -> list[dict[str, float]]:
+        """MuJoCo's ``armature``, ``frictionloss`` and (added) ``damping`` of the seven actuated joints."""
+        out = []
+        for m, b, fc in zip(self.reflected_inertia.tolist(), self.viscous.tolist(), self.coulomb.tolist(), strict=True):
+            out.append({k: v for k, v in (("armature", m), ("frictionloss", fc), ("damping", b)) if v})
+        return out
+
+    def describe(self) -> DriveInfo:
+        return DriveInfo(reflected_inertia=tuple(self.reflected_inertia.tolist()), viscous=tuple(self.viscous.tolist()),
+                         coulomb=tuple(self.coulomb.tolist()))
+
+    def __repr__(self) -> str:
+        def show(a: np.ndarray) -> str:
+            return "[" + ", ".join(f"{x:g}" for x in a) + "]"
+
+        return (f"Drive(inertia {show(self.reflected_inertia)}, viscous {show(self.viscous)}, dry "
+                f"{show(self.coulomb)})")
