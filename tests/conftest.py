@@ -57,3 +57,18 @@ def random_configurations(rng: np.random.Generator, params: Params, n: int, *, m
 def configurations() -> np.ndarray:
     """Eight random assemblable configurations within the limits (a fixed seed), shape (8, 7)."""
     return random_configurations(np.random.default_rng(99), Params.nominal(), 8, margin=0.005)
+
+
+def cli_error(main, argv: list[str], capsys) -> str:
+    """Run the CLI in this process and return its one error line, asserting what every bad input must give: exit
+    code 2, no traceback, and a single ``vgt7sim:`` line that ends the output."""
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "Traceback" not in err
+    lines = [x for x in err.strip().splitlines() if x.startswith("vgt7sim:")]
+    assert len(lines) == 1 and lines[-1] == err.strip().splitlines()[-1], err
+    return lines[0]

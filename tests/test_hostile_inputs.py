@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import cli_error
 
 from vgt7sim.cli import main
 
@@ -309,16 +310,8 @@ def test_hostile_input_is_one_line_and_exit_2(places, tmp_path, capsys, argv, ex
         argv += ["--out", str(out)]
     expected = expected.replace("{tmp}", str(places))
     before = sorted(p.name for p in places.iterdir())
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse
-        rc = exc.code
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    assert "Traceback" not in err
-    lines = [x for x in err.strip().splitlines() if x.startswith("vgt7sim:")]
-    assert len(lines) == 1 and lines[-1] == err.strip().splitlines()[-1], err
-    assert expected in lines[0], lines[0]
+    line = cli_error(main, argv, capsys)
+    assert expected in line, line
     assert sorted(p.name for p in places.iterdir()) == before  # nothing written next to the inputs
     assert not out.exists() or not any(out.iterdir()), sorted(p.name for p in out.iterdir())  # nor into --out
 

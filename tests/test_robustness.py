@@ -15,6 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 import pytest
+from conftest import cli_error
 
 from vgt7sim import Option, ParameterError, RunSpec, run, summarize
 from vgt7sim.cli import main
@@ -351,16 +352,8 @@ def test_hostile_input_is_one_line_exit_2_and_writes_nothing(places, tmp_path, c
     expected = expected.replace("{tmp}", str(places))
     before = _listing(places)
     outside = sorted(p.name for p in tmp_path.parent.iterdir())
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse
-        rc = exc.code
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    assert "Traceback" not in err
-    lines = [x for x in err.strip().splitlines() if x.startswith("vgt7sim:")]
-    assert len(lines) == 1 and lines[-1] == err.strip().splitlines()[-1], err
-    assert expected in lines[0], lines[0]
+    line = cli_error(main, argv, capsys)
+    assert expected in line, line
     assert _listing(places) == before  # nothing written next to the inputs
     assert not out.exists() or not any(out.rglob("*")), _listing(out)  # nor into --out
     assert sorted(p.name for p in tmp_path.parent.iterdir()) == outside  # nor beside it
