@@ -294,3 +294,17 @@ def test_a_hardware_sweep_tells_the_controller_as_the_target_says() -> None:
     assert rows["both"]["status"] == "ok" and rows["both"]["max_error_mm"] < 0.01
     # told of two periods where there are none, it predicts a motion that does not come
     assert rows["model"]["status"] == "failed" or rows["model"]["max_error_mm"] > rows["both"]["max_error_mm"]
+
+
+def test_a_monte_carlo_over_whole_levels_says_its_draws_are_rounded() -> None:
+    from vgt7sim.studies.report import summary_markdown
+    from vgt7sim.studies.spec import Distribution
+
+    study = Study(kind="montecarlo", case=1, controllers=("cfc",), samples=20, seed=3,
+                  distributions={"computation_delay": Distribution.uniform(0.0, 3.0)})
+    levels = [t.levels["computation_delay"] for t in study.trials()]
+    assert all(x == round(x) for x in levels) and len(set(levels)) > 1
+    assert "The draws of computation_delay are rounded to whole periods" in summary_markdown(study, [])
+    plain = Study(kind="montecarlo", case=1, controllers=("cfc",), samples=2, seed=3,
+                  distributions={"friction": Distribution.uniform(0.0, 3.0)})
+    assert "rounded" not in summary_markdown(plain, [])

@@ -63,6 +63,10 @@ def summary_markdown(study: Study, rows: Sequence[dict[str, Any]]) -> str:
              + (f" on the path of {study.path}" if study.path else "")
              + f", forces {'on' if study.forces else 'off'}, perturbed: {target}; "
              f"{len(rows)} trials ({sum(r['status'] != 'ok' for r in rows)} failed).", ""]
+    rounded = [n for n in (study.distributions or {}) if factor(n).integer] if study.kind != "sweep" else []
+    if rounded:  # the draws of a factor of whole levels are rounded to the nearest one: said, not hidden
+        lines += [f"The draws of {', '.join(rounded)} are rounded to whole {factor(rounded[0]).unit} (the trials' "
+                  "levels are the rounded ones).", ""]
     ctls = list(study.controllers)
     if study.kind == "sweep":
         f = factor(study.factor)  # type: ignore[arg-type]
