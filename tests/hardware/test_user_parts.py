@@ -223,3 +223,30 @@ def test_a_users_part_file_is_checked(tmp_path) -> None:
                                      'play = 1.0\n')
     with pytest.raises(HardwareFileError, match="has no option 'play'; valid: resolution"):
         load_hardware(str(tmp_path / "c.toml"))
+
+
+def test_a_controller_that_clips_is_reported_apart_from_the_plants_limit() -> None:
+    """The controller is told +-50 N and clips its command there; the robot's drives reach 200 N: the summary says
+    the command sat at its limit in every period and the plant's limit never bound."""
+    from vgt7sim import Action, Diagnostic, Option  # noqa: F401
+    from vgt7sim.control.cfc import ComputedForceControl
+    from vgt7sim.hardware import ForceLimit
+
+    class Clips(ComputedForceControl):
+        name = "clips"
+
+        def step(self, obs):
+            limit = np.asarray(self.setup.hardware.force_limit)
+            a = super().step(obs)
+            push = np.where(np.arange(7) < 6, 1e4, 0.0)  # far beyond any limit on the legs
+            return Action(force=np.clip(a.force + push, -limit, limit), diagnostics=a.diagnostics)
+
+    plant_hw = Hardware(name="strong", actuator=ActuatorChain((ForceLimit(np.array([200.0] * 6 + [20.0])),)))
+    told = Hardware(name="strong", actuator=ActuatorChain((ForceLimit(np.array([50.0] * 6 + [20.0])),)))
+    s = summarize(run(RunSpec(case=2, controller=Clips, hardware=plant_hw, controller_hardware=told,
+                              duration=0.02)))
+    hw = s["hardware"]
+    assert hw["command_clip_fraction_any"] == 1.0 and hw["command_clip_fraction"][:6] == [1.0] * 6
+    assert hw["command_clip_fraction"][6] == 0.0
+    assert hw["limit_fraction_any"] == 0.0
+    assert hw["max_leg_force_cmd_N"] == pytest.approx(50.0)

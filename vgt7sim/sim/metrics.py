@@ -52,7 +52,7 @@ def summarize(r: Run) -> dict:
         "path": spec.path,
         "task": spec.task if spec.task is None or isinstance(spec.task, str) else task.name,
         "task_name": task.name,
-        "hardware": _hardware(res.hardware.describe(), s),
+        "hardware": _hardware(res.hardware.describe(), s, res.believed_hardware.info().force_limit),
         "redundancy": spec.redundancy,
         "plan": r.plan_stats,
         "seed": spec.seed,
@@ -83,9 +83,10 @@ def summarize(r: Run) -> dict:
     }
 
 
-def _hardware(described: dict, s: dict) -> dict:
+def _hardware(described: dict, s: dict, force_limit=None) -> dict:
     """The hardware's block of a summary: its parts and, where they differ from ideal, how often each actuator's
-    limit bound and the largest command beside the largest applied force."""
+    limit bound in the plant, how often the controller's own command sat at the limit it knows of (it clipped it:
+    the plant then never sees a command beyond it), and the largest command beside the largest applied force."""
     out = dict(described)
     if "at_limit" in s:
         lim = s["at_limit"][:-1] if len(s["at_limit"]) > 1 else s["at_limit"]
@@ -93,6 +94,11 @@ def _hardware(described: dict, s: dict) -> dict:
         out["limit_fraction_any"] = float(lim.any(axis=1).mean())
     if "force_cmd" in s:
         out["max_leg_force_cmd_N"] = float(np.abs(s["force_cmd"][:, :6]).max())
+        if force_limit is not None and np.isfinite(force_limit).any():
+            cmd = s["force_cmd"][:-1] if len(s["force_cmd"]) > 1 else s["force_cmd"]
+            clipped = np.abs(cmd) >= np.asarray(force_limit) * (1.0 - 1e-9)
+            out["command_clip_fraction"] = [float(x) for x in clipped.mean(axis=0)]
+            out["command_clip_fraction_any"] = float(clipped.any(axis=1).mean())
     return out
 
 
