@@ -95,7 +95,7 @@ def _poses_curve(seed: int, plant, hw, joints: np.ndarray) -> dict:
     where = {int(c): i for i, c in enumerate(union)}
     exact = Tracker.placed_at_random(np.random.default_rng([seed, 7]), noise=0.0)
     m = measure_poses(cand[union], plant, hw, exact, np.random.default_rng([seed, 12]))
-    off = hw.info().offset
+    off = hw.encoder_offset
     noise_rng = np.random.default_rng([seed, 13])
     curve: dict = {}
     for noise_um in NOISES_UM:
@@ -117,7 +117,7 @@ def one_robot(seed: int, drilling: bool) -> dict:
     start = time.perf_counter()
     plant, hw, levels = random_robot(np.random.default_rng(seed))
     joints = _case2_joints()
-    off = hw.info().offset
+    off = hw.encoder_offset
     cal = calibrate(plant, hw, _tracker(seed, 10.0), poses=50, seed=seed)
     cal50 = calibrate(plant, hw, _tracker(seed, 50.0), poses=100, seed=seed)
     true_model = plant.replace(encoder_offset=off)
@@ -138,7 +138,7 @@ def one_robot(seed: int, drilling: bool) -> dict:
 def more(seed: int, row: dict) -> dict:
     """The :data:`VARIANTS` and the poses curve, for a robot whose record lacks them."""
     plant, hw, _ = random_robot(np.random.default_rng(seed))
-    off = hw.info().offset
+    off = hw.encoder_offset
     joints = _case2_joints()
     out: dict = {}
     for name, (poses, noise_um, samples, selection) in VARIANTS.items():

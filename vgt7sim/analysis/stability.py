@@ -7,8 +7,9 @@ periods), its drive lag (``tau f' = a - f``), and its velocity estimate (true, t
 measured positions, or that difference low-passed); the controller is its own linear model
 (``linear_variants()``: CFC's and SCM's ``-Kp q - Kv q-dot`` on the gains' diagonal, ``dob``'s time-delay
 estimate and filter, ``dob-hw``'s observer and predictor). The plant is integrated as MuJoCo integrates it, in
-the run's sub-steps (:func:`~vgt7sim.control.linear.sub_stepped_plant`): a continuous joint under the hold has no
-response at half the control rate, MuJoCo's has a little, and a controller with much gain there diverges on it.
+the run's sub-steps, the loop composed from the hardware parts' own linear models
+(:func:`~vgt7sim.control.linear.compose_loop`): a continuous joint under the hold has no response at half the
+control rate, MuJoCo's has a little, and a controller with much gain there diverges on it.
 What it leaves out: the encoders' quantization and noise (they do not change stability, only the error floor),
 the force limits (a limit bounds a runaway but cannot stabilise it), the coupling between joints and the task's
 forces.

@@ -21,10 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from vgt7sim.control.hardware_info import HardwareInfo
-from vgt7sim.control.statespace import LinearJoint, difference_blend, linear_map, zoh
+from vgt7sim.control.statespace import LinearJoint, linear_map, zoh
 from vgt7sim.errors import ParameterError
 
-__all__ = ["HardwareModel", "LinearJoint", "compose_loop", "continuous_poles", "difference_blend", "hardware_model",
+__all__ = ["HardwareModel", "LinearJoint", "compose_loop", "continuous_poles", "hardware_model",
            "joint_plant", "linear_map", "loop_systems", "margins", "response", "zoh"]
 
 
