@@ -48,14 +48,24 @@ def plant_from(items, hardware):
 
 
 def robot_fields(args: argparse.Namespace) -> dict:
-    """The RunSpec fields of ``run``'s ``--model-params`` and ``--plant``."""
+    """The RunSpec fields of ``run``'s ``--model-params`` and ``--plant``: a parameter file's ``[drive]`` (``vgt7sim
+    identify``) is what the controller is told of the drives, in the profile of ``--hardware``."""
     fields: dict = {}
     if args.model_params is not None:
-        from vgt7sim.calibration import load_model_params
+        from vgt7sim.calibration import load_model_drive, load_model_params
+        from vgt7sim.hardware import Drive, load_hardware
 
         fields["model_params"] = load_model_params(args.model_params)
+        drive = load_model_drive(args.model_params)
+        if drive is not None:
+            told = load_hardware(args.hardware)
+            fields["controller_hardware"] = told.with_part(told.find(Drive), drive)
     if args.plant:
         fields["plant_params"], fields["hardware"], _ = plant_from(args.plant, args.hardware)
+        if "controller_hardware" not in fields:  # the controller is told the profile, not the robot as built
+            from vgt7sim.hardware import load_hardware
+
+            fields["controller_hardware"] = load_hardware(args.hardware)
     return fields
 
 
@@ -128,8 +138,72 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from vgt7sim.calibration import load_model_params, write_calibration
+    from vgt7sim.calibration.drive_procedure import identify_drive, random_drive_robot
+    from vgt7sim.files import atomic_write_json, check_writable_file
+
+    out = check_writable_file(args.out, suffix=".toml")
+    check_writable_file(out.with_suffix(".json"), suffix=".json")
+    check_seed(args.seed)
+    if not (args.duration >= 5.0 and args.duration <= 120.0):
+        raise ParameterError(f"--duration must be a number of seconds in [5, 120], got {args.duration!r}")
+    base = load_model_params(args.model_params) if args.model_params is not None else None
+    truth = None
+    if args.random_robot is not None:
+        if args.plant:
+            raise ParameterError("give --random-robot SEED or --plant NAME=LEVEL, not both")
+        check_seed(args.random_robot)
+        plant_params, hw, truth = random_drive_robot(np.random.default_rng(args.random_robot), base=None,
+                                                     hardware=args.hardware)
+    else:
+        plant_params, hw, _ = plant_from(args.plant, args.hardware)
+    result = identify_drive(plant_params, hw, base=base, duration=args.duration, candidates=args.candidates,
+                            seed=args.seed, cutoff_hz=args.cutoff, truth=truth, progress=progress)
+    print(result.report())
+    write_calibration(out, result.params, drive=result.drive(),
+                      report={"condition_number": result.fit.condition_number, "weakest": result.fit.weakest,
+                              "duration_s": result.duration, "rows": result.fit.rows})
+    report = Path(out).with_suffix(".json")
+    atomic_write_json(report, json.loads(json.dumps(result.as_dict(), default=float)))
+    print(f"wrote {out} (the identified model: vgt7sim run --hardware {args.hardware} --model-params {out}) and "
+          f"{report}")
+    return 0
+
+
+def add_identify_parser(sub) -> None:
+    """The ``identify`` subcommand's arguments."""
+    p = sub.add_parser("identify", help="dynamic identification of a simulated robot's drives (reflected inertia, "
+                                        "viscous and dry friction) and payload from one excitation run; writes the "
+                                        "model for --model-params")
+    p.add_argument("--random-robot", type=int, default=None, metavar="SEED",
+                   help="a robot with random drives and payload (vgt7sim.calibration.drive_procedure.DRAWS)")
+    p.add_argument("--plant", action="append", default=None, metavar="NAME=LEVEL|FILE",
+                   help="or the robot as mismatch factor levels (drive_inertia=2, drive_friction=10, payload_mass=0.3; "
+                        "repeatable)")
+    p.add_argument("--hardware", default="ideal", metavar="NAME|FILE",
+                   help="the robot's hardware (a profile or a file, its [drive] included; default ideal)")
+    p.add_argument("--model-params", default=None, metavar="FILE",
+                   help="the geometry to identify on (a calibrated file from vgt7sim calibrate); kept in the output")
+    p.add_argument("--duration", type=float, default=20.0, help="the excitation's plant time [s] (default 20)")
+    p.add_argument("--candidates", type=int, default=8,
+                   help="random excitations to choose among by condition number (default 8)")
+    p.add_argument("--cutoff", type=float, default=8.0, metavar="HZ",
+                   help="the low pass on the readings and commands [Hz] (default 8)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the excitations and the run")
+    p.add_argument("--out", default="identified.toml",
+                   help="the parameter file (default identified.toml; a .json report beside it)")
+    p.set_defaults(func=cmd_identify)
+
+
 def add_parser(sub) -> None:
-    """The ``calibrate`` subcommand's arguments."""
+    """The ``calibrate`` (and ``identify``) subcommands' arguments."""
+    add_identify_parser(sub)
     p = sub.add_parser("calibrate", help="kinematic calibration of a simulated robot as built, from an external "
                                          "tracker's readings of the tip; writes the calibrated model")
     p.add_argument("--random-robot", type=int, default=None, metavar="SEED",

@@ -118,7 +118,7 @@ def test_the_hardware_file_gives_the_drive_and_tells_the_controller(tmp_path) ->
     np.testing.assert_allclose(plant.model.dof_damping[adr], [Params.nominal().friction + 50.0] * 6 + [0.0])
     np.testing.assert_allclose(plant.model.dof_frictionloss[adr], [10.0] * 6 + [0.0])
     report = analyze(RunSpec(case=2, controller="dob-hw", hardware=str(f)))
-    assert report.stable is None and "drive has no linear model" in report.verdict()
+    assert report.stable is not None and "no linear model" not in report.verdict()  # the drive is in the joints
     for bad, match in (("leg_rotor_inertia_kgm2 = 2e-6\n", "go together"),
                        ("leg_reflected_inertia_kg = 1\nleg_lead_mm = 5\n", "not both"),
                        ("leg_coulomb_N = -1\n", "leg_coulomb_N must be a number in"),

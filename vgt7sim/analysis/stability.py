@@ -141,26 +141,53 @@ def _deg(x: float) -> str:
     return "inf" if math.isinf(x) else f"{x:.1f} deg"
 
 
+def plant_against_model(spec: RunSpec, model) -> tuple[np.ndarray | None, np.ndarray, np.ndarray]:
+    """``(gain, friction, compensation)`` of the coupled loop at the home configuration, in acceleration units.
+
+    The controller's force ``M_model a + C_f,model v_used`` moves the plant as ``M_plant^-1 (F - C_f,plant v)``:
+    ``gain = M_plant^-1 M_model`` (None when the plant's drive inertia is the one the model believes: the rigid
+    model is taken as exact, as under computed-force control), ``friction = M_plant^-1 C_f,plant`` and
+    ``compensation = M_model^-1 C_f,model``. ``M_plant`` is the model's rigid M with the plant's drive inertia in
+    place of the believed; ``C_f`` the legs' viscous friction plus the drives'.
+    """
+    plant_params = spec.plant_params or Params.nominal()
+    model_params = spec.model_params or Params.nominal()
+    m_model = model.terms(model_params.q_home, np.zeros(7), check=False).mass_matrix
+    drive = spec.resolved.hardware.info().part("drive")
+    true_m = np.zeros(7) if drive is None else np.asarray(drive.reflected_inertia)
+    true_b = np.zeros(7) if drive is None else np.asarray(drive.viscous)
+    believed_m = np.zeros(7) if model.drive is None else model.drive.inertia
+    believed_b = np.zeros(7) if model.drive is None else model.drive.viscous
+    same = np.array_equal(true_m, believed_m)
+    m_plant = m_model if same else m_model + np.diag(true_m - believed_m)
+    inv_plant, inv_model = np.linalg.inv(m_plant), np.linalg.inv(m_model)
+    friction = inv_plant @ np.diag(np.array([plant_params.friction] * 6 + [0.0]) + true_b)
+    compensation = inv_model @ np.diag(np.array([model_params.friction] * 6 + [0.0]) + believed_b)
+    return (None if same else inv_plant @ m_model), friction, compensation
+
+
 def coupled_loop(controllers: list[LinearJoint], velocity_used: list[tuple[np.ndarray, np.ndarray]],
                  info: HardwareInfo, period: float, substeps: int, friction: np.ndarray,
-                 compensation: np.ndarray) -> np.ndarray:
+                 compensation: np.ndarray, gain: np.ndarray | None = None) -> np.ndarray:
     """The closed loop of all seven joints at once, coupled through the legs' viscous friction: the state matrix.
 
     Each joint's controller is ``controllers[j]`` (input its measured ``[q, q-dot]``, output its commanded
     acceleration); its force also carries the friction compensation ``compensation @ v_used``, ``v_used`` the
     velocity it evaluates C at (``velocity_used[j] = (Cv, Dv)``: ``v_used = Cv x + Dv y``). The command passes the
     hardware's parts joint by joint (their own linear models); the plant integrates ``v' = f - friction @ v`` in
-    sub-steps, the friction implicitly, as MuJoCo does (``friction = M^-1 C_f`` in acceleration units).
+    sub-steps, the friction implicitly, as MuJoCo does (``friction = M^-1 C_f`` in acceleration units), the force
+    moving it by ``gain`` (:func:`plant_against_model`).
     """
     hw = hardware_model(info, period, substeps)
     return compose_loop(controllers, hw, list(range(7)), period, substeps, friction=friction,
-                        compensation=compensation, velocity_used=velocity_used)[0]
+                        compensation=compensation, velocity_used=velocity_used, gain=gain)[0]
 
 
 def analyze_joint(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float, variant: str = "",
-                  substeps: int = 10) -> JointLoop:
-    """The analysis of one joint's loop (:class:`JointLoop`), the plant integrated in ``substeps`` sub-steps."""
-    a_cl, open_loop = loop_systems(ctl, info, joint, period, substeps=substeps)
+                  substeps: int = 10, gain: float | None = None) -> JointLoop:
+    """The analysis of one joint's loop (:class:`JointLoop`), the plant integrated in ``substeps`` sub-steps;
+    ``gain``: the plant's acceleration per commanded acceleration (None: 1, the model's inertia is the plant's)."""
+    a_cl, open_loop = loop_systems(ctl, info, joint, period, substeps=substeps, gain=gain)
     eig = np.linalg.eigvals(a_cl)
     k = int(np.argmax(np.abs(eig)))
     radius = float(abs(eig[k]))
@@ -195,19 +222,16 @@ def analyze(spec: RunSpec) -> StabilityReport:
                                note=f": hardware part {', '.join(missing)} has no linear model (its linearize() "
                                     "returns None)")
     joints = []
-    plant_params = spec.plant_params or Params.nominal()
-    model_params = spec.model_params or Params.nominal()
-    inv = np.linalg.inv(model.terms(model_params.q_home, np.zeros(7), check=False).mass_matrix)
-    friction = inv @ np.diag([plant_params.friction] * 6 + [0.0])
-    compensation = inv @ np.diag([model_params.friction] * 6 + [0.0])
+    gain, friction, compensation = plant_against_model(spec, model)
     used = getattr(ctl, "linear_velocity_used", None)
     coupled = {}
     for variant, fn in variants().items():
         lins = [fn(j) for j in range(7)]
         for j in range(7):
-            joints.append(analyze_joint(lins[j], info, j, period, variant, spec.settings.substeps))
+            joints.append(analyze_joint(lins[j], info, j, period, variant, spec.settings.substeps,
+                                        None if gain is None else float(gain[j, j])))
         vel = [used(j) if callable(used) else (np.zeros(lins[j].states), np.array([0.0, 1.0])) for j in range(7)]
-        a_cl = coupled_loop(lins, vel, info, period, spec.settings.substeps, friction, compensation)
+        a_cl = coupled_loop(lins, vel, info, period, spec.settings.substeps, friction, compensation, gain)
         eig = np.linalg.eigvals(a_cl)
         k = int(np.argmax(np.abs(eig)))
         coupled[variant] = (float(abs(eig[k])), abs(float(np.angle(eig[k]))) / (2 * math.pi * period))

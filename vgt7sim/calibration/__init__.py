@@ -6,7 +6,7 @@ The identification (:mod:`.model`, :mod:`.identify`, :mod:`.poses`) is pure nump
 and never reaches MuJoCo; only the measurement (:mod:`.measure`) steps the plant.
 """
 
-from vgt7sim.calibration.files import FORMAT, load_model_params, load_plant_levels, write_calibration
+from vgt7sim.calibration.files import FORMAT, load_model_drive, load_model_params, load_plant_levels, write_calibration
 from vgt7sim.calibration.identify import Identifiability, Identification, identifiability, identify, kabsch
 from vgt7sim.calibration.model import PARAMETER_NAMES, measurement_jacobian, pack, predict, unpack
 from vgt7sim.calibration.poses import SELECTIONS, candidate_poses, observability, select_poses
@@ -19,6 +19,8 @@ def __getattr__(name: str):
         from vgt7sim.calibration import measure as module
     elif name in ("AS_BUILT", "Calibration", "calibrate", "model_tip_error", "random_robot"):
         from vgt7sim.calibration import procedure as module
+    elif name in ("DriveIdentification", "identify_drive", "random_drive_robot"):
+        from vgt7sim.calibration import drive_procedure as module
     else:
         raise AttributeError(f"module 'vgt7sim.calibration' has no attribute {name!r}")
     return getattr(module, name)
@@ -30,6 +32,7 @@ __all__ = [
     "PARAMETER_NAMES",
     "SELECTIONS",
     "Calibration",
+    "DriveIdentification",
     "Identifiability",
     "Identification",
     "Measurements",
@@ -37,7 +40,9 @@ __all__ = [
     "candidate_poses",
     "identifiability",
     "identify",
+    "identify_drive",
     "kabsch",
+    "load_model_drive",
     "load_model_params",
     "load_plant_levels",
     "measure_poses",
@@ -46,6 +51,7 @@ __all__ = [
     "observability",
     "pack",
     "predict",
+    "random_drive_robot",
     "random_robot",
     "select_poses",
     "unpack",

@@ -122,7 +122,7 @@ class _Layout:
 def compose_loop(controllers: list[LinearJoint], hw: HardwareModel, joints: list[int], period: float,
                  substeps: int | None = None, *, plant: list[tuple[np.ndarray, np.ndarray]] | None = None,
                  friction: np.ndarray | None = None, compensation: np.ndarray | None = None,
-                 velocity_used: list[tuple[np.ndarray, np.ndarray]] | None = None,
+                 velocity_used: list[tuple[np.ndarray, np.ndarray]] | None = None, gain: np.ndarray | None = None,
                  ) -> tuple[np.ndarray, LinearJoint | None]:
     """The loop of the ``joints`` (one or all seven) closed through their hardware: its state matrix, and (one
     joint) the open loop broken at the controller's output (input: the command that enters the hardware; output:
@@ -134,7 +134,9 @@ def compose_loop(controllers: list[LinearJoint], hw: HardwareModel, joints: list
     Dv)``: ``v_used = Cv x + Dv y``), the period stages pass it on in order, and the plant integrates the period:
     ``plant[i] = (A, B)`` at the control rate, or ``substeps`` semi-implicit Euler steps (``v += h f``, then ``q +=
     h v``: MuJoCo's Euler) with each sub-step stage's output applied, the legs' viscous friction ``friction``
-    (acceleration units, ``M^-1 C_f``, n x n) implicitly, as MuJoCo does.
+    (acceleration units, ``M^-1 C_f``, n x n) implicitly, as MuJoCo does. ``gain`` (n x n): the plant's acceleration
+    per commanded acceleration, ``M_plant^-1 M_model`` (None: the identity; a model that believes the wrong drive
+    inertia makes it another).
     """
     n = len(joints)
     lay = _Layout()
@@ -149,6 +151,7 @@ def compose_loop(controllers: list[LinearJoint], hw: HardwareModel, joints: list
     big_n = lay.size
     h = period / substeps if substeps else period
     k_imp = None if friction is None else np.linalg.inv(np.eye(n) + h * np.asarray(friction))
+    g = None if gain is None else np.atleast_2d(np.asarray(gain, dtype=float))
 
     def step(s: np.ndarray, w: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         out = np.zeros_like(s)
@@ -176,11 +179,13 @@ def compose_loop(controllers: list[LinearJoint], hw: HardwareModel, joints: list
                 sys, x = st[j], s[sl[i]]
                 a[i], out[sl[i]] = sys.C @ x + sys.D @ a[i], sys.A @ x + sys.B @ a[i]
         if plant is not None:
+            if g is not None:
+                a = list((g @ np.vstack(a))[:, None, :])
             for i, (ap, bp) in enumerate(plant):
                 out[s_p[i]] = ap @ s[s_p[i]] + bp @ a[i]
             return out, u
         xs = [[s[sl[i]] for i in range(n)] for sl in s_sub]
-        out[s_q], out[s_v] = _sub_steps(a, s[s_q], s[s_v], xs, hw.substep_stages, joints, substeps, h, k_imp)
+        out[s_q], out[s_v] = _sub_steps(a, s[s_q], s[s_v], xs, hw.substep_stages, joints, substeps, h, k_imp, g)
         for k, sl in enumerate(s_sub):
             for i in range(n):
                 out[sl[i]] = xs[k][i]
@@ -195,16 +200,18 @@ def compose_loop(controllers: list[LinearJoint], hw: HardwareModel, joints: list
 
 
 def _sub_steps(a: list[np.ndarray], q: np.ndarray, v: np.ndarray, xs: list[list[np.ndarray]], stages, joints,
-               substeps: int, h: float, k_imp: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+               substeps: int, h: float, k_imp: np.ndarray | None, g: np.ndarray | None = None,
+               ) -> tuple[np.ndarray, np.ndarray]:
     """The joints over one period of ``substeps`` semi-implicit Euler steps, the held command ``a`` passing the
-    sub-step stages (their states ``xs`` updated in place) in each: the joints' ``(q, v)`` at its end."""
+    sub-step stages (their states ``xs`` updated in place) in each, then the plant's gain ``g``: the joints' ``(q,
+    v)`` at its end."""
     for _ in range(substeps):
         f = list(a)
         for k, st in enumerate(stages):
             for i, j in enumerate(joints):
                 sys, x = st[j], xs[k][i]
                 f[i], xs[k][i] = sys.C @ x + sys.D @ f[i], sys.A @ x + sys.B @ f[i]
-        v = v + h * np.vstack(f)
+        v = v + h * (np.vstack(f) if g is None else g @ np.vstack(f))
         if k_imp is not None:
             v = k_imp @ v
         q = q + h * v
@@ -212,14 +219,16 @@ def _sub_steps(a: list[np.ndarray], q: np.ndarray, v: np.ndarray, xs: list[list[
 
 
 def loop_systems(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float, *,
-                 substeps: int | None = None) -> tuple[np.ndarray, LinearJoint]:
+                 substeps: int | None = None, gain: float | None = None) -> tuple[np.ndarray, LinearJoint]:
     """One joint's closed loop (state matrix) and its open loop broken at the controller's output, composed from the
     hardware's parts (:func:`compose_loop`). ``substeps``: the plant integrated as MuJoCo integrates it, in that many
     sub-steps per period, with the stages that act in them; None: the continuous joint under the hold with the drive
-    lag of ``info`` (:func:`joint_plant`: a controller's design model)."""
+    lag of ``info`` (:func:`joint_plant`: a controller's design model). ``gain``: the plant's acceleration per
+    commanded acceleration (None: 1)."""
     hw = hardware_model(info, period, substeps)
     plant = None if substeps is not None else [joint_plant(float(info.lag_time_constant[joint]), period)]
-    a_cl, open_loop = compose_loop([ctl], hw, [joint], period, substeps, plant=plant)
+    a_cl, open_loop = compose_loop([ctl], hw, [joint], period, substeps, plant=plant,
+                                   gain=None if gain is None else np.array([[gain]]))
     return a_cl, open_loop
 
 

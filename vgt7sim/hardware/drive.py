@@ -13,9 +13,9 @@ it on the actuated joint itself.
 The drive acts inside MuJoCo (:meth:`Drive.mjcf_joint_attributes`); the force the plant records is the actuator's,
 the motor's force before the drive's inertia and friction take their share. A controller is told the drive
 (:class:`DriveInfo`), and what it does with it is its own: its model's M and C are not changed by this part (a
-controller that compensates the drive adds ``m`` to M's diagonal and the friction to C). The drive has no linear
-model of its own here (it changes the plant, not the command: :meth:`DriveInfo.linearize` returns None, and
-``vgt7sim analyze`` says so).
+controller that compensates the drive adds ``m`` to M's diagonal and the friction to C). Its linear model passes the
+command unchanged (:meth:`DriveInfo.linearize`): the drive changes the plant's joints, and the stability analysis
+sets the plant's reflected inertia and viscous friction against the model's (``vgt7sim analyze``).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from typing import ClassVar
 import numpy as np
 
 from vgt7sim.control.hardware_info import PartInfo
+from vgt7sim.control.statespace import LinearJoint, static
 from vgt7sim.errors import ParameterError
 from vgt7sim.hardware.part import ActuatorStage, per_joint
 
@@ -56,8 +57,11 @@ class DriveInfo(PartInfo):
     viscous: tuple[float, ...] = (0.0,) * 7
     coulomb: tuple[float, ...] = (0.0,) * 7
 
-    def linearize(self, period: float, substeps: int) -> None:
-        return None  # the drive changes the plant's joints, not the command (module docstring)
+    def linearize(self, period: float, substeps: int) -> tuple[LinearJoint, ...]:
+        """The command passes the drive unchanged: the drive is in the joints the loop integrates (the analysis
+        sets the plant's inertia and viscous friction against those the controller's model believes; the dry
+        friction, not linear, is left out)."""
+        return tuple(static(1.0) for _ in range(7))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,156 @@
+"""Dynamic identification of the drives and the payload: the regressor against the model with the drive in it, the
+excitation's derivatives against finite differences, exact recovery from the model's own forces (through the delay
+alignment and the filters), identifiability, the parameter file, the command line, and the plant itself."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vgt7sim import Params, RunSpec
+from vgt7sim.calibration import load_model_drive, load_model_params, write_calibration
+from vgt7sim.calibration.drive_fit import (
+    PARAMETER_NAMES,
+    STICTION_SPEED,
+    fit,
+    payload_offset,
+    prepare,
+    regressor,
+    scaled_svd,
+)
+from vgt7sim.calibration.drive_procedure import choose_excitation, identify_drive, random_drive_robot
+from vgt7sim.calibration.excitation import MARGIN, random_excitation
+from vgt7sim.errors import CalibrationError
+from vgt7sim.hardware import Drive, load_hardware
+from vgt7sim.model.dynamics import DriveModel, DynamicsModel
+from vgt7sim.params import Payload
+
+NOMINAL = Params.nominal()
+THETA = np.concatenate(([2.0, 1.0, 3.0, 0.5, 5.0, 2.0, 4e-3], [20.0, 10.0, 30.0, 5.0, 1.0, 15.0, 0.01],
+                        [10.0, 20.0, 15.0, 5.0, 25.0, 12.0, 0.05], [0.3]))
+
+
+def _truth_model(theta: np.ndarray) -> DynamicsModel:
+    params = NOMINAL.replace(payload=Payload(theta[21], payload_offset(NOMINAL)))
+    return DynamicsModel(params, "full", drive=DriveModel(inertia=theta[:7], viscous=theta[7:14],
+                                                          coulomb=theta[14:21]))
+
+
+def _motion(seed: int = 1, duration: float = 8.0, rate: float = 1000.0):
+    exc = random_excitation(NOMINAL, np.random.default_rng(seed), duration=duration)
+    t = np.arange(int(duration * rate) + 1) / rate
+    return t, *exc.sample(t)
+
+
+def test_regressor_is_the_model_with_its_drive_and_payload():
+    t, q, qd, qdd = _motion()
+    idx = np.linspace(0, len(t) - 1, 40).astype(int)
+    y, f0 = regressor(NOMINAL, q[idx], qd[idx], qdd[idx])
+    expected = _truth_model(THETA).inverse(q[idx], qd[idx], qdd[idx], check=False)
+    assert np.abs(np.einsum("nij,j->ni", y, THETA) + f0 - expected).max() < 1e-9 * np.abs(expected).max()
+    assert np.abs(f0 - DynamicsModel(NOMINAL, "full").inverse(q[idx], qd[idx], qdd[idx], check=False)).max() < 1e-12
+
+
+def test_excitation_derivatives_limits_and_rest():
+    exc = random_excitation(NOMINAL, np.random.default_rng(3), duration=10.0)
+    t = np.linspace(0.0, 10.0, 20001)
+    q, qd, qdd = exc.sample(t)
+    h = t[1] - t[0]
+    assert np.abs(np.gradient(q, h, axis=0)[1:-1] - qd[1:-1]).max() < 1e-5 * np.abs(qd).max()
+    assert np.abs(np.gradient(qd, h, axis=0)[1:-1] - qdd[1:-1]).max() < 1e-5 * np.abs(qdd).max()
+    assert np.allclose(q[[0, -1]], NOMINAL.q_home) and np.abs(qd[[0, -1]]).max() < 1e-12
+    inner = NOMINAL.lower + MARGIN * (NOMINAL.upper - NOMINAL.lower) - 1e-12
+    assert (q >= inner).all() and (q <= NOMINAL.upper - MARGIN * (NOMINAL.upper - NOMINAL.lower) + 1e-12).all()
+
+
+def test_fit_recovers_the_model_through_the_delay_and_the_filters():
+    t, q, qd, qdd = _motion(duration=12.0)
+    applied = _truth_model(THETA).inverse(q, qd, qdd, check=False)
+    delay = np.array([2.5e-3] * 6 + [1.5e-3])
+    command = np.stack([np.interp(t + delay[j], t, applied[:, j]) for j in range(7)], axis=1)  # it leads
+    found = fit(NOMINAL, *prepare(t, q, command, delay=delay), rate_hz=1000.0)
+    rel = np.abs(found.values / THETA - 1.0)
+    assert rel[:7].max() < 0.02 and rel[14:21].max() < 0.005 and rel[21] < 0.005, dict(zip(PARAMETER_NAMES, rel))
+    assert found.condition_number < 50
+    wrong = fit(NOMINAL, *prepare(t, q, command, delay=0.0), rate_hz=1000.0)  # a delay not aligned biases it
+    assert np.abs(wrong.values[7:14] / THETA[7:14] - 1.0).max() > 3 * rel[7:14].max()
+
+
+def test_rows_of_slow_joints_are_dropped_and_a_still_joint_is_named():
+    t, q, qd, qdd = _motion()
+    q[:, 2], qd[:, 2], qdd[:, 2] = q[0, 2], 0.0, 0.0
+    y, _ = regressor(NOMINAL, q, qd, qdd)
+    with pytest.raises(CalibrationError, match="inertia_p1"):
+        scaled_svd(y.reshape(-1, 22))
+    with pytest.raises(CalibrationError, match="faster than"):
+        fit(NOMINAL, q[:300], qd[:300] * 0 + 0.5 * STICTION_SPEED, qdd[:300], np.zeros((300, 7)), rate_hz=1000.0)
+
+
+def test_the_chosen_excitation_has_the_least_condition_number():
+    exc, conds = choose_excitation(NOMINAL, np.random.default_rng(5), candidates=4, duration=6.0)
+    from vgt7sim.calibration.drive_fit import condition_number
+
+    t = np.arange(0.0, 6.0, 0.01)
+    assert len(conds) == 4 and condition_number(NOMINAL, *exc.sample(t)) == pytest.approx(min(conds), rel=1e-12)
+
+
+def test_parameter_file_round_trip_and_bad_drive(tmp_path):
+    drive = Drive(reflected_inertia=THETA[:7], viscous=THETA[7:14], coulomb=THETA[14:21])
+    params = NOMINAL.replace(payload=Payload(0.3, payload_offset(NOMINAL)))
+    path = write_calibration(tmp_path / "id.toml", params, drive=drive)
+    back = load_model_drive(path)
+    for key in ("reflected_inertia", "viscous", "coulomb"):
+        np.testing.assert_array_equal(getattr(back, key), getattr(drive, key))
+    assert load_model_params(path).payload.mass == 0.3
+    assert load_model_drive(write_calibration(tmp_path / "geo.toml", NOMINAL)) is None
+    text = path.read_text().replace("coulomb = [10.0", "coulomb = [-10.0")
+    (tmp_path / "bad.toml").write_text(text)
+    with pytest.raises(CalibrationError, match="coulomb"):
+        load_model_drive(tmp_path / "bad.toml")
+
+
+def test_identify_on_the_plant_finds_the_drive_and_payload():
+    """The plant (MuJoCo's armature, frictionloss and damping behind industrial's delay, lag and encoders) against
+    the truth: an excitation of 10 s."""
+    hw = load_hardware("industrial")
+    drive = Drive(reflected_inertia=[2.0, 1.0, 3.0, 0.5, 5.0, 2.0, 4e-3], viscous=[20, 10, 30, 5, 0, 15, 0.01],
+                  coulomb=[10, 20, 15, 5, 25, 12, 0.05])
+    plant = NOMINAL.replace(payload=Payload(0.3, payload_offset(NOMINAL)))
+    r = identify_drive(plant, hw.with_part(None, drive), duration=10.0, candidates=2)
+    assert np.abs(r.fit.field("inertia") / drive.reflected_inertia - 1.0).max() < 0.05
+    assert np.abs(r.fit.field("coulomb") / drive.coulomb - 1.0).max() < 0.01
+    assert np.abs(r.fit.field("viscous") - drive.viscous)[:6].max() < 1.0
+    assert abs(r.fit.payload_mass - 0.3) < 0.003
+
+
+def test_random_drive_robot_is_seeded_and_inside_its_draws():
+    a = random_drive_robot(np.random.default_rng(4))
+    b = random_drive_robot(np.random.default_rng(4))
+    np.testing.assert_array_equal(a[2]["inertia"], b[2]["inertia"])
+    assert (0.5 <= a[2]["inertia"][:6]).all() and (a[2]["inertia"][:6] <= 10).all()
+    np.testing.assert_array_equal(a[1].find(Drive).coulomb, a[2]["coulomb"])
+    assert a[0].payload.mass == a[2]["payload_mass"]
+
+
+def test_model_params_with_a_drive_tells_the_controller(tmp_path):
+    from argparse import Namespace
+
+    from vgt7sim.cli_calibrate import robot_fields
+    from vgt7sim.sim.spec import controller_model
+
+    drive = Drive(reflected_inertia=THETA[:7], viscous=THETA[7:14], coulomb=THETA[14:21])
+    path = write_calibration(tmp_path / "id.toml", NOMINAL, drive=drive)
+    fields = robot_fields(Namespace(model_params=str(path), plant=["drive_inertia=2"], hardware="industrial"))
+    model = controller_model(RunSpec(case=2, **fields))
+    np.testing.assert_array_equal(model.drive.inertia, THETA[:7])
+    told = robot_fields(Namespace(model_params=None, plant=["drive_inertia=2"], hardware="industrial"))
+    assert controller_model(RunSpec(case=2, **told)).drive is None  # the robot as built is not what it is told
+
+
+def test_identify_cli_errors(capsys, tmp_path):
+    from tests.conftest import cli_error
+    from vgt7sim.cli import main
+
+    assert "--duration" in cli_error(main, ["identify", "--duration", "2", "--out", str(tmp_path / "a.toml")], capsys)
+    assert "not both" in cli_error(main, ["identify", "--random-robot", "1", "--plant", "drive_inertia=1", "--out",
+                                          str(tmp_path / "a.toml")], capsys)
