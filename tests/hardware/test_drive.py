@@ -122,7 +122,10 @@ def test_the_hardware_file_gives_the_drive_and_tells_the_controller(tmp_path) ->
     for bad, match in (("leg_rotor_inertia_kgm2 = 2e-6\n", "go together"),
                        ("leg_reflected_inertia_kg = 1\nleg_lead_mm = 5\n", "not both"),
                        ("leg_coulomb_N = -1\n", "leg_coulomb_N must be a number in"),
-                       ("torque = 1\n", "has no key .torque.")):
+                       ("torque = 1\n", "has no key .torque."),
+                       ("motor_torque_constant_NmA = 0.05\nleg_lead_mm = 5\n", "needs motor_resistance_ohm"),
+                       ("motor_torque_constant_NmA = 0.05\nmotor_resistance_ohm = 1\nmotor_supply_voltage_V = 0\n"
+                        "leg_lead_mm = 5\ntwist_gear = 50\n", "motor_supply_voltage_V")):
         f.write_text('[hardware]\nname = "rig"\n[drive]\n' + bad)
         with pytest.raises(HardwareFileError, match=match):
             load_hardware(str(f))

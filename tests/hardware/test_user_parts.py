@@ -106,11 +106,22 @@ def test_a_mismatch_study_keeps_the_users_parts(tmp_path) -> None:
 
 
 # ----------------------------------------------------------------------------- the DC motor
-def test_the_dc_motor_force_follows_its_torque_speed_line_at_every_sub_step() -> None:
+DRIVE_MOTOR = ('[hardware]\nname = "motor"\n[drive]\nleg_reflected_inertia_kg = 0.5\nleg_lead_mm = 5.0\n'
+               "twist_gear = 50.0\nmotor_torque_constant_NmA = 0.05\nmotor_resistance_ohm = 1.0\n"
+               "motor_supply_voltage_V = 3.0\n")
+
+
+@pytest.mark.parametrize("which", ["the example's DcMotor", "the [drive] section's DriveMotor"])
+def test_the_dc_motor_force_follows_its_torque_speed_line_at_every_sub_step(which, tmp_path) -> None:
     """A command far beyond the motor's limits, held: at every sub-step MuJoCo applies ``clip(command, F_min(v),
     F_max(v))`` at the joints' true speed there. The reference steps MuJoCo itself, sub-step by sub-step, with the
-    formula written out; the plant with the stage must give the same states and the same mean force."""
-    motor = next(s for s in load_hardware(DC_MOTOR).stages if type(s).__name__ == "DcMotor")
+    formula written out; the plant with the stage must give the same states and the same mean force. Both motors:
+    the user's part of the example, and the one a hardware file's ``[drive]`` builds."""
+    if which.startswith("the example"):
+        motor = next(s for s in load_hardware(DC_MOTOR).stages if type(s).__name__ == "DcMotor")
+    else:
+        (tmp_path / "motor.toml").write_text(DRIVE_MOTOR)
+        motor = next(s for s in load_hardware(str(tmp_path / "motor.toml")).stages if type(s).__name__ == "DriveMotor")
     info = motor.describe()
     kf, ke = np.array(info.force_constant), np.array(info.back_emf)
     volts, ohm = info.supply_voltage_V, info.resistance_ohm

@@ -15,11 +15,12 @@ from vgt7sim.hardware.actuators import (
 )
 from vgt7sim.hardware.drive import Drive, DriveInfo, reflected_inertia
 from vgt7sim.hardware.files import PROFILES, load_hardware
+from vgt7sim.hardware.motor import DriveMotor, DriveMotorInfo
 from vgt7sim.hardware.part import ActuatorStage, Sensor
 from vgt7sim.hardware.profile import Hardware
 from vgt7sim.hardware.sensors import VELOCITY_ESTIMATES, EncoderInfo, Encoders, IdealSensor
 
 __all__ = ["PROFILES", "VELOCITY_ESTIMATES", "ActuatorChain", "ActuatorStage", "ComputationDelay", "DelayInfo",
-           "Drive", "DriveInfo", "EncoderInfo", "Encoders", "ForceLag", "ForceLimit", "Hardware", "HardwareInfo",
+           "Drive", "DriveInfo", "DriveMotor", "DriveMotorInfo", "EncoderInfo", "Encoders", "ForceLag", "ForceLimit", "Hardware", "HardwareInfo",
            "IdealActuator", "IdealSensor", "LagInfo", "LimitInfo", "LinearJoint", "PartInfo", "Sensor", "load_hardware",
            "reflected_inertia", "static"]

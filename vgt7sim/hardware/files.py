@@ -30,6 +30,9 @@ A hardware file (every key optional; a missing section is ideal)::
     twist_gear = 50.0
     leg_viscous_Ns_per_m = 0.0       # added to the legs' own viscous friction [N s/m]
     leg_coulomb_N = 10.0             # dry friction [N] (twist_viscous_Nms_per_rad, twist_coulomb_Nm)
+    motor_torque_constant_NmA = 0.1  # the motors (optional, all three): a force limit that falls with speed,
+    motor_resistance_ohm = 1.0       # k_t G (V - k_t G v) / R (hardware/motor.py), before the drive train
+    motor_supply_voltage_V = 48.0
     [[actuator.stage]]           # a stage of one's own (any number, in order), after the delay, before the drives
     kind = "my_motor.py:DcMotor" # its other keys are the options the class declares (``options``)
     supply_voltage_V = 48.0
@@ -58,6 +61,7 @@ from vgt7sim.hardware.actuators import (
     IdealActuator,
 )
 from vgt7sim.hardware.drive import Drive, reflected_inertia
+from vgt7sim.hardware.motor import DriveMotor
 from vgt7sim.hardware.part import ActuatorStage, Sensor
 from vgt7sim.hardware.profile import Hardware
 from vgt7sim.hardware.sensors import VELOCITY_ESTIMATES, Encoders, IdealSensor
@@ -92,7 +96,11 @@ HARDWARE_KEYS = {
               "twist_reflected_inertia_kgm2": "or the inertia reflected onto the twist directly [kg m^2]",
               "leg_viscous_Ns_per_m": "a leg drive's viscous friction [N s/m]",
               "twist_viscous_Nms_per_rad": "the twist drive's viscous friction [N m s/rad]",
-              "leg_coulomb_N": "a leg drive's dry friction [N]", "twist_coulomb_Nm": "the twist drive's dry friction [N m]"},
+              "leg_coulomb_N": "a leg drive's dry friction [N]", "twist_coulomb_Nm": "the twist drive's dry friction [N m]",
+              "motor_torque_constant_NmA": "the motors' torque constant [N m/A] (with the two below: a force limit "
+                                           "that falls with speed, hardware/motor.py; needs leg_lead_mm, twist_gear)",
+              "motor_resistance_ohm": "the motors' winding resistance [ohm]",
+              "motor_supply_voltage_V": "the motors' supply voltage [V]"},
 }
 
 
@@ -172,14 +180,18 @@ def _actuator_from(table: TomlTable | None, folder: Path) -> object:
     return ActuatorChain(tuple(parts)) if parts else IdealActuator()
 
 
+MOTOR_KEYS = ("motor_torque_constant_NmA", "motor_resistance_ohm", "motor_supply_voltage_V")
+
+
 def _reflected(table: TomlTable, joint: str, unit: str, ratio_key: str, ratio_name: str) -> float:
     """A joint's reflected inertia: given directly, or from the rotor's inertia through the screw or the gear."""
     direct, rotor = f"{joint}_reflected_inertia_{unit}", f"{joint}_rotor_inertia_kgm2"
-    if direct in table and (rotor in table or ratio_key in table):
+    motor = any(k in table for k in MOTOR_KEYS)  # the motor needs the screw and the gear whatever the inertia
+    if direct in table and (rotor in table or (ratio_key in table and not motor)):
         raise table.fail(f"give {direct}, or {rotor} with {ratio_key}, not both")
     if direct in table:
         return table.number(direct, lower=0.0, upper=1e6)
-    if (rotor in table) != (ratio_key in table):
+    if (rotor in table) != (ratio_key in table) and not (motor and ratio_key in table):
         raise table.fail(f"{rotor} and {ratio_key} go together (the rotor's inertia through the {ratio_name})")
     if rotor not in table:
         return 0.0
@@ -188,18 +200,36 @@ def _reflected(table: TomlTable, joint: str, unit: str, ratio_key: str, ratio_na
     return reflected_inertia(j, lead=ratio * 1e-3) if joint == "leg" else reflected_inertia(j, gear=ratio)
 
 
-def _drive_from(table: TomlTable | None) -> Drive | None:
-    if table is None:
+def _motor_from(table: TomlTable) -> DriveMotor | None:
+    given = [k for k in MOTOR_KEYS if k in table]
+    if not given:
         return None
+    missing = [k for k in (*MOTOR_KEYS, "leg_lead_mm", "twist_gear") if k not in table]
+    if missing:
+        raise table.fail(f"the motor ({', '.join(given)}) needs {', '.join(missing)} too: its force limit is "
+                         "k_t G (V - k_t G v) / R through the screw's lead and the twist's gear")
+    transmission = np.array([2.0 * math.pi / (table.number("leg_lead_mm", positive=True, upper=1e6) * 1e-3)] * 6
+                            + [table.number("twist_gear", positive=True, upper=1e6)])
+    return DriveMotor(torque_constant=table.number("motor_torque_constant_NmA", positive=True, upper=1e3),
+                      resistance=table.number("motor_resistance_ohm", positive=True, upper=1e6),
+                      supply_voltage=table.number("motor_supply_voltage_V", positive=True, upper=1e5),
+                      transmission=transmission)
+
+
+def _drive_from(table: TomlTable | None) -> tuple:
+    """The ``[drive]`` section's stages: its motor (if it names one) and the drive train, in the order they act."""
+    if table is None:
+        return ()
     table.check_keys(set(HARDWARE_KEYS["drive"]))
     table.string("source", "")
     leg = _reflected(table, "leg", "kg", "leg_lead_mm", "ball screw")
     twist = _reflected(table, "twist", "kgm2", "twist_gear", "gear")
-    return Drive(reflected_inertia=np.array([leg] * 6 + [twist]),
+    motor = _motor_from(table)
+    return (() if motor is None else (motor,)) + (Drive(reflected_inertia=np.array([leg] * 6 + [twist]),
                  viscous=np.array([table.number("leg_viscous_Ns_per_m", 0.0, lower=0.0, upper=1e6)] * 6
                                   + [table.number("twist_viscous_Nms_per_rad", 0.0, lower=0.0, upper=1e6)]),
                  coulomb=np.array([table.number("leg_coulomb_N", 0.0, lower=0.0, upper=1e6)] * 6
-                                  + [table.number("twist_coulomb_Nm", 0.0, lower=0.0, upper=1e6)]))
+                                  + [table.number("twist_coulomb_Nm", 0.0, lower=0.0, upper=1e6)])),)
 
 
 def read_hardware_file(path: Path) -> Hardware:
@@ -218,9 +248,9 @@ def read_hardware_file(path: Path) -> Hardware:
     try:
         actuator = _actuator_from(doc.table("actuator", None), path.parent)
         drive = _drive_from(doc.table("drive", None))
-        if drive is not None:
+        if drive:
             stages = actuator.parts if isinstance(actuator, ActuatorChain) else ()
-            actuator = ActuatorChain((*stages, drive))
+            actuator = ActuatorChain((*stages, *drive))
         return Hardware(name=name, sensor=_sensor_from(doc.table("sensor", None), path.parent), actuator=actuator)
     except ParameterError as exc:
         raise HardwareFileError(f"hardware file {path}: {exc}") from None
