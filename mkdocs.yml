@@ -29,6 +29,7 @@ nav:
       - vgt7sim render, view, export: guide/replay.md
       - vgt7sim mismatch: guide/mismatch.md
       - vgt7sim calibrate: guide/calibrate.md
+      - vgt7sim identify: guide/identify.md
       - info, mjcf, crosscheck: guide/other.md
       - Errors: errors.md
   - Your own parts:

@@ -2,9 +2,9 @@
 acceleration per commanded acceleration ``M_plant^-1 M_model``, coupled through the legs' and the drives' viscous
 friction) against runs.
 
-The robot: the drive of ``examples/hardware/industrial_drive.toml`` (2.05 kg reflected on each leg, 10 N dry
-friction) behind ``ideal`` or ``industrial`` without its force limit (the analysis leaves limits out: a limit caps an
-unstable mode's growth without removing it, as in ``experiments/stability_check.py``). The controller is told the
+The robot: the drive of the ``industrial-drive`` profile (2.05 kg reflected on each leg, 10 N dry friction) behind
+``ideal`` or ``industrial`` without its force limit (the analysis leaves limits out: a limit caps an unstable mode's
+growth without removing it, as in ``experiments/stability_check.py``). The controller is told the
 drive with its inertia scaled by the ratio (0: no drive). Case 2 with forces, seed 0, 4 s: a run is unstable when it
 diverges. For each controller and hardware the boundaries in the ratio where the coupled loop's spectral radius
 crosses 1 (bisection), and where dob-hw's design margins (3.3 dB, 15 deg) hold.
@@ -22,8 +22,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from vgt7sim import RunSpec, load_hardware, run, summarize
 from vgt7sim.analysis.stability import analyze
 from vgt7sim.control.hdob import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG
@@ -32,7 +30,7 @@ from vgt7sim.files import atomic_write_json, atomic_write_text
 from vgt7sim.hardware import Drive, ForceLimit
 from vgt7sim.studies.execution import run_pool, usable_workers
 
-DRIVE_FILE = Path(__file__).resolve().parents[1] / "examples" / "hardware" / "industrial_drive.toml"
+DRIVE_PROFILE = "industrial-drive"
 RATIOS = (0.0, 0.25, 0.5, 0.7, 1.0, 1.3, 1.6, 2.0, 3.0)
 CONTROLLERS = ("cfc", "dob", "dob-hw")
 HARDWARE = ("ideal", "industrial")
@@ -40,7 +38,7 @@ HARDWARE = ("ideal", "industrial")
 
 def profiles(hardware: str, ratio: float):
     """(the robot's hardware, what its controller is told)."""
-    drive = load_hardware(str(DRIVE_FILE)).find(Drive)
+    drive = load_hardware(DRIVE_PROFILE).find(Drive)
     base = load_hardware(hardware)
     limit = base.find(ForceLimit)
     if limit is not None:
@@ -121,7 +119,7 @@ def main() -> None:
 
     run_pool(one, jobs, workers=usable_workers(a.workers), on_result=done)
     agree = sum(r["predicted_stable"] == (not r["diverged"]) for r in rows)
-    lines = [f"Believed / true drive inertia ({DRIVE_FILE.name}'s drive, force limit removed; Case 2 with forces, "
+    lines = [f"Believed / true drive inertia ({DRIVE_PROFILE}'s drive, force limit removed; Case 2 with forces, "
              f"seed 0): the analysis agrees with {agree} of {len(rows)} runs", "",
              "| hardware | controller | " + " | ".join(f"{r:g}" for r in RATIOS) + " |",
              "|---|---|" + "---|" * len(RATIOS)]

@@ -133,7 +133,8 @@ CASES = [
     (["run", "--task", "{tmp}/parts.py:NotATask"], "task {tmp}/parts.py:NotATask lacks name, case, path"),
     (["run", "--task", "{tmp}/parts.py:Gone"], "has no class 'Gone'; classes there: BadStep, NeedsArgs"),
     (["run", "--hardware", "perfect"],
-     "unknown hardware profile 'perfect'; valid: ideal, delay, industrial, budget, a .toml hardware file"),
+     "unknown hardware profile 'perfect'; valid: ideal, delay, industrial, budget, industrial-drive, budget-drive, "
+     "a .toml hardware file"),
     (["run", "--hardware", "{tmp}/hw.toml"], "hw.toml: [actuator] delay_periods must be an integer, got 0.5"),
     (["run", "--hardware", "{tmp}/none.toml"], "hardware file {tmp}/none.toml does not exist"),
     # render

@@ -27,7 +27,7 @@ def test_the_plants_gain_is_a_controller_that_much_stronger(gain) -> None:
     strong = LinearJoint(ctl.A, ctl.B, ctl.C * gain, ctl.D * gain)
     info = HardwareInfo(parts=(LagInfo(lag_time_constant=(5e-4,) * 7),))
     a1, ol1 = loop_systems(ctl, info, 0, T, substeps=10, gain=gain)
-    a2, ol2 = loop_systems(strong, info, 0, T, substeps=10)
+    a2, _ = loop_systems(strong, info, 0, T, substeps=10)
     # the same loop up to the lag state's scale (it holds the force before the gain): the same eigenvalues
     np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(a1)), np.sort_complex(np.linalg.eigvals(a2)),
                                rtol=1e-10, atol=1e-12)

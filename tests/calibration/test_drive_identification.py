@@ -56,8 +56,12 @@ def test_excitation_derivatives_limits_and_rest():
     t = np.linspace(0.0, 10.0, 20001)
     q, qd, qdd = exc.sample(t)
     h = t[1] - t[0]
-    assert np.abs(np.gradient(q, h, axis=0)[1:-1] - qd[1:-1]).max() < 1e-5 * np.abs(qd).max()
-    assert np.abs(np.gradient(qd, h, axis=0)[1:-1] - qdd[1:-1]).max() < 1e-5 * np.abs(qdd).max()
+    # central differences, away from the ramps' ends (where the jerk steps: the acceleration is continuous there)
+    inner = (np.abs(t - exc.ramp) > 2 * h) & (np.abs(t - (exc.duration - exc.ramp)) > 2 * h)
+    inner[[0, -1]] = False
+    assert np.abs(np.gradient(q, h, axis=0) - qd)[inner].max() < 1e-5 * np.abs(qd).max()
+    assert np.abs(np.gradient(qd, h, axis=0) - qdd)[inner].max() < 1e-5 * np.abs(qdd).max()
+    assert np.abs(np.diff(qdd, axis=0)).max() < 20 * h * np.abs(qdd).max() / exc.ramp  # no step in it
     assert np.allclose(q[[0, -1]], NOMINAL.q_home) and np.abs(qd[[0, -1]]).max() < 1e-12
     inner = NOMINAL.lower + MARGIN * (NOMINAL.upper - NOMINAL.lower) - 1e-12
     assert (q >= inner).all() and (q <= NOMINAL.upper - MARGIN * (NOMINAL.upper - NOMINAL.lower) + 1e-12).all()
@@ -70,14 +74,14 @@ def test_fit_recovers_the_model_through_the_delay_and_the_filters():
     command = np.stack([np.interp(t + delay[j], t, applied[:, j]) for j in range(7)], axis=1)  # it leads
     found = fit(NOMINAL, *prepare(t, q, command, delay=delay), rate_hz=1000.0)
     rel = np.abs(found.values / THETA - 1.0)
-    assert rel[:7].max() < 0.02 and rel[14:21].max() < 0.005 and rel[21] < 0.005, dict(zip(PARAMETER_NAMES, rel))
+    assert rel[:7].max() < 0.02 and rel[14:21].max() < 0.005 and rel[21] < 0.005, dict(zip(PARAMETER_NAMES, rel, strict=True))
     assert found.condition_number < 50
     wrong = fit(NOMINAL, *prepare(t, q, command, delay=0.0), rate_hz=1000.0)  # a delay not aligned biases it
     assert np.abs(wrong.values[7:14] / THETA[7:14] - 1.0).max() > 3 * rel[7:14].max()
 
 
 def test_rows_of_slow_joints_are_dropped_and_a_still_joint_is_named():
-    t, q, qd, qdd = _motion()
+    _, q, qd, qdd = _motion()
     q[:, 2], qd[:, 2], qdd[:, 2] = q[0, 2], 0.0, 0.0
     y, _ = regressor(NOMINAL, q, qd, qdd)
     with pytest.raises(CalibrationError, match="inertia_p1"):

@@ -6,6 +6,7 @@ import numpy as np
 
 from vgt7sim import RunSpec
 from vgt7sim.control.registry import SHIPPED
+from vgt7sim.hardware import Drive
 from vgt7sim.output.run_dir import load_run
 from vgt7sim.studies.case_runs import MAIN_CONTROLLERS, default_runs, results_table, run_all
 
@@ -28,10 +29,13 @@ def test_the_main_job_has_every_shipped_controller_and_the_paper_beside() -> Non
     assert [s.label for s in specs] == [f"case{c}_{k}{f}" for c, f in ((1, ""), (2, ""), (2, "_forces"))
                                         for k in ("cfc", "scm", "scm-smooth", "dob", "dob-hw")]
     assert set(MAIN_CONTROLLERS) == set(SHIPPED)
-    # the main job's runs on real hardware: CFC and dob-hw on the industrial profile, Case 2 with forces and drilling
-    hw = [s.label for s in default_runs(tasks=["drilling"], hardware_runs=True) if not s.resolved.hardware.ideal]
-    assert hw == ["case2_cfc_forces_industrial", "drilling_cfc_industrial", "case2_dob-hw_forces_industrial",
-                  "drilling_dob-hw_industrial"]
+    # the main job's runs on real hardware: CFC and dob-hw on the industrial profile, then on its drive train (known
+    # to the controller), Case 2 with forces and drilling
+    hw = [s for s in default_runs(tasks=["drilling"], hardware_runs=True) if not s.resolved.hardware.ideal]
+    assert [s.label for s in hw] == [f"{t}_{c}{f}_{p}" for p in ("industrial", "industrial-drive")
+                                     for c in ("cfc", "dob-hw") for t, f in (("case2", "_forces"), ("drilling", ""))]
+    assert [s.resolved.hardware.find(Drive) is not None for s in hw] == [False] * 4 + [True] * 4
+    assert all(s.controller_hardware is None for s in hw)  # the controller is told its hardware, the drive too
     row = {"case": 1, "controller": "dob", "forces": False, "label": "case1_dob", "max_error_mm": 0.0247,
            "rms_error_mm": 4.3e-4, "max_error_after_transient_mm": 4.4e-5, "scm_active_steps": 0,
            "scm_activations": 0, "max_leg_force_N": 455.8, "max_loop_violation_um": 0.136}

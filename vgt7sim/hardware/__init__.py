@@ -20,7 +20,9 @@ from vgt7sim.hardware.part import ActuatorStage, Sensor
 from vgt7sim.hardware.profile import Hardware
 from vgt7sim.hardware.sensors import VELOCITY_ESTIMATES, EncoderInfo, Encoders, IdealSensor
 
-__all__ = ["PROFILES", "VELOCITY_ESTIMATES", "ActuatorChain", "ActuatorStage", "ComputationDelay", "DelayInfo",
-           "Drive", "DriveInfo", "DriveMotor", "DriveMotorInfo", "EncoderInfo", "Encoders", "ForceLag", "ForceLimit", "Hardware", "HardwareInfo",
-           "IdealActuator", "IdealSensor", "LagInfo", "LimitInfo", "LinearJoint", "PartInfo", "Sensor", "load_hardware",
-           "reflected_inertia", "static"]
+__all__ = [
+    "PROFILES", "VELOCITY_ESTIMATES", "ActuatorChain", "ActuatorStage", "ComputationDelay", "DelayInfo", "Drive",
+    "DriveInfo", "DriveMotor", "DriveMotorInfo", "EncoderInfo", "Encoders", "ForceLag", "ForceLimit", "Hardware",
+    "HardwareInfo", "IdealActuator", "IdealSensor", "LagInfo", "LimitInfo", "LinearJoint", "PartInfo", "Sensor",
+    "load_hardware", "reflected_inertia", "static"
+]

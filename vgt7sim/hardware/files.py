@@ -249,8 +249,11 @@ def read_hardware_file(path: Path) -> Hardware:
         actuator = _actuator_from(doc.table("actuator", None), path.parent)
         drive = _drive_from(doc.table("drive", None))
         if drive:
-            stages = actuator.parts if isinstance(actuator, ActuatorChain) else ()
-            actuator = ActuatorChain((*stages, *drive))
+            stages = list(actuator.parts) if isinstance(actuator, ActuatorChain) else []
+            if isinstance(drive[0], DriveMotor):  # the motor's voltage bounds the current loop's command, before
+                at = next((i for i, p in enumerate(stages) if isinstance(p, ForceLimit | ForceLag)), len(stages))
+                stages.insert(at, drive[0])  # the drive's limit and lag (as MuJoCo filters the clipped command)
+            actuator = ActuatorChain((*stages, drive[-1]))
         return Hardware(name=name, sensor=_sensor_from(doc.table("sensor", None), path.parent), actuator=actuator)
     except ParameterError as exc:
         raise HardwareFileError(f"hardware file {path}: {exc}") from None
@@ -262,7 +265,7 @@ _SHIPPED_NAMES = frozenset({"ideal", *(f.stem for f in PROFILE_DIR.glob("*.toml"
 
 def _shipped() -> dict[str, Hardware]:
     out = {"ideal": Hardware()}
-    order = {"delay": 0, "industrial": 1, "budget": 2}
+    order = {"delay": 0, "industrial": 1, "budget": 2, "industrial-drive": 3, "budget-drive": 4}
     for f in sorted(PROFILE_DIR.glob("*.toml"), key=lambda f: (order.get(f.stem, 9), f.stem)):
         out[f.stem] = read_hardware_file(f)
     return out

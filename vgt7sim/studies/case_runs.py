@@ -31,8 +31,9 @@ from vgt7sim.tasks.registry import MAIN_JOB_TASKS
 
 #: The controllers of the main job.
 MAIN_CONTROLLERS = ("cfc", "scm", "scm-smooth", "dob", "dob-hw")
-#: The main job's runs on real hardware: (profile, controllers), on Case 2 with forces and on each task.
-MAIN_HARDWARE = ("industrial", ("cfc", "dob-hw"))
+#: The main job's runs on real hardware: (profile, controllers) pairs, on Case 2 with forces and on each task (the
+#: rigid drive of ``industrial``, then its drive train, known to the controller).
+MAIN_HARDWARE = (("industrial", ("cfc", "dob-hw")), ("industrial-drive", ("cfc", "dob-hw")))
 #: The tasks of the main job, after the case studies.
 MAIN_TASKS = MAIN_JOB_TASKS
 
@@ -48,7 +49,7 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
         tasks: tasks by name, file or ``FILE.py:Class`` (:mod:`vgt7sim.tasks.registry`).
         force_plans: also CFC on force-optimal plans (``redundancy="forces"``) of each case's last force
             variant (Case 1 without forces, Case 2 with them), when CFC is among the controllers.
-        hardware_runs: also the controllers of :data:`MAIN_HARDWARE` on its profile, on Case 2 with forces (when
+        hardware_runs: also the controllers of :data:`MAIN_HARDWARE` on their profiles, on Case 2 with forces (when
             Case 2 is among the cases) and on each task.
         kwargs: further RunSpec fields.
     """
@@ -66,8 +67,7 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
     for task in tasks:
         for ctl in controllers:
             specs.append(RunSpec(task=task, controller=ctl, forces=forces is not False, seed=seed, **task_kwargs))
-    if hardware_runs:
-        profile, ctls = MAIN_HARDWARE
+    for profile, ctls in MAIN_HARDWARE if hardware_runs else ():
         extra = {**task_kwargs, "hardware": profile}
         for ctl in ctls:
             if 2 in cases and forces is not False:
