@@ -12,6 +12,7 @@ from vgt7sim.calibration import load_model_drive, load_model_params, write_calib
 from vgt7sim.calibration.drive_fit import (
     PARAMETER_NAMES,
     STICTION_SPEED,
+    applied_force,
     fit,
     payload_offset,
     prepare,
@@ -78,6 +79,48 @@ def test_fit_recovers_the_model_through_the_delay_and_the_filters():
     assert found.condition_number < 50
     wrong = fit(NOMINAL, *prepare(t, q, command, delay=0.0), rate_hz=1000.0)  # a delay not aligned biases it
     assert np.abs(wrong.values[7:14] / THETA[7:14] - 1.0).max() > 3 * rel[7:14].max()
+
+
+def test_applied_force_is_what_the_plant_applies():
+    """The declared actuator (industrial's delay, 300 Hz lag and 200 N limit, saturated often) as the fit models it,
+    against the force the plant records in each period, the two periods about each sample averaged."""
+    from vgt7sim.control.base import Action
+    from vgt7sim.sim.loop import ClosedLoop
+    from vgt7sim.sim.run import plan_run
+
+    spec = RunSpec(case=2, controller="cfc", hardware="industrial", duration=0.08)
+    loop = ClosedLoop(spec, plan_run(spec))
+    rng = np.random.default_rng(2)
+
+    class Loud:
+        def step(self, obs):
+            return Action(force=rng.uniform(-280.0, 280.0, 7) * np.array([1] * 6 + [0.0]))
+
+    commands, applied = [], []
+    for _ in range(60):
+        step = loop.advance(Loud())
+        commands.append(step.action.force)
+        applied.append(step.applied)
+    commands, applied = np.array(commands), np.array(applied)
+    info = load_hardware("industrial").info()
+    model = applied_force(commands, period=1e-3, substeps=spec.settings.substeps, delay_periods=info.delay_periods,
+                          lag=info.lag_time_constant, limit=info.force_limit)
+    centred = 0.5 * (applied[:-1] + applied[1:])
+    assert (np.abs(applied[:, :6]) >= 199.999).any()  # the limit binds
+    np.testing.assert_allclose(model[1:], centred, rtol=0, atol=1e-9)
+
+
+def test_clipped_commands_are_left_out():
+    """A limit the hardware declares: where the command was beyond it the plant got the limit, not the command."""
+    t, q, qd, qdd = _motion(duration=12.0)
+    applied = _truth_model(THETA).inverse(q, qd, qdd, check=False)
+    limit = np.percentile(np.abs(applied), 80, axis=0)
+    command = applied * np.where(np.abs(applied) > limit, 1.5, 1.0)  # the controller asked for more than it got
+    clipped = np.abs(command) >= limit
+    found = fit(NOMINAL, *prepare(t, q, command, delay=0.0, clipped=clipped), rate_hz=1000.0)
+    assert np.abs(found.values[:7] / THETA[:7] - 1.0).max() < 0.05  # a fifth of the rows (and their guards) gone
+    blind = fit(NOMINAL, *prepare(t, q, command, delay=0.0), rate_hz=1000.0)
+    assert np.abs(blind.values[:7] / THETA[:7] - 1.0).max() > 0.1
 
 
 def test_rows_of_slow_joints_are_dropped_and_a_still_joint_is_named():

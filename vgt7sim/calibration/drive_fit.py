@@ -13,7 +13,8 @@ unknowns: the regressor ``Y`` (:func:`regressor`). The fit (:func:`fit`):
 1. the data: the encoders' readings and the commanded force, both through the same zero-phase low pass; q-dot and
    q-ddot by central differences of the filtered readings; the command shifted by the actuator's delay (``D T``,
    the hold's ``T / 2`` and the lag's time constant), so that it stands for the force applied;
-2. rows where a joint moves slower than :data:`STICTION_SPEED` are dropped, and so are those within 1.5 cut-off
+2. rows where a joint moves slower than :data:`STICTION_SPEED` or its command was clipped (beyond a force limit
+   the hardware declares: the force applied is not the command) are dropped, and so are those within 1.5 cut-off
    periods of one (the low pass spreads a slow sample into them): there MuJoCo's dry friction holds anything below
    ``F_c`` (the joint sticks) and the ``tanh`` does not describe it;
 3. identifiability: the SVD of ``Y`` with each column scaled to unit norm (as the geometric calibration's), its
@@ -31,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 from scipy.optimize import lsq_linear
-from scipy.signal import butter, sosfiltfilt
+from scipy.signal import butter, lfilter, sosfiltfilt
 
 from vgt7sim.errors import CalibrationError
 from vgt7sim.model.dynamics import COULOMB_VELOCITY, DynamicsModel
@@ -96,8 +97,11 @@ def condition_number(params: Params, q, qd, qdd) -> float:
     return float(s[0] / s[-1])
 
 
-def _rows(y: np.ndarray, qd: np.ndarray, rhs: np.ndarray | None = None, guard: int = 0):
+def _rows(y: np.ndarray, qd: np.ndarray, rhs: np.ndarray | None = None, guard: int = 0,
+          usable: np.ndarray | None = None):
     slow = np.abs(qd) < STICTION_SPEED  # (N, 7)
+    if usable is not None:
+        slow |= ~usable
     if guard:  # and every row that the low pass spreads a slow sample's (sticking) force into
         slow = maximum_filter1d(slow.astype(np.uint8), size=2 * guard + 1, axis=0).astype(bool)
     keep = ~slow
@@ -113,11 +117,13 @@ def smooth(x: np.ndarray, rate_hz: float, cutoff_hz: float) -> np.ndarray:
 
 
 def prepare(t: np.ndarray, q: np.ndarray, command: np.ndarray, *, delay, cutoff_hz: float = 8.0,
-            trim: float = 0.5) -> tuple[np.ndarray, ...]:
-    """Step 1 of the module docstring: ``(q, q-dot, q-ddot, F)`` at the samples kept, from readings ``q`` (N, 7)
-    and commands (N, 7) at the times ``t`` (N,), the force applied ``delay`` [s] (one or (7,)) behind the
+            trim: float = 0.5, clipped: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+    """Step 1 of the module docstring: ``(q, q-dot, q-ddot, F, usable)`` at the samples kept, from readings ``q``
+    (N, 7) and commands (N, 7) at the times ``t`` (N,), the force applied ``delay`` [s] (one or (7,)) behind the
     command. The readings pass a low pass at ``4 cutoff_hz`` before they are differenced; :func:`fit` filters the
-    regressor and the force alike at ``cutoff_hz``."""
+    regressor and the force alike at ``cutoff_hz``. ``clipped`` (N, 7): commands the hardware did not pass as they
+    were, by a rule the fit does not model; ``usable`` marks the others, shifted as the force is. (The force that a
+    declared actuator applies can be given instead of the command, with ``delay=0``: :func:`applied_force`.)"""
     t, q, command = (np.asarray(x, dtype=float) for x in (t, q, command))
     if not (t.ndim == 1 and q.shape == (len(t), 7) and command.shape == (len(t), 7) and len(t) > 100):
         raise CalibrationError(f"identification data: times (N,), readings and commands (N, 7), N > 100; got "
@@ -132,8 +138,37 @@ def prepare(t: np.ndarray, q: np.ndarray, command: np.ndarray, *, delay, cutoff_
     if not (np.isfinite(delay).all() and (delay >= 0).all() and delay.max() < trim):
         raise CalibrationError(f"the actuator's delay must be in [0, {trim:g}) s per joint, got {delay.tolist()}")
     applied = np.stack([np.interp(t - delay[j], t, command[:, j]) for j in range(7)], axis=1)
+    bad = np.zeros((len(t), 7)) if clipped is None else np.asarray(clipped, dtype=float).reshape(len(t), 7)
+    usable = np.stack([np.interp(t - delay[j], t, bad[:, j]) for j in range(7)], axis=1) == 0.0
     keep = (t >= t[0] + trim) & (t <= t[-1] - trim)
-    return qs[keep], qd[keep], qdd[keep], applied[keep]
+    return qs[keep], qd[keep], qdd[keep], applied[keep], usable[keep]
+
+
+def applied_force(command: np.ndarray, *, period: float, substeps: int, delay_periods: int = 0, lag=0.0,
+                  limit=np.inf) -> np.ndarray:
+    """The force (N, 7) the plant applies about each sample time, from the commands (N, 7) held over each period,
+    through a declared actuator: ``delay_periods`` whole periods, a first-order lag of time constant ``lag`` (7,)
+    [s] stepped as the plant steps it (``f <- r f + (1 - r) a`` per sub-step, ``r = exp(-h / lag)``, the force of a
+    sub-step its value at the sub-step's start), the limit ``limit`` (7,) applied to the lagged force in every
+    sub-step (MuJoCo's ``forcerange``), averaged over each period, and the averages of the two periods about a
+    sample time taken (what a central difference of the positions sees)."""
+    command = np.asarray(command, dtype=float)
+    n = len(command)
+    u = np.concatenate((np.repeat(command[:1], delay_periods, axis=0), command[:n - delay_periods])) \
+        if delay_periods else command
+    h = period / substeps
+    fine = np.repeat(u, substeps, axis=0)  # (N substeps, 7), held
+    lag = np.broadcast_to(np.asarray(lag, dtype=float), (7,))
+    force = np.empty_like(fine)
+    for j in range(7):
+        if lag[j] > 0:
+            r = np.exp(-h / lag[j])
+            force[:, j] = lfilter([0.0, 1.0 - r], [1.0, -r], fine[:, j], zi=[fine[0, j]])[0]  # primed (Plant.prime)
+        else:
+            force[:, j] = fine[:, j]
+    limit = np.broadcast_to(np.asarray(limit, dtype=float), (7,))
+    means = np.clip(force, -limit, limit).reshape(n, substeps, 7).mean(axis=1)  # period k: [t_k, t_k+1)
+    return 0.5 * (np.concatenate((means[:1], means[:-1])) + means)
 
 
 @dataclass(frozen=True)
@@ -174,11 +209,12 @@ class DriveFit:
                 "residual_rms": self.residual_rms.tolist(), "rows": self.rows}
 
 
-def fit(params: Params, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, force: np.ndarray, *, rate_hz: float,
-        cutoff_hz: float = 8.0) -> DriveFit:
+def fit(params: Params, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, force: np.ndarray,
+        usable: np.ndarray | None = None, *, rate_hz: float, cutoff_hz: float = 8.0) -> DriveFit:
     """Steps 2-4 of the module docstring on prepared data (:func:`prepare`) sampled at ``rate_hz``: the regressor
     and the force through the same low pass at ``cutoff_hz`` (so the dry friction's steps are filtered alike on
-    both sides), the rows of slow joints dropped.
+    both sides), the rows of slow joints and of commands not usable (``usable`` False: clipped) dropped with the
+    rows the low pass spreads them into.
 
     Raises:
         CalibrationError: too few rows, or a parameter no row sees.
@@ -186,7 +222,7 @@ def fit(params: Params, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, force: n
     y, f0 = regressor(params, q, qd, qdd)
     y = smooth(y, rate_hz, cutoff_hz)
     guard = int(np.ceil(1.5 * rate_hz / cutoff_hz))
-    rows, rhs, joint = _rows(y, qd, smooth(np.asarray(force, dtype=float) - f0, rate_hz, cutoff_hz), guard)
+    rows, rhs, joint = _rows(y, qd, smooth(np.asarray(force, dtype=float) - f0, rate_hz, cutoff_hz), guard, usable)
     if len(rows) < 10 * 22:
         raise CalibrationError(f"only {len(rows)} equations with the joints moving faster than {STICTION_SPEED:g} m/s "
                                f"(rad/s): at least {10 * 22} are needed; excite longer or faster")

@@ -5,7 +5,9 @@ friction and its payload's mass, from one excitation run (``vgt7sim identify``).
    scaled regressor the smallest condition number (:func:`~vgt7sim.calibration.drive_fit.condition_number`).
 2. Run it on the plant under ``cfc`` told the hardware less its drive (a controller that does not know what is being
    identified), reading only what the hardware lets a user read: the encoders (the sensor's measurement) and the
-   commanded force.
+   commanded force. The force applied is the command through the actuator the hardware declares
+   (:func:`~vgt7sim.calibration.drive_fit.applied_force`: its delay, its lag sub-step by sub-step, its force limit
+   on the lagged force), clipped first to its motor's line (:func:`motor_bounds`).
 3. Fit (:func:`~vgt7sim.calibration.drive_fit.fit`) on the model the user gives (``base``: its geometry, a
    calibrated one if they have it).
 
@@ -25,6 +27,7 @@ from vgt7sim.calibration.drive_fit import (
     TERMS,
     UNITS,
     DriveFit,
+    applied_force,
     condition_number,
     fit,
     payload_offset,
@@ -34,6 +37,7 @@ from vgt7sim.calibration.excitation import Excitation, random_excitation
 from vgt7sim.errors import CalibrationError
 from vgt7sim.hardware import Drive, Hardware, load_hardware
 from vgt7sim.params import Params, Payload
+from vgt7sim.sim.settings import PlantSettings
 
 #: The ranges of :func:`random_drive_robot`'s draws: log-uniform inertia [kg on a leg, kg m^2 on the twist],
 #: uniform viscous [N s/m, N m s/rad] and dry friction [N, N m], uniform payload [kg].
@@ -107,6 +111,17 @@ def excite(exc: Excitation, plant_params: Params | None, hardware: Hardware, *, 
         if progress is not None and k % 5000 == 4999:
             progress(f"  excitation: {t[k]:.0f} of {plan.t[-1]:.0f} s")
     return t, q, f
+
+
+def motor_bounds(info, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The least and the most force (N, 7) that the motor the hardware ``info`` declares passes at the measured
+    speeds ``qd`` (N, 7) (:mod:`vgt7sim.hardware.motor`: it clips the command before the lag), or None."""
+    motor = info.part("drive-motor")
+    if motor is None:
+        return None
+    k = np.asarray(motor.force_constant)
+    v, r = motor.supply_voltage_V, motor.resistance_ohm
+    return -k * (v + k * qd) / r, k * (v - k * qd) / r
 
 
 @dataclass(frozen=True)
@@ -202,8 +217,11 @@ def identify_drive(plant_params: Params | None, hardware: str | Hardware, *, bas
     t, q, f = excite(exc, plant_params, hw, base=base, seed=seed, progress=progress)
     info = _told(hw).info()
     period = float(np.mean(np.diff(t)))
-    delay = info.delay_periods * period + 0.5 * period + np.asarray(info.lag_time_constant)
-    data = prepare(t, q, f, delay=delay, cutoff_hz=cutoff_hz)
+    motor = motor_bounds(info, np.gradient(q, period, axis=0))
+    applied = applied_force(f if motor is None else np.clip(f, *motor), period=period,
+                            substeps=PlantSettings().substeps, delay_periods=info.delay_periods,
+                            lag=info.lag_time_constant, limit=info.force_limit)
+    data = prepare(t, q, applied, delay=0.0, cutoff_hz=cutoff_hz)
     result = fit(base, *data, rate_hz=1.0 / period, cutoff_hz=cutoff_hz)
     return DriveIdentification(fit=result, base=base, conditions=conds, duration=duration,
                                wall_s=time.perf_counter() - start, truth=truth)
