@@ -153,6 +153,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
     check_seed(args.seed)
     if not (args.duration >= 5.0 and args.duration <= 120.0):
         raise ParameterError(f"--duration must be a number of seconds in [5, 120], got {args.duration!r}")
+    if not (args.cutoff > 0.0 and args.cutoff <= 100.0):
+        raise ParameterError(f"--cutoff must be a frequency in (0, 100] Hz, got {args.cutoff!r}")
+    if not 1 <= args.candidates <= 1000:
+        raise ParameterError(f"--candidates must be a whole number in [1, 1000], got {args.candidates!r}")
     base = load_model_params(args.model_params) if args.model_params is not None else None
     truth = None
     if args.random_robot is not None:

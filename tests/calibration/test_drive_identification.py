@@ -201,3 +201,9 @@ def test_identify_cli_errors(capsys, tmp_path):
     assert "--duration" in cli_error(main, ["identify", "--duration", "2", "--out", str(tmp_path / "a.toml")], capsys)
     assert "not both" in cli_error(main, ["identify", "--random-robot", "1", "--plant", "drive_inertia=1", "--out",
                                           str(tmp_path / "a.toml")], capsys)
+    assert "--cutoff" in cli_error(main, ["identify", "--cutoff", "nan", "--out", str(tmp_path / "a.toml")], capsys)
+    assert "--candidates" in cli_error(main, ["identify", "--candidates", "0", "--out", str(tmp_path / "a.toml")],
+                                       capsys)
+    assert "drive_inertia" in cli_error(main, ["identify", "--plant", "drive_inertia=-1", "--out",
+                                               str(tmp_path / "a.toml")], capsys)
+    assert not (tmp_path / "a.toml").exists()

@@ -39,7 +39,7 @@ from vgt7sim.hardware.part import ActuatorStage, positive_per_joint
 
 #: The attributes of the actuated joints a stage may set in MuJoCo (a drive's reflected inertia, dry friction and
 #: added viscous friction; :meth:`~vgt7sim.hardware.profile.Hardware.mjcf_joint_attributes`).
-JOINT_ATTRIBUTES = frozenset({"armature", "frictionloss", "damping"})
+JOINT_ATTRIBUTES = frozenset({"armature", "frictionloss", "damping", "screw_stiffness", "screw_damping"})
 #: The longest computation delay [control periods]: the loop's linear model holds seven states per period of it.
 MAX_DELAY_PERIODS = 100
 #: The MJCF attributes of an actuator whose applied force the plant computes in closed form (the limits and the

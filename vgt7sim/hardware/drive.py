@@ -56,6 +56,9 @@ class DriveInfo(PartInfo):
     reflected_inertia: tuple[float, ...] = (0.0,) * 7
     viscous: tuple[float, ...] = (0.0,) * 7
     coulomb: tuple[float, ...] = (0.0,) * 7
+    screw_stiffness: tuple[float, ...] = (0.0,) * 7
+    screw_damping: tuple[float, ...] = (0.0,) * 7
+    encoder: str = "leg"
 
     def linearize(self, period: float, substeps: int) -> tuple[LinearJoint, ...]:
         """The command passes the drive unchanged: the drive is in the joints the loop integrates (the analysis
@@ -72,38 +75,60 @@ class Drive(ActuatorStage):
         reflected_inertia: (7,) or one number [kg on a leg, kg m^2 on the twist] (:func:`reflected_inertia`).
         viscous: viscous friction (7,) [N s/m, N m s/rad], added to the joint's own.
         coulomb: dry friction (7,) [N, N m].
+        screw_stiffness: each leg's ball screw's axial stiffness (7,) [N/m] (0: rigid; the twist's must be 0): a
+            spring joint of its own between the motor's nut and the leg's rod (:mod:`vgt7sim.sim.mjcf`), the
+            drive's inertia on the motor's side.
+        screw_damping: the screw's axial damping (7,) [N s/m].
+        encoder: where the encoders read a compliant leg: ``leg`` (its length) or ``motor`` (the motor's side,
+            the screw's give unseen).
     """
 
     reflected_inertia: object = 0.0
     viscous: object = 0.0
     coulomb: object = 0.0
+    screw_stiffness: object = 0.0
+    screw_damping: object = 0.0
+    encoder: str = "leg"
     acts: ClassVar[str] = "substep"
     uses_state: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        for name in ("reflected_inertia", "viscous", "coulomb"):
+        for name in ("reflected_inertia", "viscous", "coulomb", "screw_stiffness", "screw_damping"):
             value = per_joint(f"drive {name}", getattr(self, name))
-            if (value > 1e6).any():
-                raise ParameterError(f"drive {name} {value.tolist()} must be at most 1e6 per joint")
+            if (value > (1e12 if name == "screw_stiffness" else 1e6)).any():
+                raise ParameterError(f"drive {name} {value.tolist()} is beyond what a drive has")
             object.__setattr__(self, name, value)
+        if self.screw_stiffness[6] or self.screw_damping[6]:
+            raise ParameterError("drive: the twist has no screw; its screw_stiffness and screw_damping must be 0 (a "
+                                 "gear's give is not modelled)")
+        if ((self.screw_damping > 0) & (self.screw_stiffness == 0)).any():
+            raise ParameterError("drive: a screw_damping needs the screw_stiffness of its leg (0: a rigid screw)")
+        if self.encoder not in ("leg", "motor"):
+            raise ParameterError(f"drive: encoder must be 'leg' or 'motor' (where a compliant leg is read), got "
+                                 f"{self.encoder!r}")
 
     def mjcf_attributes(self) -> list[dict[str, str]]:
         return [{} for _ in range(7)]  # realised on the joints (mjcf_joint_attributes), not on the actuators
 
     def mjcf_joint_attributes(self) -> list[dict[str, float]]:
-        """MuJoCo's ``armature``, ``frictionloss`` and (added) ``damping`` of the seven actuated joints."""
+        """MuJoCo's ``armature``, ``frictionloss`` and (added) ``damping`` of the seven actuated joints, and a leg's
+        ``screw_stiffness`` and ``screw_damping`` (:data:`vgt7sim.sim.mjcf.SCREW_ATTRIBUTES`: the spring joint)."""
         out = []
-        for m, b, fc in zip(self.reflected_inertia.tolist(), self.viscous.tolist(), self.coulomb.tolist(), strict=True):
-            out.append({k: v for k, v in (("armature", m), ("frictionloss", fc), ("damping", b)) if v})
+        for m, b, fc, k, c in zip(self.reflected_inertia.tolist(), self.viscous.tolist(), self.coulomb.tolist(),
+                                  self.screw_stiffness.tolist(), self.screw_damping.tolist(), strict=True):
+            out.append({name: v for name, v in (("armature", m), ("frictionloss", fc), ("damping", b),
+                                                 ("screw_stiffness", k), ("screw_damping", c)) if v})
         return out
 
     def describe(self) -> DriveInfo:
         return DriveInfo(reflected_inertia=tuple(self.reflected_inertia.tolist()), viscous=tuple(self.viscous.tolist()),
-                         coulomb=tuple(self.coulomb.tolist()))
+                         coulomb=tuple(self.coulomb.tolist()), screw_stiffness=tuple(self.screw_stiffness.tolist()),
+                         screw_damping=tuple(self.screw_damping.tolist()), encoder=self.encoder)
 
     def __repr__(self) -> str:
         def show(a: np.ndarray) -> str:
             return "[" + ", ".join(f"{x:g}" for x in a) + "]"
 
+        screw = f", screw {show(self.screw_stiffness[:6] * 1e-6)} N/um" if self.screw_stiffness.any() else ""
         return (f"Drive(inertia {show(self.reflected_inertia)}, viscous {show(self.viscous)}, dry "
-                f"{show(self.coulomb)})")
+                f"{show(self.coulomb)}{screw})")

@@ -33,6 +33,8 @@ A hardware file (every key optional; a missing section is ideal)::
     motor_torque_constant_NmA = 0.1  # the motors (optional, all three): a force limit that falls with speed,
     motor_resistance_ohm = 1.0       # k_t G (V - k_t G v) / R (hardware/motor.py), before the drive train
     motor_supply_voltage_V = 48.0
+    leg_screw_stiffness_N_per_um = 50.0  # the screw's axial give (optional): a spring joint between nut and rod,
+    leg_screw_damping_Ns_per_m = 200.0   # the drive's inertia on the nut's side; encoder = "leg" | "motor"
     [[actuator.stage]]           # a stage of one's own (any number, in order), after the delay, before the drives
     kind = "my_motor.py:DcMotor" # its other keys are the options the class declares (``options``)
     supply_voltage_V = 48.0
@@ -100,7 +102,11 @@ HARDWARE_KEYS = {
               "motor_torque_constant_NmA": "the motors' torque constant [N m/A] (with the two below: a force limit "
                                            "that falls with speed, hardware/motor.py; needs leg_lead_mm, twist_gear)",
               "motor_resistance_ohm": "the motors' winding resistance [ohm]",
-              "motor_supply_voltage_V": "the motors' supply voltage [V]"},
+              "motor_supply_voltage_V": "the motors' supply voltage [V]",
+              "leg_screw_stiffness_N_per_um": "a leg screw's axial stiffness [N/um] (absent or 0: rigid; a spring "
+                                              "joint of its own)",
+              "leg_screw_damping_Ns_per_m": "a leg screw's axial damping [N s/m]",
+              "encoder": "where the encoders read a compliant leg: \"leg\" (default) or \"motor\""},
 }
 
 
@@ -229,7 +235,12 @@ def _drive_from(table: TomlTable | None) -> tuple:
                  viscous=np.array([table.number("leg_viscous_Ns_per_m", 0.0, lower=0.0, upper=1e6)] * 6
                                   + [table.number("twist_viscous_Nms_per_rad", 0.0, lower=0.0, upper=1e6)]),
                  coulomb=np.array([table.number("leg_coulomb_N", 0.0, lower=0.0, upper=1e6)] * 6
-                                  + [table.number("twist_coulomb_Nm", 0.0, lower=0.0, upper=1e6)])),)
+                                  + [table.number("twist_coulomb_Nm", 0.0, lower=0.0, upper=1e6)]),
+                 screw_stiffness=np.array([table.number("leg_screw_stiffness_N_per_um", 0.0, lower=0.0,
+                                                        upper=1e6) * 1e6] * 6 + [0.0]),
+                 screw_damping=np.array([table.number("leg_screw_damping_Ns_per_m", 0.0, lower=0.0, upper=1e6)] * 6
+                                        + [0.0]),
+                 encoder=table.string("encoder", "leg", choices=("leg", "motor"))),)
 
 
 def read_hardware_file(path: Path) -> Hardware:

@@ -112,6 +112,8 @@ class ClosedLoop:
         self.plant = Plant(spec.plant_params or Params.nominal(), spec.settings, actuators=attrs,
                            joints=hardware.mjcf_joint_attributes())
         self.tip = PlantTip(self.plant)
+        drive = hardware.info().part("drive")
+        self._motor_side = drive is not None and drive.encoder == "motor"  # encoders on the motors' side of the screws
         params = spec.plant_params or Params.nominal()
         margin = spec.settings.runaway_joint_margin * (params.upper - params.lower)
         self._q_lo, self._q_hi = params.lower - margin, params.upper + margin
@@ -168,8 +170,9 @@ class ClosedLoop:
         its model believes (``Params.encoder_offset`` of the model; a constant, so q-dot is the sensor's)."""
         plant = self.plant
         t = plant.time
+        true = (plant.q_motor, plant.qd_motor) if self._motor_side else (plant.q, plant.qd)
         with guarded(HardwareError, lambda: f"sensor {type(self.sensor).__name__}", lambda: f" at t = {t:.6f} s"):
-            q, qd = self.sensor.measure(t, plant.q, plant.qd)
+            q, qd = self.sensor.measure(t, *true)
         if not (np.shape(q) == (7,) and np.shape(qd) == (7,)):
             raise HardwareError(f"sensor {type(self.sensor).__name__} measured q of shape {np.shape(q)} and qd of shape "
                                 f"{np.shape(qd)} at t = {t:.6f} s; expected (7,) each [m, rad], [m/s, rad/s]")

@@ -68,6 +68,13 @@ def _quat_axis(axis: str, angle: float) -> str:
     return _v(c, *vec)
 
 
+#: A drive's joint attributes that make the screw's axial give (a spring joint of its own), not attributes of the
+#: actuated joint: ``screw_stiffness`` [N/m] (0: rigid) and ``screw_damping`` [N s/m].
+SCREW_ATTRIBUTES = ("screw_stiffness", "screw_damping")
+#: The mass of a compliant leg's nut [kg]: the motor's own side is its drive's armature.
+NUT_MASS = 1e-3
+
+
 def qpos_from_coordinates(q: np.ndarray, passive: np.ndarray) -> np.ndarray:
     """MuJoCo qpos (15,) from actuated q (7,) and passive coordinates (8,), in JOINT_NAMES order."""
     a1, b1, g1, t1, a2, b2, g2, t2 = passive
@@ -100,7 +107,7 @@ class _RobotWriter:
         """The drive's attributes of actuated joint ``j`` (its ``damping`` added to the joint's own ``damping``)."""
         if self.drive is None or not self.drive[j]:
             return ""
-        attrs = dict(self.drive[j])
+        attrs = {k: v for k, v in self.drive[j].items() if k not in SCREW_ATTRIBUTES}
         if "damping" in attrs:
             attrs["damping"] = damping + attrs["damping"]
         out = "".join(f' {k}="{_f(v)}"' for k, v in attrs.items())
@@ -181,16 +188,19 @@ class _RobotWriter:
         plane = "u2-u3 plane of {0}" if m == 1 else "u1-u3 plane of {1}, mirrored: h = -u1(1)"
         self.w(f"{pad}<!-- ===== VGT module {m} ({plane}); b = {_f(mod.b)} m, d = {_f(mod.d)} m ===== -->")
         for name, pivot, angle, length in (("s", -mod.b, alpha, s), ("v", mod.b, gamma, v), ("p", -mod.b, beta, p)):
-            self.leg(m, name, pivot, angle, length, parent_indent)
+            inner = self.leg(m, name, pivot, angle, length, parent_indent)
             if name == "s":
                 self.platform(m, theta - alpha, parent_indent)
             else:
                 self.w(f'{pad}    <site name="B11_{m}_{name}"/>')
-            self.w(f"{pad}  </body>")
+            for _ in range(inner):
+                self.w(f"{pad}  </body>")
             self.w(f"{pad}</body>")
 
-    def leg(self, m: int, name: str, pivot: float, angle: float, length: float, parent_indent: int) -> None:
-        """Opens the cylinder body (hinge at the base pivot) and the rod body (the actuated slide)."""
+    def leg(self, m: int, name: str, pivot: float, angle: float, length: float, parent_indent: int) -> int:
+        """Opens the cylinder body (hinge at the base pivot) and the rod body (the actuated slide); with a screw's
+        compliance, the nut on the actuated slide and the rod on the screw's spring inside it. Returns the bodies
+        opened inside the cylinder (1, or 2 with the nut)."""
         pad, leg, params = " " * parent_indent, self.params.leg, self.params
         axis = "x" if m == 1 else "y"
         leg_dir = (0.0, 1.0, 0.0) if m == 1 else (-1.0, 0.0, 0.0)  # leg axis in the leg body's own frame
@@ -205,13 +215,22 @@ class _RobotWriter:
         self.inertial(along(leg.cylinder_com), leg.cylinder_mass,
                       diag=_leg_inertia(params, leg.cylinder_mass, m), indent=parent_indent + 2)
         self.w(f'{pad}  <geom class="cylinder" fromto="0 0 0 {_v(*along(leg.length))}"/>')
-        self.w(f'{pad}  <body name="m{m}_{name}_rod" pos="{_v(*along(length))}">')
         j = ACTUATED_JOINTS.index(f"{name}{m}")
+        screw = {} if self.drive is None or not self.drive[j] else self.drive[j]
+        compliant = screw.get("screw_stiffness", 0.0) > 0
+        self.w(f'{pad}  <body name="m{m}_{name}_{"nut" if compliant else "rod"}" pos="{_v(*along(length))}">')
         self.joint(f'{pad}    <joint name="{name}{m}" class="leg" axis="{_v(*leg_dir)}" ref="{_f(length)}" '
                    f'range="{_v(params.q_min[j], params.q_max[j])}"{self._drive(j, params.friction)}/>', f"{name}{m}")
+        if compliant:  # the screw's axial give: the rod on a spring joint of its own inside the motor's nut
+            self.inertial((0.0, 0.0, 0.0), NUT_MASS, diag=_v(1e-9, 1e-9, 1e-9), indent=parent_indent + 4)
+            self.w(f'{pad}    <body name="m{m}_{name}_rod">')
+            self.joint(f'{pad}      <joint name="{name}{m}_screw" type="slide" axis="{_v(*leg_dir)}" '
+                       f'stiffness="{_f(screw["screw_stiffness"])}" damping="{_f(screw.get("screw_damping", 0.0))}"/>',
+                       f"{name}{m}_screw")
         self.inertial(along(-leg.rod_com_from_end), leg.rod_mass,
                       diag=_leg_inertia(params, leg.rod_mass, m), indent=parent_indent + 4)
         self.w(f'{pad}    <geom class="rod" fromto="0 0 0 {_v(*along(-leg.length))}"/>')
+        return 2 if compliant else 1
 
     def platform(self, m: int, rel: float, parent_indent: int) -> None:
         """Platform m on leg s's rod (hinge A11 at relative angle ``rel`` = theta - alpha), and what it carries."""
@@ -297,7 +316,7 @@ class _RobotWriter:
         w("  <keyframe>")
         w("    <!-- mid-range of every limit, exactly assembled (equals qpos0) -->")
         values = dict(zip(JOINT_NAMES, qpos_from_coordinates(self.params.q_home, _home_passive(self.params)), strict=True))
-        w(f'    <key name="home" qpos="{_v(*(values[n] for n in self.order))}"/>')
+        w(f'    <key name="home" qpos="{_v(*(values.get(n, 0.0) for n in self.order))}"/>')
         w("  </keyframe>")
         w("</mujoco>")
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import collections
 import math
-import re
 from dataclasses import dataclass
 
 import mujoco
@@ -23,43 +22,11 @@ from vgt7sim.hardware.actuators import CLOSED_FORM_ATTRIBUTES, RECORDED_ATTRIBUT
 from vgt7sim.model.kinematics import passive_jacobian, passive_joints
 from vgt7sim.params import Params
 from vgt7sim.sim import mjcf
+from vgt7sim.sim.mujoco_log import MUJOCO_MESSAGES, WARNING_NAMES, mujoco_messages_since
 from vgt7sim.sim.settings import PlantSettings
 
 #: Loop-closure violation beyond which the plant is declared diverged [m].
 DIVERGED_VIOLATION = 1.0e-3
-
-#: MuJoCo's own warning messages since this module was imported, by text (MuJoCo would print each one and
-#: append it to a MUJOCO_LOG.TXT in the user's working directory; here they are counted instead, and a
-#: DivergenceError names the ones of its run in one short clause).
-MUJOCO_MESSAGES: collections.Counter[str] = collections.Counter()
-
-
-def _on_mujoco_warning(message: str) -> None:
-    # "Time = 0.1234." ends many messages: strip it, so repeats of one warning count as one text
-    MUJOCO_MESSAGES[re.sub(r"\s*Time = [-+0-9.e]+\.?$", "", str(message).strip())] += 1
-
-
-mujoco.set_mju_user_warning(_on_mujoco_warning)
-
-
-def mujoco_messages_since(before: collections.Counter[str]) -> str:
-    """The MuJoCo warnings counted since the snapshot ``before``, as one short clause ('' if none)."""
-    new = MUJOCO_MESSAGES - before
-    if not new:
-        return ""
-    parts = [f"'{text[:70]}' x{n}" for text, n in new.most_common(2)]
-    more = f" and {len(new) - 2} other kinds" if len(new) > 2 else ""
-    return "; MuJoCo said " + ", ".join(parts) + more
-
-_WARNINGS = {int(k): v for k, v in {
-    mujoco.mjtWarning.mjWARN_BADQACC: "bad qacc (MuJoCo instability)",
-    mujoco.mjtWarning.mjWARN_BADQVEL: "bad qvel",
-    mujoco.mjtWarning.mjWARN_BADQPOS: "bad qpos",
-    mujoco.mjtWarning.mjWARN_BADCTRL: "bad ctrl",
-    mujoco.mjtWarning.mjWARN_CONTACTFULL: "contact buffer full",
-    mujoco.mjtWarning.mjWARN_CNSTRFULL: "constraint buffer full",
-    mujoco.mjtWarning.mjWARN_INERTIA: "inertia matrix too close to singular",
-}.items()}
 
 
 def joint_velocity_map(passive_jac: np.ndarray) -> np.ndarray:
@@ -137,6 +104,11 @@ class Plant:
         act = [mjcf.JOINT_NAMES.index(n) for n in mjcf.ACTUATED_JOINTS]
         self._act_q = self._qadr[act]
         self._act_v = self._vadr[act]
+        screw = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{n}_screw") for n in mjcf.ACTUATED_JOINTS]
+        self._screw = np.array([i for i, jid in enumerate(screw) if jid >= 0], dtype=int)  # legs with a screw's give
+        self._screw_q = np.array([m.jnt_qposadr[jid] for jid in screw if jid >= 0], dtype=int)
+        self._screw_v = np.array([m.jnt_dofadr[jid] for jid in screw if jid >= 0], dtype=int)
+        self._screw_k = np.array([m.jnt_stiffness[jid] for jid in screw if jid >= 0])
         self._tip = m.site("tip").id
         self._ee = m.body("end_effector").id
         self._eq_a = np.array([m.site(a).id for a, _ in mjcf.EQUALITY_SITES])   # the two sites of each connect
@@ -206,13 +178,30 @@ class Plant:
 
     @property
     def q(self) -> np.ndarray:
-        """The true actuated coordinates (7,) [m, rad] (MuJoCo's joint values; what a sensor measures from)."""
-        return self._qpos_v[self._act_q]  # an index array: numpy returns a copy
+        """The true actuated coordinates (7,) [m, rad] (MuJoCo's joint values; what a sensor measures from): a leg's
+        length, its screw's give included (:attr:`q_motor` without it)."""
+        q = self._qpos_v[self._act_q]  # an index array: numpy returns a copy
+        if self._screw.size:
+            q[self._screw] += self._qpos_v[self._screw_q]
+        return q
 
     @property
     def qd(self) -> np.ndarray:
         """The true actuated velocities (7,) [m/s, rad/s]."""
-        return self._qvel_v[self._act_v]  # an index array: numpy returns a copy
+        qd = self._qvel_v[self._act_v]
+        if self._screw.size:
+            qd[self._screw] += self._qvel_v[self._screw_v]
+        return qd
+
+    @property
+    def q_motor(self) -> np.ndarray:
+        """The drive side of each actuated coordinate (7,) [m, rad]: :attr:`q` less a screw's give."""
+        return self._qpos_v[self._act_q]
+
+    @property
+    def qd_motor(self) -> np.ndarray:
+        """The drive side's velocities (7,) [m/s, rad/s]."""
+        return self._qvel_v[self._act_v]
 
     @property
     def qpos(self) -> np.ndarray:
@@ -401,10 +390,16 @@ class Plant:
 
     def prime(self, force) -> None:
         """Put each lagged drive in the steady state of applying ``force`` (7,) [N, N m]: the run starts as if the
-        hardware had been applying it before t = 0 (:mod:`vgt7sim.hardware.actuators`). Nothing for plain motors."""
-        if self._lagged.any():
+        hardware had been applying it before t = 0 (:mod:`vgt7sim.hardware.actuators`), and each screw's spring at the
+        give ``-F / k`` that holds it, the leg's length kept. Nothing for plain motors on rigid screws."""
+        if self._lagged.any() or self._screw.size:
             force = check_finite_array("Plant: force", force, (7,))
             self.data.act[self._act_adr[self._lagged]] = force[self._lagged]
+        if self._screw.size:
+            give = -force[self._screw] / self._screw_k
+            self.data.qpos[self._act_q[self._screw]] -= give - self.data.qpos[self._screw_q]
+            self.data.qpos[self._screw_q] = give
+            mujoco.mj_forward(self.model, self.data)
 
     def _refresh(self) -> None:
         # mj_step leaves positions-derived quantities one step behind; bring them up to date.
@@ -420,7 +415,7 @@ class Plant:
         if (counts > self._warn_seen).any():
             new = np.flatnonzero(counts > self._warn_seen)
             self._warn_seen[:] = counts
-            names = ", ".join(_WARNINGS.get(i, f"warning {i}") for i in new)
+            names = ", ".join(WARNING_NAMES.get(i, f"warning {i}") for i in new)
             raise DivergenceError(f"MuJoCo warning: {names}{self._said()}", time=self.time)
         if not (np.isfinite(d.qpos.sum()) and np.isfinite(d.qvel.sum())):  # a sum is non-finite iff an entry is
             raise DivergenceError(f"non-finite joint state{self._said()}", time=self.time)
@@ -438,7 +433,7 @@ class Plant:
 
     def warning_counts(self) -> dict[str, int]:
         """MuJoCo's warning counters since the model was loaded."""
-        return {_WARNINGS.get(i, str(i)): int(n) for i, n in enumerate(self._warning_numbers())}
+        return {WARNING_NAMES.get(i, str(i)): int(n) for i, n in enumerate(self._warning_numbers())}
 
     def summary(self) -> PlantSummary:
         """Sizes and settings of the plant."""

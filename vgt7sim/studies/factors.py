@@ -180,6 +180,15 @@ def _drive(field: str) -> Callable[[Hardware, float], Hardware]:
     return apply
 
 
+def _screw_stiffness(hw: Hardware, level: float) -> Hardware:
+    drive = hw.find(Drive)
+    k = _legs_and_twist(level * 1e6, 0.0)
+    if drive is None:
+        return hw if level == 0 else hw.with_part(None, Drive(screw_stiffness=k))
+    damping = drive.screw_damping if level > 0 else np.zeros(7)  # a rigid screw has no give to damp
+    return hw.changed_part(drive, screw_stiffness=k, screw_damping=damping)
+
+
 def _velocity_filter(hw: Hardware, level: float) -> Hardware:
     if isinstance(hw.sensor, IdealSensor) or not hasattr(hw.sensor, "cutoff_hz"):
         hw = _sensor_field(hw, "velocity", lambda old: "difference")
@@ -213,6 +222,8 @@ HARDWARE_FACTORS: dict[str, Factor] = {f.name: f for f in (
            100, _drive("reflected_inertia"), target="hardware"),
     Factor("drive_friction", "N", "dry friction of each leg's drive (the twist's kept)", 0, 500, _drive("coulomb"),
            target="hardware"),
+    Factor("screw_stiffness", "N/um", "each leg's ball-screw axial stiffness (0: rigid; the screw's damping kept)",
+           0, 1e6, _screw_stiffness, target="hardware"),
     Factor("velocity_filter", "Hz", "cut-off of the low pass on the differenced velocity (0: the plain difference)",
            0, 100000, _velocity_filter, target="hardware"),
 )}
