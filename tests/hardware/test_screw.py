@@ -97,6 +97,17 @@ def test_a_run_with_a_compliant_screw(tmp_path) -> None:
         Drive(screw_damping=[1.0] * 6 + [0.0])
 
 
+def test_the_analysis_names_the_screws_resonance() -> None:
+    from vgt7sim.analysis.stability import analyze
+
+    hw = load_hardware("industrial-drive")
+    drive = hw.find(Drive)
+    report = analyze(RunSpec(case=2, controller="dob-hw", hardware=hw.changed_part(drive, screw_stiffness=[K] * 6 + [0])))
+    rigid = np.diag(DynamicsModel(P).mass_matrix(P.q_home))
+    f = np.sqrt(K * (1 / drive.reflected_inertia[:6] + 1 / rigid[:6])) / (2 * math.pi)
+    assert f"resonance, {f.min():.0f} Hz" in report.note
+
+
 def test_the_screw_stiffness_factor() -> None:
     hw = factor("screw_stiffness")(load_hardware("industrial-drive"), 30.0)
     drive = hw.find(Drive)

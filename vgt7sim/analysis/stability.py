@@ -166,6 +166,23 @@ def plant_against_model(spec: RunSpec, model) -> tuple[np.ndarray | None, np.nda
     return (None if same else inv_plant @ m_model), friction, compensation
 
 
+def screw_note(drive, model, params: Params, period: float) -> str:
+    """The screws' resonance, which the loop's model leaves out: the two-mass mode ``sqrt(k (1 / m + 1 / M_jj)) / 2
+    pi`` of each compliant leg (``m`` its drive's inertia on the nut's side, ``M_jj`` the rigid mechanism's at home),
+    the lowest of them ('' without a compliant screw)."""
+    if drive is None or not any(drive.screw_stiffness):
+        return ""
+    rigid = np.diag(model.terms(params.q_home, np.zeros(7), check=False).mass_matrix)
+    if model.drive is not None:
+        rigid = rigid - model.drive.inertia
+    k, m = np.asarray(drive.screw_stiffness), np.asarray(drive.reflected_inertia)
+    on = k > 0
+    f = np.sqrt(k[on] * (1.0 / np.maximum(m[on], 1e-3) + 1.0 / rigid[on])) / (2 * math.pi)
+    return (f" (the screws' resonance, {f.min():.0f} Hz at its lowest, is not in the loop's model: above the control "
+            f"rate's half it aliases)" if f.min() > 0.5 / period else f" (the screws' resonance, {f.min():.0f} Hz at "
+            "its lowest, is not in the loop's model)")
+
+
 def coupled_loop(controllers: list[LinearJoint], velocity_used: list[tuple[np.ndarray, np.ndarray]],
                  info: HardwareInfo, period: float, substeps: int, friction: np.ndarray,
                  compensation: np.ndarray, gain: np.ndarray | None = None) -> np.ndarray:
@@ -240,4 +257,5 @@ def analyze(spec: RunSpec) -> StabilityReport:
         note = " (the gains' off-diagonal terms are left out)"
     if getattr(ctl, "linear_note", ""):
         note += f" ({ctl.linear_note})"
+    note += screw_note(res.hardware.info().part("drive"), model, spec.model_params or Params.nominal(), period)
     return StabilityReport(res.controller_name, res.hardware.name, period, tuple(joints), note=note, coupled=coupled)
