@@ -5,7 +5,8 @@ friction) against runs.
 The robot: the drive of the ``industrial-drive`` profile (2.05 kg reflected on each leg, 10 N dry friction) behind
 ``ideal`` or ``industrial`` without its force limit (the analysis leaves limits out: a limit caps an unstable mode's
 growth without removing it, as in ``experiments/stability_check.py``). The controller is told the
-drive with its inertia scaled by the ratio (0: no drive). Case 2 with forces, seed 0, 4 s: a run is unstable when it
+drive with the legs' inertia scaled by the ratio (0: no drive; the twist's known, as the ``drive_inertia`` factor
+keeps it). Case 2 with forces, seed 0, 4 s: a run is unstable when it
 diverges. For each controller and hardware the boundaries in the ratio where the coupled loop's spectral radius
 crosses 1 (bisection), and where dob-hw's design margins (3.3 dB, 15 deg) hold.
 
@@ -21,6 +22,8 @@ import platform
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from vgt7sim import RunSpec, load_hardware, run, summarize
 from vgt7sim.analysis.stability import analyze
@@ -43,7 +46,8 @@ def profiles(hardware: str, ratio: float):
     limit = base.find(ForceLimit)
     if limit is not None:
         base = base.without(limit)
-    told = base if ratio == 0 else base.with_part(None, Drive(reflected_inertia=drive.reflected_inertia * ratio,
+    scale = np.array([ratio] * 6 + [1.0])  # the legs' inertia believed off, the twist's known (the drive_inertia factor)
+    told = base if ratio == 0 else base.with_part(None, Drive(reflected_inertia=drive.reflected_inertia * scale,
                                                               viscous=drive.viscous, coulomb=drive.coulomb))
     return base.with_part(None, drive), told
 
@@ -92,14 +96,17 @@ def bands(hardware: str, controller: str, rows: list[dict]) -> dict:
             min(j.phase_margin_deg for j in r.joints) >= MIN_PHASE_MARGIN_DEG
 
     out = {}
+    grid = [1e-3, *RATIOS[1:], 5.0]
     for name, test in (("stable", stable), ("margins", kept)):
-        if not test(analyze(spec(hardware, controller, 1.0))):
+        ok = [test(analyze(spec(hardware, controller, r))) for r in grid]
+        one = grid.index(1.0)
+        if not ok[one]:
             out[name] = None
             continue
-        low = 0.0 if test(analyze(spec(hardware, controller, 1e-3))) else boundary(hardware, controller, 1e-3, 1.0,
-                                                                                    test)
-        high = boundary(hardware, controller, 1.0, 5.0, test) if not test(analyze(spec(hardware, controller, 5.0))) \
-            else float("inf")
+        below = [i for i in range(one) if not ok[i]]  # the bracket of the nearest change on each side of 1
+        above = [i for i in range(one + 1, len(grid)) if not ok[i]]
+        low = 0.0 if not below else boundary(hardware, controller, grid[below[-1]], grid[below[-1] + 1], test)
+        high = float("inf") if not above else boundary(hardware, controller, grid[above[0] - 1], grid[above[0]], test)
         out[name] = (low, high)
     return out
 
