@@ -57,23 +57,40 @@ def spec(hardware: str, controller: str, ratio: float) -> RunSpec:
     return RunSpec(case=2, controller=controller, forces=True, hardware=plant, controller_hardware=told, seed=0)
 
 
+def line(result, hz: float) -> float:
+    """The largest amplitude [m] of any leg's tracking error at a frequency within 10 % of ``hz``, over the run's
+    second half (a mode's line in the spectrum)."""
+    e = result.series["q"][:, :6] - result.series["q_des"][:, :6]
+    e = e[len(e) // 2:] - e[len(e) // 2:].mean(axis=0)
+    f = np.fft.rfftfreq(len(e), 1e-3)
+    band = (f >= 0.9 * hz) & (f <= min(1.1 * hz, 500.0))
+    return float((np.abs(np.fft.rfft(e, axis=0))[band] * 2 / len(e)).max())
+
+
 def one(hardware: str, controller: str, ratio: float) -> dict:
     s = spec(hardware, controller, ratio)
     report = analyze(s)
     radius = max(v[0] for v in report.coupled.values())
+    critical = max(report.coupled.values())[1]
     gm = min(j.gain_margin_db for j in report.joints)
     pm = min(j.phase_margin_deg for j in report.joints)
     out = {"hardware": hardware, "controller": controller, "ratio": ratio, "predicted_stable": bool(report.stable),
            "radius": radius, "gain_margin_db": gm, "phase_margin_deg": pm}
     try:
-        summ = summarize(run(s))
+        result = run(s)
+        summ = summarize(result)
         out.update(diverged=False, max_um=summ["max_error_mm"] * 1e3, rms_um=summ["rms_error_mm"] * 1e3)
     except DivergenceError as exc:
         out.update(diverged=True, diverged_at_s=exc.time)
+        return out
+    if not report.stable:  # a mode the analysis calls growing, in a run that finished: is it there, held?
+        reference = run(spec(hardware, controller, 1.0))
+        out.update(critical_hz=critical, line_um=line(result, critical) * 1e6,
+                   line_told_truth_um=line(reference, critical) * 1e6)
     return out
 
 
-def boundary(hardware: str, controller: str, lo: float, hi: float, test, steps: int = 30) -> float:
+def boundary(hardware: str, controller: str, lo: float, hi: float, test, steps: int = 12) -> float:
     """The ratio in [lo, hi] where ``test(report)`` changes (bisection), assuming it changes once."""
     a, b = lo, hi
     fa = test(analyze(spec(hardware, controller, a)))
@@ -137,10 +154,15 @@ def main() -> None:
                 row = next(x for x in rows if (x["hardware"], x["controller"], x["ratio"]) == (h, c, r))
                 ran = f"div {row['diverged_at_s']:.2f} s" if row["diverged"] else f"{row['max_um']:.0f} um"
                 mark = "" if row["predicted_stable"] == (not row["diverged"]) else " **disagree**"
+                if "line_um" in row:
+                    mark = (f" (held: a {row['line_um']:.2g} um line at {row['critical_hz']:.0f} Hz, "
+                            f"{row['line_um'] / row['line_told_truth_um']:.0f}x the truth's){mark}")
                 cells.append(f"{'S' if row['predicted_stable'] else 'U'} {row['radius']:.3f} / {ran}{mark}")
             lines.append(f"| {h} | {c} | " + " | ".join(cells) + " |")
     lines += ["", "Cells: the analysis' verdict (S stable, U unstable) and coupled spectral radius / the run's max "
-              "error or its divergence.", "", "| hardware | controller | stable for ratios in | dob-hw's margins "
+              "error or its divergence; where a run called unstable finished, the largest line of the legs' error "
+              "within 10 % of the predicted critical frequency (second half of the run), against the same "
+              "controller told the true inertia.", "", "| hardware | controller | stable for ratios in | dob-hw's margins "
               f"({MIN_GAIN_MARGIN_DB} dB, {MIN_PHASE_MARGIN_DEG:g} deg) for ratios in |", "|---|---|---|---|"]
     found = {}
     for h in HARDWARE:
