@@ -257,7 +257,7 @@ def test_the_hardware_factors_change_what_they_say() -> None:
     ind = PROFILES["industrial"]
     assert set(HARDWARE_FACTORS) == {"encoder_resolution", "computation_delay", "force_lag_bandwidth", "force_limit",
                                      "velocity_filter", "twist_offset", "drive_inertia", "drive_friction",
-                                     *(f"leg{i}_offset" for i in range(1, 7))}
+                                     "screw_stiffness", *(f"leg{i}_offset" for i in range(1, 7))}
     off = perturb_hardware(ind, {"leg2_offset": 0.5, "twist_offset": -1.0}).encoder_offset
     assert off == pytest.approx((0.0, 5e-4, 0.0, 0.0, 0.0, 0.0, -1e-3))
     assert factor("encoder_resolution")(ind, 0.5).info().resolution[:6] == (5e-7,) * 6

@@ -32,8 +32,8 @@ from vgt7sim.tasks.registry import MAIN_JOB_TASKS
 #: The controllers of the main job.
 MAIN_CONTROLLERS = ("cfc", "scm", "scm-smooth", "dob", "dob-hw")
 #: The main job's runs on real hardware: (profile, controllers) pairs, on Case 2 with forces and on each task (the
-#: rigid drive of ``industrial``, then its drive train, known to the controller).
-MAIN_HARDWARE = (("industrial", ("cfc", "dob-hw")), ("industrial-drive", ("cfc", "dob-hw")))
+#: rigid drive of ``industrial``, then dob-hw on its drive train, known to it).
+MAIN_HARDWARE = (("industrial", ("cfc", "dob-hw")), ("industrial-drive", ("dob-hw",)))
 #: The tasks of the main job, after the case studies.
 MAIN_TASKS = MAIN_JOB_TASKS
 
