@@ -162,7 +162,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
     if args.random_robot is not None:
         if args.plant:
             raise ParameterError("give --random-robot SEED or --plant NAME=LEVEL, not both")
-        check_seed(args.random_robot)
+        try:
+            check_seed(args.random_robot)
+        except ParameterError:
+            raise ParameterError(f"--random-robot must be a non-negative integer seed, got {args.random_robot}") from None
         plant_params, hw, truth = random_drive_robot(np.random.default_rng(args.random_robot), base=None,
                                                      hardware=args.hardware)
     else:

@@ -206,4 +206,6 @@ def test_identify_cli_errors(capsys, tmp_path):
                                        capsys)
     assert "drive_inertia" in cli_error(main, ["identify", "--plant", "drive_inertia=-1", "--out",
                                                str(tmp_path / "a.toml")], capsys)
+    assert "--random-robot" in cli_error(main, ["identify", "--random-robot", "-1", "--out", str(tmp_path / "a.toml")],
+                                         capsys)
     assert not (tmp_path / "a.toml").exists()
