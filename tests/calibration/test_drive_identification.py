@@ -209,3 +209,25 @@ def test_identify_cli_errors(capsys, tmp_path):
     assert "--random-robot" in cli_error(main, ["identify", "--random-robot", "-1", "--out", str(tmp_path / "a.toml")],
                                          capsys)
     assert not (tmp_path / "a.toml").exists()
+
+
+def test_a_study_tells_its_trials_the_drive_of_its_model_file(tmp_path) -> None:
+    """A study file's model_params with a [drive] (vgt7sim identify): each trial's controller is told that drive, as
+    vgt7sim run --model-params tells it."""
+    from vgt7sim import run as run_spec
+    from vgt7sim import summarize
+    from vgt7sim.studies.runner import run_trial
+    from vgt7sim.studies.spec import Study
+
+    drive = Drive(reflected_inertia=[1.5] * 6 + [0.0])
+    path = write_calibration(tmp_path / "id.toml", NOMINAL, drive=drive)
+    study = Study(kind="sweep", case=2, controllers=("dob-hw",), forces=True, perturb="plant", seed=0, duration=0.3,
+                  factor="drive_inertia", levels=(1.5,), name="told", hardware="industrial", model_params=str(path))
+    row = run_trial(study.as_dict(), next(iter(study.trials())).__dict__)
+    hw = load_hardware("industrial")
+    plant = hw.with_part(None, Drive(reflected_inertia=[1.5] * 6 + [0.0]))
+    direct = summarize(run_spec(RunSpec(case=2, controller="dob-hw", forces=True, duration=0.3, hardware=plant,
+                                        controller_hardware=hw.with_part(None, drive))))
+    blind = summarize(run_spec(RunSpec(case=2, controller="dob-hw", forces=True, duration=0.3, hardware=plant,
+                                       controller_hardware=hw)))
+    assert row["status"] == "ok" and row["max_error_mm"] == direct["max_error_mm"] != blind["max_error_mm"]

@@ -23,10 +23,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from vgt7sim.calibration.files import load_model_params
+from vgt7sim.calibration.files import load_model_drive, load_model_params
 from vgt7sim.errors import StudyFileError, Vgt7Error, interruption
 from vgt7sim.files import atomic_write_json
-from vgt7sim.hardware import load_hardware
+from vgt7sim.hardware import Drive, load_hardware
 from vgt7sim.params import Params
 from vgt7sim.sim.metrics import summarize
 from vgt7sim.sim.plans import PlanCache
@@ -59,7 +59,11 @@ def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[st
         changed = perturb_hardware(base, trial.levels)
         plant_params, model_params = {"plant": (perturbed, model), "model": (nominal, perturb(model, trial.levels)),
                                       "both": (perturbed, perturb(model, trial.levels))}[target]
-        hardware, believed = {"plant": (changed, base), "model": (base, changed), "both": (changed, changed)}[target]
+        drive = None if calibrated is None else load_model_drive(calibrated)  # the drive identified: told to it
+        told = base if drive is None else base.with_part(base.find(Drive), drive)
+        told_changed = changed if drive is None else perturb_hardware(told, trial.levels)
+        hardware, believed = {"plant": (changed, told), "model": (base, told_changed),
+                              "both": (changed, told_changed)}[target]
         if target != "plant" and any(changed.encoder_offset):  # encoder offsets the model believes: it corrects by them
             model_params = model_params.replace(encoder_offset=changed.encoder_offset)
         spec = RunSpec(case=case, controller=trial.controller, forces=study_dict["forces"], seed=trial.seed,

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from vgt7sim.calibration.files import load_model_params
+from vgt7sim.calibration.files import load_model_drive, load_model_params
 from vgt7sim.control import registry
 from vgt7sim.control.registry import CONTROLLERS
 from vgt7sim.errors import ParameterError, StudyFileError, UnknownNameError, Vgt7Error, check_seed
@@ -101,7 +101,8 @@ class Study:
             table.
         hardware: the hardware profile of every trial (a name or a hardware file, :mod:`vgt7sim.hardware`).
         model_params: a calibrated parameter file (:func:`vgt7sim.calibration.load_model_params`): the controller's
-            model every trial starts from instead of the nominal one.
+            model every trial starts from instead of the nominal one; with a ``[drive]`` table (``vgt7sim
+            identify``), the drive every trial's controller is told, in the study's profile.
     """
 
     kind: str = "sweep"
@@ -160,6 +161,7 @@ class Study:
         if self.model_params is not None:
             try:
                 load_model_params(self.model_params)
+                load_model_drive(self.model_params)
             except Vgt7Error as exc:
                 raise StudyFileError(str(exc)) from None
         if len(set(self.controllers)) != len(self.controllers):
