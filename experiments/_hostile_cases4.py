@@ -180,6 +180,31 @@ FILES = {
 }
 
 
+#: The drive train's surfaces (0.5.0): [drive] keys, its motor and screw, identified parameter files.
+DRIVE_FILES = {
+    "dr_motor_half.toml": '[hardware]\nname = "m"\n[drive]\nmotor_torque_constant_NmA = 0.05\n',
+    "dr_motor_zero_v.toml": ('[hardware]\nname = "m"\n[drive]\nleg_lead_mm = 5\ntwist_gear = 50\n'
+                             "motor_torque_constant_NmA = 0.05\nmotor_resistance_ohm = 1\nmotor_supply_voltage_V = 0\n"),
+    "dr_motor_tiny_v.toml": ('[hardware]\nname = "m"\n[drive]\nleg_lead_mm = 5\ntwist_gear = 50\n'
+                             "motor_torque_constant_NmA = 0.05\nmotor_resistance_ohm = 1\n"
+                             "motor_supply_voltage_V = 1e-9\n"),
+    "dr_screw_neg.toml": '[hardware]\nname = "m"\n[drive]\nleg_screw_stiffness_N_per_um = -5\n',
+    "dr_screw_str.toml": '[hardware]\nname = "m"\n[drive]\nleg_screw_stiffness_N_per_um = "stiff"\n',
+    "dr_screw_huge.toml": '[hardware]\nname = "m"\n[drive]\nleg_screw_stiffness_N_per_um = 1e6\n',
+    "dr_screw_damp_only.toml": '[hardware]\nname = "m"\n[drive]\nleg_screw_damping_Ns_per_m = 100\n',
+    "dr_encoder.toml": '[hardware]\nname = "m"\n[drive]\nencoder = "motor side"\n',
+    "dr_lead_zero.toml": '[hardware]\nname = "m"\n[drive]\nleg_rotor_inertia_kgm2 = 1e-6\nleg_lead_mm = 0\n',
+    "id_short_drive.toml": ('format = "vgt7sim-calibration/1"\n[model]\nb1 = 0.1\nd1 = 0.075\nb2 = 0.1\nd2 = 0.075\n'
+                            "h1 = 0.1\nencoder_offset = [0, 0, 0, 0, 0, 0, 0]\n[drive]\nreflected_inertia = [1, 2]\n"
+                            "viscous = [0, 0, 0, 0, 0, 0, 0]\ncoulomb = [0, 0, 0, 0, 0, 0, 0]\n"),
+    "id_nan_payload.toml": ('format = "vgt7sim-calibration/1"\n[model]\nb1 = 0.1\nd1 = 0.075\nb2 = 0.1\n'
+                            'd2 = 0.075\nh1 = 0.1\nencoder_offset = [0, 0, 0, 0, 0, 0, 0]\npayload_mass = nan\n'),
+    "id_no_viscous.toml": ('format = "vgt7sim-calibration/1"\n[model]\nb1 = 0.1\nd1 = 0.075\nb2 = 0.1\n'
+                           "d2 = 0.075\nh1 = 0.1\nencoder_offset = [0, 0, 0, 0, 0, 0, 0]\n[drive]\n"
+                           "reflected_inertia = [1, 1, 1, 1, 1, 1, 0]\ncoulomb = [0, 0, 0, 0, 0, 0, 0]\n"),
+}
+
+
 def make_files(base: Path) -> None:
     import os
     import shutil
@@ -188,7 +213,7 @@ def make_files(base: Path) -> None:
 
     import numpy as np
 
-    for name, text in FILES.items():
+    for name, text in {**FILES, **DRIVE_FILES}.items():
         (base / name).write_text(text)
     (base / "adir.py").mkdir()
     os.mkfifo(base / "fifo.csv")
@@ -272,6 +297,23 @@ def cli_cases(base: Path) -> list[list[str]]:
          "--duration", "0.02", "--controllers", "cfc", *out],
         # plant settings
         ["run", *S, "--timestep", "0.0003", *out], ["run", *S, "--timestep", "1e-6", "--duration", "0.001", *out],
+        # the drive train (0.5.0): its [drive] keys, the motor, the screw, identify and its files
+        hw("dr_motor_half.toml"), hw("dr_motor_zero_v.toml"), hw("dr_motor_tiny_v.toml"), hw("dr_screw_neg.toml"),
+        hw("dr_screw_str.toml"), hw("dr_screw_huge.toml"), hw("dr_screw_damp_only.toml"), hw("dr_encoder.toml"),
+        hw("dr_lead_zero.toml"), an("dr_screw_huge.toml"),
+        ["run", *S, "--model-params", f"{b}/id_short_drive.toml", *out],
+        ["run", *S, "--model-params", f"{b}/id_nan_payload.toml", *out],
+        ["run", *S, "--model-params", f"{b}/id_no_viscous.toml", *out],
+        ["identify", "--duration", "inf", "--out", f"{b}/id.toml"],
+        ["identify", "--candidates", "1e3", "--out", f"{b}/id.toml"],
+        ["identify", "--cutoff", "1e9", "--out", f"{b}/id.toml"],
+        ["identify", "--hardware", f"{b}/dr_motor_half.toml", "--out", f"{b}/id.toml"],
+        ["identify", "--model-params", f"{b}/id_short_drive.toml", "--out", f"{b}/id.toml"],
+        ["identify", "--plant", "screw_stiffness=-3", "--out", f"{b}/id.toml"],
+        ["identify", "--out", f"{b}"],
+        ["identify", "--random-robot", "3", "--plant", "drive_inertia=1", "--out", f"{b}/id.toml"],
+        ["mismatch", "--factor", "screw_stiffness", "--levels", "nan", "--duration", "0.02", "--controllers", "cfc",
+         *out],
     ]
 
 
@@ -293,5 +335,9 @@ def api_cases() -> list[str]:
         "ForceLimit(1e-9),))), duration=0.02))",
         "PlantSettings(iterations=0)", "PlantSettings(control_period=1.0, timestep=0.01)",
         "RunSpec(path=b'x.csv').validate()", "RunSpec(task=[1]).validate()",
+        "Drive(screw_stiffness=[1e7] * 7)", "Drive(encoder=None)", "Drive(reflected_inertia=[1, 2])",
+        "DriveMotor(resistance=0.0)", "DriveMotor(transmission=[-1.0] * 7)", "DriveMotor(supply_voltage=True)",
+        "__import__('vgt7sim.calibration').calibration.identify_drive(None, 'ideal', duration=1.0)",
+        "__import__('vgt7sim.calibration').calibration.identify_drive(None, 'ideal', candidates=0)",
     ]
     return [head.format(s) for s in snippets]

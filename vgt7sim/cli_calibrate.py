@@ -144,7 +144,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from vgt7sim.calibration import load_model_params, write_calibration
+    from vgt7sim.calibration import load_model_drive, load_model_params, write_calibration
     from vgt7sim.calibration.drive_procedure import identify_drive, random_drive_robot
     from vgt7sim.files import atomic_write_json, check_writable_file
 
@@ -157,7 +157,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
         raise ParameterError(f"--cutoff must be a frequency in (0, 100] Hz, got {args.cutoff!r}")
     if not 1 <= args.candidates <= 1000:
         raise ParameterError(f"--candidates must be a whole number in [1, 1000], got {args.candidates!r}")
-    base = load_model_params(args.model_params) if args.model_params is not None else None
+    base = None
+    if args.model_params is not None:
+        base = load_model_params(args.model_params)
+        load_model_drive(args.model_params)  # a damaged [drive] is named, though identify replaces it
     truth = None
     if args.random_robot is not None:
         if args.plant:
