@@ -10,7 +10,8 @@ winding needs ``i R + k_e G v`` volts, so the force at the joint lies between
 ``k_t`` the torque constant [N m/A] (= ``k_e`` [V s/rad] in SI units), ``R`` the winding resistance [ohm], ``v`` the
 joint's speed [m/s, rad/s]: the stall force ``k_t G V / R`` at rest, falling to zero at the no-load speed
 ``V / (k_e G)``. The stage acts in every plant sub-step, on the true joint speed there. Below its limits it passes its
-command on: its linear model is the identity.
+command on: its linear model is the identity. ``examples/hardware/dc_motor.py`` is the same motor written as a user's
+part in one file (the example of the parts' contract); one test holds both to the torque-speed line.
 """
 
 from __future__ import annotations
