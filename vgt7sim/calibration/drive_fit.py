@@ -34,6 +34,7 @@ from scipy.ndimage import maximum_filter1d
 from scipy.optimize import lsq_linear
 from scipy.signal import butter, lfilter, sosfiltfilt
 
+from vgt7sim.calibration.identify import describe
 from vgt7sim.errors import CalibrationError
 from vgt7sim.model.dynamics import COULOMB_VELOCITY, DynamicsModel
 from vgt7sim.params import Params, Payload
@@ -82,12 +83,6 @@ def scaled_svd(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise CalibrationError(f"the excitation does not move {', '.join(dead)}: no row of the regressor sees it")
     _, s, vt = np.linalg.svd(y / norms, full_matrices=False)
     return s, vt, norms
-
-
-def describe(direction: np.ndarray, *, terms: int = 3) -> str:
-    """A unit direction of the scaled parameters as its largest terms."""
-    order = np.argsort(-np.abs(direction))[:terms]
-    return " ".join(f"{direction[i]:+.2f} {PARAMETER_NAMES[i]}" for i in order).lstrip("+")
 
 
 def condition_number(params: Params, q, qd, qdd) -> float:
@@ -239,4 +234,6 @@ def fit(params: Params, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, force: n
     normal = (a.T @ a)
     cov = np.linalg.pinv(normal) / np.outer(norms, norms)  # the weighted residuals have unit variance
     return DriveFit(values=x, std=np.sqrt(np.clip(np.diag(cov), 0.0, None)), singular_values=s,
-                    condition_number=float(s[0] / s[-1]), weakest=describe(vt[-1]), residual_rms=rms, rows=len(rows))
+                    condition_number=float(s[0] / s[-1]),
+                    weakest=describe(vt[-1], terms=3, floor=0.0, names=PARAMETER_NAMES), residual_rms=rms,
+                    rows=len(rows))

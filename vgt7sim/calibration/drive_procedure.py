@@ -117,11 +117,7 @@ def motor_bounds(info, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """The least and the most force (N, 7) that the motor the hardware ``info`` declares passes at the measured
     speeds ``qd`` (N, 7) (:mod:`vgt7sim.hardware.motor`: it clips the command before the lag), or None."""
     motor = info.part("drive-motor")
-    if motor is None:
-        return None
-    k = np.asarray(motor.force_constant)
-    v, r = motor.supply_voltage_V, motor.resistance_ohm
-    return -k * (v + k * qd) / r, k * (v - k * qd) / r
+    return None if motor is None else motor.limits(qd)
 
 
 @dataclass(frozen=True)

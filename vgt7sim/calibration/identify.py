@@ -55,14 +55,15 @@ MEANINGLESS = 1.0
 _ROBOT = slice(0, 12)
 
 
-def describe(direction: np.ndarray, *, terms: int = 4, floor: float = 0.1) -> str:
-    """A unit direction of the scaled parameters as its largest terms, e.g. ``0.59 s1_offset + 0.53 v1_offset``."""
+def describe(direction: np.ndarray, *, terms: int = 4, floor: float = 0.1, names=PARAMETER_NAMES) -> str:
+    """A unit direction of the scaled parameters (named ``names``) as its largest terms, e.g. ``0.59 s1_offset +
+    0.53 v1_offset``; after the first, none below ``floor``."""
     order = np.argsort(-np.abs(direction))
     parts = []
     for i in order[:terms]:
         if abs(direction[i]) < floor and parts:
             break
-        parts.append(f"{direction[i]:+.2f} {PARAMETER_NAMES[i]}")
+        parts.append(f"{direction[i]:+.2f} {names[i]}")
     text = " ".join(parts).lstrip("+")
     return text
 

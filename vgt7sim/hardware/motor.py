@@ -27,7 +27,14 @@ from vgt7sim.control.statespace import LinearJoint, static
 from vgt7sim.errors import ParameterError
 from vgt7sim.hardware.part import ActuatorStage, per_joint
 
-__all__ = ["DriveMotor", "DriveMotorInfo"]
+__all__ = ["DriveMotor", "DriveMotorInfo", "torque_speed_limits"]
+
+
+def torque_speed_limits(k: np.ndarray, voltage: float, resistance: float, qd: np.ndarray) -> tuple[np.ndarray,
+                                                                                                    np.ndarray]:
+    """``(F_min, F_max)`` at the joint speeds ``qd`` (module docstring), ``k = k_t G`` the force constant at each
+    joint [N/A, N m/A] (= the back-EMF constant at the joint, in SI units), broadcast against ``qd``."""
+    return -k * (voltage + k * qd) / resistance, k * (voltage - k * qd) / resistance
 
 
 @dataclass(frozen=True)
@@ -45,6 +52,10 @@ class DriveMotorInfo(PartInfo):
     def stall_force(self) -> np.ndarray:
         """The most force at rest (7,) [N, N m]."""
         return np.asarray(self.force_constant) * self.supply_voltage_V / self.resistance_ohm
+
+    def limits(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(F_min, F_max)`` at the joint speeds ``qd`` (..., 7) [N, N m] (:func:`torque_speed_limits`)."""
+        return torque_speed_limits(np.asarray(self.force_constant), self.supply_voltage_V, self.resistance_ohm, qd)
 
     def no_load_speed(self) -> np.ndarray:
         """The speed at which the force limit reaches zero (7,) [m/s, rad/s]."""
@@ -87,8 +98,7 @@ class DriveMotor(ActuatorStage):
 
     def limits(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(F_min, F_max)`` (7,) [N, N m] at the joint speeds ``qd`` (7,)."""
-        v, r, k = self.supply_voltage, self.resistance, self._k
-        return -k * (v + k * qd) / r, k * (v - k * qd) / r
+        return torque_speed_limits(self._k, self.supply_voltage, self.resistance, qd)
 
     def apply(self, t: float, command: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         lo, hi = self.limits(qd)
