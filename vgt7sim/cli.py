@@ -6,7 +6,7 @@
     vgt7sim run [--case 1|2] [--controller NAME|FILE.py:Class] [--task NAME|FILE] [--hardware NAME|FILE]
                 [--forces|--no-forces] [--seed N] [--out DIR] [--render]
                                       the case studies and tasks (default: the main job), table and figures
-    vgt7sim analyze [--controller C] [--hardware H] [--case 1|2] [--json FILE]
+    vgt7sim analyze [--controller C] [--hardware H] [--case 1|2] [--json FILE] [--bound [--task T]]
                                       linear stability of the sampled loop (exit 3 if one is unstable)
     vgt7sim render RUN_DIR [--camera NAME] [--fps 30] [--size 640x480] [--speed X] [--out FILE.mp4] [--still T]
                                       offscreen video (or still) of a recorded run
@@ -26,7 +26,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from vgt7sim import cli_calibrate, cli_replay, gl
+from vgt7sim import cli_bound, cli_calibrate, cli_replay, gl
 from vgt7sim.errors import Interrupts, ParameterError, Terminated, Vgt7Error, stopped_by
 
 
@@ -183,8 +183,8 @@ def _warn_unstable(specs: list) -> None:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    if args.bound:
+        return cli_bound.run(args)
     from vgt7sim.analysis.report import analyze_all, markdown, write_json
     from vgt7sim.files import check_writable_file
 
@@ -193,7 +193,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     reports = analyze_all(args.controller, args.hardware, args.case, lambda specs: _with_options(specs, args))
     print(markdown(reports, args.case))
     if args.json:
-        print(f"wrote {write_json(reports, Path(args.json))}")
+        print(f"wrote {write_json(reports, args.json)}")
     return 0 if all(r.stable is not False for r in reports) else 3
 
 
@@ -328,9 +328,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--option", action="append", default=None, metavar="NAME=VALUE",
                    help="set a controller option (as for run)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the analysis as JSON")
+    cli_bound.add_arguments(p)
     p.set_defaults(func=_cmd_analyze, ga_latency=None, ga_horizon=None)
-    p = sub.add_parser("info", help="load the plant and print its summary")
-    p.set_defaults(func=_cmd_info)
+    sub.add_parser("info", help="load the plant and print its summary").set_defaults(func=_cmd_info)
     p = sub.add_parser("mjcf", help="regenerate the MJCF files from Params")
     p.add_argument("--out", default=None, help="directory (default: ./mjcf)")
     p.set_defaults(func=_cmd_mjcf)

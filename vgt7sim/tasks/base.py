@@ -19,6 +19,7 @@ A user's task subclasses :class:`Task` and overrides what it needs; the defaults
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol, runtime_checkable
@@ -26,6 +27,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from vgt7sim.control.base import Diagnostic
+from vgt7sim.errors import ParameterError
 from vgt7sim.planning.paths import TipPath
 
 EMPTY: Mapping[str, object] = {}
@@ -64,6 +66,51 @@ class ToolForce:
     series: Mapping[str, object] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class ForceStatistics:
+    """What a task's force model declares about its force on the tool, for the minimum-variance bound
+    (:mod:`vgt7sim.analysis.bound`): the part no controller can predict, and the steps it cannot foresee.
+
+    Attributes:
+        white_variance: the variance of the white force redrawn every control period and held over it, per axis of
+            {0} (3,) [N^2] (eq 16's uniform draw in [-eta, eta]: eta^2 / 3).
+        cutting_force: ``F0`` of a cutting force ``-F0 V/|V|`` against the tip's velocity [N] (0: none). Cruising at
+            ``|V| >= cruise_speed`` it damps the tip across the path (``F0 / |V|``), which the bound keeps; nearer a
+            stop it is a relay, left out of the bound.
+        cruise_speed: the planned tip speed from which the cutting force is taken as that damping [m/s].
+        step: the largest step of the force a controller that does not model the force law cannot foresee, as it
+            hedges [N] (the largest error's estimate).
+        step_known: the same for a controller that knows the law [N].
+        step_direction: the step's direction in {0} (3,), or None: the tip's lightest direction.
+        step_name: what the step is, for the report.
+    """
+
+    white_variance: tuple[float, float, float]
+    cutting_force: float = 0.0
+    cruise_speed: float = 0.01
+    step: float = 0.0
+    step_known: float = 0.0
+    step_direction: tuple[float, float, float] | None = None
+    step_name: str = ""
+
+    def __post_init__(self) -> None:
+        w = tuple(float(x) for x in np.broadcast_to(np.asarray(self.white_variance, dtype=float), (3,)))
+        if not all(math.isfinite(x) and x >= 0 for x in w):
+            raise ParameterError(f"ForceStatistics.white_variance must be 3 finite numbers >= 0 [N^2], got "
+                                 f"{self.white_variance!r}")
+        object.__setattr__(self, "white_variance", w)
+        for name in ("cutting_force", "cruise_speed", "step", "step_known"):
+            x = getattr(self, name)
+            if not (isinstance(x, int | float) and math.isfinite(x) and x >= 0):
+                raise ParameterError(f"ForceStatistics.{name} must be a finite number >= 0, got {x!r}")
+        if self.step_direction is not None:
+            d = np.asarray(self.step_direction, dtype=float)
+            if d.shape != (3,) or not np.isfinite(d).all() or not np.linalg.norm(d) > 0:
+                raise ParameterError(f"ForceStatistics.step_direction must be a nonzero 3-vector or None, got "
+                                     f"{self.step_direction!r}")
+            object.__setattr__(self, "step_direction", tuple(float(x) for x in d / np.linalg.norm(d)))
+
+
 @runtime_checkable
 class ForceModel(Protocol):
     """A task's force on the tool (plant side only: no controller sees it).
@@ -72,7 +119,8 @@ class ForceModel(Protocol):
     are applied, at their defaults when not). ``__call__`` is called once per control period with the time, the
     plant's tip and the run's random source (its draws are the run's, seeded). A model may also offer
     ``expected(t (N,), rd (N, 3)) -> (N, 3)`` [N], the force it expects along a planned path without its random
-    part, for plans that minimise the actuator forces.
+    part, for plans that minimise the actuator forces, and ``statistics() -> ForceStatistics``, what the
+    minimum-variance bound needs (``vgt7sim analyze --bound``; without it the task has no bound).
     """
 
     series: Mapping[str, Diagnostic]

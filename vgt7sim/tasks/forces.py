@@ -8,7 +8,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.tasks.base import TipState, ToolForce
+from vgt7sim.tasks.base import ForceStatistics, TipState, ToolForce
 
 
 @dataclass(frozen=True)
@@ -67,3 +67,12 @@ class CuttingForce:
     def expected(self, t: np.ndarray, rd: np.ndarray) -> np.ndarray:
         """The nominal cutting force against the planned velocity (:func:`expected_cutting_force`) (N, 3) [N]."""
         return expected_cutting_force(self.forces)(t, rd)
+
+    def statistics(self) -> ForceStatistics:
+        """The uniform draw's variance ``eta^2 / 3`` per axis; the cutting force's damping while cruising; its
+        reversal at a stop (``2 F0``), seen one period late: a controller that does not model the law hedges
+        between reversal and none (``F0``), one that knows it tells them apart from its velocity estimate except in
+        the dead zone, where it hedges between the force and none (``F0 / 2``)."""
+        f = self.forces
+        return ForceStatistics(white_variance=(f.eta**2 / 3.0,) * 3, cutting_force=f.f0, step=f.f0,
+                               step_known=0.5 * f.f0, step_name="the cutting force reversing at a stop")

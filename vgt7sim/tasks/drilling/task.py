@@ -46,7 +46,7 @@ from vgt7sim.control.base import Diagnostic
 from vgt7sim.errors import ParameterError
 from vgt7sim.planning.paths import PathSample, WithAxis, _times
 from vgt7sim.planning.tool_axis import axis_from_tilt, check_axis
-from vgt7sim.tasks.base import Column, Overlay, Task, TipState, ToolForce
+from vgt7sim.tasks.base import Column, ForceStatistics, Overlay, Task, TipState, ToolForce
 from vgt7sim.tasks.drilling.metrics import COLUMNS, drilling_metrics
 
 #: Bounds of a task's values that no drilling reaches: the thrust [N] (also the disturbance's bound), the feed rate
@@ -298,6 +298,17 @@ class DrillingForces:
         phase = 2.0 * math.pi * task.spindle_speed * t
         lateral = task.lateral_ratio * thrust * (math.cos(phase) * self._e1 + math.sin(phase) * self._e2)
         return ToolForce(-thrust * self._a + lateral + rng.uniform(-task.eta, task.eta, 3), {"thrust": thrust})
+
+    def statistics(self) -> ForceStatistics:
+        """The uniform draw's variance ``eta^2 / 3`` per axis, and the thrust vanishing at breakthrough along the
+        axis: a controller that does not model the plate does not see it coming (the whole thrust), one that knows
+        the depth at which the cap fractures knows it to within a period and hedges over that period (half). The
+        thrust and the lateral force follow the plan and the depth: a controller that knows them predicts them, and
+        the bound leaves them out."""
+        task = self.task
+        drop = task.thrust(task.breakthrough_depth - 1e-9 if task.cap > 0 else task.thickness, task.feed_rate)
+        return ForceStatistics(white_variance=(task.eta**2 / 3.0,) * 3, step=drop, step_known=0.5 * drop,
+                               step_direction=tuple(self._a), step_name="the thrust vanishing at breakthrough")
 
 
 def frame_along(axis: np.ndarray) -> np.ndarray:

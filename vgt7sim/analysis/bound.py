@@ -1,0 +1,357 @@
+"""The floor under a run's tip error: the minimum-variance (H2) lower bound on the RMS tip error of a task on a
+hardware profile, and an estimate of its largest error.
+
+**The model.** At each of ``points`` instants along the task's planned path, the plant is linearised as the loop's
+analysis sees it (:mod:`vgt7sim.analysis.stability`), but all seven joints together and with the plant's own
+inertia (its drive's included): each joint ``q'' = f - M^-1 C_f q' + d``, the drive's force ``f`` behind the
+command through its first-order lag, the command D whole periods late (its queue is part of the state), sampled
+exactly under the zero-order hold of one control period. ``C_f`` is the legs' viscous friction and the drives',
+plus, while the task cruises, its cutting force's damping ``J^T (F0 / |V|) (I - u u^T) J`` across the path. The
+disturbance ``d = M^-1 J^T w`` is the task's white force ``w`` (:class:`~vgt7sim.tasks.base.ForceStatistics`),
+redrawn every period; the encoders read ``q`` with a count's uniform error (``res^2 / 12``) and their noise as
+white noise; the cost is the tip's position error ``|J dq|^2`` at the samples, as the run's RMS is taken.
+
+**The bound.** Any causal controller, linear or not, that sees the encoders and knows everything else (the plan,
+the deterministic forces, the model) leaves at least this error. The least error with no limit on the force is
+reached only with forces of tens of kN (the coupled plant lets a controller play the legs against each other
+through the friction), so the bound holds the force to what the actuators give: a force held within ``+-L`` about a
+nominal of at most ``F_n`` varies about it by at most ``L + F_n``, and so ``sum_i E[dF_i^2] / (L_i + F_n,i)^2 <= 7``.
+By weak duality, for every ``lambda >= 0`` the bound is at least ``min E|J dq|^2 + lambda (sum_i E[dF_i^2] / b_i -
+7)`` over all controllers, a cheap-control LQG problem whose value the Riccati equations give exactly; the bound is
+its largest value over ``lambda``, each value checked by a Lyapunov equation of the closed loop. Its parts are the
+same bound with the hardware's elements added one by one: sampling alone (exact joints, no lag, no delay), the
+lag, the delay, the sensor.
+
+**The largest error.** A force step that no one foresees moves the tip before any correction acts: seen at the next
+sample, acted on D periods after, ``t_b = (1 + D) T``, over which the tip moves ``0.5 (dF / m) t_b^2`` (``m`` the
+tip's apparent mass along the step). The task declares the step (a controller that does not model the force law,
+one that does); this is an estimate, not a bound: a run's largest error has the white force's tail on top.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
+
+from vgt7sim.control.sampled import Sampled, filter_covariance, sampled_plant
+from vgt7sim.errors import ParameterError
+from vgt7sim.model.dynamics import DriveModel, DynamicsModel
+from vgt7sim.params import Params
+from vgt7sim.sim.run import plan_run
+from vgt7sim.sim.spec import RunSpec
+
+#: What the bound rests on (each a line of its report).
+ASSUMPTIONS = (
+    "the plant linearised along the plan: seven joints coupled through the viscous friction, the plant's inertia and "
+    "drive, the drive lag, the delay, each period integrated as MuJoCo does (semi-implicit Euler in the run's "
+    "sub-steps; the loops' constraint compliance left out)",
+    "the task's white force unpredictable, redrawn every period; its deterministic forces (the plan's, the cutting "
+    "force's direction, the thrust) known to the controller; the cutting force a damping while cruising, left out "
+    "near stops",
+    "the encoders' counts as white noise of a count's variance; dry friction left out",
+    "the force varies about its nominal by no more than the actuator's limit plus that nominal (RMS, by duality)",
+    "each instant's loop stationary (the bound's square is the mean over the path of each instant's)",
+)
+#: The parts of the bound, in the order the hardware's elements are added.
+PARTS = ("sampling", "lag", "delay", "sensor")
+
+
+def lqg_cost(sys: Sampled, w: np.ndarray, filt, r: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """The LQG loop of control weight ``r`` (7, 7, on the commanded acceleration): its tip variance [m^2], the
+    force's covariance (7, 7) [N^2] and its gain K (the command ``-K x_hat``), from the Riccati and Lyapunov
+    equations.
+
+    Raises:
+        np.linalg.LinAlgError: the Riccati solution and the closed loop's covariance disagree (the equation is too
+            ill conditioned at this weight: the caller drops it).
+    """
+    q = sys.Cz.T @ sys.Cz
+    q[:7, :7] += 1e-12 * np.trace(q) * np.eye(7)  # the joints the tip does not see, held (changes it by ~1e-12)
+    p = solve_discrete_are(sys.A, sys.B, q, r)
+    k = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A)
+    sigma_f, gain, omega = filt
+    phi = sys.A - sys.B @ k
+    if np.max(np.abs(np.linalg.eigvals(phi))) >= 1.0:
+        raise np.linalg.LinAlgError("the LQR loop is not stable")
+    drive = sys.G @ w @ sys.G.T if not np.any(omega) else gain @ omega @ gain.T
+    est = solve_discrete_lyapunov(phi, drive)
+    tip = float(np.trace(sys.Cz @ (est + sigma_f) @ sys.Cz.T))
+    force = sys.mass @ k @ est @ k.T @ sys.mass.T
+    if not np.any(omega):  # full information: the Riccati's own value, a second computation of the same number
+        riccati = float(np.trace(p @ drive)) - float(np.trace(r @ k @ est @ k.T))
+        if not math.isclose(riccati, tip + 1e-12 * np.trace(q) * np.trace(est[:7, :7]), rel_tol=1e-5):
+            raise np.linalg.LinAlgError(f"Riccati {riccati:.6g} against Lyapunov {tip:.6g}")
+    return tip, force, k
+
+
+@dataclass(frozen=True)
+class Instant:
+    """The plant at one instant of the plan, each part's model (:data:`PARTS`) and its filter, for the dual."""
+
+    t: float
+    systems: dict
+    w: np.ndarray
+    filters: dict
+
+
+def _dual(instants: list[Instant], part: str, budget: np.ndarray, lam: float) -> tuple[float, float, float]:
+    """``(dual value, mean tip variance, mean force use)`` at ``lam`` [m^2] (module docstring)."""
+    tips, uses = [], []
+    for inst in instants:
+        sys = inst.systems[part]
+        r = lam * sys.mass.T @ np.diag(1.0 / budget) @ sys.mass if lam > 0 else np.zeros((7, 7))
+        tip, force, _ = lqg_cost(sys, inst.w, inst.filters[part], r)
+        tips.append(tip)
+        uses.append(float(np.sum(np.diag(force) / budget)))
+    tip, use = float(np.mean(tips)), float(np.mean(uses))
+    return tip + lam * (use - 7.0), tip, use
+
+
+def markov_bound(instants: list[Instant], part: str) -> float:
+    """The part of the tip variance no command can reach, whatever the force [m^2]: the first ``D + 1`` terms of
+    the white force's response (a command computed after a period's force first moves the tip ``D + 1`` periods
+    later), averaged over the instants. It is the cheap-control value where the sampled plant has no zero outside
+    the unit circle (no lag: the double integrator's sampling zero at -1 or inside), and a weaker bound otherwise."""
+    out = []
+    for inst in instants:
+        sys = inst.systems[part]
+        x, total = sys.G, 0.0
+        for _ in range(sys.delay + 1):
+            total += float(np.trace(sys.Cz @ x @ inst.w @ x.T @ sys.Cz.T))
+            x = sys.A @ x
+        out.append(total)
+    return float(np.mean(out))
+
+
+def dual_bound(instants: list[Instant], part: str, budget: np.ndarray) -> tuple[float, float, float]:
+    """The largest dual value over ``lambda`` (a scan of ``log10 lambda`` from -26 to -2, then a golden search
+    about its best: the dual is concave in ``lambda``): ``(bound [m^2], lambda, the force use at it)``. Weights at which the
+    equations are too ill conditioned to trust (:func:`lqg_cost`) are passed over. An unbounded force (``budget``
+    inf): the cheap-control value, lambda 0, or where that has no solution (a zero on the unit circle: no lag) the
+    :func:`markov_bound`, which it then equals."""
+    if not np.isfinite(budget).any():
+        try:
+            return _dual(instants, part, np.ones(7), 0.0)[0], 0.0, math.nan
+        except (np.linalg.LinAlgError, ValueError):
+            return markov_bound(instants, part), 0.0, math.nan
+    budget = np.where(np.isfinite(budget), budget, 1e300)
+    best = (-math.inf, 0.0, math.nan)
+
+    def value(log_lam: float) -> float:
+        nonlocal best
+        try:
+            v, _, use = _dual(instants, part, budget, 10.0**log_lam)
+        except (np.linalg.LinAlgError, ValueError):
+            return -math.inf
+        if v > best[0]:
+            best = (v, 10.0**log_lam, use)
+        return v
+
+    grid = np.arange(-26.0, -1.0, 1.0)
+    i = int(np.argmax([value(x) for x in grid]))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = value(a), value(b)
+    while hi - lo > 0.05:
+        if fa > fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = value(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = value(b)
+    if not math.isfinite(best[0]) or best[0] <= 0:
+        raise ParameterError("the bound's dual has no positive value: the loop cannot be solved at any force weight")
+    return best
+
+
+@dataclass(frozen=True)
+class Bound:
+    """The bound of a task on a hardware profile (:func:`bound`).
+
+    Attributes:
+        task, hardware: names.
+        rms_um: the lower bound on the RMS tip error [um].
+        parts_um: the bound with the hardware's elements added one by one (:data:`PARTS`) [um], the last the bound.
+        exact_um: the bound of the plant sampled exactly, as its time step goes to 0 (the plant integrates each
+            period in sub-steps of semi-implicit Euler, which moves a joint about 10 % more under a held force).
+        force_budget_N: the RMS force variation the bound allows each actuator, ``L + F_n`` [N, N m] (inf: none).
+        force_use: the force use at the bound's weight, ``sum_i E[dF_i^2] / b_i`` (7 at most; nan: unlimited).
+        lateral_rms_um: the bound on the RMS error across the step's direction (a hole's lateral) [um], or None.
+        blind_time_s: ``(1 + D) T`` [s].
+        apparent_mass_kg: the tip's apparent mass along the step (its least along the path) [kg].
+        step_name, step_N, step_known_N: the task's declared step, without and with the force law [N].
+        max_estimate_um, max_estimate_known_um: ``0.5 (dF / m) t_b^2`` for each [um].
+        points: the instants the bound averages over.
+        assumptions: what it rests on.
+    """
+
+    task: str
+    hardware: str
+    rms_um: float
+    parts_um: dict
+    exact_um: float
+    force_budget_N: tuple
+    force_use: float
+    lateral_rms_um: float | None
+    blind_time_s: float
+    apparent_mass_kg: float
+    step_name: str
+    step_N: float
+    step_known_N: float
+    max_estimate_um: float
+    max_estimate_known_um: float
+    points: int
+    assumptions: tuple = field(default=ASSUMPTIONS)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def plant_model(spec: RunSpec) -> DynamicsModel:
+    """The plant's own dynamics, as the bound sees it: the plant's parameters and its hardware's drive (what the
+    plant is, not what the controller believes)."""
+    drive = spec.resolved.hardware.info().part("drive")
+    truth = None if drive is None else DriveModel(inertia=drive.reflected_inertia, viscous=drive.viscous,
+                                                  coulomb=drive.coulomb)
+    return DynamicsModel(spec.plant_params or Params.nominal(), spec.body_set, drive=truth)
+
+
+def statistics_of(spec: RunSpec):
+    """The run's task's declared force statistics (None: the run has no forces, or its model declares none)."""
+    if not spec.forces:
+        return None
+    model = spec.resolved.task.force_model()
+    fn = getattr(model, "statistics", None)
+    return fn() if callable(fn) else None
+
+
+def _instant(model: DynamicsModel, plan, k: int, stats, info, period: float, substeps: int) -> Instant:
+    """The plant at sample ``k`` of the plan, each part's model (:data:`PARTS`, integrated in the plant's
+    ``substeps``, and ``exact``: the whole of it sampled exactly) and its filter."""
+    terms = model.terms(plan.q[k], np.zeros(7), check=False)
+    mass, jac = terms.mass_matrix, terms.tip_jacobian
+    viscous = np.array([model.params.friction] * 6 + [0.0])
+    if model.drive is not None:
+        viscous = viscous + model.drive.viscous
+    friction = np.diag(viscous)
+    speed = float(np.linalg.norm(plan.rd[k]))
+    if stats.cutting_force > 0 and speed >= max(stats.cruise_speed, 1e-9):
+        u = plan.rd[k] / speed
+        friction = friction + jac.T @ (stats.cutting_force / speed * (np.eye(3) - np.outer(u, u))) @ jac
+    inv = np.linalg.inv(mass)
+    w = inv @ jac.T @ np.diag(stats.white_variance) @ jac @ inv
+    lag = np.asarray(info.lag_time_constant, dtype=float)
+    delay = info.delay_periods
+    v = np.diag(np.asarray(info.resolution, dtype=float) ** 2 / 12.0 + np.asarray(info.noise, dtype=float) ** 2)
+    v = v / period**4
+    systems = {"sampling": sampled_plant(mass, jac, friction, np.zeros(7), period, 0, substeps),
+               "lag": sampled_plant(mass, jac, friction, lag, period, 0, substeps),
+               "delay": sampled_plant(mass, jac, friction, lag, period, delay, substeps),
+               "exact": sampled_plant(mass, jac, friction, lag, period, delay)}
+    systems["sensor"] = systems["delay"]
+    zero = np.zeros((7, 7))
+    filters = {p: filter_covariance(systems[p], w, v if p in ("sensor", "exact") else zero) for p in systems}
+    return Instant(float(plan.t[k]), systems, w, filters)
+
+
+def bound(spec: RunSpec, points: int = 21) -> Bound:
+    """The minimum-variance bound of a run's task on its hardware (module docstring), over ``points`` instants
+    evenly spread along its plan.
+
+    Raises:
+        ParameterError: the run has no forces, its task's force model declares no statistics, or ``points`` < 2.
+    """
+    if not isinstance(spec, RunSpec):
+        raise ParameterError(f"bound() needs a RunSpec, got {spec!r}")
+    if not (isinstance(points, int) and 2 <= points <= 2000):
+        raise ParameterError(f"bound points must be an integer in [2, 2000], got {points!r}")
+    res = spec.validate()
+    stats = statistics_of(spec)
+    if stats is None:
+        raise ParameterError(f"task {res.task.name}{' without forces' if not spec.forces else ''} declares no force "
+                             "statistics (its force model's statistics()): there is no bound to compute")
+    info = res.hardware.info()
+    period = spec.settings.control_period
+    plan = plan_run(spec)
+    model = plant_model(spec)
+    ks = np.unique(np.linspace(0, len(plan.t) - 1, points).round().astype(int))
+    instants = [_instant(model, plan, int(k), stats, info, period, spec.settings.substeps) for k in ks]
+    nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)
+    limit = np.asarray(info.force_limit, dtype=float)
+    budget = np.where(np.isfinite(limit), (limit + nominal) ** 2, np.inf)
+    parts, use = {}, math.nan
+    for part in PARTS:
+        value, _, use = dual_bound(instants, part, budget)
+        parts[part] = math.sqrt(value) * 1e6
+    exact = math.sqrt(dual_bound(instants, "exact", budget)[0]) * 1e6
+    lateral = None
+    if stats.step_direction is not None:
+        lateral = _lateral(instants, np.array(stats.step_direction), budget)
+    return Bound(task=res.task.name, hardware=res.hardware.name, rms_um=parts["sensor"], parts_um=parts, exact_um=exact,
+                 force_budget_N=tuple(float(x) for x in np.sqrt(budget)), force_use=use, lateral_rms_um=lateral,
+                 points=len(instants), **_largest(model, plan, ks, stats, info.delay_periods, period))
+
+
+def _lateral(instants: list[Instant], axis: np.ndarray, budget: np.ndarray) -> float:
+    """The bound on the RMS error across ``axis`` [um]: the tip error projected on the plane across it."""
+    across = np.eye(3) - np.outer(axis, axis)
+    moved = [Instant(i.t, {**i.systems, "sensor": Sampled(**{**i.systems["sensor"].__dict__,
+                                                                "Cz": across @ i.systems["sensor"].Cz})},
+                     i.w, i.filters) for i in instants]
+    return math.sqrt(dual_bound(moved, "sensor", budget)[0]) * 1e6
+
+
+def _largest(model: DynamicsModel, plan, ks, stats, delay: int, period: float) -> dict:
+    """The estimate of the largest error from the task's step (module docstring)."""
+    blind = (1 + delay) * period
+    masses = []
+    for k in ks:
+        terms = model.terms(plan.q[k], np.zeros(7), check=False)
+        jac = terms.tip_jacobian
+        mobility = jac @ np.linalg.solve(terms.mass_matrix, jac.T)
+        if stats.step_direction is None:
+            masses.append(1.0 / float(np.linalg.eigvalsh(mobility)[-1]))
+        else:
+            u = np.asarray(stats.step_direction)
+            masses.append(1.0 / float(u @ mobility @ u))
+    m = min(masses)
+    return {"blind_time_s": blind, "apparent_mass_kg": m, "step_name": stats.step_name, "step_N": stats.step,
+            "step_known_N": stats.step_known, "max_estimate_um": 0.5 * stats.step / m * blind**2 * 1e6,
+            "max_estimate_known_um": 0.5 * stats.step_known / m * blind**2 * 1e6}
+
+
+def bound_table(bounds: list[Bound]) -> str:
+    """The bounds as people read them: one row per profile, then what they rest on."""
+    out = ["Minimum-variance bound of the RMS tip error (any causal controller; the force held to the budget), its "
+           "parts as the hardware's elements are added, and the estimate of the largest error from the task's step",
+           "", "| task | hardware | bound RMS [um] | sampling | + lag | + delay | + sensor | exact plant [um] | "
+           "across the step [um] | force budget, legs [N] | step [N] | largest error, law unknown / known [um] |",
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for b in bounds:
+        p = b.parts_um
+        lat = "-" if b.lateral_rms_um is None else f"{b.lateral_rms_um:.2f}"
+        budget = max(b.force_budget_N[:6])
+        out.append(f"| {b.task} | {b.hardware} | **{b.rms_um:.2f}** | {p['sampling']:.2f} | {p['lag']:.2f} | "
+                   f"{p['delay']:.2f} | {p['sensor']:.2f} | {b.exact_um:.2f} | {lat} | "
+                   f"{'none' if not math.isfinite(budget) else f'{budget:.0f}'} | {b.step_N:.1f} | "
+                   f"{b.max_estimate_um:.1f} / {b.max_estimate_known_um:.1f} |")
+    if bounds:
+        b = bounds[0]
+        out += ["", f"The step: {b.step_name or 'none declared'}, through the blind time (1 + D) T, on the tip's "
+                f"apparent mass along it. The bound rests on:", *(f"- {a}" for a in b.assumptions)]
+    return "\n".join(out)
+
+
+def write_bounds(bounds: list[Bound], path) -> object:
+    """The bounds as JSON (atomically)."""
+    import json
+
+    from vgt7sim.files import atomic_write_text
+
+    return atomic_write_text(path, json.dumps([b.as_dict() for b in bounds], indent=1, default=str) + "\n")
