@@ -314,6 +314,12 @@ def cli_cases(base: Path) -> list[list[str]]:
         ["identify", "--random-robot", "3", "--plant", "drive_inertia=1", "--out", f"{b}/id.toml"],
         ["mismatch", "--factor", "screw_stiffness", "--levels", "nan", "--duration", "0.02", "--controllers", "cfc",
          *out],
+        ["analyze", "--bound", "--hardware", "industrial", "--points", "1"],
+        ["analyze", "--bound", "--hardware", "industrial", "--points", "-3"],
+        ["analyze", "--bound", "--hardware", "nope"],
+        ["analyze", "--bound", "--task", "nope.toml", "--hardware", "ideal"],
+        ["analyze", "--bound", "--hardware", "ideal", "--points", "2", "--json", f"{b}/no/such/dir/b.json"],
+        ["analyze", "--bound", "--hardware", "ideal", "--points", "2", "--json", "../escape.txt"],
     ]
 
 
@@ -339,5 +345,10 @@ def api_cases() -> list[str]:
         "DriveMotor(resistance=0.0)", "DriveMotor(transmission=[-1.0] * 7)", "DriveMotor(supply_voltage=True)",
         "__import__('vgt7sim.calibration').calibration.identify_drive(None, 'ideal', duration=1.0)",
         "__import__('vgt7sim.calibration').calibration.identify_drive(None, 'ideal', candidates=0)",
+        "__import__('vgt7sim.analysis.bound').analysis.bound.bound(RunSpec(case=2, forces=True), force_budget=-1)",
+        "__import__('vgt7sim.analysis.bound').analysis.bound.bound(RunSpec(case=2, forces=True), points=2.5)",
+        "__import__('vgt7sim.analysis.bound').analysis.bound.bound('case2')",
+        "ForceStatistics(white_variance=(1, -1, 1))", "ForceStatistics(white_variance=(1, 1, 1), step=float('nan'))",
+        "ForceStatistics(white_variance=(1, 1, 1), step_direction=(0, 0, 0))",
     ]
     return [head.format(s) for s in snippets]

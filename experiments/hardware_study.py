@@ -1,19 +1,17 @@
 """The controllers on the shipped hardware profiles: Case 2 with forces and drilling, seeds 0-4, against the targets
-of the hardware issue, with the error floor of each profile beside them.
+of the hardware issue, with the minimum-variance bound of each task and profile beside them.
 
 For each profile, controller, task and seed: the tip's largest and RMS error, drilling's plunge and lateral
-deviation, the largest applied leg force and the fraction of periods at a limit, or the time of a divergence.
+deviation, the largest applied leg force, how often the plant's limit bound and how often the controller clipped
+its own command, or the time of a divergence.
 
-**The floor.** A step of the tool force that no one can see coming (eq 16's cutting force flipping as the tool
-nearly stops, the thrust vanishing at breakthrough) moves the tip before any correction can act: it is seen at the
-next sample, the correction computed then reaches the actuators D periods later and then lags by tau (and a
-differenced velocity sees it half a period late). Over that blind time ``t_b = T (1 + D) + tau (+ T/2)`` the tip
-moves ``0.5 (dF / m) t_b^2``, ``m`` the tip's apparent mass along the step, ``1 / (u' J M^-1 J' u)`` (the controller's
-model at that instant). The floor of a run is that for its largest recorded force step; a run's largest error
-within 1.5x of it meets the target where the floor is above the target (the issue's rule).
+**The bound** (:mod:`vgt7sim.analysis.bound`, ``vgt7sim analyze --bound``): no causal controller's RMS tip error is
+below it on the sampled linear model of the plant with the task's white force. A row gives RMS / bound; a run below
+its bound is a bug and is listed. Beside it the estimate of the largest error from the task's step (a controller
+that does not model the force law / one that does). The targets are absolute.
 
-Writes ``results/hardware_study/{hardware_study.csv, hardware_study.json, hardware_study.md}``. About 6 minutes on
-2 cores::
+Writes ``results/hardware_study/{hardware_study.csv, hardware_study.json, hardware_study.md}``. About 12 minutes on
+2 cores for the six shipped profiles::
 
     python experiments/hardware_study.py [--seeds 0-4] [--workers 2] [--controllers cfc,dob,dob-hw] [--out DIR]
 
@@ -25,15 +23,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import platform
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from vgt7sim import DynamicsModel, Params, RunSpec, run, summarize
+from vgt7sim import RunSpec, run, summarize
 from vgt7sim.errors import DivergenceError
 from vgt7sim.files import atomic_write_text
 from vgt7sim.hardware import PROFILES
@@ -45,27 +40,20 @@ TARGETS = {"industrial": (5.0, 20.0, 20.0, 10.0), "budget": (10.0, 30.0, 40.0, N
 TASKS = ("case2", "drilling")
 
 
-def blind_time(profile: str, period: float) -> float:
-    """``t_b`` [s] of a profile (module docstring)."""
-    info = PROFILES[profile].info()
-    tau = max(info.lag_time_constant[:6])
-    return period * (1 + info.delay_periods) + tau + (0.5 * period if info.velocity != "true" else 0.0)
+def bounds(tasks: list[str], profiles: list[str], points: int = 11) -> dict:
+    """The bound of each task under each profile (:func:`vgt7sim.analysis.bound.bound`), by ``task/profile``."""
+    from vgt7sim.analysis.bound import bound
 
-
-def floor_um(series: dict, profile: str, period: float) -> tuple[float, float, float]:
-    """The floor of a run [um], with its largest force step [N] and the apparent mass along it [kg]."""
-    f = series["f_ext"]
-    steps = np.linalg.norm(np.diff(f, axis=0), axis=1)
-    k = int(np.argmax(steps))
-    df = float(steps[k])
-    if df == 0.0:
-        return 0.0, 0.0, math.nan
-    u = (f[k + 1] - f[k]) / df
-    terms = DynamicsModel(Params.nominal()).terms(series["q"][k], series["qd"][k], check=False)
-    jac = terms.tip_jacobian
-    mass = 1.0 / float(u @ jac @ np.linalg.solve(terms.mass_matrix, jac.T) @ u)
-    tb = blind_time(profile, period)
-    return 0.5 * df / mass * tb * tb * 1e6, df, mass
+    out = {}
+    for task in tasks:
+        for hw in profiles:
+            kw = {"task": "drilling"} if task == "drilling" else {"case": 2}
+            b = bound(RunSpec(controller="cfc", forces=True, hardware=hw, **kw), points=points)
+            out[f"{task}/{hw}"] = {"rms_um": b.rms_um, "parts_um": b.parts_um, "exact_um": b.exact_um,
+                                   "lateral_rms_um": b.lateral_rms_um, "max_estimate_um": b.max_estimate_um,
+                                   "max_estimate_known_um": b.max_estimate_known_um, "step_N": b.step_N}
+            print(f"bound {task} {hw}: {b.rms_um:.2f} um", flush=True)
+    return out
 
 
 def one(task: str, controller: str, profile: str, seed: int) -> dict:
@@ -80,11 +68,10 @@ def one(task: str, controller: str, profile: str, seed: int) -> dict:
     s = summarize(r)
     hw = s["hardware"]
     tm = s.get("task_metrics") or {}
-    fl, df, mass = floor_um(r.series, profile, spec.settings.control_period)
     row.update(diverged_at_s=None, max_um=s["max_error_mm"] * 1e3, rms_um=s["rms_error_mm"] * 1e3,
                plunge_um=tm.get("plunge_um"), lateral_um=tm.get("lateral_um"), max_leg_force_N=s["max_leg_force_N"],
                max_leg_force_cmd_N=hw.get("max_leg_force_cmd_N"), limit_fraction=hw.get("limit_fraction_any"),
-               floor_um=fl, largest_force_step_N=df, apparent_mass_kg=mass, wall_s=r.timing["wall_s"])
+               clip_fraction=hw.get("command_clip_fraction_any"), wall_s=r.timing["wall_s"])
     return row
 
 
@@ -93,11 +80,12 @@ def _range(text: str) -> list[int]:
     return list(range(int(a), int(b or a) + 1))
 
 
-def table(rows: list[dict]) -> str:
-    """The study's Markdown table: per task, profile and controller, the worst over the seeds."""
-    out = ["| task | hardware | controller | diverged | max [um] | RMS [um] | floor [um] | plunge [um] | lateral [um] "
-           "| max leg force [N] | at a limit | target (RMS / max / plunge / lateral) | met |",
-           "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|---|"]
+def table(rows: list[dict], bnd: dict) -> str:
+    """The study's Markdown table: per task, profile and controller, the worst over the seeds, with the bound."""
+    out = ["| task | hardware | controller | diverged | max [um] | RMS [um] | bound [um] | RMS / bound | "
+           "largest-error estimate [um] | plunge [um] | lateral [um] | max leg force [N] | at a limit | "
+           "command clipped | target (RMS / max / plunge / lateral) | met |",
+           "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|"]
     keys = sorted({(r["task"], r["hardware"], r["controller"]) for r in rows},
                   key=lambda k: (TASKS.index(k[0]), list(PROFILES).index(k[1]), k[2]))
     for task, hw, ctl in keys:
@@ -105,40 +93,45 @@ def table(rows: list[dict]) -> str:
         div = [r for r in group if r["diverged_at_s"] is not None]
         ok = [r for r in group if r["diverged_at_s"] is None]
 
-        def worst(key: str) -> float | None:
-            vals = [r[key] for r in ok if r.get(key) is not None]
+        def worst(key: str, among=ok) -> float | None:
+            vals = [r[key] for r in among if r.get(key) is not None]
             return max(vals) if vals else None
 
         def fmt(x: float | None, d: int = 1) -> str:
             return "-" if x is None else f"{x:.{d}f}"
 
+        def pct(x: float | None) -> str:
+            return "-" if x is None else f"{100 * x:.1f} %"
+
+        b = bnd[f"{task}/{hw}"]
         target = TARGETS.get(hw) if ctl == "dob-hw" else None
         met = "-"
         if target is not None:
-            if div:
-                met = "no (diverged)"
+            checks = [not div]
+            if task == "case2":
+                checks += [ok and worst("rms_um") <= target[0], ok and worst("max_um") <= target[1]]
             else:
-                fl = worst("floor_um") or 0.0
-                checks = []
-                if task == "case2":
-                    checks.append(worst("rms_um") <= target[0])
-                    mx = worst("max_um")
-                    checks.append(mx <= target[1] or (fl > target[1] and mx <= 1.5 * fl))
-                else:
-                    if target[2] is not None and worst("plunge_um") is not None:
-                        checks.append(worst("plunge_um") <= target[2] or
-                                      (fl > target[2] and worst("plunge_um") <= 1.5 * fl))
-                    if target[3] is not None and worst("lateral_um") is not None:
-                        checks.append(worst("lateral_um") <= target[3])
-                met = "yes" if all(checks) else "no"
+                checks += [ok and worst(k) <= t for k, t in (("plunge_um", target[2]), ("lateral_um", target[3]))
+                           if t is not None and worst(k) is not None]
+            met = "yes" if all(checks) else "no"
         tgt = "-" if target is None else " / ".join("-" if t is None else f"{t:g}" for t in target)
-        lim = worst("limit_fraction")
+        rms = worst("rms_um")
+        ratio = "-" if rms is None else f"{rms / b['rms_um']:.2f} ({min(r['rms_um'] for r in ok) / b['rms_um']:.2f})"
         out.append(f"| {task} | {hw} | {ctl} | {len(div)}/{len(group)}"
                    + (f" (first at {min(r['diverged_at_s'] for r in div):.2f} s)" if div else "")
-                   + f" | {fmt(worst('max_um'))} | {fmt(worst('rms_um'), 2)} | {fmt(worst('floor_um'))} | "
+                   + f" | {fmt(worst('max_um'))} | {fmt(rms, 2)} | {b['rms_um']:.2f} | "
+                     f"{ratio} | "
+                     f"{b['max_estimate_um']:.1f} / {b['max_estimate_known_um']:.1f} | "
                      f"{fmt(worst('plunge_um'))} | {fmt(worst('lateral_um'), 2)} | {fmt(worst('max_leg_force_N'))} | "
-                     f"{'-' if lim is None else f'{100 * lim:.1f} %'} | {tgt} | {met} |")
+                     f"{pct(worst('limit_fraction'))} | {pct(worst('clip_fraction'))} | {tgt} | {met} |")
     return "\n".join(out)
+
+
+def below(rows: list[dict], bnd: dict) -> list[str]:
+    """Every run whose RMS is below its bound (a bug in the bound or the run)."""
+    return [f"{r['task']} {r['hardware']} {r['controller']} seed {r['seed']}: RMS {r['rms_um']:.3f} um below the bound "
+            f"{bnd[r['task'] + '/' + r['hardware']]['rms_um']:.3f} um" for r in rows
+            if r["diverged_at_s"] is None and r["rms_um"] < bnd[f"{r['task']}/{r['hardware']}"]["rms_um"]]
 
 
 def main() -> int:
@@ -155,29 +148,35 @@ def main() -> int:
                 for c in args.controllers.split(",") for s in _range(args.seeds)]
     rows: list[dict] = []
     start = time.perf_counter()
+    bnd = bounds(args.tasks.split(","), args.hardware.split(","))
 
     def done(_i: int, row: dict) -> None:
         rows.append(row)
         what = (f"diverged at {row['diverged_at_s']:.3f} s" if row["diverged_at_s"] is not None else
-                f"max {row['max_um']:.1f} um, RMS {row['rms_um']:.2f} um, floor {row['floor_um']:.1f} um")
+                f"max {row['max_um']:.1f} um, RMS {row['rms_um']:.2f} um, bound "
+                f"{bnd[row['task'] + '/' + row['hardware']]['rms_um']:.2f} um")
         print(f"[{len(rows)}/{len(payloads)}] {row['task']} {row['hardware']} {row['controller']} seed {row['seed']}: "
               f"{what}", flush=True)
 
     run_pool(one, payloads, workers=usable_workers(args.workers), on_result=done)
     out.mkdir(parents=True, exist_ok=True)
     meta = {"wall_s": time.perf_counter() - start, "machine": platform.processor() or platform.machine(),
-            "python": sys.version.split()[0], "blind_time_s": {p: blind_time(p, 1e-3) for p in PROFILES}}
-    atomic_write_text(out / "hardware_study.json", json.dumps({"meta": meta, "rows": rows}, indent=1) + "\n")
+            "python": sys.version.split()[0]}
+    atomic_write_text(out / "hardware_study.json", json.dumps({"meta": meta, "bounds": bnd, "rows": rows},
+                                                              indent=1) + "\n")
     keys = sorted({k for r in rows for k in r})
     lines = [",".join(keys)] + [",".join("" if r.get(k) is None else str(r[k]).replace(",", ";") for k in keys)
                                 for r in rows]
     atomic_write_text(out / "hardware_study.csv", "\n".join(lines) + "\n")
-    md = table(rows)
+    md = table(rows, bnd)
+    bad = below(rows, bnd)
+    md += "\n\n" + (f"{len(bad)} runs below their bound:\n" + "\n".join(bad) if bad else
+                     f"No run of {len(rows)} is below its bound.")
     atomic_write_text(out / "hardware_study.md", md + "\n")
     print()
     print(md)
     print(f"\n{meta['wall_s']:.0f} s on {meta['machine']}; wrote {out}/hardware_study.{{csv,json,md}}")
-    return 0
+    return 1 if bad else 0
 
 
 if __name__ == "__main__":

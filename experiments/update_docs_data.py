@@ -25,17 +25,22 @@ DOCS_DATA = Path(__file__).resolve().parents[1] / "docs" / "data"
 def _worst_hardware(path: Path) -> dict:
     """The hardware study's rows as the page's table shows them: the worst over the seeds of each task, hardware and
     controller (and how many diverged)."""
-    rows = json.loads(path.read_text())["rows"]
+    data = json.loads(path.read_text())
+    rows, bounds = data["rows"], data.get("bounds", {})
     groups: dict[str, list] = defaultdict(list)
     for r in rows:
         groups[f"{r['task']}/{r['hardware']}/{r['controller']}"].append(r)
     out = {}
     for key, rs in groups.items():
         ok = [r for r in rs if r["diverged_at_s"] is None]
-        worst = {m: max(r[m] for r in ok) for m in ("max_um", "rms_um", "plunge_um", "lateral_um", "floor_um",
-                                                    "max_leg_force_N") if ok and ok[0].get(m) is not None}
+        worst = {m: max(r[m] for r in ok) for m in ("max_um", "rms_um", "plunge_um", "lateral_um", "max_leg_force_N",
+                                                    "limit_fraction", "clip_fraction")
+                 if ok and ok[0].get(m) is not None}
+        bound = bounds.get(key.rsplit("/", 1)[0])
+        if bound is not None and ok:
+            worst["rms_over_bound"] = worst["rms_um"] / bound["rms_um"]
         out[key] = {**worst, "diverged": len(rs) - len(ok), "seeds": len(rs)}
-    return out
+    return {**out, "bounds": bounds}
 
 
 def _by_level(path: Path) -> dict:

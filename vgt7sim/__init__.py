@@ -58,7 +58,7 @@ from vgt7sim.sim.settings import PlantSettings
 Actuator = ActuatorStage
 from vgt7sim.sim.spec import RunSpec
 from vgt7sim.sim.tracker import Tracker
-from vgt7sim.tasks.base import Column, ForceModel, Overlay, Task, TipState, ToolForce
+from vgt7sim.tasks.base import Column, ForceModel, ForceStatistics, Overlay, Task, TipState, ToolForce
 from vgt7sim.tasks.cases import CaseStudy, case_study
 from vgt7sim.tasks.registry import load_task
 
@@ -103,6 +103,7 @@ __all__ = [
     "ForceLag",
     "ForceLimit",
     "ForceModel",
+    "ForceStatistics",
     "FunctionPath",
     "Hardware",
     "HardwareError",

@@ -30,11 +30,12 @@ one that does); this is an estimate, not a bound: a run's largest error has the 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
+from scipy.linalg import expm, solve_discrete_are, solve_discrete_lyapunov
 
 from vgt7sim.control.sampled import Sampled, filter_covariance, sampled_plant
 from vgt7sim.errors import ParameterError
@@ -87,14 +88,69 @@ def lqg_cost(sys: Sampled, w: np.ndarray, filt, r: np.ndarray) -> tuple[float, n
     return tip, force, k
 
 
+def single_joint_bound(period: float, delay: int, tau: float, friction: float = 0.0) -> float:
+    """The least variance of one joint's position at the samples, per unit variance of a white acceleration redrawn
+    every period [m^2 per (m/s^2)^2], whatever the command, in closed form (no Riccati equation).
+
+    The joint ``q'' = f - b q' + d``, ``tau f' = a - f`` (``b``: ``friction`` [1/s]; no lag: ``tau = 0``), the
+    command D periods late. Its response to the period's ``d`` is ``eta_i = c A^i g`` (the exact sampled plant),
+    and the command first moves q ``D + 1`` periods after it is computed. With no sampling zero outside the unit
+    circle the least variance is the first ``D + 1`` terms, ``sum eta_i^2`` (the minimum-variance controller). A lag
+    brings a zero ``z_1`` outside (about -2.5): the stable loop cannot cancel it, and the least variance is that of
+    ``phi^-1 H`` over the terms a command cannot reach, ``phi`` the all-pass ``(z^-1 - a) / (1 - a z^-1)``, ``a = 1 /
+    z_1``: with ``phi^-1 = -a + (1 - a^2) sum_p a^(p-1) z^p``, ``x_m = sum_p c_p eta_(m+p)`` and the variance is
+    ``sum_(m <= D) x_m^2``. :func:`dual_bound` with no force limit computes the same number from the Riccati
+    equation (held to it to 1e-6 in the tests)."""
+    lag = tau > 0
+    n = 3 if lag else 2
+    ac, bc = np.zeros((n, n)), np.zeros((n, 2))
+    ac[0, 1], ac[1, 1] = 1.0, -friction
+    bc[1, 1] = 1.0  # d
+    if lag:
+        ac[1, 2], ac[2, 2], bc[2, 0] = 1.0, -1.0 / tau, 1.0 / tau
+    else:
+        bc[1, 0] = 1.0
+    big = np.zeros((n + 2, n + 2))
+    big[:n, :n], big[:n, n:] = ac, bc
+    e = expm(big * period)
+    a, b, g = e[:n, :n], e[:n, n], e[:n, n + 1]
+    c = np.eye(n)[0]
+    # the zeros of c (zI - A)^-1 b: det(zI - A + b c) - det(zI - A)
+    num = np.poly(a - np.outer(b, c)) - np.poly(a)
+    num = num[np.argmax(np.abs(num) > 1e-12 * np.abs(num).max()):]
+    outside = [z for z in np.roots(num) if abs(z) > 1.0 + 1e-9]
+    if any(abs(z.imag) > 1e-9 for z in outside):
+        raise ParameterError("single_joint_bound: a complex sampling zero outside the unit circle is not handled")
+    series = np.array([1.0])
+    length = 1
+    for z in outside:
+        al = 1.0 / float(z.real)
+        k = max(8, int(math.ceil(40.0 / -math.log(abs(al)))))
+        phi_inv = np.concatenate([[-al], (1.0 - al * al) * al ** np.arange(k)])
+        series = np.convolve(series, phi_inv)
+        length = len(series)
+    eta, x = [], g.copy()
+    for _ in range(length + delay + 2):
+        eta.append(float(c @ x))
+        x = a @ x
+    eta = np.array(eta)
+    total = 0.0
+    for m in range(-(length - 1), delay + 1):
+        p = np.arange(max(0, -m), length)
+        total += float(series[p] @ eta[m + p]) ** 2
+    return total
+
+
 @dataclass(frozen=True)
 class Instant:
-    """The plant at one instant of the plan, each part's model (:data:`PARTS`) and its filter, for the dual."""
+    """The plant at one instant of the plan, each part's model (:data:`PARTS`) and its filter, for the dual, and
+    the share of the plan's time it stands for."""
 
     t: float
     systems: dict
     w: np.ndarray
     filters: dict
+    weight: float = 1.0
 
 
 def _dual(instants: list[Instant], part: str, budget: np.ndarray, lam: float) -> tuple[float, float, float]:
@@ -106,7 +162,8 @@ def _dual(instants: list[Instant], part: str, budget: np.ndarray, lam: float) ->
         tip, force, _ = lqg_cost(sys, inst.w, inst.filters[part], r)
         tips.append(tip)
         uses.append(float(np.sum(np.diag(force) / budget)))
-    tip, use = float(np.mean(tips)), float(np.mean(uses))
+    weights = np.array([inst.weight for inst in instants])
+    tip, use = float(np.average(tips, weights=weights)), float(np.average(uses, weights=weights))
     return tip + lam * (use - 7.0), tip, use
 
 
@@ -123,7 +180,7 @@ def markov_bound(instants: list[Instant], part: str) -> float:
             total += float(np.trace(sys.Cz @ x @ inst.w @ x.T @ sys.Cz.T))
             x = sys.A @ x
         out.append(total)
-    return float(np.mean(out))
+    return float(np.average(out, weights=[inst.weight for inst in instants]))
 
 
 def dual_bound(instants: list[Instant], part: str, budget: np.ndarray) -> tuple[float, float, float]:
@@ -187,7 +244,7 @@ class Bound:
         apparent_mass_kg: the tip's apparent mass along the step (its least along the path) [kg].
         step_name, step_N, step_known_N: the task's declared step, without and with the force law [N].
         max_estimate_um, max_estimate_known_um: ``0.5 (dF / m) t_b^2`` for each [um].
-        points: the instants the bound averages over.
+        points: the instants the bound averages over (:func:`instants_of`).
         assumptions: what it rests on.
     """
 
@@ -260,9 +317,29 @@ def _instant(model: DynamicsModel, plan, k: int, stats, info, period: float, sub
     return Instant(float(plan.t[k]), systems, w, filters)
 
 
-def bound(spec: RunSpec, points: int = 21) -> Bound:
+def instants_of(plan, stats, points: int) -> list[tuple[int, float]]:
+    """The plan's samples the bound averages over, with the share of the time each stands for: ``points`` at the
+    midpoints of equal shares of the time the task cruises (its cutting force a damping) and a quarter as many (at least 2) over
+    the time near its stops, each group weighted by its share of the plan (the cutting force's damping jumps at the
+    cruising speed: samples evenly spread in time alone converge slowly)."""
+    speed = np.linalg.norm(plan.rd, axis=1)
+    near = speed < stats.cruise_speed if stats.cutting_force > 0 else np.zeros(len(speed), dtype=bool)
+    out = []
+    for mask, n in ((~near, points), (near, max(2, points // 4))):
+        idx = np.flatnonzero(mask)
+        if len(idx) == 0:
+            continue
+        n = min(n, len(idx))
+        pick = np.unique(idx[((np.arange(n) + 0.5) / n * len(idx)).astype(int)])  # the midpoints of n equal shares
+        out += [(int(k), len(idx) / len(speed) / len(pick)) for k in pick]
+    return out
+
+
+def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
     """The minimum-variance bound of a run's task on its hardware (module docstring), over ``points`` instants
-    evenly spread along its plan.
+    evenly spread along its plan. ``force_budget``: the RMS force variation each actuator may spend (7,) or one
+    number [N, N m] (None: ``L + F_n`` from the limits, inf where there is none): the bound of controllers that
+    spend no more (a tighter bound for a gentler controller).
 
     Raises:
         ParameterError: the run has no forces, its task's force model declares no statistics, or ``points`` < 2.
@@ -280,19 +357,25 @@ def bound(spec: RunSpec, points: int = 21) -> Bound:
     period = spec.settings.control_period
     plan = plan_run(spec)
     model = plant_model(spec)
-    ks = np.unique(np.linspace(0, len(plan.t) - 1, points).round().astype(int))
-    instants = [_instant(model, plan, int(k), stats, info, period, spec.settings.substeps) for k in ks]
+    instants = [dataclasses.replace(_instant(model, plan, k, stats, info, period, spec.settings.substeps), weight=w)
+                for k, w in instants_of(plan, stats, points)]
+    ks = [int(round(i.t * plan.rate_hz)) for i in instants]
     nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)
     limit = np.asarray(info.force_limit, dtype=float)
     budget = np.where(np.isfinite(limit), (limit + nominal) ** 2, np.inf)
-    parts, use = {}, math.nan
-    for part in PARTS:
-        value, _, use = dual_bound(instants, part, budget)
-        parts[part] = math.sqrt(value) * 1e6
-    exact = math.sqrt(dual_bound(instants, "exact", budget)[0]) * 1e6
-    lateral = None
+    if force_budget is not None:
+        given = np.broadcast_to(np.asarray(force_budget, dtype=float), (7,))
+        if not (np.all(given > 0) and not np.isnan(given).any()):
+            raise ParameterError(f"bound force_budget must be 7 numbers > 0 [N, N m] (or one), got {force_budget!r}")
+        budget = given**2
+    parts, use, exact, lateral = dict.fromkeys(PARTS, 0.0), math.nan, 0.0, None
+    if any(stats.white_variance):  # else nothing unpredictable: the plan is followed exactly, the bound is 0
+        for part in PARTS:
+            value, _, use = dual_bound(instants, part, budget)
+            parts[part] = math.sqrt(value) * 1e6
+        exact = math.sqrt(dual_bound(instants, "exact", budget)[0]) * 1e6
     if stats.step_direction is not None:
-        lateral = _lateral(instants, np.array(stats.step_direction), budget)
+        lateral = _lateral(instants, np.array(stats.step_direction), budget) if any(stats.white_variance) else 0.0
     return Bound(task=res.task.name, hardware=res.hardware.name, rms_um=parts["sensor"], parts_um=parts, exact_um=exact,
                  force_budget_N=tuple(float(x) for x in np.sqrt(budget)), force_use=use, lateral_rms_um=lateral,
                  points=len(instants), **_largest(model, plan, ks, stats, info.delay_periods, period))

@@ -1,0 +1,130 @@
+"""The minimum-variance bound (:mod:`vgt7sim.analysis.bound`): computed two ways that could disagree, held to a Monte
+Carlo of its own loop, to the parts' order, and to runs that must not beat it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vgt7sim import RunSpec, run, summarize
+from vgt7sim.analysis.bound import (
+    Instant,
+    bound,
+    dual_bound,
+    lqg_cost,
+    markov_bound,
+    single_joint_bound,
+    statistics_of,
+)
+from vgt7sim.control.sampled import filter_covariance, sampled_plant
+from vgt7sim.errors import ParameterError
+from vgt7sim.tasks.forces import CuttingForce, ExternalForces
+
+PERIOD = 1e-3
+TAU_300HZ = 1.0 / (2.0 * math.pi * 300.0)
+
+
+def _one_joint(delay: int, tau: float, friction: float, substeps: int | None = None) -> Instant:
+    """Seven decoupled unit joints of which the tip sees the first alone, white acceleration on it of variance 1."""
+    jac = np.zeros((3, 7))
+    jac[0, 0] = 1.0
+    sys = sampled_plant(np.eye(7), jac, friction * np.eye(7), np.full(7, tau), PERIOD, delay, substeps)
+    w = np.zeros((7, 7))
+    w[0, 0] = 1.0
+    return Instant(0.0, {"delay": sys}, w, {"delay": filter_covariance(sys, w, np.zeros((7, 7)))})
+
+
+@pytest.mark.parametrize("tau", [0.0, TAU_300HZ, 3 * TAU_300HZ])
+@pytest.mark.parametrize("delay", [0, 1, 2])
+@pytest.mark.parametrize("friction", [0.0, 300.0])
+def test_the_closed_form_of_one_joint_against_the_riccati_equation(tau: float, delay: int, friction: float) -> None:
+    """A double integrator with friction, delay, lag and white force: the closed form (the all-pass projection of
+    the sampling zero outside the circle) against the bound's Riccati/Lyapunov computation, to 1e-6."""
+    closed = single_joint_bound(PERIOD, delay, tau, friction)
+    value, _, _ = dual_bound([_one_joint(delay, tau, friction)], "delay", np.full(7, np.inf))
+    assert value == pytest.approx(closed, rel=1e-6)
+    if tau > 0:  # the lag's zero outside the circle costs more than the first D + 1 terms of the response
+        assert closed > 1.3 * markov_bound([_one_joint(delay, tau, friction)], "delay")
+
+
+def test_the_closed_form_without_a_lag_is_the_sum_of_the_first_responses() -> None:
+    """No lag, no friction: ``T^4 sum_(j <= D) (j + 1/2)^2`` per unit variance (the held acceleration of period k - j
+    moves q at k + 1 by ``T^2 (j + 1/2)``)."""
+    for delay in range(4):
+        assert single_joint_bound(PERIOD, delay, 0.0) == pytest.approx(
+            PERIOD**4 * sum((j + 0.5) ** 2 for j in range(delay + 1)), rel=1e-12)
+
+
+def test_the_bound_against_a_monte_carlo_of_its_own_loop() -> None:
+    """One instant of Case 2 under industrial, the LQG at the bound's own force weight, simulated (uniform white
+    force, counts' uniform error): its RMS tip error is the Lyapunov equation's to 3 %."""
+    from vgt7sim.analysis.bound import _instant, plant_model
+    from vgt7sim.sim.run import plan_run
+
+    spec = RunSpec(case=2, hardware="industrial", forces=True)
+    plan = plan_run(spec)
+    info = spec.resolved.hardware.info()
+    inst = _instant(plant_model(spec), plan, 2000, statistics_of(spec), info, PERIOD, spec.settings.substeps)
+    sys, (_, gain, _) = inst.systems["sensor"], inst.filters["sensor"]
+    budget = np.array([250.0] * 6 + [20.0]) ** 2
+    _, lam, _ = dual_bound([inst], "sensor", budget)
+    r = lam * sys.mass.T @ np.diag(1.0 / budget) @ sys.mass
+    tip, _, k = lqg_cost(sys, inst.w, inst.filters["sensor"], r)
+    rng = np.random.default_rng(3)
+    jac = sys.Cz[:, :7] / PERIOD**2  # the tip's J (Cz is J on the joints in units of T^2)
+    res = np.asarray(info.resolution) / PERIOD**2
+    x = np.zeros(sys.A.shape[0])
+    est = np.zeros_like(x)
+    errs = []
+    for step in range(60000):
+        w = rng.uniform(-5.0, 5.0, 3)
+        y = sys.C @ x + rng.uniform(-0.5, 0.5, 7) * res
+        est = est + gain @ (y - sys.C @ est)
+        u = -k @ est
+        x = sys.A @ x + sys.B @ u + sys.G @ np.linalg.solve(sys.mass, jac.T @ w)
+        est = sys.A @ est + sys.B @ u
+        if step > 2000:
+            errs.append(float(np.sum((sys.Cz @ x) ** 2)))
+    assert math.sqrt(np.mean(errs)) == pytest.approx(math.sqrt(tip), rel=0.03)
+
+
+def test_each_element_of_the_hardware_raises_the_bound() -> None:
+    """Sampling < + lag < + delay < + sensor; the plant's sub-steps move a joint more than the exact plant; the
+    force budget and the plan's instants are reported."""
+    b = bound(RunSpec(case=2, hardware="industrial", forces=True), points=3)
+    p = b.parts_um
+    assert p["sampling"] < p["lag"] < p["delay"] < p["sensor"] == b.rms_um
+    assert b.exact_um < b.rms_um < 1.05 * b.exact_um
+    assert b.points == 3 and b.force_budget_N[0] > 200.0
+    # the estimate of the largest error: half the reversal over the blind time (1 + D) T on the lightest direction
+    assert b.max_estimate_um == pytest.approx(0.5 * 20.0 / b.apparent_mass_kg * (2 * PERIOD) ** 2 * 1e6)
+
+
+def test_the_declared_white_variance_is_the_draws() -> None:
+    """eq 16's statistics() says eta^2 / 3 per axis: the variance of its own draws."""
+    model = CuttingForce(ExternalForces())
+
+    class Still:
+        velocity = np.zeros(3)
+
+    rng = np.random.default_rng(0)
+    draws = np.array([model(0.0, Still(), rng).force for _ in range(40000)])
+    assert draws.var(axis=0) == pytest.approx(model.statistics().white_variance, rel=0.03)
+
+
+def test_no_run_beats_its_bound() -> None:
+    """The closest shipped controller to its bound (dob on ideal hardware, Case 2 with forces) and dob-hw under
+    industrial, seed 0, are above their bounds."""
+    for controller, hardware in (("dob", "ideal"), ("dob-hw", "industrial")):
+        spec = RunSpec(case=2, controller=controller, hardware=hardware, forces=True, seed=0)
+        rms = summarize(run(spec))["rms_error_mm"] * 1e3
+        assert rms > bound(spec, points=3).rms_um
+
+
+def test_a_run_without_forces_has_no_bound() -> None:
+    with pytest.raises(ParameterError, match="declares no force statistics"):
+        bound(RunSpec(case=2, hardware="industrial", forces=False))
+    with pytest.raises(ParameterError, match="points must be an integer"):
+        bound(RunSpec(case=2, hardware="industrial", forces=True), points=1)
