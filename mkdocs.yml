@@ -46,6 +46,7 @@ nav:
       - Force-optimal plans: results/force-plans.md
       - Hardware: results/hardware.md
       - The drive train: results/drive.md
+      - The floor: results/bound.md
       - Mismatch studies: results/mismatch.md
       - Calibration: results/calibration.md
   - Validation:

@@ -43,6 +43,22 @@ def _worst_hardware(path: Path) -> dict:
     return {**out, "bounds": bounds}
 
 
+def _worst_bound_study(path: Path) -> dict:
+    """The bound study as its page shows it: the bound by force budget, and the worst over the seeds of each dob-hw
+    variant and profile, with its margins (the variant's label as a key: ``dob-hw_disturbance_drift.5``)."""
+    data = json.loads(path.read_text())
+    out = {"bounds": data["bounds"], "curve": data["curve"], "variants": {}}
+    for key, m in data["margins"].items():
+        label, hw = key.rsplit("/", 1)
+        ok = [r for r in data["rows"] if (r["variant"], r["hardware"]) == (label, hw) and r["diverged_at_s"] is None]
+        rms = max(r["rms_um"] for r in ok)
+        slug = re.sub(r"[^A-Za-z0-9.-]+", "_", label)
+        out["variants"][f"{slug}/{hw}"] = {**m, "rms_um": rms, "max_um": max(r["max_um"] for r in ok),
+                                "rms_over_bound": rms / data["bounds"][hw],
+                                "clip_fraction": max(r["clip_fraction"] or 0.0 for r in ok)}
+    return out
+
+
 def _by_level(path: Path) -> dict:
     """A sweep's rows by controller and level (``cfc.-30``), as the page's table reads them."""
     data = json.loads(path.read_text())
@@ -65,6 +81,7 @@ def main() -> None:
         "calibration_study": (res / "calibration_study" / "summary.json", None),
         "hardware_study": (res / "hardware_study" / "hardware_study.json", _worst_hardware),
         "stability_check": (res / "stability_check" / "stability_check.json", None),
+        "bound_study": (res / "bound_study" / "bound_study.json", _worst_bound_study),
         "platform_mass_sweep": (res / "mismatch_platform_mass_sweep" / "results.json", _by_level),
         "main_job": (main_job / "summary.json", lambda p: {r["label"]: r for r in json.loads(p.read_text())}),
     }

@@ -97,7 +97,7 @@ def test_each_element_of_the_hardware_raises_the_bound() -> None:
     p = b.parts_um
     assert p["sampling"] < p["lag"] < p["delay"] < p["sensor"] == b.rms_um
     assert b.exact_um < b.rms_um < 1.05 * b.exact_um
-    assert b.points == 3 and b.force_budget_N[0] > 200.0
+    assert b.points == 5 and b.force_budget_N[0] > 200.0  # 3 instants cruising, 2 near the stops
     # the estimate of the largest error: half the reversal over the blind time (1 + D) T on the lightest direction
     assert b.max_estimate_um == pytest.approx(0.5 * 20.0 / b.apparent_mass_kg * (2 * PERIOD) ** 2 * 1e6)
 
