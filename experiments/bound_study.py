@@ -4,10 +4,12 @@ and `budget`.
 1. **The bound against the force a controller spends** (:func:`vgt7sim.analysis.bound.bound` with ``force_budget``):
    the least RMS tip error of any controller whose force varies by at most that much (RMS, per leg) about its
    nominal. The bound of the table (``vgt7sim analyze --bound``) allows each leg its limit plus its nominal force.
+   And the bound of a plant without the legs' viscous friction: what a controller that cancels the friction, as
+   every shipped one does (``F = M a + C``), works against.
 2. **dob-hw and its options**, seeds 0-4: the worst RMS and largest error, RMS / bound, and the margins the
    analysis certifies on the design model (the 3.3 dB and 15 deg dob-hw keeps by default).
 
-Writes ``results/bound_study/{bound_study.json, bound_study.md}``. About 4 minutes on 2 cores::
+Writes ``results/bound_study/{bound_study.json, bound_study.md, bound_study.png}``. About 4 minutes on 2 cores::
 
     python experiments/bound_study.py [--seeds 0-4] [--workers 2] [--out DIR]
 """
@@ -15,13 +17,14 @@ Writes ``results/bound_study/{bound_study.json, bound_study.md}``. About 4 minut
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import sys
 import time
 from pathlib import Path
 
-from vgt7sim import RunSpec, run, summarize
+from vgt7sim import Params, RunSpec, run, summarize
 from vgt7sim.analysis.bound import bound
 from vgt7sim.analysis.stability import analyze
 from vgt7sim.errors import DivergenceError
@@ -52,6 +55,37 @@ def one(label: str, profile: str, seed: int) -> dict:
             "clip_fraction": s["hardware"].get("command_clip_fraction_any")}
 
 
+def figure(data: dict, path: Path) -> Path:
+    """The bound against the force spent, with dob-hw's variants at their RMS (worst of the seeds), per profile."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(PROFILES), figsize=(10, 4), sharey=False)
+    for ax, hw in zip(axes, PROFILES, strict=True):
+        xs = [float(k) for k in data["curve"][hw]]
+        ys = [data["curve"][hw][k] for k in data["curve"][hw]]
+        ax.plot(xs, ys, "k.-", label="bound, force spent at most x")
+        ax.axhline(data["bounds"][hw], color="k", ls=":", label="bound, limit + nominal")
+        ax.axhline(1.2 * data["bounds"][hw], color="0.5", ls="--", label="1.2 x bound")
+        for i, label in enumerate(VARIANTS):
+            ok = [r["rms_um"] for r in data["rows"] if (r["variant"], r["hardware"]) == (label, hw)
+                  and r["diverged_at_s"] is None]
+            if ok:
+                ax.axhline(max(ok), color=f"C{i}", lw=1.2, label=f"{label}: {max(ok):.2f} um")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("RMS force variation per leg [N]")
+        ax.set_ylabel("RMS tip error [um]")
+        ax.set_title(f"Case 2 with forces, {hw}")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _range(text: str) -> list[int]:
     a, _, b = text.partition("-")
     return list(range(int(a), int(b or a) + 1))
@@ -62,15 +96,22 @@ def main() -> int:
     ap.add_argument("--seeds", default="0-4")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--figure-only", action="store_true", help="redraw the figure from the study's JSON")
     args = ap.parse_args()
     out = Path(args.out)
+    if args.figure_only:
+        print(f"wrote {figure(json.loads((out / 'bound_study.json').read_text()), out / 'bound_study.png')}")
+        return 0
     start = time.perf_counter()
-    bounds, curve, margins = {}, {}, {}
+    bounds, curve, margins, frictionless = {}, {}, {}, {}
     for hw in PROFILES:
         spec = RunSpec(case=2, controller="dob-hw", hardware=hw, forces=True)
         bounds[hw] = bound(spec).rms_um
+        frictionless[hw] = bound(dataclasses.replace(
+            spec, plant_params=dataclasses.replace(Params.nominal(), friction=0.0))).rms_um
         curve[hw] = {f"{n:g}": bound(spec, force_budget=[n] * 6 + [n / 10.0]).rms_um for n in BUDGETS_N}
-        print(f"bound {hw}: {bounds[hw]:.2f} um; by force budget {curve[hw]}", flush=True)
+        print(f"bound {hw}: {bounds[hw]:.2f} um ({frictionless[hw]:.2f} without the legs' friction); by force budget "
+              f"{curve[hw]}", flush=True)
         for label, opts in VARIANTS.items():
             report = analyze(RunSpec(case=2, controller="dob-hw", hardware=hw, controller_options=opts))
             margins[f"{label}/{hw}"] = {"gain_margin_db": min(j.gain_margin_db for j in report.joints),
@@ -100,14 +141,16 @@ def main() -> int:
     curve_lines = ["| RMS force budget per leg [N] | " + " | ".join(f"{n:g}" for n in BUDGETS_N) + " | limit + nominal |",
                    "|---|" + "---:|" * (len(BUDGETS_N) + 1)]
     curve_lines += [f"| bound under {hw} [um] | " + " | ".join(f"{curve[hw][f'{n:g}']:.2f}" for n in BUDGETS_N)
-                    + f" | {bounds[hw]:.2f} |" for hw in PROFILES]
+                    + f" | {bounds[hw]:.2f} (without the legs' friction: {frictionless[hw]:.2f}) |" for hw in PROFILES]
     md = "\n".join([*curve_lines, "", *lines])
     out.mkdir(parents=True, exist_ok=True)
     meta = {"wall_s": time.perf_counter() - start, "machine": platform.processor() or platform.machine(),
             "python": sys.version.split()[0]}
     atomic_write_text(out / "bound_study.json", json.dumps({"meta": meta, "bounds": bounds, "curve": curve,
+                                                            "frictionless": frictionless,
                                                             "margins": margins, "rows": rows}, indent=1) + "\n")
     atomic_write_text(out / "bound_study.md", md + "\n")
+    figure({"bounds": bounds, "curve": curve, "rows": rows}, out / "bound_study.png")
     print()
     print(md)
     print(f"\n{meta['wall_s']:.0f} s on {meta['machine']}; wrote {out}/bound_study.{{json,md}}")

@@ -47,7 +47,7 @@ def _worst_bound_study(path: Path) -> dict:
     """The bound study as its page shows it: the bound by force budget, and the worst over the seeds of each dob-hw
     variant and profile, with its margins (the variant's label as a key: ``dob-hw_disturbance_drift.5``)."""
     data = json.loads(path.read_text())
-    out = {"bounds": data["bounds"], "curve": data["curve"], "variants": {}}
+    out = {"bounds": data["bounds"], "curve": data["curve"], "frictionless": data.get("frictionless"), "variants": {}}
     for key, m in data["margins"].items():
         label, hw = key.rsplit("/", 1)
         ok = [r for r in data["rows"] if (r["variant"], r["hardware"]) == (label, hw) and r["diverged_at_s"] is None]

@@ -4,8 +4,12 @@
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
 from pathlib import Path
+
+from vgt7sim.files import atomic_write_text
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,13 +26,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the bound of ``args.task`` (or the case) under ``args.hardware`` (or every shipped profile)."""
-    from vgt7sim.analysis.bound import bound, bound_table, write_bounds
+    from vgt7sim.analysis.bound import bound
+    from vgt7sim.errors import ParameterError
     from vgt7sim.files import check_writable_file
     from vgt7sim.hardware import PROFILES
     from vgt7sim.sim.spec import RunSpec
 
     if args.json:
         check_writable_file(args.json, suffix=".json")
+    if not 2 <= args.points <= 2000:
+        raise ParameterError(f"--points must be in [2, 2000], got {args.points}")
     profiles = [args.hardware] if args.hardware else list(PROFILES)
     out = []
     for hw in profiles:
@@ -39,3 +46,30 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(f"wrote {write_bounds(out, Path(args.json))}")
     return 0
+
+
+def bound_table(bounds: list) -> str:
+    """The bounds as people read them: one row per profile, then what they rest on."""
+    out = ["Minimum-variance bound of the RMS tip error (any causal controller; the force held to the budget), its "
+           "parts as the hardware's elements are added, and the estimate of the largest error from the task's step",
+           "", "| task | hardware | bound RMS [um] | sampling | + lag | + delay | + sensor | exact plant [um] | "
+           "across the step [um] | force budget, legs [N] | step [N] | largest error, law unknown / known [um] |",
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for b in bounds:
+        p = b.parts_um
+        lat = "-" if b.lateral_rms_um is None else f"{b.lateral_rms_um:.2f}"
+        budget = max(b.force_budget_N[:6])
+        out.append(f"| {b.task} | {b.hardware} | **{b.rms_um:.2f}** | {p['sampling']:.2f} | {p['lag']:.2f} | "
+                   f"{p['delay']:.2f} | {p['sensor']:.2f} | {b.exact_um:.2f} | {lat} | "
+                   f"{'none' if not math.isfinite(budget) else f'{budget:.0f}'} | {b.step_N:.1f} | "
+                   f"{b.max_estimate_um:.1f} / {b.max_estimate_known_um:.1f} |")
+    if bounds:
+        b = bounds[0]
+        out += ["", f"The step: {b.step_name or 'none declared'}, through the blind time (1 + D) T, on the tip's "
+                f"apparent mass along it. The bound rests on:", *(f"- {a}" for a in b.assumptions)]
+    return "\n".join(out)
+
+
+def write_bounds(bounds: list, path) -> object:
+    """The bounds as JSON (atomically)."""
+    return atomic_write_text(path, json.dumps([b.as_dict() for b in bounds], indent=1, default=str) + "\n")

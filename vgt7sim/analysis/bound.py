@@ -52,7 +52,8 @@ ASSUMPTIONS = (
     "the task's white force unpredictable, redrawn every period; its deterministic forces (the plan's, the cutting "
     "force's direction, the thrust) known to the controller; the cutting force a damping while cruising, left out "
     "near stops",
-    "the encoders' counts as white noise of a count's variance; dry friction left out",
+    "the encoders' counts as white noise of a count's variance; dry friction left out; the joints the tip does not "
+    "see held with 1e-12 of the tip's weight (it raises the bound by about 1e-4 of itself)",
     "the force varies about its nominal by no more than the actuator's limit plus that nominal (RMS, by duality)",
     "each instant's loop stationary (the bound's square is the mean over the path of each instant's)",
 )
@@ -60,17 +61,18 @@ ASSUMPTIONS = (
 PARTS = ("sampling", "lag", "delay", "sensor")
 
 
-def lqg_cost(sys: Sampled, w: np.ndarray, filt, r: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+def lqg_cost(sys: Sampled, w: np.ndarray, filt, r: np.ndarray, hold: float = 1e-12,
+             ) -> tuple[float, np.ndarray, np.ndarray]:
     """The LQG loop of control weight ``r`` (7, 7, on the commanded acceleration): its tip variance [m^2], the
     force's covariance (7, 7) [N^2] and its gain K (the command ``-K x_hat``), from the Riccati and Lyapunov
-    equations.
+    equations. ``hold``: the weight, relative to the tip's, that holds the joints the tip does not see.
 
     Raises:
         np.linalg.LinAlgError: the Riccati solution and the closed loop's covariance disagree (the equation is too
             ill conditioned at this weight: the caller drops it).
     """
     q = sys.Cz.T @ sys.Cz
-    q[:7, :7] += 1e-12 * np.trace(q) * np.eye(7)  # the joints the tip does not see, held (changes it by ~1e-12)
+    q[:7, :7] += hold * np.trace(q) * np.eye(7)  # the joints the tip does not see, held (:data:`HOLDS`)
     p = solve_discrete_are(sys.A, sys.B, q, r)
     k = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A)
     sigma_f, gain, omega = filt
@@ -83,7 +85,7 @@ def lqg_cost(sys: Sampled, w: np.ndarray, filt, r: np.ndarray) -> tuple[float, n
     force = sys.mass @ k @ est @ k.T @ sys.mass.T
     if not np.any(omega):  # full information: the Riccati's own value, a second computation of the same number
         riccati = float(np.trace(p @ drive)) - float(np.trace(r @ k @ est @ k.T))
-        if not math.isclose(riccati, tip + 1e-12 * np.trace(q) * np.trace(est[:7, :7]), rel_tol=1e-5):
+        if not math.isclose(riccati, tip + hold * np.trace(q) * np.trace(est[:7, :7]), rel_tol=1e-5):
             raise np.linalg.LinAlgError(f"Riccati {riccati:.6g} against Lyapunov {tip:.6g}")
     return tip, force, k
 
@@ -153,13 +155,14 @@ class Instant:
     weight: float = 1.0
 
 
-def _dual(instants: list[Instant], part: str, budget: np.ndarray, lam: float) -> tuple[float, float, float]:
+def _dual(instants: list[Instant], part: str, budget: np.ndarray, lam: float,
+          hold: float = 1e-12) -> tuple[float, float, float]:
     """``(dual value, mean tip variance, mean force use)`` at ``lam`` [m^2] (module docstring)."""
     tips, uses = [], []
     for inst in instants:
         sys = inst.systems[part]
         r = lam * sys.mass.T @ np.diag(1.0 / budget) @ sys.mass if lam > 0 else np.zeros((7, 7))
-        tip, force, _ = lqg_cost(sys, inst.w, inst.filters[part], r)
+        tip, force, _ = lqg_cost(sys, inst.w, inst.filters[part], r, hold)
         tips.append(tip)
         uses.append(float(np.sum(np.diag(force) / budget)))
     weights = np.array([inst.weight for inst in instants])
@@ -183,24 +186,39 @@ def markov_bound(instants: list[Instant], part: str) -> float:
     return float(np.average(out, weights=[inst.weight for inst in instants]))
 
 
+#: The weights, relative to the tip's, that hold the joints the tip does not see (the twist, the legs' self-motion),
+#: tried in turn: without one the Riccati equation is ill posed. The first raises the bound by about 1e-4 of itself
+#: (4.4991 against 4.5041 um with the second under ``industrial``); the second solves a plant without friction.
+HOLDS = (1e-12, 1e-9)
+
+
 def dual_bound(instants: list[Instant], part: str, budget: np.ndarray) -> tuple[float, float, float]:
     """The largest dual value over ``lambda`` (a scan of ``log10 lambda`` from -26 to -2, then a golden search
-    about its best: the dual is concave in ``lambda``): ``(bound [m^2], lambda, the force use at it)``. Weights at which the
-    equations are too ill conditioned to trust (:func:`lqg_cost`) are passed over. An unbounded force (``budget``
-    inf): the cheap-control value, lambda 0, or where that has no solution (a zero on the unit circle: no lag) the
-    :func:`markov_bound`, which it then equals."""
+    about its best: the dual is concave in ``lambda``): ``(bound [m^2], lambda, the force use at it)``. Weights at
+    which the equations are too ill conditioned to trust (:func:`lqg_cost`) are passed over; where none is left, the
+    next of :data:`HOLDS`. An unbounded force (``budget`` inf): the cheap-control value, lambda 0, or where that has
+    no solution (a zero on the unit circle: no lag) the :func:`markov_bound`, which it then equals."""
     if not np.isfinite(budget).any():
         try:
             return _dual(instants, part, np.ones(7), 0.0)[0], 0.0, math.nan
         except (np.linalg.LinAlgError, ValueError):
             return markov_bound(instants, part), 0.0, math.nan
     budget = np.where(np.isfinite(budget), budget, 1e300)
+    for hold in HOLDS:
+        best = _golden(lambda lam, h=hold: _dual(instants, part, budget, lam, h))
+        if math.isfinite(best[0]) and best[0] > 0:
+            return best
+    raise ParameterError("the bound's dual has no positive value: the loop cannot be solved at any force weight")
+
+
+def _golden(dual) -> tuple[float, float, float]:
+    """The largest of ``dual(lambda) -> (value, tip, use)`` over ``lambda`` (:func:`dual_bound`)."""
     best = (-math.inf, 0.0, math.nan)
 
     def value(log_lam: float) -> float:
         nonlocal best
         try:
-            v, _, use = _dual(instants, part, budget, 10.0**log_lam)
+            v, _, use = dual(10.0**log_lam)
         except (np.linalg.LinAlgError, ValueError):
             return -math.inf
         if v > best[0]:
@@ -222,8 +240,6 @@ def dual_bound(instants: list[Instant], part: str, budget: np.ndarray) -> tuple[
             lo, a, fa = a, b, fb
             b = lo + g * (hi - lo)
             fb = value(b)
-    if not math.isfinite(best[0]) or best[0] <= 0:
-        raise ParameterError("the bound's dual has no positive value: the loop cannot be solved at any force weight")
     return best
 
 
@@ -408,33 +424,3 @@ def _largest(model: DynamicsModel, plan, ks, stats, delay: int, period: float) -
             "step_known_N": stats.step_known, "max_estimate_um": 0.5 * stats.step / m * blind**2 * 1e6,
             "max_estimate_known_um": 0.5 * stats.step_known / m * blind**2 * 1e6}
 
-
-def bound_table(bounds: list[Bound]) -> str:
-    """The bounds as people read them: one row per profile, then what they rest on."""
-    out = ["Minimum-variance bound of the RMS tip error (any causal controller; the force held to the budget), its "
-           "parts as the hardware's elements are added, and the estimate of the largest error from the task's step",
-           "", "| task | hardware | bound RMS [um] | sampling | + lag | + delay | + sensor | exact plant [um] | "
-           "across the step [um] | force budget, legs [N] | step [N] | largest error, law unknown / known [um] |",
-           "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for b in bounds:
-        p = b.parts_um
-        lat = "-" if b.lateral_rms_um is None else f"{b.lateral_rms_um:.2f}"
-        budget = max(b.force_budget_N[:6])
-        out.append(f"| {b.task} | {b.hardware} | **{b.rms_um:.2f}** | {p['sampling']:.2f} | {p['lag']:.2f} | "
-                   f"{p['delay']:.2f} | {p['sensor']:.2f} | {b.exact_um:.2f} | {lat} | "
-                   f"{'none' if not math.isfinite(budget) else f'{budget:.0f}'} | {b.step_N:.1f} | "
-                   f"{b.max_estimate_um:.1f} / {b.max_estimate_known_um:.1f} |")
-    if bounds:
-        b = bounds[0]
-        out += ["", f"The step: {b.step_name or 'none declared'}, through the blind time (1 + D) T, on the tip's "
-                f"apparent mass along it. The bound rests on:", *(f"- {a}" for a in b.assumptions)]
-    return "\n".join(out)
-
-
-def write_bounds(bounds: list[Bound], path) -> object:
-    """The bounds as JSON (atomically)."""
-    import json
-
-    from vgt7sim.files import atomic_write_text
-
-    return atomic_write_text(path, json.dumps([b.as_dict() for b in bounds], indent=1, default=str) + "\n")

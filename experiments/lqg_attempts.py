@@ -1,0 +1,221 @@
+"""A controller near the minimum-variance bound, tried and not shipped: the bound's own LQG of the seven joints
+together, as a user's controller (``--controller experiments/lqg_attempts.py:CoupledLqg``).
+
+The design is the bound's (:mod:`vgt7sim.analysis.bound`) on the controller's own model at its home configuration:
+the exactly sampled plant of the seven joints coupled through the legs' friction (:mod:`vgt7sim.control.sampled`),
+its lag and delay (the queue in the state: a Smith predictor), a Kalman filter (current form) of the state and a
+drifting disturbance ``d`` from the counts, with the task's white force through ``M^-1 J^T``, and the LQR gain of the
+tip's error integrated over each period (Van Loan) against the force, each actuator's by its limit. It regulates
+the deviation from the plan: ``u = -d_hat - K (x_hat - x_eq(d_hat))``, the feedforward ``a_r + tau j_r`` at the
+time the command acts, the force ``M a + C(q, v_r)`` (the friction on the deviation left to the plant, which damps
+it).
+
+What this script measures, for Case 2 with forces (seed 0) under each profile and two noise floors of the filter:
+the spectral radius of the design's closed loop on its own plant and on the plant as MuJoCo integrates it (semi-
+implicit Euler in the run's sub-steps), and the run::
+
+    python experiments/lqg_attempts.py [--hardware ideal,industrial,budget]
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import ClassVar
+
+import numpy as np
+from scipy.linalg import expm, solve_discrete_are
+
+from vgt7sim import Action, Diagnostic, Option, RunSpec, run, summarize
+from vgt7sim.control.cfc import ComputedForceControl
+from vgt7sim.control.sampled import sampled_plant
+from vgt7sim.errors import DivergenceError
+from vgt7sim.sim.spec import controller_model, make_controller
+
+#: The weight of the joints the tip does not see: a leg's error against the tip's mean, the twist's lever [m].
+JOINT_WEIGHT, TWIST_LEVER = 1e-2, 0.1
+
+
+def period_cost(ac: np.ndarray, bc: np.ndarray, period: float, delay: int, weight: np.ndarray, scale: np.ndarray):
+    """``int_0^T q^T W q dt`` over a period as ``z^T Q z + 2 z^T N u + u^T R u`` of the sampled plant's scaled state
+    (Van Loan's integral of the held command's response)."""
+    n = ac.shape[0]
+    m = n + 7
+    f = np.zeros((m, m))
+    f[:n, :n], f[:n, n:] = ac, bc
+    qbig = np.zeros((m, m))
+    qbig[:7, :7] = weight
+    e = expm(np.block([[-f.T, qbig], [np.zeros((m, m)), f]]) * period)
+    w = e[m:, m:].T @ e[:m, m:]
+    w = 0.5 * (w + w.T)
+    size = n + 7 * delay
+    q, nn, r = np.zeros((size, size)), np.zeros((size, 7)), np.zeros((7, 7))
+    if delay == 0:
+        q[:n, :n], nn[:n], r = w[:n, :n], w[:n, n:], w[n:, n:]
+    else:
+        q[:n + 7, :n + 7] = w  # the command acting now is the oldest on its way
+    s = np.diag(scale)
+    return s @ q @ s, s @ nn, r
+
+
+class Design:
+    """The coupled LQG (module docstring), in the scaled units of :func:`~vgt7sim.control.sampled.sampled_plant`."""
+
+    def __init__(self, model, period: float, hardware, opts: dict) -> None:
+        terms = model.terms(model.params.q_home, np.zeros(7), check=False)
+        mass, jac = terms.mass_matrix, terms.tip_jacobian
+        viscous = np.array([model.params.friction] * 6 + [0.0])
+        if model.drive is not None:
+            viscous = viscous + model.drive.viscous
+        self.lag = np.asarray(hardware.lag_time_constant, dtype=float)
+        self.delay = int(hardware.delay_periods)
+        self.plant = (mass, jac, np.diag(viscous))
+        sys = sampled_plant(mass, jac, np.diag(viscous), self.lag, period, self.delay)
+        n = self.n = sys.A.shape[0]
+        lagged = np.flatnonzero(self.lag > 0)
+        # the filter of [x, d]
+        self.Az = np.block([[sys.A, sys.G], [np.zeros((7, n)), np.eye(7)]])
+        self.Bz = np.vstack([sys.B, np.zeros((7, 7))])
+        self.Cz = np.hstack([sys.C, np.zeros((7, 7))])
+        inv = np.linalg.inv(mass)
+        w = inv @ jac.T @ jac @ inv * opts["force_noise_N"] ** 2 + opts["acceleration_noise"] ** 2 * np.eye(7)
+        proc = np.zeros((n + 7, n + 7))
+        proc[:n, :n] = sys.G @ w @ sys.G.T
+        proc[n:, n:] = opts["disturbance_drift"] ** 2 * np.eye(7)
+        res = np.asarray(hardware.resolution, dtype=float)
+        pos = np.maximum(np.sqrt(res**2 / 12.0 + np.asarray(hardware.noise, dtype=float) ** 2), opts["noise_floor"])
+        v = np.diag(pos**2) / period**4
+        s = solve_discrete_are(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v)
+        self.L = s @ self.Cz.T @ np.linalg.inv(self.Cz @ s @ self.Cz.T + v)
+        # the gain: the period's tip error against the force, each actuator's by its limit
+        ac = np.zeros((n - 7 * self.delay, n - 7 * self.delay))
+        bc = np.zeros((ac.shape[0], 7))
+        ac[:7, 7:14] = np.eye(7)
+        ac[7:14, 7:14] = -inv @ np.diag(viscous)
+        for i, j in enumerate(lagged):
+            ac[7 + j, 14 + i], ac[14 + i, 14 + i], bc[14 + i, j] = 1.0, -1.0 / self.lag[j], 1.0 / self.lag[j]
+        for j in np.flatnonzero(self.lag <= 0):
+            bc[7 + j, j] = 1.0
+        weight = jac.T @ jac
+        weight += JOINT_WEIGHT * np.trace(weight[:6, :6]) / 6.0 * np.diag([1.0] * 6 + [0.0])
+        weight[6, 6] += TWIST_LEVER**2
+        scale = np.ones(n)
+        scale[:7], scale[7:14] = period**2, period
+        q, cross, ru = period_cost(ac, bc, period, self.delay, weight / period, scale)
+        limit = np.asarray(hardware.force_limit, dtype=float)
+        lim = np.where(np.isfinite(limit), limit, 200.0)
+        r = (opts["force_weight_um"] * 1e-6) ** 2 * mass.T @ np.diag(1.0 / lim**2) @ mass + ru
+        p = solve_discrete_are(sys.A, sys.B, q, r, s=cross)
+        self.K = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A + cross.T)
+        # x_eq(d): the lag's force and the queue at -d
+        self.E = np.zeros((n, 7))
+        for i, j in enumerate(lagged):
+            self.E[14 + i, j] = -1.0
+        n0 = 14 + len(lagged)
+        for k in range(self.delay):
+            self.E[n0 + 7 * k:n0 + 7 * k + 7] = -np.eye(7)
+
+    def command(self, z: np.ndarray) -> np.ndarray:
+        x, d = z[:self.n], z[self.n:]
+        return -d - self.K @ (x - self.E @ d)
+
+    def radius(self, plant) -> float:
+        """The spectral radius of this design's closed loop on ``plant`` (a :class:`~vgt7sim.control.sampled.Sampled`
+        of the same layout)."""
+        n = self.n
+        kz = np.hstack([-self.K, -np.eye(7) + self.K @ self.E])
+        big = np.zeros((2 * n + 7, 2 * n + 7))
+        big[:n, :n], big[:n, n:] = plant.A, plant.B @ kz
+        pre = np.eye(n + 7) - self.L @ self.Cz
+        big[n:, n:] = pre @ (self.Az + self.Bz @ kz) + self.L @ plant.C @ plant.B @ kz
+        big[n:, :n] = self.L @ plant.C @ plant.A
+        return float(np.abs(np.linalg.eigvals(big)).max())
+
+
+def _within(low: float, high: float):
+    return lambda x: None if low <= x <= high else f"must be in [{low:g}, {high:g}]"
+
+
+class CoupledLqg(ComputedForceControl):
+    """The bound's LQG of the seven joints together (module docstring)."""
+
+    name = "coupled-lqg"
+    diagnostics: ClassVar[dict[str, Diagnostic]] = {"disturbance": Diagnostic(shape=(7,), unit="m/s^2, rad/s^2")}
+    options: ClassVar[dict[str, Option]] = {
+        "force_weight_um": Option(1.0, (float,), "um", "the tip error worth each actuator's limit of force",
+                                  check=_within(1e-3, 1e4)),
+        "force_noise_N": Option(5.0 / np.sqrt(3.0), (float,), "N", "the white force per axis at the tool",
+                                check=_within(0.0, 1e3)),
+        "acceleration_noise": Option(1.0, (float,), "m/s^2", "the least white acceleration of a joint",
+                                     check=_within(1e-4, 1e4)),
+        "disturbance_drift": Option(5.0, (float,), "m/s^2", "the disturbance's change per period",
+                                    check=_within(1e-4, 1e4)),
+        "noise_floor": Option(1e-7, (float,), "m, rad", "the least position noise the filter assumes",
+                              check=_within(1e-12, 1e-2)),
+    }
+
+    def __init__(self, model, period: float, setup) -> None:
+        super().__init__(model, period, setup)
+        self.design = Design(model, self.period, setup.hardware, self.opts)
+        self.limit = np.asarray(setup.hardware.force_limit, dtype=float)
+        self._zero = np.zeros((7, 7))
+        self.reset()
+
+    def reset(self) -> None:
+        self._z, self._u, self._a_prev = None, np.zeros(7), None
+
+    def step(self, obs) -> Action:
+        dsg = self.design
+        e = (np.asarray(obs.q) - np.asarray(obs.q_des)) / self.period**2
+        first = self._z is None
+        if first:
+            self._z = np.zeros(dsg.n + 7)
+            self._z[:7] = e
+        else:
+            z = dsg.Az @ self._z + dsg.Bz @ self._u
+            self._z = z + dsg.L @ (e - dsg.Cz @ z)
+        u = dsg.command(self._z)
+        a_d = np.asarray(obs.qdd_des, dtype=float)
+        jerk = np.zeros(7) if self._a_prev is None else (a_d - self._a_prev) / self.period
+        self._a_prev = a_d
+        h = dsg.delay * self.period
+        v_r = obs.qd_des + h * a_d
+        force, _ = self.law(obs.q, v_r, obs.q_des, obs.qd_des, a_d + h * jerk + dsg.lag * jerk + u, self._zero,
+                            self._zero)
+        if (np.abs(force) > self.limit).any():
+            clipped = np.clip(force, -self.limit, self.limit)
+            u = u + np.linalg.solve(self.model.terms(obs.q, v_r, check=False).mass_matrix, clipped - force)
+            force = clipped
+        if first:  # the hardware starts primed with the first command
+            self._z[:dsg.n] -= dsg.E @ u
+        self._u = u
+        return Action(force=force, diagnostics={"disturbance": self._z[dsg.n:].copy()})
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hardware", default="ideal,industrial,budget")
+    args = ap.parse_args()
+    print("| hardware | noise floor [m] | radius, exact plant | radius, MuJoCo's sub-steps | run: RMS / max [um] |")
+    print("|---|---:|---:|---:|---|")
+    for hw in args.hardware.split(","):
+        for floor in (1e-7, 1e-6):
+            spec = RunSpec(case=2, controller=CoupledLqg, hardware=hw, forces=True, seed=0,
+                           controller_options={"noise_floor": floor})
+            model = controller_model(spec)
+            design = make_controller(spec, model, np.random.default_rng(0)).design
+            mass, jac, fric = design.plant
+            info = spec.resolved.hardware.info()
+            lag, delay, period = np.asarray(info.lag_time_constant), info.delay_periods, spec.settings.control_period
+            exact = design.radius(sampled_plant(mass, jac, fric, lag, period, delay))
+            euler = design.radius(sampled_plant(mass, jac, fric, lag, period, delay, spec.settings.substeps))
+            try:
+                s = summarize(run(spec))
+                what = f"{s['rms_error_mm'] * 1e3:.2f} / {s['max_error_mm'] * 1e3:.1f}"
+            except DivergenceError as exc:
+                what = f"diverged at {exc.time:.3f} s"
+            print(f"| {hw} | {floor:g} | {exact:.4f} | {euler:.4f} | {what} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
