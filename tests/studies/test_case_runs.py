@@ -46,6 +46,11 @@ def test_the_main_job_has_every_shipped_controller_and_the_paper_beside() -> Non
     assert "| case1_cfc | ideal | 0.0247 | 0.53 |" in lines[3]
     real = results_table([{**row, "controller": "cfc", "label": "case1_cfc_industrial", "hardware": {"name": "industrial"}}])
     assert "| case1_cfc_industrial | industrial | 0.0247 | - |" in real  # the paper's figures are for ideal hardware
+    # a controller that clips its own command while the plant's limit never binds: both shown, plant first
+    clips = results_table([{**row, "label": "case1_dob_budget", "hardware": {
+        "name": "budget", "limit_fraction_any": 0.0, "command_clip_fraction_any": 0.389}}])
+    assert "| 0.0, 38.9 | 0.136 |" in clips.splitlines()[2]
+    assert "| - | 0.136 |" in lines[2]  # ideal hardware: no limit
 
 
 def test_two_runs_into_one_place_are_both_in_the_table(tmp_path) -> None:

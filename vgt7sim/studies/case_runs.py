@@ -230,13 +230,23 @@ def _sig(x, digits: int = 4) -> str:
     return "-" if x is None else f"{x:.{digits}g}"
 
 
+def _limits(r: dict) -> str:
+    """How often the plant's limit bound and how often the controller's own command sat at its limit (the
+    summary's ``limit_fraction_any`` and ``command_clip_fraction_any``) [%], ``-`` where there is no limit."""
+    hw = r.get("hardware") or {}
+    plant, command = hw.get("limit_fraction_any"), hw.get("command_clip_fraction_any")
+    if plant is None and command is None:
+        return "-"
+    return f"{_fmt(None if plant is None else 100 * plant, 1)}, {_fmt(None if command is None else 100 * command, 1)}"
+
+
 def results_table(results: Sequence[dict], *, earlier: Sequence[str] = ()) -> str:
     """Markdown table of our figures next to the paper's (``earlier``: runs of the table found in the output directory
     from an earlier call, named in a footer)."""
     lines = [f"| run | hardware | max abs(e) [mm] | paper [mm] | RMS [mm] | max after {TRANSIENT:g} s [mm] | "
              f"SCM steps (episodes) | GA time [s] | max leg force [N] | leg force after {TRANSIENT:g} s: max, RMS [N] | "
-             "max loop violation [um] |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "at a limit: plant, command [%] | max loop violation [um] |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
         if r.get("task"):
             continue
@@ -259,7 +269,8 @@ def results_table(results: Sequence[dict], *, earlier: Sequence[str] = ()) -> st
         lines.append(f"| {r['label']} | {hw} | {_sig(r['max_error_mm'])} | {paper_txt} | {_sig(r['rms_error_mm'])} | "
                      f"{_sig(r['max_error_after_transient_mm'])} | {r['scm_active_steps']} ({r['scm_activations']}) | "
                      f"{_fmt(ga, 1)} | {_fmt(r['max_leg_force_N'], 1)} | {_fmt(r.get('max_leg_force_after_transient_N'), 1)}, "
-                     f"{_fmt(r.get('rms_leg_force_after_transient_N'), 1)} | {_fmt(r['max_loop_violation_um'], 3)} |")
+                     f"{_fmt(r.get('rms_leg_force_after_transient_N'), 1)} | {_limits(r)} | "
+                     f"{_fmt(r['max_loop_violation_um'], 3)} |")
     if len(lines) == 2:  # task runs only
         lines = []
     names = sorted({r["task_name"] for r in results if r.get("task") and r.get("task_metrics") and r.get("task_table")})
@@ -274,11 +285,11 @@ def results_table(results: Sequence[dict], *, earlier: Sequence[str] = ()) -> st
 def task_table(results: Sequence[dict]) -> str:
     """Markdown table of a task's metrics (its summaries' ``task_metrics``, in the columns of their ``task_table``)."""
     columns = results[0]["task_table"]
-    lines = ["| task run | hardware | " + " | ".join(header for _, header, _ in columns) + " |",
-             "|---|---|" + "---:|" * len(columns)]
+    lines = ["| task run | hardware | " + " | ".join(header for _, header, _ in columns)
+             + " | at a limit: plant, command [%] |", "|---|---|" + "---:|" * (len(columns) + 1)]
     for r in results:
         m = r["task_metrics"]
         hw = (r.get("hardware") or {}).get("name", "ideal")
         lines.append(f"| {r['label']} | {hw} | " + " | ".join(_fmt(m.get(key), digits) for key, _, digits in columns)
-                     + " |")
+                     + f" | {_limits(r)} |")
     return "\n".join(lines) + "\n"
