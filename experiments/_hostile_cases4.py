@@ -350,5 +350,7 @@ def api_cases() -> list[str]:
         "__import__('vgt7sim.analysis.bound').analysis.bound.bound('case2')",
         "ForceStatistics(white_variance=(1, -1, 1))", "ForceStatistics(white_variance=(1, 1, 1), step=float('nan'))",
         "ForceStatistics(white_variance=(1, 1, 1), step_direction=(0, 0, 0))",
+        "__import__('vgt7sim.analysis.bound').analysis.bound.bound(RunSpec(case=2, forces=True), force_budget=[1, 2])",
+        "__import__('vgt7sim.analysis.bound').analysis.bound.bound(RunSpec(case=2, forces=True), force_budget='abc')",
     ]
     return [head.format(s) for s in snippets]

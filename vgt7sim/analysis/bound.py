@@ -38,11 +38,12 @@ import numpy as np
 from scipy.linalg import expm, solve_discrete_are, solve_discrete_lyapunov
 
 from vgt7sim.control.sampled import Sampled, filter_covariance, sampled_plant
-from vgt7sim.errors import ParameterError
+from vgt7sim.errors import ParameterError, TaskError, guarded
 from vgt7sim.model.dynamics import DriveModel, DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.sim.run import plan_run
 from vgt7sim.sim.spec import RunSpec
+from vgt7sim.tasks.base import ForceStatistics
 
 #: What the bound rests on (each a line of its report).
 ASSUMPTIONS = (
@@ -299,9 +300,17 @@ def statistics_of(spec: RunSpec):
     """The run's task's declared force statistics (None: the run has no forces, or its model declares none)."""
     if not spec.forces:
         return None
-    model = spec.resolved.task.force_model()
+    task = spec.resolved.task
+    model = task.force_model()
     fn = getattr(model, "statistics", None)
-    return fn() if callable(fn) else None
+    if not callable(fn):
+        return None
+    with guarded(TaskError, lambda: f"the force statistics of task {task.name}"):
+        stats = fn()
+    if not isinstance(stats, ForceStatistics):
+        raise TaskError(f"the force model of task {task.name}: statistics() must return a vgt7sim.ForceStatistics, "
+                        f"got {type(stats).__name__}")
+    return stats
 
 
 def _instant(model: DynamicsModel, plan, k: int, stats, info, period: float, substeps: int) -> Instant:
@@ -380,8 +389,12 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
     limit = np.asarray(info.force_limit, dtype=float)
     budget = np.where(np.isfinite(limit), (limit + nominal) ** 2, np.inf)
     if force_budget is not None:
-        given = np.broadcast_to(np.asarray(force_budget, dtype=float), (7,))
-        if not (np.all(given > 0) and not np.isnan(given).any()):
+        try:
+            given = np.asarray(force_budget, dtype=float) if np.ndim(force_budget) <= 1 else np.zeros(0)
+        except (TypeError, ValueError):
+            given = np.zeros(0)
+        given = np.broadcast_to(given, (7,)) if given.size in (1, 7) else np.zeros(0)
+        if given.size != 7 or not (np.all(given > 0) and not np.isnan(given).any()):
             raise ParameterError(f"bound force_budget must be 7 numbers > 0 [N, N m] (or one), got {force_budget!r}")
         budget = given**2
     parts, use, exact, lateral = dict.fromkeys(PARTS, 0.0), math.nan, 0.0, None
