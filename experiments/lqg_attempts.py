@@ -12,7 +12,8 @@ it).
 
 What this script measures, for Case 2 with forces (seed 0) under each profile and two noise floors of the filter:
 the spectral radius of the design's closed loop on its own plant and on the plant as MuJoCo integrates it (semi-
-implicit Euler in the run's sub-steps), and the run::
+implicit Euler in the run's sub-steps), and the run; then the run of a second attempt, ``JointLqg``: dob-hw with an
+LQG design per joint, beside dob-hw::
 
     python experiments/lqg_attempts.py [--hardware ideal,industrial,budget]
 """
@@ -27,6 +28,8 @@ from scipy.linalg import expm, solve_discrete_are
 
 from vgt7sim import Action, Diagnostic, Option, RunSpec, run, summarize
 from vgt7sim.control.cfc import ComputedForceControl
+from vgt7sim.control.hdob import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, HardwareObserverControl, _Group
+from vgt7sim.control.linear import joint_plant, loop_systems, margins
 from vgt7sim.control.sampled import sampled_plant
 from vgt7sim.errors import DivergenceError
 from vgt7sim.sim.spec import controller_model, make_controller
@@ -191,6 +194,67 @@ class CoupledLqg(ComputedForceControl):
         return Action(force=force, diagnostics={"disturbance": self._z[dsg.n:].copy()})
 
 
+#: The command weights [s^4] the joint-by-joint design tries, cheapest first.
+COMMAND_WEIGHTS = tuple(10.0 ** -x for x in np.arange(6.0, 13.01, 0.25)[::-1])
+
+
+def period_gain(tau: float, period: float, weight: float) -> np.ndarray:
+    """One joint's LQR gain (its design model, :func:`~vgt7sim.control.linear.joint_plant`) for the cost
+    ``int_0^T q(t)^2 dt + weight a^2 T`` per period (Van Loan's integral, as :func:`period_cost`)."""
+    lag = tau > 0
+    n = 3 if lag else 2
+    ac, bc = np.zeros((n, n)), np.zeros((n, 1))
+    ac[0, 1] = 1.0
+    if lag:
+        ac[1, 2], ac[2, 2], bc[2, 0] = 1.0, -1.0 / tau, 1.0 / tau
+    else:
+        bc[1, 0] = 1.0
+    m = n + 1
+    f = np.zeros((m, m))
+    f[:n, :n], f[:n, n:] = ac, bc
+    qbig = np.zeros((m, m))
+    qbig[0, 0] = 1.0
+    e = expm(np.block([[-f.T, qbig], [np.zeros((m, m)), f]]) * period)
+    w = e[m:, m:].T @ e[:m, m:]
+    w = 0.5 * (w + w.T)
+    a, b = joint_plant(tau, period)
+    r = w[n:, n:] + weight * period
+    p = solve_discrete_are(a, b, w[:n, :n], r, s=w[:n, n:])
+    return np.linalg.solve(b.T @ p @ b + r, b.T @ p @ a + w[:n, n:].T)[0]
+
+
+class JointLqg(HardwareObserverControl):
+    """dob-hw with an LQG design per joint: its filter's white acceleration from the task's white force
+    (``diag(M^-1 J^T J M^-1) F^2``, F eq 16's RMS per axis, at least 1 m/s^2), a disturbance drifting by 5 m/s^2
+    per period, and the LQR gain of the joint's error integrated over each period, at the cheapest of
+    :data:`COMMAND_WEIGHTS` that keeps dob-hw's margins."""
+
+    name = "joint-lqg"
+
+    def __init__(self, model, period: float, setup) -> None:
+        super().__init__(model, period, setup)
+        terms = model.terms(model.params.q_home, np.zeros(7), check=False)
+        inv = np.linalg.inv(terms.mass_matrix)
+        white = np.sqrt(np.diag(inv @ terms.tip_jacobian.T @ terms.tip_jacobian @ inv)) * 5.0 / np.sqrt(3.0)
+        hw = setup.hardware
+        groups = []
+        for g in self.groups:
+            noise = {"acceleration": max(float(np.sqrt(np.mean(white[g.joints] ** 2))), 1.0), "drift": 5.0,
+                     "position": max(float(np.sqrt(np.asarray(hw.resolution)[g.joints[0]] ** 2 / 12.0)),
+                                     self.opts["noise_floor"]),
+                     "rate": self.opts["noise_floor"] / self.period, "velocity": hw.velocity == "true"}
+            new = _Group(g.joints, g.tau, self.period, self.delay, 20.0, noise)
+            for weight in COMMAND_WEIGHTS:
+                new.K = period_gain(g.tau, self.period, weight)
+                _, open_loop = loop_systems(new.linear(), hw, int(g.joints[0]), self.period)
+                gm, pm, _ = margins(open_loop, self.period, points=600)
+                if gm >= MIN_GAIN_MARGIN_DB and pm >= MIN_PHASE_MARGIN_DEG:
+                    break
+            groups.append(new)
+        self.groups = groups
+        self.reset()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hardware", default="ideal,industrial,budget")
@@ -214,6 +278,13 @@ def main() -> int:
             except DivergenceError as exc:
                 what = f"diverged at {exc.time:.3f} s"
             print(f"| {hw} | {floor:g} | {exact:.4f} | {euler:.4f} | {what} |", flush=True)
+    print("\n| hardware | joint-lqg: RMS / max [um] | dob-hw: RMS / max [um] |\n|---|---|---|")
+    for hw in args.hardware.split(","):
+        cells = []
+        for ctl in (JointLqg, "dob-hw"):
+            s = summarize(run(RunSpec(case=2, controller=ctl, hardware=hw, forces=True, seed=0)))
+            cells.append(f"{s['rms_error_mm'] * 1e3:.2f} / {s['max_error_mm'] * 1e3:.1f}")
+        print(f"| {hw} | {cells[0]} | {cells[1]} |", flush=True)
     return 0
 
 
