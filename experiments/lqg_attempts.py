@@ -28,9 +28,9 @@ from scipy.linalg import expm, solve_discrete_are
 
 from vgt7sim import Action, Diagnostic, Option, RunSpec, run, summarize
 from vgt7sim.control.cfc import ComputedForceControl
-from vgt7sim.control.hdob import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, HardwareObserverControl, _Group
+from vgt7sim.control.hdob import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, HardwareObserverControl, _Group, _within
 from vgt7sim.control.linear import joint_plant, loop_systems, margins
-from vgt7sim.control.sampled import sampled_plant
+from vgt7sim.control.sampled import continuous_plant, sampled_plant
 from vgt7sim.errors import DivergenceError
 from vgt7sim.sim.spec import controller_model, make_controller
 
@@ -38,18 +38,25 @@ from vgt7sim.sim.spec import controller_model, make_controller
 JOINT_WEIGHT, TWIST_LEVER = 1e-2, 0.1
 
 
-def period_cost(ac: np.ndarray, bc: np.ndarray, period: float, delay: int, weight: np.ndarray, scale: np.ndarray):
-    """``int_0^T q^T W q dt`` over a period as ``z^T Q z + 2 z^T N u + u^T R u`` of the sampled plant's scaled state
-    (Van Loan's integral of the held command's response)."""
-    n = ac.shape[0]
-    m = n + 7
+def period_integral(ac: np.ndarray, bc: np.ndarray, weight: np.ndarray, period: float) -> np.ndarray:
+    """Van Loan's integral ``int_0^T [x; u]^T diag(W, 0) [x; u] dt`` of ``x' = Ac x + Bc u`` from ``[x0; u]``, ``u``
+    held: the symmetric matrix of that quadratic form (``weight`` W on the first states)."""
+    n, m = ac.shape[0], ac.shape[0] + bc.shape[1]
     f = np.zeros((m, m))
     f[:n, :n], f[:n, n:] = ac, bc
     qbig = np.zeros((m, m))
-    qbig[:7, :7] = weight
+    k = weight.shape[0]
+    qbig[:k, :k] = weight
     e = expm(np.block([[-f.T, qbig], [np.zeros((m, m)), f]]) * period)
     w = e[m:, m:].T @ e[:m, m:]
-    w = 0.5 * (w + w.T)
+    return 0.5 * (w + w.T)
+
+
+def period_cost(ac: np.ndarray, bc: np.ndarray, period: float, delay: int, weight: np.ndarray, scale: np.ndarray):
+    """``int_0^T q^T W q dt`` over a period as ``z^T Q z + 2 z^T N u + u^T R u`` of the sampled plant's scaled state
+    (:func:`period_integral`)."""
+    n = ac.shape[0]
+    w = period_integral(ac, bc, weight, period)
     size = n + 7 * delay
     q, nn, r = np.zeros((size, size)), np.zeros((size, 7)), np.zeros((7, 7))
     if delay == 0:
@@ -90,14 +97,8 @@ class Design:
         s = solve_discrete_are(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v)
         self.L = s @ self.Cz.T @ np.linalg.inv(self.Cz @ s @ self.Cz.T + v)
         # the gain: the period's tip error against the force, each actuator's by its limit
-        ac = np.zeros((n - 7 * self.delay, n - 7 * self.delay))
-        bc = np.zeros((ac.shape[0], 7))
-        ac[:7, 7:14] = np.eye(7)
-        ac[7:14, 7:14] = -inv @ np.diag(viscous)
-        for i, j in enumerate(lagged):
-            ac[7 + j, 14 + i], ac[14 + i, 14 + i], bc[14 + i, j] = 1.0, -1.0 / self.lag[j], 1.0 / self.lag[j]
-        for j in np.flatnonzero(self.lag <= 0):
-            bc[7 + j, j] = 1.0
+        ac, bc = continuous_plant(mass, np.diag(viscous), self.lag)
+        bc = bc[:, :7]  # the command's columns
         weight = jac.T @ jac
         weight += JOINT_WEIGHT * np.trace(weight[:6, :6]) / 6.0 * np.diag([1.0] * 6 + [0.0])
         weight[6, 6] += TWIST_LEVER**2
@@ -132,10 +133,6 @@ class Design:
         big[n:, n:] = pre @ (self.Az + self.Bz @ kz) + self.L @ plant.C @ plant.B @ kz
         big[n:, :n] = self.L @ plant.C @ plant.A
         return float(np.abs(np.linalg.eigvals(big)).max())
-
-
-def _within(low: float, high: float):
-    return lambda x: None if low <= x <= high else f"must be in [{low:g}, {high:g}]"
 
 
 class CoupledLqg(ComputedForceControl):
@@ -200,7 +197,7 @@ COMMAND_WEIGHTS = tuple(10.0 ** -x for x in np.arange(6.0, 13.01, 0.25)[::-1])
 
 def period_gain(tau: float, period: float, weight: float) -> np.ndarray:
     """One joint's LQR gain (its design model, :func:`~vgt7sim.control.linear.joint_plant`) for the cost
-    ``int_0^T q(t)^2 dt + weight a^2 T`` per period (Van Loan's integral, as :func:`period_cost`)."""
+    ``int_0^T q(t)^2 dt + weight a^2 T`` per period (:func:`period_integral`)."""
     lag = tau > 0
     n = 3 if lag else 2
     ac, bc = np.zeros((n, n)), np.zeros((n, 1))
@@ -209,14 +206,7 @@ def period_gain(tau: float, period: float, weight: float) -> np.ndarray:
         ac[1, 2], ac[2, 2], bc[2, 0] = 1.0, -1.0 / tau, 1.0 / tau
     else:
         bc[1, 0] = 1.0
-    m = n + 1
-    f = np.zeros((m, m))
-    f[:n, :n], f[:n, n:] = ac, bc
-    qbig = np.zeros((m, m))
-    qbig[0, 0] = 1.0
-    e = expm(np.block([[-f.T, qbig], [np.zeros((m, m)), f]]) * period)
-    w = e[m:, m:].T @ e[:m, m:]
-    w = 0.5 * (w + w.T)
+    w = period_integral(ac, bc, np.eye(1), period)
     a, b = joint_plant(tau, period)
     r = w[n:, n:] + weight * period
     p = solve_discrete_are(a, b, w[:n, :n], r, s=w[:n, n:])

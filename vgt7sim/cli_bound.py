@@ -4,12 +4,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
-from vgt7sim.files import atomic_write_text
+from vgt7sim.files import atomic_write_json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -70,6 +69,6 @@ def bound_table(bounds: list) -> str:
     return "\n".join(out)
 
 
-def write_bounds(bounds: list, path) -> object:
+def write_bounds(bounds: list, path) -> Path:
     """The bounds as JSON (atomically)."""
-    return atomic_write_text(path, json.dumps([b.as_dict() for b in bounds], indent=1, default=str) + "\n")
+    return atomic_write_json(path, [b.as_dict() for b in bounds])

@@ -73,7 +73,8 @@ def lqg_cost(sys: Sampled, w: np.ndarray, filt, r: np.ndarray, hold: float = 1e-
             ill conditioned at this weight: the caller drops it).
     """
     q = sys.Cz.T @ sys.Cz
-    q[:7, :7] += hold * np.trace(q) * np.eye(7)  # the joints the tip does not see, held (:data:`HOLDS`)
+    held = hold * np.trace(q)
+    q[:7, :7] += held * np.eye(7)  # the joints the tip does not see, held (:data:`HOLDS`)
     p = solve_discrete_are(sys.A, sys.B, q, r)
     k = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A)
     sigma_f, gain, omega = filt
@@ -86,7 +87,7 @@ def lqg_cost(sys: Sampled, w: np.ndarray, filt, r: np.ndarray, hold: float = 1e-
     force = sys.mass @ k @ est @ k.T @ sys.mass.T
     if not np.any(omega):  # full information: the Riccati's own value, a second computation of the same number
         riccati = float(np.trace(p @ drive)) - float(np.trace(r @ k @ est @ k.T))
-        if not math.isclose(riccati, tip + hold * np.trace(q) * np.trace(est[:7, :7]), rel_tol=1e-5):
+        if not math.isclose(riccati, tip + held * np.trace(est[:7, :7]), rel_tol=1e-5):
             raise np.linalg.LinAlgError(f"Riccati {riccati:.6g} against Lyapunov {tip:.6g}")
     return tip, force, k
 
@@ -125,13 +126,12 @@ def single_joint_bound(period: float, delay: int, tau: float, friction: float = 
     if any(abs(z.imag) > 1e-9 for z in outside):
         raise ParameterError("single_joint_bound: a complex sampling zero outside the unit circle is not handled")
     series = np.array([1.0])
-    length = 1
     for z in outside:
         al = 1.0 / float(z.real)
         k = max(8, int(math.ceil(40.0 / -math.log(abs(al)))))
         phi_inv = np.concatenate([[-al], (1.0 - al * al) * al ** np.arange(k)])
         series = np.convolve(series, phi_inv)
-        length = len(series)
+    length = len(series)
     eta, x = [], g.copy()
     for _ in range(length + delay + 2):
         eta.append(float(c @ x))
@@ -382,19 +382,19 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
     period = spec.settings.control_period
     plan = plan_run(spec)
     model = plant_model(spec)
+    picks = instants_of(plan, stats, points)
     instants = [dataclasses.replace(_instant(model, plan, k, stats, info, period, spec.settings.substeps), weight=w)
-                for k, w in instants_of(plan, stats, points)]
-    ks = [int(round(i.t * plan.rate_hz)) for i in instants]
+                for k, w in picks]
+    ks = [k for k, _ in picks]
     nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)
     limit = np.asarray(info.force_limit, dtype=float)
     budget = np.where(np.isfinite(limit), (limit + nominal) ** 2, np.inf)
     if force_budget is not None:
         try:
-            given = np.asarray(force_budget, dtype=float) if np.ndim(force_budget) <= 1 else np.zeros(0)
+            given = np.broadcast_to(np.asarray(force_budget, dtype=float), (7,))
         except (TypeError, ValueError):
-            given = np.zeros(0)
-        given = np.broadcast_to(given, (7,)) if given.size in (1, 7) else np.zeros(0)
-        if given.size != 7 or not (np.all(given > 0) and not np.isnan(given).any()):
+            given = np.zeros(7)
+        if not (given > 0).all():  # NaN too
             raise ParameterError(f"bound force_budget must be 7 numbers > 0 [N, N m] (or one), got {force_budget!r}")
         budget = given**2
     parts, use, exact, lateral = dict.fromkeys(PARTS, 0.0), math.nan, 0.0, None
@@ -413,9 +413,8 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
 def _lateral(instants: list[Instant], axis: np.ndarray, budget: np.ndarray) -> float:
     """The bound on the RMS error across ``axis`` [um]: the tip error projected on the plane across it."""
     across = np.eye(3) - np.outer(axis, axis)
-    moved = [Instant(i.t, {**i.systems, "sensor": Sampled(**{**i.systems["sensor"].__dict__,
-                                                                "Cz": across @ i.systems["sensor"].Cz})},
-                     i.w, i.filters) for i in instants]
+    moved = [dataclasses.replace(i, systems={**i.systems, "sensor": dataclasses.replace(
+        i.systems["sensor"], Cz=across @ i.systems["sensor"].Cz)}) for i in instants]
     return math.sqrt(dual_bound(moved, "sensor", budget)[0]) * 1e6
 
 

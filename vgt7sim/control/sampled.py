@@ -1,5 +1,5 @@
 """The seven joints' sampled linear plant, coupled: what the minimum-variance bound (:mod:`vgt7sim.analysis.bound`)
-and the ``lqg`` controller (:mod:`vgt7sim.control.lqg`) are computed on.
+is computed on, and the coupled LQG of ``experiments/lqg_attempts.py`` designed on.
 
 Each joint ``q'' = f - M^-1 C_f q' + d`` (acceleration units), the drive's force ``f`` behind the command through
 its first-order lag (none where the lag is 0), the command D whole periods late (its queue part of the state), the
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
-__all__ = ["Sampled", "filter_covariance", "sampled_plant"]
+__all__ = ["Sampled", "continuous_plant", "filter_covariance", "sampled_plant"]
 
 
 @dataclass(frozen=True)
@@ -41,24 +41,14 @@ def sampled_plant(mass: np.ndarray, jac: np.ndarray, friction: np.ndarray, lag: 
     lag = np.asarray(lag, dtype=float)
     lagged = np.flatnonzero(lag > 0)
     n = 14 + len(lagged)
-    inv = np.linalg.inv(mass)
-    ac, bc = np.zeros((n, n)), np.zeros((n, 14))
-    ac[:7, 7:14] = np.eye(7)
-    ac[7:14, 7:14] = -inv @ friction
-    bc[7:14, 7:14] = np.eye(7)
-    for i, j in enumerate(lagged):
-        ac[7 + j, 14 + i] = 1.0
-        ac[14 + i, 14 + i] = -1.0 / lag[j]
-        bc[14 + i, j] = 1.0 / lag[j]
-    for j in np.flatnonzero(lag <= 0):
-        bc[7 + j, j] = 1.0
     if substeps is None:
+        ac, bc = continuous_plant(mass, friction, lag)
         big = np.zeros((n + 14, n + 14))
         big[:n, :n], big[:n, n:] = ac, bc
         e = expm(big * period)
         a, b, g = e[:n, :n], e[:n, n:n + 7], e[:n, n + 7:]
     else:
-        a, b, g = _euler(inv @ friction, lag, lagged, period, substeps)
+        a, b, g = _euler(np.linalg.solve(mass, friction), lag, lagged, period, substeps)
     size = n + 7 * delay
     aa, ba, ga = np.zeros((size, size)), np.zeros((size, 7)), np.zeros((size, 7))
     aa[:n, :n], ga[:n] = a, g
@@ -77,6 +67,25 @@ def sampled_plant(mass: np.ndarray, jac: np.ndarray, friction: np.ndarray, lag: 
     cz[:, :7] = jac
     s, si = np.diag(scale), np.diag(1.0 / scale)
     return Sampled(si @ aa @ s, si @ ba, si @ ga, c @ s / period**2, cz @ s, mass, delay)
+
+
+def continuous_plant(mass: np.ndarray, friction: np.ndarray, lag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(Ac, Bc)`` of the continuous plant on ``[q, v, f]`` (``f``: the lagged joints' forces only), inputs the
+    command and the disturbance (7 + 7), as :func:`sampled_plant` samples it."""
+    lag = np.asarray(lag, dtype=float)
+    lagged = np.flatnonzero(lag > 0)
+    n = 14 + len(lagged)
+    ac, bc = np.zeros((n, n)), np.zeros((n, 14))
+    ac[:7, 7:14] = np.eye(7)
+    ac[7:14, 7:14] = -np.linalg.solve(mass, friction)
+    bc[7:14, 7:14] = np.eye(7)
+    for i, j in enumerate(lagged):
+        ac[7 + j, 14 + i] = 1.0
+        ac[14 + i, 14 + i] = -1.0 / lag[j]
+        bc[14 + i, j] = 1.0 / lag[j]
+    for j in np.flatnonzero(lag <= 0):
+        bc[7 + j, j] = 1.0
+    return ac, bc
 
 
 def filter_covariance(sys: Sampled, w: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
