@@ -239,6 +239,7 @@ PACKAGE_ORDER = (
     ("vgt7sim.analysis", "vgt7sim.calibration", "vgt7sim.validation"),
     ("vgt7sim.output",),
     ("vgt7sim.studies",),
+    ("vgt7sim.gym",),
     ("vgt7sim.kernels", "vgt7sim.cli", "vgt7sim.cli_bound", "vgt7sim.cli_calibrate", "vgt7sim.cli_replay",
      "vgt7sim.__main__", "vgt7sim"),
 )

@@ -133,6 +133,7 @@ class ClosedLoop:
         res = self.resolved
         self.plant.reset(self.plan.q[0] + self._start_shift if self._start_shift.any() else self.plan.q[0])
         self.k = 0
+        self._observed: tuple[int, Observation] | None = None
         self.force_rng = np.random.default_rng(self._seeds[0])
         self.sensor_rng = np.random.default_rng(self._seeds[2])
         self.controller = make_controller(self.spec, self.model, np.random.default_rng(self._seeds[1]))
@@ -153,6 +154,7 @@ class ClosedLoop:
     def set_state(self, state: LoopState) -> None:
         """Restore a snapshot of :meth:`get_state` (the controller is left as it is)."""
         self.k = state.k
+        self._observed = None
         self.plant.set_state(state.plant)
         self.force_rng.bit_generator.state = state.force_rng
         self.sensor_rng.bit_generator.state = state.sensor_rng
@@ -181,11 +183,16 @@ class ClosedLoop:
     def observation(self) -> Observation:
         """What the controller sees at sample k: the measured joints and the desired motion, every array read-only
         (a controller that writes into its observation gets an error: it cannot reach the sensor's, the plan's or
-        the loop's state)."""
+        the loop's state). The sensor measures once per sample: asked again before :meth:`advance`, this returns
+        the same observation, and :meth:`advance` acts on it."""
         k = self.k
+        if self._observed is not None and self._observed[0] == k:
+            return self._observed[1]
         q, qd = self.measure()
-        return Observation(t=self.plant.time, q=_read_only(q), qd=_read_only(qd), q_des=self._q[k], qd_des=self._qd[k],
-                           qdd_des=self._qdd[k], r_des=self._r[k])
+        obs = Observation(t=self.plant.time, q=_read_only(q), qd=_read_only(qd), q_des=self._q[k], qd_des=self._qd[k],
+                          qdd_des=self._qdd[k], r_des=self._r[k])
+        self._observed = (k, obs)
+        return obs
 
     def _tool_force(self, t: float) -> ToolForce:
         """The task's force on the tool this period, checked: a (3,) finite force [N] in a ToolForce."""

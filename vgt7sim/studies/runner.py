@@ -18,7 +18,7 @@ import json
 import re
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -42,34 +42,40 @@ from vgt7sim.studies.spec import METRICS, Study, Trial
 _PLANS = PlanCache(size=1)
 
 
+def trial_spec(study_dict: Mapping[str, Any], trial: Trial) -> RunSpec:
+    """The run of one trial of a study (``Study.as_dict()``): the plant, the controller's model and the hardware
+    each is told, perturbed by the trial's levels as the study's ``perturb`` says."""
+    target = study_dict["perturb"]
+    case, duration = study_dict["case"], study_dict.get("duration")
+    nominal = Params.nominal()
+    perturbed = perturb(nominal, trial.levels)
+    calibrated = study_dict.get("model_params")
+    model = nominal if calibrated is None else load_model_params(calibrated)
+    base = load_hardware(study_dict.get("hardware", "ideal"))
+    changed = perturb_hardware(base, trial.levels)
+    plant_params, model_params = {"plant": (perturbed, model), "model": (nominal, perturb(model, trial.levels)),
+                                  "both": (perturbed, perturb(model, trial.levels))}[target]
+    drive = None if calibrated is None else load_model_drive(calibrated)  # the drive identified: told to it
+    told = base if drive is None else base.with_part(base.find(Drive), drive)
+    told_changed = changed if drive is None else perturb_hardware(told, trial.levels)
+    hardware, believed = {"plant": (changed, told), "model": (base, told_changed),
+                          "both": (changed, told_changed)}[target]
+    if target != "plant" and any(changed.encoder_offset):  # encoder offsets the model believes: it corrects by them
+        model_params = model_params.replace(encoder_offset=changed.encoder_offset)
+    return RunSpec(case=case, controller=trial.controller, forces=study_dict["forces"], seed=trial.seed,
+                   plant_params=plant_params, model_params=model_params, duration=duration,
+                   path=study_dict.get("path"), task=study_dict.get("task"), hardware=hardware,
+                   controller_hardware=None if believed is hardware else believed)
+
+
 def run_trial(study_dict: dict[str, Any], trial_dict: dict[str, Any]) -> dict[str, Any]:
     """Run one trial and return its row (picklable in and out: runs in workers and on Dask)."""
     trial = Trial(**trial_dict)
-    target = study_dict["perturb"]
-    case, duration = study_dict["case"], study_dict["duration"]
     row: dict[str, Any] = {"trial": trial.id, "index": trial.index, "controller": trial.controller,
                            **{f"level_{k}": v for k, v in trial.levels.items()}}
     start = time.perf_counter()
     try:
-        nominal = Params.nominal()
-        perturbed = perturb(nominal, trial.levels)
-        calibrated = study_dict.get("model_params")
-        model = nominal if calibrated is None else load_model_params(calibrated)
-        base = load_hardware(study_dict.get("hardware", "ideal"))
-        changed = perturb_hardware(base, trial.levels)
-        plant_params, model_params = {"plant": (perturbed, model), "model": (nominal, perturb(model, trial.levels)),
-                                      "both": (perturbed, perturb(model, trial.levels))}[target]
-        drive = None if calibrated is None else load_model_drive(calibrated)  # the drive identified: told to it
-        told = base if drive is None else base.with_part(base.find(Drive), drive)
-        told_changed = changed if drive is None else perturb_hardware(told, trial.levels)
-        hardware, believed = {"plant": (changed, told), "model": (base, told_changed),
-                              "both": (changed, told_changed)}[target]
-        if target != "plant" and any(changed.encoder_offset):  # encoder offsets the model believes: it corrects by them
-            model_params = model_params.replace(encoder_offset=changed.encoder_offset)
-        spec = RunSpec(case=case, controller=trial.controller, forces=study_dict["forces"], seed=trial.seed,
-                       plant_params=plant_params, model_params=model_params, duration=duration,
-                       path=study_dict.get("path"), task=study_dict.get("task"), hardware=hardware,
-                       controller_hardware=None if believed is hardware else believed)
+        spec = trial_spec(study_dict, trial)
         s = summarize(run(spec, plan=_PLANS.get(spec)))
         row.update({m: s[m] for m in METRICS})
         for column in s["task_table"] if s["task_metrics"] is not None else ():

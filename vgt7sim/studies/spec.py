@@ -7,6 +7,7 @@ import hashlib
 import json
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -218,11 +219,8 @@ class Study:
         if self.kind == "sweep":
             points = [{self.factor: float(lv)} for lv in self.levels]  # type: ignore[dict-item]
         else:
-            rng = np.random.default_rng(np.random.SeedSequence([self.seed, 1]))
-            points = []
-            for _ in range(self.samples):
-                points.append({name: _whole(factor(name), d.sample(rng, factor(name).low, factor(name).high))
-                               for name, d in self.distributions.items()})
+            rng = sampler(self.seed)
+            points = [draw_levels(self.distributions, rng) for _ in range(self.samples)]
         out = []
         for i, lv in enumerate(points):
             for c in self.controllers:
@@ -260,6 +258,18 @@ def _check_within(name: str, d: Distribution) -> None:
             f"normal (mean {d.mean:g}, std {d.std:g}: its draws reach [{lo:g}, {hi:g}] to 4 std)"
         raise StudyFileError(f"{name}: the {what} reaches outside the factor's range [{f.low:g}, {f.high:g}] {f.unit}, "
                              "where its draws would be clipped; narrow it")
+
+
+def sampler(seed: int) -> np.random.Generator:
+    """The random stream of a Monte Carlo study with ``seed``: sample i is the i-th :func:`draw_levels` from it."""
+    return np.random.default_rng(np.random.SeedSequence([seed, 1]))
+
+
+def draw_levels(distributions: Mapping[str, Distribution], rng: np.random.Generator) -> dict[str, float]:
+    """One Monte Carlo sample: each factor's level drawn from its distribution, in the order given, within the
+    factor's range (a whole number for an integer factor)."""
+    return {name: _whole(factor(name), d.sample(rng, factor(name).low, factor(name).high))
+            for name, d in distributions.items()}
 
 
 def _whole(f, level: float) -> float:

@@ -1,0 +1,309 @@
+"""A Gymnasium environment on the closed loop: the policy is the controller, or a residual on a shipped one.
+
+Each :meth:`TrackEnv.step` is one control period of :class:`~vgt7sim.sim.loop.ClosedLoop`, the loop that
+:func:`vgt7sim.run` steps: the same sensor, hardware, task forces and plant, so an episode whose residual is zero is
+``vgt7sim run`` of the same task, hardware, controller and seed, error for error. The plant is stepped by that loop
+at the control period, not by Gymnasium's ``MujocoEnv`` (whose ``frame_skip`` steps of ``mj_step`` know nothing of
+the hardware or of the loop's constraints).
+
+Seeds. ``reset(seed=s)`` starts a Monte Carlo study with seed ``s``: episode i after it (the seeded reset is episode
+0, each reset without a seed the next) draws the mismatch levels of the study's sample i
+(:func:`vgt7sim.studies.spec.draw_levels` from :func:`~vgt7sim.studies.spec.sampler`) and runs with seed ``s + i``
+(the task's forces, the sensor's noise, the controller's own stream). A first reset without a seed draws ``s``
+from Gymnasium's ``np_random``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from vgt7sim.control.base import Action, Observation
+from vgt7sim.errors import DivergenceError, ParameterError, StudyFileError, UnknownNameError
+from vgt7sim.params import Params
+from vgt7sim.sim.loop import ClosedLoop
+from vgt7sim.sim.plans import PlanCache
+from vgt7sim.sim.spec import RunSpec
+from vgt7sim.studies.runner import trial_spec
+from vgt7sim.studies.spec import TARGETS, Distribution, Study, Trial, draw_levels, sampler
+
+#: The observation's entries, in order: name -> its slice of the flat vector (39,).
+LAYOUT: dict[str, slice] = {}
+_SIZES = (("t", 1), ("q", 7), ("qd", 7), ("q_des", 7), ("qd_des", 7), ("qdd_des", 7), ("r_des", 3))
+_at = 0
+for _name, _n in _SIZES:
+    LAYOUT[_name] = slice(_at, _at + _n)
+    _at += _n
+OBSERVATION_SIZE = _at
+#: Action bounds where the hardware has no force limit [N per leg, N m for the twist].
+UNLIMITED_BOUND = (1000.0, 100.0)
+#: The farthest the tip goes from the base frame's origin in any observation [m] (the robot is under 1 m tall).
+TIP_BOUND = 2.0
+_SEED_SPAN = 2**63
+
+
+@dataclass(frozen=True)
+class _Given:
+    """The policy's force as a controller, for one period."""
+
+    force: np.ndarray
+    name: str = "policy"
+
+    def step(self, obs: Observation) -> Action:
+        return Action(self.force)
+
+
+class _Residual:
+    """A shipped controller's force plus the policy's residual, for one period."""
+
+    __slots__ = ("base", "base_force", "name", "residual")
+
+    def __init__(self, base, residual: np.ndarray) -> None:
+        self.base, self.residual, self.name = base, residual, base.name
+        self.base_force: np.ndarray | None = None
+
+    def step(self, obs: Observation) -> Action:
+        action = self.base.step(obs)
+        self.base_force = np.asarray(action.force, float)
+        return Action(self.base_force + self.residual, action.diagnostics)
+
+
+def _distribution(name: str, d: object) -> Distribution:
+    if isinstance(d, Distribution):
+        return d
+    if isinstance(d, tuple | list) and len(d) == 3 and d[0] in ("normal", "uniform"):
+        kind, a, b = d
+        return Distribution.normal(a, b) if kind == "normal" else Distribution.uniform(a, b)
+    raise ParameterError(f"mismatch[{name!r}] = {d!r}: expected a vgt7sim.studies.spec.Distribution, "
+                         "('normal', mean, std) or ('uniform', low, high) in the factor's unit")
+
+
+class TrackEnv(gymnasium.Env):
+    """Track a task's path under a hardware profile; one step is one control period.
+
+    Args:
+        task: a task (a shipped task's name, a task file, ``FILE.py:Class`` or a Task); None: the case's path.
+        case: the case study (1 or 2): the path without a task, and the gains and settings of the controllers.
+        forces: apply the task's forces to the plant (the case's eq 16 forces, a task's own).
+        hardware: the hardware profile (a name, a ``.toml`` file or a Hardware). Under a profile with encoders the
+            observation is what they count; the truth is in ``info``.
+        residual: None: the action is the actuator forces; a shipped controller's name (``"dob-hw"``): the action
+            is added to that controller's force.
+        controller_options: the residual controller's options.
+        mismatch: factor -> distribution (:data:`vgt7sim.studies.factors.FACTORS`; a
+            :class:`~vgt7sim.studies.spec.Distribution` or ``("normal", mean, std)`` / ``("uniform", low, high)``):
+            a fresh draw at each reset, as a Monte Carlo study draws its samples.
+        perturb: what the draw perturbs: ``plant``, ``model`` or ``both`` (:class:`~vgt7sim.studies.spec.Study`).
+        force_weight: the weight of the force penalty in the reward.
+        error_scale: the tip error that costs 1 per step [m].
+        action_bound: the action's bound per actuator (7,) or one number [N, N m]; None: the hardware's force
+            limit where it has one, :data:`UNLIMITED_BOUND` where not.
+        duration: end the episode after this many seconds (None: at the path's end).
+        render_mode: None or ``"rgb_array"`` (the offscreen renderer; set ``MUJOCO_GL=egl`` without a display).
+        width, height, camera: the rendered frame.
+
+    Reward of a step from t_k to t_k+1: ``-|e_k+1| / error_scale - force_weight * mean((F_k / bound)^2)``, with
+    ``e`` the true tip error and ``F`` the force commanded (residual included). A divergence (a runaway, a
+    non-finite force, a configuration that cannot be assembled) terminates the episode and costs what the runaway
+    bound would cost to the path's end, ``(steps left + 1) * runaway_tip_error / error_scale``, so that diverging
+    never pays. The path's end (or ``duration``) truncates it.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 1000}
+
+    def __init__(self, task: object = None, case: int = 2, forces: bool = True, hardware: object = "industrial", *,
+                 residual: str | None = None, controller_options: Mapping[str, object] | None = None,
+                 mismatch: Mapping[str, object] | None = None, perturb: str = "plant", force_weight: float = 0.0,
+                 error_scale: float = 1e-3, action_bound: object = None, duration: float | None = None,
+                 render_mode: str | None = None, width: int = 640, height: int = 480, camera: str = "front") -> None:
+        if residual is not None and not isinstance(residual, str):
+            raise ParameterError(f"residual must be None (the action is the force) or a shipped controller's name, "
+                                 f"got {residual!r}")
+        if perturb not in TARGETS:
+            raise UnknownNameError("perturb target", perturb, TARGETS)
+        for name, v in (("force_weight", force_weight), ("error_scale", error_scale)):
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0 or (
+                    name == "error_scale" and v == 0):
+                raise ParameterError(f"{name} must be a finite number {'> 0 [m]' if name == 'error_scale' else '>= 0'}"
+                                     f", got {v!r}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise UnknownNameError("render mode", render_mode, self.metadata["render_modes"])
+        self.residual = residual
+        base = RunSpec(case=case, controller=residual or "cfc", controller_options=dict(controller_options or {}),
+                       forces=forces, hardware=hardware, task=task, duration=duration)
+        res = base.validate()
+        self._distributions = {str(k): _distribution(str(k), d) for k, d in (mismatch or {}).items()}
+        if self._distributions:
+            try:
+                Study(kind="montecarlo", case=res.task.case, controllers=("cfc",), perturb=perturb,
+                      distributions=self._distributions, samples=1).validate()
+            except StudyFileError as exc:
+                raise ParameterError(f"mismatch: {exc}") from None
+        self._study = {"perturb": perturb, "case": case, "forces": forces, "duration": duration, "task": task,
+                       "hardware": res.hardware}
+        self._base, self._options = base, dict(controller_options or {})
+        self.force_weight, self.error_scale = float(force_weight), float(error_scale)
+        self.dt = base.settings.control_period
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        self.render_mode, self._render_args = render_mode, (width, height, camera)
+        self.bound = self._action_bound(action_bound, res.hardware.info().force_limit)
+        self.action_space = spaces.Box(-self.bound, self.bound, dtype=np.float64)
+        self.observation_space = self._observation_space(Params.nominal(), res.path.t_span[1], base.settings)
+        self._plans = PlanCache(size=2)
+        self._loop: ClosedLoop | None = None
+        self._sampler: np.random.Generator | None = None
+        self._scene = None
+        self._done = True
+
+    # ------------------------------------------------------------------ spaces
+    @staticmethod
+    def _action_bound(bound: object, limit) -> np.ndarray:
+        if bound is None:
+            default = np.array([UNLIMITED_BOUND[0]] * 6 + [UNLIMITED_BOUND[1]])
+            return np.where(np.isfinite(limit), limit, default).astype(float) if limit is not None else default
+        try:
+            b = np.broadcast_to(np.asarray(bound, dtype=float), (7,)).copy()
+        except (TypeError, ValueError):
+            b = None
+        if b is None or not (np.isfinite(b).all() and (b > 0).all()):
+            raise ParameterError(f"action_bound must be one number or 7, finite and > 0 [N, N m], got {bound!r}")
+        return b
+
+    @staticmethod
+    def _observation_space(p: Params, t_end: float, settings) -> spaces.Box:
+        """Finite bounds: the joints within their limits widened by twice the runaway margin (the loop stops a
+        run beyond one margin), rates within a full range per period (per period squared)."""
+        span = p.upper - p.lower
+        margin = 2 * settings.runaway_joint_margin * span
+        rate = span / settings.control_period
+        lo = np.concatenate([[0.0], p.lower - margin, -rate, p.lower - margin, -rate, -rate / settings.control_period,
+                             [-TIP_BOUND] * 3])
+        hi = np.concatenate([[t_end + 1.0], p.upper + margin, rate, p.upper + margin, rate,
+                             rate / settings.control_period, [TIP_BOUND] * 3])
+        return spaces.Box(lo, hi, dtype=np.float64)
+
+    # ------------------------------------------------------------------ episodes
+    def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
+        """A new episode (see the module's docstring for the seeds). ``options={"levels": {factor: level}}`` runs
+        those levels instead of a draw."""
+        super().reset(seed=seed)
+        if seed is not None or self._sampler is None:
+            self._seed = int(seed) if seed is not None else int(self.np_random.integers(2**31))
+            self._sampler, self._episode = sampler(self._seed), 0
+        else:
+            self._episode += 1
+        levels = draw_levels(self._distributions, self._sampler) if self._distributions else {}
+        if options and "levels" in options:
+            levels = {str(k): float(v) for k, v in dict(options["levels"]).items()}
+        run_seed = (self._seed + self._episode) % _SEED_SPAN
+        trial = Trial(index=self._episode, controller=self.residual or "cfc", levels=levels, seed=run_seed)
+        spec = trial_spec(self._study, trial)
+        if self._options:
+            spec = _with_options(spec, self._options)
+        plan = self._plans.get(spec)
+        self._loop = ClosedLoop(spec, plan)
+        self._n = len(plan) if spec.duration is None else min(len(plan), int(math.floor(spec.duration / self.dt
+                                                                                          + 1e-9)) + 1)
+        self._levels, self._done, self._trace = levels, False, [self._loop.plant.tip]
+        error = self._error()
+        return self._observe(), self._info(error, None, None)
+
+    def step(self, action):
+        if self._loop is None or self._done:
+            raise ParameterError("the episode has ended (terminated or truncated) or not begun: call reset()")
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            a = np.full(1, np.nan)
+        if a.shape != (7,) or not np.isfinite(a).all():
+            raise ParameterError(f"action must be 7 finite forces [N, N m] (the action space {self.action_space}), "
+                                 f"got {action!r}")
+        loop = self._loop
+        ctl = _Given(a) if self.residual is None else _Residual(loop.controller, a)
+        try:
+            step = loop.advance(ctl)
+        except DivergenceError as exc:
+            self._done = True
+            left = self._n - 1 - loop.k
+            cost = (left + 1) * loop.spec.settings.runaway_tip_error / self.error_scale
+            info = self._info(math.nan, None, ctl)
+            info["failure"] = str(exc)
+            return self._last_obs.copy(), -cost, True, False, info
+        error = self._error()
+        command = np.asarray(step.action.force, float) / self.bound
+        reward = -error / self.error_scale
+        if self.force_weight:
+            reward -= self.force_weight * float(command @ command) / 7.0
+        truncated = loop.k >= self._n - 1
+        self._done = truncated
+        if self.render_mode is not None:
+            self._trace.append(loop.plant.tip)
+        return self._observe(), reward, False, truncated, self._info(error, step, ctl)
+
+    def _error(self) -> float:
+        """The true tip error now [m], as the run's recorder computes it."""
+        gap = self._loop.plan.r[self._loop.k] - self._loop.plant.tip
+        return math.sqrt(float(gap.dot(gap)))
+
+    def _observe(self) -> np.ndarray:
+        o = self._loop.observation()
+        vec = np.concatenate([[o.t], o.q, o.qd, o.q_des, o.qd_des, o.qdd_des, o.r_des])
+        box = self.observation_space
+        self._last_obs = np.minimum(np.maximum(vec, box.low), box.high)  # a run stops well inside (the docstring)
+        return self._last_obs.copy()
+
+    def _info(self, error: float, step, ctl) -> dict[str, Any]:
+        loop = self._loop
+        plant = loop.plant
+        info = {"t": plant.time, "error": error, "q": plant.q.copy(), "qd": plant.qd.copy(), "tip": plant.tip.copy(),
+                "r_des": loop.plan.r[loop.k].copy(), "levels": dict(self._levels), "seed": loop.spec.seed,
+                "episode": self._episode}
+        if step is not None:
+            info["force_command"] = np.asarray(step.action.force, float)
+            info["force_applied"] = np.asarray(step.applied, float)
+            if isinstance(ctl, _Residual):
+                info["force_base"] = ctl.base_force.copy()
+        return info
+
+    # ------------------------------------------------------------------ rendering
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() without render_mode: make the environment with render_mode='rgb_array'")
+            return None
+        if self._loop is None:
+            raise ParameterError("render() before reset(): there is no state to draw")
+        from vgt7sim.output.render import RenderSettings, Scene
+
+        params = self._loop.plant.params
+        if self._scene is None or self._scene[0] is not params:
+            self.close()
+            width, height, camera = self._render_args
+            self._scene = (params, Scene(params, RenderSettings(camera=camera, width=width, height=height)))
+        scene = self._scene[1]
+        scene.set_state(self._loop.plant.qpos)
+        r = self._loop.plan.r
+        path = r[:: max(1, len(r) // 400)]
+        trace = np.asarray(self._trace[:: max(1, len(self._trace) // 400)] + [self._trace[-1]])
+        return scene.frame(path=path, trace=trace)
+
+    def close(self) -> None:
+        if self._scene is not None:
+            self._scene[1].close()
+            self._scene = None
+
+    # ------------------------------------------------------------------ state
+    @property
+    def loop(self) -> ClosedLoop | None:
+        """The episode's closed loop (None before the first reset)."""
+        return self._loop
+
+
+def _with_options(spec: RunSpec, options: Mapping[str, object]) -> RunSpec:
+    return dataclasses.replace(spec, controller_options=dict(options))
