@@ -240,8 +240,8 @@ PACKAGE_ORDER = (
     ("vgt7sim.output",),
     ("vgt7sim.studies",),
     ("vgt7sim.gym",),
-    ("vgt7sim.kernels", "vgt7sim.cli", "vgt7sim.cli_bound", "vgt7sim.cli_calibrate", "vgt7sim.cli_replay",
-     "vgt7sim.__main__", "vgt7sim"),
+    ("vgt7sim.kernels", "vgt7sim.cli", "vgt7sim.cli_bound", "vgt7sim.cli_calibrate", "vgt7sim.cli_crosscheck",
+     "vgt7sim.cli_replay", "vgt7sim.__main__", "vgt7sim"),
 )
 MUTUAL_ROWS = (0, len(PACKAGE_ORDER) - 1)
 

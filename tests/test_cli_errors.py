@@ -173,7 +173,9 @@ CASES = [
     (["mismatch", "{tmp}/good.toml", "--task", "drilling"], "--path, --task and --hardware are for command-line sweeps"),
     # crosscheck, mjcf
     (["crosscheck", "--seed=-3"], "--seed must be a non-negative integer, got -3"),
-    (["crosscheck", "--states", "0"], "--states must be in [1, 100000], got 0"),
+    (["crosscheck", "--states", "0"], "--states must be in [1, 100000] with --engine mujoco, got 0"),
+    (["crosscheck", "--engine", "pinocchio", "--states", "20000"], "--states must be in [1, 10000] with --engine pinocchio"),
+    (["crosscheck", "--engine", "drake"], "invalid choice: 'drake'"),
     (["crosscheck", "--states", "1", "--json", "{tmp}/adir"], "it is a directory, expected a file name"),
     (["crosscheck", "--states", "1", "--json", "{tmp}/report.txt"], "expected a .json file name, got suffix '.txt'"),
     (["mjcf", "--out", "{tmp}/afile"], "it is a file, expected a directory"),

@@ -2,7 +2,8 @@
 
     vgt7sim info                      load the plant and print its summary
     vgt7sim mjcf [--out DIR]          regenerate mjcf/vgt7.xml and mjcf/scene.xml from Params
-    vgt7sim crosscheck [--states N] [--seed S] [--json FILE]   dynamics model vs MuJoCo's inverse dynamics
+    vgt7sim crosscheck [--engine mujoco|pinocchio] [--states N] [--seed S] [--json FILE]
+                                      dynamics model vs MuJoCo's inverse dynamics (or Pinocchio's)
     vgt7sim run [--case 1|2] [--controller NAME|FILE.py:Class] [--task NAME|FILE] [--hardware NAME|FILE]
                 [--forces|--no-forces] [--seed N] [--out DIR] [--render]
                                       the case studies and tasks (default: the main job), table and figures
@@ -26,7 +27,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from vgt7sim import cli_bound, cli_calibrate, cli_replay, gl
+from vgt7sim import cli_bound, cli_calibrate, cli_crosscheck, cli_replay, gl
 from vgt7sim.errors import Interrupts, ParameterError, Terminated, Vgt7Error, stopped_by
 
 
@@ -51,24 +52,6 @@ def _cmd_mjcf(args: argparse.Namespace) -> int:
 
     for path in write_mjcf(check_writable_dir(args.out or MJCF_DIR)):
         print(f"wrote {path}")
-    return 0
-
-
-def _cmd_crosscheck(args: argparse.Namespace) -> int:
-    from vgt7sim.errors import check_seed
-    from vgt7sim.files import atomic_write_json, check_writable_file
-    from vgt7sim.validation.crosscheck import MAX_STATES, crosscheck
-
-    if not 1 <= args.states <= MAX_STATES:
-        raise ParameterError(f"--states must be in [1, {MAX_STATES}], got {args.states}")
-    check_seed(args.seed, "--seed")
-    if args.json:
-        check_writable_file(args.json, suffix=".json")
-    report = crosscheck(states=args.states, seed=args.seed, progress=_progress)
-    print(report.table())
-    if args.json:
-        atomic_write_json(args.json, report.summary())
-        print(f"wrote {args.json}")
     return 0
 
 
@@ -334,11 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("mjcf", help="regenerate the MJCF files from Params")
     p.add_argument("--out", default=None, help="directory (default: ./mjcf)")
     p.set_defaults(func=_cmd_mjcf)
-    p = sub.add_parser("crosscheck", help="compare the virtual-work dynamics model with MuJoCo's inverse dynamics")
-    p.add_argument("--states", type=int, default=200, help="number of random states (default 200)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random states (default 0)")
-    p.add_argument("--json", default=None, help="also write the summary to this JSON file")
-    p.set_defaults(func=_cmd_crosscheck)
+    cli_crosscheck.add_parser(sub)
     _add_run_parser(sub)
     cli_calibrate.add_parser(sub)
     cli_replay.add_parsers(sub)

@@ -55,18 +55,25 @@ def _loop_jacobian(plant: Plant, qpos: np.ndarray) -> np.ndarray:
     return d.efc_J.reshape(d.nefc, m.nv).copy()
 
 
+def loop_drift(plant: Plant, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    """``J-dot q-dot`` (12,) of MuJoCo's loop rows at ``(qpos, qvel)``: a central difference of their Jacobian along
+    ``qvel`` (step :data:`JDOT_STEP`, so an error of order its square). The plant's data is left at ``qpos``."""
+    shifted = []
+    for sign in (1.0, -1.0):
+        qp = qpos.copy()
+        mujoco.mj_integratePos(plant.model, qp, qvel, sign * JDOT_STEP)
+        shifted.append(_loop_jacobian(plant, qp))
+    _loop_jacobian(plant, qpos)
+    return (shifted[0] - shifted[1]) @ qvel / (2.0 * JDOT_STEP)
+
+
 def loop_consistent_acceleration(plant: Plant, qpos: np.ndarray, qvel: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     """All joint accelerations (nv,) whose actuated part is ``qdd`` (7,) and that keep the loops closed, from
     MuJoCo's own constraint equation ``J qacc + J-dot qvel = 0`` (J-dot qvel by a central difference of J along
     ``qvel``): the passive accelerations owe nothing to the closed-form kinematics of the model."""
     m = plant.model
     jac = _loop_jacobian(plant, qpos)
-    shifted = []
-    for sign in (1.0, -1.0):
-        qp = qpos.copy()
-        mujoco.mj_integratePos(m, qp, qvel, sign * JDOT_STEP)
-        shifted.append(_loop_jacobian(plant, qp))
-    jdot_v = (shifted[0] - shifted[1]) @ qvel / (2.0 * JDOT_STEP)
+    jdot_v = loop_drift(plant, qpos, qvel)
     act = plant._act_v
     passive = np.setdiff1d(np.arange(m.nv), act)
     qacc = np.zeros(m.nv)
