@@ -31,6 +31,7 @@ nav:
       - vgt7sim calibrate: guide/calibrate.md
       - vgt7sim identify: guide/identify.md
       - info, mjcf, crosscheck: guide/other.md
+      - Gymnasium environments: guide/gym.md
       - Errors: errors.md
   - Your own parts:
       - A controller: extending/controller.md

@@ -79,7 +79,8 @@ def evaluate(seeds: list[int]) -> list[dict]:
 def cem(iterations: int, population: int, elite: int, seeds: list[int], duration: float, rng) -> tuple[np.ndarray, list]:
     """The cross-entropy method on the 21 residual gains: the mean return over ``seeds``, a diagonal Gaussian."""
     env = gym.make(ID, duration=duration).unwrapped
-    mean, std = np.zeros((3, 7)), np.array([0.5, 2.0, 2.0])[:, None] * np.ones((3, 7))
+    # the first spread: a tenth of dob-hw's own stiffness (about 0.05 N/um per leg), 20 N s/m, 0.3 kg
+    mean, std = np.zeros((3, 7)), np.array([0.005, 0.02, 0.3])[:, None] * np.ones((3, 7))
     history = []
 
     def score(theta):
@@ -91,15 +92,18 @@ def cem(iterations: int, population: int, elite: int, seeds: list[int], duration
     for it in range(iterations):
         start = time.perf_counter()
         thetas = mean + std * rng.standard_normal((population, 3, 7))
+        thetas[0] = best  # the best so far stays in the population (elitism): the search never loses it
         scores = np.array([score(t) for t in thetas])
         order = np.argsort(scores)[::-1][:elite]
         mean, std = thetas[order].mean(axis=0), thetas[order].std(axis=0) + 1e-3
         if scores[order[0]] > best_score:
             best, best_score = thetas[order[0]], float(scores[order[0]])
-        history.append({"iteration": it, "best": float(scores[order[0]]), "elite_mean": float(scores[order].mean()),
-                        "best_so_far": best_score, "wall_s": time.perf_counter() - start})
-        print(f"  iteration {it}: best {scores[order[0]]:.2f}, elite mean {scores[order].mean():.2f}, best so far "
-              f"{best_score:.2f} (dob-hw alone {base:.2f}), {history[-1]['wall_s']:.0f} s", flush=True)
+        history.append({"iteration": it, "best": float(scores[order[0]]), "best_new": float(scores[1:].max()),
+                        "elite_mean": float(scores[order].mean()), "best_so_far": best_score,
+                        "wall_s": time.perf_counter() - start})
+        print(f"  iteration {it}: best {scores[order[0]]:.3f} (best new candidate {scores[1:].max():.3f}), elite mean "
+              f"{scores[order].mean():.3f}, best so far {best_score:.3f} (dob-hw alone {base:.3f}), "
+              f"{history[-1]['wall_s']:.0f} s", flush=True)
     return best, [{"dob_hw_alone": base}, *history]
 
 
@@ -134,6 +138,8 @@ def main() -> None:
               f"{t['residual_max_um']:.1f} |")
     worst = {k: max(t[k] for t in tested) for k in ("dob_hw_rms_um", "residual_rms_um", "dob_hw_max_um",
                                                    "residual_max_um")}
+    worst["best_new_return"] = max(h["best_new"] for h in history[1:])
+    worst["dob_hw_return"] = history[0]["dob_hw_alone"]
     print(f"worst of seeds 0-4: dob-hw {worst['dob_hw_rms_um']:.2f} um RMS, with the residual "
           f"{worst['residual_rms_um']:.2f} um; search and evaluation {time.perf_counter() - clock:.0f} s")
     atomic_write_json(out / "summary.json", {

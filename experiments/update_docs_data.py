@@ -82,6 +82,7 @@ def main() -> None:
         "hardware_study": (res / "hardware_study" / "hardware_study.json", _worst_hardware),
         "stability_check": (res / "stability_check" / "stability_check.json", None),
         "bound_study": (res / "bound_study" / "bound_study.json", _worst_bound_study),
+        "gym_residual": (res / "gym_residual" / "summary.json", None),
         "platform_mass_sweep": (res / "mismatch_platform_mass_sweep" / "results.json", _by_level),
         "main_job": (main_job / "summary.json", lambda p: {r["label"]: r for r in json.loads(p.read_text())}),
     }

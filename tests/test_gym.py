@@ -157,6 +157,9 @@ def test_observation_is_what_the_controller_sees():
     ({"action_bound": -1.0}, ParameterError, "action_bound"),
     ({"render_mode": "human"}, UnknownNameError, "human"),
     ({"hardware": "nonesuch"}, UnknownNameError, "nonesuch"),
+    ({"mismatch": "leg_mass"}, ParameterError, "mismatch must map"),
+    ({"camera": "nope"}, UnknownNameError, "nope"),
+    ({"width": 0}, ParameterError, "render size"),
 ])
 def test_bad_arguments_are_named(kwargs, error, match):
     with pytest.raises(error, match=match):
@@ -167,8 +170,15 @@ def test_bad_actions_are_named():
     env = TrackEnv(duration=0.01)
     with pytest.raises(ParameterError, match="reset"):
         env.step(np.zeros(7))
+    with pytest.raises(ParameterError, match="seed"):
+        env.reset(seed=-1)
+    for levels in ("leg_mass", {"leg_mass": "x"}, {"leg_mass": float("inf")}):
+        with pytest.raises(ParameterError, match="levels"):
+            env.reset(seed=0, options={"levels": levels})
+    with pytest.raises(ParameterError, match="outside its range"):
+        env.reset(seed=0, options={"levels": {"leg_mass": 1e9}})
     env.reset(seed=0)
-    for bad in (np.zeros(6), [0.0] * 6 + [float("nan")], "forces"):
+    for bad in (np.zeros(6), [0.0] * 6 + [float("nan")], "forces", np.ones(7) * 1j):
         with pytest.raises(ParameterError, match="7 finite forces"):
             env.step(bad)
 

@@ -26,7 +26,8 @@ import numpy as np
 from gymnasium import spaces
 
 from vgt7sim.control.base import Action, Observation
-from vgt7sim.errors import DivergenceError, ParameterError, StudyFileError, UnknownNameError
+from vgt7sim.errors import DivergenceError, ParameterError, StudyFileError, UnknownNameError, check_seed
+from vgt7sim.output.render import RenderSettings
 from vgt7sim.params import Params
 from vgt7sim.sim.loop import ClosedLoop
 from vgt7sim.sim.plans import PlanCache
@@ -46,7 +47,6 @@ OBSERVATION_SIZE = _at
 UNLIMITED_BOUND = (1000.0, 100.0)
 #: The farthest the tip goes from the base frame's origin in any observation [m] (the robot is under 1 m tall).
 TIP_BOUND = 2.0
-_SEED_SPAN = 2**63
 
 
 @dataclass(frozen=True)
@@ -139,6 +139,9 @@ class TrackEnv(gymnasium.Env):
         base = RunSpec(case=case, controller=residual or "cfc", controller_options=dict(controller_options or {}),
                        forces=forces, hardware=hardware, task=task, duration=duration)
         res = base.validate()
+        if mismatch is not None and not isinstance(mismatch, Mapping):
+            raise ParameterError(f"mismatch must map factors to distributions ({{'leg_mass': ('normal', 0, 10)}}), "
+                                 f"got {mismatch!r}")
         self._distributions = {str(k): _distribution(str(k), d) for k, d in (mismatch or {}).items()}
         if self._distributions:
             try:
@@ -152,6 +155,7 @@ class TrackEnv(gymnasium.Env):
         self.force_weight, self.error_scale = float(force_weight), float(error_scale)
         self.dt = base.settings.control_period
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        RenderSettings(camera=camera, width=width, height=height).validate()
         self.render_mode, self._render_args = render_mode, (width, height, camera)
         self.bound = self._action_bound(action_bound, res.hardware.info().force_limit)
         self.action_space = spaces.Box(-self.bound, self.bound, dtype=np.float64)
@@ -193,6 +197,8 @@ class TrackEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
         """A new episode (see the module's docstring for the seeds). ``options={"levels": {factor: level}}`` runs
         those levels instead of a draw."""
+        if seed is not None:
+            check_seed(seed)
         super().reset(seed=seed)
         if seed is not None or self._sampler is None:
             self._seed = int(seed) if seed is not None else int(self.np_random.integers(2**31))
@@ -201,8 +207,8 @@ class TrackEnv(gymnasium.Env):
             self._episode += 1
         levels = draw_levels(self._distributions, self._sampler) if self._distributions else {}
         if options and "levels" in options:
-            levels = {str(k): float(v) for k, v in dict(options["levels"]).items()}
-        run_seed = (self._seed + self._episode) % _SEED_SPAN
+            levels = _levels(options["levels"])
+        run_seed = self._seed + self._episode
         trial = Trial(index=self._episode, controller=self.residual or "cfc", levels=levels, seed=run_seed)
         spec = trial_spec(self._study, trial)
         if self._options:
@@ -219,7 +225,7 @@ class TrackEnv(gymnasium.Env):
         if self._loop is None or self._done:
             raise ParameterError("the episode has ended (terminated or truncated) or not begun: call reset()")
         try:
-            a = np.asarray(action, dtype=float)
+            a = np.full(1, np.nan) if np.iscomplexobj(action) else np.asarray(action, dtype=float)
         except (TypeError, ValueError):
             a = np.full(1, np.nan)
         if a.shape != (7,) or not np.isfinite(a).all():
@@ -279,7 +285,7 @@ class TrackEnv(gymnasium.Env):
             return None
         if self._loop is None:
             raise ParameterError("render() before reset(): there is no state to draw")
-        from vgt7sim.output.render import RenderSettings, Scene
+        from vgt7sim.output.render import Scene
 
         params = self._loop.plant.params
         if self._scene is None or self._scene[0] is not params:
@@ -303,6 +309,17 @@ class TrackEnv(gymnasium.Env):
     def loop(self) -> ClosedLoop | None:
         """The episode's closed loop (None before the first reset)."""
         return self._loop
+
+
+def _levels(levels: object) -> dict[str, float]:
+    """``options["levels"]`` checked: factor -> a finite level (each factor checks its range when applied)."""
+    try:
+        out = {str(k): float(v) for k, v in dict(levels).items()}
+    except (TypeError, ValueError):
+        out = None
+    if out is None or not all(math.isfinite(v) for v in out.values()):
+        raise ParameterError(f"options['levels'] must map factors to finite levels ({{'leg_mass': 20}}), got {levels!r}")
+    return out
 
 
 def _with_options(spec: RunSpec, options: Mapping[str, object]) -> RunSpec:
