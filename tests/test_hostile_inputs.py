@@ -289,7 +289,7 @@ CASES = [
     (["render", "{tmp}/long_run", "--fps", "240", "--speed", "0.001"], "has 48001 frames; at most 36000 are "
                                                                               "rendered"),
     (["render", "{tmp}/run", "--magnify", "1e12"], "render magnify must be in [0.001, 1e+06], got 1000000000000.0"),
-    (["crosscheck", "--states", "100000000"], "--states must be in [1, 100000], got 100000000"),
+    (["crosscheck", "--states", "100000000"], "--states must be in [1, 100000] with --engine mujoco, got 100000000"),
     # hardware values
     (["run", *SHORT, "--hardware", "{tmp}/hw_neg.toml"], "delay_periods must be an integer in [0, 100], got -2"),
     (["run", *SHORT, "--hardware", "{tmp}/hw_bool.toml"], "delay_periods must be an integer, got True"),
