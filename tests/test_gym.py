@@ -206,3 +206,14 @@ def test_vector_env_steps_each_plant_as_alone():
     for i, seed in enumerate((5, 9)):
         alone, _, _, _ = episode(TrackEnv(residual="dob-hw", duration=0.1), seed=seed)
         np.testing.assert_array_equal(errs[i], alone[1:])
+
+
+def test_controller_options_reach_the_residual_controller():
+    options = {"disturbance_drift": 5.0}
+    env = TrackEnv(residual="dob-hw", controller_options=options, duration=0.2)
+    errors, _, _, _ = episode(env, seed=2)
+    r = run(RunSpec(case=2, controller="dob-hw", controller_options=options, forces=True, hardware="industrial",
+                    seed=2, duration=0.2))
+    np.testing.assert_array_equal(errors, r.series["err"])
+    plain, _, _, _ = episode(TrackEnv(residual="dob-hw", duration=0.2), seed=2)
+    assert not np.array_equal(plain, errors)

@@ -151,7 +151,7 @@ class TrackEnv(gymnasium.Env):
                 raise ParameterError(f"mismatch: {exc}") from None
         self._study = {"perturb": perturb, "case": case, "forces": forces, "duration": duration, "task": task,
                        "hardware": res.hardware}
-        self._base, self._options = base, dict(controller_options or {})
+        self._options = dict(controller_options or {})
         self.force_weight, self.error_scale = float(force_weight), float(error_scale)
         self.dt = base.settings.control_period
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
@@ -212,7 +212,7 @@ class TrackEnv(gymnasium.Env):
         trial = Trial(index=self._episode, controller=self.residual or "cfc", levels=levels, seed=run_seed)
         spec = trial_spec(self._study, trial)
         if self._options:
-            spec = _with_options(spec, self._options)
+            spec = dataclasses.replace(spec, controller_options=self._options)
         plan = self._plans.get(spec)
         self._loop = ClosedLoop(spec, plan)
         self._n = len(plan) if spec.duration is None else min(len(plan), int(math.floor(spec.duration / self.dt
@@ -320,7 +320,3 @@ def _levels(levels: object) -> dict[str, float]:
     if out is None or not all(math.isfinite(v) for v in out.values()):
         raise ParameterError(f"options['levels'] must map factors to finite levels ({{'leg_mass': 20}}), got {levels!r}")
     return out
-
-
-def _with_options(spec: RunSpec, options: Mapping[str, object]) -> RunSpec:
-    return dataclasses.replace(spec, controller_options=dict(options))
