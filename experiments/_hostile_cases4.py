@@ -320,6 +320,12 @@ def cli_cases(base: Path) -> list[list[str]]:
         ["analyze", "--bound", "--task", "nope.toml", "--hardware", "ideal"],
         ["analyze", "--bound", "--hardware", "ideal", "--points", "2", "--json", f"{b}/no/such/dir/b.json"],
         ["analyze", "--bound", "--hardware", "ideal", "--points", "2", "--json", "../escape.txt"],
+        # crosscheck's second engine
+        ["crosscheck", "--engine", "pinocchio", "--states", "-5"],
+        ["crosscheck", "--engine", "pinocchio", "--states", "1", "--seed", "x"],
+        ["crosscheck", "--engine", "pinocchio", "--states", "1", "--json", f"{b}/no/such/dir/p.json"],
+        ["crosscheck", "--engine", "pinocchio", "--states", "1", "--json", "pin.txt"],
+        ["crosscheck", "--engine", "PINOCCHIO"],
     ]
 
 
@@ -352,5 +358,17 @@ def api_cases() -> list[str]:
         "ForceStatistics(white_variance=(1, 1, 1), step_direction=(0, 0, 0))",
         "__import__('vgt7sim.analysis.bound').analysis.bound.bound(RunSpec(case=2, forces=True), force_budget=[1, 2])",
         "__import__('vgt7sim.analysis.bound').analysis.bound.bound(RunSpec(case=2, forces=True), force_budget='abc')",
+        # the Gymnasium environment (vgt7sim.gym)
+        "__import__('vgt7sim.gym').gym.TrackEnv(mismatch=[('leg_mass', 1)])",
+        "__import__('vgt7sim.gym').gym.TrackEnv(mismatch={'friction': ('uniform', 5, -5)})",
+        "__import__('vgt7sim.gym').gym.TrackEnv(action_bound=[1, 2])",
+        "__import__('vgt7sim.gym').gym.TrackEnv(task='nope.toml')",
+        "__import__('vgt7sim.gym').gym.TrackEnv(residual='cfc', controller_options={'threshold': 1})",
+        "__import__('vgt7sim.gym').gym.TrackEnv(duration=0.01).step(np.zeros(7))",
+        "e = __import__('vgt7sim.gym').gym.TrackEnv(duration=0.01); e.reset(seed=0); e.step(np.full(7, np.inf))",
+        "e = __import__('vgt7sim.gym').gym.TrackEnv(duration=0.01); e.reset(seed=True)",
+        "e = __import__('vgt7sim.gym').gym.TrackEnv(duration=0.01); e.reset(seed=0, options={'levels': {'b': 99}})",
+        "e = __import__('vgt7sim.gym').gym.TrackEnv(duration=0.01, render_mode='rgb_array'); e.render()",
+        "__import__('vgt7sim.validation.pinocchio_check').validation.pinocchio_check.pinocchio_crosscheck(states=10**9)",
     ]
     return [head.format(s) for s in snippets]

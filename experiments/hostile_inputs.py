@@ -50,6 +50,7 @@ def main() -> None:
     ap.add_argument("--out", default="results/hostile")
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--round", type=int, choices=[3, 4], default=3, help="which set of inputs (default 3)")
+    ap.add_argument("--match", default=None, help="only the inputs whose text contains this (e.g. gym)")
     a = ap.parse_args()
     cases_module = _hostile_cases4 if a.round == 4 else _hostile_cases
     rows = []
@@ -57,6 +58,8 @@ def main() -> None:
         base = Path(tmp)
         cases_module.make_files(base)
         cases = [(c, False) for c in cases_module.cli_cases(base)] + [(c, True) for c in cases_module.api_cases()]
+        if a.match is not None:
+            cases = [(c, api) for c, api in cases if a.match in (c if api else " ".join(c))]
         for i, (case, api) in enumerate(cases):
             cmd = ([sys.executable, "-c", case] if api else [sys.executable, "-m", "vgt7sim", *case])
             start = time.perf_counter()
