@@ -21,6 +21,9 @@ LQG design per joint, beside dob-hw::
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import itertools
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -33,6 +36,9 @@ from vgt7sim.control.linear import joint_plant, loop_systems, margins
 from vgt7sim.control.sampled import continuous_plant, sampled_plant
 from vgt7sim.errors import DivergenceError
 from vgt7sim.sim.spec import controller_model, make_controller
+from vgt7sim.tasks.case_task import CaseTask
+from vgt7sim.tasks.cases import case_study
+from vgt7sim.tasks.forces import CuttingForce
 
 #: The weight of the joints the tip does not see: a leg's error against the tip's mean, the twist's lever [m].
 JOINT_WEIGHT, TWIST_LEVER = 1e-2, 0.1
@@ -67,6 +73,27 @@ def period_cost(ac: np.ndarray, bc: np.ndarray, period: float, delay: int, weigh
     return s @ q @ s, s @ nn, r
 
 
+def riccati(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, cross: np.ndarray | None = None) -> np.ndarray:
+    """The discrete algebraic Riccati equation's stabilising solution: scipy's, or where its Schur reordering fails
+    (the sub-stepped plant's pair is ill-conditioned for it), the Riccati recursion run to convergence (1e-13)."""
+    try:
+        return solve_discrete_are(a, b, q, r, s=cross)
+    except (ValueError, np.linalg.LinAlgError):
+        pass
+    cross = np.zeros((a.shape[0], b.shape[1])) if cross is None else cross
+    ri_s = np.linalg.solve(r, cross.T)
+    a2, q2 = a - b @ ri_s, q - cross @ ri_s
+    p = q2.copy()
+    for _ in range(200_000):
+        bp = b.T @ p
+        new = a2.T @ p @ a2 - a2.T @ p @ b @ np.linalg.solve(r + bp @ b, bp @ a2) + q2
+        new = 0.5 * (new + new.T)
+        if np.linalg.norm(new - p) <= 1e-13 * max(1.0, np.linalg.norm(new)):
+            return new
+        p = new
+    raise ValueError("the Riccati recursion did not converge in 200,000 steps")
+
+
 class Design:
     """The coupled LQG (module docstring), in the scaled units of :func:`~vgt7sim.control.sampled.sampled_plant`."""
 
@@ -79,7 +106,8 @@ class Design:
         self.lag = np.asarray(hardware.lag_time_constant, dtype=float)
         self.delay = int(hardware.delay_periods)
         self.plant = (mass, jac, np.diag(viscous))
-        sys = sampled_plant(mass, jac, np.diag(viscous), self.lag, period, self.delay)
+        substeps = opts["design_substeps"] or None
+        sys = sampled_plant(mass, jac, np.diag(viscous), self.lag, period, self.delay, substeps)
         n = self.n = sys.A.shape[0]
         lagged = np.flatnonzero(self.lag > 0)
         # the filter of [x, d]
@@ -94,7 +122,7 @@ class Design:
         res = np.asarray(hardware.resolution, dtype=float)
         pos = np.maximum(np.sqrt(res**2 / 12.0 + np.asarray(hardware.noise, dtype=float) ** 2), opts["noise_floor"])
         v = np.diag(pos**2) / period**4
-        s = solve_discrete_are(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v)
+        s = riccati(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v)
         self.L = s @ self.Cz.T @ np.linalg.inv(self.Cz @ s @ self.Cz.T + v)
         # the gain: the period's tip error against the force, each actuator's by its limit
         ac, bc = continuous_plant(mass, np.diag(viscous), self.lag)
@@ -108,7 +136,7 @@ class Design:
         limit = np.asarray(hardware.force_limit, dtype=float)
         lim = np.where(np.isfinite(limit), limit, 200.0)
         r = (opts["force_weight_um"] * 1e-6) ** 2 * mass.T @ np.diag(1.0 / lim**2) @ mass + ru
-        p = solve_discrete_are(sys.A, sys.B, q, r, s=cross)
+        p = riccati(sys.A, sys.B, q, r, cross)
         self.K = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A + cross.T)
         # x_eq(d): the lag's force and the queue at -d
         self.E = np.zeros((n, 7))
@@ -151,6 +179,8 @@ class CoupledLqg(ComputedForceControl):
                                     check=_within(1e-4, 1e4)),
         "noise_floor": Option(1e-7, (float,), "m, rad", "the least position noise the filter assumes",
                               check=_within(1e-12, 1e-2)),
+        "design_substeps": Option(0, (int,), "", "design on the plant as MuJoCo integrates it in this many sub-steps "
+                                  "(0: on the exactly sampled plant)", check=_within(0, 1000)),
     }
 
     def __init__(self, model, period: float, setup) -> None:
@@ -245,29 +275,57 @@ class JointLqg(HardwareObserverControl):
         self.reset()
 
 
+#: The plant's sub-steps per period (the default settings'): the sub-stepped design integrates as MuJoCo does.
+SUBSTEPS = RunSpec().settings.substeps
+
+
+@dataclass(frozen=True)
+class PartOfEq16(CaseTask):
+    """A case with one part of eq 16's force: ``cutting`` (``-F0 V/|V|`` alone), ``white`` (the uniform draw alone)
+    or ``both`` (the case's own)."""
+
+    part: str = "both"
+
+    def force_model(self) -> CuttingForce:
+        f = case_study(self.number).forces
+        return CuttingForce({"cutting": dataclasses.replace(f, eta=0.0), "white": dataclasses.replace(f, f0=0.0),
+                             "both": f}[self.part])
+
+
+def _outcome(spec: RunSpec) -> str:
+    try:
+        s = summarize(run(spec))
+    except DivergenceError as exc:
+        return f"diverged at {exc.time:.3f} s"
+    return f"{s['rms_error_mm'] * 1e3:.2f} / {s['max_error_mm'] * 1e3:.1f}"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hardware", default="ideal,industrial,budget")
     args = ap.parse_args()
-    print("| hardware | noise floor [m] | radius, exact plant | radius, MuJoCo's sub-steps | run: RMS / max [um] |")
-    print("|---|---:|---:|---:|---|")
-    for hw in args.hardware.split(","):
-        for floor in (1e-7, 1e-6):
-            spec = RunSpec(case=2, controller=CoupledLqg, hardware=hw, forces=True, seed=0,
-                           controller_options={"noise_floor": floor})
-            model = controller_model(spec)
-            design = make_controller(spec, model, np.random.default_rng(0)).design
-            mass, jac, fric = design.plant
-            info = spec.resolved.hardware.info()
-            lag, delay, period = np.asarray(info.lag_time_constant), info.delay_periods, spec.settings.control_period
-            exact = design.radius(sampled_plant(mass, jac, fric, lag, period, delay))
-            euler = design.radius(sampled_plant(mass, jac, fric, lag, period, delay, spec.settings.substeps))
-            try:
-                s = summarize(run(spec))
-                what = f"{s['rms_error_mm'] * 1e3:.2f} / {s['max_error_mm'] * 1e3:.1f}"
-            except DivergenceError as exc:
-                what = f"diverged at {exc.time:.3f} s"
-            print(f"| {hw} | {floor:g} | {exact:.4f} | {euler:.4f} | {what} |", flush=True)
+    print("| hardware | designed on | noise floor [m] | radius, exact plant | radius, MuJoCo's sub-steps | run: RMS / max "
+          "[um] |")
+    print("|---|---|---:|---:|---:|---|")
+    for hw, design_on, floor in itertools.product(args.hardware.split(","), ("exact", "sub-steps"), (1e-7, 1e-6)):
+        substeps = SUBSTEPS if design_on == "sub-steps" else 0
+        spec = RunSpec(case=2, controller=CoupledLqg, hardware=hw, forces=True, seed=0,
+                       controller_options={"noise_floor": floor, "design_substeps": substeps})
+        model = controller_model(spec)
+        design = make_controller(spec, model, np.random.default_rng(0)).design
+        mass, jac, fric = design.plant
+        info = spec.resolved.hardware.info()
+        lag, delay, period = np.asarray(info.lag_time_constant), info.delay_periods, spec.settings.control_period
+        exact = design.radius(sampled_plant(mass, jac, fric, lag, period, delay))
+        euler = design.radius(sampled_plant(mass, jac, fric, lag, period, delay, spec.settings.substeps))
+        print(f"| {hw} | {design_on} | {floor:g} | {exact:.4f} | {euler:.4f} | {_outcome(spec)} |", flush=True)
+    print("\n| hardware | eq 16's part | coupled-lqg (sub-steps, 1 um): RMS / max [um] | dob-hw: RMS / max [um] |\n"
+          "|---|---|---|---|")
+    for hw, part in itertools.product(args.hardware.split(","), ("cutting", "white", "both")):
+        cells = [_outcome(RunSpec(controller=ctl, hardware=hw, forces=True, seed=0, task=PartOfEq16(2, part),
+                                  controller_options=opts))
+                 for ctl, opts in ((CoupledLqg, {"noise_floor": 1e-6, "design_substeps": SUBSTEPS}), ("dob-hw", {}))]
+        print(f"| {hw} | {part} | {cells[0]} | {cells[1]} |", flush=True)
     print("\n| hardware | joint-lqg: RMS / max [um] | dob-hw: RMS / max [um] |\n|---|---|---|")
     for hw in args.hardware.split(","):
         cells = []
