@@ -187,20 +187,18 @@ class PinocchioReport:
 def _state(plant: Plant, q, qd, qdd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The whole mechanism's qpos, qvel, qacc (nv,) of an actuated state, by the closed-form kinematics."""
     x, xd, xdd = passive_motion(q, qd, qdd, plant.params)
-    out = []
-    for a, b in ((q, x), (qd, xd), (qdd, xdd)):
-        v = np.zeros(plant.model.nv)
-        v[plant._vadr] = qpos_from_coordinates(a, b)
-        out.append(v)
-    return out[0], out[1], out[2]
+    qpos, qvel, qacc = np.zeros(plant.model.nq), np.zeros(plant.model.nv), np.zeros(plant.model.nv)
+    qpos[plant._qadr] = qpos_from_coordinates(q, x)
+    qvel[plant._vadr] = qpos_from_coordinates(qd, xd)
+    qacc[plant._vadr] = qpos_from_coordinates(qdd, xdd)
+    return qpos, qvel, qacc
 
 
 def _mujoco_accelerations(plant: Plant, qpos, qvel, u) -> tuple[np.ndarray, np.ndarray]:
     """MuJoCo's accelerations (nv,) under ``u``: ``mj_forward``'s (soft loops) and the rigid-loop solve."""
     m, d = plant.model, plant.data
     d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, u
-    drift = loop_drift(plant, qpos, qvel)
-    d.qvel[:] = qvel
+    drift = loop_drift(plant, qpos, qvel)  # leaves the data at qpos
     mujoco.mj_forward(m, d)
     soft = d.qacc.copy()
     rigid = _constrained_solver(plant)(np.zeros(d.nefc), -drift)
