@@ -217,3 +217,17 @@ def test_controller_options_reach_the_residual_controller():
     np.testing.assert_array_equal(errors, r.series["err"])
     plain, _, _, _ = episode(TrackEnv(residual="dob-hw", duration=0.2), seed=2)
     assert not np.array_equal(plain, errors)
+
+
+@pytest.mark.parametrize("perturb", ["model", "both"])
+def test_model_and_hardware_draws_are_the_studys_trials(perturb):
+    """A draw that perturbs the controller's model (its plan too) and the hardware: episode 0 after a seeded reset is
+    the study's trial 0, error for error."""
+    mismatch = {"platform_mass": ("uniform", -20.0, 20.0), "force_lag_bandwidth": ("uniform", 200.0, 400.0)}
+    env = TrackEnv(residual="dob-hw", duration=0.2, perturb=perturb, mismatch=mismatch)
+    errors, _, info, _ = episode(env, seed=6)
+    study = Study(kind="montecarlo", case=2, controllers=("dob-hw",), forces=True, seed=6, duration=0.2,
+                  perturb=perturb, distributions=env._distributions, samples=1, hardware="industrial")
+    trial = study.trials()[0]
+    assert info["levels"] == trial.levels
+    np.testing.assert_array_equal(errors, run(trial_spec(study.as_dict(), trial)).series["err"])
