@@ -30,6 +30,7 @@ import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
 from vgt7sim import Action, Diagnostic, Option, RunSpec, run, summarize
+from vgt7sim.analysis.bound import bound
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.hdob import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, HardwareObserverControl, _Group, _within
 from vgt7sim.control.linear import joint_plant, loop_systems, margins
@@ -319,13 +320,14 @@ def main() -> int:
         exact = design.radius(sampled_plant(mass, jac, fric, lag, period, delay))
         euler = design.radius(sampled_plant(mass, jac, fric, lag, period, delay, spec.settings.substeps))
         print(f"| {hw} | {design_on} | {floor:g} | {exact:.4f} | {euler:.4f} | {_outcome(spec)} |", flush=True)
-    print("\n| hardware | eq 16's part | coupled-lqg (sub-steps, 1 um): RMS / max [um] | dob-hw: RMS / max [um] |\n"
-          "|---|---|---|---|")
+    print("\n| hardware | eq 16's part | its bound [um] | coupled-lqg (sub-steps, 1 um): RMS / max [um] | dob-hw: RMS / "
+          "max [um] |\n|---|---|---:|---|---|")
     for hw, part in itertools.product(args.hardware.split(","), ("cutting", "white", "both")):
-        cells = [_outcome(RunSpec(controller=ctl, hardware=hw, forces=True, seed=0, task=PartOfEq16(2, part),
-                                  controller_options=opts))
+        task = PartOfEq16(2, part)
+        cells = [_outcome(RunSpec(controller=ctl, hardware=hw, forces=True, seed=0, task=task, controller_options=opts))
                  for ctl, opts in ((CoupledLqg, {"noise_floor": 1e-6, "design_substeps": SUBSTEPS}), ("dob-hw", {}))]
-        print(f"| {hw} | {part} | {cells[0]} | {cells[1]} |", flush=True)
+        floor = "" if part == "cutting" else f"{bound(RunSpec(hardware=hw, forces=True, task=task)).rms_um:.2f}"
+        print(f"| {hw} | {part} | {floor} | {cells[0]} | {cells[1]} |", flush=True)
     print("\n| hardware | joint-lqg: RMS / max [um] | dob-hw: RMS / max [um] |\n|---|---|---|")
     for hw in args.hardware.split(","):
         cells = []
