@@ -251,6 +251,11 @@ class JointLqg(HardwareObserverControl):
     :data:`COMMAND_WEIGHTS` that keeps dob-hw's margins."""
 
     name = "joint-lqg"
+    options: ClassVar[dict[str, Option]] = {
+        **HardwareObserverControl.options,
+        "command_weight": Option(None, (float,), "s^4", "this command weight instead of the cheapest that keeps "
+                                 "dob-hw's margins", nullable=True, check=_within(1e-16, 1.0)),
+    }
 
     def __init__(self, model, period: float, setup) -> None:
         super().__init__(model, period, setup)
@@ -258,20 +263,22 @@ class JointLqg(HardwareObserverControl):
         inv = np.linalg.inv(terms.mass_matrix)
         white = np.sqrt(np.diag(inv @ terms.tip_jacobian.T @ terms.tip_jacobian @ inv)) * 5.0 / np.sqrt(3.0)
         hw = setup.hardware
-        groups = []
+        groups, self.margins = [], []
         for g in self.groups:
             noise = {"acceleration": max(float(np.sqrt(np.mean(white[g.joints] ** 2))), 1.0), "drift": 5.0,
                      "position": max(float(np.sqrt(np.asarray(hw.resolution)[g.joints[0]] ** 2 / 12.0)),
                                      self.opts["noise_floor"]),
                      "rate": self.opts["noise_floor"] / self.period, "velocity": hw.velocity == "true"}
             new = _Group(g.joints, g.tau, self.period, self.delay, 20.0, noise)
-            for weight in COMMAND_WEIGHTS:
+            fixed = self.opts["command_weight"]
+            for weight in COMMAND_WEIGHTS if fixed is None else (fixed,):
                 new.K = period_gain(g.tau, self.period, weight)
                 _, open_loop = loop_systems(new.linear(), hw, int(g.joints[0]), self.period)
                 gm, pm, _ = margins(open_loop, self.period, points=600)
                 if gm >= MIN_GAIN_MARGIN_DB and pm >= MIN_PHASE_MARGIN_DEG:
                     break
             groups.append(new)
+            self.margins.append((gm, pm))
         self.groups = groups
         self.reset()
 
@@ -301,14 +308,12 @@ def _outcome(spec: RunSpec) -> str:
     return f"{s['rms_error_mm'] * 1e3:.2f} / {s['max_error_mm'] * 1e3:.1f}"
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--hardware", default="ideal,industrial,budget")
-    args = ap.parse_args()
+def coupled_table(hardware: list[str]) -> None:
+    """The coupled LQG, designed on the exact and on the sub-stepped plant, under each profile."""
     print("| hardware | designed on | noise floor [m] | radius, exact plant | radius, MuJoCo's sub-steps | run: RMS / max "
           "[um] |")
     print("|---|---|---:|---:|---:|---|")
-    for hw, design_on, floor in itertools.product(args.hardware.split(","), ("exact", "sub-steps"), (1e-7, 1e-6)):
+    for hw, design_on, floor in itertools.product(hardware, ("exact", "sub-steps"), (1e-7, 1e-6)):
         substeps = SUBSTEPS if design_on == "sub-steps" else 0
         spec = RunSpec(case=2, controller=CoupledLqg, hardware=hw, forces=True, seed=0,
                        controller_options={"noise_floor": floor, "design_substeps": substeps})
@@ -320,21 +325,45 @@ def main() -> int:
         exact = design.radius(sampled_plant(mass, jac, fric, lag, period, delay))
         euler = design.radius(sampled_plant(mass, jac, fric, lag, period, delay, spec.settings.substeps))
         print(f"| {hw} | {design_on} | {floor:g} | {exact:.4f} | {euler:.4f} | {_outcome(spec)} |", flush=True)
+
+
+def parts_table(hardware: list[str]) -> None:
+    """Each part of eq 16 alone, beside its bound: the sub-stepped coupled LQG and dob-hw."""
     print("\n| hardware | eq 16's part | its bound [um] | coupled-lqg (sub-steps, 1 um): RMS / max [um] | dob-hw: RMS / "
           "max [um] |\n|---|---|---:|---|---|")
-    for hw, part in itertools.product(args.hardware.split(","), ("cutting", "white", "both")):
+    for hw, part in itertools.product(hardware, ("cutting", "white", "both")):
         task = PartOfEq16(2, part)
         cells = [_outcome(RunSpec(controller=ctl, hardware=hw, forces=True, seed=0, task=task, controller_options=opts))
                  for ctl, opts in ((CoupledLqg, {"noise_floor": 1e-6, "design_substeps": SUBSTEPS}), ("dob-hw", {}))]
         floor = "" if part == "cutting" else f"{bound(RunSpec(hardware=hw, forces=True, task=task)).rms_um:.2f}"
         print(f"| {hw} | {part} | {floor} | {cells[0]} | {cells[1]} |", flush=True)
+
+
+def joint_tables(hardware: list[str]) -> None:
+    """joint-lqg over its command weight, with its least margins; then at the margin rule's weight beside dob-hw."""
+    print("\n| hardware | joint-lqg's command weight [s^4] | least gain margin [dB] | least phase margin [deg] | run: "
+          "RMS / max [um] |\n|---|---:|---:|---:|---|")
+    for hw, weight in itertools.product(hardware, (1e-8, 1e-9, 1e-10, 1e-11, 1e-12)):
+        spec = RunSpec(case=2, controller=JointLqg, hardware=hw, forces=True, seed=0,
+                       controller_options={"command_weight": weight})
+        ctl = make_controller(spec, controller_model(spec), np.random.default_rng(0))
+        gm, pm = min(m[0] for m in ctl.margins), min(m[1] for m in ctl.margins)
+        print(f"| {hw} | {weight:.0e} | {gm:.2f} | {pm:.1f} | {_outcome(spec)} |", flush=True)
     print("\n| hardware | joint-lqg: RMS / max [um] | dob-hw: RMS / max [um] |\n|---|---|---|")
-    for hw in args.hardware.split(","):
-        cells = []
-        for ctl in (JointLqg, "dob-hw"):
-            s = summarize(run(RunSpec(case=2, controller=ctl, hardware=hw, forces=True, seed=0)))
-            cells.append(f"{s['rms_error_mm'] * 1e3:.2f} / {s['max_error_mm'] * 1e3:.1f}")
+    for hw in hardware:
+        cells = [_outcome(RunSpec(case=2, controller=ctl, hardware=hw, forces=True, seed=0)) for ctl in (JointLqg, "dob-hw")]
         print(f"| {hw} | {cells[0]} | {cells[1]} |", flush=True)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hardware", default="ideal,industrial,budget")
+    ap.add_argument("--only", choices=("coupled", "parts", "joint"), default=None, help="one of the tables")
+    args = ap.parse_args()
+    hardware = args.hardware.split(",")
+    for name, table in (("coupled", coupled_table), ("parts", parts_table), ("joint", joint_tables)):
+        if args.only in (None, name):
+            table(hardware)
     return 0
 
 
