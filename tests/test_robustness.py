@@ -499,13 +499,13 @@ def test_a_swallowed_ctrl_c_still_ends_the_command_and_writes_nothing(monkeypatc
     command still ends with 130, and writes nothing after it."""
     import vgt7sim.cli_calibrate as cc
 
-    real = cc.progress
+    real = cc.status
 
     def swallowed(msg):
         Interrupts.seen = True  # as the handler leaves it when the KeyboardInterrupt it raised was swallowed
         real(msg)
 
-    monkeypatch.setattr(cc, "progress", swallowed)
+    monkeypatch.setattr(cc, "status", swallowed)  # the progress callback of calibrate
     out = tmp_path / "c.toml"
     assert main(["calibrate", "--poses", "20", "--validation-poses", "5", "--out", str(out)]) == 130
     assert capsys.readouterr().err.strip().splitlines()[-1] == "vgt7sim: interrupted"

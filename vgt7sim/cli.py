@@ -28,7 +28,7 @@ import sys
 from collections.abc import Sequence
 
 from vgt7sim import cli_bound, cli_calibrate, cli_crosscheck, cli_replay, gl
-from vgt7sim.errors import Interrupts, ParameterError, Terminated, Vgt7Error, stopped_by
+from vgt7sim.errors import Interrupts, ParameterError, Terminated, Vgt7Error, status, stopped_by
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -55,18 +55,13 @@ def _cmd_mjcf(args: argparse.Namespace) -> int:
     return 0
 
 
-def _progress(msg: str) -> None:
-    Interrupts.check()
-    print(msg, file=sys.stderr, flush=True)
-
-
 def _warm_up() -> None:
     """Compile (first run) or load the numba kernels before any work, saying so when it is a compile."""
     from vgt7sim.kernels import warm_up
 
-    seconds = warm_up(notify=_progress)
+    seconds = warm_up(notify=status)
     if seconds > 1.0:
-        _progress(f"kernels ready in {seconds:.0f} s")
+        status(f"kernels ready in {seconds:.0f} s")
 
 
 def _settings_from(args: argparse.Namespace):
@@ -148,9 +143,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from vgt7sim.output.render import render_run
 
         def on_run(_summary, d):
-            path = render_run(d, progress=_progress)
-            _progress(f"    rendered {path}")
-    results = run_all(specs, out, figures=not args.no_figures, progress=_progress, on_run=on_run, workers=args.workers)
+            path = render_run(d, progress=status)
+            status(f"    rendered {path}")
+    results = run_all(specs, out, figures=not args.no_figures, progress=status, on_run=on_run, workers=args.workers)
     print((out / "results.md").read_text())
     what = "summary.json, results.md, " + ("figures, " if not args.no_figures else "")
     print(f"results in {out}/ ({len(results)} run{'s' if len(results) != 1 else ''}): {what}one directory per run")
@@ -186,7 +181,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
     width, height = parse_size(args.size)
     settings = RenderSettings(camera=args.camera, fps=args.fps, width=width, height=height, speed=args.speed,
                               magnify=args.magnify)
-    path = render_run(args.run_dir, out=args.out, still=args.still, settings=settings, progress=_progress)
+    path = render_run(args.run_dir, out=args.out, still=args.still, settings=settings, progress=status)
     print(f"wrote {path}")
     return 0
 
@@ -228,7 +223,7 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
         check_scheduler_address(args.scheduler)
     out = check_writable_dir(args.out or f"results/mismatch_{study.name.replace(' ', '_') or study.kind}")
     _warm_up()
-    res = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=_progress,
+    res = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=status,
                     retry_failed=args.retry_failed)
     print((res.out / "summary.md").read_text())
     print(f"{res.ran} trials run, {res.skipped} resumed from {res.out}; table in {res.out / 'results.csv'}")

@@ -7,14 +7,8 @@ Each function imports what it needs inside it, as :mod:`vgt7sim.cli` does (``vgt
 from __future__ import annotations
 
 import argparse
-import sys
 
-from vgt7sim.errors import Interrupts, ParameterError, check_seed
-
-
-def progress(msg: str) -> None:
-    Interrupts.check()
-    print(msg, file=sys.stderr, flush=True)
+from vgt7sim.errors import ParameterError, check_seed, status
 
 
 def plant_from(items, hardware):
@@ -124,7 +118,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         task_joints = plan_run(spec).q[::10]
     cal = calibrate(plant_params, hw, tracker, poses=args.poses, selection=args.selection,
                     validation_poses=args.validation_poses, seed=args.seed, fix=fix, samples=args.samples,
-                    task_joints=task_joints, progress=progress)
+                    task_joints=task_joints, progress=status)
     print(cal.report())
     record = cal.as_dict()
     record["plant_levels"] = levels
@@ -174,7 +168,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     else:
         plant_params, hw, _ = plant_from(args.plant, args.hardware)
     result = identify_drive(plant_params, hw, base=base, duration=args.duration, candidates=args.candidates,
-                            seed=args.seed, cutoff_hz=args.cutoff, truth=truth, progress=progress)
+                            seed=args.seed, cutoff_hz=args.cutoff, truth=truth, progress=status)
     print(result.report())
     write_calibration(out, result.params, drive=result.drive(),
                       report={"condition_number": result.fit.condition_number, "weakest": result.fit.weakest,

@@ -7,16 +7,10 @@ what it needs inside it, as :mod:`vgt7sim.cli` does.
 from __future__ import annotations
 
 import argparse
-import sys
 
-from vgt7sim.errors import Interrupts, ParameterError
+from vgt7sim.errors import ParameterError, status
 
 ENGINES = ("mujoco", "pinocchio")
-
-
-def _progress(msg: str) -> None:
-    Interrupts.check()
-    print(msg, file=sys.stderr, flush=True)
 
 
 def cmd_crosscheck(args: argparse.Namespace) -> int:
@@ -35,7 +29,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     check_seed(args.seed, "--seed")
     if args.json:
         check_writable_file(args.json, suffix=".json")
-    report = check(states=states, seed=args.seed, progress=_progress)
+    report = check(states=states, seed=args.seed, progress=status)
     print(report.table())
     if args.json:
         atomic_write_json(args.json, report.summary())

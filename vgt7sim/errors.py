@@ -5,6 +5,7 @@ Every message names the offending value and what was expected.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterable
 
 import numpy as np
@@ -156,6 +157,13 @@ class Interrupts:
     @classmethod
     def clear(cls) -> None:
         cls.seen = False
+
+
+def status(msg: str) -> None:
+    """A command's status line on stderr, after honouring a Ctrl-C that a compiled library swallowed
+    (:meth:`Interrupts.check`): the progress callback of every long command."""
+    Interrupts.check()
+    print(msg, file=sys.stderr, flush=True)
 
 
 class Terminated(BaseException):

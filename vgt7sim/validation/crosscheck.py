@@ -57,13 +57,13 @@ def _loop_jacobian(plant: Plant, qpos: np.ndarray) -> np.ndarray:
 
 def loop_drift(plant: Plant, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     """``J-dot q-dot`` (12,) of MuJoCo's loop rows at ``(qpos, qvel)``: a central difference of their Jacobian along
-    ``qvel`` (step :data:`JDOT_STEP`, so an error of order its square). The plant's data is left at ``qpos``."""
+    ``qvel`` (step :data:`JDOT_STEP`, so an error of order its square). The plant's data is left at a shifted
+    ``qpos``: set its state again before using it."""
     shifted = []
     for sign in (1.0, -1.0):
         qp = qpos.copy()
         mujoco.mj_integratePos(plant.model, qp, qvel, sign * JDOT_STEP)
         shifted.append(_loop_jacobian(plant, qp))
-    _loop_jacobian(plant, qpos)
     return (shifted[0] - shifted[1]) @ qvel / (2.0 * JDOT_STEP)
 
 

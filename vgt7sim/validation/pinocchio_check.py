@@ -3,7 +3,8 @@
 Pinocchio reads the plant's own MJCF (:func:`vgt7sim.sim.mjcf.robot_xml`) with ``buildModelAndConstraintsFromMJCF``:
 the 15-joint tree and the four ``connect`` loops as point-anchor constraints. Pinocchio 4.1 refuses a body with
 neither an inertia nor a geom it may weigh, and the welded ``base`` has geoms only (``inertiafromgeom="false"``):
-the copy Pinocchio reads gives it a unit inertia, which a body welded to the world leaves without effect. The
+the copy Pinocchio reads (a file in a temporary folder, removed at once: Pinocchio reads MJCF from files only) gives
+it a unit inertia, which a body welded to the world leaves without effect. The
 anchors Pinocchio builds from the connects' sites close the loops to round-off at assembled states (tested).
 
 For each random state (q, q-dot, q-ddot) within the limits (:func:`~vgt7sim.validation.crosscheck.random_states`),
@@ -197,8 +198,8 @@ def _state(plant: Plant, q, qd, qdd) -> tuple[np.ndarray, np.ndarray, np.ndarray
 def _mujoco_accelerations(plant: Plant, qpos, qvel, u) -> tuple[np.ndarray, np.ndarray]:
     """MuJoCo's accelerations (nv,) under ``u``: ``mj_forward``'s (soft loops) and the rigid-loop solve."""
     m, d = plant.model, plant.data
+    drift = loop_drift(plant, qpos, qvel)
     d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, u
-    drift = loop_drift(plant, qpos, qvel)  # leaves the data at qpos
     mujoco.mj_forward(m, d)
     soft = d.qacc.copy()
     rigid = _constrained_solver(plant)(np.zeros(d.nefc), -drift)
