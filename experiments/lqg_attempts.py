@@ -27,14 +27,14 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from scipy.linalg import expm, solve_discrete_are
+from scipy.linalg import expm
 
 from vgt7sim import Action, Diagnostic, Option, RunSpec, run, summarize
 from vgt7sim.analysis.bound import bound
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.hdob import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, HardwareObserverControl, _Group, _within
 from vgt7sim.control.linear import joint_plant, loop_systems, margins
-from vgt7sim.control.sampled import continuous_plant, sampled_plant
+from vgt7sim.control.sampled import continuous_plant, dare, sampled_plant
 from vgt7sim.errors import DivergenceError
 from vgt7sim.sim.spec import controller_model, make_controller
 from vgt7sim.tasks.case_task import CaseTask
@@ -74,27 +74,6 @@ def period_cost(ac: np.ndarray, bc: np.ndarray, period: float, delay: int, weigh
     return s @ q @ s, s @ nn, r
 
 
-def riccati(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, cross: np.ndarray | None = None) -> np.ndarray:
-    """The discrete algebraic Riccati equation's stabilising solution: scipy's, or where its Schur reordering fails
-    (the sub-stepped plant's pair is ill-conditioned for it), the Riccati recursion run to convergence (1e-13)."""
-    try:
-        return solve_discrete_are(a, b, q, r, s=cross)
-    except (ValueError, np.linalg.LinAlgError):
-        pass
-    cross = np.zeros((a.shape[0], b.shape[1])) if cross is None else cross
-    ri_s = np.linalg.solve(r, cross.T)
-    a2, q2 = a - b @ ri_s, q - cross @ ri_s
-    p = q2.copy()
-    for _ in range(200_000):
-        bp = b.T @ p
-        new = a2.T @ p @ a2 - a2.T @ p @ b @ np.linalg.solve(r + bp @ b, bp @ a2) + q2
-        new = 0.5 * (new + new.T)
-        if np.linalg.norm(new - p) <= 1e-13 * max(1.0, np.linalg.norm(new)):
-            return new
-        p = new
-    raise ValueError("the Riccati recursion did not converge in 200,000 steps")
-
-
 class Design:
     """The coupled LQG (module docstring), in the scaled units of :func:`~vgt7sim.control.sampled.sampled_plant`."""
 
@@ -123,7 +102,7 @@ class Design:
         res = np.asarray(hardware.resolution, dtype=float)
         pos = np.maximum(np.sqrt(res**2 / 12.0 + np.asarray(hardware.noise, dtype=float) ** 2), opts["noise_floor"])
         v = np.diag(pos**2) / period**4
-        s = riccati(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v)
+        s = dare(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v)
         self.L = s @ self.Cz.T @ np.linalg.inv(self.Cz @ s @ self.Cz.T + v)
         # the gain: the period's tip error against the force, each actuator's by its limit
         ac, bc = continuous_plant(mass, np.diag(viscous), self.lag)
@@ -137,7 +116,7 @@ class Design:
         limit = np.asarray(hardware.force_limit, dtype=float)
         lim = np.where(np.isfinite(limit), limit, 200.0)
         r = (opts["force_weight_um"] * 1e-6) ** 2 * mass.T @ np.diag(1.0 / lim**2) @ mass + ru
-        p = riccati(sys.A, sys.B, q, r, cross)
+        p = dare(sys.A, sys.B, q, r, cross)
         self.K = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A + cross.T)
         # x_eq(d): the lag's force and the queue at -d
         self.E = np.zeros((n, 7))
@@ -240,7 +219,7 @@ def period_gain(tau: float, period: float, weight: float) -> np.ndarray:
     w = period_integral(ac, bc, np.eye(1), period)
     a, b = joint_plant(tau, period)
     r = w[n:, n:] + weight * period
-    p = solve_discrete_are(a, b, w[:n, :n], r, s=w[:n, n:])
+    p = dare(a, b, w[:n, :n], r, s=w[:n, n:])
     return np.linalg.solve(b.T @ p @ b + r, b.T @ p @ a + w[:n, n:].T)[0]
 
 

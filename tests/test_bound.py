@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg as scipy_linalg
 
 from vgt7sim import RunSpec, run, summarize
 from vgt7sim.analysis.bound import (
@@ -18,7 +19,7 @@ from vgt7sim.analysis.bound import (
     single_joint_bound,
     statistics_of,
 )
-from vgt7sim.control.sampled import filter_covariance, sampled_plant
+from vgt7sim.control.sampled import _doubling, dare, filter_covariance, sampled_plant
 from vgt7sim.errors import ParameterError
 from vgt7sim.tasks.forces import CuttingForce, ExternalForces
 
@@ -128,3 +129,55 @@ def test_a_run_without_forces_has_no_bound() -> None:
         bound(RunSpec(case=2, hardware="industrial", forces=False))
     with pytest.raises(ParameterError, match="points must be an integer"):
         bound(RunSpec(case=2, hardware="industrial", forces=True), points=1)
+
+
+def _residual(a, b, q, r, s, x) -> float:
+    bx = b.T @ x
+    cross = bx @ a + s.T
+    res = a.T @ x @ a - x - cross.T @ np.linalg.solve(r + bx @ b, cross) + q
+    return float(np.linalg.norm(res) / (np.linalg.norm(x) + np.linalg.norm(q)))
+
+
+def test_the_doubling_solves_the_riccati_equation_as_scipy_does() -> None:
+    """The fallback of :func:`dare` (the doubling algorithm) against scipy's Schur solution, on a random stabilisable
+    problem with a cross term, to 1e-9: and its solution stabilises the loop."""
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(9, 9)) * 0.5
+    b = rng.normal(size=(9, 3))
+    q = np.diag(rng.uniform(0.1, 2.0, 9))
+    r = np.diag(rng.uniform(0.5, 1.5, 3))
+    s = 0.05 * rng.normal(size=(9, 3))
+    ours = _doubling(a, b, q, r, s)
+    theirs = scipy_linalg.solve_discrete_are(a, b, q, r, s=s)
+    assert np.linalg.norm(ours - theirs) <= 1e-9 * np.linalg.norm(theirs)
+    k = np.linalg.solve(r + b.T @ ours @ b, b.T @ ours @ a + s.T)
+    assert np.abs(np.linalg.eigvals(a - b @ k)).max() < 1.0
+
+
+def test_the_doubling_solves_the_sub_stepped_filter_of_the_bound() -> None:
+    """The filter equation of the bound's industrial plant in sub-steps (whose Schur reordering fails in scipy on
+    some CPUs' LAPACK, not on others): the doubling's solution leaves a residual below 1e-10 and a stable filter."""
+    rng = np.random.default_rng(1)
+    m = np.eye(7) * 3.0 + 0.3 * np.ones((7, 7))
+    jac = rng.normal(size=(3, 7)) * 0.1
+    sys = sampled_plant(m, jac, 200.0 * np.eye(7), np.full(7, TAU_300HZ), PERIOD, 1, 10)
+    w = np.linalg.inv(m) @ jac.T @ jac @ np.linalg.inv(m) * 25.0 / 3.0
+    w = w + 1e-6 * np.mean(np.diag(w)) * np.eye(7)
+    proc = sys.G @ w @ sys.G.T
+    n = sys.A.shape[0]
+    proc = proc + 1e-9 * np.trace(proc) * np.eye(n)
+    v = np.eye(7) * (1e-7**2 / 12.0) / PERIOD**4
+    x = _doubling(sys.A.T, sys.C.T, proc, v, None)
+    assert _residual(sys.A.T, sys.C.T, proc, v, np.zeros((n, 7)), x) < 1e-10
+    gain = x @ sys.C.T @ np.linalg.inv(sys.C @ x @ sys.C.T + v)
+    assert np.abs(np.linalg.eigvals((np.eye(n) - gain @ sys.C) @ sys.A)).max() < 1.0
+    assert np.linalg.norm(dare(sys.A.T, sys.C.T, proc, v) - x) <= 1e-6 * np.linalg.norm(x)
+
+
+def test_dare_names_an_equation_it_cannot_solve() -> None:
+    """An unstabilisable pair (an unstable mode no input reaches) has no stabilising solution: a LinAlgError, not a
+    wrong matrix."""
+    a = np.diag([2.0, 0.5])
+    b = np.array([[0.0], [1.0]])
+    with pytest.raises(np.linalg.LinAlgError):
+        dare(a, b, np.eye(2), np.eye(1))

@@ -35,9 +35,9 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.linalg import expm, solve_discrete_are, solve_discrete_lyapunov
+from scipy.linalg import expm, solve_discrete_lyapunov
 
-from vgt7sim.control.sampled import Sampled, filter_covariance, sampled_plant
+from vgt7sim.control.sampled import Sampled, dare, filter_covariance, sampled_plant
 from vgt7sim.errors import ParameterError, TaskError, guarded
 from vgt7sim.model.dynamics import DriveModel, DynamicsModel
 from vgt7sim.params import Params
@@ -75,7 +75,7 @@ def lqg_cost(sys: Sampled, w: np.ndarray, filt, r: np.ndarray, hold: float = 1e-
     q = sys.Cz.T @ sys.Cz
     held = hold * np.trace(q)
     q[:7, :7] += held * np.eye(7)  # the joints the tip does not see, held (:data:`HOLDS`)
-    p = solve_discrete_are(sys.A, sys.B, q, r)
+    p = dare(sys.A, sys.B, q, r)
     k = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A)
     sigma_f, gain, omega = filt
     phi = sys.A - sys.B @ k

@@ -37,7 +37,6 @@ from collections import deque
 from typing import ClassVar
 
 import numpy as np
-from scipy.linalg import solve_discrete_are
 from scipy.signal import place_poles
 
 from vgt7sim.control.base import Action, Diagnostic, HardwareInfo, Observation, Option, Setup
@@ -50,6 +49,7 @@ from vgt7sim.control.linear import (
     loop_systems,
     margins,
 )
+from vgt7sim.control.sampled import dare
 from vgt7sim.control.statespace import lag_bandwidth_hz
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
@@ -103,7 +103,7 @@ class _Group:
         self.velocity = noise["velocity"]
         c = np.eye(n)[:2] if self.velocity else np.eye(n)[:1]
         r = np.diag([noise["position"] ** 2, noise["rate"] ** 2][: c.shape[0]])
-        p = solve_discrete_are(a.T, c.T, q + 1e-30 * np.eye(n), r)
+        p = dare(a.T, c.T, q + 1e-30 * np.eye(n), r)
         self.L = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)  # (n, outputs)
         self.C = c
         ac, bc = joint_plant(tau, period)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
-__all__ = ["Sampled", "continuous_plant", "filter_covariance", "sampled_plant"]
+__all__ = ["Sampled", "continuous_plant", "dare", "filter_covariance", "sampled_plant"]
 
 
 @dataclass(frozen=True)
@@ -88,6 +88,58 @@ def continuous_plant(mass: np.ndarray, friction: np.ndarray, lag: np.ndarray) ->
     return ac, bc
 
 
+def dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, s: np.ndarray | None = None,
+         tol: float = 1e-8) -> np.ndarray:
+    """The stabilising solution ``X`` of the discrete algebraic Riccati equation ``X = A^T X A - (A^T X B + S)
+    (R + B^T X B)^-1 (B^T X A + S^T) + Q``: scipy's (generalised Schur vectors), or where its reordering fails
+    (whether it does depends on the machine's LAPACK: the same pair solves on one CPU and fails on another), the
+    structure-preserving doubling algorithm (:func:`_doubling`), whose result is checked by the equation's residual.
+
+    Raises:
+        np.linalg.LinAlgError: scipy fails and the doubling does not solve it to ``tol`` (relative to ``|X| + |Q|``).
+    """
+    try:
+        return solve_discrete_are(a, b, q, r, s=s)
+    except (ValueError, np.linalg.LinAlgError):
+        x = _doubling(a, b, q, r, s)
+    if not np.isfinite(x).all():
+        raise np.linalg.LinAlgError("the Riccati equation has no stabilising solution: the doubling diverges")
+    bx = b.T @ x
+    cross = bx @ a if s is None else bx @ a + s.T
+    res = a.T @ x @ a - x - cross.T @ np.linalg.solve(r + bx @ b, cross) + q
+    scale = np.linalg.norm(x) + np.linalg.norm(q)
+    if not (np.isfinite(res).all() and np.linalg.norm(res) <= tol * scale):
+        raise np.linalg.LinAlgError(f"the Riccati equation is not solved: residual {np.linalg.norm(res) / scale:.3g} "
+                                    "of its solution")
+    return x
+
+
+def _doubling(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, s: np.ndarray | None,
+              steps: int = 200) -> np.ndarray:
+    """The structure-preserving doubling algorithm for :func:`dare` (quadratic convergence: ``H_k`` is the Riccati
+    recursion after ``2^k`` steps): ``A+ = A W^-1 A``, ``G+ = G + A W^-1 G A^T``, ``H+ = H + A^T H W^-1 A``,
+    ``W = I + G H``, from ``A``, ``G = B R^-1 B^T`` and ``H = Q`` (a cross term ``S`` folded into ``A`` and ``Q``)."""
+    if s is not None:
+        rs = np.linalg.solve(r, s.T)
+        a, q = a - b @ rs, q - s @ rs
+    eye = np.eye(a.shape[0])
+    g = b @ np.linalg.solve(r, b.T)
+    g, h = 0.5 * (g + g.T), 0.5 * (q + q.T)
+    for _ in range(steps):
+        if np.abs(h).max() > 1e150:  # diverging: no stabilising solution (:func:`dare` says so)
+            return np.full_like(h, np.inf)
+        w = eye + g @ h
+        wa, wg = np.linalg.solve(w, a), np.linalg.solve(w, g)
+        new = h + a.T @ h @ wa
+        g, a = g + a @ wg @ a.T, a @ wa
+        new, g = 0.5 * (new + new.T), 0.5 * (g + g.T)
+        done = np.linalg.norm(new - h) <= 1e-15 * np.linalg.norm(new)
+        h = new
+        if done:
+            break
+    return h
+
+
 def filter_covariance(sys: Sampled, w: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The steady-state Kalman filter (current form) of the measured joints, ``v`` their noise's covariance in the
     scaled units (:class:`Sampled`): ``(Sigma_f, L, Omega)``, the filtered error's covariance, the gain and the
@@ -99,7 +151,7 @@ def filter_covariance(sys: Sampled, w: np.ndarray, v: np.ndarray) -> tuple[np.nd
         return np.zeros((n, n)), np.zeros((n, 7)), np.zeros((7, 7))
     w = w + 1e-6 * np.mean(np.diag(w)) * np.eye(7)
     proc = sys.G @ w @ sys.G.T
-    s = solve_discrete_are(sys.A.T, sys.C.T, proc + 1e-9 * np.trace(proc) * np.eye(n), v)
+    s = dare(sys.A.T, sys.C.T, proc + 1e-9 * np.trace(proc) * np.eye(n), v)
     omega = sys.C @ s @ sys.C.T + v
     gain = s @ sys.C.T @ np.linalg.inv(omega)
     return s - gain @ sys.C @ s, gain, omega
