@@ -165,10 +165,14 @@ class CoupledLqg(ComputedForceControl):
 
     def __init__(self, model, period: float, setup) -> None:
         super().__init__(model, period, setup)
-        self.design = Design(model, self.period, setup.hardware, self.opts)
+        self.design = self.make_design(model, setup)
         self.limit = np.asarray(setup.hardware.force_limit, dtype=float)
         self._zero = np.zeros((7, 7))
         self.reset()
+
+    def make_design(self, model, setup) -> Design:
+        """The design this controller steps (a subclass may schedule others in its layout)."""
+        return Design(model, self.period, setup.hardware, self.opts)
 
     def reset(self) -> None:
         self._z, self._u, self._a_prev = None, np.zeros(7), None
