@@ -27,7 +27,7 @@ import dataclasses
 from typing import ClassVar
 
 import numpy as np
-from lqg_attempts import CoupledLqg  # experiments/, on the path while a controller file loads
+from lqg_attempts import CoupledLqg, equilibrium  # experiments/, on the path while a controller file loads
 
 from vgt7sim import Option
 from vgt7sim.control.hdob import _within
@@ -90,13 +90,7 @@ class BoundDesign:
         v = np.diag(pos**2) / period**4
         s = dare(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v)
         self.L = s @ self.Cz.T @ np.linalg.inv(self.Cz @ s @ self.Cz.T + v)
-        self.E = np.zeros((n, 7))
-        lagged = np.flatnonzero(self.lag > 0)
-        for i, j in enumerate(lagged):
-            self.E[14 + i, j] = -1.0
-        n0 = 14 + len(lagged)
-        for k in range(self.delay):
-            self.E[n0 + 7 * k:n0 + 7 * k + 7] = -np.eye(7)
+        self.E = equilibrium(n, self.lag, self.delay)
         self.jac = jac
 
     def command(self, z: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 from bound_lqg import BoundDesign, ScheduledLqg
-from lqg_attempts import PartOfEq16
+from lqg_attempts import PartOfEq16, equilibrium
 from scipy.linalg import solve_discrete_lyapunov
 
 from vgt7sim import Params, RunSpec, run, summarize
@@ -81,11 +81,7 @@ class Model:
             big = np.zeros((n + 7, n + 7))
             big[:n, :n], big[n:, n:] = proc, drift**2 * np.eye(7)
             proc = big
-            e = np.zeros((n, 7))
-            lagged = np.flatnonzero(np.asarray(self.info.lag_time_constant) > 0)
-            e[14 + np.arange(len(lagged)), lagged] = -1.0
-            for j in range(self.info.delay_periods):
-                e[14 + len(lagged) + 7 * j:14 + len(lagged) + 7 * j + 7] = -np.eye(7)
+            e = equilibrium(n, self.info.lag_time_constant, self.info.delay_periods)
             kz = np.hstack([k, np.eye(7) - k @ e])
         else:
             az, bz, cz, kz = s.A, s.B, s.C, k

@@ -74,6 +74,19 @@ def period_cost(ac: np.ndarray, bc: np.ndarray, period: float, delay: int, weigh
     return s @ q @ s, s @ nn, r
 
 
+def equilibrium(n: int, lag: np.ndarray, delay: int) -> np.ndarray:
+    """``E`` (n, 7) of ``x_eq(d) = E d``: the sampled plant's state (:func:`~vgt7sim.control.sampled.sampled_plant`'s
+    layout, n states) that holds still against a disturbance ``d``, the lagged forces and the queued commands at
+    ``-d``."""
+    e = np.zeros((n, 7))
+    lagged = np.flatnonzero(np.asarray(lag) > 0)
+    e[14 + np.arange(len(lagged)), lagged] = -1.0
+    n0 = 14 + len(lagged)
+    for k in range(delay):
+        e[n0 + 7 * k:n0 + 7 * k + 7] = -np.eye(7)
+    return e
+
+
 class Design:
     """The coupled LQG (module docstring), in the scaled units of :func:`~vgt7sim.control.sampled.sampled_plant`."""
 
@@ -89,7 +102,6 @@ class Design:
         substeps = opts["design_substeps"] or None
         sys = sampled_plant(mass, jac, np.diag(viscous), self.lag, period, self.delay, substeps)
         n = self.n = sys.A.shape[0]
-        lagged = np.flatnonzero(self.lag > 0)
         # the filter of [x, d]
         self.Az = np.block([[sys.A, sys.G], [np.zeros((7, n)), np.eye(7)]])
         self.Bz = np.vstack([sys.B, np.zeros((7, 7))])
@@ -118,13 +130,7 @@ class Design:
         r = (opts["force_weight_um"] * 1e-6) ** 2 * mass.T @ np.diag(1.0 / lim**2) @ mass + ru
         p = dare(sys.A, sys.B, q, r, cross)
         self.K = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A + cross.T)
-        # x_eq(d): the lag's force and the queue at -d
-        self.E = np.zeros((n, 7))
-        for i, j in enumerate(lagged):
-            self.E[14 + i, j] = -1.0
-        n0 = 14 + len(lagged)
-        for k in range(self.delay):
-            self.E[n0 + 7 * k:n0 + 7 * k + 7] = -np.eye(7)
+        self.E = equilibrium(n, self.lag, self.delay)
 
     def command(self, z: np.ndarray) -> np.ndarray:
         x, d = z[:self.n], z[self.n:]
