@@ -181,3 +181,22 @@ def test_dare_names_an_equation_it_cannot_solve() -> None:
     b = np.array([[0.0], [1.0]])
     with pytest.raises(np.linalg.LinAlgError):
         dare(a, b, np.eye(2), np.eye(1))
+
+
+def test_a_filter_that_cannot_be_solved_is_a_named_error(monkeypatch) -> None:
+    """Where no Riccati solver solves the bound's filter (or dob-hw's observer), the error names the instant (the
+    design) and the sensor, not a LinAlgError from inside."""
+    import vgt7sim.analysis.bound as bound_module
+    import vgt7sim.control.hdob as hdob_module
+    from vgt7sim.sim.spec import controller_model, make_controller
+
+    def fails(*args, **kwargs):
+        raise np.linalg.LinAlgError("no stabilising solution")
+
+    monkeypatch.setattr(bound_module, "filter_covariance", fails)
+    with pytest.raises(ParameterError, match=r"the bound's filter of the plant at t = \d+\.\d{3} s.*encoder resolution"):
+        bound(RunSpec(case=2, hardware="industrial", forces=True), points=2)
+    monkeypatch.setattr(hdob_module, "dare", fails)
+    spec = RunSpec(case=2, hardware="industrial", forces=True, controller="dob-hw")
+    with pytest.raises(ParameterError, match=r"dob-hw: its observer cannot be designed at 60 Hz.*no stabilising"):
+        make_controller(spec, controller_model(spec), np.random.default_rng(0))

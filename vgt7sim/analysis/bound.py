@@ -338,7 +338,11 @@ def _instant(model: DynamicsModel, plan, k: int, stats, info, period: float, sub
                "exact": sampled_plant(mass, jac, friction, lag, period, delay)}
     systems["sensor"] = systems["delay"]
     zero = np.zeros((7, 7))
-    filters = {p: filter_covariance(systems[p], w, v if p in ("sensor", "exact") else zero) for p in systems}
+    try:
+        filters = {p: filter_covariance(systems[p], w, v if p in ("sensor", "exact") else zero) for p in systems}
+    except np.linalg.LinAlgError as exc:
+        raise ParameterError(f"the bound's filter of the plant at t = {plan.t[k]:.3f} s cannot be solved ({exc}): "
+                             f"encoder resolution {list(info.resolution)}, noise {list(info.noise)}") from None
     return Instant(float(plan.t[k]), systems, w, filters)
 
 
