@@ -197,6 +197,7 @@ def test_a_filter_that_cannot_be_solved_is_a_named_error(monkeypatch) -> None:
     with pytest.raises(ParameterError, match=r"the bound's filter of the plant at t = \d+\.\d{3} s.*encoder resolution"):
         bound(RunSpec(case=2, hardware="industrial", forces=True), points=2)
     monkeypatch.setattr(hdob_module, "dare", fails)
+    monkeypatch.setattr(hdob_module, "_DESIGNS", {})  # designed afresh, not taken from an earlier test's cache
     spec = RunSpec(case=2, hardware="industrial", forces=True, controller="dob-hw")
     with pytest.raises(ParameterError, match=r"dob-hw: its observer cannot be designed at 60 Hz.*no stabilising"):
         make_controller(spec, controller_model(spec), np.random.default_rng(0))
