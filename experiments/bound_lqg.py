@@ -107,14 +107,10 @@ class ScheduledLqg(CoupledLqg):
         "recovery": Option(100.0, (float,), "", "the fictitious command noise of the filter, relative to the white "
                            "force's", check=_within(0.0, 1e9)),
         "hold": Option(1e-4, (float,), "", "the weight of the joints the tip does not see", check=_within(1e-14, 1.0)),
-        "acceleration_noise": Option(1.0, (float,), "m/s^2", "the least white acceleration of a joint",
-                                     check=_within(1e-4, 1e4)),
-        "disturbance_drift": Option(1.0, (float,), "m/s^2", "the disturbance's change per period",
-                                    check=_within(1e-4, 1e4)),
-        "noise_floor": Option(1e-7, (float,), "m, rad", "the least position noise the filter assumes",
-                              check=_within(1e-12, 1e-2)),
-        "design_substeps": Option(10, (int,), "", "the sub-steps the design integrates in (0: exact)",
-                                  check=_within(0, 1000)),
+        # the coupled LQG's filter options, the drift and the sub-steps at this design's defaults
+        **{k: CoupledLqg.options[k] for k in ("acceleration_noise", "noise_floor")},
+        "disturbance_drift": dataclasses.replace(CoupledLqg.options["disturbance_drift"], default=1.0),
+        "design_substeps": dataclasses.replace(CoupledLqg.options["design_substeps"], default=10),
         "redesign_periods": Option(50, (int,), "", "periods between redesigns", check=_within(1, 100000)),
         "cutting_damping": Option(True, (bool,), "", "the cutting force's damping in the design"),
         "cutting_feedforward": Option(False, (bool,), "", "compensate the nominal cutting force"),
