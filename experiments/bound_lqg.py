@@ -74,7 +74,7 @@ class BoundDesign:
         q_ = sys.Cz.T @ sys.Cz
         q_[:7, :7] += opts["hold"] * np.trace(q_) * np.eye(7)
         r = opts["force_weight"] * BOUND_LAMBDA * mass.T @ np.diag(1.0 / budget) @ mass
-        p = dare(sys.A, sys.B, q_, r)
+        p = dare(sys.A, sys.B, q_, r, method="schur")
         self.K = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A)
         self.Az = np.block([[sys.A, sys.G], [np.zeros((7, n)), np.eye(7)]])
         self.Bz = np.vstack([sys.B, np.zeros((7, 7))])
@@ -88,7 +88,7 @@ class BoundDesign:
         res = np.asarray(hardware.resolution, dtype=float)
         pos = np.maximum(np.sqrt(res**2 / 12.0 + np.asarray(hardware.noise, dtype=float) ** 2), opts["noise_floor"])
         v = np.diag(pos**2) / period**4
-        s = dare(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v)
+        s = dare(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v, method="schur")
         self.L = s @ self.Cz.T @ np.linalg.inv(self.Cz @ s @ self.Cz.T + v)
         self.E = equilibrium(n, self.lag, self.delay)
         self.jac = jac

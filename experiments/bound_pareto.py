@@ -71,7 +71,7 @@ class Model:
         q = s.Cz.T @ s.Cz
         q[:7, :7] += 1e-4 * np.trace(q) * np.eye(7)
         r = fw * self.lam * s.mass.T @ np.diag(1.0 / self.budget) @ s.mass
-        p = dare(s.A, s.B, q, r)
+        p = dare(s.A, s.B, q, r, method="schur")
         k = np.linalg.solve(s.B.T @ p @ s.B + r, s.B.T @ p @ s.A)
         gwg, bb = s.G @ (w + np.eye(7)) @ s.G.T, s.B @ s.B.T
         proc = gwg + rec * np.mean(np.diag(gwg)[:7]) / np.mean(np.diag(bb)) * bb
@@ -86,7 +86,7 @@ class Model:
         else:
             az, bz, cz, kz = s.A, s.B, s.C, k
         m = az.shape[0]
-        sf = dare(az.T, cz.T, proc + 1e-9 * np.trace(proc) * np.eye(m), self.v)
+        sf = dare(az.T, cz.T, proc + 1e-9 * np.trace(proc) * np.eye(m), self.v, method="schur")
         return az, bz, cz, sf @ cz.T @ np.linalg.inv(cz @ sf @ cz.T + self.v), kz
 
     @staticmethod

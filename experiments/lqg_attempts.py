@@ -114,7 +114,7 @@ class Design:
         res = np.asarray(hardware.resolution, dtype=float)
         pos = np.maximum(np.sqrt(res**2 / 12.0 + np.asarray(hardware.noise, dtype=float) ** 2), opts["noise_floor"])
         v = np.diag(pos**2) / period**4
-        s = dare(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v)
+        s = dare(self.Az.T, self.Cz.T, proc + 1e-9 * np.trace(proc) * np.eye(n + 7), v, method="schur")
         self.L = s @ self.Cz.T @ np.linalg.inv(self.Cz @ s @ self.Cz.T + v)
         # the gain: the period's tip error against the force, each actuator's by its limit
         ac, bc = continuous_plant(mass, np.diag(viscous), self.lag)
@@ -128,7 +128,7 @@ class Design:
         limit = np.asarray(hardware.force_limit, dtype=float)
         lim = np.where(np.isfinite(limit), limit, 200.0)
         r = (opts["force_weight_um"] * 1e-6) ** 2 * mass.T @ np.diag(1.0 / lim**2) @ mass + ru
-        p = dare(sys.A, sys.B, q, r, cross)
+        p = dare(sys.A, sys.B, q, r, cross, method="schur")
         self.K = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A + cross.T)
         self.E = equilibrium(n, self.lag, self.delay)
 
@@ -229,7 +229,7 @@ def period_gain(tau: float, period: float, weight: float) -> np.ndarray:
     w = period_integral(ac, bc, np.eye(1), period)
     a, b = joint_plant(tau, period)
     r = w[n:, n:] + weight * period
-    p = dare(a, b, w[:n, :n], r, s=w[:n, n:])
+    p = dare(a, b, w[:n, :n], r, s=w[:n, n:], method="schur")
     return np.linalg.solve(b.T @ p @ b + r, b.T @ p @ a + w[:n, n:].T)[0]
 
 

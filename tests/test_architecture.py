@@ -230,7 +230,8 @@ def test_the_hardware_parts_live_in_hardware_and_the_loop_measures_through_them(
 #: The package order (architecture rule 11), lowest first: a module imports only from its own package or from a
 #: lower row. The root's own modules of the first and last rows may import each other.
 PACKAGE_ORDER = (
-    ("vgt7sim._version", "vgt7sim.errors", "vgt7sim.params", "vgt7sim.files", "vgt7sim.plugins", "vgt7sim.gl"),
+    ("vgt7sim._version", "vgt7sim.errors", "vgt7sim.params", "vgt7sim.files", "vgt7sim.plugins", "vgt7sim.gl",
+     "vgt7sim.linalg"),
     ("vgt7sim.model",),
     ("vgt7sim.planning", "vgt7sim.control"),
     ("vgt7sim.tasks",),

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.errors import ParameterError, check_fields
 
 #: Names of the actuated coordinates, in the order used everywhere.
@@ -226,7 +227,7 @@ class Params:
         inertia = ee.inertia_matrix()
         for mass, pos in ((ee.mass, c_ee), (pl.mass, c_pl)):
             r = pos - c
-            inertia = inertia + mass * (r @ r * np.eye(3) - np.outer(r, r))
+            inertia = inertia + mass * (la.dot(r, r) * np.eye(3) - np.outer(r, r))
         full = (inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2])
         return RigidBody(mass=m, com=tuple(float(x) for x in c), inertia=tuple(float(x) for x in full))  # type: ignore[arg-type]
 

@@ -75,7 +75,7 @@ def lqg_cost(sys: Sampled, w: np.ndarray, filt, r: np.ndarray, hold: float = 1e-
     q = sys.Cz.T @ sys.Cz
     held = hold * np.trace(q)
     q[:7, :7] += held * np.eye(7)  # the joints the tip does not see, held (:data:`HOLDS`)
-    p = dare(sys.A, sys.B, q, r)
+    p = dare(sys.A, sys.B, q, r, method="schur")
     k = np.linalg.solve(sys.B.T @ p @ sys.B + r, sys.B.T @ p @ sys.A)
     sigma_f, gain, omega = filt
     phi = sys.A - sys.B @ k

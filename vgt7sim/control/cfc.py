@@ -10,6 +10,7 @@ from typing import ClassVar
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.control.base import (
     STANDARD_DIAGNOSTICS,
     Action,
@@ -51,8 +52,8 @@ class ComputedForceControl:
     def set_gains(self, kp: np.ndarray, kv: np.ndarray) -> None:
         """The fixed gains (7, 7) [1/s^2], [1/s] (checked by :class:`~vgt7sim.control.base.Setup`)."""
         self.kp, self.kv = np.asarray(kp, dtype=float), np.asarray(kv, dtype=float)
-        self._kp_norm = float(np.linalg.norm(self.kp))
-        self._kv_norm = float(np.linalg.norm(self.kv))
+        self._kp_norm = la.norm(self.kp)
+        self._kv_norm = la.norm(self.kv)
 
     def reset(self) -> None:
         """Forget any internal state (none for CFC)."""
@@ -61,8 +62,8 @@ class ComputedForceControl:
         """F of eq 20 and the model terms used; returns ``(force, terms, qdd_ref)``."""
         if terms is None:
             terms = self.model.terms(q, qd, check=False)
-        qdd_ref = qdd_d + kp @ (q_d - q) + kv @ (qd_d - qd)
-        return terms.mass_matrix @ qdd_ref + terms.bias, terms, qdd_ref
+        qdd_ref = qdd_d + la.matmul(kp, q_d - q) + la.matmul(kv, qd_d - qd)
+        return la.matmul(terms.mass_matrix, qdd_ref) + terms.bias, terms, qdd_ref
 
     def law(self, q, qd, q_d, qd_d, qdd_d, kp: np.ndarray, kv: np.ndarray, terms=None) -> tuple[np.ndarray, np.ndarray]:
         """``(F, q-ddot_ref)`` of eq 20: one compiled call for the lumped model (``terms`` unused), else

@@ -30,6 +30,7 @@ from typing import ClassVar
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Option, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.linear import LinearJoint, linear_map
@@ -108,7 +109,7 @@ class DisturbanceObserverControl(ComputedForceControl):
         self._prev_qd = np.array(obs.qd, dtype=float)
         self._prev_cmd = cmd
         jac = terms.tip_jacobian
-        f_est = np.linalg.solve(jac @ jac.T, jac @ (terms.mass_matrix @ self._estimate))
+        f_est = la.solve(la.matmul(jac, jac.T), la.matmul(jac, la.matmul(terms.mass_matrix, self._estimate)))
         return Action(force=force, diagnostics={"kp_norm": self._kp_norm, "kv_norm": self._kv_norm,
                                                 "disturbance": self._estimate.copy(), "f_tip_est": f_est})
 

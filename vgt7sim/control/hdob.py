@@ -37,8 +37,8 @@ from collections import deque
 from typing import ClassVar
 
 import numpy as np
-from scipy.signal import place_poles
 
+import vgt7sim.linalg as la
 from vgt7sim.control.base import Action, Diagnostic, HardwareInfo, Observation, Option, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.linear import (
@@ -48,6 +48,7 @@ from vgt7sim.control.linear import (
     linear_map,
     loop_systems,
     margins,
+    place_siso,
 )
 from vgt7sim.control.sampled import dare
 from vgt7sim.control.statespace import lag_bandwidth_hz
@@ -104,20 +105,20 @@ class _Group:
         c = np.eye(n)[:2] if self.velocity else np.eye(n)[:1]
         r = np.diag([noise["position"] ** 2, noise["rate"] ** 2][: c.shape[0]])
         p = dare(a.T, c.T, q + 1e-30 * np.eye(n), r)
-        self.L = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)  # (n, outputs)
+        self.L = la.matmul(la.matmul(p, c.T), la.inv(la.matmul(la.matmul(c, p), c.T) + r))  # (n, outputs)
         self.C = c
         ac, bc = joint_plant(tau, period)
         lag_hz = lag_bandwidth_hz(tau) if self.lag else None
         extra = max(lag_hz, 1.5 * fn_hz) if lag_hz else None
         z_ctl = np.exp(continuous_poles(fn_hz, ac.shape[0], extra_hz=extra) * period)
-        self.K = place_poles(ac, bc, z_ctl).gain_matrix[0]
+        self.K = place_siso(ac, bc, z_ctl)
         # prediction over the delay: x_k+D = A^D x_k + sum_j A^(D-1-j) B a_k+j
-        self.AD = np.linalg.matrix_power(a, delay)
-        self.AB = [np.linalg.matrix_power(a, delay - 1 - j) @ self.B for j in range(delay)]
+        self.AD = la.matrix_power(a, delay)
+        self.AB = [la.matmul(la.matrix_power(a, delay - 1 - j), self.B) for j in range(delay)]
 
     def predict(self, x: np.ndarray, queued: list[np.ndarray]) -> np.ndarray:
         """The state D periods ahead (n, g) from ``x`` (n, g) and the accelerations on their way (D of (g,))."""
-        out = self.AD @ x
+        out = la.matmul(self.AD, x)
         for ab, a in zip(self.AB, queued, strict=True):
             out = out + ab[:, None] * a[None, :]
         return out
@@ -131,9 +132,9 @@ class _Group:
 
         def step(s: np.ndarray, y: np.ndarray):
             x, queued = s[:n], list(s[n:])
-            x = self.A @ x + self.B * queued[0]
+            x = la.matmul(self.A, x) + self.B * queued[0]
             innov = np.array([y[0] - x[0]]) if not self.velocity else np.array([y[0] - x[0], y[1] - x[1]])
-            x = x + self.L @ innov
+            x = x + la.matmul(self.L, innov)
             pred = self.predict(x[:, None], [np.array([a]) for a in queued[1:]])[:, 0]
             u = self.law(pred, 0.0, 0.0, 0.0, 0.0)
             return np.concatenate([x, queued[1:], [u]]), np.array([u if output == "command" else x[1]])
@@ -253,9 +254,9 @@ class HardwareObserverControl(ComputedForceControl):
             v = np.asarray(obs.qd, dtype=float)
             for i, g in enumerate(self.groups):
                 j = g.joints
-                x = g.A @ self._x[i] + g.B[:, None] * applied[None, j]
+                x = la.matmul(g.A, self._x[i]) + g.B[:, None] * applied[None, j]
                 innov = (y[j] - x[0])[None, :] if not g.velocity else np.stack([y[j] - x[0], v[j] - x[1]])
-                self._x[i] = x + g.L @ innov
+                self._x[i] = x + la.matmul(g.L, innov)
         a_d = np.asarray(obs.qdd_des, dtype=float)
         jerk = np.zeros(7) if self._a_prev is None else (a_d - self._a_prev) / self.period
         self._a_prev = a_d
@@ -279,7 +280,7 @@ class HardwareObserverControl(ComputedForceControl):
         if saturated:
             clipped = np.clip(force, -self.limit, self.limit)
             mass = self.model.terms(y, v_now, check=False).mass_matrix
-            u = u + np.linalg.solve(mass, clipped - force)
+            u = u + la.solve(mass, clipped - force)
             force = clipped
         if first:
             self._queued.extend(u.copy() for _ in range(self.delay))  # the hardware starts primed with it

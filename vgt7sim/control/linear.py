@@ -20,12 +20,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.control.hardware_info import HardwareInfo
 from vgt7sim.control.statespace import LinearJoint, linear_map, zoh
 from vgt7sim.errors import ParameterError
 
-__all__ = ["HardwareModel", "LinearJoint", "compose_loop", "continuous_poles", "hardware_model",
-           "joint_plant", "linear_map", "loop_systems", "margins", "response", "zoh"]
+__all__ = [
+    "HardwareModel",
+    "LinearJoint",
+    "compose_loop",
+    "continuous_poles",
+    "hardware_model",
+    "joint_plant",
+    "linear_map",
+    "loop_systems",
+    "margins",
+    "place_siso",
+    "response",
+    "zoh",
+]
 
 
 def joint_plant(tau: float, period: float, *, disturbance: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -62,6 +75,33 @@ def continuous_poles(natural_frequency_hz: float, n: int, *, damping: float = 0.
         poles.append(complex(-speed, 0.0))
         speed *= 1.15
     return np.array(poles[:n])
+
+
+def place_siso(a: np.ndarray, b: np.ndarray, poles) -> np.ndarray:
+    """The state feedback ``K`` (n,) that puts the eigenvalues of ``a - b K`` at ``poles`` (n, complex ones in
+    conjugate pairs), for one input ``b`` (n, 1): Ackermann's formula ``K = e_n^T W^-1 p(a)``, ``W`` the
+    controllability matrix and ``p`` the polynomial with those roots (unique for one input, so scipy's
+    ``place_poles`` gives the same ``K`` to rounding; this one sums in an order that is the same on every CPU).
+
+    Raises:
+        np.linalg.LinAlgError: ``(a, b)`` is not controllable.
+    """
+    n = a.shape[0]
+    coef = [1.0 + 0j]
+    for p in poles:  # the monic polynomial's coefficients, highest power first
+        coef = [c - p * prev for c, prev in zip([*coef, 0j], [0j, *coef], strict=True)]
+    if np.abs(np.imag(coef)).max() > 1e-9 * np.abs(coef).max():
+        raise ValueError(f"place_siso: the poles {poles!r} are not closed under conjugation")
+    ctrb = np.empty((n, n))
+    col = np.asarray(b, dtype=float)[:, 0]
+    for i in range(n):
+        ctrb[:, i] = col
+        col = la.matmul(a, col)
+    p_of_a = np.zeros((n, n))
+    for c in coef:  # Horner: p(a) = ((a + c1) a + c2) a ...
+        p_of_a = la.matmul(p_of_a, a) + float(np.real(c)) * np.eye(n)
+    last = la.solve(ctrb.T, np.eye(n)[-1])  # e_n^T W^-1 as a column
+    return la.matmul(last, p_of_a)
 
 
 @dataclass(frozen=True)
@@ -150,7 +190,7 @@ def compose_loop(controllers: list[LinearJoint], hw: HardwareModel, joints: list
     s_ctl = [lay.take(c.states) for c in controllers]
     big_n = lay.size
     h = period / substeps if substeps else period
-    k_imp = None if friction is None else np.linalg.inv(np.eye(n) + h * np.asarray(friction))
+    k_imp = None if friction is None else la.inv(np.eye(n) + h * np.asarray(friction))
     g = None if gain is None else np.atleast_2d(np.asarray(gain, dtype=float))
 
     def step(s: np.ndarray, w: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -161,28 +201,28 @@ def compose_loop(controllers: list[LinearJoint], hw: HardwareModel, joints: list
             true = np.vstack(qv[i])
             if hw.sensor is not None:
                 sen, x = hw.sensor[j], s[s_sen[i]]
-                y = sen.C @ x + sen.D @ true
-                out[s_sen[i]] = sen.A @ x + sen.B @ true
+                y = la.matmul(sen.C, x) + la.matmul(sen.D, true)
+                out[s_sen[i]] = la.matmul(sen.A, x) + la.matmul(sen.B, true)
             else:
                 y = true
             ctl, x = controllers[i], s[s_ctl[i]]
-            u.append((ctl.C @ x + ctl.D @ y)[0])
-            out[s_ctl[i]] = ctl.A @ x + ctl.B @ y
+            u.append((la.matmul(ctl.C, x) + la.matmul(ctl.D, y))[0])
+            out[s_ctl[i]] = la.matmul(ctl.A, x) + la.matmul(ctl.B, y)
             if velocity_used is not None:
                 cv, dv = velocity_used[i]
-                vu.append(cv @ x + dv @ y)
+                vu.append(la.matmul(cv, x) + la.matmul(dv, y))
         u = np.array(u)
-        cmd = w if w is not None else (u if compensation is None else u + np.asarray(compensation) @ np.array(vu))
+        cmd = w if w is not None else (u if compensation is None else u + la.matmul(np.asarray(compensation), np.array(vu)))
         a = [cmd[i][None, :] for i in range(n)]
         for st, sl in zip(hw.period_stages, s_per, strict=True):
             for i, j in enumerate(joints):
                 sys, x = st[j], s[sl[i]]
-                a[i], out[sl[i]] = sys.C @ x + sys.D @ a[i], sys.A @ x + sys.B @ a[i]
+                a[i], out[sl[i]] = la.matmul(sys.C, x) + la.matmul(sys.D, a[i]), la.matmul(sys.A, x) + la.matmul(sys.B, a[i])
         if plant is not None:
             if g is not None:
-                a = list((g @ np.vstack(a))[:, None, :])
+                a = list(la.matmul(g, np.vstack(a))[:, None, :])
             for i, (ap, bp) in enumerate(plant):
-                out[s_p[i]] = ap @ s[s_p[i]] + bp @ a[i]
+                out[s_p[i]] = la.matmul(ap, s[s_p[i]]) + la.matmul(bp, a[i])
             return out, u
         xs = [[s[sl[i]] for i in range(n)] for sl in s_sub]
         out[s_q], out[s_v] = _sub_steps(a, s[s_q], s[s_v], xs, hw.substep_stages, joints, substeps, h, k_imp, g)
@@ -210,10 +250,10 @@ def _sub_steps(a: list[np.ndarray], q: np.ndarray, v: np.ndarray, xs: list[list[
         for k, st in enumerate(stages):
             for i, j in enumerate(joints):
                 sys, x = st[j], xs[k][i]
-                f[i], xs[k][i] = sys.C @ x + sys.D @ f[i], sys.A @ x + sys.B @ f[i]
-        v = v + h * (np.vstack(f) if g is None else g @ np.vstack(f))
+                f[i], xs[k][i] = la.matmul(sys.C, x) + la.matmul(sys.D, f[i]), la.matmul(sys.A, x) + la.matmul(sys.B, f[i])
+        v = v + h * (np.vstack(f) if g is None else la.matmul(g, np.vstack(f)))
         if k_imp is not None:
-            v = k_imp @ v
+            v = la.matmul(k_imp, v)
         q = q + h * v
     return q, v
 
@@ -234,15 +274,19 @@ def loop_systems(ctl: LinearJoint, info: HardwareInfo, joint: int, period: float
 
 def response(sys: LinearJoint, z: np.ndarray) -> np.ndarray:
     """The frequency response of a single-input single-output system at the points ``z``: ``C (zI - A)^-1 B + D``
-    (through the eigenvectors of A where they are well conditioned, else one batched solve)."""
-    lam, vec = np.linalg.eig(sys.A)
-    if np.linalg.cond(vec) < 1e8:
-        left = sys.C @ vec
-        right = np.linalg.solve(vec, sys.B)
-        return (left[0][None, :] * right[:, 0][None, :] / (z[:, None] - lam[None, :])).sum(axis=1) + sys.D[0, 0]
-    eye = np.eye(sys.states)
-    x = np.linalg.solve(z[:, None, None] * eye[None] - sys.A[None], np.broadcast_to(sys.B, (len(z), *sys.B.shape)))
-    return (sys.C[None] @ x)[:, 0, 0] + sys.D[0, 0]
+    (one batched complex solve, as the real system ``[[Re, -Im], [Im, Re]]`` of :func:`vgt7sim.linalg.solve`)."""
+    z = np.asarray(z, dtype=complex)
+    n = sys.states
+    eye = np.eye(n)
+    a = np.empty((len(z), 2 * n, 2 * n))
+    a[:, :n, :n] = a[:, n:, n:] = z.real[:, None, None] * eye - sys.A
+    a[:, :n, n:] = -z.imag[:, None, None] * eye
+    a[:, n:, :n] = z.imag[:, None, None] * eye
+    rhs = np.zeros((len(z), 2 * n))
+    rhs[:, :n] = sys.B[:, 0]
+    x = la.solve(a, rhs[..., None])[..., 0]
+    c = sys.C[0]
+    return (la.matmul(x[:, :n], c) + 1j * la.matmul(x[:, n:], c)) + sys.D[0, 0]
 
 
 def margins(open_loop: LinearJoint, period: float, points: int = 4000) -> tuple[float, float, float]:

@@ -39,6 +39,7 @@ from typing import ClassVar
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.control import kernels
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Option, Setup
 from vgt7sim.control.cfc import ComputedForceControl
@@ -96,8 +97,8 @@ class ErrorPredictor:
         with np.errstate(over="ignore", invalid="ignore"):
             for i in range(self.levels + 1):
                 if i:
-                    a = a @ a
-                out[:, i] = (a[:, :7, :] @ x0) @ jac.T
+                    a = la.matmul(a, a)
+                out[:, i] = la.matmul(la.matmul(a[:, :7, :], x0), jac.T)
         return out
 
     def fitness(self, kp: np.ndarray, kv: np.ndarray, e: np.ndarray, ed: np.ndarray, delta: np.ndarray,
@@ -106,7 +107,7 @@ class ErrorPredictor:
         errs = self.tip_errors(kp, kv, e, ed, delta, jac)
         with np.errstate(over="ignore", invalid="ignore"):
             sq = np.einsum("pik,pik->pi", errs, errs)
-            f = np.sqrt(sq @ self.weights)
+            f = np.sqrt(la.matmul(sq, self.weights))
         return np.where(np.isfinite(f), f, np.inf)
 
 
@@ -283,8 +284,8 @@ class SwitchingControl(ComputedForceControl):
 
         def penalised(genes: np.ndarray) -> np.ndarray:
             kp, kv = genes[:, :49].reshape(-1, 7, 7), genes[:, 49:].reshape(-1, 7, 7)
-            qdd = obs.qdd_des + kp @ e + kv @ ed                     # (P, 7)
-            change = qdd @ m.T + bias - f_prev
+            qdd = obs.qdd_des + la.matmul(kp, e) + la.matmul(kv, ed)                     # (P, 7)
+            change = la.matmul(qdd, m.T) + bias - f_prev
             return fitness(genes) + w * np.sqrt(np.einsum("pi,pi->p", change, change))
 
         return penalised
@@ -307,7 +308,7 @@ class SwitchingControl(ComputedForceControl):
         q, qd, q_d, qd_d, qdd_d, r_d = obs.q, obs.qd, obs.q_des, obs.qd_des, obs.qdd_des, obs.r_des
         delta = self.disturbance(qd)
         tip = tip_jets(q, np.zeros(7), self.model.params, check=False).pos
-        estimate = float(np.linalg.norm(np.asarray(r_d) - tip))
+        estimate = la.norm(np.asarray(r_d) - tip)
         kp, kv = self.kp, self.kv
         active, ga_time, evals, predicted = False, 0.0, 0, float("nan")
         terms, chosen = None, None
@@ -330,8 +331,8 @@ class SwitchingControl(ComputedForceControl):
         fixed = kp is self.kp and kv is self.kv
         return Action(force=force, diagnostics={
             "scm_active": active, "ga_evaluations": evals, "predicted": predicted, "ga_time": ga_time,
-            "kp_norm": self._kp_norm if fixed else float(np.linalg.norm(kp)),
-            "kv_norm": self._kv_norm if fixed else float(np.linalg.norm(kv))})
+            "kp_norm": self._kp_norm if fixed else la.norm(kp),
+            "kv_norm": self._kv_norm if fixed else la.norm(kv)})
 
 
     #: What the linear analysis of :meth:`linear_variants` does not cover.

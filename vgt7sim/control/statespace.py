@@ -9,7 +9,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
+
+import vgt7sim.linalg as la
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,7 @@ def zoh(a: np.ndarray, b: np.ndarray, period: float) -> tuple[np.ndarray, np.nda
     n, m = a.shape[0], b.shape[1]
     big = np.zeros((n + m, n + m))
     big[:n, :n], big[:n, n:] = a, b
-    e = expm(big * period)
+    e = la.expm(big * period)
     return e[:n, :n], e[:n, n:]
 
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.errors import ParameterError, UnknownNameError, check_finite_array
 from vgt7sim.model.frames import frame_motion
 from vgt7sim.model.jets import DynamicsTerms
@@ -161,7 +162,7 @@ class DynamicsModel:
         sub = fm.select(b.frames)
         rot, jw, omega, bias_w = sub.rot, sub.jw, sub.omega, sub.bias_w
         _, jc, _, bc = sub.point(b.com)
-        inertia_w = rot @ b.inertia @ np.swapaxes(rot, -1, -2)
+        inertia_w = la.matmul(la.matmul(rot, b.inertia), np.swapaxes(rot, -1, -2))
         m = b.mass
         mass_matrix = np.einsum("n,...nki,...nkj->...ij", m, jc, jc) + np.einsum(
             "...nki,...nkl,...nlj->...ij", jw, inertia_w, jw)
@@ -221,15 +222,15 @@ class DynamicsModel:
         rhs = np.asarray(force, float) - t.bias
         if f_tip is not None:
             rhs = rhs + np.einsum("...ki,...k->...i", t.tip_jacobian, np.asarray(f_tip, float))
-        return np.linalg.solve(t.mass_matrix, rhs[..., None])[..., 0]
+        return la.solve(t.mass_matrix, rhs[..., None])[..., 0]
 
     def energy(self, q, qd, *, check: bool = True) -> tuple[float, float]:
         """Kinetic ``q-dot^T M q-dot / 2`` and potential ``sum m g z`` energy [J] at one state."""
         q = np.asarray(q, float)
         qd = np.asarray(qd, float)
         t = self.terms(q, qd, check=check)
-        kinetic = 0.5 * float(qd @ t.mass_matrix @ qd)
+        kinetic = 0.5 * la.dot(qd, la.matmul(t.mass_matrix, qd))
         sub = frame_motion(q, qd, self.params, legs=self.bodies.legs, check=check).select(self.bodies.frames)
         com = sub.point(self.bodies.com)[0]
-        potential = float(self.params.gravity * self.bodies.mass @ com[:, 2])
+        potential = float(self.params.gravity * la.matmul(self.bodies.mass, com[:, 2]))
         return kinetic, potential

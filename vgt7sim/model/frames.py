@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.model.kinematics import _as_q, check_limits
 from vgt7sim.model.rotations import cross, cross_cols, matvec, rot_x, rot_y, rot_z
 from vgt7sim.model.vgt import PlanarJets, centre_jets, planar_jets
@@ -144,8 +145,8 @@ def _lift(planar: PlanarJets, mod, cols: slice, parent: tuple | None, nq: int, s
             r = matvec(prot, rl)
             rv = matvec(prot, vll)
             pos = ppos + r
-            rot = prot @ rot_local
-            jv = pjv + cross_cols(pjw, r) + prot @ jl
+            rot = la.matmul(prot, rot_local)
+            jv = pjv + cross_cols(pjw, r) + la.matmul(prot, jl)
             vel3 = pvel + cross(pom, r) + rv
             bv = pbv + cross(pbw, r) + cross(pom, cross(pom, r)) + 2.0 * cross(pom, rv) + matvec(prot, bll)
             axis_w = prot[..., :, 1]  # module 2 turns about u2 of {1}
@@ -188,7 +189,7 @@ def frame_motion(q, qd, params: Params, *, legs: bool = True, check: bool = True
     axis = rot2[..., :, 2]
     e7 = np.zeros(shape + (nq,))
     e7[..., 6] = 1.0
-    rot3 = rot2 @ rot_z(q[..., 6])
+    rot3 = la.matmul(rot2, rot_z(q[..., 6]))
     jw3 = jw2 + axis[..., :, None] * e7[..., None, :]
     om3 = om2 + axis * qd[..., 6, None]
     bw3 = bw2 + cross(om2, axis) * qd[..., 6, None]

@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.errors import JointLimitError, ParameterError, check_finite_array
 from vgt7sim.model.jets import PlatformJets, TipJets, compose_tip, tip_position
 from vgt7sim.model.kernels import limits, tip_jets_scalar, within_limits
@@ -153,12 +154,12 @@ def forward_kinematics(q, params: Params, *, check: bool = True) -> Pose:
     hz1, hz2 = _centre_local(a1, q[..., 0], m1.b, m1.d), _centre_local(a2, q[..., 3], m2.b, m2.d)
     r1, r2 = _embed1(hz1), _embed2(hz2)
     c01 = rot_x(a1.theta)
-    c02 = c01 @ rot_y(a2.theta)
+    c02 = la.matmul(c01, rot_y(a2.theta))
     o2 = r1 + matvec(c01, r2)
     tip = np.stack(tip_position(_Centre(a1.theta, hz1[..., 0], hz1[..., 1]), _Centre(a2.theta, hz2[..., 0], hz2[..., 1]),
                                 params.h1, sin=np.sin, cos=np.cos), axis=-1)
     passive = np.stack((a1.alpha, a1.beta, a1.gamma, a1.theta, a2.alpha, a2.beta, a2.gamma, a2.theta), axis=-1)
-    return Pose(q=q, passive=passive, tip=tip, rotation=c02 @ rot_z(q[..., 6]), o1=r1, c01=c01, o2=o2, c02=c02)
+    return Pose(q=q, passive=passive, tip=tip, rotation=la.matmul(c02, rot_z(q[..., 6])), o1=r1, c01=c01, o2=o2, c02=c02)
 
 
 # ----------------------------------------------------------------------------- motion

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+import vgt7sim.linalg as la
+
 
 def rot_x(a) -> np.ndarray:
     """Rotation matrices about x by angle(s) ``a`` [rad], shape ``a.shape + (3, 3)``."""
@@ -63,11 +65,11 @@ def skew(v: np.ndarray) -> np.ndarray:
 def exp_so3(omega: np.ndarray) -> np.ndarray:
     """The rotation matrix ``Exp(omega)`` of a rotation vector (3,) [rad] (Rodrigues)."""
     omega = np.asarray(omega, dtype=float)
-    th = float(np.linalg.norm(omega))
+    th = la.norm(omega)
     k = skew(omega)
     if th < 1e-8:
-        return np.eye(3) + k + 0.5 * (k @ k)
-    return np.eye(3) + np.sin(th) / th * k + (1.0 - np.cos(th)) / th**2 * (k @ k)
+        return np.eye(3) + k + 0.5 * la.matmul(k, k)
+    return np.eye(3) + np.sin(th) / th * k + (1.0 - np.cos(th)) / th**2 * la.matmul(k, k)
 
 
 def log_so3(rot: np.ndarray) -> np.ndarray:
@@ -82,8 +84,8 @@ def log_so3(rot: np.ndarray) -> np.ndarray:
 def right_jacobian_so3(omega: np.ndarray) -> np.ndarray:
     """``J_r(omega)``: ``Exp(omega + delta) = Exp(omega) Exp(J_r(omega) delta)`` to first order."""
     omega = np.asarray(omega, dtype=float)
-    th = float(np.linalg.norm(omega))
+    th = la.norm(omega)
     k = skew(omega)
     if th < 1e-6:
-        return np.eye(3) - 0.5 * k + (k @ k) / 6.0
-    return np.eye(3) - (1.0 - np.cos(th)) / th**2 * k + (th - np.sin(th)) / th**3 * (k @ k)
+        return np.eye(3) - 0.5 * k + la.matmul(k, k) / 6.0
+    return np.eye(3) - (1.0 - np.cos(th)) / th**2 * k + (th - np.sin(th)) / th**3 * la.matmul(k, k)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares, minimize
 
+import vgt7sim.linalg as la
 from vgt7sim.errors import ParameterError, UnreachableError, check_finite_array
 from vgt7sim.model.kinematics import tip_jets
 from vgt7sim.params import ACTUATED_NAMES, Params
@@ -110,7 +111,7 @@ def ik_solve(r, params: Params, *, axis=None, q0=None, active=None, max_iter: in
     r = check_finite_array("r", r, (3,))
     reach, scale = max_reach(params), float(np.max(np.abs(r)))
     if scale > reach:  # far beyond the workspace: say so at once (continuation would crawl there)
-        dist = scale * float(np.linalg.norm(r / scale))  # without overflow for huge coordinates
+        dist = scale * float(la.norm(r / scale))  # without overflow for huge coordinates
         raise UnreachableError(f"tip position r = ({', '.join(f'{x:.6g}' for x in r)}) m is {dist:.4g} m from the "
                                f"base, beyond any reach of the manipulator (at most {reach:.3g} m)")
     target = r if axis is None else np.concatenate((r, axis_angles(check_finite_array("axis", axis, (3,)))))
@@ -138,7 +139,7 @@ def _continuation(target: np.ndarray, params: Params, q: np.ndarray, act: np.nda
     lo, hi = params.lower, params.upper
     start = task_jets(q, np.zeros(7), params, with_axis=len(target) == 5, strict=False).value
     if np.all(np.isfinite(start)):
-        dist = float(np.linalg.norm(target[:3] - start[:3]) + ANGLE_SCALE * np.linalg.norm(target[3:] - start[3:]))
+        dist = float(la.norm(target[:3] - start[:3]) + ANGLE_SCALE * la.norm(target[3:] - start[3:]))
         stages = int(np.ceil(dist / CONTINUATION_STEP))
         for k in range(1, stages):
             sol = _newton(start + (target - start) * k / stages, params, q, act, max_iter)
@@ -169,7 +170,7 @@ def _newton(r: np.ndarray, params: Params, q: np.ndarray, act: np.ndarray, max_i
         if lam is None:
             lam = least_squares_multipliers(jets.jac, grad, free)
         stat = stationarity(grad, jets.jac, lam) * free
-        if np.linalg.norm(c) < TIP_TOL and np.linalg.norm(stat) < KKT_TOL:
+        if la.norm(c) < TIP_TOL and la.norm(stat) < KKT_TOL:
             # Release any active bound whose multiplier has the wrong sign.
             mu = -stationarity(grad, jets.jac, lam)  # mu_up - mu_lo on active joints
             wrong = act & (((q >= hi) & (mu < -KKT_TOL)) | ((q <= lo) & (mu > KKT_TOL)))
@@ -181,7 +182,7 @@ def _newton(r: np.ndarray, params: Params, q: np.ndarray, act: np.ndarray, max_i
         k = kkt_matrix(w_diag, hess, lam, jets.jac, act)
         rhs = np.concatenate((-grad * free, -c))
         try:
-            sol = np.linalg.solve(k, rhs)
+            sol = la.solve(k, rhs)
         except np.linalg.LinAlgError:
             break
         dq, lam_new = sol[:7] * free, sol[7:]
@@ -199,7 +200,7 @@ def _newton(r: np.ndarray, params: Params, q: np.ndarray, act: np.ndarray, max_i
         # Close to the solution take the full Newton step; further away, backtrack on an
         # exact-penalty merit function (keeps far starts safe).
         step = alpha
-        if np.linalg.norm(c) > 1e-5:
+        if la.norm(c) > 1e-5:
             rho = 2.0 * max(1.0, float(np.abs(lam_new).max()))
             m0 = _merit(q, r, params, rho)
             while step > 1e-8:
@@ -226,10 +227,10 @@ def _solution(q: np.ndarray, lam: np.ndarray, act: np.ndarray, it: int, r: np.nd
     axis_error = 0.0
     if with_axis:
         a, b = tool_axis(jets.value[3:]), tool_axis(r[3:])
-        axis_error = float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
+        axis_error = float(np.arctan2(la.norm(np.cross(a, b)), la.dot(a, b)))
     return IKSolution(q=q.copy(), multipliers=np.asarray(lam).copy(), phi=float(phi), at_limit=at_limit,
-                      iterations=it, tip_error=float(np.linalg.norm(jets.value[:3] - r[:3])),
-                      kkt_residual=float(np.linalg.norm(stat)), axis_error=axis_error)
+                      iterations=it, tip_error=float(la.norm(jets.value[:3] - r[:3])),
+                      kkt_residual=float(la.norm(stat)), axis_error=axis_error)
 
 
 def _fallback(r: np.ndarray, params: Params, q_start: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -350,7 +351,7 @@ def _unreachable_message(r: np.ndarray, q: np.ndarray, gap: float | None, params
     if len(r) == 5:
         return _axis_message(r, params)
     if gap is None:
-        gap = float(np.linalg.norm(tip_jets(q, np.zeros(7), params, check=False, strict=False).pos - r))
+        gap = la.norm(tip_jets(q, np.zeros(7), params, check=False, strict=False).pos - r)
     reasons = []
     for name, x, lo, hi in zip(ACTUATED_NAMES[:6], q[:6], params.lower[:6], params.upper[:6], strict=True):
         if x <= lo + 1e-9:

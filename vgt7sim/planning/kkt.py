@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.params import Params
 
 #: Convergence tolerance on the tip residual [m].
@@ -64,8 +65,8 @@ def least_squares_multipliers(jac: np.ndarray, grad: np.ndarray, free: np.ndarra
     """Multipliers lam (..., m) minimising |grad + J^T lam| over the free joints (a Newton start)."""
     jf = jac * free[..., None, :]
     gf = grad * free
-    a = jf @ np.swapaxes(jf, -1, -2)
-    return -np.linalg.solve(a, (jf @ gf[..., None]))[..., 0]
+    a = la.matmul(jf, np.swapaxes(jf, -1, -2))
+    return -la.solve(a, la.matmul(jf, gf[..., None]))[..., 0]
 
 
 def stationarity(grad: np.ndarray, jac: np.ndarray, lam: np.ndarray) -> np.ndarray:

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.errors import ParameterError, UnknownNameError, UnreachableError
 from vgt7sim.files import atomic_write_npz
 from vgt7sim.params import ACTUATED_NAMES, Params
@@ -161,7 +162,7 @@ def optimal_rates(q: np.ndarray, lam: np.ndarray, active: np.ndarray, rd: np.nda
     k = kkt_matrix(w_diag, hess, lam, jets.jac, active)
     rhs = np.zeros((n, 7 + m))
     rhs[:, 7:] = rd
-    sol = np.linalg.solve(k, rhs[..., None])[..., 0]
+    sol = la.solve(k, rhs[..., None])[..., 0]
     qd, lam_d = sol[:, :7] * ~active, sol[:, 7:]
     bias = task_jets(q, qd, params, with_axis=with_axis).bias
     # gradient of lam . bias(q, qd) w.r.t. q, by central differences over the six legs
@@ -177,7 +178,7 @@ def optimal_rates(q: np.ndarray, lam: np.ndarray, active: np.ndarray, rd: np.nda
     rhs = np.zeros((n, 7 + m))
     rhs[:, :7] = -(2.0 * np.einsum("nk,nki->ni", lam_d, hq) + grad) * ~active
     rhs[:, 7:] = rdd - bias
-    sol = np.linalg.solve(k, rhs[..., None])[..., 0]
+    sol = la.solve(k, rhs[..., None])[..., 0]
     return qd, sol[:, :7] * ~active
 
 
@@ -201,7 +202,7 @@ def _batched_newton(q: np.ndarray, r: np.ndarray, active: np.ndarray, params: Pa
         k = kkt_matrix(w_diag, hess, lam, jets.jac, active)
         rhs = np.concatenate((-grad * ~active, r - jets.value), axis=1)
         with np.errstate(all="ignore"):
-            sol = np.linalg.solve(k, rhs[..., None])[..., 0]
+            sol = la.solve(k, rhs[..., None])[..., 0]
         q = q + sol[:, :7] * ~active
         lam = sol[:, 7:]
         jets = task_jets(q, np.zeros_like(q), params, with_axis=with_axis, strict=False)

@@ -19,7 +19,7 @@ continuous). At each sample the legs solve ``P(q) = r(t), S q = y(t)`` exactly (
     q-dot  = A^-1 [r-dot; y-dot],     q-ddot = A^-1 ([r-ddot; y-ddot] - [J-dot q-dot; 0]),
 
 so the tip path holds to Newton's tolerance and q-dot, q-ddot are its exact derivatives. This is a *global*
-method: the whole path's spline is optimised at once (Gauss-Newton, ``scipy.optimize.least_squares``), warm
+method: the whole path's spline is optimised at once (Levenberg-Marquardt, :mod:`~vgt7sim.planning.levenberg_marquardt`), warm
 started at ``z = 0``, the eq-12 plan. Each sample's residuals depend only on that sample's ``(y, y-dot,
 y-ddot)``, so the Jacobian is the product of nine batched finite differences and the spline's basis.
 
@@ -35,12 +35,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.interpolate import BSpline
-from scipy.optimize import least_squares
 
+import vgt7sim.linalg as la
 from vgt7sim.errors import ParameterError, UnreachableError
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import tip_jets
 from vgt7sim.params import Params
+from vgt7sim.planning.levenberg_marquardt import levenberg_marquardt
 
 #: Spacing of the samples the objective is evaluated at [s].
 OBJECTIVE_SPACING = 0.01
@@ -104,7 +105,7 @@ def blind_directions(jac_legs: np.ndarray) -> np.ndarray:
     """The 3 x 6 selection S: the orthonormal directions of the legs that the tip Jacobians (N, 3, 6) are
     blindest to, together (the smallest right-singular vectors of the stacked, normalised Jacobians)."""
     stacked = (jac_legs / np.linalg.norm(jac_legs, axis=(1, 2), keepdims=True)).reshape(-1, 6)
-    return np.linalg.svd(stacked, full_matrices=True)[2][3:]
+    return la.right_singular(stacked)[1][3:]
 
 
 class SelfMotion:
@@ -122,7 +123,7 @@ class SelfMotion:
     def y12(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The eq-12 plan's (y, y-dot, y-ddot) at the samples, each (N, 3)."""
         p, s = self.path, self.S
-        return p.q12[:, :6] @ s.T, p.qd12[:, :6] @ s.T, p.qdd12[:, :6] @ s.T
+        return la.matmul(p.q12[:, :6], s.T), la.matmul(p.qd12[:, :6], s.T), la.matmul(p.qdd12[:, :6], s.T)
 
     def motion(self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray, *, tol: float = 1e-13,
                remember: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -147,11 +148,11 @@ class SelfMotion:
             self.q_guess = q.copy()
         _, a = self._system(q, strict=True)
         qd = np.zeros_like(q)
-        qd[:, :6] = np.linalg.solve(a, np.concatenate((p.rd, yd), axis=1)[..., None])[..., 0]
+        qd[:, :6] = la.solve(a, np.concatenate((p.rd, yd), axis=1)[..., None])[..., 0]
         qd[:, 6] = p.qd12[:, 6]
         bias = tip_jets(q, qd, params, check=False).bias
         qdd = np.zeros_like(q)
-        qdd[:, :6] = np.linalg.solve(a, np.concatenate((p.rdd - bias, ydd), axis=1)[..., None])[..., 0]
+        qdd[:, :6] = la.solve(a, np.concatenate((p.rdd - bias, ydd), axis=1)[..., None])[..., 0]
         qdd[:, 6] = p.qdd12[:, 6]
         return q, qd, qdd
 
@@ -168,7 +169,7 @@ class SelfMotion:
             if done.all():
                 break
             with np.errstate(all="ignore"):
-                step = np.linalg.solve(a, g[..., None])[..., 0]
+                step = la.solve(a, g[..., None])[..., 0]
             q[:, :6] -= np.where(done[:, None], 0.0, step)
         g = self._system(q, strict=False)[0] - target
         with np.errstate(invalid="ignore"):
@@ -178,7 +179,7 @@ class SelfMotion:
     def _system(self, q: np.ndarray, *, strict: bool) -> tuple[np.ndarray, np.ndarray]:
         """The values ``(P(q), S q_legs)`` (N, 6) and their Jacobian ``A = [J; S]`` over the legs (N, 6, 6)."""
         jets = tip_jets(q, np.zeros_like(q), self.params, check=False, strict=strict)
-        value = np.concatenate((jets.pos, q[:, :6] @ self.S.T), axis=1)
+        value = np.concatenate((jets.pos, la.matmul(q[:, :6], self.S.T)), axis=1)
         return value, np.concatenate((jets.jac[:, :, :6], np.broadcast_to(self.S, (len(q), 3, 6))), axis=1)
 
     def forces(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
@@ -219,7 +220,7 @@ class SplineSelfMotion:
         # eq-12 plan's velocity and acceleration (the plant starts where the plan does, at rest)
         self.lift = np.eye(self.k)[:, 2:].copy()
         self.lift[:2, 0] = 1.0
-        self.basis = [basis_matrix(knots, t, nu) @ self.lift for nu in range(3)]
+        self.basis = [la.matmul(basis_matrix(knots, t, nu), self.lift) for nu in range(3)]
         self.free = self.k - 2                               # free coefficients per coordinate
         self.base = motion.y12()
         self.size = 0
@@ -227,7 +228,7 @@ class SplineSelfMotion:
     def y(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(y, y-dot, y-ddot) at the samples for coefficients ``c`` (3 k,)."""
         coef = c.reshape(3, self.free).T                      # (free, 3)
-        return tuple(b + basis @ coef for b, basis in zip(self.base, self.basis, strict=True))  # type: ignore[return-value]
+        return tuple(b + la.matmul(basis, coef) for b, basis in zip(self.base, self.basis, strict=True))  # type: ignore[return-value]
 
     def fun(self, c: np.ndarray) -> np.ndarray:
         """The residuals at coefficients ``c``; a trial step that leaves the assemblable region gets residuals so
@@ -272,8 +273,7 @@ def optimise(path: _Path, params: Params, objective: ForceObjective, *, max_nfev
     if stats["flat"]:
         return motion, spline, c0, stats
     cost0 = 0.5 * float(np.sum(spline.fun(c0) ** 2))  # also sizes the residual vector
-    res = least_squares(spline.fun, c0, jac=spline.jac, method="trf", x_scale=1.0, max_nfev=max_nfev,
-                        ftol=1e-10, xtol=1e-10, gtol=1e-10)
+    res = levenberg_marquardt(spline.fun, spline.jac, c0, max_nfev=max_nfev, ftol=1e-10, xtol=1e-10, gtol=1e-10)
     stats.update(cost_eq12=cost0, cost=float(res.cost), evaluations=int(res.nfev), status=int(res.status))
     if progress is not None:
         progress(f"force-optimal self-motion: cost {cost0:.4g} -> {res.cost:.4g} in {res.nfev} evaluations "
@@ -318,7 +318,7 @@ def force_optimal_plan(jt, params: Params, objective: ForceObjective, *,
     whole = SelfMotion(full, params, objective, motion.S)
     coef = c.reshape(3, spline.free).T
     base = whole.y12()
-    ys = [b + basis_matrix(spline.knots, jt.t, nu) @ spline.lift @ coef for nu, b in enumerate(base)]
+    ys = [b + la.matmul(la.matmul(basis_matrix(spline.knots, jt.t, nu), spline.lift), coef) for nu, b in enumerate(base)]
     shift = motion.q_guess - coarse.q12                                   # the coarse optimum, as a warm start
     whole.q_guess = jt.q + np.stack([np.interp(jt.t, coarse.t, shift[:, j]) for j in range(7)], axis=1)
     q, qd, qdd = whole.motion(*ys)

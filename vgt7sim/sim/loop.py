@@ -16,6 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.control.base import Action, Observation
 from vgt7sim.errors import (
     AssemblyError,
@@ -214,7 +215,7 @@ class ClosedLoop:
         time, as MuJoCo's own warnings are."""
         plant = self.plant
         gap = plant.tip_view - self._r[min(self.k, self._last)]
-        err2 = float(gap @ gap)
+        err2 = la.dot(gap, gap)
         q = plant.q
         if err2 <= self._max_err2 and (np.abs(q - self._q_mid) <= self._q_half).all():
             return

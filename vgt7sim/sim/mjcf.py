@@ -25,6 +25,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.files import atomic_write_text
 from vgt7sim.hardware.actuators import JOINT_ATTRIBUTES
 from vgt7sim.model.vgt import module_angles
@@ -243,7 +244,7 @@ class _RobotWriter:
             rot = np.array([[1, 0, 0], [0, c, -sn], [0, sn, c]])
         else:
             rot = np.array([[c, 0, sn], [0, 1, 0], [-sn, 0, c]])
-        centre = rot @ np.array(plat_dir)
+        centre = la.matmul(rot, np.array(plat_dir, dtype=float))
         body = self.params.platform1 if m == 1 else self.params.platform2
         self.w(f'{pad}    <!-- platform {m}: frame {{{m}}} at its centre O{m}; hinge at A11 -->')
         self.w(f'{pad}    <body name="platform{m}" pos="{_v(*centre)}" quat="{_quat_axis(axis, rel)}">')

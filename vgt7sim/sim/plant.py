@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.errors import DivergenceError, ParameterError, check_finite_array
 from vgt7sim.hardware.actuators import CLOSED_FORM_ATTRIBUTES, RECORDED_ATTRIBUTES
 from vgt7sim.model.kinematics import passive_jacobian, passive_joints
@@ -164,7 +165,7 @@ class Plant:
         self._violation = None
         mujoco.mj_resetData(self.model, d)
         d.qpos[self._qadr] = mjcf.qpos_from_coordinates(q, passive)
-        d.qvel[self._vadr] = joint_velocity_map(passive_jacobian(q, self.params)) @ qd
+        d.qvel[self._vadr] = la.matmul(joint_velocity_map(passive_jacobian(q, self.params)), qd)
         mujoco.mj_forward(self.model, d)
         self.applied_force = np.zeros(7)
         self.at_limit = np.zeros(7, dtype=bool)
@@ -269,7 +270,7 @@ class Plant:
         saved = d.qvel.copy()
         d.qvel[:] = 0.0
         mujoco.mj_forward(self.model, d)
-        force = gmap.T @ d.qfrc_bias[self._vadr]
+        force = la.matmul(gmap.T, d.qfrc_bias[self._vadr])
         d.qvel[:] = saved
         mujoco.mj_forward(self.model, d)
         return force
@@ -385,7 +386,7 @@ class Plant:
         levels += c
         np.minimum(levels, self.force_limit, out=levels)
         np.maximum(levels, self._neg_limit, out=levels)
-        self.applied_force = self._mean @ levels
+        self.applied_force = la.matmul(self._mean, levels)
         self.at_limit = (np.abs(levels) >= self._bound).any(axis=0)
 
     def prime(self, force) -> None:

@@ -3,11 +3,11 @@ command and diagnostics, and the series the task's force model declares."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Diagnostic
 from vgt7sim.errors import ControllerError
 from vgt7sim.planning.planner import JointPlan
@@ -72,7 +72,7 @@ class Recorder:
         tip = plant.tip
         s["q"][k], s["qd"][k], s["r_tip"][k] = plant.q, plant.qd, tip
         gap = r_des - tip
-        s["err"][k] = math.sqrt(float(gap.dot(gap)))  # np.linalg.norm's own formula, without its overhead
+        s["err"][k] = la.norm(gap)
         s["violation"][k] = plant.loop_violation()
         s["qpos"][k] = plant.qpos
         if self.tool_axis:

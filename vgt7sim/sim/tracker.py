@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.errors import ParameterError, check_finite_array
 from vgt7sim.model.rotations import exp_so3
 
@@ -78,7 +79,7 @@ class Tracker:
 
     def exact(self, tip: np.ndarray) -> np.ndarray:
         """The tip ``tip`` (3,) [m, in {0}] in the tracker's frame, without noise."""
-        return self.rotation.T @ (np.asarray(tip, dtype=float) - self.position)
+        return la.matmul(self.rotation.T, np.asarray(tip, dtype=float) - self.position)
 
     def measure(self, t: float, tip: np.ndarray) -> np.ndarray | None:
         """The tracker's report at time ``t`` [s] of the tip ``tip`` (3,) [m, in {0}] now: a (3,) measurement in its

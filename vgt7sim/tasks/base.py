@@ -26,6 +26,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.control.base import Diagnostic
 from vgt7sim.errors import ParameterError
 from vgt7sim.planning.paths import TipPath
@@ -105,10 +106,10 @@ class ForceStatistics:
                 raise ParameterError(f"ForceStatistics.{name} must be a finite number >= 0, got {x!r}")
         if self.step_direction is not None:
             d = np.asarray(self.step_direction, dtype=float)
-            if d.shape != (3,) or not np.isfinite(d).all() or not np.linalg.norm(d) > 0:
+            if d.shape != (3,) or not np.isfinite(d).all() or not la.norm(d) > 0:
                 raise ParameterError(f"ForceStatistics.step_direction must be a nonzero 3-vector or None, got "
                                      f"{self.step_direction!r}")
-            object.__setattr__(self, "step_direction", tuple(float(x) for x in d / np.linalg.norm(d)))
+            object.__setattr__(self, "step_direction", tuple(float(x) for x in d / la.norm(d)))
 
 
 @runtime_checkable

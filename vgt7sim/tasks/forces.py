@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.tasks.base import ForceStatistics, TipState, ToolForce
 
 
@@ -47,7 +47,7 @@ def expected_cutting_force(forces: ExternalForces):
 
 def external_force(forces: ExternalForces, tip_velocity: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Force on the tool (3,) [N]: ``-F0 V/|V|`` (0 while |V| < v_min) plus a uniform disturbance."""
-    speed = math.sqrt(float(tip_velocity.dot(tip_velocity)))  # np.linalg.norm's own formula, without its overhead
+    speed = la.norm(tip_velocity)
     cut = -forces.f0 * tip_velocity / speed if speed >= forces.v_min else np.zeros(3)
     return cut + rng.uniform(-forces.eta, forces.eta, 3)
 

@@ -42,6 +42,7 @@ from typing import ClassVar
 
 import numpy as np
 
+import vgt7sim.linalg as la
 from vgt7sim.control.base import Diagnostic
 from vgt7sim.errors import ParameterError
 from vgt7sim.planning.paths import PathSample, WithAxis, _times
@@ -292,7 +293,7 @@ class DrillingForces:
     def __call__(self, t: float, tip: TipState, rng: np.random.Generator) -> ToolForce:
         """Force on the tool (3,) [N] at time ``t`` [s] with the tip at ``tip.position`` [m], and the thrust [N]."""
         task = self.task
-        depth = float((tip.position - self._entry) @ self._a)
+        depth = la.dot(tip.position - self._entry, self._a)
         feed = float(task.profile(np.array([t]))[1][0])
         thrust = task.thrust(depth, feed)
         phase = 2.0 * math.pi * task.spindle_speed * t
@@ -314,5 +315,5 @@ class DrillingForces:
 def frame_along(axis: np.ndarray) -> np.ndarray:
     """A rotation (3, 3) whose third column is the unit vector ``axis`` (the first two span the plane across it)."""
     e1 = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
-    e1 = e1 / np.linalg.norm(e1)
+    e1 = e1 / la.norm(e1)
     return np.column_stack((e1, np.cross(axis, e1), axis))

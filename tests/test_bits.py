@@ -1,0 +1,46 @@
+"""Runs come out the same, bit for bit, whichever BLAS kernel the CPU selects (``OPENBLAS_CORETYPE``), and the
+digests that show it would see a difference."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from vgt7sim import RunSpec
+from vgt7sim.validation.reproducible import KERNELS, differences, digest, digests_under, runnable_kernels
+
+#: A quantised loop (1 um counts, a differenced velocity, 100 N legs: a last bit flips a count) and the force-optimal
+#: plan (an optimiser over the whole path), each short.
+SPECS = [RunSpec(case=2, controller="dob-hw", forces=True, hardware="budget", duration=0.4),
+         RunSpec(task="drilling", controller="dob-hw", forces=True, hardware="industrial-drive", duration=0.3),
+         RunSpec(case=2, controller="cfc", forces=True, redundancy="forces", duration=0.05)]
+
+
+@pytest.mark.parametrize("other", [k for k in runnable_kernels() if k != "Haswell"][:2])
+def test_a_run_is_bit_for_bit_under_another_blas_kernel(other: str) -> None:
+    ref = digests_under(SPECS, {"OPENBLAS_CORETYPE": "Haswell"})
+    got = digests_under(SPECS, {"OPENBLAS_CORETYPE": other})
+    assert all("error" not in r for r in ref), ref
+    assert differences(ref, got) == [[]] * len(SPECS)
+
+
+def test_the_kernels_differ_where_blas_is_used() -> None:
+    """The check can fail: numpy's own ``@`` (BLAS) gives other bits under the kernels this test compares."""
+    code = ("import numpy as np, hashlib; r = np.random.default_rng(0); a = r.standard_normal((64, 64)); "
+            "print(hashlib.sha1((a @ a).tobytes()).hexdigest())")
+    out = {k: subprocess.run([sys.executable, "-c", code], env={**os.environ, "OPENBLAS_CORETYPE": k},
+                             capture_output=True, text=True, check=True).stdout for k in KERNELS}
+    assert len(set(out.values())) > 1, out
+
+
+def test_a_digest_sees_one_bit() -> None:
+    a = np.linspace(0.0, 1.0, 50)
+    b = a.copy()
+    b[17] = np.nextafter(b[17], 2.0)
+    assert digest(a) != digest(b) and digest(a) == digest(a.copy())
+    assert digest(a) != digest(a.reshape(5, 10)) and digest(a) != digest(a.astype(np.float32))
+    assert differences([{"q": digest(a)}], [{"q": digest(b)}]) == [["q"]]
