@@ -201,3 +201,62 @@ def test_a_filter_that_cannot_be_solved_is_a_named_error(monkeypatch) -> None:
     spec = RunSpec(case=2, hardware="industrial", forces=True, controller="dob-hw")
     with pytest.raises(ParameterError, match=r"dob-hw: its observer cannot be designed at 60 Hz.*no stabilising"):
         make_controller(spec, controller_model(spec), np.random.default_rng(0))
+
+
+def test_the_encoders_error_variance_is_what_the_bound_and_dob_hw_assume() -> None:
+    """The counts' error of the Encoders part itself (uniform within a count, plus its white noise), measured over
+    many positions, against HardwareInfo.position_variance (res^2 / 12 + noise^2), which the bound's filter and
+    dob-hw's observer take."""
+    from vgt7sim.hardware.profile import Hardware
+    from vgt7sim.hardware.sensors import Encoders
+
+    res, noise = 1e-6, 0.3e-6
+    sensor = Encoders(resolution=np.array([res] * 6 + [1e-5]), noise=np.array([noise] * 6 + [0.0]))
+    sensor.reset(np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    errs = []
+    for k in range(20000):
+        q = rng.uniform(0.1, 0.2, 7)
+        errs.append(sensor.measure(k * 1e-3, q, np.zeros(7))[0] - q)
+    measured = np.var(np.array(errs), axis=0)
+    assumed = Hardware(name="counts", sensor=sensor).info().position_variance
+    np.testing.assert_allclose(measured, assumed, rtol=0.03)
+    assert assumed[0] == pytest.approx(res**2 / 12 + noise**2, rel=1e-12)
+
+
+def test_the_filter_is_python_controls_kalman_filter() -> None:
+    """The bound's steady-state filter (current form) against python-control's dlqe on the same plant and noises."""
+    control = pytest.importorskip("control")
+    jac = np.zeros((3, 7))
+    jac[0, 0], jac[1, 1] = 1.0, 0.5
+    sys = sampled_plant(np.diag([20.0] * 6 + [0.1]), jac, 300.0 * np.eye(7), np.full(7, TAU_300HZ), PERIOD, 1)
+    w = np.diag([4.0] * 6 + [0.01])
+    v = np.diag([1e-12 / 12.0] * 7) / PERIOD**4
+    sigma_f, gain, _ = filter_covariance(sys, w, v)
+    n = sys.A.shape[0]
+    w_reg = w + 1e-6 * np.mean(np.diag(w)) * np.eye(7)  # the regularisation filter_covariance documents
+    proc = sys.G @ w_reg @ sys.G.T
+    proc = proc + 1e-9 * np.trace(proc) * np.eye(n)
+    _, p, _ = control.dlqe(sys.A, np.eye(n), sys.C, proc, v)  # p: the predicted (a priori) covariance
+    ref_gain = p @ sys.C.T @ np.linalg.inv(sys.C @ p @ sys.C.T + v)
+    np.testing.assert_allclose(gain, ref_gain, rtol=1e-7, atol=1e-12 * np.abs(ref_gain).max())
+    np.testing.assert_allclose(sigma_f, p - ref_gain @ sys.C @ p, rtol=1e-7, atol=1e-9 * np.abs(p).max())
+
+
+def test_counts_and_their_equivalent_noise_give_one_bound() -> None:
+    """A count of q and a white noise of q / sqrt(12) are the same measurement to the bound (its one assumption on
+    the counts), and a coarser count raises it."""
+    from vgt7sim.hardware.profile import Hardware
+    from vgt7sim.hardware.sensors import Encoders
+
+    base = RunSpec(case=2, hardware="budget", forces=True).resolved.hardware
+    res = np.array([4e-6] * 6 + [1e-4])
+
+    def value(sensor) -> float:
+        hw = Hardware(name="probe", sensor=sensor, actuator=base.actuator)
+        return bound(RunSpec(case=2, hardware=hw, forces=True), points=3).rms_um
+
+    counts = value(Encoders(resolution=res, velocity="difference"))
+    noise = value(Encoders(resolution=np.zeros(7), noise=res / math.sqrt(12.0), velocity="difference"))
+    assert counts == pytest.approx(noise, rel=1e-9)
+    assert value(Encoders(resolution=2 * res, velocity="difference")) > 1.05 * counts

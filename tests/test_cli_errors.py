@@ -25,7 +25,7 @@ from vgt7sim.output.run_dir import write_run
 from vgt7sim.sim.plant import Plant
 
 ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "experiments" / "custom_controller.py"
+EXAMPLE = ROOT / "examples" / "controllers" / "pd_gravity.py"
 
 
 @pytest.fixture(scope="module")

@@ -77,7 +77,7 @@ def test_seeds_draw_the_studys_samples():
     infos = [env.reset(seed=11)[1], env.reset()[1], env.reset()[1]]
     for i, (trial, info) in enumerate(zip(trials, infos, strict=True)):
         assert info["levels"] == trial.levels and set(info["levels"]) == set(kwargs["mismatch"])
-        assert info["seed"] == 11 + i and info["episode"] == i
+        assert info["seed"] == 11 + i and info["episode_index"] == i
     assert infos[0]["levels"] != infos[1]["levels"]
     again = env.reset(seed=11)[1]
     assert again["levels"] == infos[0]["levels"]
@@ -231,3 +231,68 @@ def test_model_and_hardware_draws_are_the_studys_trials(perturb):
     trial = study.trials()[0]
     assert info["levels"] == trial.levels
     np.testing.assert_array_equal(errors, run(trial_spec(study.as_dict(), trial)).series["err"])
+
+
+class _GoesBlind:
+    """A user's sensor that reads NaN from 10 ms on (a broken cable)."""
+
+    def reset(self, rng) -> None:
+        pass
+
+    def measure(self, t, q, qd):
+        return (np.full(7, np.nan), qd) if t > 0.01 else (q, qd)
+
+
+def test_a_sensor_that_reads_nan_terminates_the_episode_with_its_name():
+    from vgt7sim.hardware.profile import Hardware
+
+    env = TrackEnv(hardware=Hardware(name="blind", sensor=_GoesBlind()), duration=0.05)
+    _, _, info, terminated = episode(env, seed=0)
+    assert terminated and "sensor _GoesBlind measured a non-finite q" in info["failure"]
+    assert 0.01 < info["t"] < 0.02
+
+
+def test_an_action_beyond_its_bounds_meets_the_hardwares_limit_whatever_its_size():
+    """1e9 and 1e12 N alike (the second beyond what MuJoCo takes as a control): the drives' limit holds both, the
+    same force is applied, and info says the action was outside its space."""
+    out = {}
+    for big in (1e9, 1e12):
+        env = TrackEnv(hardware="industrial-drive", duration=0.01)
+        env.reset(seed=0)
+        for _ in range(3):
+            _, _, terminated, _, info = env.step(np.full(7, big))
+            assert info["outside_action_space"] and not terminated
+        out[big] = info["force_applied"]
+    np.testing.assert_array_equal(out[1e9], out[1e12])
+    np.testing.assert_allclose(out[1e9], env.bound, rtol=1e-9)
+    env.reset(seed=0)
+    assert not env.step(np.zeros(7))[4]["outside_action_space"]
+
+
+def test_the_ecosystems_episode_statistics_pass_through():
+    """Gymnasium's RecordEpisodeStatistics writes info["episode"] (return, length); the environment leaves the key
+    to it (Stable-Baselines3's Monitor and learners read it there)."""
+    env = gym.wrappers.RecordEpisodeStatistics(gym.make("vgt7sim/TrackResidual-v0", duration=0.02))
+    _, info = env.reset(seed=0)
+    assert "episode" not in info and info["episode_index"] == 0
+    total, steps = 0.0, 0
+    while True:
+        _, reward, terminated, truncated, info = env.step(np.zeros(7))
+        total, steps = total + reward, steps + 1
+        if terminated or truncated:
+            break
+    assert info["episode"]["l"] == steps and info["episode"]["r"] == pytest.approx(total)
+
+
+def test_a_learning_client_runs_on_the_environment():
+    """Stable-Baselines3 (where installed): its checker, then PPO learning a few hundred steps through its Monitor on
+    the residual environment, as its users would."""
+    sb3 = pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.env_checker import check_env
+    from stable_baselines3.common.monitor import Monitor
+
+    env = gym.make("vgt7sim/TrackResidual-v0", duration=0.05)
+    check_env(env, warn=False)
+    model = sb3.PPO("MlpPolicy", Monitor(env), n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=128)
+    assert len(model.ep_info_buffer) >= 2 and all({"r", "l"} <= set(e) for e in model.ep_info_buffer)

@@ -25,10 +25,11 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
 from vgt7sim import cli_bound, cli_calibrate, cli_crosscheck, cli_replay, gl
-from vgt7sim.errors import Interrupts, ParameterError, Terminated, Vgt7Error, status, stopped_by
+from vgt7sim.errors import Interrupts, ParameterError, Terminated, Vgt7Error, Vgt7Warning, status, stopped_by
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -370,6 +371,17 @@ def debug_requested(flag: bool = False) -> bool:
     return flag or value in ("1", "true", "yes", "on")
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A vgt7sim warning as one line on stderr (``vgt7sim: warning: ...``); others as Python shows them."""
+    if issubclass(category, Vgt7Warning):
+        print(f"vgt7sim: warning: {message}", file=sys.stderr if file is None else file)
+    else:
+        _PYTHON_SHOW(message, category, filename, lineno, file, line)
+
+
+_PYTHON_SHOW = warnings.showwarning
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``vgt7sim`` console script.
 
@@ -381,6 +393,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = build_parser().parse_args(argv)
     debug = debug_requested(args.debug)
+    warnings.showwarning = _show_warning
     bad_gl = gl.check()
     if bad_gl:  # MuJoCo itself would refuse it with a traceback at its first import
         print(f"vgt7sim: error: {bad_gl}", file=sys.stderr)

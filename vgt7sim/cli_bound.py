@@ -31,6 +31,10 @@ def run(args: argparse.Namespace) -> int:
     from vgt7sim.hardware import PROFILES
     from vgt7sim.sim.spec import RunSpec
 
+    given = [f"--{k}" for k in ("controller", "option") if getattr(args, k, None)]
+    if given:
+        raise ParameterError(f"analyze --bound takes no {given[0]}: the bound is the least RMS error of any controller "
+                             "(run vgt7sim analyze without --bound for a controller's margins)")
     if args.json:
         check_writable_file(args.json, suffix=".json")
     if not 2 <= args.points <= 2000:

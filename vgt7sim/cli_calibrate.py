@@ -194,11 +194,11 @@ def add_identify_parser(sub) -> None:
                    help="the robot's hardware (a profile or a file, its [drive] included; default ideal)")
     p.add_argument("--model-params", default=None, metavar="FILE",
                    help="the geometry to identify on (a calibrated file from vgt7sim calibrate); kept in the output")
-    p.add_argument("--duration", type=float, default=20.0, help="the excitation's plant time [s] (default 20)")
+    p.add_argument("--duration", type=float, default=20.0, help="the excitation's plant time [s], in [5, 120] (default 20)")
     p.add_argument("--candidates", type=int, default=8,
-                   help="random excitations to choose among by condition number (default 8)")
+                   help="random excitations to choose among by condition number, in [1, 1000] (default 8)")
     p.add_argument("--cutoff", type=float, default=8.0, metavar="HZ",
-                   help="the low pass on the readings and commands [Hz] (default 8)")
+                   help="the low pass on the readings and commands [Hz], in (0, 100] (default 8)")
     p.add_argument("--seed", type=int, default=0, help="seed of the excitations and the run")
     p.add_argument("--out", default="identified.toml",
                    help="the parameter file (default identified.toml; a .json report beside it)")

@@ -28,6 +28,12 @@ class Vgt7Error(Exception):
         return (type(self), self.args)
 
 
+class Vgt7Warning(UserWarning):
+    """A run or an analysis that goes ahead with something the user should know (a plant step too coarse for a
+    part's dynamics, a plan beyond the hardware): one line, naming the value and the fix. The command line prints it
+    as ``vgt7sim: warning: ...``; from Python, :mod:`warnings` filters it like any other."""
+
+
 class ParameterError(Vgt7Error, ValueError):
     """A parameter, gain or setting has an invalid value (non-finite, negative, wrong shape)."""
 

@@ -131,7 +131,17 @@ def check_writable_file(path: Path | str, *, suffix: str | None = None) -> Path:
         raise OutputPathError(f"cannot write {p}: expected a {suffix} file name, got suffix {p.suffix or '(none)'!r}")
     if p.exists() and not os.access(p, os.W_OK):
         raise OutputPathError(f"cannot write {p}: permission denied")
-    check_writable_dir(p.parent if str(p.parent) else Path("."))
+    parent = p.parent if str(p.parent) else Path(".")
+    if parent.is_dir():
+        check_writable_dir(parent)
+        return p
+    # the folder is made when the file is written: nothing is left behind by a command stopped before that
+    existing = next((a for a in parent.absolute().parents if a.exists()), None)
+    for a in [parent.absolute(), *parent.absolute().parents]:
+        if a.exists() and not a.is_dir():
+            raise OutputPathError(f"cannot write {p}: {a} is a file, expected a directory")
+    if existing is None or not os.access(existing, os.W_OK | os.X_OK):
+        raise OutputPathError(f"cannot write {p}: {existing} does not accept a new directory there")
     return p
 
 

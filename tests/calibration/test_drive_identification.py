@@ -231,3 +231,57 @@ def test_a_study_tells_its_trials_the_drive_of_its_model_file(tmp_path) -> None:
     blind = summarize(run_spec(RunSpec(case=2, controller="dob-hw", forces=True, duration=0.3, hardware=plant,
                                        controller_hardware=hw)))
     assert row["status"] == "ok" and row["max_error_mm"] == direct["max_error_mm"] != blind["max_error_mm"]
+
+
+def test_the_correlation_time_of_an_ar1_series_is_its_known_value() -> None:
+    """AR(1) residuals of coefficient phi: integrated correlation time (1 + phi) / (1 - phi) (19 at 0.9)."""
+    from vgt7sim.calibration.drive_fit import correlation_time
+
+    rng = np.random.default_rng(0)
+    phi, n = 0.9, 200000
+    e = rng.standard_normal(n)
+    x = np.empty(n)
+    x[0] = e[0]
+    for k in range(1, n):
+        x[k] = phi * x[k - 1] + e[k]
+    assert correlation_time(x, np.zeros(n, dtype=int)) == pytest.approx((1 + phi) / (1 - phi), rel=0.1)
+    assert correlation_time(rng.standard_normal(n), np.zeros(n, dtype=int)) == pytest.approx(1.0, abs=0.05)
+
+
+def test_standard_deviations_scaled_by_the_correlation_time_match_the_spread_of_estimates() -> None:
+    """Least squares on low-passed (correlated) residuals: the naive standard deviation is sqrt(tau) too small; the
+    scaled one matches the spread of 300 repeated fits (the identification's +-1 sd, fit())."""
+    from scipy.signal import butter, sosfiltfilt
+
+    from vgt7sim.calibration.drive_fit import correlation_time
+
+    rng = np.random.default_rng(1)
+    n = 4000
+    t = np.arange(n) * 1e-3
+    a = np.stack([np.sin(2 * np.pi * 0.7 * t), np.cos(2 * np.pi * 1.3 * t), np.ones(n)], axis=1)
+    sos = butter(4, 8.0, fs=1000.0, output="sos")
+    estimates, predicted = [], []
+    for _ in range(300):
+        noise = sosfiltfilt(sos, rng.standard_normal(n))
+        y = a @ np.array([1.0, -2.0, 0.5]) + noise
+        x, *_ = np.linalg.lstsq(a, y, rcond=None)
+        resid = y - a @ x
+        s2 = np.mean(resid**2)
+        cov = np.linalg.inv(a.T @ a) * s2 * correlation_time(resid, np.zeros(n, dtype=int))
+        estimates.append(x)
+        predicted.append(np.sqrt(np.diag(cov)))
+    spread, sd = np.std(estimates, axis=0), np.mean(predicted, axis=0)
+    np.testing.assert_allclose(sd, spread, rtol=0.3)
+
+
+def test_a_stage_the_identification_does_not_model_is_refused() -> None:
+    """A user's DC motor clips the force by a rule the fit does not model: identify says so instead of fitting its
+    clipping as hundreds of kilograms of inertia."""
+    from pathlib import Path
+
+    from vgt7sim.calibration.drive_procedure import identify_drive
+    from vgt7sim.errors import CalibrationError
+
+    toml = Path(__file__).resolve().parents[2] / "examples" / "hardware" / "dc_motor.toml"
+    with pytest.raises(CalibrationError, match="dc-motor changes the force applied"):
+        identify_drive(None, str(toml), duration=2.0, candidates=1)

@@ -16,7 +16,7 @@ from vgt7sim.errors import ControllerError
 from vgt7sim.output.run_dir import load_run
 
 ROOT = Path(__file__).resolve().parents[2]
-EXAMPLE = ROOT / "experiments" / "custom_controller.py"
+EXAMPLE = ROOT / "examples" / "controllers" / "pd_gravity.py"
 
 
 class _NoStep:

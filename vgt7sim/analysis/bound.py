@@ -37,6 +37,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.linalg import expm, solve_discrete_lyapunov
 
+from vgt7sim.control.linear import hardware_model
 from vgt7sim.control.sampled import Sampled, dare, filter_covariance, sampled_plant
 from vgt7sim.errors import ParameterError, TaskError, guarded
 from vgt7sim.model.dynamics import DriveModel, DynamicsModel
@@ -58,6 +59,8 @@ ASSUMPTIONS = (
     "the force varies about its nominal by no more than the actuator's limit plus that nominal (RMS, by duality)",
     "each instant's loop stationary (the bound's square is the mean over the path of each instant's)",
 )
+#: The most periods of delay the bound takes (its state grows by 7 per period; at 10 it has 84 states or more).
+MAX_DELAY = 10
 #: The parts of the bound, in the order the hardware's elements are added.
 PARTS = ("sampling", "lag", "delay", "sensor")
 
@@ -330,8 +333,7 @@ def _instant(model: DynamicsModel, plan, k: int, stats, info, period: float, sub
     w = inv @ jac.T @ np.diag(stats.white_variance) @ jac @ inv
     lag = np.asarray(info.lag_time_constant, dtype=float)
     delay = info.delay_periods
-    v = np.diag(np.asarray(info.resolution, dtype=float) ** 2 / 12.0 + np.asarray(info.noise, dtype=float) ** 2)
-    v = v / period**4
+    v = np.diag(info.position_variance) / period**4
     systems = {"sampling": sampled_plant(mass, jac, friction, np.zeros(7), period, 0, substeps),
                "lag": sampled_plant(mass, jac, friction, lag, period, 0, substeps),
                "delay": sampled_plant(mass, jac, friction, lag, period, delay, substeps),
@@ -384,6 +386,14 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
                              "statistics (its force model's statistics()): there is no bound to compute")
     info = res.hardware.info()
     period = spec.settings.control_period
+    missing = hardware_model(info, period, spec.settings.substeps).missing
+    if missing:
+        raise ParameterError(f"hardware {res.hardware.name}: its {', '.join(missing)} has no linear model (as vgt7sim "
+                             "analyze says), so the bound cannot account for it: no bound holds for this hardware")
+    if info.delay_periods > MAX_DELAY:
+        raise ParameterError(f"hardware {res.hardware.name}: delay_periods = {info.delay_periods} is beyond the "
+                             f"bound's {MAX_DELAY} (its state grows by 7 per period of delay: "
+                             f"{14 + 7 * info.delay_periods} states)")
     plan = plan_run(spec)
     model = plant_model(spec)
     picks = instants_of(plan, stats, points)
@@ -392,6 +402,13 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
     ks = [k for k, _ in picks]
     nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)
     limit = np.asarray(info.force_limit, dtype=float)
+    over = np.flatnonzero(nominal > limit)
+    if over.size:
+        j = int(over[0])
+        unit = "N m" if j == 6 else "N"
+        raise ParameterError(f"hardware {res.hardware.name}: the plan of task {res.task.name} needs up to "
+                             f"{nominal[j]:.4g} {unit} on joint {j}, beyond its force limit {limit[j]:.4g} {unit}: no "
+                             "controller can follow it, and no bound holds")
     budget = np.where(np.isfinite(limit), (limit + nominal) ** 2, np.inf)
     if force_budget is not None:
         try:

@@ -20,7 +20,8 @@ unknowns: the regressor ``Y`` (:func:`regressor`). The fit (:func:`fit`):
 3. identifiability: the SVD of ``Y`` with each column scaled to unit norm (as the geometric calibration's), its
    condition number and weakest direction;
 4. bounded least squares (every parameter >= 0: a physically consistent drive), each joint's rows weighted by the
-   inverse of its residual RMS from a first pass; the standard deviations from the weighted normal matrix.
+   inverse of its residual RMS from a first pass; the standard deviations from the weighted normal matrix, times
+   the residuals' correlation time (:func:`correlation_time`: the low pass makes neighbouring rows one sample).
 
 Pure numpy and scipy on the controller's model: never reaches MuJoCo.
 """
@@ -204,6 +205,28 @@ class DriveFit:
                 "residual_rms": self.residual_rms.tolist(), "rows": self.rows}
 
 
+def correlation_time(resid: np.ndarray, joint: np.ndarray, max_lag: int = 2000) -> float:
+    """The integrated correlation time of residuals (in samples, >= 1): ``1 + 2 sum_k rho_k`` of each joint's series
+    (its rows in time order), summed while the autocorrelation stays positive (Geyer's initial positive sequence,
+    simplified), weighted by each joint's number of rows. Least squares on such residuals has ``tau`` times the
+    variance that white ones would give."""
+    total, count = 0.0, 0
+    for j in np.unique(joint):
+        r = resid[joint == j]
+        r = r - r.mean()
+        n = len(r)
+        if n < 4 or not r.any():
+            continue
+        spec = np.fft.rfft(r, 2 * n)
+        acf = np.fft.irfft(spec * np.conj(spec))[:min(n, max_lag)]
+        acf = acf / acf[0]
+        positive = np.flatnonzero(acf[1:] <= 0)
+        stop = 1 + (int(positive[0]) if positive.size else len(acf) - 1)
+        total += n * (1.0 + 2.0 * float(np.sum(acf[1:stop])))
+        count += n
+    return max(1.0, total / count) if count else 1.0
+
+
 def fit(params: Params, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, force: np.ndarray,
         usable: np.ndarray | None = None, *, rate_hz: float, cutoff_hz: float = 8.0) -> DriveFit:
     """Steps 2-4 of the module docstring on prepared data (:func:`prepare`) sampled at ``rate_hz``: the regressor
@@ -232,7 +255,9 @@ def fit(params: Params, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, force: n
         rms = np.array([np.sqrt(np.mean(resid[joint == j] ** 2)) if (joint == j).any() else 0.0 for j in range(7)])
         weights = 1.0 / np.maximum(rms, 1e-12 + 1e-9 * rms.max())
     normal = (a.T @ a)
-    cov = np.linalg.pinv(normal) / np.outer(norms, norms)  # the weighted residuals have unit variance
+    # the weighted residuals have unit variance, but they are low-passed and so correlated over many rows: each
+    # counts for 1 / tau of an independent one (tau: their integrated correlation time, in rows)
+    cov = np.linalg.pinv(normal) / np.outer(norms, norms) * correlation_time(resid * w, joint)
     return DriveFit(values=x, std=np.sqrt(np.clip(np.diag(cov), 0.0, None)), singular_values=s,
                     condition_number=float(s[0] / s[-1]),
                     weakest=describe(vt[-1], terms=3, floor=0.0, names=PARAMETER_NAMES), residual_rms=rms,

@@ -46,6 +46,11 @@ DRAWS = {"leg_inertia": (0.5, 10.0), "twist_inertia": (1e-3, 1e-2), "leg_viscous
          "payload": (0.0, 1.0)}
 
 
+#: The actuator stages whose effect on the force applied the identification models (:func:`applied_force`, the
+#: motor's line, the drive being identified); a hardware with another is refused.
+MODELLED_STAGES = ("computation-delay", "force-limit", "force-lag", "drive-motor", "drive")
+
+
 def random_drive_robot(rng: np.random.Generator, *, base: Params | None = None,
                        hardware: str | Hardware = "industrial") -> tuple[Params, Hardware, dict]:
     """A robot with random drives and payload (:data:`DRAWS`) behind ``hardware``'s other parts.
@@ -205,6 +210,12 @@ def identify_drive(plant_params: Params | None, hardware: str | Hardware, *, bas
     """
     start = time.perf_counter()
     hw = load_hardware(hardware)
+    unknown = [p.kind for p in hw.info().parts if p.role == "actuator" and p.kind not in MODELLED_STAGES]
+    if unknown:
+        raise CalibrationError(f"identify: hardware {hw.name}'s actuator stage {unknown[0]} changes the force applied "
+                               "in a way the identification does not model (it models "
+                               f"{', '.join(MODELLED_STAGES)}): the fit would take what it does to the force for the "
+                               "drive's inertia and friction")
     base = base or Params.nominal()
     rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
     exc, conds = choose_excitation(base, rng, candidates=candidates, duration=duration)

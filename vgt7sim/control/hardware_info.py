@@ -141,6 +141,12 @@ class HardwareInfo:
         """RMS white noise on each measured joint (7,) [m, rad]."""
         return tuple(self._sensor_field("noise", _NONE7))
 
+    @property
+    def position_variance(self) -> np.ndarray:
+        """The variance of each measured joint's error (7,) [m^2, rad^2]: a count's uniform error ``res^2 / 12`` plus
+        the white noise's ``noise^2`` (what dob-hw's filter and the bound take the encoders for)."""
+        return np.asarray(self.resolution, dtype=float) ** 2 / 12.0 + np.asarray(self.noise, dtype=float) ** 2
+
     def describe(self) -> dict:
         """Every part's fields, by kind (for a summary or a message)."""
         return {"name": self.name, "parts": [{"kind": p.kind, **asdict(p)} for p in self.parts],

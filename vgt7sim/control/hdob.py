@@ -219,8 +219,7 @@ class HardwareObserverControl(ComputedForceControl):
         if fn is not None and fn * 1.6 >= nyquist:
             raise ParameterError(f"controller {self.name}: option natural_frequency_hz = {fn:g} Hz is too fast for "
                                  f"the control rate (its poles must stay below {nyquist / 1.6:.0f} Hz)")
-        res = np.asarray(hw.resolution, dtype=float)
-        pos_noise = np.sqrt(res**2 / 12.0 + np.asarray(hw.noise, dtype=float) ** 2)  # a count's uniform error
+        pos_noise = np.sqrt(hw.position_variance)  # a count's uniform error and the noise
         self.delay = int(hw.delay_periods)
         taus = np.asarray(hw.lag_time_constant, dtype=float)
         self.limit = np.asarray(hw.force_limit, dtype=float)

@@ -26,7 +26,7 @@ import numpy as np
 from gymnasium import spaces
 
 from vgt7sim.control.base import Action, Observation
-from vgt7sim.errors import DivergenceError, ParameterError, StudyFileError, UnknownNameError, check_seed
+from vgt7sim.errors import DivergenceError, HardwareError, ParameterError, StudyFileError, UnknownNameError, check_seed
 from vgt7sim.output.render import RenderSettings
 from vgt7sim.params import Params
 from vgt7sim.sim.loop import ClosedLoop
@@ -231,11 +231,13 @@ class TrackEnv(gymnasium.Env):
         if a.shape != (7,) or not np.isfinite(a).all():
             raise ParameterError(f"action must be 7 finite forces [N, N m] (the action space {self.action_space}), "
                                  f"got {action!r}")
+        outside = bool((np.abs(a) > self.bound).any())  # passed on as given: the hardware's limits hold it, as in a run
         loop = self._loop
         ctl = _Given(a) if self.residual is None else _Residual(loop.controller, a)
         try:
             step = loop.advance(ctl)
-        except DivergenceError as exc:
+            obs = self._observe()
+        except (DivergenceError, HardwareError) as exc:  # a runaway, or a sensor that reads what cannot be
             self._done = True
             left = self._n - 1 - loop.k
             cost = (left + 1) * loop.spec.settings.runaway_tip_error / self.error_scale
@@ -251,7 +253,9 @@ class TrackEnv(gymnasium.Env):
         self._done = truncated
         if self.render_mode is not None:
             self._trace.append(loop.plant.tip)
-        return self._observe(), reward, False, truncated, self._info(error, step, ctl)
+        info = self._info(error, step, ctl)
+        info["outside_action_space"] = outside
+        return obs, reward, False, truncated, info
 
     def _error(self) -> float:
         """The true tip error now [m], as the run's recorder computes it."""
@@ -270,7 +274,7 @@ class TrackEnv(gymnasium.Env):
         plant = loop.plant
         info = {"t": plant.time, "error": error, "q": plant.q.copy(), "qd": plant.qd.copy(), "tip": plant.tip.copy(),
                 "r_des": loop.plan.r[loop.k].copy(), "levels": dict(self._levels), "seed": loop.spec.seed,
-                "episode": self._episode}
+                "episode_index": self._episode}  # "episode" is the ecosystem's (its return and length)
         if step is not None:
             info["force_command"] = np.asarray(step.action.force, float)
             info["force_applied"] = np.asarray(step.applied, float)

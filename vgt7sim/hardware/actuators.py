@@ -176,6 +176,10 @@ class ForceLimit(ActuatorStage):
         return "ForceLimit([" + ", ".join(f"{x:g}" for x in self.limit) + "])"
 
 
+#: The slowest force lag a drive may have [Hz]: below it the force never follows a command within a run.
+MIN_LAG_HZ = 1.0
+
+
 @dataclass(frozen=True)
 class ForceLag(ActuatorStage):
     """A first-order lag from each actuator's command to its force, ``tau F' = F_cmd - F``, ``tau = 1 / (2 pi f)``
@@ -191,6 +195,11 @@ class ForceLag(ActuatorStage):
     def __post_init__(self) -> None:
         object.__setattr__(self, "bandwidth_hz", positive_per_joint("force lag bandwidth", self.bandwidth_hz, "Hz",
                                                                     "no lag"))
+        slow = self.bandwidth_hz < MIN_LAG_HZ
+        if slow.any():
+            raise ParameterError(f"force lag bandwidth {self.bandwidth_hz[slow][0]:g} Hz is below {MIN_LAG_HZ:g} Hz "
+                                 f"(a time constant over {lag_time_constant(MIN_LAG_HZ):.2g} s): no drive a control loop "
+                                 "can act through; expected a bandwidth >= 1 Hz, or inf for no lag")
 
     @property
     def time_constant(self) -> np.ndarray:

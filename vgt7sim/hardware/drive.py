@@ -106,6 +106,9 @@ class Drive(ActuatorStage):
         if self.encoder not in ("leg", "motor"):
             raise ParameterError(f"drive: encoder must be 'leg' or 'motor' (where a compliant leg is read), got "
                                  f"{self.encoder!r}")
+        if self.encoder == "motor" and not self.screw_stiffness.any():
+            raise ParameterError("drive: encoder = 'motor' reads the motor's side of a compliant screw, but every screw "
+                                 "is rigid (screw_stiffness 0): give the legs' screw_stiffness, or encoder = 'leg'")
 
     def mjcf_attributes(self) -> list[dict[str, str]]:
         return [{} for _ in range(7)]  # realised on the joints (mjcf_joint_attributes), not on the actuators

@@ -43,6 +43,22 @@ def _check_sensor(name: str, sensor: object) -> None:
                              f"{type(sensor).__name__}")
 
 
+def _check_breakaway(name: str, info: HardwareInfo) -> None:
+    """A drive's dry friction must be below its force limit: otherwise no command moves the joint."""
+    drive = info.part("drive")
+    coulomb = getattr(drive, "coulomb", None)
+    if coulomb is None:
+        return
+    limit = np.asarray(info.force_limit, dtype=float)
+    stuck = np.flatnonzero(np.asarray(coulomb, dtype=float) >= limit)
+    if stuck.size:
+        j = int(stuck[0])
+        unit = "N m" if j == 6 else "N"
+        raise ParameterError(f"hardware {name}: the drive's dry friction {coulomb[j]:g} {unit} on joint {j} is not below "
+                             f"its force limit {limit[j]:g} {unit}: no command could move it; expected a friction below "
+                             "the limit")
+
+
 @dataclass(frozen=True)
 class Hardware:
     """A hardware profile: the sensor and the actuator between the plant and the controller.
@@ -74,6 +90,7 @@ class Hardware:
             if info is not None and info.role != role:
                 raise ParameterError(f"hardware {self.name}: {type(part).__name__} describes itself as a "
                                      f"{info.role}, but it is the profile's {role}")
+        _check_breakaway(self.name, self.info())
 
     @property
     def ideal(self) -> bool:

@@ -174,11 +174,17 @@ class ClosedLoop:
         plant = self.plant
         t = plant.time
         true = (plant.q_motor, plant.qd_motor) if self._motor_side else (plant.q, plant.qd)
-        with guarded(HardwareError, lambda: f"sensor {type(self.sensor).__name__}", lambda: f" at t = {t:.6f} s"):
+        name = type(self.sensor).__name__
+        with guarded(HardwareError, lambda: f"sensor {name}", lambda: f" at t = {t:.6f} s"):
             q, qd = self.sensor.measure(t, *true)
-        if not (np.shape(q) == (7,) and np.shape(qd) == (7,)):
-            raise HardwareError(f"sensor {type(self.sensor).__name__} measured q of shape {np.shape(q)} and qd of shape "
-                                f"{np.shape(qd)} at t = {t:.6f} s; expected (7,) each [m, rad], [m/s, rad/s]")
+            q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)  # a part may return lists
+        if not (q.shape == (7,) and qd.shape == (7,)):
+            raise HardwareError(f"sensor {name} measured q of shape {q.shape} and qd of shape {qd.shape} at "
+                                f"t = {t:.6f} s; expected (7,) each [m, rad], [m/s, rad/s]")
+        if not math.isfinite(float(q.sum() + qd.sum())):  # a sum is finite iff every entry is (sane magnitudes)
+            bad = "q" if not np.isfinite(q).all() else "qd"
+            raise HardwareError(f"sensor {name} measured a non-finite {bad} at t = {t:.6f} s: "
+                                f"{np.array2string(q if bad == 'q' else qd, precision=6)}")
         return (q, qd) if self._zero is None else (q - self._zero, qd)
 
     def observation(self) -> Observation:

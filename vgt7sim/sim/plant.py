@@ -26,6 +26,9 @@ from vgt7sim.sim import mjcf
 from vgt7sim.sim.mujoco_log import MUJOCO_MESSAGES, WARNING_NAMES, mujoco_messages_since
 from vgt7sim.sim.settings import PlantSettings
 
+#: The largest command MuJoCo accepts as a control (its ``mjMAXVAL``): beyond it MuJoCo calls the control bad and
+#: zeroes it; a larger command is held to it, which a force limit or lag then acts on as on any large command [N].
+MAX_CTRL = 1.0e10
 #: Loop-closure violation beyond which the plant is declared diverged [m].
 DIVERGED_VIOLATION = 1.0e-3
 
@@ -304,6 +307,8 @@ class Plant:
         if f_tip is not None and not (isinstance(f_tip, np.ndarray) and f_tip.dtype == np.float64
                                       and f_tip.shape == (3,) and math.isfinite(float(f_tip.sum()))):
             f_tip = check_finite_array("Plant: f_tip", f_tip, (3,))
+        if not -MAX_CTRL <= float(force.min()) <= float(force.max()) <= MAX_CTRL:
+            force = np.clip(force, -MAX_CTRL, MAX_CTRL)  # MuJoCo refuses beyond (mjMAXVAL): a drive saturates alike
         self._ctrl_v[:] = force
         if f_tip is not None:
             arm = (self._site_xpos_v[self._tip] - self._xipos_v[self._ee]).tolist()

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -23,6 +24,7 @@ from vgt7sim.errors import (
     ParameterError,
     TaskError,
     UnknownNameError,
+    Vgt7Warning,
     check_seed,
     guarded,
 )
@@ -146,6 +148,7 @@ class RunSpec:
         check_plan_size(path.t_span, 1.0 / self.settings.control_period)  # a path too long to plan is named here
         hardware = load_hardware(self.hardware)
         believed = hardware if self.controller_hardware is None else load_hardware(self.controller_hardware)
+        _check_screw_step(hardware, self.plant_params or Params.nominal(), self.settings)
         return Resolved(task=task, case=cs, kp=kp, kv=kv, threshold=float(threshold), controller_class=cls,
                         controller_name=name, options=options, hardware=hardware, believed_hardware=believed, path=path,
                         holds_axis=path.sample(np.array([t0])).angles is not None)
@@ -198,6 +201,32 @@ class Resolved:
     believed_hardware: Hardware
     path: TipPath
     holds_axis: bool
+
+
+#: The largest ``omega tau`` (a screw's resonance against the plant's loop-constraint time constant) at which the
+#: plant rings at the screw's own frequency to 1 % (docs/results/drive.md: 0.4 % at 0.115, 22 % at 0.23).
+SCREW_STEP_LIMIT = 0.12
+
+
+def _check_screw_step(hardware, params: Params, settings: PlantSettings) -> None:
+    """Warn when a leg's screw rings too fast for the plant's loop constraints: its resonance ``sqrt(k / M_jj)``
+    (the leg's own mass at home, the motor held) times the constraints' time constant above
+    :data:`SCREW_STEP_LIMIT`, the plant then softer than the screw by the loops' own give."""
+    drive = hardware.info().part("drive")
+    stiffness = np.asarray(getattr(drive, "screw_stiffness", ()) or (0.0,), dtype=float)
+    if not stiffness.any():
+        return
+    mass = np.diag(DynamicsModel(params).terms(params.q_home, np.zeros(7)).mass_matrix)[:len(stiffness)]
+    omega = np.sqrt(stiffness / mass)
+    j = int(np.argmax(omega))
+    if omega[j] * settings.eq_timeconst > SCREW_STEP_LIMIT:
+        steps = math.ceil(settings.control_period * 2.0 * omega[j] / SCREW_STEP_LIMIT)  # a step that divides T
+        step = settings.control_period / steps
+        warnings.warn(f"hardware {hardware.name}: leg {j}'s screw ({stiffness[j] * 1e-6:g} N/um against "
+                      f"{mass[j]:.3g} kg) rings at {omega[j] / (2 * math.pi):.0f} Hz, too fast for the plant's loop "
+                      f"constraints (eq_timeconst {settings.eq_timeconst * 1e3:g} ms): the plant is softer than the "
+                      f"screw; run it at PlantSettings(timestep={step:.4g}, eq_timeconst={2 * step:.4g}) or finer",
+                      Vgt7Warning, stacklevel=4)
 
 
 def _task_path(task: Task) -> TipPath:

@@ -160,11 +160,12 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         else:
             jobs.sort(key=lambda job: _cost(job[1]))
             check_picklable([(spec,) for _, spec, _ in jobs], lambda j: f"the run {labels[jobs[j][0]]}")
-            say(f"running {len(specs)} runs, {workers} at a time: " + ", ".join(labels[i] for i, _, _ in jobs))
+            say(f"running {len(specs)} runs, {workers} at a time, the longest first")
             run_pool(_run_one, [(spec, plan, out / labels[i], figures) for i, spec, plan in jobs], workers=workers,
                      on_result=lambda j, summ: finished(jobs[j][0], summ),  # type: ignore[arg-type]
-                     on_idle=lambda s, left: say(f"    still running ({s:.0f} s): "
-                                                 + ", ".join(labels[jobs[j][0]] for j in left)))
+                     on_idle=lambda s, running, waiting: say(
+                         f"    {s:.0f} s: running " + ", ".join(labels[jobs[j][0]] for j in running)
+                         + (f"; {waiting} waiting" if waiting else "")))
     except BaseException:  # an error, Ctrl-C or SIGTERM: what a killed worker was writing goes, finished runs stay
         remove_partial_runs(out, labels)
         raise

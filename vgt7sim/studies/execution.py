@@ -68,7 +68,7 @@ def check_picklable(payloads: Sequence[tuple], what: Callable[[int], str]) -> No
 
 
 def run_pool(func: Callable, payloads: Sequence[tuple], *, workers: int, on_result: Callable[[int, object], None],
-             on_idle: Callable[[float, list[int]], None] | None = None, idle_s: float = 15.0) -> None:
+             on_idle: Callable[[float, list[int], int], None] | None = None, idle_s: float = 15.0) -> None:
     """Run ``func(*payload)`` for every payload on ``workers`` processes, in the order given.
 
     Args:
@@ -76,8 +76,8 @@ def run_pool(func: Callable, payloads: Sequence[tuple], *, workers: int, on_resu
         payloads: its arguments, one tuple per call (picklable).
         workers: processes.
         on_result: called in this process with ``(index of the payload, result)`` as each call finishes.
-        on_idle: called with ``(seconds since the start, indices still running or waiting)`` when no call has
-            finished for ``idle_s`` seconds.
+        on_idle: called with ``(seconds since the start, indices running now, how many wait)`` when no call
+            has finished for ``idle_s`` seconds.
 
     An exception of a call (vgt7sim's errors cross the process boundary intact) or of ``on_result`` stops the pool:
     the calls not started are cancelled and the exception is raised here.
@@ -91,7 +91,10 @@ def run_pool(func: Callable, payloads: Sequence[tuple], *, workers: int, on_resu
                 for f in sorted(done, key=futures.__getitem__):
                     on_result(futures.pop(f), f.result())
                 if not done and on_idle is not None:
-                    on_idle(time.perf_counter() - start, sorted(futures.values()))
+                    # the executor marks one call more than it has workers as running (its queue): calls start in
+                    # order, so the first ``workers`` of them are the ones that run
+                    running = sorted(i for f, i in futures.items() if f.running())[:workers]
+                    on_idle(time.perf_counter() - start, running, len(futures) - len(running))
         except BaseException:
             # An error, Ctrl-C or SIGTERM: the workers go at once (a run in a worker can take a minute), then the pool.
             for proc in dict(getattr(pool, "_processes", None) or {}).values():  # the executor's own processes

@@ -225,7 +225,8 @@ def check_scheduler_address(address: str) -> str:
 def _run_pool(payloads: Sequence[tuple], workers: int, record: Callable[[dict], None],
               say: Callable[[str], None]) -> None:
     run_pool(run_trial, payloads, workers=workers, on_result=lambda _i, row: record(row), idle_s=20.0,  # type: ignore[arg-type]
-             on_idle=lambda s, left: say(f"    {len(left)} trials left, {s:.0f} s in; still running"))
+             on_idle=lambda s, running, waiting: say(f"    {len(running) + waiting} trials left, {s:.0f} s in; "
+                                                      f"{len(running)} running"))
 
 
 def _connect(scheduler: Any):

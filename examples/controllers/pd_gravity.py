@@ -1,6 +1,6 @@
 """A user's own controller, run on the MuJoCo plant without editing vgt7sim:
 
-    vgt7sim run --case 1 --controller experiments/custom_controller.py:PDGravity --duration 1
+    vgt7sim run --case 1 --controller examples/controllers/pd_gravity.py:PDGravity --duration 1
 
 PD on the joint error plus gravity compensation from the controller's own model: ``F = Kp' e + Kv' e-dot + C_grav(q)``
 with ``Kp' = M(q_home) Kp`` and ``Kv' = M(q_home) Kv`` (the case's gains scaled by a fixed mass matrix).
