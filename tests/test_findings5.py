@@ -60,7 +60,7 @@ def test_the_bound_refuses_a_part_without_a_linear_model() -> None:
 
 def test_the_bound_refuses_a_user_sensor_that_describes_nothing() -> None:
     """Before: 3.70 um for a sensor that reads NaN."""
-    with pytest.raises(ParameterError, match="no linear model|no bound holds"):
+    with pytest.raises(ParameterError, match="has no linear model"):
         bound(RunSpec(case=2, forces=True, hardware=Hardware(name="nan", sensor=_NanSensor())), points=2)
 
 
@@ -72,7 +72,7 @@ def test_the_bound_refuses_a_plan_beyond_the_force_limit(tmp_path) -> None:
 
 
 def test_a_sensor_that_reads_nan_stops_the_run_with_its_name() -> None:
-    with pytest.raises(Exception, match="sensor _NanSensor measured a non-finite q at t = 0.000000 s"):
+    with pytest.raises(Exception, match=r"sensor _NanSensor measured a non-finite q at t = 0\.000000 s"):
         run(RunSpec(case=1, hardware=Hardware(name="nan", sensor=_NanSensor()), duration=0.01))
 
 
