@@ -8,6 +8,7 @@
 
     python experiments/hostile_inputs.py [--out results/hostile]            # rounds 2-3 (_hostile_cases.py)
     python experiments/hostile_inputs.py --round 4 --out results/hostile4   # round 4 (_hostile_cases4.py)
+    python experiments/hostile_inputs.py --round 5 --out results/hostile5   # round 5 (_hostile_cases5.py)
 
 Writes ``results.json`` and ``results.md`` (one row per input: what was typed, the class, the last line).
 """
@@ -25,6 +26,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _hostile_cases
 import _hostile_cases4
+import _hostile_cases5
 
 from vgt7sim.files import atomic_write_json, atomic_write_text
 
@@ -49,10 +51,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="results/hostile")
     ap.add_argument("--timeout", type=float, default=60.0)
-    ap.add_argument("--round", type=int, choices=[3, 4], default=3, help="which set of inputs (default 3)")
+    ap.add_argument("--round", type=int, choices=[3, 4, 5], default=3, help="which set of inputs (default 3)")
     ap.add_argument("--match", default=None, help="only the inputs whose text contains this (e.g. gym)")
     a = ap.parse_args()
-    cases_module = _hostile_cases4 if a.round == 4 else _hostile_cases
+    cases_module = {3: _hostile_cases, 4: _hostile_cases4, 5: _hostile_cases5}[a.round]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
