@@ -33,9 +33,12 @@ def _worst_hardware(path: Path) -> dict:
     out = {}
     for key, rs in groups.items():
         ok = [r for r in rs if r["diverged_at_s"] is None]
-        worst = {m: max(r[m] for r in ok) for m in ("max_um", "rms_um", "plunge_um", "lateral_um", "max_leg_force_N",
-                                                    "limit_fraction", "clip_fraction")
-                 if ok and ok[0].get(m) is not None}
+        metrics = [m for m in ("max_um", "rms_um", "plunge_um", "lateral_um", "max_leg_force_N", "limit_fraction",
+                               "clip_fraction") if ok and ok[0].get(m) is not None]
+        worst = {m: max(r[m] for r in ok) for m in metrics}
+        # the seeds' spread beside the worst: a quantised loop's figure is one draw of a distribution
+        worst.update({f"{m}_least": min(r[m] for r in ok) for m in metrics})
+        worst.update({f"{m}_mean": sum(r[m] for r in ok) / len(ok) for m in metrics})
         bound = bounds.get(key.rsplit("/", 1)[0])
         if bound is not None and ok:
             worst["rms_over_bound"] = worst["rms_um"] / bound["rms_um"]

@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import platform
 
+import numba
 import numpy as np
+import scipy
 
 from vgt7sim._version import __version__
 from vgt7sim.errors import ParameterError, TaskError, guarded
@@ -78,9 +80,15 @@ def summarize(r: Run) -> dict:
         "overlay": None if overlay is None else overlay.as_dict(),
         "plant": {"timestep_s": spec.settings.timestep, "integrator": spec.settings.integrator,
                   "control_rate_hz": 1.0 / spec.settings.control_period, "settings": spec.settings.as_dict()},
-        "versions": {"vgt7sim": __version__, "mujoco": r.plant_summary["mujoco"], "numpy": np.__version__,
-                     "python": platform.python_version()},
+        "versions": versions(r.plant_summary["mujoco"]),
     }
+
+
+def versions(mujoco_version: str) -> dict[str, str]:
+    """The software a run's bits depend on (the same versions give the same bits on every x86-64 CPU with FMA:
+    docs/validation.md)."""
+    return {"vgt7sim": __version__, "mujoco": mujoco_version, "numpy": np.__version__, "scipy": scipy.__version__,
+            "numba": numba.__version__, "python": platform.python_version()}
 
 
 def _hardware(described: dict, s: dict, force_limit=None) -> dict:
