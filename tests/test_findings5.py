@@ -76,6 +76,31 @@ def test_a_sensor_that_reads_nan_stops_the_run_with_its_name() -> None:
         run(RunSpec(case=1, hardware=Hardware(name="nan", sensor=_NanSensor()), duration=0.01))
 
 
+class _ComplexSensor(_ListSensor):
+    def measure(self, t, q, qd):
+        return q + 1e-6j, qd
+
+
+class _HugeSensor(_ListSensor):
+    """Entries whose sum overflows though each is finite (a sensor may read far from the plant)."""
+
+    def measure(self, t, q, qd):
+        return np.where(np.arange(7) < 2, 1e308, q), qd
+
+
+def test_a_sensor_that_reads_complex_numbers_is_refused_by_name() -> None:
+    """Hostile round 5: complex readings were cast to their real part with only numpy's ComplexWarning."""
+    with pytest.raises(Exception, match=r"sensor _ComplexSensor measured q of dtype complex128 at t = 0\.000000 s"):
+        run(RunSpec(case=1, hardware=Hardware(name="cx", sensor=_ComplexSensor()), duration=0.01))
+
+
+def test_finite_readings_whose_sum_overflows_are_not_called_non_finite() -> None:
+    from vgt7sim.sim.loop import ClosedLoop  # noqa: F401  (the loop reads them; the controller's model refuses later)
+    with pytest.raises(Exception) as e:
+        run(RunSpec(case=1, hardware=Hardware(name="huge", sensor=_HugeSensor()), duration=0.01))
+    assert "non-finite" not in str(e.value)
+
+
 def test_a_screw_too_stiff_for_the_plant_step_is_a_warning(tmp_path) -> None:
     """Before: 0.394 mm without a word at the default step (the docs ask for 25-50 us)."""
     hw = _profile(tmp_path, "industrial-drive", "stiff", add="leg_screw_stiffness_N_per_um = 20.0\n")

@@ -177,11 +177,16 @@ class ClosedLoop:
         name = type(self.sensor).__name__
         with guarded(HardwareError, lambda: f"sensor {name}", lambda: f" at t = {t:.6f} s"):
             q, qd = self.sensor.measure(t, *true)
-            q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)  # a part may return lists
+            q, qd = np.asarray(q), np.asarray(qd)  # a part may return lists
+        for label, v in (("q", q), ("qd", qd)):
+            if v.dtype.kind not in "biuf":  # complex, object or text: converting would drop or guess
+                raise HardwareError(f"sensor {name} measured {label} of dtype {v.dtype} at t = {t:.6f} s; expected "
+                                    f"real numbers [m, rad], [m/s, rad/s]")
+        q, qd = q.astype(float, copy=False), qd.astype(float, copy=False)
         if not (q.shape == (7,) and qd.shape == (7,)):
             raise HardwareError(f"sensor {name} measured q of shape {q.shape} and qd of shape {qd.shape} at "
                                 f"t = {t:.6f} s; expected (7,) each [m, rad], [m/s, rad/s]")
-        if not math.isfinite(float(q.sum() + qd.sum())):  # a sum is finite iff every entry is (sane magnitudes)
+        if not math.isfinite(float(q.sum() + qd.sum())) and not (np.isfinite(q).all() and np.isfinite(qd).all()):
             bad = "q" if not np.isfinite(q).all() else "qd"
             raise HardwareError(f"sensor {name} measured a non-finite {bad} at t = {t:.6f} s: "
                                 f"{np.array2string(q if bad == 'q' else qd, precision=6)}")
