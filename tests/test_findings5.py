@@ -94,8 +94,8 @@ def test_a_sensor_that_reads_complex_numbers_is_refused_by_name() -> None:
         run(RunSpec(case=1, hardware=Hardware(name="cx", sensor=_ComplexSensor()), duration=0.01))
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the model's triangle at 1e308 m overflows before it refuses
 def test_finite_readings_whose_sum_overflows_are_not_called_non_finite() -> None:
-    from vgt7sim.sim.loop import ClosedLoop  # noqa: F401  (the loop reads them; the controller's model refuses later)
     with pytest.raises(Exception) as e:
         run(RunSpec(case=1, hardware=Hardware(name="huge", sensor=_HugeSensor()), duration=0.01))
     assert "non-finite" not in str(e.value)

@@ -20,6 +20,7 @@ from vgt7sim.errors import (
     UnknownNameError,
     UnreachableError,
     Vgt7Error,
+    Vgt7Warning,
 )
 from vgt7sim.hardware import (
     ActuatorChain,
@@ -139,6 +140,7 @@ __all__ = [
     "UnknownNameError",
     "UnreachableError",
     "Vgt7Error",
+    "Vgt7Warning",
     "Waypoints",
     "WithAxis",
     "__version__",

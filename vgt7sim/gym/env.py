@@ -25,6 +25,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+import vgt7sim.linalg as la
 from vgt7sim.control.base import Action, Observation
 from vgt7sim.errors import DivergenceError, HardwareError, ParameterError, StudyFileError, UnknownNameError, check_seed
 from vgt7sim.output.render import RenderSettings
@@ -248,7 +249,7 @@ class TrackEnv(gymnasium.Env):
         command = np.asarray(step.action.force, float) / self.bound
         reward = -error / self.error_scale
         if self.force_weight:
-            reward -= self.force_weight * float(command @ command) / 7.0
+            reward -= self.force_weight * la.dot(command, command) / 7.0
         truncated = loop.k >= self._n - 1
         self._done = truncated
         if self.render_mode is not None:
@@ -260,7 +261,7 @@ class TrackEnv(gymnasium.Env):
     def _error(self) -> float:
         """The true tip error now [m], as the run's recorder computes it."""
         gap = self._loop.plan.r[self._loop.k] - self._loop.plant.tip
-        return math.sqrt(float(gap.dot(gap)))
+        return math.sqrt(la.dot(gap, gap))
 
     def _observe(self) -> np.ndarray:
         o = self._loop.observation()

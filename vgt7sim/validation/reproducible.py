@@ -40,6 +40,33 @@ def runnable_kernels() -> tuple[str, ...]:
     return KERNELS + (AVX512_KERNELS if " avx512f" in flags else ())
 
 
+#: The software a run's bits depend on (a run's summary records them: ``vgt7sim.sim.metrics.versions``). Python's
+#: own version is recorded too, but its floating point is IEEE and its math module calls the same libm.
+SOFTWARE = ("vgt7sim", "mujoco", "numpy", "scipy", "numba")
+
+
+def cpu_has_fma() -> bool:
+    """Whether this CPU has FMA and AVX2 (Intel since Haswell, AMD since Zen). glibc's libm selects other code for
+    ``sin``, ``cos`` and ``exp`` on a CPU without them, and MuJoCo, numba and numpy's scalar loops call libm: on such
+    a CPU (Sandy and Ivy Bridge, which MuJoCo's AVX wheels still run on) the last bits differ (docs/validation.md)."""
+    try:
+        text = open("/proc/cpuinfo").read()
+    except OSError:
+        return False
+    flags = next((line.split(":", 1)[1].split() for line in text.splitlines() if line.startswith("flags")), [])
+    return "fma" in flags and "avx2" in flags
+
+
+def same_bits_expected(recorded: Mapping[str, str], installed: Mapping[str, str]) -> tuple[bool, str]:
+    """Whether a run recorded under ``recorded`` versions must come out bit for bit here, and if not, why not."""
+    differ = [f"{k} {recorded.get(k)} here {installed.get(k)}" for k in SOFTWARE if recorded.get(k) != installed.get(k)]
+    if differ:
+        return False, "recorded with other software: " + ", ".join(differ)
+    if not cpu_has_fma():
+        return False, "this CPU has no FMA/AVX2 (glibc's libm rounds sin, cos and exp otherwise)"
+    return True, "the same software on a CPU with FMA"
+
+
 def digest(a: np.ndarray) -> str:
     """A series' dtype, shape and bytes, as one short hex digest."""
     a = np.ascontiguousarray(a)
