@@ -16,9 +16,9 @@ from conftest import cli_error
 from vgt7sim import RunSpec, run
 from vgt7sim.analysis.bound import bound
 from vgt7sim.cli import main
-from vgt7sim.errors import HardwareFileError, ParameterError, Vgt7Warning
+from vgt7sim.errors import HardwareError, HardwareFileError, ParameterError, Vgt7Warning
 from vgt7sim.files import check_writable_file
-from vgt7sim.hardware import load_hardware
+from vgt7sim.hardware import ActuatorChain, load_hardware
 from vgt7sim.hardware.profile import Hardware
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -227,3 +227,39 @@ def test_a_command_beyond_what_mujoco_takes_saturates_like_a_large_one() -> None
         applied[value] = step.applied
     np.testing.assert_array_equal(applied[1e9], applied[1e12])
     assert math.isclose(float(np.max(applied[1e9][:6])), 200.0, rel_tol=1e-9)
+
+
+class _Stage:
+    """A user's actuator stage that returns what ``out(command)`` gives."""
+
+    acts = "period"
+
+    def __init__(self, out) -> None:
+        self.out = out
+
+    def reset(self) -> None:
+        pass
+
+    def apply(self, t, command):
+        return self.out(command)
+
+
+@pytest.mark.parametrize(("out", "match"), [
+    (lambda c: c * np.nan, r"actuator stage _Stage returned a non-finite force at t = 0\.000000 s"),
+    (lambda c: c + 1j, r"actuator stage _Stage returned complex128 of shape \(7,\) at t = 0\.000000 s; expected 7 real"),
+    (lambda c: c > 0, r"actuator stage _Stage returned bool of shape \(7,\)"),
+    (lambda c: c[:6], r"actuator stage _Stage returned float64 of shape \(6,\)"),
+    (lambda c: None, r"actuator stage _Stage returned object of shape \(\)"),
+])
+def test_a_stage_that_returns_the_unexpected_is_named_with_the_time(out, match) -> None:
+    """Hostile round 5: complex and boolean forces were cast (complex with numpy's warning only), and a NaN was
+    reported by the plant without the stage's name or the time."""
+    hw = Hardware(name="odd", actuator=ActuatorChain((_Stage(out),)))
+    with pytest.raises(HardwareError, match=match):
+        run(RunSpec(case=1, hardware=hw, duration=0.01))
+
+
+def test_a_stage_that_returns_a_list_runs_as_its_array() -> None:
+    hw = Hardware(name="lists", actuator=ActuatorChain((_Stage(list),)))
+    r = run(RunSpec(case=1, hardware=hw, duration=0.01))
+    np.testing.assert_array_equal(r.series["err"], run(RunSpec(case=1, duration=0.01)).series["err"])

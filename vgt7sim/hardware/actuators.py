@@ -271,6 +271,7 @@ class ActuatorChain:
         for p, state in zip(self._per_period, self._state, strict=True):
             with guarded(HardwareError, lambda p=p: f"actuator stage {type(p).__name__}", lambda: f" at t = {t:.6f} s"):
                 command = p.apply(t, command, q, qd) if state else p.apply(t, command)
+            command = _checked(p, command, t, "")
         return command
 
     @property
@@ -286,6 +287,7 @@ class ActuatorChain:
                 with guarded(HardwareError, lambda p=p: f"actuator stage {type(p).__name__}",
                              lambda: f" in the sub-step at t = {t:.6f} s"):
                     command = p.apply(t, command, q, qd)
+                command = _checked(p, command, t, " in the sub-step")
             return command
 
         return substep
@@ -295,6 +297,21 @@ class ActuatorChain:
 
     def __repr__(self) -> str:
         return " -> ".join(repr(p) for p in self.parts)
+
+
+def _checked(part, force, t: float, where: str) -> np.ndarray:
+    """A stage's output as 7 finite floats, or a :class:`~vgt7sim.errors.HardwareError` naming the stage, the time
+    and what it returned (a stage may return a list; complex, boolean or text values are refused, not cast)."""
+    name = type(part).__name__
+    f = np.asarray(force)
+    if f.dtype.kind not in "iuf" or f.shape != (7,):
+        raise HardwareError(f"actuator stage {name} returned {f.dtype} of shape {f.shape}{where} at t = {t:.6f} s; "
+                            "expected 7 real forces [N, N m]")
+    f = f.astype(float, copy=False)
+    if not np.isfinite(f).all():
+        raise HardwareError(f"actuator stage {name} returned a non-finite force{where} at t = {t:.6f} s: "
+                            f"{np.array2string(f, precision=6)}")
+    return f
 
 
 def merge_mjcf_attributes(parts) -> list[dict[str, str]] | None:

@@ -179,7 +179,7 @@ class ClosedLoop:
             q, qd = self.sensor.measure(t, *true)
             q, qd = np.asarray(q), np.asarray(qd)  # a part may return lists
         for label, v in (("q", q), ("qd", qd)):
-            if v.dtype.kind not in "biuf":  # complex, object or text: converting would drop or guess
+            if v.dtype.kind not in "iuf":  # complex, boolean, object or text: converting would drop or guess
                 raise HardwareError(f"sensor {name} measured {label} of dtype {v.dtype} at t = {t:.6f} s; expected "
                                     f"real numbers [m, rad], [m/s, rad/s]")
         q, qd = q.astype(float, copy=False), qd.astype(float, copy=False)
