@@ -263,3 +263,14 @@ def test_a_stage_that_returns_a_list_runs_as_its_array() -> None:
     hw = Hardware(name="lists", actuator=ActuatorChain((_Stage(list),)))
     r = run(RunSpec(case=1, hardware=hw, duration=0.01))
     np.testing.assert_array_equal(r.series["err"], run(RunSpec(case=1, duration=0.01)).series["err"])
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # scipy's Lyapunov solve at a budget of 1e-12 N
+def test_a_bound_beyond_its_linear_range_is_a_warning() -> None:
+    """Hostile round 5: force_budget = 1e-12 N gave 1.7e6 um without a word (the linear model's answer)."""
+    with pytest.warns(Vgt7Warning, match=r"the bound is .* um RMS, beyond the 1000 um in which its model"):
+        b = bound(RunSpec(case=2, forces=True, hardware="industrial"), points=2, force_budget=1e-12)
+    assert b.rms_um > 1e3
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", Vgt7Warning)
+        assert bound(RunSpec(case=2, forces=True, hardware="industrial"), points=2).rms_um < 1e3

@@ -7,6 +7,7 @@ import pytest
 import scipy.linalg
 
 import vgt7sim.linalg as la
+from vgt7sim.errors import LinAlgError, ParameterError, Vgt7Error
 
 SHAPES = [((3, 4), (4, 5)), ((4,), (4,)), ((3, 4), (4,)), ((4,), (4, 2)), ((5, 3, 4), (4, 2)), ((5, 3, 4), (4,)),
           ((2, 1, 3, 4), (5, 4, 2)), ((6, 7, 7), (6, 7, 1))]
@@ -42,7 +43,7 @@ def test_matmul_sums_in_index_order() -> None:
 def test_matmul_rejects_what_numpy_rejects() -> None:
     with pytest.raises(ValueError, match="do not align"):
         la.matmul(np.ones((3, 4)), np.ones(3))
-    with pytest.raises(TypeError, match="complex"):
+    with pytest.raises(ParameterError, match="complex"):
         la.matmul(np.ones((2, 2)) * 1j, np.ones(2))
 
 
@@ -81,3 +82,19 @@ def test_right_singular_vectors_agree_with_numpys_svd() -> None:
     np.testing.assert_allclose(np.abs(np.sum(rows * ref_rows, axis=1)), 1.0, atol=1e-11)  # the same up to sign
     assert all(r[np.argmax(np.abs(r))] > 0 for r in rows)
     np.testing.assert_allclose(rows @ rows.T, np.eye(6), atol=1e-13)
+
+
+@pytest.mark.parametrize(("call", "error"), [
+    (lambda: la.solve(np.zeros((3, 3)), np.ones(3)), LinAlgError),
+    (lambda: la.matmul(np.ones((2, 3)), np.ones((2, 3))), ParameterError),
+    (lambda: la.matmul([[1.0, 2.0]], [[1j], [2.0]]), ParameterError),
+    (lambda: la.expm(np.full((2, 2), np.inf)), ParameterError),
+    (lambda: la.matrix_power(np.eye(2), -1), ParameterError),
+    (lambda: la.right_singular(np.full((3, 2), np.nan)), LinAlgError),
+])
+def test_bad_input_is_a_vgt7sim_error_and_numpys_kind(call, error) -> None:
+    """Hostile round 5: these were numpy's and Python's own errors (a traceback in the CLI's terms)."""
+    with pytest.raises(error) as e:
+        call()
+    assert isinstance(e.value, Vgt7Error)
+    assert isinstance(e.value, np.linalg.LinAlgError if error is LinAlgError else ValueError)

@@ -38,6 +38,11 @@ class ParameterError(Vgt7Error, ValueError):
     """A parameter, gain or setting has an invalid value (non-finite, negative, wrong shape)."""
 
 
+class LinAlgError(Vgt7Error, np.linalg.LinAlgError):
+    """A matrix that :mod:`vgt7sim.linalg` cannot factor or decompose (singular, not finite, not converged); it is a
+    :class:`numpy.linalg.LinAlgError` too, so code that catches numpy's catches it."""
+
+
 class UnknownNameError(Vgt7Error, KeyError):
     """A name (case, controller, factor, camera, body set ...) is not one of the valid ones."""
 

@@ -10,7 +10,9 @@ an add) that sum in index order.
 
 Shapes follow numpy's: :func:`matmul` broadcasts stacks of matrices like ``@``; :func:`solve` takes ``b`` as a
 vector when it is one-dimensional, else as ``(..., n, k)``. Results agree with numpy's to rounding (tested), not bit
-for bit: the point is that they are the same on every machine. float64 only (complex input raises ``TypeError``).
+for bit: the point is that they are the same on every machine. float64 only. Bad input raises
+:class:`~vgt7sim.errors.ParameterError` (a ``ValueError``: complex values, shapes that do not fit), a matrix that
+cannot be factored :class:`~vgt7sim.errors.LinAlgError` (a :class:`numpy.linalg.LinAlgError` too).
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from vgt7sim.errors import LinAlgError, ParameterError
 
 _OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
 
@@ -164,7 +168,7 @@ def _jacobi_svd(a, v, sigma):  # pragma: no cover - compiled
 def _real(x) -> np.ndarray:
     a = np.asarray(x)
     if a.dtype.kind == "c":
-        raise TypeError("vgt7sim.linalg works on real float64 arrays, got a complex one")
+        raise ParameterError("vgt7sim.linalg works on real float64 arrays, got a complex one")
     return a if a.dtype == np.float64 else a.astype(np.float64)
 
 
@@ -172,14 +176,14 @@ def matmul(a, b) -> np.ndarray:
     """``a @ b`` with numpy's shapes (vectors, stacks broadcast), summed in index order."""
     a, b = _real(a), _real(b)
     if a.ndim == 0 or b.ndim == 0:
-        raise ValueError("matmul: an operand is a scalar (use *)")
+        raise ParameterError("matmul: an operand is a scalar (use *)")
     if a.ndim == 1 and b.ndim == 1:
         if a.shape != b.shape:
-            raise ValueError(f"matmul: shapes {a.shape} and {b.shape} do not align")
+            raise ParameterError(f"matmul: shapes {a.shape} and {b.shape} do not align")
         return np.float64(_dot(a, b))
     if a.ndim == 2 and b.ndim == 1:
         if a.shape[1] != b.shape[0]:
-            raise ValueError(f"matmul: shapes {a.shape} and {b.shape} do not align")
+            raise ParameterError(f"matmul: shapes {a.shape} and {b.shape} do not align")
         out = np.empty(a.shape[0])
         _mv(a, b, out)
         return out
@@ -187,7 +191,7 @@ def matmul(a, b) -> np.ndarray:
     a2 = a[None, :] if va else a
     b2 = b[:, None] if vb else b
     if a2.shape[-1] != b2.shape[-2]:
-        raise ValueError(f"matmul: shapes {a.shape} and {b.shape} do not align")
+        raise ParameterError(f"matmul: shapes {a.shape} and {b.shape} do not align")
     if a2.ndim == 2 and b2.ndim == 2:
         out = np.empty((a2.shape[0], b2.shape[1]))
         _mm(a2, b2, out)
@@ -209,7 +213,7 @@ def dot(x, y) -> float:
     """The dot product of two vectors (n,), summed in index order."""
     x, y = _real(x), _real(y)
     if x.ndim != 1 or x.shape != y.shape:
-        raise ValueError(f"dot: two vectors of one length expected, got {x.shape} and {y.shape}")
+        raise ParameterError(f"dot: two vectors of one length expected, got {x.shape} and {y.shape}")
     return float(_dot(x, y))
 
 
@@ -228,17 +232,17 @@ def solve(a, b) -> np.ndarray:
     """
     a, b = _real(a), _real(b)
     if a.ndim < 2 or a.shape[-1] != a.shape[-2]:
-        raise np.linalg.LinAlgError(f"solve: a must be square (..., n, n), got {a.shape}")
+        raise LinAlgError(f"solve: a must be square (..., n, n), got {a.shape}")
     vec = b.ndim == 1
     b2 = b[:, None] if vec else b
     if b2.shape[-2] != a.shape[-1]:
-        raise ValueError(f"solve: b of shape {b.shape} does not fit a of shape {a.shape}")
+        raise ParameterError(f"solve: b of shape {b.shape} does not fit a of shape {a.shape}")
     batch = np.broadcast_shapes(a.shape[:-2], b2.shape[:-2])
     aa = np.broadcast_to(a, (*batch, *a.shape[-2:])).reshape(-1, *a.shape[-2:])
     bb = np.broadcast_to(b2, (*batch, *b2.shape[-2:])).reshape(-1, *b2.shape[-2:])
     out = np.empty(bb.shape)
     if _solve_batch(aa, bb, out) >= 0:
-        raise np.linalg.LinAlgError("Singular matrix")
+        raise LinAlgError("Singular matrix")
     out = out.reshape(*batch, *b2.shape[-2:])
     return out[..., 0] if vec else out
 
@@ -253,7 +257,7 @@ def matrix_power(a, k: int) -> np.ndarray:
     """``a`` (n, n) to the integer power ``k >= 0``, by repeated squaring (the identity for 0)."""
     a = _real(a)
     if int(k) != k or k < 0:
-        raise ValueError(f"matrix_power: k must be an integer >= 0, got {k!r}")
+        raise ParameterError(f"matrix_power: k must be an integer >= 0, got {k!r}")
     out, base, k = np.eye(a.shape[0]), a, int(k)
     first = True
     while k:
@@ -273,7 +277,7 @@ def expm(a) -> np.ndarray:
     n = a.shape[0]
     size = float(np.max(np.sum(np.abs(a), axis=0))) if n else 0.0
     if not math.isfinite(size):
-        raise ValueError("expm: the matrix is not finite")
+        raise ParameterError("expm: the matrix is not finite")
     squarings = max(0, math.ceil(math.log2(size / 0.5))) if size > 0.5 else 0
     x = a / 2.0**squarings
     term, out = np.eye(n), np.eye(n)
@@ -294,11 +298,11 @@ def right_singular(a) -> tuple[np.ndarray, np.ndarray]:
     """
     work = np.array(_real(a), dtype=np.float64, order="C")
     if work.ndim != 2 or not np.isfinite(work).all():
-        raise np.linalg.LinAlgError(f"right_singular: a finite (M, n) matrix expected, got shape {work.shape}")
+        raise LinAlgError(f"right_singular: a finite (M, n) matrix expected, got shape {work.shape}")
     n = work.shape[1]
     v, sigma = np.empty((n, n)), np.empty(n)
     if not _jacobi_svd(work, v, sigma):
-        raise np.linalg.LinAlgError("right_singular: the Jacobi rotations did not converge")
+        raise LinAlgError("right_singular: the Jacobi rotations did not converge")
     order = np.argsort(-sigma, kind="stable")
     rows = v[:, order].T.copy()
     for r in rows:

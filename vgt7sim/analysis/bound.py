@@ -37,7 +37,12 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.linalg import expm, solve_discrete_lyapunov
 
-from vgt7sim.control.linear import hardware_model
+from vgt7sim.analysis.bound_inputs import (
+    budget_squared,
+    check_hardware,
+    check_plan_within_limits,
+    warn_beyond_linear_range,
+)
 from vgt7sim.control.sampled import Sampled, dare, filter_covariance, sampled_plant
 from vgt7sim.errors import ParameterError, TaskError, guarded
 from vgt7sim.model.dynamics import DriveModel, DynamicsModel
@@ -59,8 +64,6 @@ ASSUMPTIONS = (
     "the force varies about its nominal by no more than the actuator's limit plus that nominal (RMS, by duality)",
     "each instant's loop stationary (the bound's square is the mean over the path of each instant's)",
 )
-#: The most periods of delay the bound takes (its state grows by 7 per period; at 10 it has 84 states or more).
-MAX_DELAY = 10
 #: The parts of the bound, in the order the hardware's elements are added.
 PARTS = ("sampling", "lag", "delay", "sensor")
 
@@ -386,14 +389,7 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
                              "statistics (its force model's statistics()): there is no bound to compute")
     info = res.hardware.info()
     period = spec.settings.control_period
-    missing = hardware_model(info, period, spec.settings.substeps).missing
-    if missing:
-        raise ParameterError(f"hardware {res.hardware.name}: its {', '.join(missing)} has no linear model (as vgt7sim "
-                             "analyze says), so the bound cannot account for it: no bound holds for this hardware")
-    if info.delay_periods > MAX_DELAY:
-        raise ParameterError(f"hardware {res.hardware.name}: delay_periods = {info.delay_periods} is beyond the "
-                             f"bound's {MAX_DELAY} (its state grows by 7 per period of delay: "
-                             f"{14 + 7 * info.delay_periods} states)")
+    check_hardware(res.hardware.name, info, period, spec.settings.substeps)
     plan = plan_run(spec)
     model = plant_model(spec)
     picks = instants_of(plan, stats, points)
@@ -402,22 +398,8 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
     ks = [k for k, _ in picks]
     nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)
     limit = np.asarray(info.force_limit, dtype=float)
-    over = np.flatnonzero(nominal > limit)
-    if over.size:
-        j = int(over[0])
-        unit = "N m" if j == 6 else "N"
-        raise ParameterError(f"hardware {res.hardware.name}: the plan of task {res.task.name} needs up to "
-                             f"{nominal[j]:.4g} {unit} on joint {j}, beyond its force limit {limit[j]:.4g} {unit}: no "
-                             "controller can follow it, and no bound holds")
-    budget = np.where(np.isfinite(limit), (limit + nominal) ** 2, np.inf)
-    if force_budget is not None:
-        try:
-            given = np.broadcast_to(np.asarray(force_budget, dtype=float), (7,))
-        except (TypeError, ValueError):
-            given = np.zeros(7)
-        if not (given > 0).all():  # NaN too
-            raise ParameterError(f"bound force_budget must be 7 numbers > 0 [N, N m] (or one), got {force_budget!r}")
-        budget = given**2
+    check_plan_within_limits(res.hardware.name, res.task.name, nominal, limit)
+    budget = budget_squared(force_budget, limit, nominal)
     parts, use, exact, lateral = dict.fromkeys(PARTS, 0.0), math.nan, 0.0, None
     if any(stats.white_variance):  # else nothing unpredictable: the plan is followed exactly, the bound is 0
         for part in PARTS:
@@ -426,6 +408,7 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
         exact = math.sqrt(dual_bound(instants, "exact", budget)[0]) * 1e6
     if stats.step_direction is not None:
         lateral = _lateral(instants, np.array(stats.step_direction), budget) if any(stats.white_variance) else 0.0
+    warn_beyond_linear_range(parts["sensor"], res.hardware.name, budget)
     return Bound(task=res.task.name, hardware=res.hardware.name, rms_um=parts["sensor"], parts_um=parts, exact_um=exact,
                  force_budget_N=tuple(float(x) for x in np.sqrt(budget)), force_use=use, lateral_rms_um=lateral,
                  points=len(instants), **_largest(model, plan, ks, stats, info.delay_periods, period))
