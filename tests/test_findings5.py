@@ -274,3 +274,13 @@ def test_a_bound_beyond_its_linear_range_is_a_warning() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error", Vgt7Warning)
         assert bound(RunSpec(case=2, forces=True, hardware="industrial"), points=2).rms_um < 1e3
+
+
+@pytest.mark.parametrize("value", [np.full(3, 1e-3 + 1j), np.array([True, False, True]), ["0.1", "0.2", "0.3"]])
+def test_a_checked_array_refuses_complex_boolean_and_text(value) -> None:
+    """Hostile round 5's class: values a cast to float would drop (complex), guess (boolean) or parse (text)."""
+    from vgt7sim.errors import check_finite_array
+
+    with pytest.raises(ParameterError, match=r"tip must be real numbers, got"):
+        check_finite_array("tip", value, (3,))
+    np.testing.assert_array_equal(check_finite_array("tip", [1, 2.5, 3]), [1.0, 2.5, 3.0])

@@ -240,9 +240,12 @@ def check_finite_array(name: str, value: object, shape: tuple[int, ...] | None =
         shape: the required shape, or None for any.
     """
     try:
-        arr = np.asarray(value, dtype=float)
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "iufO":  # complex, boolean or text: a cast would drop or guess
+            raise TypeError(raw.dtype)
+        arr = raw.astype(float, copy=False)
     except (TypeError, ValueError) as exc:
-        raise ParameterError(f"{name} must be numeric, got {value!r}") from exc
+        raise ParameterError(f"{name} must be real numbers, got {value!r}") from exc
     if shape is not None and arr.shape != shape:
         raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
