@@ -102,6 +102,7 @@ FILES = {
     "lag_0999.toml": _profile("industrial", "lag0999", "leg_lag_hz = 300.0 ", "leg_lag_hz = 0.999 "),
     "lag_huge.toml": _profile("industrial", "laghuge", "leg_lag_hz = 300.0 ", "leg_lag_hz = 1e9 "),
     "delay_10.toml": _profile("industrial", "delay10", "delay_periods = 1 ", "delay_periods = 10 "),
+    "delay_4.toml": _profile("industrial", "delay4", "delay_periods = 1 ", "delay_periods = 4 "),
     "delay_11.toml": _profile("industrial", "delay11", "delay_periods = 1 ", "delay_periods = 11 "),
     "coulomb_199.toml": _profile("industrial-drive", "c199", "leg_coulomb_N = 10.0 ", "leg_coulomb_N = 199.9 "),
     "coulomb_200.toml": _profile("industrial-drive", "c200", "leg_coulomb_N = 10.0 ", "leg_coulomb_N = 200.0 "),
@@ -130,8 +131,8 @@ def cli_cases(base: Path) -> list[list[str]]:
     sensors = [f"se_{c}.toml" for c in ("strsensor", "tuplesensor", "onevalue", "nonesensor", "complexsensor",
                                         "intsensor", "inflater", "nanlinearsensor")]
     stages = [f"st_{c}.toml" for c in ("scalarstage", "dictstage", "hugestage", "wrongshapestage", "describenotinfo")]
-    bounds = ["lag_1.toml", "lag_0999.toml", "lag_huge.toml", "delay_10.toml", "delay_11.toml", "coulomb_199.toml",
-              "coulomb_200.toml", "screw_max.toml", "screw_motor.toml", "limit_1.toml", "limit_30.toml",
+    bounds = ["lag_1.toml", "lag_0999.toml", "lag_huge.toml", "delay_4.toml", "delay_10.toml", "delay_11.toml",
+              "coulomb_199.toml", "coulomb_200.toml", "screw_max.toml", "screw_motor.toml", "limit_1.toml", "limit_30.toml",
               "res_huge.toml", "noise_max.toml"]
     return [
         # users' parts that return the unexpected, in a run
