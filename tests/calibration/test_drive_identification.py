@@ -285,3 +285,15 @@ def test_a_stage_the_identification_does_not_model_is_refused() -> None:
     toml = Path(__file__).resolve().parents[2] / "examples" / "hardware" / "dc_motor.toml"
     with pytest.raises(CalibrationError, match="dc-motor changes the force applied"):
         identify_drive(None, str(toml), duration=2.0, candidates=1)
+
+
+def test_a_sensor_the_fit_does_not_model_is_refused() -> None:
+    """Hostile round 5: the backlash encoders were accepted and their dead band fitted as the drive's dynamics."""
+    from pathlib import Path
+
+    from vgt7sim.calibration.drive_procedure import identify_drive
+    from vgt7sim.errors import CalibrationError
+
+    toml = Path(__file__).resolve().parents[2] / "examples" / "hardware" / "backlash.toml"
+    with pytest.raises(CalibrationError, match="sensor backlash-encoders reads the joints in a way the identification"):
+        identify_drive(None, str(toml), duration=2.0, candidates=1)

@@ -49,6 +49,9 @@ DRAWS = {"leg_inertia": (0.5, 10.0), "twist_inertia": (1e-3, 1e-2), "leg_viscous
 #: The actuator stages whose effect on the force applied the identification models (:func:`applied_force`, the
 #: motor's line, the drive being identified); a hardware with another is refused.
 MODELLED_STAGES = ("computation-delay", "force-limit", "force-lag", "drive-motor", "drive")
+#: The sensors whose readings the identification models (exact joints, or quantised encoders: a count's error is
+#: white noise to the fit); a hardware with another is refused.
+MODELLED_SENSORS = ("encoders",)
 
 
 def random_drive_robot(rng: np.random.Generator, *, base: Params | None = None,
@@ -216,6 +219,11 @@ def identify_drive(plant_params: Params | None, hardware: str | Hardware, *, bas
                                "in a way the identification does not model (it models "
                                f"{', '.join(MODELLED_STAGES)}): the fit would take what it does to the force for the "
                                "drive's inertia and friction")
+    sensors = [p.kind for p in hw.info().parts if p.role == "sensor" and p.kind not in MODELLED_SENSORS]
+    if sensors:
+        raise CalibrationError(f"identify: hardware {hw.name}'s sensor {sensors[0]} reads the joints in a way the "
+                               f"identification does not model (it models exact joints and {', '.join(MODELLED_SENSORS)}"
+                               "): the fit would take its error for the drive's dynamics")
     base = base or Params.nominal()
     rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
     exc, conds = choose_excitation(base, rng, candidates=candidates, duration=duration)
