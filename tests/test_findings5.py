@@ -282,3 +282,17 @@ def test_a_checked_array_refuses_complex_boolean_and_text(value) -> None:
     with pytest.raises(ParameterError, match=r"tip must be real numbers, got"):
         check_finite_array("tip", value, (3,))
     np.testing.assert_array_equal(check_finite_array("tip", [1, 2.5, 3]), [1.0, 2.5, 3.0])
+
+
+def test_the_bound_refuses_more_points_than_it_can_answer_for() -> None:
+    """Options at their bounds: --points 2000 was accepted and would have run for over an hour."""
+    assert main(["analyze", "--bound", "--hardware", "industrial", "--points", "102"]) == 2
+    with pytest.raises(ParameterError, match=r"bound points must be an integer in \[2, 101\]"):
+        bound(RunSpec(case=2, forces=True, hardware="industrial"), points=2000)
+
+
+def test_the_bound_reports_each_part_as_it_is_done() -> None:
+    lines = []
+    b = bound(RunSpec(case=2, forces=True, hardware="industrial"), points=2, progress=lines.append)
+    assert [m.split(":")[0] for m in lines] == ["sampling", "lag", "delay", "sensor"]
+    assert lines[-1].startswith(f"sensor: {b.rms_um:.4g} um")

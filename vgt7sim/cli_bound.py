@@ -20,12 +20,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the bound's task: a shipped task's name, a task file or FILE.py:ClassName (default: the case's path "
                         "with eq 16's forces)")
     p.add_argument("--points", type=int, default=11, metavar="N",
-                   help="instants along the plan the bound averages over (default 11)")
+                   help="instants along the plan the bound averages over (default 11, at most 101: each costs about 2 s)")
 
 
 def run(args: argparse.Namespace) -> int:
     """Print the bound of ``args.task`` (or the case) under ``args.hardware`` (or every shipped profile)."""
     from vgt7sim.analysis.bound import bound
+    from vgt7sim.analysis.bound_inputs import MAX_POINTS
     from vgt7sim.errors import ParameterError
     from vgt7sim.files import check_writable_file
     from vgt7sim.hardware import PROFILES
@@ -37,14 +38,15 @@ def run(args: argparse.Namespace) -> int:
                              "(run vgt7sim analyze without --bound for a controller's margins)")
     if args.json:
         check_writable_file(args.json, suffix=".json")
-    if not 2 <= args.points <= 2000:
-        raise ParameterError(f"--points must be in [2, 2000], got {args.points}")
+    if not 2 <= args.points <= MAX_POINTS:
+        raise ParameterError(f"--points must be in [2, {MAX_POINTS}] (each costs about 2 s on 2 cores), got {args.points}")
     profiles = [args.hardware] if args.hardware else list(PROFILES)
     out = []
     for hw in profiles:
         print(f"bound: {hw} ...", file=sys.stderr, flush=True)
         spec = RunSpec(case=args.case, task=args.task, hardware=hw, forces=True)
-        out.append(bound(spec, points=args.points))
+        out.append(bound(spec, points=args.points,
+                         progress=lambda m, hw=hw: print(f"bound: {hw}: {m}", file=sys.stderr, flush=True)))
     print(bound_table(out))
     if args.json:
         print(f"wrote {write_bounds(out, Path(args.json))}")

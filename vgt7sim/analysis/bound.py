@@ -38,6 +38,7 @@ import numpy as np
 from scipy.linalg import expm, solve_discrete_lyapunov
 
 from vgt7sim.analysis.bound_inputs import (
+    MAX_POINTS,
     budget_squared,
     check_hardware,
     check_plan_within_limits,
@@ -369,19 +370,21 @@ def instants_of(plan, stats, points: int) -> list[tuple[int, float]]:
     return out
 
 
-def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
+def bound(spec: RunSpec, points: int = 11, force_budget=None, progress=None) -> Bound:
     """The minimum-variance bound of a run's task on its hardware (module docstring), over ``points`` instants
     evenly spread along its plan. ``force_budget``: the RMS force variation each actuator may spend (7,) or one
     number [N, N m] (None: ``L + F_n`` from the limits, inf where there is none): the bound of controllers that
     spend no more (a tighter bound for a gentler controller).
+    ``progress``: called with one line as each part is done (about 2 s per point on 2 cores).
 
     Raises:
         ParameterError: the run has no forces, its task's force model declares no statistics, or ``points`` < 2.
     """
     if not isinstance(spec, RunSpec):
         raise ParameterError(f"bound() needs a RunSpec, got {spec!r}")
-    if not (isinstance(points, int) and 2 <= points <= 2000):
-        raise ParameterError(f"bound points must be an integer in [2, 2000], got {points!r}")
+    if not (isinstance(points, int) and 2 <= points <= MAX_POINTS):
+        raise ParameterError(f"bound points must be an integer in [2, {MAX_POINTS}] (each costs about 2 s on 2 cores), "
+                             f"got {points!r}")
     res = spec.validate()
     stats = statistics_of(spec)
     if stats is None:
@@ -402,9 +405,11 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None) -> Bound:
     budget = budget_squared(force_budget, limit, nominal)
     parts, use, exact, lateral = dict.fromkeys(PARTS, 0.0), math.nan, 0.0, None
     if any(stats.white_variance):  # else nothing unpredictable: the plan is followed exactly, the bound is 0
-        for part in PARTS:
+        for i, part in enumerate(PARTS):
             value, _, use = dual_bound(instants, part, budget)
             parts[part] = math.sqrt(value) * 1e6
+            if progress is not None:
+                progress(f"{part}: {parts[part]:.4g} um ({i + 1} of {len(PARTS) + 1})")
         exact = math.sqrt(dual_bound(instants, "exact", budget)[0]) * 1e6
     if stats.step_direction is not None:
         lateral = _lateral(instants, np.array(stats.step_direction), budget) if any(stats.white_variance) else 0.0

@@ -56,6 +56,9 @@ def budget_squared(force_budget, limit: np.ndarray, nominal: np.ndarray) -> np.n
     return given**2
 
 
+#: The most instants the bound averages over (each adds a few hundred Riccati solves: about 2 s on 2 cores).
+MAX_POINTS = 101
+
 #: The tip error [um] beyond which the bound's linear model, taken along the plan, no longer describes the robot.
 LINEAR_RANGE_UM = 1000.0
 
