@@ -3,11 +3,14 @@
     python benchmarks/bits_across_kernels.py [--set main,profiles] [--duration S] [--envs ...] [--out FILE]
 
 Each environment is a fresh process with one of: an OpenBLAS kernel forced (``OPENBLAS_CORETYPE``: Haswell,
-Sandybridge, Prescott, and SkylakeX where this CPU has AVX-512), numpy's SIMD dispatch masked down to its baseline
-(``NPY_DISABLE_CPU_FEATURES``), or numba compiling for a generic x86-64 (``NUMBA_CPU_NAME=generic``: no AVX, no FMA).
-The first environment is the reference. Sets: ``main`` (the main job's 28 runs, as ``vgt7sim run`` makes them) and
-``profiles`` (Case 2 with forces and the drilling task, every shipped controller under every shipped hardware profile).
-Prints one line per environment and run set, and the machine; exits 1 if any series differs.
+Sandybridge, Prescott, and SkylakeX where this CPU has AVX-512), or numba compiling for a generic x86-64
+(``NUMBA_CPU_NAME=generic``: no AVX, no FMA). Two more act as a CPU without AVX2 and FMA, where the promise stops
+(:data:`LIMITS`): numpy's SIMD dispatch masked down to its x86-64-v2 baseline (``NPY_DISABLE_CPU_FEATURES``: its own
+``exp``, ``log``, ``tanh``... round otherwise) and glibc's libm without its FMA code (``GLIBC_TUNABLES``). The first
+environment is the reference. Sets: ``main`` (the main job's 28 runs, as ``vgt7sim run`` makes them) and
+``profiles`` (Case 2 with forces and the drilling task, every shipped controller under every shipped hardware
+profile). Prints one line per environment and run set, and the machine; exits 1 if a series differs in an
+environment the promise covers.
 """
 
 from __future__ import annotations
@@ -28,6 +31,9 @@ from vgt7sim.validation.reproducible import KERNELS, differences, digests_under,
 PROFILES = ("ideal", "delay", "industrial", "industrial-drive", "budget", "budget-drive")
 #: numpy's dispatched SIMD targets above its x86-64-v2 baseline
 NUMPY_MASK = "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"
+#: Environments that act as a CPU without AVX2 and FMA: numpy's loops below x86-64-v3, glibc's libm without its FMA
+#: code. The promise stops there (docs/validation.md): they are reported, and expected to differ, not failed.
+LIMITS = ("numpy-baseline", "libm-no-fma")
 
 
 def run_sets(duration: float | None) -> dict[str, list[RunSpec]]:
@@ -43,8 +49,9 @@ def run_sets(duration: float | None) -> dict[str, list[RunSpec]]:
 
 def environments(names: list[str] | None) -> dict[str, dict[str, str]]:
     envs = {k: {"OPENBLAS_CORETYPE": k} for k in runnable_kernels()}
-    envs["numpy-baseline"] = {"NPY_DISABLE_CPU_FEATURES": NUMPY_MASK}
     envs["numba-generic"] = {"NUMBA_CPU_NAME": "generic"}
+    envs["numpy-baseline"] = {"NPY_DISABLE_CPU_FEATURES": NUMPY_MASK}
+    envs["libm-no-fma"] = {"GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX2,-FMA"}
     if names:
         unknown = [n for n in names if n not in envs]
         if unknown:
@@ -82,17 +89,20 @@ def main(argv=None) -> int:
             diff = differences(ref, results[(s, e)])
             errors = sum("error" in d for d in results[(s, e)])
             n_bad = sum(bool(d) for d in diff)
-            bad += n_bad
+            bad += 0 if e in LIMITS else n_bad
             first = next(((sets[s][i].label, d) for i, d in enumerate(diff) if d), None)
             line = (f"{s:9s} {e:15s} {len(diff)} runs, {sum(len(r) for r in results[(s, e)])} series: "
                     + ("every series equal to the reference" if not n_bad else
-                       f"{n_bad} runs differ (first: {first[0]}: {', '.join(first[1][:5])})")
+                       f"{n_bad} runs differ (first: {first[0]}: {', '.join(first[1][:5])})"
+                       + ("; as a CPU without AVX2 and FMA: the stated limit" if e in LIMITS else ""))
                     + (f"; {errors} runs stopped with an error (the same one in every environment)" if errors and not n_bad
                        else ""))
             print(line)
             table.append({"set": s, "environment": e, "env": envs[e], "runs": len(diff), "differ": n_bad,
+                          "limit": e in LIMITS,
                           "runs_that_differ": [sets[s][i].label for i, d in enumerate(diff) if d]})
-    print(f"{time.perf_counter() - clock:.0f} s; " + ("bit for bit in every environment" if not bad else f"{bad} differ"))
+    print(f"{time.perf_counter() - clock:.0f} s; " + ("bit for bit in every environment the promise covers" if not bad
+                                                      else f"{bad} differ where the promise covers them"))
     if a.out:
         atomic_write_json(a.out, {"machine": machine(), "duration": a.duration, "table": table})
     return 1 if bad else 0
