@@ -47,8 +47,9 @@ SOFTWARE = ("vgt7sim", "mujoco", "numpy", "scipy", "numba")
 
 def cpu_has_fma() -> bool:
     """Whether this CPU has FMA and AVX2 (Intel since Haswell, AMD since Zen). glibc's libm selects other code for
-    ``sin``, ``cos`` and ``exp`` on a CPU without them, and MuJoCo, numba and numpy's scalar loops call libm: on such
-    a CPU (Sandy and Ivy Bridge, which MuJoCo's AVX wheels still run on) the last bits differ (docs/validation.md)."""
+    ``sin``, ``cos`` and ``exp`` on a CPU without them (MuJoCo, numba and numpy's scalar loops call libm), and numpy
+    its x86-64-v2 loops for ``exp``, ``log``, ``tanh`` and others: on such a CPU (Sandy and Ivy Bridge, which
+    MuJoCo's AVX wheels still run on) the last bits differ (docs/validation.md)."""
     try:
         text = open("/proc/cpuinfo").read()
     except OSError:
