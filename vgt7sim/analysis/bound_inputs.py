@@ -12,8 +12,8 @@ from vgt7sim.control.linear import hardware_model
 from vgt7sim.errors import ParameterError, Vgt7Warning
 
 #: The most periods of delay the bound takes. Its state grows by 7 per period, and its cost, a few hundred Riccati
-#: solves, with the cube of the state: on 2 cores `analyze --bound` takes about 15 s at one period of delay, a minute
-#: or two at 4, and at 10 half an hour.
+#: solves, with the cube of the state: on 2 cores `analyze --bound` takes 15-30 s at one period of delay, 45 s at 4,
+#: and 5-15 minutes at 10.
 MAX_DELAY = 4
 
 
@@ -27,7 +27,7 @@ def check_hardware(name: str, info, period: float, substeps: int) -> None:
     if info.delay_periods > MAX_DELAY:
         raise ParameterError(f"hardware {name}: delay_periods = {info.delay_periods} is beyond the bound's "
                              f"{MAX_DELAY}: its state grows by 7 per period of delay ({14 + 7 * info.delay_periods} "
-                             "states) and its Riccati solves with the cube of it (half an hour at 10 periods); "
+                             "states) and its Riccati solves with the cube of it (5-15 minutes at 10 periods); "
                              "vgt7sim analyze (the loop's stability) takes any delay")
 
 
