@@ -21,6 +21,10 @@ from vgt7sim.sim.run import plan_run
 from vgt7sim.sim.settings import PlantSettings
 from vgt7sim.studies.factors import factor
 
+#: These tests take the screws stiffer than the default plant step resolves on purpose (the warning itself is
+#: tests/test_findings5.py's): the warning is expected here.
+pytestmark = pytest.mark.filterwarnings("ignore:hardware .* screw .* too fast for the plant:vgt7sim.errors.Vgt7Warning")
+
 P = Params.nominal()
 K = 2.0e7  # 20 N/um
 
