@@ -20,7 +20,11 @@ SPECS = [RunSpec(case=2, controller="dob-hw", forces=True, hardware="budget", du
          RunSpec(case=2, controller="cfc", forces=True, redundancy="forces", duration=0.05)]
 
 
-@pytest.mark.parametrize("other", [k for k in runnable_kernels() if k != "Haswell"][:2])
+#: The kernel of an AVX-512 CPU first where this one can run it (the issue's Xeon), then an older one's.
+OTHERS = [k for k in ("SkylakeX", "Sandybridge", "Prescott") if k in runnable_kernels()][:2]
+
+
+@pytest.mark.parametrize("other", OTHERS)
 def test_a_run_is_bit_for_bit_under_another_blas_kernel(other: str) -> None:
     ref = digests_under(SPECS, {"OPENBLAS_CORETYPE": "Haswell"})
     got = digests_under(SPECS, {"OPENBLAS_CORETYPE": other})
