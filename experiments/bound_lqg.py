@@ -31,7 +31,7 @@ from lqg_attempts import CoupledLqg, equilibrium  # experiments/, on the path wh
 
 from vgt7sim import Option
 from vgt7sim.control.hdob import _within
-from vgt7sim.control.sampled import dare, sampled_plant
+from vgt7sim.lti import dare, sampled_plant
 
 #: Eq 16's cutting force [N] and white force's variance per axis [N^2] in Case 2, as its task declares them
 #: (``statistics()``; a controller is not given its task).

@@ -34,8 +34,8 @@ from scipy.linalg import solve_discrete_lyapunov
 from vgt7sim import Params, RunSpec, run, summarize
 from vgt7sim.analysis import bound as B
 from vgt7sim.analysis.stability import coupled_loop, plant_against_model
-from vgt7sim.control.sampled import dare
 from vgt7sim.errors import DivergenceError
+from vgt7sim.lti import dare
 from vgt7sim.sim.run import plan_run
 from vgt7sim.sim.spec import controller_model, make_controller
 

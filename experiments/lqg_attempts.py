@@ -33,9 +33,8 @@ from vgt7sim import Action, Diagnostic, Option, RunSpec, run, summarize
 from vgt7sim.analysis.bound import bound
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.hdob import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG, HardwareObserverControl, _Group, _within
-from vgt7sim.control.linear import joint_plant, loop_systems, margins
-from vgt7sim.control.sampled import continuous_plant, dare, sampled_plant
 from vgt7sim.errors import DivergenceError
+from vgt7sim.lti import continuous_plant, dare, joint_plant, loop_systems, margins, sampled_plant
 from vgt7sim.sim.spec import controller_model, make_controller
 from vgt7sim.tasks.case_task import CaseTask
 from vgt7sim.tasks.cases import case_study

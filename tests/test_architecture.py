@@ -125,7 +125,7 @@ def test_the_cycle_finder_finds_a_planted_cycle() -> None:
 def test_the_import_scanner_sees_function_local_imports(tmp_path) -> None:
     mods = modules()
     assert "vgt7sim.sim.plant" in imports("vgt7sim")  # imported inside vgt7sim.__getattr__ only
-    assert "vgt7sim.sim.plant" in imports("vgt7sim.cli")  # inside the subcommands' functions
+    assert "vgt7sim.sim.plant" in imports("vgt7sim.cli.info")  # inside the subcommand's function
     assert "vgt7sim.sim.mjcf" in imports("vgt7sim.sim.plant")  # ``from vgt7sim.sim import mjcf``
     assert len(mods) > 30
 
@@ -205,7 +205,7 @@ def test_nothing_outside_tasks_imports_a_task_implementation() -> None:
 def test_no_module_outside_tasks_names_a_task() -> None:
     """A new task is one file in ``tasks/``: nothing else spells a task's name (the CLI's help text may, as an
     example of a name to give)."""
-    offenders = [m for m, p in modules().items() if not m.startswith("vgt7sim.tasks") and m != "vgt7sim.cli"
+    offenders = [m for m, p in modules().items() if not m.startswith("vgt7sim.tasks") and not m.startswith("vgt7sim.cli")
                  and "drill" in p.read_text().lower()]
     assert not offenders, offenders
 
@@ -231,18 +231,17 @@ def test_the_hardware_parts_live_in_hardware_and_the_loop_measures_through_them(
 #: lower row. The root's own modules of the first and last rows may import each other.
 PACKAGE_ORDER = (
     ("vgt7sim._version", "vgt7sim.errors", "vgt7sim.params", "vgt7sim.files", "vgt7sim.plugins", "vgt7sim.gl",
-     "vgt7sim.linalg"),
-    ("vgt7sim.model",),
+     "vgt7sim.linalg", "vgt7sim.options"),
+    ("vgt7sim.model", "vgt7sim.lti"),
+    ("vgt7sim.hardware",),
     ("vgt7sim.planning", "vgt7sim.control"),
     ("vgt7sim.tasks",),
-    ("vgt7sim.hardware",),
     ("vgt7sim.sim",),
     ("vgt7sim.analysis", "vgt7sim.calibration", "vgt7sim.validation"),
     ("vgt7sim.output",),
     ("vgt7sim.studies",),
     ("vgt7sim.gym",),
-    ("vgt7sim.kernels", "vgt7sim.cli", "vgt7sim.cli_bound", "vgt7sim.cli_calibrate", "vgt7sim.cli_crosscheck",
-     "vgt7sim.cli_replay", "vgt7sim.__main__", "vgt7sim"),
+    ("vgt7sim.kernels", "vgt7sim.cli", "vgt7sim.__main__", "vgt7sim"),
 )
 MUTUAL_ROWS = (0, len(PACKAGE_ORDER) - 1)
 
@@ -310,3 +309,21 @@ def test_import_vgt7sim_exports_the_workflow() -> None:
                  "ik_solve", "case_study", "load_task", "load_hardware", "summarize"):
         assert name in vgt7sim.__all__ and getattr(vgt7sim, name) is not None, name
     assert not hasattr(vgt7sim, "solve_ik")  # one IK entry point
+
+
+def private_imports(module: str) -> list[str]:
+    """The private names (``_x``) that ``module`` imports from a module of another package of vgt7sim."""
+    out = []
+    src = _package(module)
+    for node in ast.walk(ast.parse(modules()[module].read_text())):
+        if isinstance(node, ast.ImportFrom) and not node.level and (node.module or "").startswith("vgt7sim"):
+            target = _target(node.module)
+            if target in modules() and _package(target) != src:
+                out += [f"{module} imports {a.name} from {node.module}" for a in node.names
+                        if a.name.startswith("_") and not a.name.startswith("__")]
+    return out
+
+
+def test_no_module_imports_a_private_name_of_another_package() -> None:
+    offenders = [x for m in modules() for x in private_imports(m)]
+    assert not offenders, offenders

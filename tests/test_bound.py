@@ -16,11 +16,12 @@ from vgt7sim.analysis.bound import (
     dual_bound,
     lqg_cost,
     markov_bound,
-    single_joint_bound,
     statistics_of,
 )
-from vgt7sim.control.sampled import _doubling, dare, filter_covariance, sampled_plant
 from vgt7sim.errors import ParameterError
+from vgt7sim.lti import dare, filter_covariance, sampled_plant
+from vgt7sim.lti.riccati import _doubling
+from vgt7sim.lti.variance import single_joint_bound
 from vgt7sim.tasks.forces import CuttingForce, ExternalForces
 
 PERIOD = 1e-3

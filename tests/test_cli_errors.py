@@ -266,7 +266,7 @@ def test_a_diverging_plant_says_so_in_one_line_and_writes_no_log(tmp_path) -> No
               "    p.step(np.full(7, 1e9))\n")
     (tmp_path / "blow.py").write_text(script)
     proc = subprocess.run([sys.executable, "-c", "import runpy, sys\n"
-                           "from vgt7sim.cli import _one_line\n"
+                           "from vgt7sim.cli.app import _one_line\n"
                            "from vgt7sim.errors import Vgt7Error\n"
                            "try:\n    runpy.run_path('blow.py')\n"
                            "except Vgt7Error as e:\n    print('vgt7sim: error:', _one_line(e), file=sys.stderr)\n"

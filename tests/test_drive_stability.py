@@ -10,9 +10,9 @@ import pytest
 from vgt7sim import DynamicsModel, Params, RunSpec, load_hardware, run
 from vgt7sim.analysis.stability import analyze, plant_against_model
 from vgt7sim.control.base import HardwareInfo
-from vgt7sim.control.linear import LinearJoint, linear_map, loop_systems
 from vgt7sim.errors import DivergenceError
 from vgt7sim.hardware import Drive, LagInfo
+from vgt7sim.lti import LinearJoint, linear_map, loop_systems
 from vgt7sim.model.dynamics import DriveModel
 from vgt7sim.sim.spec import controller_model
 

@@ -497,7 +497,7 @@ def test_ctrl_c_while_vgt7sim_imports_is_one_line_and_130(monkeypatch, capsys) -
 def test_a_swallowed_ctrl_c_still_ends_the_command_and_writes_nothing(monkeypatch, tmp_path, capsys) -> None:
     """A Ctrl-C raised inside a compiled library's callback is printed as "Exception ignored" and swallowed: the
     command still ends with 130, and writes nothing after it."""
-    import vgt7sim.cli_calibrate as cc
+    import vgt7sim.cli.calibrate as cc
 
     real = cc.status
 

@@ -14,9 +14,9 @@ import pytest
 from vgt7sim import DynamicsModel, Observation, Params, RunSpec, run
 from vgt7sim.analysis.stability import analyze
 from vgt7sim.control.base import HardwareInfo
-from vgt7sim.control.linear import joint_plant, linear_map, loop_systems, margins
 from vgt7sim.errors import DivergenceError
 from vgt7sim.hardware import DelayInfo, LagInfo
+from vgt7sim.lti import joint_plant, linear_map, loop_systems, margins
 from vgt7sim.sim.spec import make_controller
 
 T = 1e-3

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 from vgt7sim.analysis.stability import analyze
-from vgt7sim.control.linear import linear_map
-from vgt7sim.control.statespace import difference_blend
+from vgt7sim.lti import difference_blend, linear_map
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.sim.spec import make_controller

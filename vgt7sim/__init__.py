@@ -6,7 +6,7 @@ from vgt7sim import gl as _gl
 _gl.choose_default()
 
 from vgt7sim._version import __version__
-from vgt7sim.control.base import Action, Controller, Diagnostic, HardwareInfo, Observation, Option, Setup
+from vgt7sim.control.base import Action, Controller, Diagnostic, HardwareInfo, Observation, Setup
 from vgt7sim.control.registry import CONTROLLERS
 from vgt7sim.errors import (
     AssemblyError,
@@ -49,6 +49,7 @@ from vgt7sim.model.kinematics import (
     tip_jacobian,
     tip_jets,
 )
+from vgt7sim.options import Option
 from vgt7sim.params import ACTUATED_NAMES, PASSIVE_NAMES, Params
 from vgt7sim.planning.ik import IKSolution, ik_solve
 from vgt7sim.planning.paths import FunctionPath, Lissajous, TipPath, Waypoints, WithAxis

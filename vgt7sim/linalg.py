@@ -164,6 +164,26 @@ def _jacobi_svd(a, v, sigma):  # pragma: no cover - compiled
     return 0
 
 
+@njit(**_OPTS)
+def _lsim(a, b, c, d, u, x0, y):  # pragma: no cover - compiled
+    """y[k] = c x + d u[k], then x = a x + b u[k], for a single-input single-output system; each sum in order."""
+    n = a.shape[0]
+    x = x0.copy()
+    nx = np.empty(n)
+    for k in range(u.shape[0]):
+        s = 0.0
+        for j in range(n):
+            s += c[0, j] * x[j]
+        y[k] = s + d[0, 0] * u[k]
+        for i in range(n):
+            s = 0.0
+            for j in range(n):
+                s += a[i, j] * x[j]
+            nx[i] = s + b[i, 0] * u[k]
+        for i in range(n):
+            x[i] = nx[i]
+
+
 # ---------------------------------------------------------------------------------------------------- wrappers
 def _real(x) -> np.ndarray:
     a = np.asarray(x)
@@ -309,3 +329,19 @@ def right_singular(a) -> tuple[np.ndarray, np.ndarray]:
         if r[int(np.argmax(np.abs(r)))] < 0:
             r *= -1.0
     return sigma[order], rows
+
+
+def lsim(a, b, c, d, u, x0) -> np.ndarray:
+    """The response ``y`` (N,) of the discrete single-input single-output system ``x+ = a x + b u``, ``y = c x + d
+    u`` to the input ``u`` (N,) from the state ``x0`` (n,): ``a`` (n, n), ``b`` (n, 1), ``c`` (1, n), ``d`` (1, 1)."""
+    a, b, c, d = (np.ascontiguousarray(_real(m)) for m in (a, b, c, d))
+    u, x0 = np.ascontiguousarray(_real(u)), np.ascontiguousarray(_real(x0))
+    n = a.shape[0]
+    if a.shape != (n, n) or b.shape != (n, 1) or c.shape != (1, n) or d.shape != (1, 1) or x0.shape != (n,) \
+            or u.ndim != 1:
+        raise ParameterError(f"lsim: shapes a {a.shape}, b {b.shape}, c {c.shape}, d {d.shape}, u {u.shape}, x0 "
+                             f"{x0.shape} are not one system's (a (n, n), b (n, 1), c (1, n), d (1, 1), u (N,), x0 (n,))")
+    y = np.empty(u.shape[0])
+    _lsim(a, b, c, d, u, x0, y)
+    return y
+

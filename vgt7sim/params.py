@@ -37,6 +37,11 @@ ENCODER_OFFSET_LIMIT = 0.1
 ACTUATED_UNITS: tuple[str, ...] = ("m", "m", "m", "m", "m", "m", "rad")
 
 
+def legs_and_twist(leg: float, twist: float) -> np.ndarray:
+    """A per-joint array (7,): ``leg`` on each of the six legs, ``twist`` on the twist (float)."""
+    return np.array([leg] * 6 + [twist], dtype=float)
+
+
 @dataclass(frozen=True)
 class RigidBody:
     """Mass properties of one rigid body.
@@ -193,6 +198,11 @@ class Params:
         return dataclasses.replace(self, **changes)
 
     # ------------------------------------------------------------------ derived values
+    @property
+    def joint_viscous(self) -> np.ndarray:
+        """The viscous friction of each actuated joint (7,) [N s/m; the twist's 0]: :attr:`friction` on the legs."""
+        return legs_and_twist(self.friction, 0.0)
+
     @property
     def lower(self) -> np.ndarray:
         """Lower joint limits [m, rad], shape (7,)."""

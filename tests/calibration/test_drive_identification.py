@@ -85,6 +85,7 @@ def test_applied_force_is_what_the_plant_applies():
     """The declared actuator (industrial's delay, 300 Hz lag and 200 N limit, saturated often) as the fit models it,
     against the force the plant records in each period, the two periods about each sample averaged."""
     from vgt7sim.control.base import Action
+    from vgt7sim.lti import hardware_model
     from vgt7sim.sim.loop import ClosedLoop
     from vgt7sim.sim.run import plan_run
 
@@ -103,8 +104,8 @@ def test_applied_force_is_what_the_plant_applies():
         applied.append(step.applied)
     commands, applied = np.array(commands), np.array(applied)
     info = load_hardware("industrial").info()
-    model = applied_force(commands, period=1e-3, substeps=spec.settings.substeps, delay_periods=info.delay_periods,
-                          lag=info.lag_time_constant, limit=info.force_limit)
+    stages = hardware_model(info, 1e-3, spec.settings.substeps)
+    model = applied_force(commands, stages, substeps=spec.settings.substeps, limit=info.force_limit)
     centred = 0.5 * (applied[:-1] + applied[1:])
     assert (np.abs(applied[:, :6]) >= 199.999).any()  # the limit binds
     np.testing.assert_allclose(model[1:], centred, rtol=0, atol=1e-9)
@@ -182,7 +183,7 @@ def test_random_drive_robot_is_seeded_and_inside_its_draws():
 def test_model_params_with_a_drive_tells_the_controller(tmp_path):
     from argparse import Namespace
 
-    from vgt7sim.cli_calibrate import robot_fields
+    from vgt7sim.cli.robot import robot_fields
     from vgt7sim.sim.spec import controller_model
 
     drive = Drive(reflected_inertia=THETA[:7], viscous=THETA[7:14], coulomb=THETA[14:21])

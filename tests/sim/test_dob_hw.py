@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from vgt7sim import ActuatorChain, ComputationDelay, ForceLag, ForceLimit, Hardware, RunSpec, run, summarize
-from vgt7sim.control.linear import loop_systems, margins
 from vgt7sim.errors import DivergenceError
+from vgt7sim.lti import loop_systems, margins
 
 SHORT = 0.6  # [s] of Case 2 with its forces: past the start, where the cutting force flips
 

@@ -12,9 +12,9 @@ import pytest
 
 from vgt7sim import Action, Encoders, ForceLag, ForceLimit, Hardware, PlantSettings, RunSpec, load_hardware, run, summarize
 from vgt7sim.control.cfc import ComputedForceControl
-from vgt7sim.control.linear import LinearJoint, response
 from vgt7sim.errors import DivergenceError, HardwareFileError, ParameterError
 from vgt7sim.hardware import PROFILES
+from vgt7sim.lti import LinearJoint, response
 from vgt7sim.sim.plant import Plant
 
 T = 1e-3

@@ -3,9 +3,10 @@ hardware profile, and an estimate of its largest error.
 
 **The model.** At each of ``points`` instants along the task's planned path, the plant is linearised as the loop's
 analysis sees it (:mod:`vgt7sim.analysis.stability`), but all seven joints together and with the plant's own
-inertia (its drive's included): each joint ``q'' = f - M^-1 C_f q' + d``, the drive's force ``f`` behind the
-command through its first-order lag, the command D whole periods late (its queue is part of the state), sampled
-exactly under the zero-order hold of one control period. ``C_f`` is the legs' viscous friction and the drives',
+inertia (its drive's included): each joint ``q'' = f - M^-1 C_f q' + d``, the force ``f`` the command through the
+hardware's actuator stages, each by its own linear model (``linearize``: the delay's queue, the drive's lag in every
+sub-step, a user's stage; composed by :func:`vgt7sim.lti.compose.open_plant`, as ``vgt7sim analyze`` composes the
+loop), each period integrated as MuJoCo integrates it. ``C_f`` is the legs' viscous friction and the drives',
 plus, while the task cruises, its cutting force's damping ``J^T (F0 / |V|) (I - u u^T) J`` across the path. The
 disturbance ``d = M^-1 J^T w`` is the task's white force ``w`` (:class:`~vgt7sim.tasks.base.ForceStatistics`),
 redrawn every period; the encoders read ``q`` with a count's uniform error (``res^2 / 12``) and their noise as
@@ -19,8 +20,9 @@ nominal of at most ``F_n`` varies about it by at most ``L + F_n``, and so ``sum_
 By weak duality, for every ``lambda >= 0`` the bound is at least ``min E|J dq|^2 + lambda (sum_i E[dF_i^2] / b_i -
 7)`` over all controllers, a cheap-control LQG problem whose value the Riccati equations give exactly; the bound is
 its largest value over ``lambda``, each value checked by a Lyapunov equation of the closed loop. Its parts are the
-same bound with the hardware's elements added one by one: sampling alone (exact joints, no lag, no delay), the
-lag, the delay, the sensor.
+same bound with the hardware's elements added one by one: sampling alone (exact joints, no stage), the stages that
+act in the plant's sub-steps (``lag``: the drive's lag, a motor), those that act once a period (``delay``: the
+computation delay), the sensor's noise.
 
 **The largest error.** A force step that no one foresees moves the tip before any correction acts: seen at the next
 sample, acted on D periods after, ``t_b = (1 + D) T``, over which the tip moves ``0.5 (dF / m) t_b^2`` (``m`` the
@@ -35,7 +37,7 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.linalg import expm, solve_discrete_lyapunov
+from scipy.linalg import solve_discrete_lyapunov
 
 from vgt7sim.analysis.bound_inputs import (
     MAX_POINTS,
@@ -44,8 +46,16 @@ from vgt7sim.analysis.bound_inputs import (
     check_plan_within_limits,
     warn_beyond_linear_range,
 )
-from vgt7sim.control.sampled import Sampled, dare, filter_covariance, sampled_plant
 from vgt7sim.errors import ParameterError, TaskError, guarded
+from vgt7sim.lti import (
+    HardwareModel,
+    Sampled,
+    composed_plant,
+    dare,
+    filter_covariance,
+    hardware_model,
+    sampled_plant,
+)
 from vgt7sim.model.dynamics import DriveModel, DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.sim.run import plan_run
@@ -97,58 +107,6 @@ def lqg_cost(sys: Sampled, w: np.ndarray, filt, r: np.ndarray, hold: float = 1e-
         if not math.isclose(riccati, tip + held * np.trace(est[:7, :7]), rel_tol=1e-5):
             raise np.linalg.LinAlgError(f"Riccati {riccati:.6g} against Lyapunov {tip:.6g}")
     return tip, force, k
-
-
-def single_joint_bound(period: float, delay: int, tau: float, friction: float = 0.0) -> float:
-    """The least variance of one joint's position at the samples, per unit variance of a white acceleration redrawn
-    every period [m^2 per (m/s^2)^2], whatever the command, in closed form (no Riccati equation).
-
-    The joint ``q'' = f - b q' + d``, ``tau f' = a - f`` (``b``: ``friction`` [1/s]; no lag: ``tau = 0``), the
-    command D periods late. Its response to the period's ``d`` is ``eta_i = c A^i g`` (the exact sampled plant),
-    and the command first moves q ``D + 1`` periods after it is computed. With no sampling zero outside the unit
-    circle the least variance is the first ``D + 1`` terms, ``sum eta_i^2`` (the minimum-variance controller). A lag
-    brings a zero ``z_1`` outside (about -2.5): the stable loop cannot cancel it, and the least variance is that of
-    ``phi^-1 H`` over the terms a command cannot reach, ``phi`` the all-pass ``(z^-1 - a) / (1 - a z^-1)``, ``a = 1 /
-    z_1``: with ``phi^-1 = -a + (1 - a^2) sum_p a^(p-1) z^p``, ``x_m = sum_p c_p eta_(m+p)`` and the variance is
-    ``sum_(m <= D) x_m^2``. :func:`dual_bound` with no force limit computes the same number from the Riccati
-    equation (held to it to 1e-6 in the tests)."""
-    lag = tau > 0
-    n = 3 if lag else 2
-    ac, bc = np.zeros((n, n)), np.zeros((n, 2))
-    ac[0, 1], ac[1, 1] = 1.0, -friction
-    bc[1, 1] = 1.0  # d
-    if lag:
-        ac[1, 2], ac[2, 2], bc[2, 0] = 1.0, -1.0 / tau, 1.0 / tau
-    else:
-        bc[1, 0] = 1.0
-    big = np.zeros((n + 2, n + 2))
-    big[:n, :n], big[:n, n:] = ac, bc
-    e = expm(big * period)
-    a, b, g = e[:n, :n], e[:n, n], e[:n, n + 1]
-    c = np.eye(n)[0]
-    # the zeros of c (zI - A)^-1 b: det(zI - A + b c) - det(zI - A)
-    num = np.poly(a - np.outer(b, c)) - np.poly(a)
-    num = num[np.argmax(np.abs(num) > 1e-12 * np.abs(num).max()):]
-    outside = [z for z in np.roots(num) if abs(z) > 1.0 + 1e-9]
-    if any(abs(z.imag) > 1e-9 for z in outside):
-        raise ParameterError("single_joint_bound: a complex sampling zero outside the unit circle is not handled")
-    series = np.array([1.0])
-    for z in outside:
-        al = 1.0 / float(z.real)
-        k = max(8, int(math.ceil(40.0 / -math.log(abs(al)))))
-        phi_inv = np.concatenate([[-al], (1.0 - al * al) * al ** np.arange(k)])
-        series = np.convolve(series, phi_inv)
-    length = len(series)
-    eta, x = [], g.copy()
-    for _ in range(length + delay + 2):
-        eta.append(float(c @ x))
-        x = a @ x
-    eta = np.array(eta)
-    total = 0.0
-    for m in range(-(length - 1), delay + 1):
-        p = np.arange(max(0, -m), length)
-        total += float(series[p] @ eta[m + p]) ** 2
-    return total
 
 
 @dataclass(frozen=True)
@@ -325,7 +283,7 @@ def _instant(model: DynamicsModel, plan, k: int, stats, info, period: float, sub
     ``substeps``, and ``exact``: the whole of it sampled exactly) and its filter."""
     terms = model.terms(plan.q[k], np.zeros(7), check=False)
     mass, jac = terms.mass_matrix, terms.tip_jacobian
-    viscous = np.array([model.params.friction] * 6 + [0.0])
+    viscous = model.params.joint_viscous
     if model.drive is not None:
         viscous = viscous + model.drive.viscous
     friction = np.diag(viscous)
@@ -338,9 +296,11 @@ def _instant(model: DynamicsModel, plan, k: int, stats, info, period: float, sub
     lag = np.asarray(info.lag_time_constant, dtype=float)
     delay = info.delay_periods
     v = np.diag(info.position_variance) / period**4
-    systems = {"sampling": sampled_plant(mass, jac, friction, np.zeros(7), period, 0, substeps),
-               "lag": sampled_plant(mass, jac, friction, lag, period, 0, substeps),
-               "delay": sampled_plant(mass, jac, friction, lag, period, delay, substeps),
+    hw = hardware_model(info, period, substeps)  # the parts' own linear models (every one has one: check_hardware)
+    systems = {"sampling": composed_plant(mass, jac, friction, HardwareModel(None, (), ()), period, substeps),
+               "lag": composed_plant(mass, jac, friction, HardwareModel(None, (), hw.substep_stages), period, substeps),
+               "delay": composed_plant(mass, jac, friction, HardwareModel(None, hw.period_stages, hw.substep_stages),
+                                       period, substeps, delay),
                "exact": sampled_plant(mass, jac, friction, lag, period, delay)}
     systems["sensor"] = systems["delay"]
     zero = np.zeros((7, 7))

@@ -8,8 +8,8 @@ import warnings
 
 import numpy as np
 
-from vgt7sim.control.linear import hardware_model
 from vgt7sim.errors import ParameterError, Vgt7Warning
+from vgt7sim.lti import hardware_model
 
 #: The most periods of delay the bound takes. Its state grows by 7 per period, and its cost, a few hundred Riccati
 #: solves, with the cube of the state: on 2 cores `analyze --bound` takes 15-30 s at one period of delay, 45 s at 4,
@@ -20,10 +20,17 @@ MAX_DELAY = 4
 def check_hardware(name: str, info, period: float, substeps: int) -> None:
     """Refuse hardware whose parts have no linear model (as ``vgt7sim analyze`` says) or a delay past
     :data:`MAX_DELAY`."""
-    missing = hardware_model(info, period, substeps).missing
+    model = hardware_model(info, period, substeps)
+    missing = model.missing
     if missing:
         raise ParameterError(f"hardware {name}: its {', '.join(missing)} has no linear model (as vgt7sim analyze "
                              "says), so the bound cannot account for it: no bound holds for this hardware")
+    reads = [] if model.sensor is None else [s for s in model.sensor
+                                             if (s.states and np.any(s.C[0])) or not np.array_equal(s.D[0], [1.0, 0.0])]
+    if reads:
+        raise ParameterError(f"hardware {name}: its sensor {info.sensor.kind} does not read the joints' positions as "
+                             "they are (its linear model's position has dynamics or a gain): the bound takes the "
+                             "encoders' position with white noise only, so no bound holds for this sensor")
     if info.delay_periods > MAX_DELAY:
         raise ParameterError(f"hardware {name}: delay_periods = {info.delay_periods} is beyond the bound's "
                              f"{MAX_DELAY}: its state grows by 7 per period of delay ({14 + 7 * info.delay_periods} "

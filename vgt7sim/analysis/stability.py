@@ -34,8 +34,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from vgt7sim.control.base import HardwareInfo
-from vgt7sim.control.linear import LinearJoint, compose_loop, hardware_model, loop_systems, margins
 from vgt7sim.errors import ParameterError
+from vgt7sim.lti import LinearJoint, compose_loop, hardware_model, loop_systems, margins
 from vgt7sim.params import Params
 from vgt7sim.sim.spec import RunSpec, controller_model, make_controller
 
@@ -161,8 +161,8 @@ def plant_against_model(spec: RunSpec, model) -> tuple[np.ndarray | None, np.nda
     same = np.array_equal(true_m, believed_m)
     m_plant = m_model if same else m_model + np.diag(true_m - believed_m)
     inv_plant, inv_model = np.linalg.inv(m_plant), np.linalg.inv(m_model)
-    friction = inv_plant @ np.diag(np.array([plant_params.friction] * 6 + [0.0]) + true_b)
-    compensation = inv_model @ np.diag(np.array([model_params.friction] * 6 + [0.0]) + believed_b)
+    friction = inv_plant @ np.diag(plant_params.joint_viscous + true_b)
+    compensation = inv_model @ np.diag(model_params.joint_viscous + believed_b)
     return (None if same else inv_plant @ m_model), friction, compensation
 
 

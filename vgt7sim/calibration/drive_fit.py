@@ -33,10 +33,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 from scipy.optimize import lsq_linear
-from scipy.signal import butter, lfilter, sosfiltfilt
+from scipy.signal import butter, sosfiltfilt
 
 from vgt7sim.calibration.identify import describe
 from vgt7sim.errors import CalibrationError
+from vgt7sim.lti import HardwareModel
+from vgt7sim.lti.simulate import chain_output
 from vgt7sim.model.dynamics import COULOMB_VELOCITY, DynamicsModel
 from vgt7sim.params import Params, Payload
 
@@ -140,28 +142,17 @@ def prepare(t: np.ndarray, q: np.ndarray, command: np.ndarray, *, delay, cutoff_
     return qs[keep], qd[keep], qdd[keep], applied[keep], usable[keep]
 
 
-def applied_force(command: np.ndarray, *, period: float, substeps: int, delay_periods: int = 0, lag=0.0,
-                  limit=np.inf) -> np.ndarray:
+def applied_force(command: np.ndarray, stages: HardwareModel, *, substeps: int, limit=np.inf) -> np.ndarray:
     """The force (N, 7) the plant applies about each sample time, from the commands (N, 7) held over each period,
-    through a declared actuator: ``delay_periods`` whole periods, a first-order lag of time constant ``lag`` (7,)
-    [s] stepped as the plant steps it (``f <- r f + (1 - r) a`` per sub-step, ``r = exp(-h / lag)``, the force of a
-    sub-step its value at the sub-step's start), the limit ``limit`` (7,) applied to the lagged force in every
-    sub-step (MuJoCo's ``forcerange``), averaged over each period, and the averages of the two periods about a
-    sample time taken (what a central difference of the positions sees)."""
+    through the actuator stages' own linear models (``stages``: :func:`vgt7sim.lti.hardware_model` of the hardware,
+    the period stages once a period, the sub-step stages in each of the ``substeps``, as the plant runs them:
+    :func:`vgt7sim.lti.simulate.chain_output`, primed in the steady state of the first command as the plant is),
+    the limit ``limit`` (7,) applied to the result in every sub-step (MuJoCo's ``forcerange``), averaged over each
+    period, and the averages of the two periods about a sample time taken (what a central difference of the
+    positions sees)."""
     command = np.asarray(command, dtype=float)
     n = len(command)
-    u = np.concatenate((np.repeat(command[:1], delay_periods, axis=0), command[:n - delay_periods])) \
-        if delay_periods else command
-    h = period / substeps
-    fine = np.repeat(u, substeps, axis=0)  # (N substeps, 7), held
-    lag = np.broadcast_to(np.asarray(lag, dtype=float), (7,))
-    force = np.empty_like(fine)
-    for j in range(7):
-        if lag[j] > 0:
-            r = np.exp(-h / lag[j])
-            force[:, j] = lfilter([0.0, 1.0 - r], [1.0, -r], fine[:, j], zi=[fine[0, j]])[0]  # primed (Plant.prime)
-        else:
-            force[:, j] = fine[:, j]
+    force = chain_output(stages, command, substeps)
     limit = np.broadcast_to(np.asarray(limit, dtype=float), (7,))
     means = np.clip(force, -limit, limit).reshape(n, substeps, 7).mean(axis=1)  # period k: [t_k, t_k+1)
     return 0.5 * (np.concatenate((means[:1], means[:-1])) + means)

@@ -6,7 +6,8 @@ friction and its payload's mass, from one excitation run (``vgt7sim identify``).
 2. Run it on the plant under ``cfc`` told the hardware less its drive (a controller that does not know what is being
    identified), reading only what the hardware lets a user read: the encoders (the sensor's measurement) and the
    commanded force. The force applied is the command through the actuator the hardware declares
-   (:func:`~vgt7sim.calibration.drive_fit.applied_force`: its delay, its lag sub-step by sub-step, its force limit
+   (:func:`~vgt7sim.calibration.drive_fit.applied_force`: the stages' own linear models, its delay, its lag sub-step by
+   sub-step, a user's stage whose model is exact, its force limit
    on the lagged force), clipped first to its motor's line (:func:`motor_bounds`).
 3. Fit (:func:`~vgt7sim.calibration.drive_fit.fit`) on the model the user gives (``base``: its geometry, a
    calibrated one if they have it).
@@ -36,6 +37,7 @@ from vgt7sim.calibration.drive_fit import (
 from vgt7sim.calibration.excitation import Excitation, random_excitation
 from vgt7sim.errors import CalibrationError
 from vgt7sim.hardware import Drive, Hardware, load_hardware
+from vgt7sim.lti import hardware_model
 from vgt7sim.params import Params, Payload
 from vgt7sim.sim.settings import PlantSettings
 
@@ -46,9 +48,11 @@ DRAWS = {"leg_inertia": (0.5, 10.0), "twist_inertia": (1e-3, 1e-2), "leg_viscous
          "payload": (0.0, 1.0)}
 
 
-#: The actuator stages whose effect on the force applied the identification models (:func:`applied_force`, the
-#: motor's line, the drive being identified); a hardware with another is refused.
-MODELLED_STAGES = ("computation-delay", "force-limit", "force-lag", "drive-motor", "drive")
+#: The actuator stages whose effect on the force applied the identification models beyond their linear models (the
+#: force limit, the motor's line, the drive being identified). Every stage whose linear model is its whole effect
+#: (``linear_exact``: a delay, a lag, a user's filter) is run by its model (:func:`applied_force`); a hardware with
+#: another stage is refused.
+MODELLED_STAGES = ("force-limit", "drive-motor", "drive")
 #: The sensors whose readings the identification models (exact joints, or quantised encoders: a count's error is
 #: white noise to the fit); a hardware with another is refused.
 MODELLED_SENSORS = ("encoders",)
@@ -213,7 +217,8 @@ def identify_drive(plant_params: Params | None, hardware: str | Hardware, *, bas
     """
     start = time.perf_counter()
     hw = load_hardware(hardware)
-    unknown = [p.kind for p in hw.info().parts if p.role == "actuator" and p.kind not in MODELLED_STAGES]
+    unknown = [p.kind for p in hw.info().parts
+               if p.role == "actuator" and p.kind not in MODELLED_STAGES and not p.linear_exact]
     if unknown:
         raise CalibrationError(f"identify: hardware {hw.name}'s actuator stage {unknown[0]} changes the force applied "
                                "in a way the identification does not model (it models "
@@ -233,9 +238,9 @@ def identify_drive(plant_params: Params | None, hardware: str | Hardware, *, bas
     info = _told(hw).info()
     period = float(np.mean(np.diff(t)))
     motor = motor_bounds(info, np.gradient(q, period, axis=0))
-    applied = applied_force(f if motor is None else np.clip(f, *motor), period=period,
-                            substeps=PlantSettings().substeps, delay_periods=info.delay_periods,
-                            lag=info.lag_time_constant, limit=info.force_limit)
+    substeps = PlantSettings().substeps
+    applied = applied_force(f if motor is None else np.clip(f, *motor), hardware_model(info, period, substeps),
+                            substeps=substeps, limit=info.force_limit)
     data = prepare(t, q, applied, delay=0.0, cutoff_hz=cutoff_hz)
     result = fit(base, *data, rate_hz=1.0 / period, cutoff_hz=cutoff_hz)
     return DriveIdentification(fit=result, base=base, conditions=conds, duration=duration,

@@ -23,11 +23,11 @@ import numpy as np
 from vgt7sim.calibration.poses import assembly_quality
 from vgt7sim.errors import CalibrationError
 from vgt7sim.model.kinematics import forward_kinematics
-from vgt7sim.params import Params
+from vgt7sim.params import Params, legs_and_twist
 from vgt7sim.planning.planner import JointPlan
 
 #: Peak speed of the excitation on each joint [m/s x 6, rad/s].
-PEAK_SPEED = np.array([0.06] * 6 + [1.5])
+PEAK_SPEED = legs_and_twist(0.06, 1.5)
 #: Fraction of each joint's range kept clear of its limits.
 MARGIN = 0.1
 #: The smallest sine of a triangle's angle along the trajectory (:func:`~vgt7sim.calibration.poses.assembly_quality`).

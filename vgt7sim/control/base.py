@@ -5,14 +5,15 @@ gains."""
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from vgt7sim.control.hardware_info import HardwareInfo, PartInfo
 from vgt7sim.errors import ParameterError, check_finite_array
+from vgt7sim.hardware.contract import HardwareInfo, PartInfo
+from vgt7sim.options import Option, resolve_options
 
 __all__ = ["Action", "Controller", "Diagnostic", "HardwareInfo", "Observation", "Option", "PartInfo", "Setup",
            "check_gains", "check_period", "resolve_options"]
@@ -103,74 +104,6 @@ class Setup:
             object.__setattr__(self, "kp_bounds", (0.0, float(kp.max())))
         if self.kv_bounds is None:
             object.__setattr__(self, "kv_bounds", (0.0, float(kv.max())))
-
-
-@dataclass(frozen=True)
-class Option:
-    """An option a controller declares: what ``RunSpec.controller_options`` (or ``Setup.options``) may set.
-
-    Attributes:
-        default: its value when not given.
-        types: the accepted types (an int is accepted where a float is, a bool never is where a number is).
-        unit: its unit, for the messages and the docs.
-        doc: what it does.
-        choices: the accepted values, if only some are.
-        nullable: None is accepted too.
-        check: a further test of the value, returning a message when it fails (None when it passes).
-    """
-
-    default: object
-    types: tuple[type, ...]
-    unit: str = ""
-    doc: str = ""
-    choices: tuple | None = None
-    nullable: bool = False
-    check: Callable[[object], str | None] | None = None
-
-    def describe(self) -> str:
-        kinds = " or ".join(t.__name__ for t in self.types) + (" or None" if self.nullable else "")
-        return kinds + (f" [{self.unit}]" if self.unit else "")
-
-    def convert(self, owner: str, name: str, value: object) -> object:
-        """``value`` checked (and an int taken as a float where a float is asked)."""
-        from_int = float in self.types and isinstance(value, int | np.integer) and not isinstance(value, bool)
-        if value is None and self.nullable:
-            return None
-        if from_int:
-            value = float(value)
-        numeric = any(t in (int, float) for t in self.types)
-        if not isinstance(value, self.types) or (numeric and bool not in self.types and isinstance(value, bool)):
-            raise ParameterError(f"{owner}: option {name} must be {self.describe()}, got {value!r} "
-                                 f"({type(value).__name__})")
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ParameterError(f"{owner}: option {name} must be finite, got {value!r}")
-        if self.choices is not None and value not in self.choices:
-            raise ParameterError(f"{owner}: option {name} = {value!r} is not one of {', '.join(map(str, self.choices))}")
-        if self.check is not None:
-            message = self.check(value)
-            if message:
-                raise ParameterError(f"{owner}: option {name} {message}, got {value!r}")
-        return value
-
-
-def resolve_options(owner: str, declared: Mapping[str, Option], given: Mapping[str, object]) -> dict[str, object]:
-    """Every declared option's value: the given ones checked, the others at their defaults.
-
-    Args:
-        owner: who declares them (``controller scm``), for the messages.
-        declared: name -> :class:`Option`.
-        given: the options set.
-
-    Raises:
-        ParameterError: an unknown option (listing the valid ones with their types) or an ill-typed value.
-    """
-    if not isinstance(given, Mapping):
-        raise ParameterError(f"{owner}: options must be a mapping of names to values, got {given!r}")
-    unknown = sorted(set(given) - set(declared))
-    if unknown:
-        valid = ", ".join(f"{k} ({o.describe()})" for k, o in declared.items()) or "none (it declares no options)"
-        raise ParameterError(f"{owner} has no option {unknown[0]!r}; valid: {valid}")
-    return {k: o.convert(owner, k, given[k]) if k in given else o.default for k, o in declared.items()}
 
 
 def check_period(period: object) -> float:

@@ -11,19 +11,11 @@ from typing import ClassVar
 import numpy as np
 
 import vgt7sim.linalg as la
-from vgt7sim.control.base import (
-    STANDARD_DIAGNOSTICS,
-    Action,
-    Diagnostic,
-    Observation,
-    Option,
-    Setup,
-    check_period,
-    resolve_options,
-)
-from vgt7sim.control.linear import LinearJoint, linear_map
+from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup, check_period
+from vgt7sim.lti import LinearJoint, linear_map
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kernels import computed_force as computed_force_kernel
+from vgt7sim.options import Option, resolve_options
 
 
 class ComputedForceControl:

@@ -31,12 +31,12 @@ from typing import ClassVar
 import numpy as np
 
 import vgt7sim.linalg as la
-from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Option, Setup
+from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
-from vgt7sim.control.linear import LinearJoint, linear_map
-from vgt7sim.control.statespace import difference_blend
 from vgt7sim.errors import ParameterError
+from vgt7sim.lti import LinearJoint, difference_blend, linear_map
 from vgt7sim.model.dynamics import DynamicsModel
+from vgt7sim.options import Option
 
 #: Default observer bandwidth [Hz] (chosen with ``experiments/dob_study.py``; None: the raw estimate).
 DEFAULT_BANDWIDTH_HZ: float | None = 200.0

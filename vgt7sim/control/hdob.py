@@ -39,21 +39,22 @@ from typing import ClassVar
 import numpy as np
 
 import vgt7sim.linalg as la
-from vgt7sim.control.base import Action, Diagnostic, HardwareInfo, Observation, Option, Setup
+from vgt7sim.control.base import Action, Diagnostic, HardwareInfo, Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
-from vgt7sim.control.linear import (
+from vgt7sim.errors import ParameterError
+from vgt7sim.lti import (
     LinearJoint,
     continuous_poles,
+    dare,
     joint_plant,
+    lag_bandwidth_hz,
     linear_map,
     loop_systems,
     margins,
     place_siso,
 )
-from vgt7sim.control.sampled import dare
-from vgt7sim.control.statespace import lag_bandwidth_hz
-from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
+from vgt7sim.options import Option
 
 #: The tracking frequencies [Hz] the design tries, fastest first, and the margins it keeps on the linear model of its
 #: loop (:func:`~vgt7sim.control.linear.loop_systems`, one joint alone). One joint alone is not the robot: the legs'

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from vgt7sim.control.base import Diagnostic, Option, resolve_options
+from vgt7sim.control.base import Diagnostic
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.dob import DisturbanceObserverControl
 from vgt7sim.control.hdob import HardwareObserverControl
 from vgt7sim.control.scm import SmoothSwitchingControl, SwitchingControl
 from vgt7sim.errors import ControllerError, ParameterError, UnknownNameError
 from vgt7sim.files import check_name
+from vgt7sim.options import Option, resolve_options
 from vgt7sim.plugins import check_signature, is_reference, load_class
 
 #: The shipped controllers: name -> class.

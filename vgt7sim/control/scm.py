@@ -41,13 +41,14 @@ import numpy as np
 
 import vgt7sim.linalg as la
 from vgt7sim.control import kernels
-from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Option, Setup
+from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.ga import Codec, GASettings, initial_population, minimize
-from vgt7sim.control.linear import linear_map
 from vgt7sim.errors import ParameterError
+from vgt7sim.lti import linear_map
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import tip_jets
+from vgt7sim.options import Option
 
 #: the GA's prediction horizon [control periods] (see the module docstring for how it was chosen)
 DEFAULT_HORIZON = 16

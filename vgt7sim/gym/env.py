@@ -29,7 +29,7 @@ import vgt7sim.linalg as la
 from vgt7sim.control.base import Action, Observation
 from vgt7sim.errors import DivergenceError, HardwareError, ParameterError, StudyFileError, UnknownNameError, check_seed
 from vgt7sim.output.render import RenderSettings
-from vgt7sim.params import Params
+from vgt7sim.params import Params, legs_and_twist
 from vgt7sim.sim.loop import ClosedLoop
 from vgt7sim.sim.plans import PlanCache
 from vgt7sim.sim.spec import RunSpec
@@ -171,7 +171,7 @@ class TrackEnv(gymnasium.Env):
     @staticmethod
     def _action_bound(bound: object, limit) -> np.ndarray:
         if bound is None:
-            default = np.array([UNLIMITED_BOUND[0]] * 6 + [UNLIMITED_BOUND[1]])
+            default = legs_and_twist(*UNLIMITED_BOUND)
             return np.where(np.isfinite(limit), limit, default).astype(float) if limit is not None else default
         try:
             b = np.broadcast_to(np.asarray(bound, dtype=float), (7,)).copy()

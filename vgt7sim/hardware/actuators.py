@@ -32,10 +32,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control.hardware_info import PartInfo
-from vgt7sim.control.statespace import LinearJoint, lag_time_constant, static
 from vgt7sim.errors import HardwareError, ParameterError, guarded
+from vgt7sim.hardware.contract import PartInfo
 from vgt7sim.hardware.part import ActuatorStage, positive_per_joint
+from vgt7sim.lti import LinearJoint, delay_line, lag_step, lag_time_constant, static
 
 #: The attributes of the actuated joints a stage may set in MuJoCo (a drive's reflected inertia, dry friction and
 #: added viscous friction; :meth:`~vgt7sim.hardware.profile.Hardware.mjcf_joint_attributes`).
@@ -69,14 +69,12 @@ class DelayInfo(PartInfo):
     """A computation delay of ``delay_periods`` whole control periods."""
 
     kind: ClassVar[str] = "computation-delay"
+    linear_exact: ClassVar[bool] = True
     delay_periods: int = 1
 
     def linearize(self, period: float, substeps: int) -> tuple[LinearJoint, ...]:
         """A shift register of D states: the output is the command of D periods before."""
-        d = self.delay_periods
-        a, b, c = np.eye(d, k=1), np.zeros((d, 1)), np.zeros((1, d))
-        b[-1, 0], c[0, 0] = 1.0, 1.0
-        return (LinearJoint(a, b, c, np.zeros((1, 1))),) * 7
+        return (delay_line(self.delay_periods),) * 7
 
 
 @dataclass(frozen=True)
@@ -98,20 +96,13 @@ class LagInfo(PartInfo):
 
     kind: ClassVar[str] = "force-lag"
     acts: ClassVar[str] = "substep"
+    linear_exact: ClassVar[bool] = True
     lag_time_constant: tuple[float, ...] = (0.0,) * 7
 
     def linearize(self, period: float, substeps: int) -> tuple[LinearJoint, ...]:
         """Per sub-step of ``h = period / substeps``: ``f+ = r f + (1 - r) a``, ``r = exp(-h / tau)``, the output
         the force at the sub-step's start (MuJoCo's ``filterexact``); no state where there is no lag."""
-        h = period / substeps
-        out = []
-        for tau in self.lag_time_constant:
-            if tau > 0:
-                r = math.exp(-h / tau)
-                out.append(LinearJoint(np.array([[r]]), np.array([[1.0 - r]]), np.ones((1, 1)), np.zeros((1, 1))))
-            else:
-                out.append(static(1.0))
-        return tuple(out)
+        return tuple(lag_step(tau, period / substeps) for tau in self.lag_time_constant)
 
 
 @dataclass

@@ -47,11 +47,11 @@ to its constructor.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
-from vgt7sim.control.base import resolve_options
 from vgt7sim.errors import HardwareFileError, ParameterError, UnknownNameError
 from vgt7sim.files import TomlTable, read_toml
 from vgt7sim.hardware.actuators import (
@@ -67,6 +67,8 @@ from vgt7sim.hardware.motor import DriveMotor
 from vgt7sim.hardware.part import ActuatorStage, Sensor
 from vgt7sim.hardware.profile import Hardware
 from vgt7sim.hardware.sensors import VELOCITY_ESTIMATES, Encoders, IdealSensor
+from vgt7sim.options import resolve_options
+from vgt7sim.params import legs_and_twist
 from vgt7sim.plugins import is_reference, load_class
 
 __all__ = ["HARDWARE_KEYS", "PROFILES", "PROFILE_DIR", "load_hardware", "load_part", "read_hardware_file"]
@@ -163,8 +165,8 @@ def _sensor_from(table: TomlTable | None, folder: Path) -> object:
     if any(abs(x) > 1e5 for x in legs_off):
         raise table.fail(f"leg_offset_um must be within +-1e5 um, got {list(legs_off)}")
     twist_off = table.number("twist_offset_urad", 0.0, lower=-1e5, upper=1e5)
-    return Encoders(resolution=np.array([leg_um * 1e-6] * 6 + [twist]),
-                    noise=np.array([leg_noise * 1e-6] * 6 + [twist_noise * 1e-6]), velocity=velocity, cutoff_hz=cutoff,
+    return Encoders(resolution=legs_and_twist(leg_um * 1e-6, twist),
+                    noise=legs_and_twist(leg_noise * 1e-6, twist_noise * 1e-6), velocity=velocity, cutoff_hz=cutoff,
                     offset=np.array([x * 1e-6 for x in legs_off] + [twist_off * 1e-6]))
 
 
@@ -179,7 +181,7 @@ def _actuator_from(table: TomlTable | None, folder: Path) -> object:
     twist_lag = table.number("twist_lag_hz", math.inf, positive=True, upper=1e9)
     own = [load_part(t, ActuatorStage, folder=folder, what="actuator stage") for t in table.tables("stage")] \
         if "stage" in table else []
-    limit, lag = np.array([leg_limit] * 6 + [twist_limit]), np.array([leg_lag] * 6 + [twist_lag])
+    limit, lag = legs_and_twist(leg_limit, twist_limit), legs_and_twist(leg_lag, twist_lag)
     parts = ([ComputationDelay(delay)] if delay else []) + own + ([ForceLimit(limit)] if np.isfinite(limit).any()
                                                                    else []) \
         + ([ForceLag(lag)] if np.isfinite(lag).any() else [])
@@ -231,16 +233,17 @@ def _drive_from(table: TomlTable | None) -> tuple:
     leg = _reflected(table, "leg", "kg", "leg_lead_mm", "ball screw")
     twist = _reflected(table, "twist", "kgm2", "twist_gear", "gear")
     motor = _motor_from(table)
-    return (() if motor is None else (motor,)) + (Drive(reflected_inertia=np.array([leg] * 6 + [twist]),
-                 viscous=np.array([table.number("leg_viscous_Ns_per_m", 0.0, lower=0.0, upper=1e6)] * 6
-                                  + [table.number("twist_viscous_Nms_per_rad", 0.0, lower=0.0, upper=1e6)]),
-                 coulomb=np.array([table.number("leg_coulomb_N", 0.0, lower=0.0, upper=1e6)] * 6
-                                  + [table.number("twist_coulomb_Nm", 0.0, lower=0.0, upper=1e6)]),
-                 screw_stiffness=np.array([table.number("leg_screw_stiffness_N_per_um", 0.0, lower=0.0,
-                                                        upper=1e6) * 1e6] * 6 + [0.0]),
-                 screw_damping=np.array([table.number("leg_screw_damping_Ns_per_m", 0.0, lower=0.0, upper=1e6)] * 6
-                                        + [0.0]),
-                 encoder=table.string("encoder", "leg", choices=("leg", "motor"))),)
+
+    def number(key: str) -> float:
+        return table.number(key, 0.0, lower=0.0, upper=1e6)
+
+    drive = Drive(reflected_inertia=legs_and_twist(leg, twist),
+                  viscous=legs_and_twist(number("leg_viscous_Ns_per_m"), number("twist_viscous_Nms_per_rad")),
+                  coulomb=legs_and_twist(number("leg_coulomb_N"), number("twist_coulomb_Nm")),
+                  screw_stiffness=legs_and_twist(number("leg_screw_stiffness_N_per_um") * 1e6, 0.0),
+                  screw_damping=legs_and_twist(number("leg_screw_damping_Ns_per_m"), 0.0),
+                  encoder=table.string("encoder", "leg", choices=("leg", "motor")))
+    return (() if motor is None else (motor,)) + (drive,)
 
 
 def read_hardware_file(path: Path) -> Hardware:
@@ -274,16 +277,41 @@ def read_hardware_file(path: Path) -> Hardware:
 _SHIPPED_NAMES = frozenset({"ideal", *(f.stem for f in PROFILE_DIR.glob("*.toml"))})
 
 
-def _shipped() -> dict[str, Hardware]:
-    out = {"ideal": Hardware()}
-    order = {"delay": 0, "industrial": 1, "budget": 2, "industrial-drive": 3, "budget-drive": 4}
-    for f in sorted(PROFILE_DIR.glob("*.toml"), key=lambda f: (order.get(f.stem, 9), f.stem)):
-        out[f.stem] = read_hardware_file(f)
-    return out
+#: The order the shipped profiles are listed in (the others after them, by name).
+_ORDER = {"ideal": -1, "delay": 0, "industrial": 1, "budget": 2, "industrial-drive": 3, "budget-drive": 4}
+
+
+class _Profiles(Mapping):
+    """The shipped hardware profiles, by name (``ideal`` and the files in ``hardware/profiles/``), each file read
+    the first time a profile is asked for (the names come from the folder: listing them reads nothing)."""
+
+    def __init__(self) -> None:
+        self._names = tuple(sorted(_SHIPPED_NAMES, key=lambda n: (_ORDER.get(n, 9), n)))
+        self._read: dict[str, Hardware] | None = None
+
+    def _profiles(self) -> dict[str, Hardware]:
+        if self._read is None:
+            self._read = {n: Hardware() if n == "ideal" else read_hardware_file(PROFILE_DIR / f"{n}.toml")
+                          for n in self._names}
+        return self._read
+
+    def __getitem__(self, name: str) -> Hardware:
+        if name not in self._names:
+            raise KeyError(name)
+        return self._profiles()[name]
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names
 
 
 #: The shipped hardware profiles, by name: ``ideal`` and the files in ``hardware/profiles/``.
-PROFILES: dict[str, Hardware] = _shipped()
+PROFILES: Mapping[str, Hardware] = _Profiles()
 
 
 def load_hardware(hardware: str | Path | Hardware) -> Hardware:

@@ -22,10 +22,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control.hardware_info import PartInfo
-from vgt7sim.control.statespace import LinearJoint, static
 from vgt7sim.errors import ParameterError
+from vgt7sim.hardware.contract import PartInfo
 from vgt7sim.hardware.part import ActuatorStage, per_joint
+from vgt7sim.lti import LinearJoint, static
 
 __all__ = ["DriveMotor", "DriveMotorInfo", "torque_speed_limits"]
 

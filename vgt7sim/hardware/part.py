@@ -29,10 +29,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control.base import Option
-from vgt7sim.control.hardware_info import ACTS, PartInfo
-from vgt7sim.control.statespace import LinearJoint
 from vgt7sim.errors import ParameterError
+from vgt7sim.hardware.contract import ACTS, PartInfo
+from vgt7sim.lti import LinearJoint
+from vgt7sim.options import Option
 
 __all__ = ["ActuatorStage", "Sensor", "Undescribed", "describe_part", "per_joint", "positive_per_joint"]
 

@@ -28,10 +28,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vgt7sim.control.hardware_info import HardwareInfo, PartInfo
 from vgt7sim.errors import ParameterError
 from vgt7sim.files import check_name
 from vgt7sim.hardware.actuators import JOINT_ATTRIBUTES, ActuatorChain, IdealActuator, merge_mjcf_attributes
+from vgt7sim.hardware.contract import HardwareInfo, PartInfo
 from vgt7sim.hardware.part import describe_part
 from vgt7sim.hardware.sensors import Encoders, IdealSensor
 

@@ -34,10 +34,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control.hardware_info import PartInfo
-from vgt7sim.control.statespace import LinearJoint, difference_blend
 from vgt7sim.errors import ParameterError
+from vgt7sim.hardware.contract import PartInfo
 from vgt7sim.hardware.part import Sensor, per_joint
+from vgt7sim.lti import LinearJoint, difference_blend
 from vgt7sim.params import ENCODER_OFFSET_LIMIT
 
 #: How the controller's q-dot may be estimated.

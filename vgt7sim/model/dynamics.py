@@ -135,7 +135,7 @@ class DynamicsModel:
         self.params = params
         self.drive = drive
         self.bodies = body_set if isinstance(body_set, BodySet) else BodySet.build(params, body_set)
-        self._friction = np.array([params.friction] * 6 + [0.0])
+        self._friction = params.joint_viscous
         self._g = np.array([0.0, 0.0, params.gravity])
         b = self.bodies
         packed = None if b.legs else pack_bodies(b.frames, b.mass, b.com, b.inertia)

@@ -33,7 +33,7 @@ from scipy.interpolate import CubicSpline
 
 from vgt7sim.errors import PathFileError, Vgt7Error
 from vgt7sim.files import TomlTable, read_text, read_toml
-from vgt7sim.planning.paths import SCALINGS, PathSample, Waypoints, WithAxis, _times
+from vgt7sim.planning.paths import SCALINGS, PathSample, Waypoints, WithAxis, path_times
 from vgt7sim.planning.tool_axis import axis_angles
 
 #: the largest acceleration a sampled path may imply between samples [m/s^2] (a velocity jump beyond)
@@ -106,7 +106,7 @@ class SampledPath:
         return (float(self.t[0]), float(self.t[-1]))
 
     def sample(self, t) -> PathSample:
-        t = _times(t)
+        t = path_times(t)
         tc = np.clip(t, self.t[0], self.t[-1])
         inside = ((t >= self.t[0]) & (t <= self.t[-1]))[:, None]
         s, g = self._spline, self._angles

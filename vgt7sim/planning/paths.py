@@ -59,7 +59,8 @@ class TipPath(Protocol):
         ...
 
 
-def _times(t) -> np.ndarray:
+def path_times(t) -> np.ndarray:
+    """The times a path is asked at, checked: finite numbers [s], at least one dimension."""
     return np.atleast_1d(check_finite_array("t", t)).astype(float)
 
 
@@ -82,7 +83,7 @@ class Lissajous:
         return (0.0, float(self.duration))
 
     def sample(self, t) -> PathSample:
-        t = _times(t)
+        t = path_times(t)
         x0, y0, z0 = self.centre
         ax, ay, az = self.amplitude
         s, c = np.sin(t), np.cos(t)
@@ -135,7 +136,7 @@ class Waypoints:
         return (float(self.t0), float(self.t0 + sum(self.durations)))
 
     def sample(self, t) -> PathSample:
-        t = _times(t)
+        t = path_times(t)
         pts = np.asarray(self.points, dtype=float)
         dur = np.asarray(self.durations, dtype=float)
         ends = self.t0 + np.cumsum(dur)
@@ -180,7 +181,7 @@ class FunctionPath:
     t_span: tuple[float, float]
 
     def sample(self, t) -> PathSample:
-        t = _times(t)
+        t = path_times(t)
         out = []
         for name, f in (("r", self.r), ("rd", self.rd), ("rdd", self.rdd)):
             x = check_finite_array(f"trajectory {name}(t)", f(t))

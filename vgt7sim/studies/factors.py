@@ -24,7 +24,7 @@ import numpy as np
 
 from vgt7sim.errors import ParameterError, UnknownNameError
 from vgt7sim.hardware import ComputationDelay, Drive, Encoders, ForceLag, ForceLimit, Hardware, IdealSensor
-from vgt7sim.params import Module, Params, Payload
+from vgt7sim.params import Module, Params, Payload, legs_and_twist
 
 
 @dataclass(frozen=True)
@@ -119,10 +119,6 @@ FACTORS: dict[str, Factor] = {f.name: f for f in (
 )}
 
 
-def _legs_and_twist(value: float, twist: float) -> np.ndarray:
-    return np.array([value] * 6 + [twist])
-
-
 def _sensor_field(hw: Hardware, field: str, make) -> Hardware:
     """The profile with its sensor's ``field`` set to ``make(old value)``; an ideal sensor becomes encoders."""
     sensor = hw.sensor
@@ -135,7 +131,7 @@ def _sensor_field(hw: Hardware, field: str, make) -> Hardware:
 
 
 def _encoder(hw: Hardware, level: float) -> Hardware:
-    return _sensor_field(hw, "resolution", lambda old: _legs_and_twist(level * 1e-6, old[6] if level else 0.0))
+    return _sensor_field(hw, "resolution", lambda old: legs_and_twist(level * 1e-6, old[6] if level else 0.0))
 
 
 def _stage(hw: Hardware, cls: type, level: float, field: str, value, *, at: int | None = None) -> Hardware:
@@ -161,7 +157,7 @@ def _lag(hw: Hardware, level: float) -> Hardware:
 def _limit(hw: Hardware, level: float) -> Hardware:
     old = hw.find(ForceLimit)
     twist = float(old.limit[6]) if old is not None else math.inf
-    return _stage(hw, ForceLimit, level, "limit", _legs_and_twist(level, twist), at=_before(hw, ForceLag))
+    return _stage(hw, ForceLimit, level, "limit", legs_and_twist(level, twist), at=_before(hw, ForceLag))
 
 
 def _delay(hw: Hardware, level: float) -> Hardware:
@@ -174,15 +170,15 @@ def _drive(field: str) -> Callable[[Hardware, float], Hardware]:
     def apply(hw: Hardware, level: float) -> Hardware:
         drive = hw.find(Drive)
         if drive is None:
-            return hw if level == 0 else hw.with_part(None, Drive(**{field: _legs_and_twist(level, 0.0)}))
-        return hw.changed_part(drive, **{field: _legs_and_twist(level, float(getattr(drive, field)[6]))})
+            return hw if level == 0 else hw.with_part(None, Drive(**{field: legs_and_twist(level, 0.0)}))
+        return hw.changed_part(drive, **{field: legs_and_twist(level, float(getattr(drive, field)[6]))})
 
     return apply
 
 
 def _screw_stiffness(hw: Hardware, level: float) -> Hardware:
     drive = hw.find(Drive)
-    k = _legs_and_twist(level * 1e6, 0.0)
+    k = legs_and_twist(level * 1e6, 0.0)
     if drive is None:
         return hw if level == 0 else hw.with_part(None, Drive(screw_stiffness=k))
     damping = drive.screw_damping if level > 0 else np.zeros(7)  # a rigid screw has no give to damp

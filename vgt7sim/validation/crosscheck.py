@@ -28,7 +28,7 @@ import numpy as np
 from vgt7sim.errors import AssemblyError, ParameterError, check_seed
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kinematics import passive_jacobian, passive_joints, passive_motion
-from vgt7sim.params import Params
+from vgt7sim.params import Params, legs_and_twist
 from vgt7sim.sim.mjcf import qpos_from_coordinates
 from vgt7sim.sim.plant import Plant, joint_velocity_map
 from vgt7sim.sim.settings import PlantSettings
@@ -150,8 +150,8 @@ def random_states(rng: np.random.Generator, params: Params, n: int, *, leg_speed
     """
 
     made = 0
-    vmax = np.array([leg_speed] * 6 + [twist_speed])
-    amax = np.array([leg_accel] * 6 + [twist_accel])
+    vmax = legs_and_twist(leg_speed, twist_speed)
+    amax = legs_and_twist(leg_accel, twist_accel)
     while made < n:
         q = rng.uniform(params.lower, params.upper)
         try:

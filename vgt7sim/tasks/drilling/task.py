@@ -45,7 +45,7 @@ import numpy as np
 import vgt7sim.linalg as la
 from vgt7sim.control.base import Diagnostic
 from vgt7sim.errors import ParameterError
-from vgt7sim.planning.paths import PathSample, WithAxis, _times
+from vgt7sim.planning.paths import PathSample, WithAxis, path_times
 from vgt7sim.planning.tool_axis import axis_from_tilt, check_axis
 from vgt7sim.tasks.base import Column, ForceStatistics, Overlay, Task, TipState, ToolForce
 from vgt7sim.tasks.drilling.metrics import COLUMNS, drilling_metrics
@@ -197,7 +197,7 @@ class DrillingTask(Task):
 
     def profile(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Planned depth d(t) [m], feed rate [m/s] and acceleration [m/s^2] along the axis, each (N,)."""
-        t = _times(t)
+        t = path_times(t)
         t0, t1, t2, t3, t4 = self._phase_times
         s0, s1 = -self.start_distance, -self.standoff
         d, v, a = np.full_like(t, s0), np.zeros_like(t), np.zeros_like(t)  # at rest at the start before and after
@@ -272,7 +272,7 @@ class _AxialPath:
         return (0.0, self.task.phases["retract"][1])
 
     def sample(self, t) -> PathSample:
-        t = _times(t)
+        t = path_times(t)
         d, v, a = self.task.profile(t)
         e, ax = np.array(self.task.entry), self.task.axis_vector
         return PathSample(t=t, r=e + d[:, None] * ax, rd=v[:, None] * ax, rdd=a[:, None] * ax)

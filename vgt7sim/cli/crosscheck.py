@@ -1,8 +1,6 @@
-"""The ``crosscheck`` subcommand: the dynamics model against MuJoCo's inverse dynamics (:mod:`vgt7sim.validation.
-crosscheck`) or, with ``--engine pinocchio``, Pinocchio as a second engine against MuJoCo and the model
-(:mod:`vgt7sim.validation.pinocchio_check`). Kept apart from :mod:`vgt7sim.cli` for its size; each function imports
-what it needs inside it, as :mod:`vgt7sim.cli` does.
-"""
+"""``vgt7sim crosscheck``: the dynamics model against MuJoCo's inverse dynamics (:mod:`vgt7sim.validation.crosscheck`)
+or, with ``--engine pinocchio``, Pinocchio as a second engine against MuJoCo and the model
+(:mod:`vgt7sim.validation.pinocchio_check`)."""
 
 from __future__ import annotations
 
@@ -13,7 +11,7 @@ from vgt7sim.errors import ParameterError, status
 ENGINES = ("mujoco", "pinocchio")
 
 
-def cmd_crosscheck(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     from vgt7sim.errors import check_seed
     from vgt7sim.files import atomic_write_json, check_writable_file
 
@@ -37,7 +35,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parser(sub) -> None:
+def register(sub) -> None:
     p = sub.add_parser("crosscheck", help="compare the virtual-work dynamics model with MuJoCo's inverse dynamics "
                                           "(--engine pinocchio: Pinocchio against MuJoCo and the model)")
     p.add_argument("--engine", choices=ENGINES, default="mujoco",
@@ -46,4 +44,4 @@ def add_parser(sub) -> None:
     p.add_argument("--states", type=int, default=None, help="number of random states (default 200; 20 with pinocchio)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random states (default 0)")
     p.add_argument("--json", default=None, help="also write the summary to this JSON file")
-    p.set_defaults(func=cmd_crosscheck)
+    p.set_defaults(func=run)

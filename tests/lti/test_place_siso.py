@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from vgt7sim.control.linear import place_siso
+from vgt7sim.lti import place_siso
 
 
 @pytest.mark.parametrize("seed", range(4))

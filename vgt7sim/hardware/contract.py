@@ -20,8 +20,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim.control.statespace import LinearJoint
 from vgt7sim.errors import ParameterError
+from vgt7sim.lti import LinearJoint
 
 _NONE7 = (0.0,) * 7
 _INF7 = (math.inf,) * 7
@@ -40,6 +40,9 @@ class PartInfo:
         kind: the part's name in messages and tables.
         role: ``sensor`` or ``actuator``.
         acts: ``period`` (once per control period, in the loop) or ``substep`` (in every plant sub-step).
+        linear_exact: the part's linear model is its whole effect (a delay, a lag, a filter), not a model about an
+            operating point (a limit, a motor's line, a play): what reads a part's effect off its model alone (the
+            identification's applied force) takes only such parts.
 
     Fields with these names are read by :class:`HardwareInfo` for every controller: ``delay_periods`` [periods],
     ``lag_time_constant`` (7,) [s], ``force_limit`` (7,) [N, N m]; on a sensor ``velocity``, ``velocity_cutoff_hz``
@@ -49,6 +52,7 @@ class PartInfo:
     kind: ClassVar[str] = "part"
     role: ClassVar[str] = "actuator"
     acts: ClassVar[str] = "period"
+    linear_exact: ClassVar[bool] = False
 
     def linearize(self, period: float, substeps: int) -> tuple[LinearJoint, ...] | None:
         """The part's discrete-time linear model, one system per joint (7): a sensor maps the true ``[q, q-dot]``

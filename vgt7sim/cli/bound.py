@@ -11,7 +11,7 @@ from pathlib import Path
 from vgt7sim.files import atomic_write_json
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
+def add_bound_arguments(p: argparse.ArgumentParser) -> None:
     """The bound's arguments on ``analyze``'s parser."""
     p.add_argument("--bound", action="store_true",
                    help="print the minimum-variance bound of the RMS tip error (and the estimate of the largest "
@@ -23,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="instants along the plan the bound averages over (default 11, at most 101: each costs about 2 s)")
 
 
-def run(args: argparse.Namespace) -> int:
+def run_bound(args: argparse.Namespace) -> int:
     """Print the bound of ``args.task`` (or the case) under ``args.hardware`` (or every shipped profile)."""
     from vgt7sim.analysis.bound import bound
     from vgt7sim.analysis.bound_inputs import MAX_POINTS

@@ -1,94 +1,16 @@
-"""The seven joints' sampled linear plant, coupled: what the minimum-variance bound (:mod:`vgt7sim.analysis.bound`)
-is computed on, and the coupled LQG of ``experiments/lqg_attempts.py`` designed on.
-
-Each joint ``q'' = f - M^-1 C_f q' + d`` (acceleration units), the drive's force ``f`` behind the command through
-its first-order lag (none where the lag is 0), the command D whole periods late (its queue part of the state), the
-disturbance ``d`` an acceleration held over the period; sampled exactly under the zero-order hold of one period
-(``expm`` of the augmented matrix). The states are scaled (q in units of T^2, v of T) so that the Riccati
-equations stay well conditioned.
-"""
+"""The discrete algebraic Riccati equation (:func:`dare`: the doubling algorithm in our own linear algebra, scipy's
+Schur method where it fails) and the steady-state Kalman filter of the coupled plant (:func:`filter_covariance`)."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm, solve_discrete_are
 
 import vgt7sim.linalg as la
+from vgt7sim.lti.coupled import Sampled
 
-__all__ = ["Sampled", "continuous_plant", "dare", "filter_covariance", "sampled_plant"]
-
-
-@dataclass(frozen=True)
-class Sampled:
-    """The sampled linear plant at one instant, in scaled units (q in T^2, v in T: the Riccati equations stay well
-    conditioned): ``x+ = A x + B a + G d``, measured ``C x`` (the joints in T^2), tip error ``Cz x`` [m]; ``mass``
-    the plant's M there."""
-
-    A: np.ndarray
-    B: np.ndarray
-    G: np.ndarray
-    C: np.ndarray
-    Cz: np.ndarray
-    mass: np.ndarray
-    delay: int = 0
-
-
-def sampled_plant(mass: np.ndarray, jac: np.ndarray, friction: np.ndarray, lag: np.ndarray, period: float,
-                  delay: int, substeps: int | None = None) -> Sampled:
-    """The plant of the module docstring at one instant: M (7, 7), the tip's J (3, 7), ``C_f`` (7, 7) [N s/m],
-    the lag time constants (7,) [s] (0: none), the control period [s] and the delay [periods]. ``substeps``: the
-    period integrated as MuJoCo integrates it instead (:func:`_euler`); None: exactly."""
-    lag = np.asarray(lag, dtype=float)
-    lagged = np.flatnonzero(lag > 0)
-    n = 14 + len(lagged)
-    if substeps is None:
-        ac, bc = continuous_plant(mass, friction, lag)
-        big = np.zeros((n + 14, n + 14))
-        big[:n, :n], big[:n, n:] = ac, bc
-        e = expm(big * period)
-        a, b, g = e[:n, :n], e[:n, n:n + 7], e[:n, n + 7:]
-    else:
-        a, b, g = _euler(np.linalg.solve(mass, friction), lag, lagged, period, substeps)
-    size = n + 7 * delay
-    aa, ba, ga = np.zeros((size, size)), np.zeros((size, 7)), np.zeros((size, 7))
-    aa[:n, :n], ga[:n] = a, g
-    if delay == 0:
-        ba[:n] = b
-    else:
-        aa[:n, n:n + 7] = b  # the oldest command on its way acts now
-        for i in range(delay - 1):
-            aa[n + 7 * i:n + 7 * i + 7, n + 7 * i + 7:n + 7 * i + 14] = np.eye(7)
-        ba[size - 7:] = np.eye(7)
-    scale = np.ones(size)
-    scale[:7], scale[7:14] = period**2, period
-    c = np.zeros((7, size))
-    c[:, :7] = np.eye(7)
-    cz = np.zeros((3, size))
-    cz[:, :7] = jac
-    s, si = np.diag(scale), np.diag(1.0 / scale)
-    return Sampled(si @ aa @ s, si @ ba, si @ ga, c @ s / period**2, cz @ s, mass, delay)
-
-
-def continuous_plant(mass: np.ndarray, friction: np.ndarray, lag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(Ac, Bc)`` of the continuous plant on ``[q, v, f]`` (``f``: the lagged joints' forces only), inputs the
-    command and the disturbance (7 + 7), as :func:`sampled_plant` samples it."""
-    lag = np.asarray(lag, dtype=float)
-    lagged = np.flatnonzero(lag > 0)
-    n = 14 + len(lagged)
-    ac, bc = np.zeros((n, n)), np.zeros((n, 14))
-    ac[:7, 7:14] = np.eye(7)
-    ac[7:14, 7:14] = -np.linalg.solve(mass, friction)
-    bc[7:14, 7:14] = np.eye(7)
-    for i, j in enumerate(lagged):
-        ac[7 + j, 14 + i] = 1.0
-        ac[14 + i, 14 + i] = -1.0 / lag[j]
-        bc[14 + i, j] = 1.0 / lag[j]
-    for j in np.flatnonzero(lag <= 0):
-        bc[7 + j, j] = 1.0
-    return ac, bc
+__all__ = ["dare", "filter_covariance"]
 
 
 def dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, s: np.ndarray | None = None,
@@ -109,6 +31,8 @@ def dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, s: np.ndarr
         np.linalg.LinAlgError: neither solves it to ``tol`` (relative to ``|X| + |Q|``).
         ValueError: an unknown method.
     """
+    from scipy.linalg import solve_discrete_are  # imported here: the package's import stays numpy's alone
+
     solvers = {"doubling": lambda: _doubling(a, b, q, r, s), "schur": lambda: solve_discrete_are(a, b, q, r, s=s)}
     if method not in solvers:
         raise ValueError(f"dare: unknown method {method!r}; valid: {', '.join(solvers)}")
@@ -193,33 +117,3 @@ def filter_covariance(sys: Sampled, w: np.ndarray, v: np.ndarray) -> tuple[np.nd
     omega = sys.C @ s @ sys.C.T + v
     gain = s @ sys.C.T @ np.linalg.inv(omega)
     return s - gain @ sys.C @ s, gain, omega
-
-
-def _euler(fric: np.ndarray, lag: np.ndarray, lagged: np.ndarray, period: float, substeps: int):
-    """One period of ``substeps`` semi-implicit Euler steps, as the plant runs: in each, the force is the lag's at
-    the sub-step's start (MuJoCo's ``filterexact``), ``v+ = (I + h F)^-1 (v + h (f + d))`` (the friction
-    ``F = M^-1 C_f`` implicit), ``q+ = q + h v+``, then the lag ``f+ = r f + (1 - r) a``. Returns ``(A, B, G)`` on
-    ``[q, v, f]``."""
-    h = period / substeps
-    nl = len(lagged)
-    n = 14 + nl
-    imp = np.linalg.inv(np.eye(7) + h * fric)
-    sel = np.zeros((7, nl))
-    sel[lagged, np.arange(nl)] = 1.0
-    direct = np.diag((lag <= 0).astype(float))
-    r = np.exp(-h / lag[lagged]) if nl else np.zeros(0)
-    phi, ga, gd = np.zeros((n, n)), np.zeros((n, 7)), np.zeros((n, 7))
-    phi[7:14, 7:14] = imp
-    phi[7:14, 14:] = h * imp @ sel
-    ga[7:14] = h * imp @ direct
-    gd[7:14] = h * imp
-    phi[:7, :7] = np.eye(7)
-    phi[:7] += h * phi[7:14]
-    ga[:7], gd[:7] = h * ga[7:14], h * gd[7:14]
-    phi[14:, 14:] = np.diag(r)
-    ga[14:, lagged] = np.diag(1.0 - r)
-    a, b, g = np.eye(n), np.zeros((n, 7)), np.zeros((n, 7))
-    for _ in range(substeps):
-        a, b, g = phi @ a, phi @ b + ga, phi @ g + gd
-    return a, b, g
-
