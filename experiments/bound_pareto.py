@@ -13,8 +13,8 @@ Case 2 with forces under ``industrial``. Three tables:
    be scaled up and down together (the same number for dob-hw below), the least over three instants.
 2. **dob-hw's margin on the same measure**, in the analysis' coupled loop (:func:`vgt7sim.analysis.stability.
    coupled_loop`, home configuration): the gain by which the plant's response to every force may be scaled.
-3. **The bound's LQG in the plant** (``experiments/bound_lqg.py:ScheduledLqg``), seeds 0-4, eq 16's white force
-   alone (:class:`lqg_attempts.PartOfEq16`) and the whole of eq 16, beside dob-hw; then seed 0's error by the planned
+3. **The bound's LQG in the plant** (``examples/controllers/lqg.py:ScheduledLqg``), seeds 0-4, eq 16's white force
+   alone (``examples/tasks/part_of_eq16.py``) and the whole of eq 16, beside dob-hw; then seed 0's error by the planned
    tip speed, and seed 0 with the platforms' mass scaled in the plant or in the model.
 
     python experiments/bound_pareto.py [--skip-runs]      # about 2 min on 2 cores
@@ -25,19 +25,25 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
-from bound_lqg import BoundDesign, ScheduledLqg
-from lqg_attempts import PartOfEq16, equilibrium
 from scipy.linalg import solve_discrete_lyapunov
 
-from vgt7sim import Params, RunSpec, run, summarize
-from vgt7sim.analysis import bound as B
-from vgt7sim.analysis.stability import coupled_loop, plant_against_model
-from vgt7sim.errors import DivergenceError
-from vgt7sim.lti import dare
-from vgt7sim.sim.run import plan_run
-from vgt7sim.sim.spec import controller_model, make_controller
+ROOT = Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT / "examples" / "controllers"), str(ROOT / "examples" / "tasks")]
+
+from lqg import BoundDesign, ScheduledLqg, equilibrium  # noqa: E402  (examples/controllers/lqg.py)
+from part_of_eq16 import PartOfEq16  # noqa: E402  (examples/tasks/part_of_eq16.py)
+
+from vgt7sim import Params, RunSpec, run, summarize  # noqa: E402
+from vgt7sim.analysis import bound as B  # noqa: E402
+from vgt7sim.analysis.stability import coupled_loop, plant_against_model  # noqa: E402
+from vgt7sim.errors import DivergenceError  # noqa: E402
+from vgt7sim.lti import dare  # noqa: E402
+from vgt7sim.sim.run import plan_run  # noqa: E402
+from vgt7sim.sim.spec import controller_model, make_controller  # noqa: E402
 
 #: (force weight, recovery, drift) of table 1.
 GRID = [(fw, rec, drift) for drift in (0.0, 1.0) for fw in (1.0, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7) for rec in (0.0, 100.0)]
@@ -55,7 +61,7 @@ class Model:
         plan, model = plan_run(spec), B.plant_model(spec)
         picks = B.instants_of(plan, stats, 11)
         self.plan, self.picks, self.spec = plan, picks, spec
-        self.instants = [dataclasses.replace(B._instant(model, plan, k, stats, self.info, self.period,
+        self.instants = [dataclasses.replace(B.instant_at(model, plan, k, stats, self.info, self.period,
                                                         spec.settings.substeps), weight=w) for k, w in picks]
         nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)
         limit = np.asarray(self.info.force_limit, dtype=float)
@@ -163,7 +169,7 @@ def scheduled_margins(m: Model) -> None:
         up, down = gain_margins(lambda g, s=s, design=design: np.abs(np.linalg.eigvals(m.closed(s, design, g)[0])).max())
         ups.append(up)
         downs.append(down)
-    print(f"\nbound-lqg's own design (experiments/bound_lqg.py, its defaults) on the bound's plant at three instants: "
+    print(f"\nbound-lqg's own design (examples/controllers/lqg.py:ScheduledLqg, its defaults) on the bound's plant at three instants: "
           f"gain margin up / down {min(ups):.2f} / {min(downs):.2f} dB")
 
 

@@ -9,7 +9,7 @@ image resolves, every number a page quotes from a run equals the file it comes f
 * links: ``[text](target)`` and ``![alt](target)`` with a relative target name an existing file;
 * quoted numbers: ``24.7<!--data:NAME:KEY:FORMAT-->`` (the comment renders as nothing) must equal
   ``format(value, FORMAT)`` of ``KEY`` (dotted) in ``docs/data/NAME.json``, a file an experiment or the main job
-  writes (``experiments/update_docs_data.py`` copies them there), so a stale number fails here, not a reader.
+  writes (``tools/update_docs_data.py`` copies them there), so a stale number fails here, not a reader.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import pytest
 from vgt7sim.cli import build_parser
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "experiments"))
+sys.path.insert(0, str(ROOT / "tools"))
 from update_docs_data import QUOTED, lookup, render  # noqa: E402  (the maintainer's tool: one reading of a marker)
 
 PAGES = [ROOT / "README.md", ROOT / "CHANGELOG.md", *sorted((ROOT / "docs").rglob("*.md"))]
@@ -136,7 +136,7 @@ def test_every_command_parses_and_the_short_ones_run(block, tmp_path) -> None:
     extras = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"])
     for raw in block[3].splitlines():
         line = raw.strip()
-        for script in re.findall(r"python3? ((?:experiments|benchmarks|mutation)/\S+\.py)", line):
+        for script in re.findall(r"python3? ((?:experiments|benchmarks|mutation|tools|examples)/\S+\.py)", line):
             assert (ROOT / script).exists(), f"{_id(block)}: {script} does not exist"
         for extra in re.findall(r"pip install [^\n]*?'\.\[([\w,]+)\]'", line):
             assert set(extra.split(",")) <= extras, f"{_id(block)}: unknown extra in {line!r}"

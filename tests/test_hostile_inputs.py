@@ -293,7 +293,7 @@ CASES = [
     # hardware values
     (["run", *SHORT, "--hardware", "{tmp}/hw_neg.toml"], "delay_periods must be an integer in [0, 100], got -2"),
     (["run", *SHORT, "--hardware", "{tmp}/hw_bool.toml"], "delay_periods must be an integer, got True"),
-    # found by experiments/hostile_inputs.py (tracebacks and silent acceptance before they were fixed)
+    # found by tools/hostile_inputs.py (tracebacks and silent acceptance before they were fixed)
     (["run", *SHORT, "--out", ""], "--out '' is empty"),
     (["mismatch", "{tmp}/mixed.toml"], "a sweep study has no [montecarlo] table"),
     # messages that misled

@@ -11,7 +11,7 @@ import numpy as np
 
 from vgt7sim.errors import ParameterError
 
-__all__ = ["Option", "resolve_options"]
+__all__ = ["Option", "resolve_options", "within"]
 
 
 @dataclass(frozen=True)
@@ -80,3 +80,8 @@ def resolve_options(owner: str, declared: Mapping[str, Option], given: Mapping[s
         valid = ", ".join(f"{k} ({o.describe()})" for k, o in declared.items()) or "none (it declares no options)"
         raise ParameterError(f"{owner} has no option {unknown[0]!r}; valid: {valid}")
     return {k: o.convert(owner, k, given[k]) if k in given else o.default for k, o in declared.items()}
+
+
+def within(low: float, high: float) -> Callable[[object], str | None]:
+    """An :class:`Option`'s ``check``: ``low <= x <= high``."""
+    return lambda x: None if low <= x <= high else f"must be in [{low:g}, {high:g}]"

@@ -138,7 +138,7 @@ def _instants(hw):
 
     spec = RunSpec(case=2, controller="dob-hw", forces=True, hardware=hw)
     stats, info, plan, model = B.statistics_of(spec), hw.info(), B.plan_run(spec), B.plant_model(spec)
-    inst = [dataclasses.replace(B._instant(model, plan, k, stats, info, PERIOD, SUBSTEPS), weight=w)
+    inst = [dataclasses.replace(B.instant_at(model, plan, k, stats, info, PERIOD, SUBSTEPS), weight=w)
             for k, w in B.instants_of(plan, stats, 2)]
     nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)
     return inst, budget_squared(None, np.asarray(info.force_limit, dtype=float), nominal)

@@ -278,7 +278,7 @@ def statistics_of(spec: RunSpec):
     return stats
 
 
-def _instant(model: DynamicsModel, plan, k: int, stats, info, period: float, substeps: int) -> Instant:
+def instant_at(model: DynamicsModel, plan, k: int, stats, info, period: float, substeps: int) -> Instant:
     """The plant at sample ``k`` of the plan, each part's model (:data:`PARTS`, integrated in the plant's
     ``substeps``, and ``exact``: the whole of it sampled exactly) and its filter."""
     terms = model.terms(plan.q[k], np.zeros(7), check=False)
@@ -356,7 +356,7 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None, progress=None) -> 
     plan = plan_run(spec)
     model = plant_model(spec)
     picks = instants_of(plan, stats, points)
-    instants = [dataclasses.replace(_instant(model, plan, k, stats, info, period, spec.settings.substeps), weight=w)
+    instants = [dataclasses.replace(instant_at(model, plan, k, stats, info, period, spec.settings.substeps), weight=w)
                 for k, w in picks]
     ks = [k for k, _ in picks]
     nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)

@@ -54,7 +54,7 @@ from vgt7sim.lti import (
     place_siso,
 )
 from vgt7sim.model.dynamics import DynamicsModel
-from vgt7sim.options import Option
+from vgt7sim.options import Option, within
 
 #: The tracking frequencies [Hz] the design tries, fastest first, and the margins it keeps on the linear model of its
 #: loop (:func:`~vgt7sim.control.linear.loop_systems`, one joint alone). One joint alone is not the robot: the legs'
@@ -78,13 +78,9 @@ def _positive(x: object) -> str | None:
     return None if x > 0 else "must be > 0"  # type: ignore[operator]
 
 
-def _within(low: float, high: float):
-    """An option's check: ``low <= x <= high`` (the range the observer's Riccati design is solved over)."""
-    return lambda x: None if low <= x <= high else f"must be in [{low:g}, {high:g}]"
-
-
-class _Group:
-    """The joints that share one design (one drive lag), and their observer and tracking matrices."""
+class ObserverGroup:
+    """The joints that share one design (one drive lag), and their observer and tracking matrices: dob-hw's design
+    block (a variant of dob-hw, such as ``examples/controllers/lqg.py:JointLqg``, builds on it)."""
 
     def __init__(self, joints: np.ndarray, tau: float, period: float, delay: int, fn_hz: float, noise: dict) -> None:
         self.fn_hz, self.drift = fn_hz, noise["drift"]
@@ -154,7 +150,7 @@ class _Group:
 
 
 def _design(info: HardwareInfo, joints: np.ndarray, tau: float, period: float, delay: int, fn: float | None,
-            noise: dict) -> _Group:
+            noise: dict) -> ObserverGroup:
     """The design of a group of joints: at ``fn``, or (None) at the fastest of :data:`TRACKING_FREQUENCIES_HZ` whose
     loop keeps :data:`MIN_GAIN_MARGIN_DB` and :data:`MIN_PHASE_MARGIN_DEG` (the slowest if none does)."""
     key = (info, tuple(joints.tolist()), tau, period, delay, fn, tuple(sorted(noise.items())))
@@ -165,7 +161,7 @@ def _design(info: HardwareInfo, joints: np.ndarray, tau: float, period: float, d
     if group is None:
         for f in (fn,) if fn is not None else TRACKING_FREQUENCIES_HZ:
             try:
-                group = _Group(joints, tau, period, delay, f, noise)
+                group = ObserverGroup(joints, tau, period, delay, f, noise)
             except (np.linalg.LinAlgError, ValueError, OverflowError, FloatingPointError) as exc:
                 raise ParameterError(f"controller dob-hw: its observer cannot be designed at {f:g} Hz for this "
                                      f"hardware and noise model ({', '.join(f'{k} {v:g}' for k, v in noise.items())}): "
@@ -204,12 +200,12 @@ class HardwareObserverControl(ComputedForceControl):
                                        nullable=True, check=_positive),
         "acceleration_noise": Option(DEFAULT_ACCELERATION_NOISE, (float,), "m/s^2",
                                      "RMS of the unpredictable acceleration, redrawn every period",
-                                     check=_within(1e-6, 1e6)),
+                                     check=within(1e-6, 1e6)),
         "disturbance_drift": Option(DEFAULT_DRIFT, (float,), "m/s^2",
-                                    "RMS change per period of the disturbance to cancel", check=_within(1e-6, 1e6)),
+                                    "RMS change per period of the disturbance to cancel", check=within(1e-6, 1e6)),
         "noise_floor": Option(NOISE_FLOOR, (float,), "m, rad",
                               "the least position noise the observer assumes (its robustness at high frequency)",
-                              check=_within(1e-12, 1e-2)),
+                              check=within(1e-12, 1e-2)),
     }
 
     def __init__(self, model: DynamicsModel, period: float, setup: Setup) -> None:

@@ -1,4 +1,4 @@
-"""Round 5's inputs of ``experiments/hostile_inputs.py --round 5``: aimed at this round's classes, none named by a
+"""Round 5's inputs of ``tools/hostile_inputs.py --round 5``: aimed at this round's classes, none named by a
 test: users' parts that return the unexpected (types, shapes, values), options at and just past their bounds, and the
 analyses (``analyze``, ``analyze --bound``, ``identify``) on hardware they cannot model."""
 

@@ -1,4 +1,4 @@
-"""Round 4's inputs of ``experiments/hostile_inputs.py --round 4``: aimed at what the round added (hardware parts as
+"""Round 4's inputs of ``tools/hostile_inputs.py --round 4``: aimed at what the round added (hardware parts as
 blocks, users' parts from files, sub-step stages, the recorded force, names, read-only observations, damaged run
 directories, bounds on the work), none of them named by a test."""
 

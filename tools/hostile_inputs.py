@@ -6,9 +6,9 @@
 * hang: no answer within the time limit;
 * other: anything else (another exit code, several lines).
 
-    python experiments/hostile_inputs.py [--out results/hostile]            # rounds 2-3 (_hostile_cases.py)
-    python experiments/hostile_inputs.py --round 4 --out results/hostile4   # round 4 (_hostile_cases4.py)
-    python experiments/hostile_inputs.py --round 5 --out results/hostile5   # round 5 (_hostile_cases5.py)
+    python tools/hostile_inputs.py [--out results/hostile]            # rounds 2-3 (hostile_cases3.py)
+    python tools/hostile_inputs.py --round 4 --out results/hostile4   # round 4 (hostile_cases4.py)
+    python tools/hostile_inputs.py --round 5 --out results/hostile5   # round 5 (hostile_cases5.py)
 
 Writes ``results.json`` and ``results.md`` (one row per input: what was typed, the class, the last line).
 """
@@ -24,9 +24,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _hostile_cases
-import _hostile_cases4
-import _hostile_cases5
+import hostile_cases3
+import hostile_cases4
+import hostile_cases5
 
 from vgt7sim.files import atomic_write_json, atomic_write_text
 
@@ -54,7 +54,7 @@ def main() -> None:
     ap.add_argument("--round", type=int, choices=[3, 4, 5], default=3, help="which set of inputs (default 3)")
     ap.add_argument("--match", default=None, help="only the inputs whose text contains this (e.g. gym)")
     a = ap.parse_args()
-    cases_module = {3: _hostile_cases, 4: _hostile_cases4, 5: _hostile_cases5}[a.round]
+    cases_module = {3: hostile_cases3, 4: hostile_cases4, 5: hostile_cases5}[a.round]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)

@@ -3,7 +3,7 @@
 The docs quote a number as ``24.7<!--data:NAME:KEY:FORMAT-->``; ``tests/test_docs.py`` holds it to ``docs/data/
 NAME.json``. After running an experiment again, run this and the docs test says which quoted numbers went stale.
 
-    python experiments/update_docs_data.py [--results results] [--main results/main]
+    python tools/update_docs_data.py [--results results] [--main results/main]
 
 Each data file is the source file's content (or, for per-seed tables, the worst over the seeds, as the page says),
 with the path it came from.

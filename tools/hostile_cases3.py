@@ -1,4 +1,4 @@
-"""The inputs of ``experiments/hostile_inputs.py``: command lines (with the files they name) and Python snippets."""
+"""The inputs of ``tools/hostile_inputs.py``: command lines (with the files they name) and Python snippets."""
 
 from __future__ import annotations
 
