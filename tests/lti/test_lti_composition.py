@@ -16,7 +16,7 @@ import pytest
 from vgt7sim import RunSpec, load_hardware
 from vgt7sim.analysis.bound import bound
 from vgt7sim.analysis.stability import analyze
-from vgt7sim.hardware import ActuatorChain, ActuatorStage, ForceLag, Hardware, PartInfo
+from vgt7sim.hardware import ActuatorChain, ActuatorStage, ForceLag, Hardware, PartInfo, Sensor
 from vgt7sim.lti import (
     HardwareModel,
     LinearJoint,
@@ -196,3 +196,35 @@ def test_the_identifications_applied_force_runs_the_users_stage_as_the_plant_doe
     without = applied_force(commands, hardware_model(load_hardware("industrial").info(), 1e-3, spec.settings.substeps),
                             substeps=spec.settings.substeps, limit=info.force_limit)
     assert np.abs(without[1:] - centred).max() > 1.0
+
+
+@dataclass(frozen=True)
+class LaggedReadingInfo(PartInfo):
+    """A sensor whose position reading lags the joint by one period: a linear model the bound cannot take."""
+
+    kind: ClassVar[str] = "lagged-reading"
+    role: ClassVar[str] = "sensor"
+
+    def linearize(self, period: float, substeps: int):
+        sys = LinearJoint(np.zeros((1, 1)), np.array([[1.0, 0.0]]), np.array([[1.0], [0.0]]),
+                          np.array([[0.0, 0.0], [0.0, 1.0]]))
+        return (sys,) * 7
+
+
+class LaggedReading(Sensor):
+    def measure(self, t, q, qd):
+        return q, qd
+
+    def describe(self) -> LaggedReadingInfo:
+        return LaggedReadingInfo()
+
+
+def test_the_bound_refuses_a_sensor_whose_position_reading_has_dynamics() -> None:
+    """The bound takes the encoders' position with white noise only; a sensor with its own dynamics in the position
+    it reads would be taken for exact: refused by name (``analyze`` composes it)."""
+    from vgt7sim.errors import ParameterError
+
+    hw = Hardware(name="lagged", sensor=LaggedReading(), actuator=load_hardware("industrial").actuator)
+    with pytest.raises(ParameterError, match="sensor lagged-reading does not read the joints' positions as they are"):
+        bound(RunSpec(case=2, controller="dob-hw", forces=True, hardware=hw), points=2)
+    assert analyze(RunSpec(case=2, controller="cfc", forces=True, hardware=hw)).joints  # the analysis takes it
