@@ -169,8 +169,8 @@ def scheduled_margins(m: Model) -> None:
         up, down = gain_margins(lambda g, s=s, design=design: np.abs(np.linalg.eigvals(m.closed(s, design, g)[0])).max())
         ups.append(up)
         downs.append(down)
-    print(f"\nbound-lqg's own design (examples/controllers/lqg.py:ScheduledLqg, its defaults) on the bound's plant at three instants: "
-          f"gain margin up / down {min(ups):.2f} / {min(downs):.2f} dB")
+    print(f"\nbound-lqg's own design (examples/controllers/lqg.py:ScheduledLqg, its defaults) on the bound's plant at "
+          f"three instants: gain margin up / down {min(ups):.2f} / {min(downs):.2f} dB")
 
 
 def dob_hw_margins() -> None:

@@ -62,13 +62,13 @@ def test_the_closed_form_without_a_lag_is_the_sum_of_the_first_responses() -> No
 def test_the_bound_against_a_monte_carlo_of_its_own_loop() -> None:
     """One instant of Case 2 under industrial, the LQG at the bound's own force weight, simulated (uniform white
     force, counts' uniform error): its RMS tip error is the Lyapunov equation's to 3 %."""
-    from vgt7sim.analysis.bound import _instant, plant_model
+    from vgt7sim.analysis.bound import instant_at, plant_model
     from vgt7sim.sim.run import plan_run
 
     spec = RunSpec(case=2, hardware="industrial", forces=True)
     plan = plan_run(spec)
     info = spec.resolved.hardware.info()
-    inst = _instant(plant_model(spec), plan, 2000, statistics_of(spec), info, PERIOD, spec.settings.substeps)
+    inst = instant_at(plant_model(spec), plan, 2000, statistics_of(spec), info, PERIOD, spec.settings.substeps)
     sys, (_, gain, _) = inst.systems["sensor"], inst.filters["sensor"]
     budget = np.array([250.0] * 6 + [20.0]) ** 2
     _, lam, _ = dual_bound([inst], "sensor", budget)

@@ -274,3 +274,21 @@ def test_a_user_class_with_the_wrong_constructor_or_step_is_one_named_error() ->
                                               r"destination is read-only"):
         run(spec, plan=plan)
     np.testing.assert_array_equal(plan.q, before)  # the plan others share is untouched
+
+
+def test_every_shipped_controller_declares_the_linear_model_protocol() -> None:
+    """``vgt7sim analyze`` reads ``linear_variants()`` (:class:`~vgt7sim.control.base.LinearModel`): each shipped
+    controller has it, each variant gives seven LinearJoint, and a class without it is not one."""
+    from vgt7sim import RunSpec
+    from vgt7sim.control.base import LinearModel
+    from vgt7sim.control.registry import CONTROLLERS
+    from vgt7sim.lti import LinearJoint
+    from vgt7sim.sim.spec import controller_model, make_controller
+
+    for name in CONTROLLERS:
+        spec = RunSpec(case=2, controller=name, hardware="industrial", forces=True)
+        ctl = make_controller(spec, controller_model(spec), np.random.default_rng(0))
+        assert isinstance(ctl, LinearModel), name
+        for fn in ctl.linear_variants().values():
+            assert all(isinstance(fn(j), LinearJoint) for j in range(7)), name
+    assert not isinstance(object(), LinearModel)

@@ -217,7 +217,7 @@ def analyze_joint(ctl: LinearJoint, info: HardwareInfo, joint: int, period: floa
 def analyze(spec: RunSpec) -> StabilityReport:
     """The linear analysis of the loop of a run: its controller (built as the run builds it, with its options and
     what it knows of its hardware) on its hardware profile, every joint and every linear model the controller
-    declares (``linear_variants()``).
+    declares (``linear_variants()``: the protocol :class:`~vgt7sim.control.base.LinearModel`).
 
     A controller without ``linear_variants`` (a user's own) gets a report with no joints (:attr:`~StabilityReport.
     available` False).

@@ -24,8 +24,6 @@ def run(args: argparse.Namespace) -> int:
     return 0 if all(r.stable is not False for r in reports) else 3
 
 
-
-
 def register(sub) -> None:
     p = sub.add_parser("analyze", help="linear stability of the sampled loop of controllers on hardware profiles "
                                        "(exit 3 if one is unstable)")

@@ -63,8 +63,6 @@ def warn_unstable(specs: list) -> None:
         print(line, file=sys.stderr, flush=True)
 
 
-
-
 def profile_names() -> list[str]:
     """The shipped hardware profiles' names, in their order (for the help texts)."""
     from vgt7sim.hardware.files import PROFILES

@@ -12,8 +12,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-
-
 def register(sub) -> None:
     p = sub.add_parser("export", help="export a recorded run: its series and 3D scene on one timeline (rerun)")
     p.add_argument("run_dir", help="a run directory written by `vgt7sim run`")

@@ -58,8 +58,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-
-
 def register(sub) -> None:
     p = sub.add_parser("identify", help="dynamic identification of a simulated robot's drives (reflected inertia, "
                                         "viscous and dry friction) and payload from one excitation run; writes the "

@@ -20,7 +20,5 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-
-
 def register(sub) -> None:
     sub.add_parser("info", help="load the plant and print its summary").set_defaults(func=run)

@@ -58,8 +58,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-
-
 def register(sub) -> None:
     p = sub.add_parser("mismatch", help="model-mismatch study: a sweep or a Monte Carlo (TOML), local or on Dask")
     p.add_argument("study_file", nargs="?", default=None, help="a TOML study file (see experiments/studies/)")

@@ -14,8 +14,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-
-
 def register(sub) -> None:
     p = sub.add_parser("mjcf", help="regenerate the MJCF files from Params")
     p.add_argument("--out", default=None, help="directory (default: ./mjcf)")

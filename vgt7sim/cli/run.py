@@ -60,8 +60,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-
-
 def register(sub) -> None:
     """The ``run`` subcommand's arguments."""
     p = sub.add_parser("run", help="run the case studies (with no arguments: both cases, every shipped controller; "

@@ -15,8 +15,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-
-
 def register(sub) -> None:
     p = sub.add_parser("view", help="replay a recorded run in MuJoCo's interactive viewer (needs a display)")
     p.add_argument("run_dir", help="a run directory written by `vgt7sim run`")

@@ -5,7 +5,7 @@ gains."""
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -133,6 +133,26 @@ class Controller(Protocol):
 
     def step(self, obs: Observation) -> Action:
         """The forces for one control period."""
+
+
+@runtime_checkable
+class LinearModel(Protocol):
+    """What ``vgt7sim analyze`` (:func:`vgt7sim.analysis.stability.analyze`) reads of a controller that declares its
+    own linear model: an optional protocol beside :class:`Controller` (a controller without it gets "no linear
+    model"). Each shipped controller has it; ``docs/extending/controller.md`` shows a user's.
+
+    - ``linear_variants()`` (required): the linear models to check, by name (``""`` for one), each a function
+      ``joint -> LinearJoint`` (:class:`vgt7sim.lti.LinearJoint`: input the measured ``[q, q-dot]`` of that joint,
+      output its commanded acceleration, the desired motion zero);
+    - ``linear_velocity_used(joint) -> (Cv, Dv)`` (optional): the velocity the controller's friction compensation is
+      evaluated at, ``Cv x + Dv y`` in that model's state ``x`` and input ``y`` (default: the measured velocity);
+    - ``kp`` (optional, 7 x 7): the position gains; their off-diagonal terms, which a per-joint model leaves out,
+      are named in the report;
+    - ``linear_note`` (optional, text): what the linear models do not cover, printed with the report.
+    """
+
+    def linear_variants(self) -> Mapping[str, Callable[[int], object]]:
+        """The linear models by name, each ``joint -> LinearJoint``."""
 
 
 #: Diagnostics every run directory records in its time series, with the value a controller

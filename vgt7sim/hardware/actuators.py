@@ -36,12 +36,16 @@ from vgt7sim.errors import HardwareError, ParameterError, guarded
 from vgt7sim.hardware.contract import PartInfo
 from vgt7sim.hardware.part import ActuatorStage, positive_per_joint
 from vgt7sim.lti import LinearJoint, delay_line, lag_step, lag_time_constant, static
+from vgt7sim.options import Option, within
+from vgt7sim.params import legs_and_twist
 
 #: The attributes of the actuated joints a stage may set in MuJoCo (a drive's reflected inertia, dry friction and
 #: added viscous friction; :meth:`~vgt7sim.hardware.profile.Hardware.mjcf_joint_attributes`).
 JOINT_ATTRIBUTES = frozenset({"armature", "frictionloss", "damping", "screw_stiffness", "screw_damping"})
 #: The longest computation delay [control periods]: the loop's linear model holds seven states per period of it.
 MAX_DELAY_PERIODS = 100
+#: The slowest force lag a drive may have [Hz]: below it the force never follows a command within a run.
+MIN_LAG_HZ = 1.0
 #: The MJCF attributes of an actuator whose applied force the plant computes in closed form (the limits and the
 #: first-order lag); any other that :data:`RECORDED_ATTRIBUTES` names, the plant reads from MuJoCo in every sub-step.
 CLOSED_FORM_ATTRIBUTES = frozenset({"forcelimited", "forcerange", "dyntype", "dynprm"})
@@ -118,6 +122,11 @@ class ComputationDelay(ActuatorStage):
 
     periods: int = 1
     uses_state: ClassVar[bool] = False
+    kind: ClassVar[str] = "computation-delay"
+    options: ClassVar[dict[str, Option]] = {
+        "delay_periods": Option(1, (int,), "control periods", "whole control periods of computation delay",
+                                check=within(1, MAX_DELAY_PERIODS)),
+    }
     _queue: deque = field(default_factory=deque, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -139,6 +148,10 @@ class ComputationDelay(ActuatorStage):
         self._queue.append(command)
         return self._queue.popleft()
 
+    @classmethod
+    def from_options(cls, delay_periods: int) -> ComputationDelay:
+        return cls(delay_periods)
+
     def describe(self) -> DelayInfo:
         return DelayInfo(delay_periods=self.periods)
 
@@ -153,6 +166,15 @@ class ForceLimit(ActuatorStage):
 
     limit: np.ndarray
     acts: ClassVar[str] = "substep"
+    kind: ClassVar[str] = "force-limit"
+    options: ClassVar[dict[str, Option]] = {
+        "leg_force_limit_N": Option(math.inf, (float,), "N", "most force of a leg", check=within(1e-300, 1e9)),
+        "twist_torque_limit_Nm": Option(math.inf, (float,), "N m", "most twist torque", check=within(1e-300, 1e9)),
+    }
+
+    @classmethod
+    def from_options(cls, leg_force_limit_N: float, twist_torque_limit_Nm: float) -> ForceLimit:
+        return cls(legs_and_twist(leg_force_limit_N, twist_torque_limit_Nm))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "limit", positive_per_joint("force limit", self.limit, "N, N m", "unlimited"))
@@ -167,10 +189,6 @@ class ForceLimit(ActuatorStage):
         return "ForceLimit([" + ", ".join(f"{x:g}" for x in self.limit) + "])"
 
 
-#: The slowest force lag a drive may have [Hz]: below it the force never follows a command within a run.
-MIN_LAG_HZ = 1.0
-
-
 @dataclass(frozen=True)
 class ForceLag(ActuatorStage):
     """A first-order lag from each actuator's command to its force, ``tau F' = F_cmd - F``, ``tau = 1 / (2 pi f)``
@@ -182,6 +200,17 @@ class ForceLag(ActuatorStage):
 
     bandwidth_hz: np.ndarray
     acts: ClassVar[str] = "substep"
+    kind: ClassVar[str] = "force-lag"
+    options: ClassVar[dict[str, Option]] = {
+        "leg_lag_hz": Option(math.inf, (float,), "Hz", "first-order force lag bandwidth of a leg",
+                             check=within(MIN_LAG_HZ, 1e9)),
+        "twist_lag_hz": Option(math.inf, (float,), "Hz", "first-order torque lag bandwidth of the twist",
+                               check=within(MIN_LAG_HZ, 1e9)),
+    }
+
+    @classmethod
+    def from_options(cls, leg_lag_hz: float, twist_lag_hz: float) -> ForceLag:
+        return cls(legs_and_twist(leg_lag_hz, twist_lag_hz))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "bandwidth_hz", positive_per_joint("force lag bandwidth", self.bandwidth_hz, "Hz",

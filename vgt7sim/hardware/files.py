@@ -64,7 +64,7 @@ from vgt7sim.hardware.actuators import (
 )
 from vgt7sim.hardware.drive import Drive, reflected_inertia
 from vgt7sim.hardware.motor import DriveMotor
-from vgt7sim.hardware.part import ActuatorStage, Sensor
+from vgt7sim.hardware.part import ActuatorStage, Sensor, shipped_kinds
 from vgt7sim.hardware.profile import Hardware
 from vgt7sim.hardware.sensors import VELOCITY_ESTIMATES, Encoders, IdealSensor
 from vgt7sim.options import resolve_options
@@ -79,7 +79,9 @@ PROFILE_DIR = Path(__file__).with_name("profiles")
 
 #: The hardware file's keys: section -> key -> what it is.
 HARDWARE_KEYS = {
-    "hardware": {"name": "the profile's name", "description": "one line"},
+    "hardware": {"name": "the profile's name", "description": "one line",
+                 "extends": "a profile's name or a .toml file (relative to this one) whose sections this file's complete "
+                            "or replace"},
     "sensor": {"kind": "ideal | encoders | FILE.py:Class", "leg_resolution_um": "linear encoder count on a leg [um]",
                "twist_counts_per_rev": "rotary encoder counts per revolution of the twist",
                "leg_noise_um": "RMS white noise on a leg [um]", "twist_noise_urad": "RMS white noise on the twist [urad]",
@@ -113,13 +115,22 @@ HARDWARE_KEYS = {
 
 
 def load_part(table: TomlTable, base: type, *, folder: Path, what: str) -> object:
-    """A user's part from its table: ``kind = "FILE.py:Class"`` (a path relative to ``folder``) or
-    ``"package.module:Class"``, its other keys the options the class declares."""
+    """A part from its table: a shipped one by its kind (``kind = "force-lag"``: :func:`~vgt7sim.hardware.part.
+    shipped_kinds`), or a user's, ``kind = "FILE.py:Class"`` (a path relative to ``folder``) or
+    ``"package.module:Class"``; its other keys the options the class declares, passed to its ``from_options`` (a
+    shipped part's: its file keys to its fields) or its constructor. One door for both."""
     ref = table.string("kind")
-    where, _, cls_name = ref.rpartition(":")
-    if where.endswith(".py") and not Path(where).expanduser().is_absolute():
-        ref = f"{folder / where}:{cls_name}"
-    cls = load_class(ref, what=what, error=HardwareFileError)
+    shipped = shipped_kinds(base)
+    if ref in shipped:
+        cls = shipped[ref]
+    elif not is_reference(ref):
+        raise table.fail(f"kind = {ref!r} is neither a shipped {what} ({', '.join(sorted(shipped))}) nor a class of "
+                         "your own (FILE.py:Class or package.module:Class)")
+    else:
+        where, _, cls_name = ref.rpartition(":")
+        if where.endswith(".py") and not Path(where).expanduser().is_absolute():
+            ref = f"{folder / where}:{cls_name}"
+        cls = load_class(ref, what=what, error=HardwareFileError)
     needed = ("reset", "measure") if base is Sensor else ("reset", "apply")
     if not all(callable(getattr(cls, m, None)) for m in needed):
         article = "an" if what[0] in "aeiou" else "a"
@@ -129,7 +140,8 @@ def load_part(table: TomlTable, base: type, *, folder: Path, what: str) -> objec
     given = {k: table.get(k) for k in table.keys() if k != "kind"}
     try:
         options = resolve_options(f"{what} {cls.__name__}", declared, given)
-        return cls(**options)
+        build = getattr(cls, "from_options", None)
+        return build(**options) if callable(build) else cls(**options)
     except ParameterError as exc:
         raise HardwareFileError(f"{table.name()}: {exc}") from None
     except Exception as exc:  # noqa: BLE001 - whatever a user's constructor raises, named
@@ -246,10 +258,43 @@ def _drive_from(table: TomlTable | None) -> tuple:
     return (() if motor is None else (motor,)) + (drive,)
 
 
+def _extended(doc: TomlTable, path: Path, seen: tuple[Path, ...] = ()) -> TomlTable:
+    """The file's tables on those of the profile it ``extends`` (``[hardware] extends = "industrial"`` or a file):
+    a section it gives is the base's with its keys set over them, or replaces the base's whole where it names
+    another ``kind``; ``[hardware]``'s name and description are its own."""
+    head = doc.data.get("hardware")
+    ref = head.get("extends") if isinstance(head, dict) else None
+    if ref is None:
+        return doc
+    if not isinstance(ref, str) or not ref.strip():
+        raise HardwareFileError(f"{doc.file}: [hardware] extends must be a profile's name or a .toml file, got {ref!r}")
+    if ref in _SHIPPED_NAMES:
+        base_path = None if ref == "ideal" else PROFILE_DIR / f"{ref}.toml"
+    elif ref.lower().endswith(".toml"):
+        base_path = (path.parent / ref).resolve()
+    else:
+        raise HardwareFileError(f"{doc.file}: [hardware] extends = {ref!r} is neither a shipped profile "
+                                f"({', '.join(sorted(_SHIPPED_NAMES))}) nor a .toml file")
+    if base_path is not None and base_path in seen:
+        raise HardwareFileError(f"{doc.file}: [hardware] extends {ref!r}, which extends this file again: a cycle")
+    base = {} if base_path is None else _extended(read_toml(base_path, what="hardware file", error=HardwareFileError),
+                                                  base_path, (*seen, path.resolve())).data
+    merged = {k: v for k, v in base.items() if k != "hardware"}
+    for section, value in doc.data.items():
+        old = merged.get(section)
+        if section == "hardware" or not (isinstance(value, dict) and isinstance(old, dict)) \
+                or value.get("kind", old.get("kind")) != old.get("kind"):
+            merged[section] = {k: v for k, v in value.items() if k != "extends"} if section == "hardware" else value
+        else:
+            merged[section] = {**old, **value}
+    return TomlTable(merged, "", HardwareFileError, file=doc.file)
+
+
 def read_hardware_file(path: Path) -> Hardware:
     """A hardware profile from a TOML file (see :func:`load_hardware`)."""
     doc = read_toml(path, what="hardware file", error=HardwareFileError)
     doc.check_keys(set(HARDWARE_KEYS))
+    doc = _extended(doc, path)
     head = doc.table("hardware", None)
     name = path.stem
     if head is not None:

@@ -34,7 +34,7 @@ from vgt7sim.hardware.contract import ACTS, PartInfo
 from vgt7sim.lti import LinearJoint
 from vgt7sim.options import Option
 
-__all__ = ["ActuatorStage", "Sensor", "Undescribed", "describe_part", "per_joint", "positive_per_joint"]
+__all__ = ["ActuatorStage", "Sensor", "Undescribed", "describe_part", "per_joint", "positive_per_joint", "shipped_kinds"]
 
 
 @dataclass(frozen=True)
@@ -49,8 +49,11 @@ class Undescribed(PartInfo):
 class _Part:
     """What every part has: a name, its options, a description and its linear model (defaults: nothing known)."""
 
-    #: The keys a hardware file may set (name -> Option), passed to the constructor.
+    #: The keys a hardware file may set (name -> Option), passed to the constructor (or to ``from_options``).
     options: ClassVar[Mapping[str, Option]] = {}
+    #: A shipped part's name in a hardware file (``[[actuator.stage]] kind = "force-lag"``; a user's part is named by
+    #: ``FILE.py:Class``): :func:`shipped_kinds` finds every part of ``vgt7sim.hardware`` that declares one.
+    kind: ClassVar[str | None] = None
     role: ClassVar[str] = "actuator"
     acts: ClassVar[str] = "period"
 
@@ -103,6 +106,25 @@ class ActuatorStage(_Part):
         return None
 
 
+def shipped_kinds(base: type) -> dict[str, type]:
+    """The shipped parts of ``base`` (:class:`Sensor` or :class:`ActuatorStage`) by ``kind``: every class of
+    ``vgt7sim.hardware``'s modules that declares one (a new shipped stage is one module, found here)."""
+    import importlib
+    import pkgutil
+
+    import vgt7sim.hardware as package
+
+    for info in pkgutil.iter_modules(package.__path__):
+        importlib.import_module(f"{package.__name__}.{info.name}")
+    out, todo = {}, list(base.__subclasses__())
+    while todo:
+        cls = todo.pop()
+        todo += cls.__subclasses__()
+        if cls.__module__.startswith("vgt7sim.hardware.") and cls.__dict__.get("kind"):
+            out[cls.__dict__["kind"]] = cls
+    return out
+
+
 def describe_part(part: object, role: str) -> PartInfo | None:
     """A part's description: its ``describe()``, or (a part without one) its class name only."""
     fn = getattr(part, "describe", None)
@@ -114,6 +136,13 @@ def describe_part(part: object, role: str) -> PartInfo | None:
         if info is not None and info.acts not in ACTS:
             raise ParameterError(f"hardware part {type(part).__name__}: acts must be one of {', '.join(ACTS)}, got "
                                  f"{info.acts!r}")
+        declared = getattr(part, "acts", None)
+        if info is not None and declared is not None and declared != info.acts:
+            raise ParameterError(f"hardware part {type(part).__name__}: it acts {declared!r} but its description "
+                                 f"{type(info).__name__} says {info.acts!r}; expected one value for both")
+        if info is not None and info.role != role:
+            raise ParameterError(f"hardware part {type(part).__name__}: it is a {role} but its description "
+                                 f"{type(info).__name__} says role {info.role!r}; expected {role!r}")
         return info
     return Undescribed(kind=type(part).__name__, role=role, acts=str(getattr(part, "acts", "period")))
 
