@@ -14,7 +14,7 @@ import pytest
 from vgt7sim import load_hardware
 from vgt7sim.errors import HardwareFileError, ParameterError
 from vgt7sim.hardware import ActuatorChain, ActuatorStage, Hardware, PartInfo
-from vgt7sim.hardware.part import shipped_kinds
+from vgt7sim.hardware.files import shipped_kinds
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "hardware"
 

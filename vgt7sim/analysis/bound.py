@@ -56,7 +56,7 @@ from vgt7sim.lti import (
     hardware_model,
     sampled_plant,
 )
-from vgt7sim.model.dynamics import DriveModel, DynamicsModel
+from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.sim.run import plan_run
 from vgt7sim.sim.spec import RunSpec
@@ -255,9 +255,8 @@ class Bound:
 def plant_model(spec: RunSpec) -> DynamicsModel:
     """The plant's own dynamics, as the bound sees it: the plant's parameters and its hardware's drive (what the
     plant is, not what the controller believes)."""
-    drive = spec.resolved.hardware.info().part("drive")
-    truth = None if drive is None else DriveModel(inertia=drive.reflected_inertia, viscous=drive.viscous,
-                                                  coulomb=drive.coulomb)
+    drive = spec.resolved.hardware.info().transmission
+    truth = None if drive is None else drive.model_terms()
     return DynamicsModel(spec.plant_params or Params.nominal(), spec.body_set, drive=truth)
 
 

@@ -153,7 +153,7 @@ def plant_against_model(spec: RunSpec, model) -> tuple[np.ndarray | None, np.nda
     plant_params = spec.plant_params or Params.nominal()
     model_params = spec.model_params or Params.nominal()
     m_model = model.terms(model_params.q_home, np.zeros(7), check=False).mass_matrix
-    drive = spec.resolved.hardware.info().part("drive")
+    drive = spec.resolved.hardware.info().transmission
     true_m = np.zeros(7) if drive is None else np.asarray(drive.reflected_inertia)
     true_b = np.zeros(7) if drive is None else np.asarray(drive.viscous)
     believed_m = np.zeros(7) if model.drive is None else model.drive.inertia
@@ -257,5 +257,5 @@ def analyze(spec: RunSpec) -> StabilityReport:
         note = " (the gains' off-diagonal terms are left out)"
     if getattr(ctl, "linear_note", ""):
         note += f" ({ctl.linear_note})"
-    note += screw_note(res.hardware.info().part("drive"), model, spec.model_params or Params.nominal(), period)
+    note += screw_note(res.hardware.info().transmission, model, spec.model_params or Params.nominal(), period)
     return StabilityReport(res.controller_name, res.hardware.name, period, tuple(joints), note=note, coupled=coupled)

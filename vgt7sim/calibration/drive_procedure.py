@@ -52,7 +52,7 @@ DRAWS = {"leg_inertia": (0.5, 10.0), "twist_inertia": (1e-3, 1e-2), "leg_viscous
 #: force limit, the motor's line, the drive being identified). Every stage whose linear model is its whole effect
 #: (``linear_exact``: a delay, a lag, a user's filter) is run by its model (:func:`applied_force`); a hardware with
 #: another stage is refused.
-MODELLED_STAGES = ("force-limit", "drive-motor", "drive")
+MODELLED_STAGES = ("force-limit", "drive-motor")
 #: The sensors whose readings the identification models (exact joints, or quantised encoders: a count's error is
 #: white noise to the fit); a hardware with another is refused.
 MODELLED_SENSORS = ("encoders",)

@@ -34,7 +34,7 @@ import numpy as np
 
 from vgt7sim.errors import HardwareError, ParameterError, guarded
 from vgt7sim.hardware.contract import PartInfo
-from vgt7sim.hardware.part import ActuatorStage, positive_per_joint
+from vgt7sim.hardware.part import ActuatorStage, Transmission, positive_per_joint
 from vgt7sim.lti import LinearJoint, delay_line, lag_step, lag_time_constant, static
 from vgt7sim.options import Option, within
 from vgt7sim.params import legs_and_twist
@@ -263,6 +263,8 @@ class ActuatorChain:
         self.parts = tuple(self.parts)
         seen_substep = None
         for p in self.parts:
+            if isinstance(p, Transmission):  # a drive given among the stages: the profile holds it as its transmission
+                continue
             if not (callable(getattr(p, "reset", None)) and callable(getattr(p, "apply", None))):
                 raise ParameterError(f"an actuator stage must have reset() and apply(t, command, q, qd), got {p!r}")
             acts = getattr(p, "acts", "period")
@@ -273,11 +275,12 @@ class ActuatorChain:
             elif seen_substep is not None:
                 raise ParameterError(f"actuator stage {p!r} acts once per control period and cannot follow "
                                      f"{seen_substep!r}, which acts in every plant sub-step")
-        self._per_period = [p for p in self.parts if getattr(p, "acts", "period") == "period"]
+        stages = [p for p in self.parts if not isinstance(p, Transmission)]
+        self._per_period = [p for p in stages if getattr(p, "acts", "period") == "period"]
         self._state = [_takes_state(p) for p in self._per_period]
         self.needs_state = any(s and getattr(p, "uses_state", True) for p, s in zip(self._per_period, self._state,
                                                                                      strict=True))
-        self._in_plant = [p for p in self.parts if getattr(p, "acts", "period") == "substep"
+        self._in_plant = [p for p in stages if getattr(p, "acts", "period") == "substep"
                           and not (callable(getattr(p, "mjcf_attributes", None)) and p.mjcf_attributes() is not None)]
 
     def reset(self) -> None:

@@ -28,8 +28,10 @@ _INF7 = (math.inf,) * 7
 
 #: Where a part acts: once per control period in the loop, or in every plant sub-step (in MuJoCo or the plant).
 ACTS = ("period", "substep")
-#: A part's role: between the plant's joints and the controller, or between the controller's command and the plant.
-ROLES = ("sensor", "actuator")
+#: A part's role: between the plant's joints and the controller (``sensor``), between the controller's command and
+#: the plant (``actuator``: a stage of the chain), or in the plant's joints themselves (``transmission``: a drive
+#: train, realised in MuJoCo on the actuated joints, adding its terms to the model).
+ROLES = ("sensor", "actuator", "transmission")
 
 
 @dataclass(frozen=True)
@@ -98,6 +100,11 @@ class HardwareInfo:
     @property
     def sensor(self) -> PartInfo | None:
         return next((p for p in self.parts if p.role == "sensor"), None)
+
+    @property
+    def transmission(self) -> PartInfo | None:
+        """The description of the drive train in the joints (role ``transmission``; None: rigid, ideal joints)."""
+        return next((p for p in self.parts if p.role == "transmission"), None)
 
     def _per_joint(self, field: str, combine, default: tuple[float, ...]) -> tuple[float, ...]:
         values = [np.asarray(getattr(p, field), dtype=float) for p in self.parts

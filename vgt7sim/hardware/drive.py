@@ -14,8 +14,9 @@ The drive acts inside MuJoCo (:meth:`Drive.mjcf_joint_attributes`); the force th
 the motor's force before the drive's inertia and friction take their share. A controller is told the drive
 (:class:`DriveInfo`), and what it does with it is its own: its model's M and C are not changed by this part (a
 controller that compensates the drive adds ``m`` to M's diagonal and the friction to C). Its linear model passes the
-command unchanged (:meth:`DriveInfo.linearize`): the drive changes the plant's joints, and the stability analysis
-sets the plant's reflected inertia and viscous friction against the model's (``vgt7sim analyze``).
+A transmission (:class:`~vgt7sim.hardware.part.Transmission`), it has no place in the command's chain: the drive changes
+the plant's joints, and the analyses take its terms (:meth:`DriveInfo.model_terms`) into the plant's model (the
+stability analysis sets them against the model's, ``vgt7sim analyze``; the bound's plant has them).
 """
 
 from __future__ import annotations
@@ -28,8 +29,8 @@ import numpy as np
 
 from vgt7sim.errors import ParameterError
 from vgt7sim.hardware.contract import PartInfo
-from vgt7sim.hardware.part import ActuatorStage, per_joint
-from vgt7sim.lti import LinearJoint, static
+from vgt7sim.hardware.part import Transmission, per_joint
+from vgt7sim.model.dynamics import DriveModel
 
 __all__ = ["Drive", "DriveInfo", "reflected_inertia"]
 
@@ -52,6 +53,7 @@ class DriveInfo(PartInfo):
     [N s/m, N m s/rad] and dry friction [N, N m] at the joint."""
 
     kind: ClassVar[str] = "drive"
+    role: ClassVar[str] = "transmission"
     acts: ClassVar[str] = "substep"
     reflected_inertia: tuple[float, ...] = (0.0,) * 7
     viscous: tuple[float, ...] = (0.0,) * 7
@@ -60,15 +62,14 @@ class DriveInfo(PartInfo):
     screw_damping: tuple[float, ...] = (0.0,) * 7
     encoder: str = "leg"
 
-    def linearize(self, period: float, substeps: int) -> tuple[LinearJoint, ...]:
-        """The command passes the drive unchanged: the drive is in the joints the loop integrates (the analysis
-        sets the plant's inertia and viscous friction against those the controller's model believes; the dry
-        friction, not linear, is left out)."""
-        return tuple(static(1.0) for _ in range(7))
+    def model_terms(self) -> DriveModel:
+        """What the drives add to a dynamics model's terms (reflected inertia, viscous and dry friction): the
+        plant's truth for the analyses, what a controller told of them believes."""
+        return DriveModel(inertia=self.reflected_inertia, viscous=self.viscous, coulomb=self.coulomb)
 
 
 @dataclass(frozen=True)
-class Drive(ActuatorStage):
+class Drive(Transmission):
     """The drive train of each joint, realised by MuJoCo on the actuated joints (module docstring).
 
     Attributes:
@@ -89,8 +90,6 @@ class Drive(ActuatorStage):
     screw_stiffness: object = 0.0
     screw_damping: object = 0.0
     encoder: str = "leg"
-    acts: ClassVar[str] = "substep"
-    uses_state: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
         for name in ("reflected_inertia", "viscous", "coulomb", "screw_stiffness", "screw_damping"):
@@ -109,9 +108,6 @@ class Drive(ActuatorStage):
         if self.encoder == "motor" and not self.screw_stiffness.any():
             raise ParameterError("drive: encoder = 'motor' reads the motor's side of a compliant screw, but every screw "
                                  "is rigid (screw_stiffness 0): give the legs' screw_stiffness, or encoder = 'leg'")
-
-    def mjcf_attributes(self) -> list[dict[str, str]]:
-        return [{} for _ in range(7)]  # realised on the joints (mjcf_joint_attributes), not on the actuators
 
     def mjcf_joint_attributes(self) -> list[dict[str, float]]:
         """MuJoCo's ``armature``, ``frictionloss`` and (added) ``damping`` of the seven actuated joints, and a leg's

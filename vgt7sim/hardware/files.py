@@ -64,14 +64,14 @@ from vgt7sim.hardware.actuators import (
 )
 from vgt7sim.hardware.drive import Drive, reflected_inertia
 from vgt7sim.hardware.motor import DriveMotor
-from vgt7sim.hardware.part import ActuatorStage, Sensor, shipped_kinds
+from vgt7sim.hardware.part import ActuatorStage, Sensor
 from vgt7sim.hardware.profile import Hardware
 from vgt7sim.hardware.sensors import VELOCITY_ESTIMATES, Encoders, IdealSensor
 from vgt7sim.options import resolve_options
 from vgt7sim.params import legs_and_twist
 from vgt7sim.plugins import is_reference, load_class
 
-__all__ = ["HARDWARE_KEYS", "PROFILES", "PROFILE_DIR", "load_hardware", "load_part", "read_hardware_file"]
+__all__ = ["HARDWARE_KEYS", "PROFILES", "PROFILE_DIR", "load_hardware", "load_part", "read_hardware_file", "shipped_kinds"]
 
 #: Where the shipped profiles' files are.
 PROFILE_DIR = Path(__file__).with_name("profiles")
@@ -114,10 +114,27 @@ HARDWARE_KEYS = {
 }
 
 
+def shipped_kinds(base: type) -> dict[str, type]:
+    """The shipped parts of ``base`` (:class:`~vgt7sim.hardware.part.Sensor` or
+    :class:`~vgt7sim.hardware.part.ActuatorStage`) by ``kind``: every class of this package's modules that declares
+    one (each module imported by name: a new shipped stage is one module, found here)."""
+    import importlib
+
+    for module in sorted(Path(__file__).parent.glob("*.py")):
+        if not module.stem.startswith("_"):
+            importlib.import_module(f"vgt7sim.hardware.{module.stem}")
+    out, todo = {}, list(base.__subclasses__())
+    while todo:
+        cls = todo.pop()
+        todo += cls.__subclasses__()
+        if cls.__module__.startswith("vgt7sim.hardware.") and cls.__dict__.get("kind"):
+            out[cls.__dict__["kind"]] = cls
+    return out
+
+
 def load_part(table: TomlTable, base: type, *, folder: Path, what: str) -> object:
-    """A part from its table: a shipped one by its kind (``kind = "force-lag"``: :func:`~vgt7sim.hardware.part.
-    shipped_kinds`), or a user's, ``kind = "FILE.py:Class"`` (a path relative to ``folder``) or
-    ``"package.module:Class"``; its other keys the options the class declares, passed to its ``from_options`` (a
+    """A part from its table: a shipped one by its kind (``kind = "force-lag"``: :func:`shipped_kinds`), or a
+    user's, ``kind = "FILE.py:Class"`` (a path relative to ``folder``) or ``"package.module:Class"``; its other keys the options the class declares, passed to its ``from_options`` (a
     shipped part's: its file keys to its fields) or its constructor. One door for both."""
     ref = table.string("kind")
     shipped = shipped_kinds(base)
@@ -307,13 +324,13 @@ def read_hardware_file(path: Path) -> Hardware:
     try:
         actuator = _actuator_from(doc.table("actuator", None), path.parent)
         drive = _drive_from(doc.table("drive", None))
-        if drive:
+        if drive and isinstance(drive[0], DriveMotor):  # the motor's voltage bounds the current loop's command, before
             stages = list(actuator.parts) if isinstance(actuator, ActuatorChain) else []
-            if isinstance(drive[0], DriveMotor):  # the motor's voltage bounds the current loop's command, before
-                at = next((i for i, p in enumerate(stages) if isinstance(p, ForceLimit | ForceLag)), len(stages))
-                stages.insert(at, drive[0])  # the drive's limit and lag (as MuJoCo filters the clipped command)
-            actuator = ActuatorChain((*stages, drive[-1]))
-        return Hardware(name=name, sensor=_sensor_from(doc.table("sensor", None), path.parent), actuator=actuator)
+            at = next((i for i, p in enumerate(stages) if isinstance(p, ForceLimit | ForceLag)), len(stages))
+            stages.insert(at, drive[0])  # the drive's limit and lag (as MuJoCo filters the clipped command)
+            actuator = ActuatorChain(tuple(stages))
+        return Hardware(name=name, sensor=_sensor_from(doc.table("sensor", None), path.parent), actuator=actuator,
+                        transmission=drive[-1] if drive else None)
     except ParameterError as exc:
         raise HardwareFileError(f"hardware file {path}: {exc}") from None
 

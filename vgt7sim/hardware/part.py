@@ -34,7 +34,7 @@ from vgt7sim.hardware.contract import ACTS, PartInfo
 from vgt7sim.lti import LinearJoint
 from vgt7sim.options import Option
 
-__all__ = ["ActuatorStage", "Sensor", "Undescribed", "describe_part", "per_joint", "positive_per_joint", "shipped_kinds"]
+__all__ = ["ActuatorStage", "Sensor", "Transmission", "Undescribed", "describe_part", "per_joint", "positive_per_joint"]
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,8 @@ class _Part:
     #: The keys a hardware file may set (name -> Option), passed to the constructor (or to ``from_options``).
     options: ClassVar[Mapping[str, Option]] = {}
     #: A shipped part's name in a hardware file (``[[actuator.stage]] kind = "force-lag"``; a user's part is named by
-    #: ``FILE.py:Class``): :func:`shipped_kinds` finds every part of ``vgt7sim.hardware`` that declares one.
+    #: ``FILE.py:Class``): :func:`vgt7sim.hardware.files.shipped_kinds` finds every part of ``vgt7sim.hardware``
+    #: that declares one.
     kind: ClassVar[str | None] = None
     role: ClassVar[str] = "actuator"
     acts: ClassVar[str] = "period"
@@ -106,23 +107,21 @@ class ActuatorStage(_Part):
         return None
 
 
-def shipped_kinds(base: type) -> dict[str, type]:
-    """The shipped parts of ``base`` (:class:`Sensor` or :class:`ActuatorStage`) by ``kind``: every class of
-    ``vgt7sim.hardware``'s modules that declares one (a new shipped stage is one module, found here)."""
-    import importlib
-    import pkgutil
+class Transmission(_Part):
+    """A transmission part: the drive train in the actuated joints themselves, which MuJoCo realises from the joints'
+    attributes (``mjcf_joint_attributes()``: seven dicts of ``armature``, ``frictionloss``, ``damping`` and the
+    screw's ``screw_stiffness``, ``screw_damping``). It has no place in the signal chain (its effect is in the plant,
+    which every analysis takes from the plant's model); its description says what it adds to a model's terms
+    (:meth:`~vgt7sim.hardware.drive.DriveInfo.model_terms`) and where a compliant joint is read (``encoder``)."""
 
-    import vgt7sim.hardware as package
+    role: ClassVar[str] = "transmission"
+    acts: ClassVar[str] = "substep"
 
-    for info in pkgutil.iter_modules(package.__path__):
-        importlib.import_module(f"{package.__name__}.{info.name}")
-    out, todo = {}, list(base.__subclasses__())
-    while todo:
-        cls = todo.pop()
-        todo += cls.__subclasses__()
-        if cls.__module__.startswith("vgt7sim.hardware.") and cls.__dict__.get("kind"):
-            out[cls.__dict__["kind"]] = cls
-    return out
+    def reset(self) -> None:
+        """Start a run (default: nothing to reset)."""
+
+    def mjcf_joint_attributes(self) -> list[dict[str, float]]:
+        raise NotImplementedError
 
 
 def describe_part(part: object, role: str) -> PartInfo | None:

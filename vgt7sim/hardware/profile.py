@@ -32,7 +32,7 @@ from vgt7sim.errors import ParameterError
 from vgt7sim.files import check_name
 from vgt7sim.hardware.actuators import JOINT_ATTRIBUTES, ActuatorChain, IdealActuator, merge_mjcf_attributes
 from vgt7sim.hardware.contract import HardwareInfo, PartInfo
-from vgt7sim.hardware.part import describe_part
+from vgt7sim.hardware.part import Transmission, describe_part
 from vgt7sim.hardware.sensors import Encoders, IdealSensor
 
 __all__ = ["Hardware"]
@@ -45,8 +45,7 @@ def _check_sensor(name: str, sensor: object) -> None:
 
 def _check_breakaway(name: str, info: HardwareInfo) -> None:
     """A drive's dry friction must be below its force limit: otherwise no command moves the joint."""
-    drive = info.part("drive")
-    coulomb = getattr(drive, "coulomb", None)
+    coulomb = getattr(info.transmission, "coulomb", None)
     if coulomb is None:
         return
     limit = np.asarray(info.force_limit, dtype=float)
@@ -61,31 +60,53 @@ def _check_breakaway(name: str, info: HardwareInfo) -> None:
 
 @dataclass(frozen=True)
 class Hardware:
-    """A hardware profile: the sensor and the actuator between the plant and the controller.
+    """A hardware profile: the sensor and the actuator between the plant and the controller, and the transmission in
+    the joints.
 
-    The loop copies both parts at the start of each run, so one profile serves any number of runs.
+    The loop copies the parts at the start of each run, so one profile serves any number of runs.
 
     Attributes:
         name: the profile's name (run labels carry it when it is not ``ideal``, and summaries record it).
         sensor: a :class:`~vgt7sim.hardware.part.Sensor` (or any object with ``reset(rng)`` and ``measure``).
         actuator: an :class:`~vgt7sim.hardware.part.ActuatorStage` or an
             :class:`~vgt7sim.hardware.actuators.ActuatorChain` of them (a lone stage is held as a chain of one).
+        transmission: a :class:`~vgt7sim.hardware.part.Transmission` (the drive train, realised in MuJoCo on the
+            joints), or None (rigid joints). A transmission given among the actuator's stages is taken out of the
+            chain and put here.
     """
 
     name: str = "ideal"
     sensor: object = field(default_factory=IdealSensor)
     actuator: object = field(default_factory=IdealActuator)
+    transmission: object = None
 
     def __post_init__(self) -> None:
         check_name("hardware", self.name)
         _check_sensor(self.name, self.sensor)
         act = self.actuator
+        if isinstance(act, Transmission):
+            act = ActuatorChain(())
         if not (callable(getattr(act, "reset", None)) and callable(getattr(act, "apply", None))):
             raise ParameterError(f"hardware {self.name}: the actuator must have reset() and apply(t, command, q, qd), "
                                  f"got {type(act).__name__}")
         if not isinstance(act, ActuatorChain | IdealActuator):
-            object.__setattr__(self, "actuator", ActuatorChain((act,)))
-        for part, role in [(self.sensor, "sensor"), *((s, "actuator") for s in self.stages)]:
+            act = ActuatorChain((act,))
+        given = [p for p in (act.parts if isinstance(act, ActuatorChain) else ()) if isinstance(p, Transmission)]
+        given += [self.actuator] if isinstance(self.actuator, Transmission) else []
+        if given:
+            if len(given) > 1 or self.transmission is not None:
+                raise ParameterError(f"hardware {self.name}: one transmission at most, got "
+                                     f"{[*given, *([self.transmission] if self.transmission is not None else [])]!r}")
+            object.__setattr__(self, "transmission", given[0])
+            stages = tuple(p for p in act.parts if not isinstance(p, Transmission)) \
+                if isinstance(act, ActuatorChain) else ()
+            act = ActuatorChain(stages) if stages else IdealActuator()
+        object.__setattr__(self, "actuator", act)
+        if self.transmission is not None and not isinstance(self.transmission, Transmission):
+            raise ParameterError(f"hardware {self.name}: the transmission must be a vgt7sim.hardware.Transmission, "
+                                 f"got {type(self.transmission).__name__}")
+        parts = [(self.sensor, "sensor"), *((s, "actuator") for s in self.stages)]
+        for part, role in parts + ([(self.transmission, "transmission")] if self.transmission is not None else []):
             info = describe_part(part, role)
             if info is not None and info.role != role:
                 raise ParameterError(f"hardware {self.name}: {type(part).__name__} describes itself as a "
@@ -94,8 +115,9 @@ class Hardware:
 
     @property
     def ideal(self) -> bool:
-        """Both parts ideal: the run records no measured series (they equal the true ones)."""
-        return isinstance(self.sensor, IdealSensor) and isinstance(self.actuator, IdealActuator)
+        """Both parts ideal (and no transmission): the run records no measured series (they equal the true ones)."""
+        return isinstance(self.sensor, IdealSensor) and isinstance(self.actuator, IdealActuator) \
+            and self.transmission is None
 
     @property
     def stages(self) -> tuple:
@@ -120,6 +142,10 @@ class Hardware:
             info = describe_part(stage, "actuator")
             if info is not None:
                 parts.append(info)
+        if self.transmission is not None:
+            info = describe_part(self.transmission, "transmission")
+            if info is not None:
+                parts.append(info)
         off = (0.0,) * 7 if believed_offset is None else tuple(float(x) for x in believed_offset)
         return HardwareInfo(name=self.name, parts=tuple(parts), believed_offset=off)
 
@@ -128,10 +154,11 @@ class Hardware:
         return merge_mjcf_attributes(self.stages)
 
     def mjcf_joint_attributes(self) -> list[dict[str, float]] | None:
-        """The attributes of the seven actuated joints that the stages realise in MuJoCo (a drive's ``armature``,
-        ``frictionloss``, added ``damping``; several stages: added up), None: none."""
+        """The attributes of the seven actuated joints that the transmission realises in MuJoCo (a drive's
+        ``armature``, ``frictionloss``, added ``damping``, its screw's give; a stage that declares some: added up),
+        None: none."""
         merged: list[dict[str, float]] | None = None
-        for stage in self.stages:
+        for stage in (*self.stages, *([self.transmission] if self.transmission is not None else [])):
             fn = getattr(stage, "mjcf_joint_attributes", None)
             attrs = fn() if callable(fn) else None
             if attrs is None:
@@ -150,7 +177,10 @@ class Hardware:
 
     def describe(self) -> dict[str, str]:
         """For the run's summary: the profile's name and its parts."""
-        return {"name": self.name, "sensor": repr(self.sensor), "actuator": repr(self.actuator)}
+        out = {"name": self.name, "sensor": repr(self.sensor), "actuator": repr(self.actuator)}
+        if self.transmission is not None:
+            out["transmission"] = repr(self.transmission)
+        return out
 
     # ------------------------------------------------------------------ changing parts
     def renamed(self, name: str) -> Hardware:
@@ -175,14 +205,16 @@ class Hardware:
         return self.changed_part(self.sensor, offset=offset)
 
     def find(self, cls: type) -> object | None:
-        """The first part (the sensor, then the stages) that is a ``cls``."""
-        return next((p for p in (self.sensor, *self.stages) if isinstance(p, cls)), None)
+        """The first part (the sensor, then the stages, then the transmission) that is a ``cls``."""
+        return next((p for p in (self.sensor, *self.stages, self.transmission) if isinstance(p, cls)), None)
 
     def with_part(self, old: object | None, new: object, *, at: int | None = None) -> Hardware:
-        """The profile with the part ``old`` (the sensor or a stage, by identity) replaced by ``new``; ``old`` None:
-        ``new`` inserted as a stage at index ``at`` (None: last)."""
+        """The profile with the part ``old`` (the sensor, a stage or the transmission, by identity) replaced by
+        ``new``; ``old`` None: ``new`` inserted as a stage at index ``at`` (None: last), or a transmission set."""
         if old is not None and old is self.sensor:
             return self.with_sensor(new)
+        if (old is not None and old is self.transmission) or (old is None and isinstance(new, Transmission)):
+            return dataclasses.replace(self, transmission=new)
         stages = list(self.stages)
         if old is None:
             stages.insert(len(stages) if at is None else at, new)
@@ -194,7 +226,10 @@ class Hardware:
         return dataclasses.replace(self, actuator=ActuatorChain(tuple(stages)))
 
     def without(self, stage: object) -> Hardware:
-        """The profile without the stage ``stage`` (by identity); the ideal actuator when none is left."""
+        """The profile without the stage ``stage`` or its transmission (by identity); the ideal actuator when no
+        stage is left."""
+        if stage is not None and stage is self.transmission:
+            return dataclasses.replace(self, transmission=None)
         if not any(s is stage for s in self.stages):
             raise ParameterError(f"hardware {self.name} has no stage {stage!r}; its stages: {self.actuator!r}")
         stages = tuple(s for s in self.stages if s is not stage)

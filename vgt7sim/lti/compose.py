@@ -47,6 +47,8 @@ def hardware_model(info, period: float, substeps: int | None) -> HardwareModel:
     period (None: the stages that act in the sub-steps are left to the plant's model, :func:`joint_plant`)."""
     sensor, per_period, per_substep, missing = None, [], [], []
     for part in info.parts:
+        if part.role == "transmission":  # in the plant's joints: the analyses take it into the plant's model
+            continue
         if part.role == "actuator" and part.acts == "substep" and substeps is None:
             continue
         lin = part.linearize(period, substeps if substeps is not None else 1)

@@ -113,8 +113,8 @@ class ClosedLoop:
         self.plant = Plant(spec.plant_params or Params.nominal(), spec.settings, actuators=attrs,
                            joints=hardware.mjcf_joint_attributes())
         self.tip = PlantTip(self.plant)
-        drive = hardware.info().part("drive")
-        self._motor_side = drive is not None and drive.encoder == "motor"  # encoders on the motors' side of the screws
+        drive = hardware.info().transmission
+        self._motor_side = getattr(drive, "encoder", "leg") == "motor"  # encoders on the motors' side of the screws
         params = spec.plant_params or Params.nominal()
         margin = spec.settings.runaway_joint_margin * (params.upper - params.lower)
         self._q_lo, self._q_hi = params.lower - margin, params.upper + margin

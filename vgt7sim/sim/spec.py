@@ -30,7 +30,7 @@ from vgt7sim.errors import (
 )
 from vgt7sim.files import NAME_LENGTH, check_name
 from vgt7sim.hardware import Hardware, load_hardware
-from vgt7sim.model.dynamics import BODY_SETS, DriveModel, DynamicsModel
+from vgt7sim.model.dynamics import BODY_SETS, DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.paths import TimeWindow, TipPath
 from vgt7sim.planning.planner import REDUNDANCIES, check_plan_size
@@ -212,7 +212,7 @@ def _check_screw_step(hardware, params: Params, settings: PlantSettings) -> None
     """Warn when a leg's screw rings too fast for the plant's loop constraints: its resonance ``sqrt(k / M_jj)``
     (the leg's own mass at home, the motor held) times the constraints' time constant above
     :data:`SCREW_STEP_LIMIT`, the plant then softer than the screw by the loops' own give."""
-    drive = hardware.info().part("drive")
+    drive = hardware.info().transmission
     stiffness = np.asarray(getattr(drive, "screw_stiffness", ()) or (0.0,), dtype=float)
     if not stiffness.any():
         return
@@ -243,10 +243,9 @@ def _task_path(task: Task) -> TipPath:
 
 def controller_model(spec: RunSpec) -> DynamicsModel:
     """The controller's dynamics model of a run: its parameters (``model_params``), its body set, and the drive
-    train its hardware tells it of (the believed profile's ``drive`` part: its M and C include it)."""
-    drive = spec.resolved.believed_hardware.info().part("drive")
-    believed = None if drive is None else DriveModel(inertia=drive.reflected_inertia, viscous=drive.viscous,
-                                                     coulomb=drive.coulomb)
+    train its hardware tells it of (the believed profile's transmission: its M and C include its terms)."""
+    drive = spec.resolved.believed_hardware.info().transmission
+    believed = None if drive is None else drive.model_terms()
     return DynamicsModel(spec.model_params or Params.nominal(), spec.body_set, drive=believed)
 
 
