@@ -134,8 +134,9 @@ def shipped_kinds(base: type) -> dict[str, type]:
 
 def load_part(table: TomlTable, base: type, *, folder: Path, what: str) -> object:
     """A part from its table: a shipped one by its kind (``kind = "force-lag"``: :func:`shipped_kinds`), or a
-    user's, ``kind = "FILE.py:Class"`` (a path relative to ``folder``) or ``"package.module:Class"``; its other keys the options the class declares, passed to its ``from_options`` (a
-    shipped part's: its file keys to its fields) or its constructor. One door for both."""
+    user's, ``kind = "FILE.py:Class"`` (a path relative to ``folder``) or ``"package.module:Class"``; its other keys
+    the options the class declares, passed to its ``from_options`` (a shipped part's: its file keys to its fields)
+    or its constructor. One door for both."""
     ref = table.string("kind")
     shipped = shipped_kinds(base)
     if ref in shipped:
