@@ -2,7 +2,7 @@
 together, as a user's controller (``--controller examples/controllers/lqg.py:CoupledLqg``).
 
 The design is the bound's (:mod:`vgt7sim.analysis.bound`) on the controller's own model at its home configuration:
-the exactly sampled plant of the seven joints coupled through the legs' friction (:mod:`vgt7sim.control.sampled`),
+the exactly sampled plant of the seven joints coupled through the legs' friction (:mod:`vgt7sim.lti.coupled`),
 its lag and delay (the queue in the state: a Smith predictor), a Kalman filter (current form) of the state and a
 drifting disturbance ``d`` from the counts, with the task's white force through ``M^-1 J^T``, and the LQR gain of the
 tip's error integrated over each period (Van Loan) against the force, each actuator's by its limit. It regulates

@@ -139,7 +139,7 @@ class Design:
         return -d - self.K @ (x - self.E @ d)
 
     def radius(self, plant) -> float:
-        """The spectral radius of this design's closed loop on ``plant`` (a :class:`~vgt7sim.control.sampled.Sampled`
+        """The spectral radius of this design's closed loop on ``plant`` (a :class:`~vgt7sim.lti.Sampled`
         of the same layout)."""
         n = self.n
         kz = np.hstack([-self.K, -np.eye(7) + self.K @ self.E])
@@ -218,7 +218,7 @@ COMMAND_WEIGHTS = tuple(10.0 ** -x for x in np.arange(6.0, 13.01, 0.25)[::-1])
 
 
 def period_gain(tau: float, period: float, weight: float) -> np.ndarray:
-    """One joint's LQR gain (its design model, :func:`~vgt7sim.control.linear.joint_plant`) for the cost
+    """One joint's LQR gain (its design model, :func:`~vgt7sim.lti.joint_plant`) for the cost
     ``int_0^T q(t)^2 dt + weight a^2 T`` per period (:func:`period_integral`)."""
     lag = tau > 0
     n = 3 if lag else 2

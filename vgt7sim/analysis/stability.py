@@ -8,7 +8,7 @@ measured positions, or that difference low-passed); the controller is its own li
 (``linear_variants()``: CFC's and SCM's ``-Kp q - Kv q-dot`` on the gains' diagonal, ``dob``'s time-delay
 estimate and filter, ``dob-hw``'s observer and predictor). The plant is integrated as MuJoCo integrates it, in
 the run's sub-steps, the loop composed from the hardware parts' own linear models
-(:func:`~vgt7sim.control.linear.compose_loop`): a continuous joint under the hold has no response at half the
+(:func:`~vgt7sim.lti.compose_loop`): a continuous joint under the hold has no response at half the
 control rate, MuJoCo's has a little, and a controller with much gain there diverges on it.
 What it leaves out: the encoders' quantization and noise (they do not change stability, only the error floor),
 the force limits (a limit bounds a runaway but cannot stabilise it), the coupling between joints and the task's
@@ -17,11 +17,10 @@ forces.
 For each joint it reports the closed loop's spectral radius (stable below 1), the frequency of its critical mode
 (the eigenvalue of largest modulus; the frequency at which an unstable run's oscillation grows), and the gain and
 phase margins of the loop broken at the controller's output. Then the seven joints together
-(:func:`coupled_loop`): the legs' viscous friction couples them, in the plant (``M^-1 C_f``, 491 1/s in its
-fastest direction, against 74-187 1/s on the diagonal) and in every controller's force, which compensates it at
-the velocity the controller uses, when the force acts; under a delay that compensation is stale. The coupled
-loop's spectral radius decides stable or not: the joints alone called dob-hw's 60 Hz design stable under two
-periods of delay, the coupled loop calls it unstable (1.063), as the run is. :func:`analyze` does it for a
+(:func:`coupled_loop`): the legs' viscous friction couples them, in the plant (``M^-1 C_f``) and in every
+controller's force, which compensates it at the velocity the controller uses, when the force acts; under a delay
+that compensation is stale. The coupled loop's spectral radius decides stable or not (``docs/results/hardware.md``:
+where the joints alone and the coupled loop disagree, and which the runs side with). :func:`analyze` does it for a
 :class:`~vgt7sim.RunSpec`; ``vgt7sim analyze`` prints it, and ``vgt7sim run`` warns before a run it calls
 unstable.
 """

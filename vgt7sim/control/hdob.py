@@ -10,7 +10,7 @@ disturbance, which diverges (``vgt7sim analyze`` predicts it).
 ``dob-hw`` models what its hardware does instead. Per joint, under computed force the plant is
 ``q'' = f + d``, ``tau f' = a - f`` (``tau``: the drive lag, 0 for none), ``d`` a constant disturbance
 acceleration, ``a`` the commanded acceleration applied D periods after it was computed
-(:func:`~vgt7sim.control.linear.joint_plant`, exact under the zero-order hold). Each period it
+(:func:`~vgt7sim.lti.joint_plant`, exact under the zero-order hold). Each period it
 
 1. **estimates** ``[q, v, f, d]`` from the measured positions (a steady-state Kalman filter in current form: white
    acceleration that no one can predict and should not be chased, a disturbance that drifts, the encoders' count
@@ -57,7 +57,7 @@ from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.options import Option, within
 
 #: The tracking frequencies [Hz] the design tries, fastest first, and the margins it keeps on the linear model of its
-#: loop (:func:`~vgt7sim.control.linear.loop_systems`, one joint alone). One joint alone is not the robot: the legs'
+#: loop (:func:`~vgt7sim.lti.loop_systems`, one joint alone). One joint alone is not the robot: the legs'
 #: viscous friction, which the force compensates at a velocity D periods old, couples the joints. Under two periods
 #: of delay with a true velocity the 60 Hz and 50 Hz designs, with 2.7 and 3.1 dB on a joint alone, diverge at about
 #: 248 Hz, as the coupled analysis (:func:`vgt7sim.analysis.stability.coupled_loop`) predicts; every design with

@@ -17,12 +17,7 @@ control step. Its fitness is a *prediction* of the tip error the candidate gains
 * Fitness: the Euclidean norm of the predicted tip errors over the horizon (sampled at
   1, 2, 4, ... periods, each weighted by the time it stands for).
 
-The horizon was 64 periods until ``experiments/scm_fitness_formulations.py`` ranked the formulations against
-the plant: 16 periods keeps the rank correlation with the plant's measure within 0.01 of 64's (0.961 against
-0.968 over 12 states; the worst state better, 0.940 against 0.928) at 0.41x the cost, and 8 periods loses it
-(0.79). In closed loop (``experiments/scm_online.py``, Case 2 with forces, 4 seeds) the shorter horizon also
-tracks better: RMS 0.195 mm against 0.235 mm, max 0.24 mm against 0.53 mm, largest leg force 290-350 N against
-460-990 N, in a run 3.5x shorter.
+Why 16 periods, measured against the plant: ``docs/results/ga.md`` ("The predictor's horizon").
 
 A one-step prediction cannot tell bounded gains apart (the gains move the error by
 ``T^2 Kp e / 2``, 0.25 % of it at Kp = 5000 and T = 1 ms); over a horizon comparable to the
@@ -352,11 +347,8 @@ class SwitchingControl(ComputedForceControl):
 
 
 class SmoothSwitchingControl(SwitchingControl):
-    """SCM whose forces stay bounded: the applied gains move 10 % of the way to the GA's choice each period.
-    Chosen with ``experiments/scm_smooth_tradeoff.py --seeds 3`` (Case 2 with forces, the GA's default horizon of
-    16 periods): the largest leg force falls from 290-350 N (SCM) to 111-112 N (1.13-1.17x CFC's) at SCM's RMS
-    error (0.195 mm). The force weight of the GA's fitness makes things worse at this horizon (a divergence at
-    1e-5 m/N alone; 135 N with blending 0.3, where blending 0.3 alone gets 139-165 N), so it is not used."""
+    """SCM whose forces stay bounded: the applied gains move ``blend`` (10 %) of the way to the GA's choice each
+    period; the blend and why the fitness's force weight is not used: ``docs/results/scm-smooth.md``."""
 
     name = "scm-smooth"
     options: ClassVar[dict[str, Option]] = {**SwitchingControl.options,

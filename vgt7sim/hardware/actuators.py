@@ -11,7 +11,7 @@
 The limits and the lag are written into the MJCF of the run's plant (:meth:`mjcf_attributes`), since MuJoCo
 models them where they act; the plant then reports the force it applied, averaged over each period, and whether a
 limit bound in it. Each is an :class:`~vgt7sim.hardware.part.ActuatorStage`: it describes itself (a
-:class:`~vgt7sim.control.hardware_info.PartInfo` of its fields) and its linear model is in that description
+:class:`~vgt7sim.hardware.contract.PartInfo` of its fields) and its linear model is in that description
 (the delay a shift register at the control rate; the limit the identity, below it; the lag ``f+ = r f + (1 - r) a``
 in every sub-step of ``h``, ``r = exp(-h / tau)``, its output the force at the sub-step's start, as
 ``filterexact`` applies it). :class:`ActuatorChain` joins stages in order: those acting once per period first,

@@ -7,7 +7,7 @@ A part, shipped or a user's own, is a small class (a dataclass is easiest) that 
   per period (``acts = "period"``, in the loop) or in every plant sub-step (``acts = "substep"``), seeing the true
   state of the seven joints it drives (``q``, ``qd`` (7,) [m, rad], [m/s, rad/s]): a DC motor's back-EMF, a dry
   friction, a current loop can be written as a stage;
-* ``describe()``: what a controller may know of the part, a :class:`~vgt7sim.control.hardware_info.PartInfo` of
+* ``describe()``: what a controller may know of the part, a :class:`~vgt7sim.hardware.contract.PartInfo` of
   its own fields (the single source of a controller's ``Setup.hardware``; nothing is dropped);
 * ``linearize(period, substeps)``: the part's own discrete-time linear model, from its description (the formula
   lives in the description class, so that a controller designing from its ``Setup`` and the analysis composing the
