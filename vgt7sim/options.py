@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -11,7 +12,7 @@ import numpy as np
 
 from vgt7sim.errors import ParameterError
 
-__all__ = ["Option", "resolve_options", "within"]
+__all__ = ["Option", "declared_options", "option", "resolve_options", "within"]
 
 
 @dataclass(frozen=True)
@@ -85,3 +86,24 @@ def resolve_options(owner: str, declared: Mapping[str, Option], given: Mapping[s
 def within(low: float, high: float) -> Callable[[object], str | None]:
     """An :class:`Option`'s ``check``: ``low <= x <= high``."""
     return lambda x: None if low <= x <= high else f"must be in [{low:g}, {high:g}]"
+
+
+def option(default: object, unit: str = "", doc: str = "", *, types: tuple[type, ...] | None = None,
+           check: Callable[[object], str | None] | None = None, choices: tuple | None = None):
+    """A dataclass field that is also an :class:`Option`: a part (or any class read by :func:`declared_options`)
+    declares a setting once, as ``bandwidth_hz: float = option(500.0, "Hz", "the loop's bandwidth", check=...)``;
+    its type is the default's unless ``types`` says."""
+    kinds = types if types is not None else ((float,) if isinstance(default, float) else (type(default),))
+    spec = Option(default, kinds, unit, doc, choices=choices, check=check)
+    return dataclasses.field(default=default, metadata={"option": spec})
+
+
+def declared_options(cls: type) -> dict[str, Option]:
+    """The options a class declares: its ``options`` mapping, and every dataclass field made by :func:`option`."""
+    out = dict(getattr(cls, "options", None) or {})
+    if dataclasses.is_dataclass(cls):
+        for f in dataclasses.fields(cls):
+            if "option" in f.metadata:
+                out.setdefault(f.name, f.metadata["option"])
+    return out
+

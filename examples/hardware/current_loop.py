@@ -24,9 +24,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from vgt7sim import Option, ParameterError, PartInfo
+from vgt7sim import ParameterError, PartInfo
 from vgt7sim.hardware import ActuatorStage, LinearJoint
 from vgt7sim.lti import lag_retention, lag_step, lag_time_constant
+from vgt7sim.options import option
 
 
 def _positive(x) -> str | None:
@@ -54,14 +55,11 @@ class CurrentLoop(ActuatorStage):
 
     acts: ClassVar[str] = "substep"
     uses_state: ClassVar[bool] = False
-    options: ClassVar[dict[str, Option]] = {
-        "bandwidth_hz": Option(500.0, (float,), "Hz", "the current loop's bandwidth", check=_positive),
-        "substep_s": Option(1e-4, (float,), "s", "the plant's sub-step (PlantSettings.timestep: set it with the plant's)",
-                            check=_positive),
-    }
 
-    bandwidth_hz: float = 500.0
-    substep_s: float = 1e-4
+    # each setting declared once: a field that is its option too (the hardware file's key, typed, with its unit)
+    bandwidth_hz: float = option(500.0, "Hz", "the current loop's bandwidth", check=_positive)
+    substep_s: float = option(1e-4, "s", "the plant's sub-step (PlantSettings.timestep: set it with the plant's)",
+                              check=_positive)
     _state: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:

@@ -101,3 +101,21 @@ class _SubstepStage(ActuatorStage):
 def test_a_part_whose_description_disagrees_on_where_it_acts_is_refused() -> None:
     with pytest.raises(ParameterError, match="it acts 'substep' but its description _PeriodInfo says 'period'"):
         Hardware(name="mixed", actuator=ActuatorChain((_SubstepStage(),))).info()
+
+
+def test_a_setting_declared_once_as_a_field_is_the_files_option(tmp_path) -> None:
+    """``examples/hardware/current_loop.py`` declares each setting once (``option()``: a field and its option): the
+    file's key is typed and checked by it, and the constructor gets it."""
+    from vgt7sim.options import declared_options
+
+    base = (EXAMPLES / "current_loop.toml").read_text().replace('name = "current_loop"', 'name = "cl2"')
+    stage = next(p for p in load_hardware(EXAMPLES / "current_loop.toml").stages if type(p).__name__ == "CurrentLoop")
+    assert set(declared_options(type(stage))) == {"bandwidth_hz", "substep_s"}
+    assert declared_options(type(stage))["bandwidth_hz"].unit == "Hz"
+    (tmp_path / "current_loop.py").write_text((EXAMPLES / "current_loop.py").read_text())
+    ok = load_hardware(_write(tmp_path, base.replace("bandwidth_hz = 500.0", "bandwidth_hz = 800")))
+    assert next(p for p in ok.stages if type(p).__name__ == "CurrentLoop").bandwidth_hz == 800.0
+    with pytest.raises(HardwareFileError, match="option bandwidth_hz must be > 0, got -1.0"):
+        load_hardware(_write(tmp_path, base.replace("bandwidth_hz = 500.0", "bandwidth_hz = -1.0"), "n.toml"))
+    with pytest.raises(HardwareFileError, match=r"option bandwidth_hz must be float \[Hz\], got 'fast'"):
+        load_hardware(_write(tmp_path, base.replace("bandwidth_hz = 500.0", 'bandwidth_hz = "fast"'), "s.toml"))

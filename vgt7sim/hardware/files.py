@@ -67,7 +67,7 @@ from vgt7sim.hardware.motor import DriveMotor
 from vgt7sim.hardware.part import ActuatorStage, Sensor
 from vgt7sim.hardware.profile import Hardware
 from vgt7sim.hardware.sensors import VELOCITY_ESTIMATES, Encoders, IdealSensor
-from vgt7sim.options import resolve_options
+from vgt7sim.options import declared_options, resolve_options
 from vgt7sim.params import legs_and_twist
 from vgt7sim.plugins import is_reference, load_class
 
@@ -154,7 +154,7 @@ def load_part(table: TomlTable, base: type, *, folder: Path, what: str) -> objec
         article = "an" if what[0] in "aeiou" else "a"
         raise HardwareFileError(f"{table.name('kind')}: {cls.__name__} is not {article} {what}: it must have "
                                 f"{' and '.join(needed)} (subclass vgt7sim.hardware.{base.__name__})")
-    declared = getattr(cls, "options", {})
+    declared = declared_options(cls)
     given = {k: table.get(k) for k in table.keys() if k != "kind"}
     try:
         options = resolve_options(f"{what} {cls.__name__}", declared, given)
