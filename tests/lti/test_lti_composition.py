@@ -157,10 +157,10 @@ def test_a_users_second_lag_raises_the_bound_as_the_hand_cascade_does() -> None:
         assert got[1] == pytest.approx(want[1], rel=1e-8), part  # the tip variance
         # the force use, from the Riccati gain near cheap control, is ill conditioned: to 3e-4 with the delay
         assert got[2] == pytest.approx(want[2], rel=1e-3), part
-    plain = bound(RunSpec(case=2, controller="dob-hw", forces=True, hardware="industrial"), points=2)
-    got = bound(RunSpec(case=2, controller="dob-hw", forces=True, hardware=user), points=2)
-    assert got.parts_um["sampling"] == plain.parts_um["sampling"]  # no stage: the same plant
-    assert got.parts_um["lag"] > 1.2 * plain.parts_um["lag"]  # the second lag: about 1.4 times the first's
+    plain, _ = _instants(load_hardware("industrial"))
+    assert _dual(iu, "sampling", budget, 1e-12) == _dual(plain, "sampling", budget, 1e-12)  # no stage: one plant
+    # the second lag raises the lag part's tip variance at this weight by more than half
+    assert _dual(iu, "lag", budget, 1e-12)[1] > 1.5 * _dual(plain, "lag", budget, 1e-12)[1]
 
 
 def test_the_identifications_applied_force_runs_the_users_stage_as_the_plant_does() -> None:
