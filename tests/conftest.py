@@ -72,3 +72,28 @@ def cli_error(main, argv: list[str], capsys) -> str:
     lines = [x for x in err.strip().splitlines() if x.startswith("vgt7sim:")]
     assert len(lines) == 1 and lines[-1] == err.strip().splitlines()[-1], err
     return lines[0]
+
+
+def loud_commands(hardware, periods: int = 60, seed: int = 2) -> tuple[np.ndarray, np.ndarray, int]:
+    """Case 2 on ``hardware`` driven ``periods`` control periods by random leg forces of up to 280 N (beyond a 200 N
+    limit often): the commands (N, 7), the force the plant recorded in each period (N, 7) and the run's sub-steps
+    per period (what the identification's applied force is held to)."""
+    from vgt7sim import RunSpec
+    from vgt7sim.control.base import Action
+    from vgt7sim.sim.loop import ClosedLoop
+    from vgt7sim.sim.run import plan_run
+
+    spec = RunSpec(case=2, controller="cfc", hardware=hardware, duration=0.08)
+    loop = ClosedLoop(spec, plan_run(spec))
+    rng = np.random.default_rng(seed)
+
+    class Loud:
+        def step(self, obs):
+            return Action(force=rng.uniform(-280.0, 280.0, 7) * np.array([1] * 6 + [0.0]))
+
+    commands, applied = [], []
+    for _ in range(periods):
+        step = loop.advance(Loud())
+        commands.append(step.action.force)
+        applied.append(step.applied)
+    return np.array(commands), np.array(applied), spec.settings.substeps

@@ -84,28 +84,13 @@ def test_fit_recovers_the_model_through_the_delay_and_the_filters():
 def test_applied_force_is_what_the_plant_applies():
     """The declared actuator (industrial's delay, 300 Hz lag and 200 N limit, saturated often) as the fit models it,
     against the force the plant records in each period, the two periods about each sample averaged."""
-    from vgt7sim.control.base import Action
+    from conftest import loud_commands
+
     from vgt7sim.lti import hardware_model
-    from vgt7sim.sim.loop import ClosedLoop
-    from vgt7sim.sim.run import plan_run
 
-    spec = RunSpec(case=2, controller="cfc", hardware="industrial", duration=0.08)
-    loop = ClosedLoop(spec, plan_run(spec))
-    rng = np.random.default_rng(2)
-
-    class Loud:
-        def step(self, obs):
-            return Action(force=rng.uniform(-280.0, 280.0, 7) * np.array([1] * 6 + [0.0]))
-
-    commands, applied = [], []
-    for _ in range(60):
-        step = loop.advance(Loud())
-        commands.append(step.action.force)
-        applied.append(step.applied)
-    commands, applied = np.array(commands), np.array(applied)
+    commands, applied, substeps = loud_commands("industrial")
     info = load_hardware("industrial").info()
-    stages = hardware_model(info, 1e-3, spec.settings.substeps)
-    model = applied_force(commands, stages, substeps=spec.settings.substeps, limit=info.force_limit)
+    model = applied_force(commands, hardware_model(info, 1e-3, substeps), substeps=substeps, limit=info.force_limit)
     centred = 0.5 * (applied[:-1] + applied[1:])
     assert (np.abs(applied[:, :6]) >= 199.999).any()  # the limit binds
     np.testing.assert_allclose(model[1:], centred, rtol=0, atol=1e-9)

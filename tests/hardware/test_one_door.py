@@ -115,7 +115,7 @@ def test_a_setting_declared_once_as_a_field_is_the_files_option(tmp_path) -> Non
     (tmp_path / "current_loop.py").write_text((EXAMPLES / "current_loop.py").read_text())
     ok = load_hardware(_write(tmp_path, base.replace("bandwidth_hz = 500.0", "bandwidth_hz = 800")))
     assert next(p for p in ok.stages if type(p).__name__ == "CurrentLoop").bandwidth_hz == 800.0
-    with pytest.raises(HardwareFileError, match="option bandwidth_hz must be > 0, got -1.0"):
+    with pytest.raises(HardwareFileError, match=r"option bandwidth_hz must be > 0, got -1\.0"):
         load_hardware(_write(tmp_path, base.replace("bandwidth_hz = 500.0", "bandwidth_hz = -1.0"), "n.toml"))
     with pytest.raises(HardwareFileError, match=r"option bandwidth_hz must be float \[Hz\], got 'fast'"):
         load_hardware(_write(tmp_path, base.replace("bandwidth_hz = 500.0", 'bandwidth_hz = "fast"'), "s.toml"))

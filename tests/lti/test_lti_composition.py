@@ -166,35 +166,20 @@ def test_a_users_second_lag_raises_the_bound_as_the_hand_cascade_does() -> None:
 def test_the_identifications_applied_force_runs_the_users_stage_as_the_plant_does() -> None:
     """The force the identification takes the actuator to apply (its stages' linear models, the user's current
     loop among them) against the force the plant records, with the limit binding."""
+    from conftest import loud_commands
+
     from vgt7sim.calibration.drive_fit import applied_force
-    from vgt7sim.control.base import Action
-    from vgt7sim.sim.loop import ClosedLoop
-    from vgt7sim.sim.run import plan_run
 
     hw = load_hardware(CURRENT_LOOP)
-    spec = RunSpec(case=2, controller="cfc", hardware=hw, duration=0.08)
-    loop = ClosedLoop(spec, plan_run(spec))
-    rng = np.random.default_rng(2)
-
-    class Loud:
-        def step(self, obs):
-            return Action(force=rng.uniform(-280.0, 280.0, 7) * np.array([1] * 6 + [0.0]))
-
-    commands, applied = [], []
-    for _ in range(60):
-        step = loop.advance(Loud())
-        commands.append(step.action.force)
-        applied.append(step.applied)
-    commands, applied = np.array(commands), np.array(applied)
+    commands, applied, substeps = loud_commands(hw)
     info = hw.info()
-    model = applied_force(commands, hardware_model(info, 1e-3, spec.settings.substeps), substeps=spec.settings.substeps,
-                          limit=info.force_limit)
+    model = applied_force(commands, hardware_model(info, 1e-3, substeps), substeps=substeps, limit=info.force_limit)
     centred = 0.5 * (applied[:-1] + applied[1:])
     assert (np.abs(applied[:, :6]) >= 199.999).any()  # the limit binds
     np.testing.assert_allclose(model[1:], centred, rtol=0, atol=1e-9)
     # the stage left out, the force is another: the identification would take the difference for the drive
-    without = applied_force(commands, hardware_model(load_hardware("industrial").info(), 1e-3, spec.settings.substeps),
-                            substeps=spec.settings.substeps, limit=info.force_limit)
+    without = applied_force(commands, hardware_model(load_hardware("industrial").info(), 1e-3, substeps),
+                            substeps=substeps, limit=info.force_limit)
     assert np.abs(without[1:] - centred).max() > 1.0
 
 
