@@ -134,22 +134,14 @@ def compose_loop(controllers: list[LinearJoint], hw: HardwareModel, joints: list
                 vu.append(la.matmul(cv, x) + la.matmul(dv, y))
         u = np.array(u)
         cmd = w if w is not None else (u if compensation is None else u + la.matmul(np.asarray(compensation), np.array(vu)))
-        a = [cmd[i][None, :] for i in range(n)]
-        for st, sl in zip(hw.period_stages, s_per, strict=True):
-            for i, j in enumerate(joints):
-                sys, x = st[j], s[sl[i]]
-                a[i], out[sl[i]] = la.matmul(sys.C, x) + la.matmul(sys.D, a[i]), la.matmul(sys.A, x) + la.matmul(sys.B, a[i])
+        a = _period_stages(hw, s, s_per, joints, [cmd[i][None, :] for i in range(n)], out)
         if plant is not None:
             if g is not None:
                 a = list(la.matmul(g, np.vstack(a))[:, None, :])
             for i, (ap, bp) in enumerate(plant):
                 out[s_p[i]] = la.matmul(ap, s[s_p[i]]) + la.matmul(bp, a[i])
             return out, u
-        xs = [[s[sl[i]] for i in range(n)] for sl in s_sub]
-        out[s_q], out[s_v] = _sub_steps(a, s[s_q], s[s_v], xs, hw.substep_stages, joints, substeps, h, k_imp, g)
-        for k, sl in enumerate(s_sub):
-            for i in range(n):
-                out[sl[i]] = xs[k][i]
+        _substep_plant(hw, s, (s_q, s_v), s_sub, joints, a, substeps, h, k_imp, out, g)
         return out, u
 
     a_cl = step(np.eye(big_n), None)[0]
@@ -158,6 +150,29 @@ def compose_loop(controllers: list[LinearJoint], hw: HardwareModel, joints: list
     cols, u = step(np.hstack([np.eye(big_n), np.zeros((big_n, 1))]),
                    np.hstack([np.zeros((1, big_n)), np.ones((1, 1))]))
     return a_cl, LinearJoint(cols[:, :big_n], cols[:, big_n:], u[:, :big_n], u[:, big_n:])
+
+
+def _period_stages(hw: HardwareModel, s: np.ndarray, s_per, joints, a: list[np.ndarray], out: np.ndarray,
+                   ) -> list[np.ndarray]:
+    """The commands ``a`` (one per joint) through the period stages, in order, their states (slices ``s_per`` of
+    ``s``) moved into ``out``: the commands that leave the last."""
+    for st, sl in zip(hw.period_stages, s_per, strict=True):
+        for i, j in enumerate(joints):
+            sys, x = st[j], s[sl[i]]
+            a[i], out[sl[i]] = la.matmul(sys.C, x) + la.matmul(sys.D, a[i]), la.matmul(sys.A, x) + la.matmul(sys.B, a[i])
+    return a
+
+
+def _substep_plant(hw: HardwareModel, s: np.ndarray, s_qv, s_sub, joints, a: list[np.ndarray], substeps: int,
+                   h: float, k_imp, out: np.ndarray, g=None, d=None) -> None:
+    """The joints (slices ``s_qv`` of ``s``) and the sub-step stages' states (``s_sub``) over one period of
+    :func:`_sub_steps`, written into ``out``."""
+    s_q, s_v = s_qv
+    xs = [[s[sl[i]] for i in range(len(joints))] for sl in s_sub]
+    out[s_q], out[s_v] = _sub_steps(a, s[s_q], s[s_v], xs, hw.substep_stages, joints, substeps, h, k_imp, g, d)
+    for k, sl in enumerate(s_sub):
+        for i in range(len(joints)):
+            out[sl[i]] = xs[k][i]
 
 
 def _sub_steps(a: list[np.ndarray], q: np.ndarray, v: np.ndarray, xs: list[list[np.ndarray]], stages, joints,
@@ -207,20 +222,12 @@ def open_plant(hw: HardwareModel, period: float, substeps: int | None, friction:
     w = np.hstack([np.zeros((7, big_n)), np.eye(7), np.zeros((7, 7))])
     d = np.hstack([np.zeros((7, big_n + 7)), np.eye(7)])
     out = np.zeros((big_n, cols))
-    a = [w[i][None, :] for i in range(7)]
-    for st, sl in zip(hw.period_stages, s_per, strict=True):
-        for j in range(7):
-            sys, x = st[j], s[sl[j]]
-            a[j], out[sl[j]] = la.matmul(sys.C, x) + la.matmul(sys.D, a[j]), la.matmul(sys.A, x) + la.matmul(sys.B, a[j])
+    a = _period_stages(hw, s, s_per, range(7), [w[i][None, :] for i in range(7)], out)
     if plant is not None:
         ap, bp, gp = plant
         out[s_p] = la.matmul(ap, s[s_p]) + la.matmul(bp, np.vstack(a)) + la.matmul(gp, d)
     else:
-        xs = [[s[sl[j]] for j in range(7)] for sl in s_sub]
-        out[s_q], out[s_v] = _sub_steps(a, s[s_q], s[s_v], xs, hw.substep_stages, range(7), substeps, h, k_imp, d=d)
-        for k, sl in enumerate(s_sub):
-            for j in range(7):
-                out[sl[j]] = xs[k][j]
+        _substep_plant(hw, s, (s_q, s_v), s_sub, range(7), a, substeps, h, k_imp, out, d=d)
     return out[:, :big_n], out[:, big_n:big_n + 7], out[:, big_n + 7:]
 
 
