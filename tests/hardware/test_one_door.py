@@ -56,6 +56,10 @@ def test_a_stage_by_kind_checks_its_options(tmp_path) -> None:
     with pytest.raises(HardwareFileError, match="kind = 'force-lagg' is neither a shipped actuator stage "
                                                 r"\(computation-delay, .*force-lag.*\) nor a class of your own"):
         load_hardware(unknown)
+    drive = _write(tmp_path, '[[actuator.stage]]\nkind = "drive"\n', "d.toml")
+    with pytest.raises(HardwareFileError, match=r"kind = 'drive' is the profile's transmission, not an actuator stage: "
+                                                r"give it as the \[drive\] section"):
+        load_hardware(drive)
 
 
 def test_a_file_extends_a_profile(tmp_path) -> None:

@@ -141,6 +141,9 @@ def load_part(table: TomlTable, base: type, *, folder: Path, what: str) -> objec
     shipped = shipped_kinds(base)
     if ref in shipped:
         cls = shipped[ref]
+    elif ref == "drive":
+        raise table.fail("kind = 'drive' is the profile's transmission, not an actuator stage: give it as the [drive] "
+                         "section (its keys: " + ", ".join(sorted(HARDWARE_KEYS["drive"])) + ")")
     elif not is_reference(ref):
         raise table.fail(f"kind = {ref!r} is neither a shipped {what} ({', '.join(sorted(shipped))}) nor a class of "
                          "your own (FILE.py:Class or package.module:Class)")
