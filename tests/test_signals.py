@@ -109,9 +109,10 @@ def test_run_in_process_inside_the_compiled_ga(tmp_path, sig) -> None:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_mismatch_with_its_pool_and_its_resume(tmp_path, sig) -> None:
     out = tmp_path / "study"
-    args = ["mismatch", "--factor", "friction", "--levels", "0:50:6", "--controllers", "cfc,dob", "--duration", "1.5",
+    args = ["mismatch", "--factor", "friction", "--levels", "0:50:6", "--controllers", "cfc,dob", "--duration", "2.5",
             "--workers", "2", "--out", str(out)]
-    rc, seconds, err, kids = _stop(args, "to run", sig, after=2.0)  # the study takes about 6 s on a fast machine
+    # 12 trials of 2.5 s: with 1.5 s trials the study once finished within the 2 s wait, under CI
+    rc, seconds, err, kids = _stop(args, "to run", sig, after=2.0)
     _check(rc, seconds, err, kids, sig)
     assert not list((out / "trials").glob(".*")), "a half-written trial file"
     done = len(list((out / "trials").glob("*.json")))
