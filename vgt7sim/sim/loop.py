@@ -145,6 +145,55 @@ class ClosedLoop:
         self._wire_actuator()
         self.force_model = res.task.force_model()
         self.forces_on = bool(self.spec.forces) and self.force_model is not None
+        make = getattr(res.task, "supervisor", None)
+        self.supervisor = make(self.model, self.spec.settings.control_period) if (
+            self.forces_on and callable(make)) else None
+        self._stop_t: float | None = None  # when the supervisor stopped the plan's clock (None: it runs)
+
+    # -- the plan's clock: as planned until a task's supervisor stops it ------------------------------------------
+
+    def plan_time(self, t: float) -> float:
+        """Where along the plan the reference is at loop time ``t`` [s]: ``t`` until the supervisor stops the feed,
+        then slowing smoothly to a hold over its ``stop_time``."""
+        if self._stop_t is None:
+            return t
+        tr = self.supervisor.stop_time
+        u = min(t - self._stop_t, tr)
+        x = u / tr
+        return self._stop_t + u - tr * (x**3 - 0.5 * x**4)
+
+    def _rate(self, t: float) -> tuple[float, float]:
+        """The plan clock's rate [-] and its derivative [1/s] at loop time ``t``."""
+        if self._stop_t is None:
+            return 1.0, 0.0
+        tr = self.supervisor.stop_time
+        x = min((t - self._stop_t) / tr, 1.0)
+        return 1.0 - (3 * x**2 - 2 * x**3), -(6 * x - 6 * x**2) / tr
+
+    def desired(self, k: int, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, q-dot, q-ddot, r)`` desired at sample k (loop time ``t``): the plan's samples, or with the clock
+        stopped the plan between its samples (cubic Hermite in q and r, linear in q-dot and q-ddot) at
+        :meth:`plan_time`, its rates scaled by the clock's."""
+        if self._stop_t is None:
+            return self._q[k], self._qd[k], self._qdd[k], self._r[k]
+        plan = self.plan
+        T = self.spec.settings.control_period
+        f = (self.plan_time(t) - plan.t[0]) / T
+        i = min(int(math.floor(f)), self._last - 1)
+        h = f - i
+        h00, h10, h01, h11 = 2 * h**3 - 3 * h**2 + 1, h**3 - 2 * h**2 + h, -2 * h**3 + 3 * h**2, h**3 - h**2
+        q = h00 * plan.q[i] + h10 * T * plan.qd[i] + h01 * plan.q[i + 1] + h11 * T * plan.qd[i + 1]
+        r = h00 * plan.r[i] + h10 * T * plan.rd[i] + h01 * plan.r[i + 1] + h11 * T * plan.rd[i + 1]
+        qd = (1 - h) * plan.qd[i] + h * plan.qd[i + 1]
+        qdd = (1 - h) * plan.qdd[i] + h * plan.qdd[i + 1]
+        rate, drate = self._rate(t)
+        return q, qd * rate, qdd * rate * rate + qd * drate, r
+
+    @property
+    def done(self) -> bool:
+        """Whether the supervisor has stopped the feed and the tool has held for its hold time (the run ends)."""
+        return self._stop_t is not None and self.plant.time >= (
+            self._stop_t + self.supervisor.stop_time + self.supervisor.hold_time - 1e-9)
 
     def get_state(self) -> LoopState:
         """A snapshot of everything a step depends on but the controller (see :class:`LoopState`)."""
@@ -201,8 +250,13 @@ class ClosedLoop:
         if self._observed is not None and self._observed[0] == k:
             return self._observed[1]
         q, qd = self.measure()
-        obs = Observation(t=self.plant.time, q=_read_only(q), qd=_read_only(qd), q_des=self._q[k], qd_des=self._qd[k],
-                          qdd_des=self._qdd[k], r_des=self._r[k])
+        if self._stop_t is None:
+            obs = Observation(t=self.plant.time, q=_read_only(q), qd=_read_only(qd), q_des=self._q[k],
+                              qd_des=self._qd[k], qdd_des=self._qdd[k], r_des=self._r[k])
+        else:
+            q_des, qd_des, qdd_des, r_des = (_read_only(x) for x in self.desired(k, self.plant.time))
+            obs = Observation(t=self.plant.time, q=_read_only(q), qd=_read_only(qd), q_des=q_des, qd_des=qd_des,
+                              qdd_des=qdd_des, r_des=r_des)
         self._observed = (k, obs)
         return obs
 
@@ -278,7 +332,11 @@ class ClosedLoop:
         applied = self.actuator.apply(t, force, plant.q, plant.qd) if self._needs_state else self.actuator.apply(t, force)
         if self.k == 0:
             plant.prime(applied)  # the drives start in a steady state (sim.actuators)
-        tool = self._tool_force(t) if self.forces_on else None
+        if self.supervisor is not None and self._stop_t is None:
+            s_t = self.plan_time(t)
+            if self.supervisor.update(t, s_t, obs.q, action.diagnostics):
+                self._stop_t = t + self.spec.settings.control_period  # the next reference slows from the next sample
+        tool = self._tool_force(self.plan_time(t)) if self.forces_on else None
         plant.step(applied, f_tip=None if tool is None else tool.force, substep=self._substep)
         self.k += 1
         self._check_runaway()

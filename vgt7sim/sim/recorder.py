@@ -112,6 +112,13 @@ class Recorder:
                 raise ControllerError(f"controller {self.name}: diagnostic {key!r} at t = {time_s:.6f} s must have "
                                       f"shape {spec.shape} ({spec.dtype}), got {value!r}") from exc
 
+    def truncate(self, n: int) -> None:
+        """Keep the first ``n`` samples of every series (a run its task's supervisor ended early)."""
+        for target in (self.series, self.timing):
+            for key, value in target.items():
+                if isinstance(value, np.ndarray) and value.ndim and len(value) > n:
+                    target[key] = value[:n].copy()
+
     def finish(self, n: int) -> None:
         """The last sample has no control period after it: the forces of the one before are held for the record."""
         if n > 1:

@@ -90,17 +90,31 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
     if spec.duration is not None:
         n = min(n, int(np.floor(spec.duration * rate + 1e-9)) + 1)
     model = loop.force_model
-    rec = Recorder(plan, n, loop.controller, tool_axis=res.holds_axis,
-                   task_series=getattr(model, "series", None) if model is not None else None,
+    supervisor = loop.supervisor
+    task_series = dict(getattr(model, "series", None) or {}) if model is not None else None
+    if supervisor is not None:
+        task_series = {**(task_series or {}), **supervisor.series}
+    rec = Recorder(plan, n, loop.controller, tool_axis=res.holds_axis, task_series=task_series,
                    hardware=not res.hardware.ideal, limits=plant.drives)
     start = time.perf_counter()
     last_report = start
     for k in range(n):
-        rec.record_true(k, plant, plan.r[k])
-        if k == n - 1:
+        if supervisor is None:
+            rec.record_true(k, plant, plan.r[k])
+        else:
+            q_des, qd_des, _, r_des = loop.desired(k, plant.time)
+            rec.series["q_des"][k], rec.series["qd_des"][k], rec.series["r_des"][k] = q_des, qd_des, r_des
+            rec.series["plan_time"][k] = loop.plan_time(plant.time)
+            rec.record_true(k, plant, r_des)
+        if k == n - 1 or loop.done:
             rec.record_measured(k, *loop.measure())
+            if k < n - 1:  # the supervisor ended the run early
+                n = k + 1
+                rec.truncate(n)
             break
         rec.act(k, loop.advance())
+        if supervisor is not None:
+            supervisor.record(rec.series, k)
         if progress is not None and time.perf_counter() - last_report > 1.0:
             last_report = time.perf_counter()
             progress((k + 1) / (n - 1), f"{spec.label}: t = {plant.time:.2f} s of {plan.t[n - 1]:.2f} s, "

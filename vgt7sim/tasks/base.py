@@ -131,6 +131,27 @@ class ForceModel(Protocol):
         ...
 
 
+@runtime_checkable
+class Supervisor(Protocol):
+    """What watches a run beside its controller and may stop the plan's clock (a task's, e.g. a drill stopped at
+    breakthrough). It reads what the controller reads and reports (its observation's joints, its diagnostics),
+    never the plant. Once :meth:`update` returns True the loop slows the reference to a hold along the plan over
+    ``stop_time`` [s], holds ``hold_time`` [s] and ends the run."""
+
+    series: Mapping[str, Diagnostic]
+    stop_time: float
+    hold_time: float
+
+    def update(self, t: float, plan_time: float, q: np.ndarray, diagnostics: Mapping[str, object]) -> bool:
+        """One control period at loop time ``t``, the reference at ``plan_time`` along the plan: True to stop (and
+        from then on)."""
+        ...
+
+    def record(self, series: Mapping[str, np.ndarray], k: int) -> None:
+        """Write its declared series at sample ``k``."""
+        ...
+
+
 @dataclass(frozen=True)
 class Column:
     """A column of a task's table: the metric ``key`` of its summary block, the header, and the decimals shown."""
@@ -192,6 +213,11 @@ class Task:
 
     def force_model(self) -> ForceModel | None:
         """A new force model for one run (None: no force on the tool)."""
+        return None
+
+    def supervisor(self, model, period: float) -> Supervisor | None:
+        """A new supervisor for one run that applies the task's forces (None: the plan runs as planned), given the
+        controller's dynamics model and the control period."""
         return None
 
     def metrics(self, series: Mapping[str, np.ndarray]) -> dict | None:

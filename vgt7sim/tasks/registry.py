@@ -29,7 +29,7 @@ from vgt7sim.tasks.path_task import PathFileTask
 
 DATA = Path(__file__).with_name("data")
 #: The shipped tasks: name -> task file.
-SHIPPED = {"drilling": DATA / "drilling.toml"}
+SHIPPED = {"drilling": DATA / "drilling.toml", "hard_bone": DATA / "hard_bone.toml"}
 #: The task kinds a TOML file may name: kind -> reader of its ``[task]`` table.
 KINDS: dict[str, Callable[[TomlTable, Path], Task]] = {"drilling": drilling_file.from_table}
 #: The tasks of the main job (``vgt7sim run`` with no arguments), after the case studies.

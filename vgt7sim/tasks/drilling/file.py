@@ -23,8 +23,10 @@ from vgt7sim.files import TomlTable
 from vgt7sim.planning.tool_axis import axis_from_tilt
 from vgt7sim.tasks.drilling.task import DrillingTask, Layer
 
-_SCALARS = [f.name for f in fields(DrillingTask) if f.init and f.name not in ("layers", "axis", "entry", "name", "case")]
-KEYS = {"kind", "name", "case", "entry", "axis", "tilt_deg", "azimuth_deg", "layers", *_SCALARS}
+_SCALARS = [f.name for f in fields(DrillingTask) if f.init and f.name not in ("layers", "axis", "entry", "name", "case",
+                                                                             "stop_on_breakthrough")]
+KEYS = {"kind", "name", "case", "entry", "axis", "tilt_deg", "azimuth_deg", "layers", "stop_on_breakthrough",
+        *_SCALARS}
 
 
 def from_table(table: TomlTable, path: Path) -> DrillingTask:
@@ -38,6 +40,8 @@ def from_table(table: TomlTable, path: Path) -> DrillingTask:
     for key in _SCALARS:
         if key in table:
             kw[key] = table.number(key)
+    if "stop_on_breakthrough" in table:
+        kw["stop_on_breakthrough"] = table.boolean("stop_on_breakthrough")
     for key in ("entry", "axis"):
         if key in table:
             kw[key] = table.vector(key, 3)

@@ -22,6 +22,13 @@ COLUMNS = (
     Column("max_leg_force_N", "max leg force [N]", 1),
 )
 
+#: The supervisor's columns (a task that stops its feed at breakthrough).
+SUPERVISED_COLUMNS = (
+    Column("detection_latency_ms", "detected after [ms]", 1),
+    Column("past_breakthrough_um", "stopped past breakthrough [um]", 1),
+    Column("feed_time_s", "feed time [s]", 2),
+    Column("feed_time_ratio", "feed time / constant feed's", 2),
+)
 
 #: Time after breakthrough over which the plunge is measured [s].
 PLUNGE_WINDOW = 0.3
@@ -85,6 +92,30 @@ def drilling_metrics(task: Task, series: Mapping[str, np.ndarray]) -> dict:
         speed = np.gradient(d, t)
         out.update(plunge_um=float(np.max((d[w] - d[k]) - (d_des[w] - d_des[k])) * 1e6),
                    plunge_speed_mm_s=float(np.max(speed[w]) * 1e3))
+    if "breakthrough_detected" in series:
+        out.update(supervised_metrics(task, series, d, out["breakthrough_s"]))
     return out
+
+
+def supervised_metrics(task, series: Mapping[str, np.ndarray], d: np.ndarray, breakthrough_s: float | None) -> dict:
+    """What the breakthrough supervisor did: when it called breakthrough (``detected_s``) and how long after the
+    tip reached the breakthrough depth (``detection_latency_ms``; negative: before it, a false call), how far the
+    tip went past the breakthrough depth in all (``past_breakthrough_um``), when the run ended (``ended_s``), and
+    what the feed's plan costs: its time to the planned depth (``feed_time_s``) against the constant feed's
+    (``feed_time_ratio``), and the whole plan's (``plan_time_s``, ``plan_time_ratio``)."""
+    t = series["t"]
+    hit = np.flatnonzero(series["breakthrough_detected"])
+    detected = float(t[hit[0]]) if hit.size else None
+    feed = task.phases["feed"]
+    feed_time = feed[1] - feed[0]
+    constant = task.constant_feed_time
+    whole = task.phases["retract"][1]
+    constant_whole = whole - feed_time + constant
+    return {"detected_s": detected,
+            "detection_latency_ms": None if detected is None or breakthrough_s is None
+            else (detected - breakthrough_s) * 1e3,
+            "past_breakthrough_um": float((d.max() - task.breakthrough_depth) * 1e6),
+            "ended_s": float(t[-1]), "feed_time_s": feed_time, "feed_time_ratio": feed_time / constant,
+            "plan_time_s": whole, "plan_time_ratio": whole / constant_whole}
 
 

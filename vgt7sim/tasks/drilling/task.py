@@ -48,7 +48,8 @@ from vgt7sim.errors import ParameterError
 from vgt7sim.planning.paths import PathSample, WithAxis, path_times
 from vgt7sim.planning.tool_axis import axis_from_tilt, check_axis
 from vgt7sim.tasks.base import Column, ForceStatistics, Overlay, Task, TipState, ToolForce
-from vgt7sim.tasks.drilling.metrics import COLUMNS, drilling_metrics
+from vgt7sim.tasks.drilling.feed import feed_pieces, feed_zones, pieces_at
+from vgt7sim.tasks.drilling.metrics import COLUMNS, SUPERVISED_COLUMNS, drilling_metrics
 
 #: Bounds of a task's values that no drilling reaches: the thrust [N] (also the disturbance's bound), the feed rate
 #: [m/s] and the spindle speed [rev/s] (60 000 rpm).
@@ -103,7 +104,26 @@ class DrillingTask(Task):
         lateral_ratio: lateral force over thrust [-].
         spindle_speed: [rev/s].
         eta: disturbance bound per axis [N].
+        feed_exponent: ``n`` of the thrust's law in the feed, ``F = c v_ref (v / v_ref)^n`` [-] (1: proportional,
+            the shipped task's; published cortical-bone data rise less than in proportion).
+        reference_feed: ``v_ref`` of that law [m/s] (the feed at which ``c v_ref`` is the thrust).
+        thrust_allowed: the most thrust the feed may ask [N] (0: no cap): in each layer the feed is slowed to the
+            feed at which the layer gives this thrust (:meth:`feed_zones`).
+        plunge_allowed: the plunge allowed at breakthrough [m] (0: the feed is not slowed there); with
+            ``plunge_per_newton`` it sets the feed over the window where the far cortex may end.
+        plunge_per_newton: the plunge per newton of thrust lost at breakthrough [m/N], of the robot and controller
+            that drill (measured: a run of the task at a known thrust; the task file says which).
+        breakthrough_uncertainty: the far cortex gives way within +- this of its nominal depth [m] (the layers'
+            thicknesses, each known only to within some tenths of a millimetre): the window the feed is slowed over.
+        stop_on_breakthrough: a supervisor watches the controller's disturbance estimate and stops the feed
+            where the thrust drops (:class:`~vgt7sim.tasks.drilling.supervisor.BreakthroughStop`).
+        detection_drop: the share of the thrust, as estimated, whose loss within the window calls breakthrough [-].
     """
+
+    @property
+    def columns(self) -> tuple[Column, ...]:  # type: ignore[override]
+        """The drilling table's columns, and the supervisor's where the task has one."""
+        return COLUMNS + (SUPERVISED_COLUMNS if self.stop_on_breakthrough else ())
 
     name: str = "drilling"
     case: int = 2
@@ -123,15 +143,26 @@ class DrillingTask(Task):
     lateral_ratio: float = 0.1
     spindle_speed: float = 1000.0 / 60.0
     eta: float = 1.0
+    feed_exponent: float = 1.0
+    reference_feed: float = 1.0e-3
+    thrust_allowed: float = 0.0
+    plunge_allowed: float = 0.0
+    plunge_per_newton: float = 0.0
+    breakthrough_uncertainty: float = 0.0
+    stop_on_breakthrough: bool = False
+    detection_drop: float = 0.5
     _phase_times: tuple[float, ...] = field(init=False, repr=False, compare=False)
-    columns: ClassVar[tuple[Column, ...]] = COLUMNS
+    _feed_plan: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "axis", tuple(float(x) for x in check_axis(self.axis, "drilling axis")))
         for name in ("start_distance", "standoff", "approach_time", "feed_rate", "ramp_time", "depth", "dwell",
-                     "retract_time", "point_length", "cap", "lateral_ratio", "spindle_speed", "eta"):
+                     "retract_time", "point_length", "cap", "lateral_ratio", "spindle_speed", "eta", "feed_exponent",
+                     "reference_feed", "thrust_allowed", "plunge_allowed", "plunge_per_newton",
+                     "breakthrough_uncertainty", "detection_drop"):
             x = getattr(self, name)
-            positive = name not in ("dwell", "lateral_ratio", "eta", "standoff", "cap")
+            positive = name not in ("dwell", "lateral_ratio", "eta", "standoff", "cap", "thrust_allowed",
+                                    "plunge_allowed", "plunge_per_newton", "breakthrough_uncertainty")
             if not (isinstance(x, int | float) and math.isfinite(x) and (x > 0 if positive else x >= 0)):
                 raise ParameterError(f"drilling task {name} must be a finite number {'> 0' if positive else '>= 0'}, "
                                      f"got {x!r}")
@@ -146,7 +177,19 @@ class DrillingTask(Task):
                                ("spindle_speed", MAX_SPINDLE_SPEED, "rev/s"), ("eta", MAX_THRUST, "N")):
             if getattr(self, name) > hi:
                 raise ParameterError(f"drilling task {name} must be at most {hi:g} [{unit}], got {getattr(self, name)!r}")
-        peak = self.feed_rate * max(layer.thrust_coefficient for layer in self.layers)
+        if not isinstance(self.stop_on_breakthrough, bool):
+            raise ParameterError(f"drilling task stop_on_breakthrough must be true or false, got "
+                                 f"{self.stop_on_breakthrough!r}")
+        if not (0.5 <= self.feed_exponent <= 1.5):
+            raise ParameterError(f"drilling task feed_exponent must be in [0.5, 1.5] (published bone: 0.8-1), got "
+                                 f"{self.feed_exponent!r}")
+        if not self.detection_drop < 1.0:
+            raise ParameterError(f"drilling task detection_drop must be a share in (0, 1), got {self.detection_drop!r}")
+        if (self.plunge_allowed > 0) != (self.plunge_per_newton > 0):
+            raise ParameterError("drilling task: plunge_allowed and plunge_per_newton go together (the allowed plunge "
+                                 "and the robot's plunge per newton set the breakthrough feed); got "
+                                 f"{self.plunge_allowed!r} and {self.plunge_per_newton!r}")
+        peak = self.thrust_law(self.feed_rate) * max(layer.thrust_coefficient for layer in self.layers)
         if peak > MAX_THRUST:
             raise ParameterError(f"the drilling task's thrust reaches {peak:.4g} N (feed_rate x the largest "
                                  f"thrust_coefficient); at most {MAX_THRUST:g} N is taken, well past what surgical "
@@ -164,7 +207,14 @@ class DrillingTask(Task):
             raise ParameterError(f"the feed ({feed:g} m from the standoff to the depth) is shorter than its ramps "
                                  f"take (feed_rate * ramp_time = {self.feed_rate * self.ramp_time:g} m)")
         t1 = self.approach_time
-        t2 = t1 + feed / self.feed_rate + self.ramp_time
+        zones = self.feed_zones()
+        if len(zones) == 1:
+            t2 = t1 + feed / self.feed_rate + self.ramp_time
+            object.__setattr__(self, "_feed_plan", ())
+        else:
+            pieces = feed_pieces(zones, -self.standoff, self.depth, self.ramp_time, t1)
+            t2 = pieces[-1][0] + pieces[-1][1]
+            object.__setattr__(self, "_feed_plan", pieces)
         t3 = t2 + self.dwell
         object.__setattr__(self, "_phase_times", (0.0, t1, t2, t3, t3 + self.retract_time))
 
@@ -208,6 +258,11 @@ class DrillingTask(Task):
             d[m] = x0 + (x1 - x0) * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
             v[m] = (x1 - x0) * (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / T
             a[m] = (x1 - x0) * (60 * tau - 180 * tau**2 + 120 * tau**3) / T**2
+        if self._feed_plan:
+            m = (t > t1) & (t < t2)
+            d[m], v[m], a[m] = pieces_at(self._feed_plan, t[m], self.ramp_time)
+            d[(t >= t2) & (t < t3)] = self.depth
+            return d, v, a
         vf, tr = self.feed_rate, self.ramp_time
         m = (t > t1) & (t < t2)
         u = t[m] - t1
@@ -226,6 +281,18 @@ class DrillingTask(Task):
     def path(self) -> WithAxis:
         """The tip path with the axis held: what the planner follows."""
         return WithAxis(_AxialPath(self), self.axis)
+
+    def supervisor(self, model, period: float):
+        """The supervisor that stops the feed at breakthrough (``stop_on_breakthrough``), or None."""
+        if not self.stop_on_breakthrough:
+            return None
+        from vgt7sim.tasks.drilling.supervisor import BreakthroughStop
+
+        return BreakthroughStop(self, model, period)
+
+    def planned_depth(self, t: float) -> float:
+        """The planned depth at plan time ``t`` [m]."""
+        return float(self.profile(np.array([t]))[0][0])
 
     def force_model(self) -> DrillingForces:
         return DrillingForces(self)
@@ -258,7 +325,47 @@ class DrillingTask(Task):
             if inside > 0.0:
                 total += layer.thrust_coefficient * inside
             top = bottom
-        return feed * total / self.point_length
+        return self.thrust_law(feed) * total / self.point_length
+
+    def thrust_law(self, feed: float) -> float:
+        """The feed's part of the thrust, ``v`` (``feed_exponent`` 1) or ``v_ref (v / v_ref)^n`` [m/s]."""
+        if self.feed_exponent == 1.0:
+            return feed
+        return self.reference_feed * (feed / self.reference_feed) ** self.feed_exponent
+
+    def feed_for(self, thrust: float, coefficient: float) -> float:
+        """The feed [m/s] at which a layer of ``coefficient`` [N/(m/s)] gives ``thrust`` [N] (the law inverted)."""
+        x = thrust / coefficient
+        return x if self.feed_exponent == 1.0 else self.reference_feed * (x / self.reference_feed) ** (
+            1.0 / self.feed_exponent)
+
+    @property
+    def breakthrough_window(self) -> tuple[float, float] | None:
+        """The depths between which the far cortex may give way [m]: the breakthrough depth +- the layers' summed
+        thickness uncertainty; None where the feed is not slowed for it."""
+        if not self.plunge_allowed > 0:
+            return None
+        spread = self.breakthrough_uncertainty
+        return (self.breakthrough_depth - spread, self.through_depth + spread)
+
+    @property
+    def breakthrough_feed(self) -> float:
+        """The feed over the breakthrough window [m/s]: the feed whose thrust in the far cortex, lost at once, plunges
+        ``plunge_allowed`` at ``plunge_per_newton`` (the feed rate where there is no window)."""
+        if not self.plunge_allowed > 0:
+            return self.feed_rate
+        step = self.plunge_allowed / self.plunge_per_newton
+        return min(self.feed_rate, self.feed_for(step, self.layers[-1].thrust_coefficient))
+
+    def feed_zones(self) -> tuple[tuple[float, float], ...]:
+        """The feed's plan over depth: ``(from depth [m], feed [m/s])`` each (:func:`~vgt7sim.tasks.drilling.feed.
+        feed_zones`); one zone: the constant feed of the shipped task."""
+        return feed_zones(self)
+
+    @property
+    def constant_feed_time(self) -> float:
+        """How long the feed takes at the constant feed rate [s] (what slowing it costs is against this)."""
+        return (self.depth + self.standoff) / self.feed_rate + self.ramp_time
 
 
 @dataclass(frozen=True)
@@ -300,6 +407,18 @@ class DrillingForces:
         lateral = task.lateral_ratio * thrust * (math.cos(phase) * self._e1 + math.sin(phase) * self._e2)
         return ToolForce(-thrust * self._a + lateral + rng.uniform(-task.eta, task.eta, 3), {"thrust": thrust})
 
+    def expected(self, t: np.ndarray, rd: np.ndarray | None = None) -> np.ndarray:
+        """The thrust along the plan (N, 3) [N]: at the planned depth and the commanded feed, against the axis (the
+        force a plan must push; the lateral force turns with the bit, :meth:`bounded`, and the draw is random)."""
+        d, v, _ = self.task.profile(t)
+        thrust = np.array([self.task.thrust(float(x), float(y)) for x, y in zip(d, v, strict=True)])
+        return -thrust[:, None] * self._a
+
+    def bounded(self, t: np.ndarray) -> np.ndarray:
+        """The lateral force's amplitude along the plan (N,) [N]: ``lateral_ratio`` times the planned thrust, of
+        a direction that turns with the bit."""
+        return self.task.lateral_ratio * np.abs(self.expected(t) @ self._a)
+
     def statistics(self) -> ForceStatistics:
         """The uniform draw's variance ``eta^2 / 3`` per axis, and the thrust vanishing at breakthrough along the
         axis: a controller that does not model the plate does not see it coming (the whole thrust), one that knows
@@ -317,3 +436,4 @@ def frame_along(axis: np.ndarray) -> np.ndarray:
     e1 = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
     e1 = e1 / la.norm(e1)
     return np.column_stack((e1, np.cross(axis, e1), axis))
+

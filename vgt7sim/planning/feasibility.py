@@ -1,0 +1,241 @@
+"""Whether a plan fits its drives, from the controller's model alone, before anything runs.
+
+Along a joint plan, each actuator must deliver
+
+    F_req(t) = M(q) q-ddot + C(q, q-dot) - J^T(q) f_exp(t)                     (eqs 15-16, the told drive in M, C)
+
+with ``f_exp`` the task's deterministic force on the tool (the cutting force, a payload), and on top
+of it the headroom its feedback needs:
+
+    margin_i(t) = 3 sigma_i(t) + A(t) |J_i(q)| + F_c,i (1 - |tanh(q-dot_i / v_c)|) + reserve F_lim,i
+
+``sigma_i`` the standard deviation of the task's random force mapped to the joint (``sqrt(sum_a J_ai^2 var_a)``),
+``A`` the amplitude of a bounded force of unknown direction (a lateral force turning with a spindle),
+``F_c`` the dry friction the smooth model leaves out near rest (the drive may need all of its breakaway force
+there) and ``reserve`` a stated fraction of each actuator's force limit kept for the controller's own corrections
+(:data:`DEFAULT_RESERVE`). What the hardware gives at the joint's speed is the least of its force limit and its
+motor's torque-speed line (:mod:`vgt7sim.hardware.motor`):
+
+    lo_i(q-dot) = max(-F_lim,i, F_min,i(q-dot_i)),    hi_i(q-dot) = min(F_lim,i, F_max,i(q-dot_i)),
+
+and the headroom is ``min(hi - F_req, F_req - lo) - margin``. A plan is *feasible* when its least headroom is
+>= 0 at every sample and joint; the report says where it is least and which limit binds there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vgt7sim.errors import ParameterError
+from vgt7sim.model.dynamics import COULOMB_VELOCITY, DynamicsModel
+from vgt7sim.params import ACTUATED_NAMES
+
+#: The share of each actuator's force limit kept for the controller's corrections [-] (the default rule).
+DEFAULT_RESERVE = 0.10
+#: How many standard deviations of the task's random force a plan must leave room for [-].
+SIGMAS = 3.0
+
+
+@dataclass(frozen=True)
+class ForceEnvelope:
+    """The task's force on the tool along a plan, as the feasibility check takes it (never seen by a controller).
+
+    Attributes:
+        expected: the deterministic force (N, 3) [N] in {0}.
+        variance: the variance of the random force per axis of {0} (3,) [N^2].
+        bounded: the amplitude of a bounded force of any direction (N,) [N] (0: none).
+    """
+
+    expected: np.ndarray
+    variance: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    bounded: np.ndarray | None = None
+
+    @classmethod
+    def none(cls, n: int) -> ForceEnvelope:
+        """No force on the tool over ``n`` samples."""
+        return cls(expected=np.zeros((n, 3)))
+
+
+@dataclass(frozen=True)
+class DriveLimits:
+    """What the hardware gives each actuator (7,) each: the force limit [N, N m] (inf: none) and, where the drives
+    have a motor, its torque-speed line (``force_constant`` ``k_t G`` [N/A, N m/A], ``resistance`` [ohm],
+    ``voltage`` [V]; None: no motor line)."""
+
+    force_limit: np.ndarray
+    force_constant: np.ndarray | None = None
+    resistance: float = 1.0
+    voltage: float = 0.0
+    coulomb: np.ndarray = field(default_factory=lambda: np.zeros(7))
+
+    @classmethod
+    def of(cls, info) -> DriveLimits:
+        """The limits a :class:`~vgt7sim.hardware.contract.HardwareInfo` describes (its force limits, its drive
+        motors' line, its drive train's dry friction)."""
+        motor = info.part("drive-motor")
+        drive = info.transmission
+        coulomb = np.asarray(getattr(drive, "coulomb", (0.0,) * 7), dtype=float)
+        if motor is None:
+            return cls(force_limit=np.asarray(info.force_limit, dtype=float), coulomb=coulomb)
+        return cls(force_limit=np.asarray(info.force_limit, dtype=float),
+                   force_constant=np.asarray(motor.force_constant, dtype=float), resistance=float(motor.resistance_ohm),
+                   voltage=float(motor.supply_voltage_V), coulomb=coulomb)
+
+    @property
+    def limited(self) -> bool:
+        """Whether any actuator has a limit at all."""
+        return bool(np.isfinite(self.force_limit).any()) or self.force_constant is not None
+
+    def bounds(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(lo, hi, motor_binds)`` at the joint speeds ``qd`` (N, 7): the least and most force [N, N m], and where
+        the motor's line, not the force limit, sets the side that binds first (N, 7) bool per side as (lo, hi)."""
+        lim = np.broadcast_to(self.force_limit, qd.shape)
+        lo, hi = -lim, lim.copy()
+        motor_lo = np.zeros(qd.shape, dtype=bool)
+        motor_hi = np.zeros(qd.shape, dtype=bool)
+        if self.force_constant is not None:
+            k = self.force_constant
+            m_lo = -k * (self.voltage + k * qd) / self.resistance
+            m_hi = k * (self.voltage - k * qd) / self.resistance
+            motor_lo, motor_hi = m_lo > lo, m_hi < hi
+            lo, hi = np.maximum(lo, m_lo), np.minimum(hi, m_hi)
+        return lo, hi, np.stack((motor_lo, motor_hi))
+
+    @property
+    def static_limit(self) -> np.ndarray:
+        """Each actuator's force at rest (7,): the force limit or the motor's stall force, the lesser."""
+        lim = np.asarray(self.force_limit, dtype=float)
+        if self.force_constant is not None:
+            lim = np.minimum(lim, self.force_constant * self.voltage / self.resistance)
+        return lim
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """A plan against its drives (module docstring).
+
+    Attributes:
+        feasible: every sample and joint keeps its headroom (True where the hardware has no limit).
+        t: the plan's sample times (N,) [s].
+        required: the required force F_req (N, 7) [N, N m].
+        margin: the headroom asked on top of it (N, 7) [N, N m].
+        lo, hi: what the hardware gives at the plan's speeds (N, 7) [N, N m].
+        headroom: ``min(hi - F_req, F_req - lo) - margin`` (N, 7) [N, N m].
+        reserve: the share of each force limit kept for the controller [-].
+        rule: the rule in words (for reports).
+        motor_binds: where the motor's line sets the binding side (N, 7) bool.
+        scale: each actuator's force at rest (7,) [N, N m] (1 where unlimited): the headroom is compared across
+            joints as a share of it.
+    """
+
+    feasible: bool
+    t: np.ndarray
+    required: np.ndarray
+    margin: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    headroom: np.ndarray
+    reserve: float
+    rule: str
+    motor_binds: np.ndarray
+    scale: np.ndarray
+
+    @property
+    def share(self) -> np.ndarray:
+        """The headroom as a share of each actuator's force at rest (N, 7) [-]."""
+        return self.headroom / self.scale
+
+    @property
+    def least(self) -> tuple[float, float, str]:
+        """``(headroom [N, N m], time [s], joint)`` where the headroom is least as a share of the joint's force at
+        rest."""
+        k, j = np.unravel_index(int(np.argmin(self.share)), self.headroom.shape)
+        return float(self.headroom[k, j]), float(self.t[k]), ACTUATED_NAMES[j]
+
+    @property
+    def fraction_short(self) -> float:
+        """The share of samples at which some joint lacks its headroom [-]."""
+        return float((self.headroom < 0).any(axis=1).mean())
+
+    @property
+    def why(self) -> str:
+        """At the least headroom: what the joint needs and what binds, in one sentence."""
+        _, t, name = self.least
+        k = int(np.argmin(np.abs(self.t - t)))
+        j = ACTUATED_NAMES.index(name)
+        f, m = self.required[k, j], self.margin[k, j]
+        up = self.hi[k, j] - f <= f - self.lo[k, j]
+        side = self.hi[k, j] if up else self.lo[k, j]
+        unit = "N m" if j == 6 else "N"
+        binds = "the motor's torque-speed line" if self.motor_binds[1 if up else 0, k, j] else "the force limit"
+        return (f"{name} needs {f:+.1f} {unit} and {m:.1f} {unit} of headroom at t = {t:.3f} s; {binds} gives "
+                f"{side:+.1f} {unit} there")
+
+    def summary(self) -> dict:
+        """JSON-ready: the verdict, the least headroom, where, why, and the rule."""
+        if not np.isfinite(self.headroom).any():
+            return {"feasible": True, "limited": False, "rule": self.rule}
+        h, t, name = self.least
+        return {"feasible": self.feasible, "limited": True, "least_headroom": h,
+                "least_headroom_share": float(self.share.min()), "at_s": t, "joint": name,
+                "why": self.why, "short_fraction": self.fraction_short, "reserve": self.reserve, "rule": self.rule,
+                "peak_required": [float(x) for x in np.abs(self.required).max(axis=0)]}
+
+    def line(self) -> str:
+        """One line for a run's output."""
+        if not np.isfinite(self.headroom).any():
+            return "feasible: the hardware has no force limit"
+        h, t, name = self.least
+        unit = "N m" if name == ACTUATED_NAMES[6] else "N"
+        if self.feasible:
+            return (f"feasible: least headroom {h:.1f} {unit} ({self.share.min():.0%} of {name}'s force at rest, "
+                    f"t = {t:.3f} s) under {self.rule}")
+        return (f"beyond the hardware: {self.why} (short by {-h:.1f} {unit}; in {self.fraction_short:.1%} of the "
+                f"plan's samples) under {self.rule}")
+
+
+def check_reserve(reserve: float) -> float:
+    """``reserve`` checked: a finite share of the force limit in [0, 1)."""
+    if isinstance(reserve, bool) or not isinstance(reserve, int | float) or not (math.isfinite(reserve)
+                                                                                 and 0.0 <= reserve < 1.0):
+        raise ParameterError(f"the feasibility reserve must be a share of the force limit in [0, 1), got {reserve!r}")
+    return float(reserve)
+
+
+def feasibility(model: DynamicsModel, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                limits: DriveLimits, envelope: ForceEnvelope | None = None, *,
+                reserve: float = DEFAULT_RESERVE) -> Feasibility:
+    """The plan ``(t, q, q-dot, q-ddot)`` (N,), (N, 7) x 3 against ``limits`` (module docstring).
+
+    Args:
+        model: the controller's dynamics model (with the drive it is told).
+        envelope: the task's force on the tool along the plan (None: none).
+        reserve: the share of each force limit kept for the controller [-].
+    """
+    reserve = check_reserve(reserve)
+    q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+    n = len(q)
+    env = envelope if envelope is not None else ForceEnvelope.none(n)
+    expected = np.asarray(env.expected, dtype=float)
+    if expected.shape != (n, 3) or not np.isfinite(expected).all():
+        raise ParameterError(f"the expected tool force must be finite, of shape ({n}, 3), got shape {expected.shape}")
+    required = model.inverse(q, qd, qdd, expected, check=False)
+    jt = model.tip_force_map(q)  # (N, 7, 3)
+    var = np.asarray(env.variance, dtype=float)
+    margin = SIGMAS * np.sqrt(np.einsum("nia,a->ni", jt * jt, var))
+    if env.bounded is not None:
+        margin = margin + np.asarray(env.bounded, dtype=float)[:, None] * np.linalg.norm(jt, axis=2)
+    coulomb = np.asarray(limits.coulomb, dtype=float)
+    margin = margin + coulomb * (1.0 - np.abs(np.tanh(qd / COULOMB_VELOCITY)))
+    static = limits.static_limit
+    margin = margin + reserve * np.where(np.isfinite(static), static, 0.0)
+    lo, hi, motor = limits.bounds(qd)
+    headroom = np.minimum(hi - required, required - lo) - margin
+    feasible = bool((headroom >= 0).all()) if limits.limited else True
+    rule = f"{SIGMAS:g} sigma of the task's random force and a {reserve:.0%} reserve"
+    return Feasibility(feasible=feasible, t=np.asarray(t, dtype=float), required=required, margin=margin, lo=lo,
+                       hi=hi, headroom=headroom, reserve=reserve, rule=rule, motor_binds=motor,
+                       scale=np.where(np.isfinite(static), static, 1.0))

@@ -1,0 +1,46 @@
+"""A run's plan against its drives (:mod:`vgt7sim.planning.feasibility`), from its spec: the controller's model with
+the drive it is told, the run's hardware limits, and the task's force on the tool where the run applies it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vgt7sim.errors import TaskError, guarded
+from vgt7sim.planning.feasibility import DEFAULT_RESERVE, DriveLimits, Feasibility, ForceEnvelope, feasibility
+from vgt7sim.planning.planner import JointPlan
+from vgt7sim.sim.spec import RunSpec, controller_model
+
+
+def envelope_of(spec: RunSpec, plan: JointPlan) -> ForceEnvelope:
+    """The task's force on the tool along ``plan`` as its force model declares it: ``expected(t, rd)`` (the
+    deterministic part), ``statistics().white_variance`` (the random part) and ``bounded(t)`` (a bounded force of
+    any direction); none where the run does not apply the task's forces or the model declares none of them."""
+    res = spec.validate()
+    n = len(plan)
+    model = res.task.force_model() if spec.forces else None
+    if model is None:
+        return ForceEnvelope.none(n)
+    name = res.task.name
+    with guarded(TaskError, lambda: f"the force model of task {name}", lambda: " (its expected force along the plan)"):
+        expected = model.expected(plan.t, plan.rd) if callable(getattr(model, "expected", None)) else np.zeros((n, 3))
+        stats = model.statistics() if callable(getattr(model, "statistics", None)) else None
+        bounded = model.bounded(plan.t) if callable(getattr(model, "bounded", None)) else None
+    variance = (0.0, 0.0, 0.0) if stats is None else tuple(stats.white_variance)
+    expected = np.asarray(expected, dtype=float)
+    if expected.shape != (n, 3) or not np.isfinite(expected).all():
+        raise TaskError(f"the force model of task {name}: expected() must return a finite ({n}, 3) [N], got shape "
+                        f"{expected.shape}")
+    if bounded is not None:
+        bounded = np.asarray(bounded, dtype=float)
+        if bounded.shape != (n,) or not (np.isfinite(bounded).all() and (bounded >= 0).all()):
+            raise TaskError(f"the force model of task {name}: bounded() must return ({n},) finite amplitudes >= 0 [N]")
+    return ForceEnvelope(expected=expected, variance=variance, bounded=bounded)
+
+
+def check_plan(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESERVE) -> Feasibility:
+    """The run's plan against the limits of its hardware (the run's own profile, not what the controller is told),
+    with the controller's model and the task's forces (:func:`envelope_of`)."""
+    res = spec.validate()
+    limits = DriveLimits.of(res.hardware.info())
+    return feasibility(controller_model(spec), plan.t, plan.q, plan.qd, plan.qdd, limits, envelope_of(spec, plan),
+                       reserve=reserve)
