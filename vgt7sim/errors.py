@@ -103,6 +103,10 @@ class HardwareFileError(Vgt7Error, ValueError):
     """A hardware file (TOML) is unreadable or malformed."""
 
 
+class FeasibilityError(Vgt7Error, ValueError):
+    """A plan asks more of its drives than the hardware gives (``--strict``); the message names where and the fix."""
+
+
 class HardwareError(Vgt7Error, RuntimeError):
     """A hardware part's own code raised, or it returned something other than what its role returns."""
 

@@ -1,5 +1,6 @@
 """``vgt7sim analyze``: the linear stability of the sampled loop of controllers on hardware profiles (exit 3 if
-one is unstable); with ``--bound``, the minimum-variance bound (:mod:`vgt7sim.cli.bound`)."""
+one is unstable); with ``--bound``, the minimum-variance bound (:mod:`vgt7sim.cli.bound`); with ``--feasibility``, whether a plan fits
+its drives (:mod:`vgt7sim.cli.feasibility`)."""
 
 from __future__ import annotations
 
@@ -7,11 +8,18 @@ import argparse
 
 from vgt7sim.cli.bound import add_bound_arguments, run_bound
 from vgt7sim.cli.common import profile_names, with_options
+from vgt7sim.cli.feasibility import add_feasibility_arguments, run_feasibility
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.bound and args.feasibility:
+        from vgt7sim.errors import ParameterError
+
+        raise ParameterError("analyze takes --bound or --feasibility, not both")
     if args.bound:
         return run_bound(args)
+    if args.feasibility:
+        return run_feasibility(args)
     from vgt7sim.analysis.report import analyze_all, markdown, write_json
     from vgt7sim.files import check_writable_file
 
@@ -38,4 +46,5 @@ def register(sub) -> None:
                    help="set a controller option (as for run)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the analysis as JSON")
     add_bound_arguments(p)
+    add_feasibility_arguments(p)
     p.set_defaults(func=run, ga_latency=None, ga_horizon=None)

@@ -53,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
         def on_run(_summary, d):
             path = render_run(d, progress=status)
             status(f"    rendered {path}")
-    results = run_all(specs, out, figures=not args.no_figures, progress=status, on_run=on_run, workers=args.workers)
+    results = run_all(specs, out, figures=not args.no_figures, progress=status, on_run=on_run, workers=args.workers,
+                      strict=args.strict, reserve=args.reserve)
     print((out / "results.md").read_text())
     what = "summary.json, results.md, " + ("figures, " if not args.no_figures else "")
     print(f"results in {out}/ ({len(results)} run{'s' if len(results) != 1 else ''}): {what}one directory per run")
@@ -103,5 +104,11 @@ def register(sub) -> None:
                         "forces over the whole path")
     p.add_argument("--ga-horizon", type=int, default=None, metavar="H",
                    help="SCM: the GA's prediction horizon in control periods (default 16)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse a plan that asks more of its drives than the hardware gives (naming a slower feed or "
+                        "the force-optimal plan that fits), instead of warning of it")
+    p.add_argument("--reserve", type=float, default=None, metavar="SHARE",
+                   help="the share of each force limit a plan must leave the controller (default 0.1), beside 3 sigma "
+                        "of the task's random force")
     add_robot_arguments(p)
     p.set_defaults(func=run)

@@ -126,6 +126,10 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
              "force_objective": plan.stats.get("force_objective"),
              "margin": joint_limit_margin(plan.q[:n], spec.model_params or Params.nominal()),
              "max_joint_velocity": float(np.abs(plan.qd[:n, :6]).max())}
+    if not res.hardware.ideal:
+        from vgt7sim.sim.feasibility import check_plan  # the plan against the drives, beside the run's figures
+
+        stats["feasibility"] = check_plan(spec, plan).summary()
     return Run(spec=spec, resolved=res, series=rec.series, timing={**rec.timing, "wall_s": wall, "plan_s": plan_s},
                plant_summary={"timestep": summary.timestep, "substeps": summary.substeps,
                               "integrator": summary.integrator, "mujoco": summary.mujoco_version, "nv": summary.nv},

@@ -97,6 +97,26 @@ def _done_line(summ: dict, directory: Path) -> str:
             f"SCM steps {summ['scm_active_steps']}, wall {summ['timing']['wall_s']:.1f} s -> {directory}")
 
 
+def _check_feasible(jobs, labels, say, plans, *, strict: bool, reserve: float | None) -> None:
+    """Each plan on limited hardware against its drives: a one-line warning where it is beyond them, or with
+    ``strict`` a :class:`~vgt7sim.errors.FeasibilityError` naming the fix (:func:`~vgt7sim.sim.feasibility.fix_for`)."""
+    from vgt7sim.errors import FeasibilityError
+    from vgt7sim.sim.feasibility import DEFAULT_RESERVE, check_plan, fix_for
+
+    reserve = DEFAULT_RESERVE if reserve is None else reserve
+    for i, spec, plan in jobs:
+        if spec.resolved.hardware.ideal:
+            continue
+        report = check_plan(spec, plan, reserve=reserve)
+        if report.feasible:
+            continue
+        if strict:
+            say(f"{labels[i]}: beyond the hardware; looking for a plan that fits ...")
+            advice, _ = fix_for(spec, reserve=reserve, plans=plans)
+            raise FeasibilityError(f"{labels[i]}: {report.line()}. Fix: {advice}")
+        say(f"warning: {labels[i]}: {report.line()} (vgt7sim analyze --feasibility says what fits; --strict refuses)")
+
+
 def _planning_line(spec: RunSpec) -> str:
     what = f"the task {spec.resolved.task.name}" if spec.task is not None else f"case {spec.case}" + (
         f" on the path of {spec.path}" if spec.path else "")
@@ -107,7 +127,8 @@ def _planning_line(spec: RunSpec) -> str:
 
 def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
             progress: Callable[[str], None] | None = None,
-            on_run: Callable[[dict, Path], None] | None = None, workers: int = 1) -> list[dict]:
+            on_run: Callable[[dict, Path], None] | None = None, workers: int = 1, strict: bool = False,
+            reserve: float | None = None) -> list[dict]:
     """Run specs (validated all before the first one runs), writing each run and the comparison.
 
     Args:
@@ -118,6 +139,10 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         on_run: called with (summary, run directory) as each run is written (in the calling process).
         workers: runs at a time, each in its own process (1: one after the other, here). The results do not
             depend on it: each run is seeded by its spec.
+        strict: refuse (:class:`~vgt7sim.errors.FeasibilityError`, before any run) a plan that asks more of its
+            drives than the hardware gives, naming the fix; otherwise such a run is warned of in one line.
+        reserve: the share of each force limit a plan leaves the controller (:mod:`vgt7sim.planning.feasibility`;
+            None: its default).
 
     Returns the list of summaries (with timing) in ``specs`` order.
     """
@@ -143,6 +168,7 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
             say(_planning_line(spec))
         jobs.append((i, spec, plans.get(spec, progress=(lambda m: say(f"    {m}")) if spec.redundancy == "forces"
                                         else None)))
+    _check_feasible(jobs, labels, say, plans, strict=strict, reserve=reserve)
     results: list[dict | None] = [None] * len(specs)
 
     def finished(i: int, summ: dict) -> None:

@@ -215,6 +215,11 @@ class Task:
         """A new force model for one run (None: no force on the tool)."""
         return None
 
+    def slower(self, share: float) -> Task | None:
+        """The same task with its feed slowed to ``share`` (0, 1) of its own, for a plan that asks more than the
+        drives give (None: the task's timing is fixed)."""
+        return None
+
     def supervisor(self, model, period: float) -> Supervisor | None:
         """A new supervisor for one run that applies the task's forces (None: the plan runs as planned), given the
         controller's dynamics model and the control period."""

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 import numpy as np
@@ -281,6 +281,14 @@ class DrillingTask(Task):
     def path(self) -> WithAxis:
         """The tip path with the axis held: what the planner follows."""
         return WithAxis(_AxialPath(self), self.axis)
+
+    def slower(self, share: float) -> DrillingTask:
+        """Every feed of the plan at ``share`` of its own: the feed rate, and the thrust cap lowered to the thrust
+        the slower feed gives (the breakthrough feed follows, by its plunge, unless the feed rate is below it)."""
+        if not 0.0 < share < 1.0:
+            raise ParameterError(f"slower(share) takes a share in (0, 1), got {share!r}")
+        cap = self.thrust_allowed * self.thrust_law(share * self.reference_feed) / self.thrust_law(self.reference_feed)
+        return replace(self, feed_rate=self.feed_rate * share, thrust_allowed=cap)
 
     def supervisor(self, model, period: float):
         """The supervisor that stops the feed at breakthrough (``stop_on_breakthrough``), or None."""
