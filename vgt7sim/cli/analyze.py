@@ -1,6 +1,6 @@
 """``vgt7sim analyze``: the linear stability of the sampled loop of controllers on hardware profiles (exit 3 if
-one is unstable); with ``--bound``, the minimum-variance bound (:mod:`vgt7sim.cli.bound`); with ``--feasibility``, whether a plan fits
-its drives (:mod:`vgt7sim.cli.feasibility`)."""
+one is unstable); with ``--bound``, the minimum-variance bound (:mod:`vgt7sim.cli.bound`); with ``--feasibility``,
+whether a plan fits its drives (:mod:`vgt7sim.cli.feasibility`)."""
 
 from __future__ import annotations
 
