@@ -2,7 +2,8 @@
 drilling, hard bone with its feed plan, hard bone at a constant feed and at the feed ``--strict`` names) under each
 limited profile, the report's verdict beside what the runs did (seeds 0-4, dob-hw): how often the plant's limit bound
 and whether a run diverged. A plan called feasible must bind in under 1 % of periods in every seed; one called
-beyond the hardware must bind (1 % or more, in some seed) or diverge.
+beyond the hardware must bind (1 % or more, in some seed) or diverge; one short of headroom (its forces fit, not
+its margin) makes no claim, and what its runs did is shown.
 
     python experiments/feasibility_study.py [--out results/feasibility] [--seeds 5] [--workers 2]
 
@@ -47,7 +48,7 @@ def one(name: str, fields: dict, hw: str, seed: int) -> dict:
     spec = RunSpec(controller="dob-hw", hardware=hw, seed=seed, **fields)
     plan = plan_run(spec)
     report = check_plan(spec, plan).summary()
-    row = {"plan": name, "hardware": hw, "seed": seed, "feasible": report["feasible"],
+    row = {"plan": name, "hardware": hw, "seed": seed, "feasible": report["feasible"], "verdict": report["verdict"],
            "least_headroom": report.get("least_headroom"), "why": report.get("why")}
     try:
         r = run(spec, plan=plan)
@@ -88,17 +89,20 @@ def main() -> None:
                 continue
             lim = max((d["limit_fraction"] or 0.0) for d in rs)
             div = sum(d["diverged"] is not None for d in rs)
-            feasible = rs[0]["feasible"]
-            holds = (lim < 0.01 and div == 0) if feasible else (lim >= 0.01 or div > 0)
-            agree &= holds
+            feasible, verdict = rs[0]["feasible"], rs[0]["verdict"]
+            holds = ((lim < 0.01 and div == 0) if feasible else (lim >= 0.01 or div > 0)
+                     if verdict == "beyond the hardware" else None)  # short of headroom: what it did, reported
+            agree &= holds is not False
             ok = [d for d in rs if d["diverged"] is None]
             err = (f"{max(d['max_um'] for d in ok):.1f} / {max(d['rms_um'] for d in ok):.2f}" if ok else "-")
-            rows.append({"plan": n, "hardware": hw, "feasible": feasible, "limit_fraction_worst": lim,
+            rows.append({"plan": n, "hardware": hw, "feasible": feasible, "verdict": verdict, "limit_fraction_worst": lim,
                          "diverged": div, "holds": holds, "least_headroom": rs[0]["least_headroom"]})
-            lines.append(f"| {n} | {hw} | {'feasible' if feasible else 'beyond'} | {rs[0]['least_headroom']:.1f} | "
-                         f"{lim * 100:.2f} | {div}/{len(rs)} | {err} | {'yes' if holds else '**no**'} |")
+            lines.append(f"| {n} | {hw} | {verdict} | {rs[0]['least_headroom']:.1f} | "
+                         f"{lim * 100:.2f} | {div}/{len(rs)} | {err} | "
+                         f"{'-' if holds is None else 'yes' if holds else '**no**'} |")
     text = (f"Feasibility report against the runs (dob-hw, seeds 0-{args.seeds - 1}; rule: 3 sigma and a 10 % "
-            f"reserve); {sum(r['holds'] for r in rows)} of {len(rows)} verdicts hold. Machine: "
+            f"reserve); {sum(r['holds'] is True for r in rows)} of {sum(r['holds'] is not None for r in rows)} "
+            f"verdicts of feasible or beyond hold (short of headroom: what the runs did, no claim). Machine: "
             f"{platform.processor() or platform.machine()}.\n\n" + "\n".join(lines) + "\n")
     atomic_write_text(out / "feasibility.md", text)
     atomic_write_text(out / "feasibility.json", json.dumps({"rows": rows, "all_hold": agree}, indent=1))

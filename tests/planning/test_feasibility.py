@@ -11,7 +11,7 @@ from vgt7sim import RunSpec
 from vgt7sim.errors import FeasibilityError, ParameterError
 from vgt7sim.hardware import load_hardware
 from vgt7sim.model.dynamics import DynamicsModel
-from vgt7sim.params import Params
+from vgt7sim.params import ACTUATED_NAMES, Params
 from vgt7sim.planning.feasibility import DriveLimits, ForceEnvelope, feasibility
 from vgt7sim.sim.feasibility import check_plan
 from vgt7sim.sim.run import plan_run
@@ -88,8 +88,21 @@ def test_case_two_fits_industrial_and_not_budget_where_it_names_the_place() -> N
     h, t, joint = beyond.least
     # s1 accelerates the arm out of rest: 80 N of the 100 N limit, 33 N of margin asked
     assert joint == "s1" and 0.05 < t < 0.15 and -20.0 < h < -5.0
-    assert "force limit gives +100.0 N" in beyond.why and "beyond the hardware" in beyond.line()
+    assert "force limit gives +100.0 N" in beyond.why
+    # its forces fit the 100 N legs; its margin does not
+    assert beyond.verdict == "short of headroom" and beyond.line().startswith("short of headroom: s1 needs +80.5 N")
     assert 0.2 < beyond.fraction_short < 0.4
+
+
+def test_hard_bone_at_a_constant_feed_is_beyond_budgets_legs() -> None:
+    spec = RunSpec(task="examples/tasks/hard_bone_constant.toml", forces=True, controller="dob-hw", hardware="budget")
+    report = check_plan(spec, plan_run(spec))
+    assert report.verdict == "beyond the hardware"
+    h, t, joint = report.least
+    # 150 N of thrust once the whole point is in the near cortex (1 s of approach, 0.5 mm of standoff, 0.75 mm of
+    # point at 1 mm/s): a leg needs more than its 100 N alone
+    k = int(np.argmin(np.abs(report.t - t)))
+    assert abs(report.required[k, ACTUATED_NAMES.index(joint)]) > 100.0 and 2.2 < t < 2.5
 
 
 def test_strict_refuses_before_any_run_and_names_the_force_optimal_plan_that_fits(tmp_path) -> None:
@@ -98,7 +111,7 @@ def test_strict_refuses_before_any_run_and_names_the_force_optimal_plan_that_fit
     spec = RunSpec(case=2, forces=True, controller="cfc", hardware="budget", duration=0.5)
     lines: list[str] = []
     run_all([spec], tmp_path / "warned", figures=False, progress=lines.append)
-    assert any(line.startswith("warning: case2_cfc_forces_budget: beyond the hardware") for line in lines)
+    assert any(line.startswith("warning: case2_cfc_forces_budget: short of headroom") for line in lines)
     with pytest.raises(FeasibilityError, match=r"Fix: the force-optimal plan fits \(--redundancy forces\)"):
         run_all([spec], tmp_path / "strict", figures=False, strict=True)
     assert not (tmp_path / "strict" / spec.label).exists()

@@ -19,7 +19,9 @@ motor's torque-speed line (:mod:`vgt7sim.hardware.motor`):
     lo_i(q-dot) = max(-F_lim,i, F_min,i(q-dot_i)),    hi_i(q-dot) = min(F_lim,i, F_max,i(q-dot_i)),
 
 and the headroom is ``min(hi - F_req, F_req - lo) - margin``. A plan is *feasible* when its least headroom is
->= 0 at every sample and joint; the report says where it is least and which limit binds there.
+>= 0 at every sample and joint; *beyond the hardware* when the required force alone, without the margin, is beyond
+what the hardware gives somewhere (the plant's limit must bind there); *short of headroom* between the two. The
+report says where the headroom is least and which limit binds there.
 """
 
 from __future__ import annotations
@@ -156,6 +158,18 @@ class Feasibility:
         return float(self.headroom[k, j]), float(self.t[k]), ACTUATED_NAMES[j]
 
     @property
+    def beyond(self) -> bool:
+        """Whether the required force alone, without the margin, is beyond what the hardware gives somewhere (the
+        plant's limit must bind there); a plan that is not :attr:`feasible` but not beyond is *short of headroom*
+        (it binds if the task's random force and the controller's corrections ask for the margin)."""
+        return bool((np.minimum(self.hi - self.required, self.required - self.lo) < 0).any())
+
+    @property
+    def verdict(self) -> str:
+        """``feasible``, ``short of headroom`` or ``beyond the hardware``."""
+        return "feasible" if self.feasible else "beyond the hardware" if self.beyond else "short of headroom"
+
+    @property
     def fraction_short(self) -> float:
         """The share of samples at which some joint lacks its headroom [-]."""
         return float((self.headroom < 0).any(axis=1).mean())
@@ -177,9 +191,9 @@ class Feasibility:
     def summary(self) -> dict:
         """JSON-ready: the verdict, the least headroom, where, why, and the rule."""
         if not np.isfinite(self.headroom).any():
-            return {"feasible": True, "limited": False, "rule": self.rule}
+            return {"feasible": True, "verdict": "feasible", "limited": False, "rule": self.rule}
         h, t, name = self.least
-        return {"feasible": self.feasible, "limited": True, "least_headroom": h,
+        return {"feasible": self.feasible, "verdict": self.verdict, "limited": True, "least_headroom": h,
                 "least_headroom_share": float(self.share.min()), "at_s": t, "joint": name,
                 "why": self.why, "short_fraction": self.fraction_short, "reserve": self.reserve, "rule": self.rule,
                 "peak_required": [float(x) for x in np.abs(self.required).max(axis=0)]}
@@ -193,7 +207,7 @@ class Feasibility:
         if self.feasible:
             return (f"feasible: least headroom {h:.1f} {unit} ({self.share.min():.0%} of {name}'s force at rest, "
                     f"t = {t:.3f} s) under {self.rule}")
-        return (f"beyond the hardware: {self.why} (short by {-h:.1f} {unit}; in {self.fraction_short:.1%} of the "
+        return (f"{self.verdict}: {self.why} (short by {-h:.1f} {unit}; in {self.fraction_short:.1%} of the "
                 f"plan's samples) under {self.rule}")
 
 
@@ -203,6 +217,18 @@ def check_reserve(reserve: float) -> float:
                                                                                  and 0.0 <= reserve < 1.0):
         raise ParameterError(f"the feasibility reserve must be a share of the force limit in [0, 1), got {reserve!r}")
     return float(reserve)
+
+
+def headroom_asked(model: DynamicsModel, q: np.ndarray, qd: np.ndarray, limits: DriveLimits, variance=(0.0,) * 3,
+                   bounded: np.ndarray | None = None, reserve: float = DEFAULT_RESERVE) -> np.ndarray:
+    """The margin a plan must keep at ``(q, q-dot)`` (N, 7) each (module docstring) (N, 7) [N, N m]."""
+    jt = np.swapaxes(model.terms(q, np.zeros_like(q), check=False).tip_jacobian, -1, -2)  # J^T (N, 7, 3)
+    margin = SIGMAS * np.sqrt(np.einsum("nia,a->ni", jt * jt, np.asarray(variance, dtype=float)))
+    if bounded is not None:
+        margin = margin + np.asarray(bounded, dtype=float)[:, None] * np.linalg.norm(jt, axis=2)
+    margin = margin + np.asarray(limits.coulomb, dtype=float) * (1.0 - np.abs(np.tanh(qd / COULOMB_VELOCITY)))
+    static = limits.static_limit
+    return margin + reserve * np.where(np.isfinite(static), static, 0.0)
 
 
 def feasibility(model: DynamicsModel, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
@@ -223,15 +249,8 @@ def feasibility(model: DynamicsModel, t: np.ndarray, q: np.ndarray, qd: np.ndarr
     if expected.shape != (n, 3) or not np.isfinite(expected).all():
         raise ParameterError(f"the expected tool force must be finite, of shape ({n}, 3), got shape {expected.shape}")
     required = model.inverse(q, qd, qdd, expected, check=False)
-    jt = model.tip_force_map(q)  # (N, 7, 3)
-    var = np.asarray(env.variance, dtype=float)
-    margin = SIGMAS * np.sqrt(np.einsum("nia,a->ni", jt * jt, var))
-    if env.bounded is not None:
-        margin = margin + np.asarray(env.bounded, dtype=float)[:, None] * np.linalg.norm(jt, axis=2)
-    coulomb = np.asarray(limits.coulomb, dtype=float)
-    margin = margin + coulomb * (1.0 - np.abs(np.tanh(qd / COULOMB_VELOCITY)))
+    margin = headroom_asked(model, q, qd, limits, env.variance, env.bounded, reserve)
     static = limits.static_limit
-    margin = margin + reserve * np.where(np.isfinite(static), static, 0.0)
     lo, hi, motor = limits.bounds(qd)
     headroom = np.minimum(hi - required, required - lo) - margin
     feasible = bool((headroom >= 0).all()) if limits.limited else True

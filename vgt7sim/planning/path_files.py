@@ -17,6 +17,8 @@ TOML (``.toml``)::
     waypoints = [[-0.04, -0.04, 0.58], [0.04, 0.0, 0.63]]   # tip positions in {0} [m], K >= 2
     durations = [2.0]              # [s], one per segment (K - 1)
     axis = [0.0, 0.0, 1.0]         # optional: a tool axis held all along (unit vector, a_z > 0)
+    timing = "fit"                 # optional: on limited hardware, the fastest timing the drives allow (default
+                                   # "fixed": the durations are the timing)
 
 Both give a :class:`~vgt7sim.planning.paths.TipPath` for :func:`vgt7sim.planning.planner.plan`. Every error is a
 :class:`~vgt7sim.errors.PathFileError` naming the file and what is wrong in it.
@@ -42,7 +44,10 @@ MAX_ACCELERATION = 10.0
 CSV_COLUMNS = ("t", "x", "y", "z")
 AXIS_COLUMNS = ("ax", "ay", "az")
 #: the keys of a TOML path's [path] table
-TOML_KEYS = ("scaling", "t0", "waypoints", "durations", "axis")
+TOML_KEYS = ("scaling", "t0", "waypoints", "durations", "axis", "timing")
+#: what a TOML path's ``timing`` may say: its durations are the timing (``fixed``), or a first guess that a run on
+#: limited hardware replaces by the fastest timing its drives allow (``fit``: :mod:`vgt7sim.planning.time_scaling`)
+TIMINGS = ("fixed", "fit")
 
 
 @dataclass(frozen=True)
@@ -143,6 +148,15 @@ def load_path(path: Path | str, *, max_acceleration: float = MAX_ACCELERATION) -
         raise PathFileError(f"path file {p}: {exc}") from None
 
 
+def path_timing(path: Path | str) -> str:
+    """What a path file says of its timing (:data:`TIMINGS`): a TOML file's ``timing``, ``fixed`` for a CSV."""
+    p = Path(path)
+    if p.suffix.lower() != ".toml":
+        return "fixed"
+    doc = read_toml(p, what="path file", error=PathFileError)
+    return doc.table("path").string("timing", "fixed", choices=TIMINGS) if "path" in doc else "fixed"
+
+
 def _csv_path(text: str, max_acceleration: float) -> SampledPath:
     rows = [row for row in csv.reader(text.splitlines()) if row and any(c.strip() for c in row)]
     if not rows:
@@ -173,6 +187,7 @@ def _toml_path(doc: TomlTable) -> Waypoints | WithAxis:
     table = doc.table("path")
     table.check_keys(TOML_KEYS)
     table.require("waypoints", "durations")
+    table.string("timing", "fixed", choices=TIMINGS)
     scaling = table.string("scaling", "cubic", choices=SCALINGS)
     waypoints = table.get("waypoints")
     if not isinstance(waypoints, list):

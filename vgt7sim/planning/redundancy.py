@@ -49,6 +49,11 @@ OBJECTIVE_SPACING = 0.01
 KNOT_SPACING = 0.25
 #: Weight of the joint-limit margin penalty.
 MARGIN_PENALTY = 1.0e3
+#: Weight of the penalty on a force beyond its bounds (``ForceObjective.force_bounds``), per unit of the eq-12
+#: plan's RMS force: the forces' own cost is one, so an excess costs as much as a force 300 times its size.
+FORCE_PENALTY = 1.0e5
+#: How many times the evaluations the optimiser may take with the forces bounded.
+BOUNDED_EVALUATIONS = 3
 #: The penalty starts this fraction of the range further in than the margin asked, so that the penalty's own slack
 #: (the optimum sits where the penalty balances the forces) stays inside the margin [-].
 MARGIN_SLACK = 0.003
@@ -69,6 +74,11 @@ class ForceObjective:
         limit_weight: weight of eq 12's joint-limit cost beside the forces (0: forces alone).
         margin: the joints stay this fraction of their range inside their limits [-].
         body_set: the controller's dynamics model (``lumped`` or ``full``).
+        drive: the drive train the model is told of (a :class:`~vgt7sim.model.dynamics.DriveModel`), or None.
+        force_bounds: the force each actuator may use, ``f(t (N,), q (N, 7), q-dot (N, 7)) -> (lo, hi)`` each
+            (N, 7) [N, N m] (the drives' limits less the headroom a plan keeps:
+            :func:`~vgt7sim.planning.feasibility.headroom_asked`), held as hard constraints by a penalty of
+            :data:`FORCE_PENALTY` on any excess; None: unbounded.
     """
 
     weights: tuple[float, ...] = (1.0,) * 7
@@ -76,6 +86,8 @@ class ForceObjective:
     limit_weight: float = 0.0
     margin: float = 0.05
     body_set: str = "lumped"
+    drive: object = None
+    force_bounds: Callable | None = None
 
     def validate(self) -> None:
         w = np.asarray(self.weights, dtype=float)
@@ -113,7 +125,7 @@ class SelfMotion:
 
     def __init__(self, path: _Path, params: Params, objective: ForceObjective, selection: np.ndarray) -> None:
         self.path, self.params, self.obj, self.S = path, params, objective, selection
-        self.model = DynamicsModel(params, objective.body_set)
+        self.model = DynamicsModel(params, objective.body_set, drive=objective.drive)
         self.w = np.sqrt(np.asarray(objective.weights, dtype=float))
         self.mid = 0.5 * (params.lower + params.upper)
         self.span = params.upper - params.lower
@@ -195,7 +207,12 @@ class SelfMotion:
         m = (self.obj.margin + MARGIN_SLACK) * self.span
         inside = np.maximum(0.0, (self.params.lower + m) - q) + np.maximum(0.0, q - (self.params.upper - m))
         viol = np.sqrt(MARGIN_PENALTY) * inside / m
-        return np.concatenate((force, limit, viol), axis=1) / np.sqrt(n)
+        if self.obj.force_bounds is None:
+            return np.concatenate((force, limit, viol), axis=1) / np.sqrt(n)
+        f = self.forces(q, qd, qdd)
+        lo, hi = self.obj.force_bounds(self.path.t, q, qd)
+        excess = np.sqrt(FORCE_PENALTY) * (np.maximum(0.0, f - hi) + np.maximum(0.0, lo - f)) / self.f_ref
+        return np.concatenate((force, limit, viol, excess), axis=1) / np.sqrt(n)
 
 
 def basis_matrix(knots: np.ndarray, t: np.ndarray, nu: int) -> np.ndarray:
@@ -273,6 +290,8 @@ def optimise(path: _Path, params: Params, objective: ForceObjective, *, max_nfev
     if stats["flat"]:
         return motion, spline, c0, stats
     cost0 = 0.5 * float(np.sum(spline.fun(c0) ** 2))  # also sizes the residual vector
+    if objective.force_bounds is not None:  # the bounds' penalty is stiff: it takes the trust region longer
+        max_nfev = BOUNDED_EVALUATIONS * max_nfev
     res = levenberg_marquardt(spline.fun, spline.jac, c0, max_nfev=max_nfev, ftol=1e-10, xtol=1e-10, gtol=1e-10)
     stats.update(cost_eq12=cost0, cost=float(res.cost), evaluations=int(res.nfev), status=int(res.status))
     if progress is not None:

@@ -6,7 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 from vgt7sim.errors import TaskError, guarded
-from vgt7sim.planning.feasibility import DEFAULT_RESERVE, DriveLimits, Feasibility, ForceEnvelope, feasibility
+from vgt7sim.planning.feasibility import (
+    DEFAULT_RESERVE,
+    DriveLimits,
+    Feasibility,
+    ForceEnvelope,
+    feasibility,
+    headroom_asked,
+)
 from vgt7sim.planning.planner import JointPlan
 from vgt7sim.sim.spec import RunSpec, controller_model
 
@@ -35,6 +42,49 @@ def envelope_of(spec: RunSpec, plan: JointPlan) -> ForceEnvelope:
         if bounded.shape != (n,) or not (np.isfinite(bounded).all() and (bounded >= 0).all()):
             raise TaskError(f"the force model of task {name}: bounded() must return ({n},) finite amplitudes >= 0 [N]")
     return ForceEnvelope(expected=expected, variance=variance, bounded=bounded)
+
+
+#: What a plan fitted to its drives keeps beyond the margin, as a share of each force at rest (the time scaling's
+#: interpolation between its grid points, the force-optimal plan's penalty at its optimum, move the forces by less)
+#: [-].
+TIMING_SLACK = 0.01
+
+
+def drive_bounds(spec: RunSpec, objective, *, reserve: float = DEFAULT_RESERVE):
+    """``objective`` (a :class:`~vgt7sim.planning.redundancy.ForceObjective`) with the run's drives in it: the drive
+    the controller's model is told of, and each actuator's force bounded by what its hardware gives less the
+    headroom the feasibility check asks (:func:`~vgt7sim.planning.feasibility.headroom_asked`)."""
+    from dataclasses import replace
+
+    res = spec.validate()
+    limits = DriveLimits.of(res.hardware.info())
+    model = controller_model(spec)
+    force_model = res.task.force_model() if spec.forces else None
+    stats = force_model.statistics() if callable(getattr(force_model, "statistics", None)) else None
+    variance = (0.0, 0.0, 0.0) if stats is None else tuple(stats.white_variance)
+    bounded = getattr(force_model, "bounded", None) if force_model is not None else None
+
+    def bounds(t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        margin = headroom_asked(model, q, qd, limits, variance, None if bounded is None else bounded(t), reserve)
+        margin = margin + TIMING_SLACK * np.where(np.isfinite(limits.static_limit), limits.static_limit, 0.0)
+        lo, hi, _ = limits.bounds(qd)
+        return lo + margin, hi - margin
+
+    return replace(objective, drive=model.drive, force_bounds=bounds if limits.limited else None)
+
+
+def fit_timing(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESERVE) -> JointPlan:
+    """``plan`` on the fastest timing whose forces keep the feasibility check's headroom (and
+    :data:`TIMING_SLACK`) on the run's hardware (:func:`~vgt7sim.planning.time_scaling.retime_plan`)."""
+    from vgt7sim.planning.time_scaling import retime_plan
+
+    res = spec.validate()
+    limits = DriveLimits.of(res.hardware.info())
+    model = controller_model(spec)
+    report = feasibility(model, plan.t, plan.q, plan.qd, plan.qdd, limits, envelope_of(spec, plan), reserve=reserve)
+    env = envelope_of(spec, plan)
+    tool = -np.einsum("nia,na->ni", model.tip_force_map(plan.q), env.expected)
+    return retime_plan(plan, model, limits, report.margin + TIMING_SLACK * report.scale, tool)
 
 
 def check_plan(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESERVE) -> Feasibility:

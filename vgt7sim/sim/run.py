@@ -56,8 +56,17 @@ def plan_run(spec: RunSpec, *, progress: Callable[[str], None] | None = None) ->
         model = res.task.force_model()
         expected = getattr(model, "expected", None) if spec.forces and model is not None else None
         objective = ForceObjective(expected_force=expected, body_set=spec.body_set)
-    return plan(res.path, spec.model_params or Params.nominal(), rate_hz=1.0 / spec.settings.control_period,
-                redundancy=spec.redundancy, objective=objective, progress=progress)
+        if not res.hardware.ideal:  # within the drives: their limits less the headroom, the drive the model is told
+            from vgt7sim.sim.feasibility import drive_bounds
+
+            objective = drive_bounds(spec, objective)
+    planned = plan(res.path, spec.model_params or Params.nominal(), rate_hz=1.0 / spec.settings.control_period,
+                   redundancy=spec.redundancy, objective=objective, progress=progress)
+    if getattr(res.task, "timing", "fixed") == "fit" and not res.hardware.ideal:
+        from vgt7sim.sim.feasibility import fit_timing  # the fastest timing the drives allow
+
+        planned = fit_timing(spec, planned)
+    return planned
 
 
 def run(spec: RunSpec, *, plan: JointPlan | None = None,

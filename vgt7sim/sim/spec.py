@@ -167,8 +167,14 @@ class RunSpec:
     def plan_key(self) -> tuple:
         """What the run's joint plan depends on: runs with equal keys share one plan."""
         forces_plan = self.redundancy == "forces"
-        return (self.resolved.task.key, self.settings.control_period, self.model_params, self.duration,
-                self.redundancy, forces_plan and self.forces, self.body_set if forces_plan else None)
+        res = self.resolved
+        fitted = getattr(res.task, "timing", "fixed") == "fit" and not res.hardware.ideal
+        key = (res.task.key, self.settings.control_period, self.model_params, self.duration,
+               self.redundancy, forces_plan and self.forces, self.body_set if forces_plan else None)
+        # a timing fitted to the drives depends on the hardware, the forces and the model's drive
+        within = forces_plan and not res.hardware.ideal  # a force-optimal plan within the drives: theirs
+        return key + ((repr(res.hardware), self.forces, self.body_set,
+                       repr(res.believed_hardware)) if fitted or within else ())
 
 
 @dataclass(frozen=True)

@@ -200,11 +200,15 @@ class Task:
         name: the task's name (run labels, tables).
         case: the case study whose controller settings apply (1 or 2).
         columns: the columns of its table (keys of :meth:`metrics`), none by default.
+        timing: ``fixed`` or ``fit`` (see below).
     """
 
     name: str = "task"
     case: int = 2
     columns: ClassVar[tuple[Column, ...]] = ()
+    #: ``fixed``: the path's timing is the task's; ``fit``: on limited hardware a run takes the fastest timing of
+    #: the path whose forces keep their headroom (:mod:`vgt7sim.planning.time_scaling`).
+    timing: ClassVar[str] = "fixed"
 
     @property
     def path(self) -> TipPath:

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from vgt7sim.planning.path_files import load_path
+from vgt7sim.planning.path_files import load_path, path_timing
 from vgt7sim.planning.paths import TipPath
 from vgt7sim.tasks.base import Task
 from vgt7sim.tasks.cases import case_study
@@ -23,10 +23,17 @@ class PathFileTask(Task):
     file: str
     number: int = 1
     _path: TipPath = field(init=False, repr=False, compare=False)
+    _timing: str = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         case_study(self.number)
         object.__setattr__(self, "_path", load_path(self.file))
+        object.__setattr__(self, "_timing", path_timing(self.file))
+
+    @property
+    def timing(self) -> str:  # type: ignore[override]
+        """The path file's ``timing``: ``fixed``, or ``fit`` (the fastest its drives allow, on limited hardware)."""
+        return self._timing
 
     @property
     def name(self) -> str:  # type: ignore[override]
