@@ -48,6 +48,7 @@ nav:
       - Hardware: results/hardware.md
       - The drive train: results/drive.md
       - The floor: results/bound.md
+      - Tasks within the drives: results/feasibility.md
       - Mismatch studies: results/mismatch.md
       - Calibration: results/calibration.md
   - Validation:

@@ -96,7 +96,7 @@ CASES = [
     (["run", "--path", "nowhere.toml"], "path file nowhere.toml does not exist"),
     (["run", "--path", "path.txt"], "path file path.txt: expected a .csv (t, x, y, z) or a .toml (waypoints), got '.txt'"),
     (["run", "--ga-horizon", "0"], "controller scm: option horizon must be in [1, 1024], got 0"),
-    (["run", "--task", "milling"], "unknown task 'milling'; valid: drilling, a .toml task file, FILE.py:Class"),
+    (["run", "--task", "milling"], "unknown task 'milling'; valid: drilling, hard_bone, a .toml task file, FILE.py:Class"),
     (["run", "--task", "drilling", "--case", "1"], "--task runs a task (it names the case whose gains it uses)"),
     (["run", "--task", "{tmp}/none.toml"], "task file {tmp}/none.toml does not exist"),
     (["run", "--task", "{tmp}/good.toml"], "good.toml: has no key 'study'; valid: task"),

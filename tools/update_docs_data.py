@@ -46,6 +46,15 @@ def _worst_hardware(path: Path) -> dict:
     return {**out, "bounds": bounds}
 
 
+def _feasibility(path: Path) -> dict:
+    """The feasibility study's rows by ``plan/hardware`` (the plan's name with spaces and commas as ``_``)."""
+    data = json.loads(path.read_text())
+    rows = {f"{re.sub(r'[^A-Za-z0-9%-]+', '_', r['plan'])}/{r['hardware']}": r for r in data["rows"]}
+    held = [r for r in data["rows"] if r["holds"] is not None]
+    return {**rows, "summary": {"claims": len(held), "held": sum(r["holds"] is True for r in held),
+                                "plans": len(data["rows"]), "all_hold": data["all_hold"]}}
+
+
 def _worst_bound_study(path: Path) -> dict:
     """The bound study as its page shows it: the bound by force budget, and the worst over the seeds of each dob-hw
     variant and profile, with its margins (the variant's label as a key: ``dob-hw_disturbance_drift.5``)."""
@@ -88,6 +97,7 @@ def main() -> None:
         "gym_residual": (res / "gym_residual" / "summary.json", None),
         "platform_mass_sweep": (res / "mismatch_platform_mass_sweep" / "results.json", _by_level),
         "main_job": (main_job / "summary.json", lambda p: {r["label"]: r for r in json.loads(p.read_text())}),
+        "feasibility_study": (res / "feasibility" / "feasibility.json", _feasibility),
     }
     DOCS_DATA.mkdir(exist_ok=True)
     for name, (path, derive) in sources.items():

@@ -98,7 +98,7 @@ def test_hard_bone_at_a_constant_feed_is_beyond_budgets_legs() -> None:
     spec = RunSpec(task="examples/tasks/hard_bone_constant.toml", forces=True, controller="dob-hw", hardware="budget")
     report = check_plan(spec, plan_run(spec))
     assert report.verdict == "beyond the hardware"
-    h, t, joint = report.least
+    _, t, joint = report.least
     # 150 N of thrust once the whole point is in the near cortex (1 s of approach, 0.5 mm of standoff, 0.75 mm of
     # point at 1 mm/s): a leg needs more than its 100 N alone
     k = int(np.argmin(np.abs(report.t - t)))
@@ -115,3 +115,23 @@ def test_strict_refuses_before_any_run_and_names_the_force_optimal_plan_that_fit
     with pytest.raises(FeasibilityError, match=r"Fix: the force-optimal plan fits \(--redundancy forces\)"):
         run_all([spec], tmp_path / "strict", figures=False, strict=True)
     assert not (tmp_path / "strict" / spec.label).exists()
+
+
+def test_the_force_optimal_plan_within_the_drives_keeps_the_headroom_the_free_one_does_not() -> None:
+    from vgt7sim.planning.planner import plan
+    from vgt7sim.planning.redundancy import ForceObjective
+    from vgt7sim.sim.feasibility import drive_bounds
+
+    spec = RunSpec(case=2, forces=True, controller="dob-hw", hardware="budget-drive", redundancy="forces",
+                   duration=1.0)
+    res = spec.validate()
+    free = ForceObjective(expected_force=res.task.force_model().expected)
+    unbounded = plan(res.path, Params.nominal(), rate_hz=1000.0, redundancy="forces", objective=free)
+    bounded = plan_run(spec)
+    assert drive_bounds(spec, free).force_bounds is not None and drive_bounds(spec, free).drive is not None
+    first, second = check_plan(spec, unbounded), check_plan(spec, bounded)
+    # the free optimum lowers the RMS force, not the peaks where the margin binds; bounded, the plan keeps the
+    # margin but where Case 2's start, from rest at its fixed acceleration, leaves it no room
+    assert first.headroom.min() < -5.0 and (first.headroom[first.t > 0.2] < 0).any()
+    assert second.headroom.min() > first.headroom.min() + 2.0
+    assert (second.headroom[second.t > 0.2] >= 0).all()

@@ -133,7 +133,7 @@ def test_a_sampled_path_whose_velocity_jumps_is_refused_naming_the_time(tmp_path
     ("", ".csv", "it is empty"),
     ("[path\n", ".toml", "not valid TOML"),
     ('[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [1]\ncolour = "red"\n', ".toml",
-     "[path] has no key 'colour'; valid: axis, durations, scaling, t0, waypoints"),
+     "[path] has no key 'colour'; valid: axis, durations, scaling, t0, timing, waypoints"),
     ('[path]\nscaling = "cubicc"\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [1]\n', ".toml",
      "[path] scaling = 'cubicc' is not one of cubic, quintic, linear"),
     ("[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\n", ".toml", "needs 'durations'"),

@@ -34,8 +34,9 @@ def test_the_main_job_has_every_shipped_controller_and_the_paper_beside() -> Non
     hw = [s for s in default_runs(tasks=["drilling"], hardware_runs=True) if not s.resolved.hardware.ideal]
     assert [s.label for s in hw] == [f"{t}_{c}{f}_{p}" for p, cs in (("industrial", ("cfc", "dob-hw")),
                                                                       ("industrial-drive", ("dob-hw",)))
-                                     for c in cs for t, f in (("case2", "_forces"), ("drilling", ""))]
-    assert [s.resolved.hardware.find(Drive) is not None for s in hw] == [False] * 4 + [True] * 2
+                                     for c in cs for t, f in (("case2", "_forces"), ("drilling", ""))] + [
+        "hard_bone_dob-hw_industrial-drive"]  # and the hard bone, drilled as a surgeon drills, on the drive train
+    assert [s.resolved.hardware.find(Drive) is not None for s in hw] == [False] * 4 + [True] * 3
     assert all(s.controller_hardware is None for s in hw)  # the controller is told its hardware, the drive too
     row = {"case": 1, "controller": "dob", "forces": False, "label": "case1_dob", "max_error_mm": 0.0247,
            "rms_error_mm": 4.3e-4, "max_error_after_transient_mm": 4.4e-5, "scm_active_steps": 0,

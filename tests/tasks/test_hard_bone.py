@@ -139,3 +139,10 @@ def test_the_supervisor_stops_the_feed_at_breakthrough_and_ends_the_run(thin_run
     after = s["t"][1:] >= stopped["detected_s"] - 0.05
     assert np.abs(np.diff(s["r_des"], axis=0)[after]).max() < 1.01 * task.feed_rate * 1e-3
     assert np.all(np.diff(s["plan_time"]) >= -1e-15) and np.diff(s["plan_time"])[-5:].max() < 1e-12
+
+
+def test_a_controller_without_a_disturbance_estimate_is_warned_of_and_its_plan_runs_on() -> None:
+    task = replace(DrillingTask(), **THIN, stop_on_breakthrough=True)
+    with pytest.warns(UserWarning, match="supervisor reads the controller's 'disturbance' diagnostic"):
+        r = run(RunSpec(task=task, controller="cfc", forces=True, duration=0.05))
+    assert not r.series["breakthrough_detected"].any()

@@ -27,7 +27,8 @@ def run_feasibility(args: argparse.Namespace) -> int:
     from vgt7sim.files import atomic_write_text, check_writable_file
     from vgt7sim.hardware import PROFILES
     from vgt7sim.planning.feasibility import DEFAULT_RESERVE, check_reserve
-    from vgt7sim.sim.feasibility import check_plan, fix_for
+    from vgt7sim.sim.feasibility import check_plan
+    from vgt7sim.sim.fixes import fix_for
     from vgt7sim.sim.plans import PlanCache
     from vgt7sim.sim.spec import RunSpec
 

@@ -27,6 +27,7 @@ kernels. ``toppra`` stays an optional check.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -126,8 +127,15 @@ def time_optimal(s: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray, lo:
                                  "even at rest, or cannot stop in time)")
         k[i] = rng
     if not k[0, 0] - 1e-9 <= x_start <= k[0, 1] + 1e-9:
-        raise ParameterError(f"time_optimal: the start speed s-dot^2 = {x_start:g} is not controllable (at most "
-                             f"{k[0, 1]:.4g})")
+        held = (c > hi) | (c < lo)  # where the forces at rest alone are beyond the limits
+        where = ""
+        if held.any():
+            i, j = np.argwhere(held)[0]
+            where = (f"; the forces at rest (gravity, friction, the task's) are beyond the limits at s = {s[i]:.4g} "
+                     f"(constraint {j}: {c[i, j]:.4g} outside [{lo[i, j]:.4g}, {hi[i, j]:.4g}]): only a path that "
+                     "crossed there at speed could keep them, and this one starts from rest")
+        raise ParameterError(f"time_optimal: the start speed s-dot^2 = {x_start:g} is not controllable (it must lie "
+                             f"in [{k[0, 0]:.4g}, {k[0, 1]:.4g}]){where}")
     x = np.empty(n + 1)
     u = np.empty(n)
     x[0] = x_start
@@ -167,7 +175,9 @@ def path_time_scaling(model: DynamicsModel, s: np.ndarray, q: np.ndarray, dq: np
     taken_ok = sd  # the speed of the last pass that found a profile
     result = None
     change = np.inf
-    for passes in range(1, PASSES + 1):
+    passes = 0
+    while passes < PASSES:
+        passes += 1
         qd = dq * sd[:, None]
         c = c0 + viscous * qd + (drive.friction(qd) if drive is not None else 0.0) + (0.0 if extra is None else extra)
         lo, hi, _ = limits.bounds(qd)
@@ -224,14 +234,13 @@ def retime_plan(plan, model: DynamicsModel, limits, margin: np.ndarray, tool_for
     rest = np.flatnonzero(speed <= 1e-12 * max(speed.max(), 1e-300))
     cuts = [0] + [int(k) for k in rest if 0 < k < len(plan) - 1 and speed[k - 1] > 0] + [len(plan) - 1]
     cuts = sorted(set(cuts))
-    parts, used = [], 0.0
-    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+    parts = []
+    for a, b in pairwise(cuts):
         piece = _slice(plan, a, b + 1)
         if not np.abs(piece.qd).max() > 0:
             continue  # a hold: kept at its own time
         extra = None if tool_forces is None else tool_forces[a:b + 1]
         parts.append(retime_segment(piece, model, limits, margin[a:b + 1], extra, points=points))
-        used += parts[-1].stats["duration_s"]
     if not parts:
         raise ParameterError("retime_plan: the plan does not move; there is no timing to fit")
     keys = ("q", "qd", "qdd", "r", "rd", "rdd", "multipliers", "at_limit")

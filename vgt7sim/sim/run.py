@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from vgt7sim.errors import ParameterError
+from vgt7sim.errors import ParameterError, Vgt7Warning
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import JointPlan, plan
 from vgt7sim.planning.redundancy import ForceObjective, joint_limit_margin
@@ -100,6 +101,11 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
         n = min(n, int(np.floor(spec.duration * rate + 1e-9)) + 1)
     model = loop.force_model
     supervisor = loop.supervisor
+    reads = getattr(supervisor, "reads", None)
+    if reads and reads not in (getattr(loop.controller, "diagnostics", {}) or {}):
+        warnings.warn(f"{spec.label}: the task's supervisor reads the controller's {reads!r} diagnostic, which "
+                      f"{res.controller_name} does not report: nothing stops the plan (dob and dob-hw report it)",
+                      Vgt7Warning, stacklevel=2)
     task_series = dict(getattr(model, "series", None) or {}) if model is not None else None
     if supervisor is not None:
         task_series = {**(task_series or {}), **supervisor.series}

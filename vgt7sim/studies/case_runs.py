@@ -27,7 +27,7 @@ from vgt7sim.sim.run import run
 from vgt7sim.sim.spec import RunSpec, check_controller
 from vgt7sim.studies.execution import check_picklable, run_pool, usable_workers
 from vgt7sim.tasks.cases import case_study
-from vgt7sim.tasks.registry import MAIN_JOB_TASKS
+from vgt7sim.tasks.registry import MAIN_JOB_HARDWARE_TASKS, MAIN_JOB_TASKS
 
 #: The controllers of the main job.
 MAIN_CONTROLLERS = ("cfc", "scm", "scm-smooth", "dob", "dob-hw")
@@ -50,7 +50,8 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
         force_plans: also CFC on force-optimal plans (``redundancy="forces"``) of each case's last force
             variant (Case 1 without forces, Case 2 with them), when CFC is among the controllers.
         hardware_runs: also the controllers of :data:`MAIN_HARDWARE` on their profiles, on Case 2 with forces (when
-            Case 2 is among the cases) and on each task.
+            Case 2 is among the cases) and on each task; and, with the main job's tasks, the tasks it runs on
+            limited hardware only (:data:`~vgt7sim.tasks.registry.MAIN_JOB_HARDWARE_TASKS`).
         kwargs: further RunSpec fields.
     """
     specs = []
@@ -74,6 +75,11 @@ def default_runs(cases: Sequence[int] = (1, 2), controllers: Sequence[str] = MAI
                 specs.append(RunSpec(case=2, controller=ctl, forces=True, seed=seed, **extra))
             for task in tasks:
                 specs.append(RunSpec(task=task, controller=ctl, forces=forces is not False, seed=seed, **extra))
+    if hardware_runs and forces is not False and list(tasks) == list(MAIN_TASKS):
+        for task, profile, ctls in MAIN_JOB_HARDWARE_TASKS:
+            for ctl in ctls:
+                specs.append(RunSpec(task=task, controller=ctl, forces=True, seed=seed,
+                                     **{**task_kwargs, "hardware": profile}))
     return specs
 
 
@@ -101,7 +107,8 @@ def _check_feasible(jobs, labels, say, plans, *, strict: bool, reserve: float | 
     """Each plan on limited hardware against its drives: a one-line warning where it is beyond them, or with
     ``strict`` a :class:`~vgt7sim.errors.FeasibilityError` naming the fix (:func:`~vgt7sim.sim.feasibility.fix_for`)."""
     from vgt7sim.errors import FeasibilityError
-    from vgt7sim.sim.feasibility import DEFAULT_RESERVE, check_plan, fix_for
+    from vgt7sim.sim.feasibility import DEFAULT_RESERVE, check_plan
+    from vgt7sim.sim.fixes import fix_for
 
     reserve = DEFAULT_RESERVE if reserve is None else reserve
     for i, spec, plan in jobs:
@@ -139,10 +146,9 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         on_run: called with (summary, run directory) as each run is written (in the calling process).
         workers: runs at a time, each in its own process (1: one after the other, here). The results do not
             depend on it: each run is seeded by its spec.
-        strict: refuse (:class:`~vgt7sim.errors.FeasibilityError`, before any run) a plan that asks more of its
-            drives than the hardware gives, naming the fix; otherwise such a run is warned of in one line.
-        reserve: the share of each force limit a plan leaves the controller (:mod:`vgt7sim.planning.feasibility`;
-            None: its default).
+        strict: refuse (:class:`~vgt7sim.errors.FeasibilityError`, before any run) a plan that is not feasible
+            (:mod:`vgt7sim.planning.feasibility`, with ``reserve``, None: its default), naming the fix; otherwise
+            such a run is warned of in one line.
 
     Returns the list of summaries (with timing) in ``specs`` order.
     """
@@ -304,8 +310,29 @@ def results_table(results: Sequence[dict], *, earlier: Sequence[str] = ()) -> st
     for name in names:
         rs = [r for r in results if r.get("task") and r.get("task_name") == name and r.get("task_metrics")]
         lines += ([""] if lines else []) + [task_table(rs).rstrip("\n")]
+    feasible = feasibility_table(results)
+    if feasible:
+        lines += ([""] if lines else []) + [feasible.rstrip("\n")]
     if earlier:
         lines += ["", f"Also in this directory, from earlier runs (not run now): {', '.join(sorted(earlier))}."]
+    return "\n".join(lines) + "\n"
+
+
+def feasibility_table(results: Sequence[dict]) -> str:
+    """Markdown table of each limited-hardware run's plan against its drives (the summaries' ``plan.feasibility``,
+    :mod:`vgt7sim.planning.feasibility`), empty where no run has one."""
+    rs = [r for r in results if (r.get("plan") or {}).get("feasibility", {}).get("limited")]
+    if not rs:
+        return ""
+    rule = rs[0]["plan"]["feasibility"]["rule"]
+    lines = [f"Plans against their drives ({rule}; `vgt7sim analyze --feasibility`):", "",
+             "| run | hardware | verdict | least headroom [N, N m] | share of the force at rest | where | why |",
+             "|---|---|---|---:|---:|---|---|"]
+    for r in rs:
+        f = r["plan"]["feasibility"]
+        hw = (r.get("hardware") or {}).get("name", "ideal")
+        lines.append(f"| {r['label']} | {hw} | {f['verdict']} | {f['least_headroom']:.1f} | "
+                     f"{f['least_headroom_share']:.0%} | {f['joint']} at {f['at_s']:.3f} s | {f['why']} |")
     return "\n".join(lines) + "\n"
 
 

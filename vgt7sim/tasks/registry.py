@@ -34,6 +34,9 @@ SHIPPED = {"drilling": DATA / "drilling.toml", "hard_bone": DATA / "hard_bone.to
 KINDS: dict[str, Callable[[TomlTable, Path], Task]] = {"drilling": drilling_file.from_table}
 #: The tasks of the main job (``vgt7sim run`` with no arguments), after the case studies.
 MAIN_JOB_TASKS = ("drilling",)
+#: The main job's tasks on limited hardware only: (task, profile, controllers) (a task drilled as a surgeon drills,
+#: whose supervisor reads a disturbance estimate: dob-hw's).
+MAIN_JOB_HARDWARE_TASKS = (("hard_bone", "industrial-drive", ("dob-hw",)),)
 #: What the task's attributes must be.
 REQUIRED = ("name", "case", "path", "force_model", "metrics", "label", "key")
 

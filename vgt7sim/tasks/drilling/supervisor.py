@@ -42,6 +42,8 @@ class BreakthroughStop:
         period: the control period [s].
     """
 
+    #: the controller's diagnostic it reads
+    reads: ClassVar[str] = "disturbance"
     series: ClassVar[dict[str, Diagnostic]] = {"thrust_estimate": Diagnostic(unit="N"),
                                                "breakthrough_detected": Diagnostic(dtype="bool", default=False),
                                                "plan_time": Diagnostic(unit="s")}
@@ -81,7 +83,7 @@ class BreakthroughStop:
         reference at ``plan_time`` [s]; True once breakthrough is called (and from then on)."""
         if self.detected_at is not None:
             return True
-        d = diagnostics.get("disturbance")
+        d = diagnostics.get(self.reads)
         if d is None:
             self.blind = True
             return False
