@@ -9,6 +9,7 @@
     python tools/hostile_inputs.py [--out results/hostile]            # rounds 2-3 (hostile_cases3.py)
     python tools/hostile_inputs.py --round 4 --out results/hostile4   # round 4 (hostile_cases4.py)
     python tools/hostile_inputs.py --round 5 --out results/hostile5   # round 5 (hostile_cases5.py)
+    python tools/hostile_inputs.py --round 6 --out results/hostile6   # round 6 (hostile_cases6.py)
 
 Writes ``results.json`` and ``results.md`` (one row per input: what was typed, the class, the last line).
 """
@@ -27,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import hostile_cases3
 import hostile_cases4
 import hostile_cases5
+import hostile_cases6
 
 from vgt7sim.files import atomic_write_json, atomic_write_text
 
@@ -51,10 +53,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="results/hostile")
     ap.add_argument("--timeout", type=float, default=60.0)
-    ap.add_argument("--round", type=int, choices=[3, 4, 5], default=3, help="which set of inputs (default 3)")
+    ap.add_argument("--round", type=int, choices=[3, 4, 5, 6], default=3, help="which set of inputs (default 3)")
     ap.add_argument("--match", default=None, help="only the inputs whose text contains this (e.g. gym)")
     a = ap.parse_args()
-    cases_module = {3: hostile_cases3, 4: hostile_cases4, 5: hostile_cases5}[a.round]
+    cases_module = {3: hostile_cases3, 4: hostile_cases4, 5: hostile_cases5, 6: hostile_cases6}[a.round]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)

@@ -137,6 +137,8 @@ def test_a_sampled_path_whose_velocity_jumps_is_refused_naming_the_time(tmp_path
     ('[path]\nscaling = "cubicc"\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [1]\n', ".toml",
      "[path] scaling = 'cubicc' is not one of cubic, quintic, linear"),
     ("[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\n", ".toml", "needs 'durations'"),
+    ('[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [1]\ntiming = "fastest"\n', ".toml",
+     "[path] timing = 'fastest' is not one of fixed, fit"),
     ("[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [-1]\n", ".toml", "durations must be 1 positive"),
     ("[study]\n", ".toml", "expected one [path] table"),
     ('[path]\nwaypoints = [[0, 0, 0.6], [0.01, 0, 0.6]]\ndurations = [1]\naxis = [0, 1, 1]\n', ".toml",

@@ -15,7 +15,7 @@ from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.planning.feasibility import DriveLimits
 from vgt7sim.planning.time_scaling import path_time_scaling, time_optimal
-from vgt7sim.sim.feasibility import TIMING_SLACK, check_plan
+from vgt7sim.sim.feasibility import TIMING_RESERVE, check_plan
 from vgt7sim.sim.run import plan_run
 
 
@@ -104,16 +104,16 @@ def test_a_path_whose_timing_may_change_takes_the_fastest_that_keeps_the_headroo
     spec = RunSpec(case=1, path=str(f), hardware="budget", controller="dob-hw")
     plan = plan_run(spec)
     assert plan.stats["timing"] == "fit" and plan.stats["stretches"] == 2  # it rests at the middle waypoint
-    assert plan.stats["duration_s"] < 0.25 * plan.stats["planned_duration_s"]
+    assert plan.stats["duration_s"] < 0.5 * plan.stats["planned_duration_s"]
     report = check_plan(spec, plan)
     assert report.feasible
-    assert report.share.min() == pytest.approx(TIMING_SLACK, abs=2e-3)  # the slack is all that is left
-    # any faster is beyond: the file's own timing fitted with 1 % of the forces at rest less than the slack asks
+    assert report.share.min() == pytest.approx(TIMING_RESERVE, abs=2e-3)  # the reserve is all that is left
+    # any faster is beyond: the file's own timing fitted without the reserve
     ideal = plan_run(replace(spec, hardware="ideal"))
     assert "timing" not in ideal.stats and ideal.t[-1] == pytest.approx(4.0)  # on ideal hardware it stands
     on_file = check_plan(spec, ideal)
     limits = DriveLimits.of(spec.resolved.hardware.info())
-    same = retime_plan(ideal, controller_model(spec), limits, on_file.margin + TIMING_SLACK * on_file.scale)
+    same = retime_plan(ideal, controller_model(spec), limits, on_file.margin + TIMING_RESERVE * on_file.scale)
     assert same.stats["duration_s"] == plan.stats["duration_s"]
     tight = retime_plan(ideal, controller_model(spec), limits, on_file.margin)  # no slack: the limits touched
     assert tight.stats["duration_s"] < plan.stats["duration_s"]

@@ -17,6 +17,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise ParameterError(f"--workers must be >= 1, got {args.workers}")
+    if args.reserve is not None:
+        from vgt7sim.planning.feasibility import check_reserve
+
+        check_reserve(args.reserve)  # before anything is planned
     if args.task is not None and (args.case is not None or args.path is not None):
         raise ParameterError("--task runs a task (it names the case whose gains it uses); give it without "
                              "--case and --path")

@@ -246,8 +246,11 @@ def feasibility(model: DynamicsModel, t: np.ndarray, q: np.ndarray, qd: np.ndarr
     n = len(q)
     env = envelope if envelope is not None else ForceEnvelope.none(n)
     expected = np.asarray(env.expected, dtype=float)
-    if expected.shape != (n, 3) or not np.isfinite(expected).all():
-        raise ParameterError(f"the expected tool force must be finite, of shape ({n}, 3), got shape {expected.shape}")
+    if expected.shape != (n, 3):
+        raise ParameterError(f"the expected tool force must be of shape ({n}, 3) [N], got shape {expected.shape}")
+    if not np.isfinite(expected).all():
+        k = int(np.flatnonzero(~np.isfinite(expected).all(axis=1))[0])
+        raise ParameterError(f"the expected tool force must be finite [N], got {expected[k].tolist()} at sample {k}")
     required = model.inverse(q, qd, qdd, expected, check=False)
     margin = headroom_asked(model, q, qd, limits, env.variance, env.bounded, reserve)
     static = limits.static_limit

@@ -35,7 +35,7 @@ from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 
 #: The most passes over the speed-dependent limits, and the change of the speed profile at which they stop [-].
-PASSES, SETTLED = 40, 1e-6
+PASSES, SETTLED = 60, 1e-5
 #: Bounds that keep the stage programs bounded: the most x = s-dot^2 [1/s^2] and |u| = |s-ddot| [1/s^2].
 X_MAX, U_MAX = 1e8, 1e10
 
@@ -116,6 +116,17 @@ def time_optimal(s: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray, lo:
     if s.ndim != 1 or len(s) < 2 or not (np.diff(s) > 0).all():
         raise ParameterError("time_optimal: the grid s must increase, with 2 points or more")
     n = len(s) - 1
+    a, b, c, lo, hi = (np.asarray(x, dtype=float) for x in (a, b, c, lo, hi))
+    shapes = {x.shape for x in (a, b, c, lo, hi)}
+    if len(shapes) != 1 or a.ndim != 2 or len(a) != n + 1:
+        raise ParameterError(f"time_optimal: a, b, c, lo, hi must each be ({n + 1}, m) for a grid of {n + 1} points, "
+                             f"got {sorted(shapes)}")
+    if not (np.isfinite(a).all() and np.isfinite(b).all() and np.isfinite(c).all()):
+        raise ParameterError("time_optimal: a, b and c must be finite (a path's forces)")
+    if np.isnan(lo).any() or np.isnan(hi).any() or (lo > hi).any():
+        i, j = np.argwhere(~(lo <= hi))[0]
+        raise ParameterError(f"time_optimal: the bounds at s = {s[i]:.4g} (constraint {j}) are [{lo[i, j]:.4g}, "
+                             f"{hi[i, j]:.4g}]: lo must be <= hi")
     delta = np.diff(s)
     k = np.empty((n + 1, 2))
     k[n] = (x_end, x_end)

@@ -44,10 +44,15 @@ def envelope_of(spec: RunSpec, plan: JointPlan) -> ForceEnvelope:
     return ForceEnvelope(expected=expected, variance=variance, bounded=bounded)
 
 
-#: What a plan fitted to its drives keeps beyond the margin, as a share of each force at rest (the time scaling's
-#: interpolation between its grid points, the force-optimal plan's penalty at its optimum, move the forces by less)
-#: [-].
+#: What a force-optimal plan within the drives keeps beyond the margin, as a share of each force at rest (its
+#: penalty's optimum leaves the forces a little past its bounds) [-].
 TIMING_SLACK = 0.01
+#: What a timing fitted to the drives keeps beyond the margin, as a share of each force at rest [-]: a time-optimal
+#: profile accelerates at its limits and switches at once, and the controller's corrections of what that costs it
+#: through the delay and the lag need force too. 0.3 is the least of 0.1, 0.2, 0.3, 0.4 at which the fitted path of
+#: ``examples/paths/fit_to_drives.toml`` under ``industrial`` (dob-hw) binds in no period (5.9 % at 0.1, 1.1 % at
+#: 0.2); docs/results/feasibility.md.
+TIMING_RESERVE = 0.3
 
 
 def drive_bounds(spec: RunSpec, objective, *, reserve: float = DEFAULT_RESERVE):
@@ -74,8 +79,8 @@ def drive_bounds(spec: RunSpec, objective, *, reserve: float = DEFAULT_RESERVE):
 
 
 def fit_timing(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESERVE) -> JointPlan:
-    """``plan`` on the fastest timing whose forces keep the feasibility check's headroom (and
-    :data:`TIMING_SLACK`) on the run's hardware (:func:`~vgt7sim.planning.time_scaling.retime_plan`)."""
+    """``plan`` on the fastest timing whose forces keep the feasibility check's headroom and :data:`TIMING_RESERVE`
+    on the run's hardware (:func:`~vgt7sim.planning.time_scaling.retime_plan`)."""
     from vgt7sim.planning.time_scaling import retime_plan
 
     res = spec.validate()
@@ -85,7 +90,7 @@ def fit_timing(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESER
     env = envelope_of(spec, plan)
     tool = -np.einsum("nia,na->ni", model.tip_force_map(plan.q), env.expected)
     try:
-        return retime_plan(plan, model, limits, report.margin + TIMING_SLACK * report.scale, tool)
+        return retime_plan(plan, model, limits, report.margin + TIMING_RESERVE * report.scale, tool)
     except ParameterError as exc:
         raise FeasibilityError(f"{spec.label}: no timing of its path keeps the drives' headroom on "
                                f"{res.hardware.name} ({report.rule}): {exc}") from None

@@ -12,6 +12,38 @@ import numpy as np
 
 from vgt7sim.errors import ParameterError
 
+#: The slowest feed a feed plan may ask [m/s].
+MIN_FEED_RATE = 1.0e-6
+
+
+def check_feed_plan(task) -> None:
+    """The feed plan's fields of a drilling task checked (its numbers' signs are checked with the task's others).
+
+    Raises:
+        ParameterError: naming the field and what is expected.
+    """
+    if not isinstance(task.stop_on_breakthrough, bool):
+        raise ParameterError(f"drilling task stop_on_breakthrough must be true or false, got "
+                             f"{task.stop_on_breakthrough!r}")
+    if not (0.5 <= task.feed_exponent <= 1.5):
+        raise ParameterError(f"drilling task feed_exponent must be in [0.5, 1.5] (published bone: 0.8-1), got "
+                             f"{task.feed_exponent!r}")
+    if not task.detection_drop < 1.0:
+        raise ParameterError(f"drilling task detection_drop must be a share in (0, 1), got {task.detection_drop!r}")
+    if (task.plunge_allowed > 0) != (task.plunge_per_newton > 0):
+        raise ParameterError("drilling task: plunge_allowed and plunge_per_newton go together (the allowed plunge "
+                             "and the robot's plunge per newton set the breakthrough feed); got "
+                             f"{task.plunge_allowed!r} and {task.plunge_per_newton!r}")
+
+
+def check_slowest(task, zones) -> None:
+    """A feed plan whose slowest feed is below :data:`MIN_FEED_RATE` is refused, naming what slowed it."""
+    slowest = min(v for _, v in zones)
+    if slowest < MIN_FEED_RATE:
+        raise ParameterError(f"the drilling task's feed plan slows to {slowest:.3g} m/s (thrust_allowed "
+                             f"{task.thrust_allowed:g} N, plunge_allowed {task.plunge_allowed:g} m); at least "
+                             f"{MIN_FEED_RATE:g} m/s is taken (a feed slower than a micrometre a second does not cut)")
+
 
 def feed_zones(task) -> tuple[tuple[float, float], ...]:
     """A drilling task's feed plan over depth: ``(from depth [m], feed [m/s])`` each, from the standoff on. The feed

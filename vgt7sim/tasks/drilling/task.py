@@ -48,7 +48,7 @@ from vgt7sim.errors import ParameterError
 from vgt7sim.planning.paths import PathSample, WithAxis, path_times
 from vgt7sim.planning.tool_axis import axis_from_tilt, check_axis
 from vgt7sim.tasks.base import Column, ForceStatistics, Overlay, Task, TipState, ToolForce
-from vgt7sim.tasks.drilling.feed import feed_pieces, feed_zones, pieces_at
+from vgt7sim.tasks.drilling.feed import check_feed_plan, check_slowest, feed_pieces, feed_zones, pieces_at
 from vgt7sim.tasks.drilling.metrics import COLUMNS, SUPERVISED_COLUMNS, drilling_metrics
 
 #: Bounds of a task's values that no drilling reaches: the thrust [N] (also the disturbance's bound), the feed rate
@@ -177,18 +177,7 @@ class DrillingTask(Task):
                                ("spindle_speed", MAX_SPINDLE_SPEED, "rev/s"), ("eta", MAX_THRUST, "N")):
             if getattr(self, name) > hi:
                 raise ParameterError(f"drilling task {name} must be at most {hi:g} [{unit}], got {getattr(self, name)!r}")
-        if not isinstance(self.stop_on_breakthrough, bool):
-            raise ParameterError(f"drilling task stop_on_breakthrough must be true or false, got "
-                                 f"{self.stop_on_breakthrough!r}")
-        if not (0.5 <= self.feed_exponent <= 1.5):
-            raise ParameterError(f"drilling task feed_exponent must be in [0.5, 1.5] (published bone: 0.8-1), got "
-                                 f"{self.feed_exponent!r}")
-        if not self.detection_drop < 1.0:
-            raise ParameterError(f"drilling task detection_drop must be a share in (0, 1), got {self.detection_drop!r}")
-        if (self.plunge_allowed > 0) != (self.plunge_per_newton > 0):
-            raise ParameterError("drilling task: plunge_allowed and plunge_per_newton go together (the allowed plunge "
-                                 "and the robot's plunge per newton set the breakthrough feed); got "
-                                 f"{self.plunge_allowed!r} and {self.plunge_per_newton!r}")
+        check_feed_plan(self)
         peak = self.thrust_law(self.feed_rate) * max(layer.thrust_coefficient for layer in self.layers)
         if peak > MAX_THRUST:
             raise ParameterError(f"the drilling task's thrust reaches {peak:.4g} N (feed_rate x the largest "
@@ -208,6 +197,7 @@ class DrillingTask(Task):
                                  f"take (feed_rate * ramp_time = {self.feed_rate * self.ramp_time:g} m)")
         t1 = self.approach_time
         zones = self.feed_zones()
+        check_slowest(self, zones)
         if len(zones) == 1:
             t2 = t1 + feed / self.feed_rate + self.ramp_time
             object.__setattr__(self, "_feed_plan", ())
