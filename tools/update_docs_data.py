@@ -49,7 +49,7 @@ def _worst_hardware(path: Path) -> dict:
 def _feasibility(path: Path) -> dict:
     """The feasibility study's rows by ``plan/hardware`` (the plan's name with spaces and commas as ``_``)."""
     data = json.loads(path.read_text())
-    rows = {f"{re.sub(r'[^A-Za-z0-9%-]+', '_', r['plan'])}/{r['hardware']}": r for r in data["rows"]}
+    rows = {f"{re.sub(r'[^A-Za-z0-9-]+', '_', r['plan'])}/{r['hardware']}": r for r in data["rows"]}
     held = [r for r in data["rows"] if r["holds"] is not None]
     return {**rows, "summary": {"claims": len(held), "held": sum(r["holds"] is True for r in held),
                                 "plans": len(data["rows"]), "all_hold": data["all_hold"]}}

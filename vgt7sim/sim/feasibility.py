@@ -3,9 +3,12 @@ the drive it is told, the run's hardware limits, and the task's force on the too
 
 from __future__ import annotations
 
+import warnings
+from dataclasses import replace
+
 import numpy as np
 
-from vgt7sim.errors import FeasibilityError, ParameterError, TaskError, guarded
+from vgt7sim.errors import FeasibilityError, ParameterError, TaskError, Vgt7Warning, guarded
 from vgt7sim.planning.feasibility import (
     DEFAULT_RESERVE,
     DriveLimits,
@@ -51,7 +54,8 @@ TIMING_SLACK = 0.01
 #: profile accelerates at its limits and switches at once, and the controller's corrections of what that costs it
 #: through the delay and the lag need force too. 0.3 is the least of 0.1, 0.2, 0.3, 0.4 at which the fitted path of
 #: ``examples/paths/fit_to_drives.toml`` under ``industrial`` (dob-hw) binds in no period (5.9 % at 0.1, 1.1 % at
-#: 0.2); docs/results/feasibility.md.
+#: 0.2); docs/results/feasibility.md. Where the path's load at rest leaves less, the path's own timing stands if it
+#: is feasible (with a warning), and the run is refused if not.
 TIMING_RESERVE = 0.3
 
 
@@ -90,10 +94,17 @@ def fit_timing(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESER
     env = envelope_of(spec, plan)
     tool = -np.einsum("nia,na->ni", model.tip_force_map(plan.q), env.expected)
     try:
-        return retime_plan(plan, model, limits, report.margin + TIMING_RESERVE * report.scale, tool)
+        fitted = retime_plan(plan, model, limits, report.margin + TIMING_RESERVE * report.scale, tool)
     except ParameterError as exc:
+        if report.feasible:  # the path's load at rest leaves no timing the reserve: its own timing stands
+            warnings.warn(f"{spec.label}: no timing of its path keeps {TIMING_RESERVE:.0%} of each force at rest for "
+                          f"the controller on {res.hardware.name} ({exc}); its own timing, which keeps the "
+                          f"feasibility check's headroom, stands", Vgt7Warning, stacklevel=3)
+            return replace(plan, stats={**plan.stats, "timing": "fixed: no faster timing keeps the reserve"})
         raise FeasibilityError(f"{spec.label}: no timing of its path keeps the drives' headroom on "
-                               f"{res.hardware.name} ({report.rule}): {exc}") from None
+                               f"{res.hardware.name} ({report.rule} and {TIMING_RESERVE:.0%} for the controller), "
+                               f"and its own timing does not keep it either: {exc}") from None
+    return fitted
 
 
 def check_plan(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESERVE) -> Feasibility:
