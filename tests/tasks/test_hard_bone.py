@@ -146,3 +146,29 @@ def test_a_controller_without_a_disturbance_estimate_is_warned_of_and_its_plan_r
     with pytest.warns(UserWarning, match="supervisor reads the controller's 'disturbance' diagnostic"):
         r = run(RunSpec(task=task, controller="cfc", forces=True, duration=0.05))
     assert not r.series["breakthrough_detected"].any()
+
+
+def test_the_stopping_reference_is_the_plan_slowed_along_its_path() -> None:
+    """While the clock stops, the desired joints follow the plan's path, their rates are the clock's derivatives:
+    q-dot the derivative of q, q-ddot of q-dot (finite differences of the loop's own reference)."""
+    from vgt7sim.sim.loop import ClosedLoop
+    from vgt7sim.sim.run import plan_run
+
+    task = replace(DrillingTask(), **THIN, stop_on_breakthrough=True)
+    spec = RunSpec(task=task, controller="dob", forces=True)
+    plan = plan_run(spec)
+    loop = ClosedLoop(spec, plan)
+    t_stop = 1.0
+    loop._stop_t = t_stop  # as the supervisor sets it
+    h = 1e-5
+    for u in (0.01, 0.05, 0.1, 0.15):
+        t = t_stop + u
+        q0, qd0, qdd0, _ = loop.desired(0, t - h)
+        q1, qd1, qdd1, _ = loop.desired(0, t + h)
+        _, qd, qdd, _ = loop.desired(0, t)
+        np.testing.assert_allclose((q1 - q0) / (2 * h), qd, atol=1e-8)
+        np.testing.assert_allclose((qd1 - qd0) / (2 * h), qdd, atol=2e-5)
+    # held: at rest where the clock stopped, half a ramp on
+    q, qd, qdd, _ = loop.desired(0, t_stop + 5 * task.ramp_time)
+    assert loop.plan_time(t_stop + 5 * task.ramp_time) == pytest.approx(t_stop + task.ramp_time / 2)
+    assert not qd.any() and not qdd.any()
