@@ -31,8 +31,8 @@ def test_round_trip(recorded) -> None:
     files = rd.load_run(d)
     assert files.summary["format_version"] == rd.FORMAT_VERSION
     assert files.summary["max_error_mm"] == rd.summarize(r)["max_error_mm"]
-    assert set(files.series) == set(rd.SERIES_KEYS)
-    for k in rd.SERIES_KEYS:
+    assert set(files.series) == set(rd.SERIES_KEYS) | {"force_required"}  # what the plan asks: written as recorded
+    for k in (*rd.SERIES_KEYS, "force_required"):
         np.testing.assert_array_equal(files.series[k], r.series[k])
     assert files.plant_params == Params.nominal()
     assert sorted(p.name for p in d.iterdir()) == sorted(

@@ -70,6 +70,7 @@ def summarize(r: Run) -> dict:
         "rms_leg_force_N": float(np.sqrt(np.mean(s["force"][:, :6] ** 2))),
         "rms_leg_force_after_transient_N": float(np.sqrt(np.mean(s["force"][after, :6] ** 2))) if after.any() else None,
         "max_leg_force_after_transient_N": float(np.abs(s["force"][after, :6]).max()) if after.any() else None,
+        **_spent(s, after),
         "scm_active_steps": int(active.sum()),
         "scm_activations": episodes,
         "ga_evaluations": int(s["ga_evaluations"].sum()),
@@ -82,6 +83,17 @@ def summarize(r: Run) -> dict:
                   "control_rate_hz": 1.0 / spec.settings.control_period, "settings": spec.settings.as_dict()},
         "versions": versions(r.plant_summary["mujoco"]),
     }
+
+
+def _spent(s: dict, after: np.ndarray) -> dict:
+    """The legs' force beyond what the plan requires (the applied force less ``force_required``): what the controller
+    spent on the disturbance, the noise and its own errors; RMS over the legs and the samples after the transient,
+    and its largest [N]. None where the run records no required force."""
+    if "force_required" not in s or not after.any():
+        return {"rms_leg_force_spent_N": None, "max_leg_force_spent_N": None}
+    spent = (s["force"] - s["force_required"])[after, :6]
+    return {"rms_leg_force_spent_N": float(np.sqrt(np.mean(spent**2))),
+            "max_leg_force_spent_N": float(np.abs(spent).max())}
 
 
 def versions(mujoco_version: str) -> dict[str, str]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from collections.abc import Callable
@@ -24,7 +25,8 @@ class Run:
 
     ``series`` holds, per control step (N samples at t_k): ``t`` (N,), ``r_des``, ``r_tip``
     (N, 3) [m], ``err`` (N,) [m], ``q``, ``qd`` (the plant's true joints), ``q_des``, ``qd_des`` (N, 7),
-    ``force`` (N, 7) [N, N m] applied to the plant during [t_k, t_k+1), ``f_ext`` (N, 3) [N] (the task's force on
+    ``force`` (N, 7) [N, N m] applied to the plant during [t_k, t_k+1), ``force_required`` (N, 7) [N, N m] (what
+    the plan asks of the actuators: :func:`required_force`), ``f_ext`` (N, 3) [N] (the task's force on
     the tool), ``scm_active`` (N,) bool, ``ga_evaluations`` (N,), ``predicted`` (N,) [m], ``kp_norm``, ``kv_norm``
     (N,), the controller's own diagnostics, ``violation`` (N,) [m] and ``qpos`` (N, 15) (the full plant state, for
     renders); ``tool_axis`` (N, 3) where the task holds the axis; the series the task's force model declares; and,
@@ -68,6 +70,21 @@ def plan_run(spec: RunSpec, *, progress: Callable[[str], None] | None = None) ->
 
         planned = fit_timing(spec, planned)
     return planned
+
+
+def required_force(spec: RunSpec, plan: JointPlan, n: int) -> np.ndarray:
+    """What the plan's first ``n`` samples ask of the actuators (n, 7) [N, N m]: the controller model's inverse
+    dynamics (the drive it is told of in it) with the task's expected force on the tool where the run applies the
+    task's forces (:func:`~vgt7sim.sim.feasibility.envelope_of`). A run's applied force less this is what its
+    controller spent on the disturbance, the noise and its own errors."""
+    from vgt7sim.sim.feasibility import envelope_of
+    from vgt7sim.sim.spec import controller_model
+
+    head = plan if n == len(plan) else dataclasses.replace(plan, t=plan.t[:n], q=plan.q[:n], qd=plan.qd[:n],
+                                                            qdd=plan.qdd[:n], r=plan.r[:n], rd=plan.rd[:n],
+                                                            rdd=plan.rdd[:n])
+    expected = envelope_of(spec, head).expected
+    return controller_model(spec).inverse(head.q, head.qd, head.qdd, expected, check=False)
 
 
 def run(spec: RunSpec, *, plan: JointPlan | None = None,
@@ -136,6 +153,7 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
                                         f"|e| = {rec.series['err'][k] * 1e3:.3f} mm")
     rec.finish(n)
     wall = time.perf_counter() - start
+    rec.series["force_required"] = required_force(spec, plan, n)
     summary = plant.summary()
     stats = {"redundancy": plan.stats.get("redundancy", "joint-limits"),
              "force_objective": plan.stats.get("force_objective"),
