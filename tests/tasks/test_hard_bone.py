@@ -163,12 +163,12 @@ def test_the_stopping_reference_is_the_plan_slowed_along_its_path() -> None:
     h = 1e-5
     for u in (0.01, 0.05, 0.1, 0.15):
         t = t_stop + u
-        q0, qd0, qdd0, _ = loop.desired(0, t - h)
-        q1, qd1, qdd1, _ = loop.desired(0, t + h)
+        q0, qd0, _, _ = loop.desired(0, t - h)
+        q1, qd1, _, _ = loop.desired(0, t + h)
         _, qd, qdd, _ = loop.desired(0, t)
         np.testing.assert_allclose((q1 - q0) / (2 * h), qd, atol=1e-8)
         np.testing.assert_allclose((qd1 - qd0) / (2 * h), qdd, atol=2e-5)
     # held: at rest where the clock stopped, half a ramp on
-    q, qd, qdd, _ = loop.desired(0, t_stop + 5 * task.ramp_time)
+    _, qd, qdd, _ = loop.desired(0, t_stop + 5 * task.ramp_time)
     assert loop.plan_time(t_stop + 5 * task.ramp_time) == pytest.approx(t_stop + task.ramp_time / 2)
     assert not qd.any() and not qdd.any()
