@@ -11,6 +11,7 @@ from vgt7sim.analysis.stability import StabilityReport, analyze
 from vgt7sim.control.registry import CONTROLLERS
 from vgt7sim.files import atomic_write_text
 from vgt7sim.hardware import PROFILES
+from vgt7sim.lti import CONVENTION_MS, convention_margins
 from vgt7sim.sim.spec import RunSpec
 
 
@@ -46,26 +47,36 @@ def markdown(reports: Sequence[StabilityReport], case: int) -> str:
            "integrated in the plant's sub-steps, with the hardware's delay, lag and velocity estimate, each joint alone "
            "and the seven coupled through the legs' friction (quantization and limits left out)", "",
            "| controller | hardware | stable | spectral radius (coupled) | critical mode [Hz] | spectral radius, "
-           "worst joint alone | gain margin [dB] | phase margin [deg] | crossover [Hz] |",
-           "|---|---|---|---:|---:|---:|---:|---:|---:|"]
+           "worst joint alone | gain margin [dB] | phase margin [deg] | crossover [Hz] | peak sensitivity Ms | "
+           f"convention (Ms <= {CONVENTION_MS:g}: {_gm:.1f} dB, {_pm:.0f} deg) |",
+           "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in reports:
         w = r.worst
         if w is None:
-            out.append(f"| {r.controller} | {r.hardware} | no linear model | | | | | | |")
+            out.append(f"| {r.controller} | {r.hardware} | no linear model | | | | | | | | |")
             continue
         rho, hz, variant = r.critical
         gm = _margin(min(j.gain_margin_db for j in r.joints), w.stable)
         pm = _margin(min(j.phase_margin_deg for j in r.joints), w.stable)
         out.append(f"| {r.controller} | {r.hardware} | {'yes' if r.stable else '**no**'} | {rho:.4f}"
                    f"{f' ({variant})' if variant else ''} | {hz:.1f} | {w.spectral_radius:.4f} (joint {w.joint}) | "
-                   f"{gm} | {pm} | {w.crossover_hz:.1f} |")
+                   f"{gm} | {pm} | {w.crossover_hz:.1f} | {_ms(r)} | "
+                   f"{'yes' if r.meets_convention else 'no'} |")
     if len(reports) == 1 and reports[0].joints:
-        out += ["", "| joint | model | spectral radius | critical mode [Hz] | gain margin [dB] | phase margin [deg] |",
-                "|---|---|---:|---:|---:|---:|"]
+        out += ["", "| joint | model | spectral radius | critical mode [Hz] | gain margin [dB] | phase margin [deg] | "
+                "peak sensitivity Ms |", "|---|---|---:|---:|---:|---:|---:|"]
         out += [f"| {j.joint} | {j.variant or '-'} | {j.spectral_radius:.4f} | {j.critical_hz:.1f} | "
-                f"{_margin(j.gain_margin_db, j.stable)} | {_margin(j.phase_margin_deg, j.stable)} |"
-                for j in reports[0].joints]
+                f"{_margin(j.gain_margin_db, j.stable)} | {_margin(j.phase_margin_deg, j.stable)} | "
+                f"{_margin(j.peak_sensitivity, j.stable)} |" for j in reports[0].joints]
     return "\n".join([*out, "", *(r.verdict() for r in reports)])
+
+
+_gm, _pm = convention_margins()
+
+
+def _ms(r) -> str:
+    """The report's peak sensitivity for the table (none for an unstable loop)."""
+    return "- (unstable)" if not r.stable else f"{r.peak_sensitivity:.2f}"
 
 
 def _margin(x: float, stable: bool) -> str:

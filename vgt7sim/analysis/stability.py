@@ -34,7 +34,7 @@ import numpy as np
 
 from vgt7sim.control.base import HardwareInfo
 from vgt7sim.errors import ParameterError
-from vgt7sim.lti import LinearJoint, compose_loop, hardware_model, loop_systems, margins
+from vgt7sim.lti import CONVENTION_MS, LinearJoint, compose_loop, hardware_model, loop_systems, margins, peak_sensitivity
 from vgt7sim.params import Params
 from vgt7sim.sim.spec import RunSpec, controller_model, make_controller
 
@@ -55,6 +55,8 @@ class JointLoop:
             unit gain).
         phase_margin_deg: how much phase lag the loop may take before instability [deg] (inf: no gain crossover).
         crossover_hz: the gain crossover [Hz] (nan: none).
+        peak_sensitivity: the peak of ``|1 / (1 + L)|`` (the motion-control convention asks at most 2:
+            :data:`~vgt7sim.lti.CONVENTION_MS`).
     """
 
     joint: int
@@ -64,6 +66,7 @@ class JointLoop:
     gain_margin_db: float
     phase_margin_deg: float
     crossover_hz: float
+    peak_sensitivity: float = math.nan
 
     @property
     def stable(self) -> bool:
@@ -100,6 +103,19 @@ class StabilityReport:
             return (*self.coupled[variant], variant)
         w = self.worst
         return None if w is None else (w.spectral_radius, w.critical_hz, w.variant)
+
+    @property
+    def peak_sensitivity(self) -> float:
+        """The largest peak sensitivity of its joints' loops (nan: not analysed)."""
+        return max((j.peak_sensitivity for j in self.joints), default=math.nan)
+
+    @property
+    def meets_convention(self) -> bool | None:
+        """Whether every joint's loop keeps the motion-control convention (peak sensitivity at most 2: gain margin
+        6 dB, phase margin 29 deg) and the loop is stable (None: not analysed)."""
+        if not self.joints:
+            return None
+        return bool(self.stable) and self.peak_sensitivity <= CONVENTION_MS
 
     @property
     def stable(self) -> bool | None:
@@ -210,7 +226,7 @@ def analyze_joint(ctl: LinearJoint, info: HardwareInfo, joint: int, period: floa
     crit = abs(float(np.angle(eig[k]))) / (2 * math.pi * period)
     gm, pm, fc = margins(open_loop, period)
     return JointLoop(joint=joint, variant=variant, spectral_radius=radius, critical_hz=crit, gain_margin_db=gm,
-                     phase_margin_deg=pm, crossover_hz=fc)
+                     phase_margin_deg=pm, crossover_hz=fc, peak_sensitivity=peak_sensitivity(open_loop, period))
 
 
 def analyze(spec: RunSpec) -> StabilityReport:

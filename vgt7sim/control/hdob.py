@@ -33,6 +33,7 @@ It knows its hardware only from ``setup.hardware`` (architecture rule 8), never 
 from __future__ import annotations
 
 import copy
+import warnings
 from collections import deque
 from typing import ClassVar
 
@@ -41,8 +42,9 @@ import numpy as np
 import vgt7sim.linalg as la
 from vgt7sim.control.base import Action, Diagnostic, HardwareInfo, Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
-from vgt7sim.errors import ParameterError
+from vgt7sim.errors import ParameterError, Vgt7Warning
 from vgt7sim.lti import (
+    CONVENTION_MS,
     LinearJoint,
     continuous_poles,
     dare,
@@ -51,6 +53,7 @@ from vgt7sim.lti import (
     linear_map,
     loop_systems,
     margins,
+    peak_sensitivity,
     place_siso,
 )
 from vgt7sim.model.dynamics import DynamicsModel
@@ -65,6 +68,12 @@ from vgt7sim.options import Option, within
 TRACKING_FREQUENCIES_HZ = (60.0, 50.0, 40.0, 30.0, 20.0)
 MIN_GAIN_MARGIN_DB = 3.3
 MIN_PHASE_MARGIN_DEG = 15.0
+#: The margin rules the design may keep (option ``margins``): ``dob-hw`` (its own: the margins above, the frequencies
+#: above) and ``convention`` (the motion-control convention: a peak sensitivity of at most 2 on each joint's loop,
+#: a gain margin of 6.0 dB and 29 deg of phase; the frequencies below 20 Hz tried too).
+MARGIN_RULES = ("dob-hw", "convention")
+CONVENTION_FREQUENCIES_HZ = TRACKING_FREQUENCIES_HZ + (15.0, 12.0, 10.0, 8.0, 6.0, 5.0)
+CONVENTION_SLACK = 0.98
 #: The other defaults, chosen with ``experiments/hardware_study.py``.
 DEFAULT_ACCELERATION_NOISE = 1.0
 DEFAULT_DRIFT = 1.0
@@ -149,17 +158,30 @@ class ObserverGroup:
         return ff - sum(k * e for k, e in zip(self.K, err, strict=True))
 
 
+def _keeps(rule: str, open_loop: LinearJoint, period: float) -> bool:
+    """Whether a joint's loop keeps the margin ``rule`` (:data:`MARGIN_RULES`)."""
+    if rule == "convention":
+        # 2 % below the convention's bound: the design's loop is sampled exactly, the plant's in MuJoCo's sub-steps
+        # (analyze's), which moves the peak by about 0.3 %
+        return peak_sensitivity(open_loop, period) <= CONVENTION_SLACK * CONVENTION_MS
+    gm, pm, _ = margins(open_loop, period, points=600)
+    return gm >= MIN_GAIN_MARGIN_DB and pm >= MIN_PHASE_MARGIN_DEG
+
+
 def _design(info: HardwareInfo, joints: np.ndarray, tau: float, period: float, delay: int, fn: float | None,
-            noise: dict) -> ObserverGroup:
-    """The design of a group of joints: at ``fn``, or (None) at the fastest of :data:`TRACKING_FREQUENCIES_HZ` whose
-    loop keeps :data:`MIN_GAIN_MARGIN_DB` and :data:`MIN_PHASE_MARGIN_DEG` (the slowest if none does)."""
-    key = (info, tuple(joints.tolist()), tau, period, delay, fn, tuple(sorted(noise.items())))
+            noise: dict, rule: str = "dob-hw") -> ObserverGroup:
+    """The design of a group of joints: at ``fn``, or (None) at the fastest tracking frequency whose loop keeps the
+    margin ``rule``: dob-hw's own (:data:`MIN_GAIN_MARGIN_DB` and :data:`MIN_PHASE_MARGIN_DEG`, over
+    :data:`TRACKING_FREQUENCIES_HZ`) or the convention (a peak sensitivity of at most 2, over
+    :data:`CONVENTION_FREQUENCIES_HZ`); the slowest if none does."""
+    key = (info, tuple(joints.tolist()), tau, period, delay, fn, tuple(sorted(noise.items())), rule)
     try:
         group = _DESIGNS.get(key)
     except TypeError:  # a user's part described with unhashable fields: designed afresh, not kept
         key, group = None, None
     if group is None:
-        for f in (fn,) if fn is not None else TRACKING_FREQUENCIES_HZ:
+        tried = CONVENTION_FREQUENCIES_HZ if rule == "convention" else TRACKING_FREQUENCIES_HZ
+        for f in (fn,) if fn is not None else tried:
             try:
                 group = ObserverGroup(joints, tau, period, delay, f, noise)
             except (np.linalg.LinAlgError, ValueError, OverflowError, FloatingPointError) as exc:
@@ -169,9 +191,15 @@ def _design(info: HardwareInfo, joints: np.ndarray, tau: float, period: float, d
             if fn is not None:
                 break
             _, open_loop = loop_systems(group.linear(), info, int(joints[0]), period)
-            gm, pm, _ = margins(open_loop, period, points=600)
-            if gm >= MIN_GAIN_MARGIN_DB and pm >= MIN_PHASE_MARGIN_DEG:
+            if _keeps(rule, open_loop, period):
                 break
+        else:
+            if rule == "convention":  # the user asked for it: say where it is not met
+                ms = peak_sensitivity(loop_systems(group.linear(), info, int(joints[0]), period)[1], period)
+                warnings.warn(f"controller dob-hw: no tracking frequency down to {tried[-1]:g} Hz keeps the "
+                              f"convention (peak sensitivity <= {CONVENTION_MS:g}) on joints {joints.tolist()} of "
+                              f"{info.name}: {ms:.2f} at {tried[-1]:g} Hz, which it uses (the observer's own "
+                              "bandwidth, set by its noise model, bounds it)", Vgt7Warning, stacklevel=4)
         if key is not None:
             _DESIGNS[key] = group
     return copy.copy(group)
@@ -183,7 +211,8 @@ _DESIGNS: dict = {}
 class HardwareObserverControl(ComputedForceControl):
     """CFC with an extended-state observer and a predictor designed for the run's hardware (module docstring).
 
-    Options: ``natural_frequency_hz`` (the tracking poles); ``acceleration_noise`` and ``disturbance_drift`` (the
+    Options: ``natural_frequency_hz`` (the tracking poles); ``margins`` (the rule that chooses them when it is not
+    given: dob-hw's own or the motion-control convention); ``acceleration_noise`` and ``disturbance_drift`` (the
     observer's noise model: how much of the unexplained acceleration is white, not to be chased, and how fast the
     disturbance to cancel drifts).
     """
@@ -203,6 +232,9 @@ class HardwareObserverControl(ComputedForceControl):
                                      check=within(1e-6, 1e6)),
         "disturbance_drift": Option(DEFAULT_DRIFT, (float,), "m/s^2",
                                     "RMS change per period of the disturbance to cancel", check=within(1e-6, 1e6)),
+        "margins": Option("dob-hw", (str,), "", "the margin rule the design keeps when it chooses its tracking "
+                          "frequency: 'dob-hw' (3.3 dB and 15 deg on each joint's loop) or 'convention' (a peak "
+                          "sensitivity of at most 2: 6 dB and 29 deg)", choices=MARGIN_RULES),
         "noise_floor": Option(NOISE_FLOOR, (float,), "m, rad",
                               "the least position noise the observer assumes (its robustness at high frequency)",
                               check=within(1e-12, 1e-2)),
@@ -226,7 +258,7 @@ class HardwareObserverControl(ComputedForceControl):
             noise = {"acceleration": self.opts["acceleration_noise"], "drift": self.opts["disturbance_drift"],
                      "position": max(key[1], self.opts["noise_floor"]), "rate": self.opts["noise_floor"] / self.period,
                      "velocity": hw.velocity == "true"}
-            self.groups.append(_design(hw, joints, key[0], self.period, self.delay, fn, noise))
+            self.groups.append(_design(hw, joints, key[0], self.period, self.delay, fn, noise, self.opts["margins"]))
         self._zero = np.zeros((7, 7))
         self.reset()
 

@@ -23,11 +23,12 @@ from vgt7sim.lti.blocks import (
 from vgt7sim.lti.compose import HardwareModel, compose_loop, hardware_model, loop_systems, open_plant
 from vgt7sim.lti.coupled import Sampled, composed_plant, continuous_plant, sampled_plant
 from vgt7sim.lti.design import continuous_poles, place_siso
-from vgt7sim.lti.frequency import margins, response
+from vgt7sim.lti.frequency import CONVENTION_MS, convention_margins, margins, peak_sensitivity, response
 from vgt7sim.lti.riccati import dare, filter_covariance
 from vgt7sim.lti.statespace import LinearJoint, linear_map
 
 __all__ = [
+    "CONVENTION_MS",
     "HardwareModel",
     "LinearJoint",
     "Sampled",
@@ -35,6 +36,7 @@ __all__ = [
     "composed_plant",
     "continuous_plant",
     "continuous_poles",
+    "convention_margins",
     "dare",
     "delay_line",
     "difference_blend",
@@ -49,6 +51,7 @@ __all__ = [
     "loop_systems",
     "margins",
     "open_plant",
+    "peak_sensitivity",
     "place_siso",
     "response",
     "sampled_plant",

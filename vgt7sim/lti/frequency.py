@@ -9,7 +9,17 @@ import numpy as np
 import vgt7sim.linalg as la
 from vgt7sim.lti.statespace import LinearJoint
 
-__all__ = ["margins", "response"]
+__all__ = ["CONVENTION_MS", "convention_margins", "margins", "peak_sensitivity", "response"]
+
+#: The motion-control convention for a loop's robustness: a peak sensitivity of at most 2 (Astrom and Murray,
+#: Feedback Systems, 2nd ed., 10.3), which guarantees a gain margin of 2 (6.0 dB) and a phase margin of 29 deg.
+CONVENTION_MS = 2.0
+
+
+def convention_margins(ms: float = CONVENTION_MS) -> tuple[float, float]:
+    """The gain [dB] and phase [deg] margins a peak sensitivity ``ms`` guarantees: ``ms / (ms - 1)`` and
+    ``2 asin(1 / (2 ms))``."""
+    return 20.0 * math.log10(ms / (ms - 1.0)), math.degrees(2.0 * math.asin(1.0 / (2.0 * ms)))
 
 
 def response(sys: LinearJoint, z: np.ndarray) -> np.ndarray:
@@ -54,3 +64,13 @@ def margins(open_loop: LinearJoint, period: float, points: int = 4000) -> tuple[
         if m < 1.0:  # how far the gain may grow (a crossover above 1: how far it may shrink, not reported)
             gm = min(gm, -20.0 * math.log10(m))
     return gm, pm, fc
+
+
+def peak_sensitivity(open_loop: LinearJoint, period: float, points: int = 4000) -> float:
+    """The peak of the sensitivity ``|1 / (1 + L)|`` over the same grid as :func:`margins` (``L = -G``): the inverse
+    of the least distance of the Nyquist curve from -1 (inf where it passes through it)."""
+    nyq = 0.5 / period
+    f = np.geomspace(1e-2, nyq * (1 - 1e-9), points)
+    big_l = -response(open_loop, np.exp(2j * np.pi * f * period))
+    distance = float(np.abs(1.0 + big_l).min())
+    return math.inf if distance == 0.0 else 1.0 / distance
