@@ -135,3 +135,24 @@ def test_the_force_optimal_plan_within_the_drives_keeps_the_headroom_the_free_on
     assert first.headroom.min() < -5.0 and (first.headroom[first.t > 0.2] < 0).any()
     assert second.headroom.min() > first.headroom.min() + 2.0
     assert (second.headroom[second.t > 0.2] >= 0).all()
+
+
+def test_strict_names_the_fastest_slower_feed_that_fits_and_it_fits() -> None:
+    from dataclasses import replace
+
+    from vgt7sim.sim.fixes import SHARES, fix_for
+    from vgt7sim.tasks.drilling import DrillingTask, Layer
+
+    hard = replace(DrillingTask(), name="thin_hard", start_distance=1.0e-3, standoff=0.2e-3, approach_time=0.3,
+                   ramp_time=0.05, layers=(Layer("cortical", 1.2e-3, 2.0e5),), point_length=0.3e-3, cap=0.1e-3,
+                   depth=1.4e-3, dwell=0.1, retract_time=0.3, feed_rate=1.0e-3)
+    spec = RunSpec(task=hard, forces=True, controller="dob-hw", hardware="budget")
+    assert check_plan(spec, plan_run(spec)).verdict == "beyond the hardware"  # 200 N of thrust, 100 N legs
+    advice, fixed = fix_for(spec)
+    assert fixed is not None and advice.startswith("the feed at ") and "feed_rate = " in advice
+    share = fixed.task.feed_rate / hard.feed_rate
+    assert share < 0.9 and check_plan(fixed, plan_run(fixed)).feasible
+    # the fastest that fits: the next faster share does not
+    faster = SHARES[SHARES.index(round(share, 2)) - 1]
+    quicker = replace(spec, task=hard.slower(faster))
+    assert not check_plan(quicker, plan_run(quicker)).feasible

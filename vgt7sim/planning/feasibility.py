@@ -223,7 +223,9 @@ def headroom_asked(model: DynamicsModel, q: np.ndarray, qd: np.ndarray, limits: 
                    bounded: np.ndarray | None = None, reserve: float = DEFAULT_RESERVE) -> np.ndarray:
     """The margin a plan must keep at ``(q, q-dot)`` (N, 7) each (module docstring) (N, 7) [N, N m]."""
     jt = np.swapaxes(model.terms(q, np.zeros_like(q), check=False).tip_jacobian, -1, -2)  # J^T (N, 7, 3)
-    margin = SIGMAS * np.sqrt(np.einsum("nia,a->ni", jt * jt, np.asarray(variance, dtype=float)))
+    var = np.asarray(variance, dtype=float)
+    jj = jt * jt  # summed over the three axes in one order (elementwise: no kernel's rounding)
+    margin = SIGMAS * np.sqrt(jj[..., 0] * var[0] + jj[..., 1] * var[1] + jj[..., 2] * var[2])
     if bounded is not None:
         margin = margin + np.asarray(bounded, dtype=float)[:, None] * np.linalg.norm(jt, axis=2)
     margin = margin + np.asarray(limits.coulomb, dtype=float) * (1.0 - np.abs(np.tanh(qd / COULOMB_VELOCITY)))

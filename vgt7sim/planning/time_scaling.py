@@ -97,7 +97,8 @@ def _x_range(g: np.ndarray, h: np.ndarray) -> tuple[float, float] | None:
     u = (h[i] * g[j, 1] - h[j] * g[i, 1]) / det
     x = (g[i, 0] * h[j] - g[j, 0] * h[i]) / det
     scale = 1.0 + np.abs(h)
-    inside = ((g @ np.stack((u, x))) <= (h + 1e-9 * scale)[:, None]).all(axis=0)
+    lhs = g[:, :1] * u[None, :] + g[:, 1:] * x[None, :]  # elementwise, in one order: no BLAS kernel's rounding
+    inside = (lhs <= (h + 1e-9 * scale)[:, None]).all(axis=0)
     if not inside.any():
         return None
     return float(x[inside].min()), float(x[inside].max())

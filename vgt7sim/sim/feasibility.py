@@ -92,7 +92,8 @@ def fit_timing(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESER
     model = controller_model(spec)
     report = feasibility(model, plan.t, plan.q, plan.qd, plan.qdd, limits, envelope_of(spec, plan), reserve=reserve)
     env = envelope_of(spec, plan)
-    tool = -np.einsum("nia,na->ni", model.tip_force_map(plan.q), env.expected)
+    jt, f = model.tip_force_map(plan.q), env.expected
+    tool = -(jt[..., 0] * f[:, None, 0] + jt[..., 1] * f[:, None, 1] + jt[..., 2] * f[:, None, 2])  # -J^T f
     try:
         fitted = retime_plan(plan, model, limits, report.margin + TIMING_RESERVE * report.scale, tool)
     except ParameterError as exc:

@@ -34,11 +34,9 @@ def fix_for(spec: RunSpec, *, reserve: float = DEFAULT_RESERVE, plans=None) -> t
         candidate = replace(spec, task=slower)
         report = check_plan(candidate, get(candidate), reserve=reserve)
         if report.feasible:
-            feeds = ", ".join(f"{v * 1e3:.3g}" for _, v in slower.feed_zones()) if hasattr(slower, "feed_zones") \
-                else ""
-            return (f"the feed at {share:.0%} of the task's fits (feed_rate = {slower.feed_rate:.4g} m/s"
-                    + (f", thrust_allowed = {slower.thrust_allowed:.4g} N" if getattr(slower, "thrust_allowed", 0)
-                       else "") + (f"; feeds {feeds} mm/s" if feeds else "") + "): " + report.line(), candidate)
+            describe = getattr(slower, "feed_description", None)  # a task may say what its slower feed is
+            detail = f" ({describe()})" if callable(describe) else ""
+            return f"the feed at {share:.0%} of the task's fits{detail}: " + report.line(), candidate
     else:
         tried.append(f"a feed at {SHARES[-1]:.0%} of the task's does not fit either")
     return ("nothing tried fits: " + "; ".join(tried) if tried else

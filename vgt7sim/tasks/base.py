@@ -221,7 +221,8 @@ class Task:
 
     def slower(self, share: float) -> Task | None:
         """The same task with its feed slowed to ``share`` (0, 1) of its own, for a plan that asks more than the
-        drives give (None: the task's timing is fixed)."""
+        drives give (None: the task's timing is fixed). A task may also give ``feed_description() -> str``, what
+        its slower feed is in a line, for ``run --strict``'s message."""
         return None
 
     def supervisor(self, model, period: float) -> Supervisor | None:

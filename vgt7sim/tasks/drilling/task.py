@@ -280,6 +280,12 @@ class DrillingTask(Task):
         cap = self.thrust_allowed * self.thrust_law(share * self.reference_feed) / self.thrust_law(self.reference_feed)
         return replace(self, feed_rate=self.feed_rate * share, thrust_allowed=cap)
 
+    def feed_description(self) -> str:
+        """The feed plan in a line, for a message: its feed rate, thrust cap and the feeds of its zones."""
+        feeds = ", ".join(f"{v * 1e3:.3g}" for _, v in self.feed_zones())
+        cap = f", thrust_allowed = {self.thrust_allowed:.4g} N" if self.thrust_allowed > 0 else ""
+        return f"feed_rate = {self.feed_rate:.4g} m/s{cap}; feeds {feeds} mm/s"
+
     def supervisor(self, model, period: float):
         """The supervisor that stops the feed at breakthrough (``stop_on_breakthrough``), or None."""
         if not self.stop_on_breakthrough:
