@@ -116,7 +116,8 @@ def main() -> None:
             agree &= holds is not False
             ok = [d for d in rs if d["diverged"] is None]
             err = (f"{max(d['max_um'] for d in ok):.1f} / {max(d['rms_um'] for d in ok):.2f}" if ok else "-")
-            worst = {f"{k}_worst": max(d[k] for d in ok) for k in ("max_um", "rms_um", "plunge_um", "lateral_um",
+            worst = {f"{k}_worst": max(d[k] for d in ok) for k in ("max_um", "rms_um", "clip_fraction", "plunge_um",
+                                                                    "lateral_um",
                                                                     "detection_latency_ms", "past_breakthrough_um",
                                                                     "plan_time_ratio", "feed_time_ratio")
                      if ok and all(d.get(k) is not None for d in ok)}
