@@ -86,6 +86,14 @@ class JointPlan:
     def __len__(self) -> int:
         return len(self.t)
 
+    def window(self, start: int, stop: int) -> JointPlan:
+        """The samples ``start`` to ``stop`` (exclusive) of the plan, its stats kept."""
+        cut = slice(start, stop)
+        return JointPlan(t=self.t[cut], q=self.q[cut], qd=self.qd[cut], qdd=self.qdd[cut], r=self.r[cut],
+                         rd=self.rd[cut], rdd=self.rdd[cut], multipliers=self.multipliers[cut],
+                         at_limit=self.at_limit[cut], rate_hz=self.rate_hz,
+                         axis=None if self.axis is None else self.axis[cut], stats=dict(self.stats))
+
     @property
     def limit_events(self) -> list[LimitEvent]:
         """When and which joint sits on a limit (empty if none)."""

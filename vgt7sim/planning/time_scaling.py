@@ -248,7 +248,7 @@ def retime_plan(plan, model: DynamicsModel, limits, margin: np.ndarray, tool_for
     cuts = sorted(set(cuts))
     parts = []
     for a, b in pairwise(cuts):
-        piece = _slice(plan, a, b + 1)
+        piece = plan.window(a, b + 1)
         if not np.abs(piece.qd).max() > 0:
             continue  # a hold: kept at its own time
         extra = None if tool_forces is None else tool_forces[a:b + 1]
@@ -263,15 +263,6 @@ def retime_plan(plan, model: DynamicsModel, limits, margin: np.ndarray, tool_for
                      stats={**plan.stats, "timing": "fit", "planned_duration_s": float(plan.t[-1] - plan.t[0]),
                             "duration_s": (m - 1) / plan.rate_hz, "stretches": len(parts),
                             "time_scaling_passes": max(p.stats["time_scaling_passes"] for p in parts)})
-
-
-def _slice(plan, a: int, b: int):
-    from vgt7sim.planning.planner import JointPlan
-
-    return JointPlan(t=plan.t[a:b], q=plan.q[a:b], qd=plan.qd[a:b], qdd=plan.qdd[a:b], r=plan.r[a:b],
-                     rd=plan.rd[a:b], rdd=plan.rdd[a:b], multipliers=plan.multipliers[a:b],
-                     at_limit=plan.at_limit[a:b], rate_hz=plan.rate_hz,
-                     axis=None if plan.axis is None else plan.axis[a:b], stats=dict(plan.stats))
 
 
 def retime_segment(plan, model: DynamicsModel, limits, margin: np.ndarray, tool_forces: np.ndarray | None = None, *,

@@ -21,21 +21,34 @@ from vgt7sim.planning.planner import JointPlan
 from vgt7sim.sim.spec import RunSpec, controller_model
 
 
+def _declared(spec: RunSpec):
+    """``(force model, variance (3,), bounded or None)`` of the run's task where the run applies its forces (the
+    model None where it does not): what its force model declares of its random part and of a bounded force
+    (``statistics().white_variance``, ``bounded(t)``), a failing declaration named."""
+    res = spec.validate()
+    model = res.task.force_model() if spec.forces else None
+    if model is None:
+        return None, (0.0, 0.0, 0.0), None
+    name = res.task.name
+    with guarded(TaskError, lambda: f"the force model of task {name}", lambda: " (its statistics())"):
+        stats = model.statistics() if callable(getattr(model, "statistics", None)) else None
+    bounded = getattr(model, "bounded", None)
+    return model, (0.0, 0.0, 0.0) if stats is None else tuple(stats.white_variance), (
+        bounded if callable(bounded) else None)
+
+
 def envelope_of(spec: RunSpec, plan: JointPlan) -> ForceEnvelope:
     """The task's force on the tool along ``plan`` as its force model declares it: ``expected(t, rd)`` (the
     deterministic part), ``statistics().white_variance`` (the random part) and ``bounded(t)`` (a bounded force of
     any direction); none where the run does not apply the task's forces or the model declares none of them."""
-    res = spec.validate()
     n = len(plan)
-    model = res.task.force_model() if spec.forces else None
+    model, variance, bounded_of = _declared(spec)
     if model is None:
         return ForceEnvelope.none(n)
-    name = res.task.name
+    name = spec.resolved.task.name
     with guarded(TaskError, lambda: f"the force model of task {name}", lambda: " (its expected force along the plan)"):
         expected = model.expected(plan.t, plan.rd) if callable(getattr(model, "expected", None)) else np.zeros((n, 3))
-        stats = model.statistics() if callable(getattr(model, "statistics", None)) else None
-        bounded = model.bounded(plan.t) if callable(getattr(model, "bounded", None)) else None
-    variance = (0.0, 0.0, 0.0) if stats is None else tuple(stats.white_variance)
+        bounded = None if bounded_of is None else bounded_of(plan.t)
     expected = np.asarray(expected, dtype=float)
     if expected.shape != (n, 3) or not np.isfinite(expected).all():
         raise TaskError(f"the force model of task {name}: expected() must return a finite ({n}, 3) [N], got shape "
@@ -49,7 +62,7 @@ def envelope_of(spec: RunSpec, plan: JointPlan) -> ForceEnvelope:
 
 #: What a force-optimal plan within the drives keeps beyond the margin, as a share of each force at rest (its
 #: penalty's optimum leaves the forces a little past its bounds) [-].
-TIMING_SLACK = 0.01
+BOUND_SLACK = 0.01
 #: What a timing fitted to the drives keeps beyond the margin, as a share of each force at rest [-]: a time-optimal
 #: profile accelerates at its limits and switches at once, and the controller's corrections of what that costs it
 #: through the delay and the lag need force too. 0.3 is the least of 0.1, 0.2, 0.3, 0.4 at which the fitted path of
@@ -68,14 +81,11 @@ def drive_bounds(spec: RunSpec, objective, *, reserve: float = DEFAULT_RESERVE):
     res = spec.validate()
     limits = DriveLimits.of(res.hardware.info())
     model = controller_model(spec)
-    force_model = res.task.force_model() if spec.forces else None
-    stats = force_model.statistics() if callable(getattr(force_model, "statistics", None)) else None
-    variance = (0.0, 0.0, 0.0) if stats is None else tuple(stats.white_variance)
-    bounded = getattr(force_model, "bounded", None) if force_model is not None else None
+    _, variance, bounded = _declared(spec)
 
     def bounds(t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         margin = headroom_asked(model, q, qd, limits, variance, None if bounded is None else bounded(t), reserve)
-        margin = margin + TIMING_SLACK * np.where(np.isfinite(limits.static_limit), limits.static_limit, 0.0)
+        margin = margin + BOUND_SLACK * np.where(np.isfinite(limits.static_limit), limits.static_limit, 0.0)
         lo, hi, _ = limits.bounds(qd)
         return lo + margin, hi - margin
 
@@ -88,10 +98,7 @@ def fit_timing(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESER
     from vgt7sim.planning.time_scaling import retime_plan
 
     res = spec.validate()
-    limits = DriveLimits.of(res.hardware.info())
-    model = controller_model(spec)
-    report = feasibility(model, plan.t, plan.q, plan.qd, plan.qdd, limits, envelope_of(spec, plan), reserve=reserve)
-    env = envelope_of(spec, plan)
+    report, model, limits, env = _checked(spec, plan, reserve)
     jt, f = model.tip_force_map(plan.q), env.expected
     tool = -(jt[..., 0] * f[:, None, 0] + jt[..., 1] * f[:, None, 1] + jt[..., 2] * f[:, None, 2])  # -J^T f
     try:
@@ -108,10 +115,15 @@ def fit_timing(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESER
     return fitted
 
 
+def _checked(spec: RunSpec, plan: JointPlan, reserve: float):
+    """``(report, the controller's model, the drives' limits, the task's envelope)`` of :func:`check_plan`."""
+    limits = DriveLimits.of(spec.validate().hardware.info())
+    model, env = controller_model(spec), envelope_of(spec, plan)
+    report = feasibility(model, plan.t, plan.q, plan.qd, plan.qdd, limits, env, reserve=reserve)
+    return report, model, limits, env
+
+
 def check_plan(spec: RunSpec, plan: JointPlan, *, reserve: float = DEFAULT_RESERVE) -> Feasibility:
     """The run's plan against the limits of its hardware (the run's own profile, not what the controller is told),
     with the controller's model and the task's forces (:func:`envelope_of`)."""
-    res = spec.validate()
-    limits = DriveLimits.of(res.hardware.info())
-    return feasibility(controller_model(spec), plan.t, plan.q, plan.qd, plan.qdd, limits, envelope_of(spec, plan),
-                       reserve=reserve)
+    return _checked(spec, plan, reserve)[0]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
 import warnings
 from collections.abc import Callable
@@ -80,11 +79,27 @@ def required_force(spec: RunSpec, plan: JointPlan, n: int) -> np.ndarray:
     from vgt7sim.sim.feasibility import envelope_of
     from vgt7sim.sim.spec import controller_model
 
-    head = plan if n == len(plan) else dataclasses.replace(plan, t=plan.t[:n], q=plan.q[:n], qd=plan.qd[:n],
-                                                            qdd=plan.qdd[:n], r=plan.r[:n], rd=plan.rd[:n],
-                                                            rdd=plan.rdd[:n])
+    head = plan if n == len(plan) else plan.window(0, n)
     expected = envelope_of(spec, head).expected
     return controller_model(spec).inverse(head.q, head.qd, head.qdd, expected, check=False)
+
+
+def _plan_stats(spec: RunSpec, plan: JointPlan, n: int, series: dict) -> dict:
+    """The run's ``plan_stats`` (module :class:`Run`), and its ``force_required`` series written into ``series``:
+    on limited hardware the feasibility report's own required force, the report beside the run's figures."""
+    stats = {"redundancy": plan.stats.get("redundancy", "joint-limits"),
+             "force_objective": plan.stats.get("force_objective"),
+             "margin": joint_limit_margin(plan.q[:n], spec.model_params or Params.nominal()),
+             "max_joint_velocity": float(np.abs(plan.qd[:n, :6]).max())}
+    if spec.resolved.hardware.ideal:
+        series["force_required"] = required_force(spec, plan, n)
+    else:
+        from vgt7sim.sim.feasibility import check_plan
+
+        report = check_plan(spec, plan)
+        stats["feasibility"] = report.summary()
+        series["force_required"] = report.required[:n].copy()
+    return stats
 
 
 def run(spec: RunSpec, *, plan: JointPlan | None = None,
@@ -153,16 +168,8 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
                                         f"|e| = {rec.series['err'][k] * 1e3:.3f} mm")
     rec.finish(n)
     wall = time.perf_counter() - start
-    rec.series["force_required"] = required_force(spec, plan, n)
     summary = plant.summary()
-    stats = {"redundancy": plan.stats.get("redundancy", "joint-limits"),
-             "force_objective": plan.stats.get("force_objective"),
-             "margin": joint_limit_margin(plan.q[:n], spec.model_params or Params.nominal()),
-             "max_joint_velocity": float(np.abs(plan.qd[:n, :6]).max())}
-    if not res.hardware.ideal:
-        from vgt7sim.sim.feasibility import check_plan  # the plan against the drives, beside the run's figures
-
-        stats["feasibility"] = check_plan(spec, plan).summary()
+    stats = _plan_stats(spec, plan, n, rec.series)
     return Run(spec=spec, resolved=res, series=rec.series, timing={**rec.timing, "wall_s": wall, "plan_s": plan_s},
                plant_summary={"timestep": summary.timestep, "substeps": summary.substeps,
                               "integrator": summary.integrator, "mujoco": summary.mujoco_version, "nv": summary.nv},
