@@ -52,7 +52,7 @@ class _Undeclared(_NoStep):
 
 def test_bad_controllers_are_named() -> None:
     with pytest.raises(UnknownNameError,
-                       match=r"unknown controller 'pid'; valid: cfc, scm, dob, scm-smooth, dob-hw, FILE.py:Class"):
+                       match=r"unknown controller 'pid'; valid: cfc, scm, dob, scm-smooth, dob-hw, dob-kf, FILE.py:Class"):
         RunSpec(controller="pid").validate()
     with pytest.raises(ControllerError, match=r"lacks the method.* step"):
         RunSpec(controller=_NoStep).validate()

@@ -46,7 +46,7 @@ from vgt7sim.analysis.bound_inputs import (
     check_plan_within_limits,
     warn_beyond_linear_range,
 )
-from vgt7sim.errors import ParameterError, TaskError, guarded
+from vgt7sim.errors import ParameterError
 from vgt7sim.lti import (
     HardwareModel,
     Sampled,
@@ -59,8 +59,7 @@ from vgt7sim.lti import (
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
 from vgt7sim.sim.run import plan_run
-from vgt7sim.sim.spec import RunSpec
-from vgt7sim.tasks.base import ForceStatistics
+from vgt7sim.sim.spec import RunSpec, statistics_of
 
 #: What the bound rests on (each a line of its report).
 ASSUMPTIONS = (
@@ -258,23 +257,6 @@ def plant_model(spec: RunSpec) -> DynamicsModel:
     drive = spec.resolved.hardware.info().transmission
     truth = None if drive is None else drive.model_terms()
     return DynamicsModel(spec.plant_params or Params.nominal(), spec.body_set, drive=truth)
-
-
-def statistics_of(spec: RunSpec):
-    """The run's task's declared force statistics (None: the run has no forces, or its model declares none)."""
-    if not spec.forces:
-        return None
-    task = spec.resolved.task
-    model = task.force_model()
-    fn = getattr(model, "statistics", None)
-    if not callable(fn):
-        return None
-    with guarded(TaskError, lambda: f"the force statistics of task {task.name}"):
-        stats = fn()
-    if not isinstance(stats, ForceStatistics):
-        raise TaskError(f"the force model of task {task.name}: statistics() must return a vgt7sim.ForceStatistics, "
-                        f"got {type(stats).__name__}")
-    return stats
 
 
 def instant_at(model: DynamicsModel, plan, k: int, stats, info, period: float, substeps: int) -> Instant:

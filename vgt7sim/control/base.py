@@ -16,7 +16,7 @@ from vgt7sim.hardware.contract import HardwareInfo, PartInfo
 from vgt7sim.options import Option, resolve_options
 
 __all__ = ["Action", "Controller", "Diagnostic", "HardwareInfo", "Observation", "Option", "PartInfo", "Setup",
-           "check_gains", "check_period", "resolve_options"]
+           "TaskForces", "check_gains", "check_period", "resolve_options"]
 
 
 @dataclass(frozen=True)
@@ -73,6 +73,30 @@ class Action:
 
 
 @dataclass(frozen=True)
+class TaskForces:
+    """What a run's task declares of its force on the tool, as its controller is told it (the numbers of the task's
+    ``ForceStatistics``; a controller may model them, never the force model itself).
+
+    Attributes:
+        white_variance: the variance of the white force redrawn every control period, per axis of {0} (3,) [N^2].
+        cutting_force: ``F0`` of a cutting force ``-F0 V/|V|`` against the tip's velocity [N] (0: none).
+    """
+
+    white_variance: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cutting_force: float = 0.0
+
+    def __post_init__(self) -> None:
+        w = tuple(float(x) for x in np.broadcast_to(np.asarray(self.white_variance, dtype=float), (3,)))
+        if not all(math.isfinite(x) and x >= 0 for x in w):
+            raise ParameterError(f"TaskForces.white_variance must be 3 finite numbers >= 0 [N^2], got "
+                                 f"{self.white_variance!r}")
+        object.__setattr__(self, "white_variance", w)
+        f0 = self.cutting_force
+        if isinstance(f0, bool) or not isinstance(f0, int | float) or not (math.isfinite(f0) and f0 >= 0):
+            raise ParameterError(f"TaskForces.cutting_force must be a finite number >= 0 [N], got {f0!r}")
+
+
+@dataclass(frozen=True)
 class Setup:
     """What a run gives a controller besides its model and control period: the case's settings, resolved.
 
@@ -85,6 +109,7 @@ class Setup:
         options: the controller's options (``RunSpec.controller_options``), checked against its declared
             :class:`Option` s (:func:`resolve_options`).
         hardware: what the controller knows of its hardware.
+        task_forces: what the task declares of its force on the tool (None: no force, or none declared).
     """
 
     kp: np.ndarray
@@ -95,6 +120,7 @@ class Setup:
     rng: np.random.Generator | None = None
     options: Mapping[str, object] = field(default_factory=dict)
     hardware: HardwareInfo = field(default_factory=HardwareInfo)
+    task_forces: TaskForces | None = None
 
     def __post_init__(self) -> None:
         kp, kv = check_gains(self.kp, self.kv)

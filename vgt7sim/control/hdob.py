@@ -169,18 +169,18 @@ def _keeps(rule: str, open_loop: LinearJoint, period: float) -> bool:
 
 
 def _design(info: HardwareInfo, joints: np.ndarray, tau: float, period: float, delay: int, fn: float | None,
-            noise: dict, rule: str = "dob-hw") -> ObserverGroup:
+            noise: dict, rule: str = "dob-hw", fastest: tuple[float, ...] = ()) -> ObserverGroup:
     """The design of a group of joints: at ``fn``, or (None) at the fastest tracking frequency whose loop keeps the
     margin ``rule``: dob-hw's own (:data:`MIN_GAIN_MARGIN_DB` and :data:`MIN_PHASE_MARGIN_DEG`, over
     :data:`TRACKING_FREQUENCIES_HZ`) or the convention (a peak sensitivity of at most 2, over
-    :data:`CONVENTION_FREQUENCIES_HZ`); the slowest if none does."""
-    key = (info, tuple(joints.tolist()), tau, period, delay, fn, tuple(sorted(noise.items())), rule)
+    :data:`CONVENTION_FREQUENCIES_HZ`), ``fastest`` tried before them; the slowest if none does."""
+    key = (info, tuple(joints.tolist()), tau, period, delay, fn, tuple(sorted(noise.items())), rule, fastest)
     try:
         group = _DESIGNS.get(key)
     except TypeError:  # a user's part described with unhashable fields: designed afresh, not kept
         key, group = None, None
     if group is None:
-        tried = CONVENTION_FREQUENCIES_HZ if rule == "convention" else TRACKING_FREQUENCIES_HZ
+        tried = fastest + (CONVENTION_FREQUENCIES_HZ if rule == "convention" else TRACKING_FREQUENCIES_HZ)
         for f in (fn,) if fn is not None else tried:
             try:
                 group = ObserverGroup(joints, tau, period, delay, f, noise)
@@ -218,6 +218,8 @@ class HardwareObserverControl(ComputedForceControl):
     """
 
     name = "dob-hw"
+    #: The tracking frequencies [Hz] tried before :data:`TRACKING_FREQUENCIES_HZ` (none for dob-hw).
+    faster_tracking_hz: ClassVar[tuple[float, ...]] = ()
     diagnostics: ClassVar[dict[str, Diagnostic]] = {
         "disturbance": Diagnostic(shape=(7,), unit="m/s^2, rad/s^2"),
         "saturated": Diagnostic(dtype="bool", default=False),
@@ -248,19 +250,31 @@ class HardwareObserverControl(ComputedForceControl):
         if fn is not None and fn * 1.6 >= nyquist:
             raise ParameterError(f"controller {self.name}: option natural_frequency_hz = {fn:g} Hz is too fast for "
                                  f"the control rate (its poles must stay below {nyquist / 1.6:.0f} Hz)")
-        pos_noise = np.sqrt(hw.position_variance)  # a count's uniform error and the noise
         self.delay = int(hw.delay_periods)
-        taus = np.asarray(hw.lag_time_constant, dtype=float)
         self.limit = np.asarray(hw.force_limit, dtype=float)
-        self.groups = []
-        for key in sorted({(float(t), float(p)) for t, p in zip(taus, pos_noise, strict=True)}):
-            joints = np.flatnonzero((taus == key[0]) & (pos_noise == key[1]))
-            noise = {"acceleration": self.opts["acceleration_noise"], "drift": self.opts["disturbance_drift"],
-                     "position": max(key[1], self.opts["noise_floor"]), "rate": self.opts["noise_floor"] / self.period,
-                     "velocity": hw.velocity == "true"}
-            self.groups.append(_design(hw, joints, key[0], self.period, self.delay, fn, noise, self.opts["margins"]))
+        self.groups = [_design(hw, joints, tau, self.period, self.delay, fn, noise, self.opts["margins"],
+                               self.faster_tracking_hz) for joints, tau, noise in self.noise_models()]
         self._zero = np.zeros((7, 7))
         self.reset()
+
+    def noise_models(self) -> list[tuple[np.ndarray, float, dict]]:
+        """The groups of joints that share one design, each ``(joints, lag time constant, noise model)``: here the
+        joints with the same lag and the same count share the options' acceleration noise and drift."""
+        hw = self.setup.hardware
+        pos_noise = np.sqrt(hw.position_variance)  # a count's uniform error and the noise
+        taus = np.asarray(hw.lag_time_constant, dtype=float)
+        out = []
+        for key in sorted({(float(t), float(p)) for t, p in zip(taus, pos_noise, strict=True)}):
+            joints = np.flatnonzero((taus == key[0]) & (pos_noise == key[1]))
+            out.append((joints, key[0], self.measurement_noise(key[1]) | {
+                "acceleration": self.opts["acceleration_noise"], "drift": self.opts["disturbance_drift"]}))
+        return out
+
+    def measurement_noise(self, position: float) -> dict:
+        """The measurement's part of a noise model: the position's (at least the option ``noise_floor``), the rate's,
+        and whether the velocity is measured."""
+        return {"position": max(position, self.opts["noise_floor"]), "rate": self.opts["noise_floor"] / self.period,
+                "velocity": self.setup.hardware.velocity == "true"}
 
     def reset(self) -> None:
         self._x: list[np.ndarray] | None = None
@@ -303,6 +317,9 @@ class HardwareObserverControl(ComputedForceControl):
             v_now[j] = self._x[i][1]
             dist[j] = self._x[i][-1]
         force, _ = self.law(y, v_now, obs.q_des, obs.qd_des, u, self._zero, self._zero)
+        expected = self.expected_tool_force(obs, y)
+        if expected is not None:
+            force = force + expected
         over = np.abs(force) > self.limit
         saturated = bool(over.any())
         if saturated:
@@ -314,6 +331,12 @@ class HardwareObserverControl(ComputedForceControl):
             self._queued.extend(u.copy() for _ in range(self.delay))  # the hardware starts primed with it
         self._queued.append(u)
         return Action(force=force, diagnostics={"disturbance": dist, "saturated": saturated})
+
+    def expected_tool_force(self, obs: Observation, q: np.ndarray) -> np.ndarray | None:
+        """The actuator forces (7,) that carry the tool force the controller expects this period, added to its
+        command (the disturbance estimate then holds what is left); None here: dob-hw expects none and estimates it
+        all."""
+        return None
 
     def linear_joint(self, joint: int) -> LinearJoint:
         """The controller of one joint as a linear state space, input ``[q, q-dot]`` measured, output the commanded

@@ -15,6 +15,7 @@ from vgt7sim.control.base import Diagnostic
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.dob import DisturbanceObserverControl
 from vgt7sim.control.hdob import HardwareObserverControl
+from vgt7sim.control.kf import TaskNoiseObserverControl
 from vgt7sim.control.scm import SmoothSwitchingControl, SwitchingControl
 from vgt7sim.errors import ControllerError, ParameterError, UnknownNameError
 from vgt7sim.files import check_name
@@ -28,6 +29,7 @@ SHIPPED: dict[str, type] = {
     "dob": DisturbanceObserverControl,
     "scm-smooth": SmoothSwitchingControl,
     "dob-hw": HardwareObserverControl,
+    "dob-kf": TaskNoiseObserverControl,
 }
 CONTROLLERS = tuple(SHIPPED)
 #: The constructor every controller has.

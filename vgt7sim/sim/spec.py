@@ -18,7 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from vgt7sim.control import registry
-from vgt7sim.control.base import Setup, check_gains
+from vgt7sim.control.base import Setup, TaskForces, check_gains
 from vgt7sim.errors import (
     ControllerError,
     ParameterError,
@@ -35,7 +35,7 @@ from vgt7sim.params import Params
 from vgt7sim.planning.paths import TimeWindow, TipPath
 from vgt7sim.planning.planner import REDUNDANCIES, check_plan_size
 from vgt7sim.sim.settings import PlantSettings
-from vgt7sim.tasks.base import Task
+from vgt7sim.tasks.base import ForceStatistics, Task
 from vgt7sim.tasks.cases import CaseStudy, case_study
 from vgt7sim.tasks.registry import run_task
 
@@ -255,6 +255,26 @@ def controller_model(spec: RunSpec) -> DynamicsModel:
     return DynamicsModel(spec.model_params or Params.nominal(), spec.body_set, drive=believed)
 
 
+def statistics_of(spec: RunSpec):
+    """The run's task's declared force statistics (None: the run has no forces, or its model declares none).
+
+    Raises:
+        TaskError: ``statistics()`` raised, or returned something other than a ``ForceStatistics``.
+    """
+    if not spec.forces:
+        return None
+    task = spec.resolved.task
+    fn = getattr(task.force_model(), "statistics", None)
+    if not callable(fn):
+        return None
+    with guarded(TaskError, lambda: f"the force statistics of task {task.name}"):
+        stats = fn()
+    if not isinstance(stats, ForceStatistics):
+        raise TaskError(f"the force model of task {task.name}: statistics() must return a vgt7sim.ForceStatistics, "
+                        f"got {type(stats).__name__}")
+    return stats
+
+
 def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generator):
     """The controller of a run, built as every controller is: ``cls(model, period, setup)``.
 
@@ -264,8 +284,10 @@ def make_controller(spec: RunSpec, model: DynamicsModel, rng: np.random.Generato
     res = spec.resolved
     cs = res.case
     told = res.believed_hardware.info(believed_offset=model.params.encoder_offset)
+    stats = statistics_of(spec)
+    forces = None if stats is None else TaskForces(stats.white_variance, stats.cutting_force)
     setup = Setup(kp=res.kp, kv=res.kv, kp_bounds=cs.kp_bounds, kv_bounds=cs.kv_bounds, threshold=cs.threshold,
-                  rng=rng, options=dict(res.options), hardware=told)
+                  rng=rng, options=dict(res.options), hardware=told, task_forces=forces)
     with guarded(ControllerError, lambda: f"controller {res.controller_name}", lambda: " in its constructor"):
         ctl = res.controller_class(model, spec.settings.control_period, setup)
     if not (callable(getattr(ctl, "step", None)) and callable(getattr(ctl, "reset", None))):
