@@ -99,6 +99,8 @@ def main() -> None:
         "main_job": (main_job / "summary.json", lambda p: {r["label"]: r for r in json.loads(p.read_text())}),
         "feasibility_study": (res / "feasibility" / "feasibility.json", _feasibility),
         "margin_rules": (res / "margin_rules" / "margin_rules.json", lambda p: json.loads(p.read_text())["table"]),
+        "controller_limits": (res / "controller_limits" / "controller_limits.json",
+                              lambda p: json.loads(p.read_text())["table"]),
     }
     DOCS_DATA.mkdir(exist_ok=True)
     for name, (path, derive) in sources.items():

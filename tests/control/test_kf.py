@@ -102,3 +102,18 @@ def test_in_a_run_it_estimates_better_than_it_measures_and_stays_off_its_limit()
     hw = summarize(run(RunSpec(case=2, controller="dob-hw", forces=True, hardware="budget", duration=1.0)))
     assert clip < 0.3 * hw["hardware"]["command_clip_fraction_any"]  # measured 9.9 % against 52.8 %
     assert summarize(r)["max_error_mm"] < hw["max_error_mm"]  # measured 30.8 against 47.9 um
+
+
+def test_it_saturates_for_a_stretch_and_recovers_without_winding_up() -> None:
+    # legs limited to 90 N: Case 2 with forces asks for more at its start; the command is clipped at the limit the
+    # controller is told of, and the clipped acceleration is what its filter remembers as applied
+    from vgt7sim import ActuatorChain, ComputationDelay, ForceLag, ForceLimit, Hardware
+
+    tight = Hardware(name="tight", actuator=ActuatorChain((ComputationDelay(1), ForceLimit(np.array([90.0] * 6 + [20.0])),
+                                                           ForceLag(300.0))))
+    s = run(RunSpec(case=2, controller="dob-kf", forces=True, hardware=tight, duration=0.6)).series
+    assert np.abs(s["force_cmd"][:, :6]).max() <= 90.0 + 1e-9
+    sat = s["saturated"][:-1]
+    assert sat[s["t"][:-1] < 0.1].mean() > 0.1  # a stretch at the limit at the start (measured 54 % of its first 0.1 s)
+    late = s["t"] > 0.3
+    assert s["err"][late].max() < 30e-6, s["err"][late].max()  # and it recovers without an overshoot (measured 19 um)

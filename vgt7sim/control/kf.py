@@ -31,7 +31,7 @@ from vgt7sim.control.hdob import HardwareObserverControl, _design
 from vgt7sim.options import Option, within
 
 #: The floors of the filter's noise model on every joint, and the tool force's drift per period: chosen with
-#: ``experiments/observer_noise.py`` (``docs/results/observer.md``).
+#: ``experiments/controller_limits.py`` (``docs/results/observer.md``).
 ACCELERATION_FLOOR = 0.05
 DRIFT_FLOOR = 0.01
 TOOL_FORCE_DRIFT_N = 2.0
