@@ -27,7 +27,7 @@ def test_parallel_runs_equal_sequential_runs(tmp_path) -> None:
 def test_the_main_job_has_every_shipped_controller_and_the_paper_beside() -> None:
     specs = default_runs()
     assert [s.label for s in specs] == [f"case{c}_{k}{f}" for c, f in ((1, ""), (2, ""), (2, "_forces"))
-                                        for k in ("cfc", "scm", "scm-smooth", "dob", "dob-hw")]
+                                        for k in ("cfc", "scm", "scm-smooth", "dob", "dob-hw", "dob-kf")]
     assert set(MAIN_CONTROLLERS) == set(SHIPPED)
     # the main job's runs on real hardware: CFC and dob-hw on the industrial profile, then on its drive train (known
     # to the controller), Case 2 with forces and drilling

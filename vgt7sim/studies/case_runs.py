@@ -30,7 +30,7 @@ from vgt7sim.tasks.cases import case_study
 from vgt7sim.tasks.registry import MAIN_JOB_HARDWARE_TASKS, MAIN_JOB_TASKS
 
 #: The controllers of the main job.
-MAIN_CONTROLLERS = ("cfc", "scm", "scm-smooth", "dob", "dob-hw")
+MAIN_CONTROLLERS = ("cfc", "scm", "scm-smooth", "dob", "dob-hw", "dob-kf")
 #: The main job's runs on real hardware: (profile, controllers) pairs, on Case 2 with forces and on each task (the
 #: rigid drive of ``industrial``, then dob-hw on its drive train, known to it).
 MAIN_HARDWARE = (("industrial", ("cfc", "dob-hw")), ("industrial-drive", ("dob-hw",)))
