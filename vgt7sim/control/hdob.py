@@ -23,8 +23,10 @@ acceleration, ``a`` the commanded acceleration applied D periods after it was co
 3. **commands** ``a = a_r - d_hat + tau j_r - K [q - q_r, v - v_r, f - f_r]`` at that time, ``K`` placing the
    tracking poles at about ``natural_frequency_hz`` (the lag's own pole kept where it is fast), the reference
    extrapolated D periods ahead along the plan (``j_r``: its jerk), and ``F = M a + C`` from its model;
-4. **respects the limits**: the force is clipped to the hardware's limits, and the clipped acceleration is what it
-   remembers as applied (no wind-up, no disturbance invented by the clamp).
+4. **respects the limits**: the force is brought within the hardware's limits and the motors' torque-speed line
+   (option ``saturation``: each joint clipped alone, or the 7-bound QP that keeps the tip's acceleration,
+   :mod:`vgt7sim.control.saturation`), and the acceleration of the force sent is what it remembers as applied (no
+   wind-up, no disturbance invented by the clamp).
 
 It knows its hardware only from ``setup.hardware`` (architecture rule 8), never from the plant. On ideal hardware
 (no delay, no lag, exact joints) it is the same design with D = 0 and tau = 0.
@@ -42,6 +44,7 @@ import numpy as np
 import vgt7sim.linalg as la
 from vgt7sim.control.base import Action, Diagnostic, HardwareInfo, Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
+from vgt7sim.control.saturation import SATURATION_MODES, DriveLimits, box_qp, task_weight
 from vgt7sim.errors import ParameterError, Vgt7Warning
 from vgt7sim.lti import (
     CONVENTION_MS,
@@ -214,7 +217,7 @@ class HardwareObserverControl(ComputedForceControl):
     Options: ``natural_frequency_hz`` (the tracking poles); ``margins`` (the rule that chooses them when it is not
     given: dob-hw's own or the motion-control convention); ``acceleration_noise`` and ``disturbance_drift`` (the
     observer's noise model: how much of the unexplained acceleration is white, not to be chased, and how fast the
-    disturbance to cancel drifts).
+    disturbance to cancel drifts); ``saturation`` (what a command beyond the limits becomes).
     """
 
     name = "dob-hw"
@@ -237,6 +240,11 @@ class HardwareObserverControl(ComputedForceControl):
         "margins": Option("dob-hw", (str,), "", "the margin rule the design keeps when it chooses its tracking "
                           "frequency: 'dob-hw' (3.3 dB and 15 deg on each joint's loop) or 'convention' (a peak "
                           "sensitivity of at most 2: 6 dB and 29 deg)", choices=MARGIN_RULES),
+        "saturation": Option("clip", (str,), "", "what a command beyond the drives' limits (the force limits, the "
+                             "motors' torque-speed line at the estimated speed) becomes: 'clip' (each joint's force "
+                             "clipped alone) or 'task' (the forces within the limits nearest the command in the tip's "
+                             "acceleration, then the joints': a 7-bound QP, control/saturation.py)",
+                             choices=SATURATION_MODES),
         "noise_floor": Option(NOISE_FLOOR, (float,), "m, rad",
                               "the least position noise the observer assumes (its robustness at high frequency)",
                               check=within(1e-12, 1e-2)),
@@ -251,7 +259,7 @@ class HardwareObserverControl(ComputedForceControl):
             raise ParameterError(f"controller {self.name}: option natural_frequency_hz = {fn:g} Hz is too fast for "
                                  f"the control rate (its poles must stay below {nyquist / 1.6:.0f} Hz)")
         self.delay = int(hw.delay_periods)
-        self.limit = np.asarray(hw.force_limit, dtype=float)
+        self.limits = DriveLimits(hw)
         self.groups = [_design(hw, joints, tau, self.period, self.delay, fn, noise, self.opts["margins"],
                                self.faster_tracking_hz) for joints, tau, noise in self.noise_models()]
         self._zero = np.zeros((7, 7))
@@ -320,13 +328,16 @@ class HardwareObserverControl(ComputedForceControl):
         expected = self.expected_tool_force(obs, y)
         if expected is not None:
             force = force + expected
-        over = np.abs(force) > self.limit
-        saturated = bool(over.any())
+        lo, hi = self.limits(v_now)
+        saturated = bool(np.any((force < lo) | (force > hi)))
         if saturated:
-            clipped = np.clip(force, -self.limit, self.limit)
-            mass = self.model.terms(y, v_now, check=False).mass_matrix
-            u = u + la.solve(mass, clipped - force)
-            force = clipped
+            terms = self.model.terms(y, v_now, check=False)
+            if self.opts["saturation"] == "task":
+                sent = box_qp(task_weight(terms.mass_matrix, terms.tip_jacobian), force, lo, hi)
+            else:
+                sent = np.clip(force, lo, hi)
+            u = u + la.solve(terms.mass_matrix, sent - force)
+            force = sent
         if first:
             self._queued.extend(u.copy() for _ in range(self.delay))  # the hardware starts primed with it
         self._queued.append(u)
