@@ -3,9 +3,10 @@ dob-hw on Case 2 with forces, seeds 0-4, under every profile issue 44 names: the
 the command sat at its limit, the legs' force spent beyond the plan's, the largest leg force, the margins
 ``vgt7sim analyze`` certifies (and the rule they hold under) and the run's minimum-variance bound.
 
-``budget-drive`` runs the force-optimal plan (``--redundancy forces``): the eq 12 plan is beyond that hardware
-(``vgt7sim analyze --feasibility --case 2 --forces --hardware budget-drive``). ``ideal`` adds CFC and dob, the
-references of the largest leg force and the RMS error::
+``-task`` is the controller with ``saturation="task"`` (a saturated command solved by the 7-bound QP that keeps the
+tip's acceleration). ``budget-drive`` runs the force-optimal plan (``--redundancy forces``): the eq 12 plan is
+beyond that hardware (``vgt7sim analyze --feasibility --case 2 --forces --hardware budget-drive``). ``ideal`` adds
+CFC and dob, the references of the largest leg force and the RMS error::
 
     python experiments/controller_limits.py [--out results/controller_limits] [--seeds 5] [--workers 2]
 """
@@ -26,15 +27,19 @@ from vgt7sim.files import atomic_write_text, check_writable_dir
 from vgt7sim.sim.metrics import summarize
 from vgt7sim.sim.run import run
 
-#: (hardware, redundancy, controllers)
+#: (hardware, redundancy, controllers): a controller's label is its name, or a variant's in :data:`VARIANTS`
 ROWS = (("ideal", "joint-limits", ("cfc", "dob", "dob-hw", "dob-kf")),
         ("industrial", "joint-limits", ("dob-hw", "dob-kf")),
-        ("budget", "joint-limits", ("dob-hw", "dob-kf")),
-        ("budget-drive", "forces", ("dob-hw", "dob-kf")))
+        ("budget", "joint-limits", ("dob-hw", "dob-hw-task", "dob-kf", "dob-kf-task")),
+        ("budget-drive", "forces", ("dob-hw", "dob-hw-task", "dob-kf", "dob-kf-task")))
+#: label -> (controller, options): the saturated command solved by the 7-bound QP that keeps the tip's acceleration
+VARIANTS = {"dob-hw-task": ("dob-hw", {"saturation": "task"}), "dob-kf-task": ("dob-kf", {"saturation": "task"})}
 
 
-def _spec(hw: str, redundancy: str, ctl: str, seed: int = 0) -> RunSpec:
-    return RunSpec(case=2, forces=True, controller=ctl, hardware=hw, seed=seed, redundancy=redundancy)
+def _spec(hw: str, redundancy: str, label: str, seed: int = 0) -> RunSpec:
+    ctl, opts = VARIANTS.get(label, (label, {}))
+    return RunSpec(case=2, forces=True, controller=ctl, hardware=hw, seed=seed, redundancy=redundancy,
+                   controller_options=opts)
 
 
 def one(args: tuple[str, str, str, int]) -> dict:
