@@ -17,7 +17,11 @@ Case 2 with forces under ``industrial``. Three tables:
    alone (``examples/tasks/part_of_eq16.py``) and the whole of eq 16, beside dob-hw; then seed 0's error by the planned
    tip speed, and seed 0 with the platforms' mass scaled in the plant or in the model.
 
+4. **The family at the convention's margin** (6 dB up and down): its members there, its front in the model and
+   in the plant, beside dob-hw and dob-kf with ``margins="convention"``.
+
     python experiments/bound_pareto.py [--skip-runs]      # about 2 min on 2 cores
+    python experiments/bound_pareto.py --convention       # table 2 and 4 alone
 """
 
 from __future__ import annotations
@@ -173,10 +177,16 @@ def scheduled_margins(m: Model) -> None:
           f"three instants: gain margin up / down {min(ups):.2f} / {min(downs):.2f} dB")
 
 
+#: The shipped observers whose margin table 2 gives on the family's measure: (controller, label, options).
+DOB_VARIANTS = (("dob-hw", "default", {}), ("dob-hw", "disturbance_drift=5", {"disturbance_drift": 5.0}),
+                ("dob-hw", "margins=convention", {"margins": "convention"}), ("dob-kf", "default", {}),
+                ("dob-kf", "margins=convention", {"margins": "convention"}))
+
+
 def dob_hw_margins() -> None:
-    print("\n| dob-hw | coupled radius | gain margin up / down [dB] |\n|---|---:|---|")
-    for label, opts in (("default", {}), ("disturbance_drift=5", {"disturbance_drift": 5.0})):
-        spec = RunSpec(case=2, hardware="industrial", forces=True, controller="dob-hw", controller_options=opts)
+    print("\n| controller | options | coupled radius | gain margin up / down [dB] |\n|---|---|---:|---|")
+    for name, label, opts in DOB_VARIANTS:
+        spec = RunSpec(case=2, hardware="industrial", forces=True, controller=name, controller_options=opts)
         res = spec.validate()
         model = controller_model(spec)
         ctl = make_controller(spec, model, np.random.default_rng(0))
@@ -191,7 +201,7 @@ def dob_hw_margins() -> None:
             return float(np.abs(np.linalg.eigvals(a)).max())
 
         up, down = gain_margins(radius)
-        print(f"| {label} | {radius(1.0):.4f} | {up:.2f} / {down:.2f} |", flush=True)
+        print(f"| {name} | {label} | {radius(1.0):.4f} | {up:.2f} / {down:.2f} |", flush=True)
 
 
 def _runs(controller, hardware: str, part: str, opts: dict) -> list:
@@ -246,6 +256,64 @@ def plant_tables() -> None:
         print(f"| {lo * 1e3:g}-{hi * 1e3:g} | {share:.1f} % | {cells[0]} | {cells[1]} |", flush=True)
 
 
+#: The family's members that reach the motion-control convention's margin (6 dB each way on the simultaneous gain
+#: margin): a force weight far above the bound's, a little command noise, the disturbance state a run needs.
+CONVENTION_GRID = [(fw, rec, drift) for drift in (0.0, 1.0) for fw in (1e9, 1e10, 1e11, 1e12)
+                   for rec in (0.0, 3.0, 10.0, 100.0)]
+CONVENTION_DB = 6.0
+
+
+def convention_table(m: Model) -> None:
+    """The family at the convention's margin: its members with 6 dB up and down, its front (the least RMS of
+    them) in the bound's model and in the plant (bound-lqg at that weight, seeds 0-4), beside dob-hw and dob-kf
+    with ``margins="convention"`` in the plant (seeds 0-4)."""
+    print(f"\nThe family at {CONVENTION_DB:g} dB up and down (the convention's gain margin), industrial:\n\n"
+          "| force weight | recovery | drift [m/s^2] | RMS, model [um] | RMS / bound | gain margin up / down [dB] |"
+          "\n|---:|---:|---:|---:|---:|---|")
+    check = {0, len(m.instants) // 2, len(m.instants) - 1}
+    members = []
+    for fw, rec, drift in CONVENTION_GRID:
+        tips, ups, downs = [], [], []
+        for i, inst in enumerate(m.instants):
+            s = inst.systems["sensor"]
+            d = m.design(s, inst.w, fw, rec, drift)
+            tips.append(m.tip(s, inst.w, d))
+            if i in check:
+                up, down = gain_margins(lambda g, s=s, d=d: np.abs(np.linalg.eigvals(m.closed(s, d, g)[0])).max())
+                ups.append(up)
+                downs.append(down)
+        if min(ups) < CONVENTION_DB or min(downs) < CONVENTION_DB:
+            continue
+        rms = math.sqrt(np.average(tips, weights=[i.weight for i in m.instants])) * 1e6
+        print(f"| {fw:g} | {rec:g} | {drift:g} | {rms:.2f} | {rms / m.bound_um:.2f} | {min(ups):.2f} / "
+              f"{min(downs):.2f} |", flush=True)
+        members.append((rms, fw, rec, drift))
+    if not members:
+        print("\nno member of the grid keeps the convention's margin")
+        return
+    print("\nIn the plant, Case 2 with forces under industrial, seeds 0-4 (bound-lqg at the weights of the family's "
+          "three members of least model RMS):\n\n| controller | RMS / max [um], seeds 0-4 | worst RMS / max [um] |"
+          "\n|---|---|---|")
+    lqgs = [(f"bound-lqg {fw:g} / {rec:g} / {drift:g} (model {rms:.2f} um)", ScheduledLqg,
+             {"force_weight": fw, "recovery": rec, "disturbance_drift": max(drift, 1e-4), "cutting_damping": True})
+            for rms, fw, rec, drift in sorted(members)[:3]]
+    for name, ctl, opts in (*lqgs, ("dob-hw, margins=convention", "dob-hw", {"margins": "convention"}),
+                            ("dob-kf, margins=convention", "dob-kf", {"margins": "convention"})):
+        cells, worst = [], (0.0, 0.0)
+        for seed in range(5):
+            spec = RunSpec(case=2, controller=ctl, hardware="industrial", forces=True, seed=seed, controller_options=opts)
+            try:
+                r = summarize(run(spec))
+            except DivergenceError as exc:
+                cells.append(f"diverged at {exc.time:.3f} s")
+                worst = (math.inf, math.inf)
+                continue
+            e = (r["rms_error_mm"] * 1e3, r["max_error_mm"] * 1e3)
+            cells.append(f"{e[0]:.2f} / {e[1]:.1f}")
+            worst = (max(worst[0], e[0]), max(worst[1], e[1]))
+        print(f"| {name} | {', '.join(cells)} | {worst[0]:.2f} / {worst[1]:.1f} |", flush=True)
+
+
 def mismatch_table() -> None:
     """Seed 0 under ``industrial`` with both platforms' mass and inertia scaled in the plant, or in the model."""
     print("\n| platforms scaled | where | bound-lqg: RMS / max [um] | dob-hw: RMS / max [um] |\n|---:|---|---|---|")
@@ -267,14 +335,20 @@ def mismatch_table() -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-runs", action="store_true", help="the linear tables only")
+    ap.add_argument("--convention", action="store_true", help="the convention's table only (about 3 min)")
     args = ap.parse_args()
     model = Model("industrial")
+    if args.convention:
+        dob_hw_margins()
+        convention_table(model)
+        return 0
     family_table(model)
     scheduled_margins(model)
     dob_hw_margins()
     if not args.skip_runs:
         plant_tables()
         mismatch_table()
+        convention_table(model)
     return 0
 
 
