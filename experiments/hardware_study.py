@@ -15,6 +15,9 @@ Writes ``results/hardware_study/{hardware_study.csv, hardware_study.json, hardwa
 
     python experiments/hardware_study.py [--seeds 0-4] [--workers 2] [--controllers cfc,dob,dob-hw] [--out DIR]
 
+``--margins-only`` adds ``vgt7sim analyze``'s margins to a study already written (a minute), the table's margin
+column (the rule a figure holds under).
+
 SCM and scm-smooth (their GA makes each run 5-15 s): ``--controllers scm,scm-smooth --seeds 0-1 --out
 results/hardware_study_scm``.
 """
@@ -75,17 +78,42 @@ def one(task: str, controller: str, profile: str, seed: int) -> dict:
     return row
 
 
+def margins(keys) -> dict:
+    """``vgt7sim analyze``'s margins of each (task, profile, controller), by ``task/profile/controller``: the least
+    gain and phase margin and the largest peak sensitivity over the joints, whether the loop is stable (coupled
+    included) and whether it meets the motion-control convention (Ms <= 2); the rule a figure holds under."""
+    import warnings
+
+    from vgt7sim.analysis.stability import analyze
+
+    out = {}
+    for task, hw, ctl in keys:
+        kw = {"task": "drilling"} if task == "drilling" else {"case": 2}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rep = analyze(RunSpec(controller=ctl, forces=True, hardware=hw, **kw))
+        if not rep.joints:
+            continue
+        out[f"{task}/{hw}/{ctl}"] = {"gm_db": min(j.gain_margin_db for j in rep.joints),
+                                     "pm_deg": min(j.phase_margin_deg for j in rep.joints),
+                                     "ms": rep.peak_sensitivity, "stable": bool(rep.stable),
+                                     "convention": bool(rep.meets_convention)}
+    return out
+
+
 def _range(text: str) -> list[int]:
     a, _, b = text.partition("-")
     return list(range(int(a), int(b or a) + 1))
 
 
-def table(rows: list[dict], bnd: dict) -> str:
-    """The study's Markdown table: per task, profile and controller, the worst over the seeds, with the bound."""
+def table(rows: list[dict], bnd: dict, marg: dict | None = None) -> str:
+    """The study's Markdown table: per task, profile and controller, the worst over the seeds, with the bound and
+    the margins ``analyze`` certifies (the rule a figure holds under)."""
+    marg = marg or {}
     out = ["| task | hardware | controller | diverged | max [um] | RMS [um] | bound [um] | RMS / bound | "
            "largest-error estimate [um] | plunge [um] | lateral [um] | max leg force [N] | at a limit | "
-           "command clipped | target (RMS / max / plunge / lateral) | met |",
-           "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|"]
+           "command clipped | GM [dB] / PM [deg] / Ms (convention?) | target (RMS / max / plunge / lateral) | met |",
+           "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---|"]
     keys = sorted({(r["task"], r["hardware"], r["controller"]) for r in rows},
                   key=lambda k: (TASKS.index(k[0]), list(PROFILES).index(k[1]), k[2]))
     for task, hw, ctl in keys:
@@ -123,8 +151,18 @@ def table(rows: list[dict], bnd: dict) -> str:
                      f"{ratio} | "
                      f"{b['max_estimate_um']:.1f} / {b['max_estimate_known_um']:.1f} | "
                      f"{fmt(worst('plunge_um'))} | {fmt(worst('lateral_um'), 2)} | {fmt(worst('max_leg_force_N'))} | "
-                     f"{pct(worst('limit_fraction'))} | {pct(worst('clip_fraction'))} | {tgt} | {met} |")
+                     f"{pct(worst('limit_fraction'))} | {pct(worst('clip_fraction'))} | {_margin_cell(marg, task, hw, ctl)}"
+                     f" | {tgt} | {met} |")
     return "\n".join(out)
+
+
+def _margin_cell(marg: dict, task: str, hw: str, ctl: str) -> str:
+    m = marg.get(f"{task}/{hw}/{ctl}")
+    if m is None:
+        return "-"
+    if not m["stable"]:
+        return "unstable"
+    return f"{m['gm_db']:.1f} / {m['pm_deg']:.1f} / {m['ms']:.2f} ({'yes' if m['convention'] else 'no'})"
 
 
 def below(rows: list[dict], bnd: dict) -> list[str]:
@@ -142,8 +180,12 @@ def main() -> int:
     ap.add_argument("--hardware", default=",".join(PROFILES))
     ap.add_argument("--tasks", default=",".join(TASKS))
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--margins-only", action="store_true",
+                    help="add analyze's margins to the study in --out without running it again (a minute)")
     args = ap.parse_args()
     out = Path(args.out)
+    if args.margins_only:
+        return _add_margins(out)
     payloads = [(t, c, h, s) for t in args.tasks.split(",") for h in args.hardware.split(",")
                 for c in args.controllers.split(",") for s in _range(args.seeds)]
     rows: list[dict] = []
@@ -160,23 +202,43 @@ def main() -> int:
 
     run_pool(one, payloads, workers=usable_workers(args.workers), on_result=done)
     out.mkdir(parents=True, exist_ok=True)
+    marg = margins(sorted({(r["task"], r["hardware"], r["controller"]) for r in rows}))
     meta = {"wall_s": time.perf_counter() - start, "machine": platform.processor() or platform.machine(),
             "python": sys.version.split()[0]}
-    atomic_write_text(out / "hardware_study.json", json.dumps({"meta": meta, "bounds": bnd, "rows": rows},
-                                                              indent=1) + "\n")
+    atomic_write_text(out / "hardware_study.json", json.dumps({"meta": meta, "bounds": bnd, "rows": rows,
+                                                               "margins": marg}, indent=1) + "\n")
     keys = sorted({k for r in rows for k in r})
     lines = [",".join(keys)] + [",".join("" if r.get(k) is None else str(r[k]).replace(",", ";") for k in keys)
                                 for r in rows]
     atomic_write_text(out / "hardware_study.csv", "\n".join(lines) + "\n")
-    md = table(rows, bnd)
+    md = _write_table(out, rows, bnd, marg)
+    print()
+    print(md)
+    print(f"\n{meta['wall_s']:.0f} s on {meta['machine']}; wrote {out}/hardware_study.{{csv,json,md}}")
+    return 1 if below(rows, bnd) else 0
+
+
+def _write_table(out: Path, rows: list[dict], bnd: dict, marg: dict) -> str:
+    md = table(rows, bnd, marg)
     bad = below(rows, bnd)
     md += "\n\n" + (f"{len(bad)} runs below their bound:\n" + "\n".join(bad) if bad else
                      f"No run of {len(rows)} is below its bound.")
     atomic_write_text(out / "hardware_study.md", md + "\n")
-    print()
-    print(md)
-    print(f"\n{meta['wall_s']:.0f} s on {meta['machine']}; wrote {out}/hardware_study.{{csv,json,md}}")
-    return 1 if bad else 0
+    return md
+
+
+def _add_margins(out: Path) -> int:
+    """``--margins-only``: the margins of the study already in ``out``, added to its JSON and table."""
+    path = out / "hardware_study.json"
+    if not path.is_file():
+        print(f"error: {path} does not exist: run the study first", file=sys.stderr)
+        return 2
+    data = json.loads(path.read_text())
+    rows = data["rows"]
+    data["margins"] = margins(sorted({(r["task"], r["hardware"], r["controller"]) for r in rows}))
+    atomic_write_text(path, json.dumps(data, indent=1) + "\n")
+    print(_write_table(out, rows, data["bounds"], data["margins"]))
+    return 0
 
 
 if __name__ == "__main__":

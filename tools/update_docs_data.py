@@ -26,7 +26,7 @@ def _worst_hardware(path: Path) -> dict:
     """The hardware study's rows as the page's table shows them: the worst over the seeds of each task, hardware and
     controller (and how many diverged)."""
     data = json.loads(path.read_text())
-    rows, bounds = data["rows"], data.get("bounds", {})
+    rows, bounds, margins = data["rows"], data.get("bounds", {}), data.get("margins", {})
     groups: dict[str, list] = defaultdict(list)
     for r in rows:
         groups[f"{r['task']}/{r['hardware']}/{r['controller']}"].append(r)
@@ -42,7 +42,7 @@ def _worst_hardware(path: Path) -> dict:
         bound = bounds.get(key.rsplit("/", 1)[0])
         if bound is not None and ok:
             worst["rms_over_bound"] = worst["rms_um"] / bound["rms_um"]
-        out[key] = {**worst, "diverged": len(rs) - len(ok), "seeds": len(rs)}
+        out[key] = {**worst, **margins.get(key, {}), "diverged": len(rs) - len(ok), "seeds": len(rs)}
     return {**out, "bounds": bounds}
 
 
