@@ -21,6 +21,7 @@ A task that declares no force leaves only the two floors: a filter as slow as it
 
 from __future__ import annotations
 
+import dataclasses
 from typing import ClassVar
 
 import numpy as np
@@ -54,6 +55,10 @@ class TaskNoiseObserverControl(HardwareObserverControl):
     faster_tracking_hz = (120.0, 100.0, 85.0, 70.0)
     options: ClassVar[dict[str, Option]] = {
         **HardwareObserverControl.options,
+        "natural_frequency_hz": dataclasses.replace(
+            HardwareObserverControl.options["natural_frequency_hz"],
+            doc="tracking poles, a pair of damping 0.8 at this frequency (None: the fastest of 120, 100, 85, 70, 60, "
+                "50, 40, 30, 20 Hz that keeps the margins on its hardware, the slowest joint's for all)"),
         "acceleration_noise": Option(ACCELERATION_FLOOR, (float,), "m/s^2",
                                      "RMS of the unpredictable acceleration on every joint beyond the task's white "
                                      "force, redrawn every period", check=within(1e-6, 1e6)),
