@@ -126,6 +126,28 @@ def profile_cost(trajectory, repeats: int = 5) -> list[list[str]]:
     return [[name, f"{t:.3f}", f"{(t - base) / base:+.1%}"] for name, t in best.items()]
 
 
+def drive_cost(trajectory, repeats: int = 3) -> list[list[str]]:
+    """The drive profiles against the profile without the drive, for the same controller (Case 2 with forces, best
+    of ``repeats`` interleaved): the plant's sub-steps compiled (:mod:`vgt7sim.sim.mjstep`) and as the Python
+    loop, the reference. Goal (issue 45): a ``-drive`` profile within 1.3x of its base."""
+    from vgt7sim.sim import mjstep
+
+    cases = [(ctl, base, f"{base}-drive") for ctl in ("cfc", "dob-hw") for base in ("industrial", "budget")]
+    best: dict = {}
+    for _ in range(repeats):
+        for ctl, base, drive in cases:
+            for hw, compiled in ((base, True), (drive, True), (drive, False)):
+                with mjstep.compiled(compiled):
+                    r = run(RunSpec(case=2, controller=ctl, forces=True, hardware=hw), plan=trajectory)
+                key = (ctl, hw, compiled)
+                best[key] = min(best.get(key, float("inf")), float(r.timing["wall_s"]))
+    rows = []
+    for ctl, base, drive in cases:
+        b, c, p = best[(ctl, base, True)], best[(ctl, drive, True)], best[(ctl, drive, False)]
+        rows.append([f"{ctl}: {drive} / {base}", f"{b:.3f}", f"{c:.3f} ({c / b:.2f}x)", f"{p:.3f} ({p / b:.2f}x)"])
+    return rows
+
+
 def deap_ga(fitness, lower, upper, rng_seed: int, settings: GASettings) -> float:
     """The same GA written with DEAP's operators (SUS, uniform crossover, bit flip), elitist."""
     from deap import base, creator, tools
@@ -195,6 +217,10 @@ def main() -> None:
     print(table(["CFC, Case 2 with forces, under the profile", "wall [s] (best of 5, interleaved)", "vs ideal"],
                 profile_cost(plans[2])))
     print("goals: the ideal stage at most 2 % of a CFC run (its share above), industrial at most 15 % (this table)")
+    print()
+    print(table(["Case 2 with forces, wall [s], best of 3 interleaved", "base profile", "-drive, sub-steps compiled",
+                 "-drive, Python sub-steps (reference)"], drive_cost(plans[2])))
+    print("goal (issue 45): a -drive profile within 1.3x of its base, the same controller")
     # one GA activation: the SCM's fitness at a real state (Case 2, forces, t = 0.3 s)
     spec = RunSpec(case=2, controller="scm", forces=True, controller_options={"threshold": 1e9})
     loop = ClosedLoop(spec, plans[2])

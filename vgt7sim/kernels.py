@@ -41,6 +41,12 @@ def _exercise() -> None:
     obs = Observation(t=0.0, q=q, qd=qd, q_des=q + 1e-4, qd_des=qd, qdd_des=qd, r_des=np.zeros(3))
     scm.step(obs)
     scm.step(obs)  # the second step has a previous force: the fitness with the force penalty
+    from vgt7sim.sim import mjstep  # the plant's compiled sub-steps: compiled with no sub-step to take
+
+    if mjstep.available():
+        z, i, none = np.zeros(7), np.arange(7, dtype=np.int32), np.zeros(0, dtype=int)  # the plant's index types
+        mjstep.motor_substeps(mjstep.MJ_STEP, 0, 0, z.copy(), z.copy(), i, none, none, z.copy(), z.copy(), z.copy(),
+                              z.copy(), 1.0, 1.0, 0, z.copy(), np.zeros(7, dtype=bool))
 
 
 def warm_up(*, notify: Callable[[str], None] | None = None, delay_s: float = 0.5) -> float:

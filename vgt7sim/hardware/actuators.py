@@ -313,6 +313,9 @@ class ActuatorChain:
                 command = _checked(p, command, t, " in the sub-step")
             return command
 
+        # one shipped motor stage alone: the plant may run its sub-steps compiled (vgt7sim.sim.mjstep)
+        only = stages[0] if len(stages) == 1 else None
+        substep.motor = only.compiled_substep() if hasattr(only, "compiled_substep") else None
         return substep
 
     def mjcf_attributes(self) -> list[dict[str, str]] | None:

@@ -104,6 +104,13 @@ class DriveMotor(ActuatorStage):
         lo, hi = self.limits(qd)
         return np.minimum(np.maximum(command, lo), hi)
 
+    def compiled_substep(self) -> tuple[np.ndarray, float, float] | None:
+        """``(k, V, R)`` for the plant's compiled sub-steps (:func:`vgt7sim.sim.mjstep.motor_substeps`, the same
+        arithmetic as :meth:`apply`); None for a subclass that changes :meth:`apply` or :meth:`limits`."""
+        if type(self).apply is not DriveMotor.apply or type(self).limits is not DriveMotor.limits:
+            return None
+        return np.ascontiguousarray(self._k, dtype=float), float(self.supply_voltage), float(self.resistance)
+
     def describe(self) -> DriveMotorInfo:
         k = tuple(self._k.tolist())
         return DriveMotorInfo(force_constant=k, back_emf=k, resistance_ohm=self.resistance,

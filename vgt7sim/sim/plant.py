@@ -1,11 +1,8 @@
-"""The MuJoCo plant: the true system that the controller acts on.
-
-This is the only module that steps MuJoCo (architecture). A :class:`Plant` wraps the
-``MjModel``/``MjData`` of the scene compiled from a :class:`~vgt7sim.Params` and
-:class:`~vgt7sim.PlantSettings`; it puts the mechanism exactly at an assembled configuration,
-steps one control period with the actuator forces held (zero-order hold), applies an
-external force at the tool tip, and turns MuJoCo warnings and non-finite states into a
-:class:`~vgt7sim.DivergenceError` naming the time.
+"""The MuJoCo plant: the true system that the controller acts on. Only it steps MuJoCo (architecture; its compiled
+sub-steps are :mod:`vgt7sim.sim.mjstep`'s). A :class:`Plant` wraps the ``MjModel``/``MjData`` of the scene compiled
+from a :class:`~vgt7sim.Params` and :class:`~vgt7sim.PlantSettings`; it puts the mechanism exactly at an assembled
+configuration, steps one control period with the actuator forces held (zero-order hold), applies an external force at
+the tool tip, and turns MuJoCo warnings and non-finite states into a :class:`~vgt7sim.DivergenceError` naming the time.
 """
 
 from __future__ import annotations
@@ -22,7 +19,7 @@ from vgt7sim.errors import DivergenceError, ParameterError, check_finite_array
 from vgt7sim.hardware.actuators import CLOSED_FORM_ATTRIBUTES, RECORDED_ATTRIBUTES
 from vgt7sim.model.kinematics import passive_jacobian, passive_joints
 from vgt7sim.params import Params
-from vgt7sim.sim import mjcf
+from vgt7sim.sim import mjcf, mjstep
 from vgt7sim.sim.mujoco_log import MUJOCO_MESSAGES, WARNING_NAMES, mujoco_messages_since
 from vgt7sim.sim.settings import PlantSettings
 
@@ -349,8 +346,12 @@ class Plant:
         bound where MuJoCo's force reached its ``forcerange`` or a stage lowered its command's magnitude."""
         m, d = self.model, self.data
         command = self._ctrl_v.copy()
-        total = np.zeros(7)
-        limited = np.zeros(7, dtype=bool)
+        total, limited = np.zeros(7), np.zeros(7, dtype=bool)
+        motor = getattr(substep, "motor", None)
+        if motor is not None and mjstep.enabled():  # the same sub-steps in one compiled call, bit for bit
+            mjstep.plant_substeps(self, command, motor, total, limited)
+            self.applied_force, self.at_limit = total / self._substeps, limited
+            return
         for _ in range(self._substeps):
             if substep is not None:
                 out = substep(float(d.time), command, self.q, self.qd)

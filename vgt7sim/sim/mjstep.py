@@ -1,0 +1,127 @@
+"""MuJoCo's ``mj_step`` called from compiled code: the plant's sub-steps in one numba call where every stage that acts
+in them is shipped.
+
+A stage that acts in every plant sub-step (the drive motors' torque-speed line, :mod:`vgt7sim.hardware.motor`) cannot
+be handed to MuJoCo: it clamps the command before the drives' lag, at a bound that moves with the speed, which no
+actuator attribute expresses. So the plant steps MuJoCo one sub-step at a time with the stage between, and in Python
+that costs more than the sub-steps themselves. Here the same loop is one compiled call (:func:`motor_substeps`): the
+stage's arithmetic, operation for operation, then MuJoCo's own C ``mj_step`` on the same ``mjModel`` and ``mjData``
+(through ``ctypes``, the library the bindings load), so its results are the Python loop's, bit for bit
+(``tests/sim/test_mjstep.py`` holds every series of a run to it).
+
+The Python loop stays the reference, and the path for any stage a user writes; :func:`compiled` turns this path off
+(``with compiled(False): ...``) to compare. Where the library cannot be found (a build of MuJoCo without it beside the
+bindings) the Python loop runs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+from collections.abc import Iterator
+
+import mujoco
+import numba
+import numpy as np
+
+from vgt7sim.errors import HardwareError
+
+__all__ = ["available", "compiled", "enabled", "motor_substeps", "plant_substeps"]
+
+
+def _load_mj_step():
+    """MuJoCo's C ``mj_step(const mjModel*, mjData*)`` as a ctypes function, or None where it cannot be loaded."""
+    folder = os.path.dirname(mujoco.__file__)
+    names = [f"libmujoco.so.{mujoco.__version__}", "libmujoco.so", f"libmujoco.{mujoco.__version__}.dylib"]
+    for name in names:
+        path = os.path.join(folder, name)
+        if not os.path.exists(path):
+            continue
+        try:
+            fn = ctypes.CDLL(path).mj_step
+        except (OSError, AttributeError):
+            continue
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        fn.restype = None
+        return fn
+    return None
+
+
+MJ_STEP = _load_mj_step()
+_enabled = [True]
+
+
+def available() -> bool:
+    """Whether MuJoCo's C ``mj_step`` could be loaded (the compiled path can run)."""
+    return MJ_STEP is not None
+
+
+def enabled() -> bool:
+    """Whether the plant takes the compiled path where it can (:func:`compiled`)."""
+    return _enabled[0] and MJ_STEP is not None
+
+
+@contextlib.contextmanager
+def compiled(on: bool) -> Iterator[None]:
+    """Within the block, the plant takes the compiled path (True, the default) or the Python reference (False)."""
+    before = _enabled[0]
+    _enabled[0] = bool(on)
+    try:
+        yield
+    finally:
+        _enabled[0] = before
+
+
+def plant_substeps(plant, command: np.ndarray, motor: tuple, total: np.ndarray, limited: np.ndarray) -> None:
+    """A :class:`~vgt7sim.sim.plant.Plant`'s period of sub-steps with the motor stage ``motor = (k, V, R)``
+    (:meth:`~vgt7sim.hardware.motor.DriveMotor.compiled_substep`) before each, compiled: ``total`` and ``limited``
+    filled as the plant's Python loop fills them."""
+    m, d = plant.model, plant.data
+    t0 = float(d.time)
+    s = motor_substeps(MJ_STEP, m._address, d._address, plant._ctrl_v, plant._qvel_v, plant._act_v, plant._screw,
+                       plant._screw_v, plant._force_v, plant._bound, command, *motor, plant._substeps, total, limited)
+    if s >= 0:
+        raise HardwareError(f"actuator stage DriveMotor returned a non-finite force in the sub-step at "
+                            f"t = {t0 + s * float(m.opt.timestep):.6f} s")
+
+
+@numba.njit(nogil=True, cache=True)
+def motor_substeps(step, m_ptr, d_ptr, ctrl, qvel, act_v, screw, screw_v, actuator_force, bound, command, k,
+                   voltage, resistance, n_sub, total, limited):  # pragma: no cover - compiled
+    """``n_sub`` sub-steps with the drive motors' clamp before each: the command clamped to ``(F_min, F_max)`` at
+    the true joint speeds (:func:`~vgt7sim.hardware.motor.torque_speed_limits`, the same operations), written to
+    MuJoCo's ``ctrl``, one ``mj_step``; MuJoCo's ``actuator_force`` summed into ``total`` and a bound limit flagged
+    in ``limited`` as the Python loop does. Returns -1, or the sub-step whose clamped command was not finite (the
+    caller names it)."""
+    n = command.shape[0]
+    qd = np.empty(n)
+    for s in range(n_sub):
+        for i in range(n):
+            qd[i] = qvel[act_v[i]]
+        for j in range(screw.shape[0]):
+            qd[screw[j]] += qvel[screw_v[j]]
+        for i in range(n):
+            lo = -k[i] * (voltage + k[i] * qd[i]) / resistance
+            hi = k[i] * (voltage - k[i] * qd[i]) / resistance
+            out = command[i]
+            if not out >= lo:  # np.maximum, then np.minimum (a NaN is kept, then refused)
+                out = lo if out == out else out
+            if not out <= hi:
+                out = hi if out == out else out
+            if not np.isfinite(out):
+                for j in range(n):
+                    ctrl[j] = command[j]
+                return s
+            if abs(out) < abs(command[i]) * (1.0 - 1e-12):
+                limited[i] = True
+            ctrl[i] = out
+        step(m_ptr, d_ptr)
+        for i in range(n):
+            f = actuator_force[i]
+            total[i] += f
+            if abs(f) >= bound[i]:
+                limited[i] = True
+    for i in range(n):
+        ctrl[i] = command[i]
+    return -1
