@@ -50,9 +50,7 @@ def test_a_controllers_linear_model_is_what_its_step_computes(controller, hardwa
         force = action.force
         v_used = dv
         if controller == "dob-hw":  # it evaluates C at its own velocity estimate
-            v_used = np.empty(7)
-            for i, g in enumerate(ctl.groups):
-                v_used[g.joints] = ctl._x[i][1]
+            v_used = ctl.estimate(1)
         terms = model.terms(q, v_used, check=False)
         u = np.linalg.solve(terms.mass_matrix, force - terms.bias)
         want = np.empty(7)

@@ -41,6 +41,14 @@ def _exercise() -> None:
     obs = Observation(t=0.0, q=q, qd=qd, q_des=q + 1e-4, qd_des=qd, qdd_des=qd, r_des=np.zeros(3))
     scm.step(obs)
     scm.step(obs)  # the second step has a previous force: the fitness with the force penalty
+    from vgt7sim.control import kernels as control_kernels  # dob-hw's period, with the argument types it is given
+
+    z7, m4, ro = np.zeros(7), np.zeros((7, 4, 4)), np.zeros(7)
+    ro.flags.writeable = False  # the measurements arrive read-only
+    control_kernels.observer_period(True, m4, np.zeros((7, 4)), np.zeros((7, 4, 2)), np.zeros((7, 3)), m4.copy(),
+                                    np.zeros((7, 1, 4)), np.full(7, 3), np.zeros(7, dtype=bool), np.zeros(7, dtype=bool),
+                                    z7, np.zeros((7, 4)), z7, ro, ro, np.zeros((0, 7)), z7, z7, z7, z7, z7.copy(),
+                                    z7.copy(), z7.copy())
     from vgt7sim.sim import mjstep  # the plant's compiled sub-steps: compiled with no sub-step to take
 
     if mjstep.available():

@@ -42,6 +42,7 @@ from typing import ClassVar
 import numpy as np
 
 import vgt7sim.linalg as la
+from vgt7sim.control import kernels
 from vgt7sim.control.base import Action, Diagnostic, HardwareInfo, Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.saturation import SATURATION_MODES, DriveLimits, box_qp, task_weight
@@ -211,6 +212,25 @@ def _design(info: HardwareInfo, joints: np.ndarray, tau: float, period: float, d
 _DESIGNS: dict = {}
 
 
+def _packed(groups: list[ObserverGroup], delay: int) -> tuple | None:
+    """The groups' matrices per joint for :func:`vgt7sim.control.kernels.observer_period` (None where a group is
+    not dob-hw's own ``ObserverGroup``, whose period the kernel repeats)."""
+    if any(type(g) is not ObserverGroup or g.n > 4 or g.L.shape[1] > 2 or len(g.K) != g.n - 1 for g in groups):
+        return None
+    a, b, lgain, k, ad = np.zeros((7, 4, 4)), np.zeros((7, 4)), np.zeros((7, 4, 2)), np.zeros((7, 3)), np.zeros((7, 4, 4))
+    ab, n = np.zeros((7, max(delay, 1), 4)), np.zeros(7, dtype=np.int64)
+    lag, vel, tau = np.zeros(7, dtype=bool), np.zeros(7, dtype=bool), np.zeros(7)
+    for g in groups:
+        m = g.n
+        for j in g.joints:
+            a[j, :m, :m], b[j, :m], ad[j, :m, :m] = g.A, g.B, g.AD
+            lgain[j, :m, :g.L.shape[1]], k[j, :len(g.K)] = g.L, g.K
+            for i, row in enumerate(g.AB):
+                ab[j, i, :m] = row
+            n[j], lag[j], vel[j], tau[j] = m, g.lag, g.velocity, g.tau
+    return a, b, lgain, k, ad, ab, n, lag, vel, tau
+
+
 class HardwareObserverControl(ComputedForceControl):
     """CFC with an extended-state observer and a predictor designed for the run's hardware (module docstring).
 
@@ -221,6 +241,9 @@ class HardwareObserverControl(ComputedForceControl):
     """
 
     name = "dob-hw"
+    #: Whether a period runs as one compiled call (:func:`vgt7sim.control.kernels.observer_period`) where the
+    #: groups are dob-hw's own; False: the per-group Python reference (the same bits, tested).
+    compiled_period: ClassVar[bool] = True
     #: The tracking frequencies [Hz] tried before :data:`TRACKING_FREQUENCIES_HZ` (none for dob-hw).
     faster_tracking_hz: ClassVar[tuple[float, ...]] = ()
     diagnostics: ClassVar[dict[str, Diagnostic]] = {
@@ -285,14 +308,31 @@ class HardwareObserverControl(ComputedForceControl):
                 "velocity": self.setup.hardware.velocity == "true"}
 
     def reset(self) -> None:
-        self._x: list[np.ndarray] | None = None
+        self._x: list[np.ndarray] | None = None  # the reference path's state, per group (n, joints)
+        self._X = np.zeros((7, 4))  # the compiled path's, per joint
+        self._packed_groups: list | None = None
+        self._started = False
         self._queued: deque = deque()
         self._a_prev: np.ndarray | None = None
 
-    def step(self, obs: Observation) -> Action:
-        """Estimate, predict over the delay, command, clip."""
-        y = np.asarray(obs.q, dtype=float)
-        first = self._x is None
+    def _compiled(self) -> tuple | None:
+        """The groups packed for the compiled period (None: the reference path), packed again when a variant has
+        replaced them after this class's design (dob-kf's common pace, a user's groups)."""
+        if self._packed_groups is not self.groups:
+            self._packed, self._packed_groups = _packed(self.groups, self.delay), self.groups
+        return self._packed if self.compiled_period else None
+
+    def estimate(self, row: int) -> np.ndarray:
+        """Each joint's current estimate of state ``row`` (0: position, 1: velocity) (7,)."""
+        if self._compiled() is not None:
+            return self._X[:, row].copy()
+        out = np.empty(7)
+        for g, x in zip(self.groups, self._x, strict=True):
+            out[g.joints] = x[row]
+        return out
+
+    def _period_reference(self, first, applied, y, v, queued, q_r, v_r, a_r, jerk):
+        """The observer, the predictor and the law per group (the reference of :func:`kernels.observer_period`)."""
         if first:
             self._x = []
             for g in self.groups:
@@ -300,13 +340,26 @@ class HardwareObserverControl(ComputedForceControl):
                 x[0] = y[g.joints]
                 self._x.append(x)
         else:
-            applied = self._queued.popleft()
-            v = np.asarray(obs.qd, dtype=float)
             for i, g in enumerate(self.groups):
                 j = g.joints
                 x = la.matmul(g.A, self._x[i]) + g.B[:, None] * applied[None, j]
                 innov = (y[j] - x[0])[None, :] if not g.velocity else np.stack([y[j] - x[0], v[j] - x[1]])
                 self._x[i] = x + la.matmul(g.L, innov)
+        u, v_now, dist = np.empty(7), np.empty(7), np.empty(7)
+        for i, g in enumerate(self.groups):
+            j = g.joints
+            pred = g.predict(self._x[i], [a[j] for a in queued])
+            u[j] = g.law(pred, q_r[j], v_r[j], a_r[j], jerk[j])
+            v_now[j] = self._x[i][1]
+            dist[j] = self._x[i][-1]
+        return u, v_now, dist
+
+    def step(self, obs: Observation) -> Action:
+        """Estimate, predict over the delay, command, clip."""
+        y = np.asarray(obs.q, dtype=float)
+        first = not self._started
+        self._started = True
+        applied = None if first else self._queued.popleft()
         a_d = np.asarray(obs.qdd_des, dtype=float)
         jerk = np.zeros(7) if self._a_prev is None else (a_d - self._a_prev) / self.period
         self._a_prev = a_d
@@ -315,15 +368,15 @@ class HardwareObserverControl(ComputedForceControl):
         v_r = obs.qd_des + h * a_d
         a_r = a_d + h * jerk
         queued = list(self._queued) if not first else [np.zeros(7)] * self.delay
-        u = np.empty(7)
-        v_now = np.empty(7)
-        dist = np.empty(7)
-        for i, g in enumerate(self.groups):
-            j = g.joints
-            pred = g.predict(self._x[i], [a[j] for a in queued])
-            u[j] = g.law(pred, q_r[j], v_r[j], a_r[j], jerk[j])
-            v_now[j] = self._x[i][1]
-            dist[j] = self._x[i][-1]
+        v = np.asarray(obs.qd, dtype=float)
+        packed = self._compiled()
+        if packed is not None:  # the same arithmetic in one compiled call
+            u, v_now, dist = np.empty(7), np.empty(7), np.empty(7)
+            kernels.observer_period(first, *packed, self._X, np.zeros(7) if first else applied, y, v,
+                                    np.array(queued).reshape(len(queued), 7), np.asarray(q_r, dtype=float),
+                                    np.asarray(v_r, dtype=float), a_r, jerk, u, v_now, dist)
+        else:
+            u, v_now, dist = self._period_reference(first, applied, y, v, queued, q_r, v_r, a_r, jerk)
         force, _ = self.law(y, v_now, obs.q_des, obs.qd_des, u, self._zero, self._zero)
         expected = self.expected_tool_force(obs, y)
         if expected is not None:

@@ -256,3 +256,58 @@ def scm_activation(pop, offset, keys, cross, swap, flips, lower, upper, bits, gr
             best_bits, best_f = pop[i_best].copy(), f[i_best]
         history[gen + 1] = best_f
     return best_bits, best_f, history
+
+
+@njit(**_OPTS)
+def observer_period(first, A, B, L, K, AD, AB, n, lag, vel, tau, X, applied, y, v, queued, q_r, v_r, a_r, jerk,
+                    u, v_now, dist):  # pragma: no cover - compiled
+    """dob-hw's estimate, prediction and law for the 7 joints in one call (:meth:`vgt7sim.control.hdob.
+    HardwareObserverControl.step`, the same operations in the same order, joint by joint: its group matrices are
+    applied column by column). Per joint ``j`` with ``n[j]`` states: ``A``, ``AD`` (7, 4, 4), ``B`` (7, 4), ``L``
+    (7, 4, 2), ``K`` (7, 3), ``AB`` (7, D, 4); the state ``X`` (7, 4) updated in place (``first``: started at the
+    measured position); ``queued`` (D, 7) the accelerations on their way, oldest first. Writes ``u``, ``v_now``,
+    ``dist``."""
+    xn = np.empty(4)
+    pred = np.empty(4)
+    for j in range(7):
+        nj = n[j]
+        if first:
+            for r in range(nj):
+                X[j, r] = 0.0
+            X[j, 0] = y[j]
+        else:
+            for r in range(nj):
+                s = 0.0
+                for c in range(nj):
+                    s += A[j, r, c] * X[j, c]
+                xn[r] = s + B[j, r] * applied[j]
+            i0 = y[j] - xn[0]
+            i1 = v[j] - xn[1]
+            for r in range(nj):
+                s = 0.0
+                s += L[j, r, 0] * i0
+                if vel[j]:
+                    s += L[j, r, 1] * i1
+                X[j, r] = xn[r] + s
+        for r in range(nj):
+            s = 0.0
+            for c in range(nj):
+                s += AD[j, r, c] * X[j, c]
+            pred[r] = s
+        for k in range(queued.shape[0]):
+            for r in range(nj):
+                pred[r] = pred[r] + AB[j, k, r] * queued[k, j]
+        d = pred[nj - 1]
+        e0 = pred[0] - q_r[j]
+        e1 = pred[1] - v_r[j]
+        ff = a_r[j] - d
+        s = 0.0
+        s += K[j, 0] * e0
+        s += K[j, 1] * e1
+        if lag[j]:
+            e2 = pred[2] - ff
+            ff = ff + tau[j] * jerk[j]
+            s += K[j, 2] * e2
+        u[j] = ff - s
+        v_now[j] = X[j, 1]
+        dist[j] = X[j, nj - 1]

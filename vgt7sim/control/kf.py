@@ -85,11 +85,8 @@ class TaskNoiseObserverControl(HardwareObserverControl):
     def step(self, obs: Observation) -> Action:
         """dob-hw's period, the filtered position and velocity reported."""
         action = super().step(obs)
-        est = np.empty((2, 7))
-        for g, x in zip(self.groups, self._x, strict=True):
-            est[:, g.joints] = x[:2]
-        return Action(force=action.force, diagnostics={**action.diagnostics, "position_estimate": est[0],
-                                                       "velocity_estimate": est[1]})
+        return Action(force=action.force, diagnostics={**action.diagnostics, "position_estimate": self.estimate(0),
+                                                       "velocity_estimate": self.estimate(1)})
 
     def noise_models(self) -> list[tuple[np.ndarray, float, dict]]:
         """One group per joint, its noise model from the task's forces through ``M^-1 J^T`` at the home
