@@ -61,3 +61,17 @@ def test_a_stage_of_a_users_own_keeps_the_python_loop() -> None:
 
     assert DriveMotor().compiled_substep() is not None
     assert Halved().compiled_substep() is None
+
+
+def test_a_mujoco_warning_inside_the_compiled_sub_steps_is_named() -> None:
+    # MuJoCo's warning callback (vgt7sim.sim.mujoco_log, Python) runs from inside the compiled call, and the plant
+    # names it as it does on the Python path
+    from vgt7sim.errors import DivergenceError
+    from vgt7sim.sim.loop import ClosedLoop
+    from vgt7sim.sim.plans import plan_run
+
+    spec = RunSpec(case=2, hardware="industrial-drive", duration=0.01)
+    loop = ClosedLoop(spec, plan_run(spec))
+    loop.plant.data.qpos[:] = np.nan
+    with pytest.raises(DivergenceError, match="Nan, Inf or huge value in QPOS"):
+        loop.plant.step(np.zeros(7), substep=loop._substep)

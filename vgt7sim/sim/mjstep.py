@@ -9,6 +9,10 @@ stage's arithmetic, operation for operation, then MuJoCo's own C ``mj_step`` on 
 (through ``ctypes``, the library the bindings load), so its results are the Python loop's, bit for bit
 (``tests/sim/test_mjstep.py`` holds every series of a run to it).
 
+MuJoCo's warnings reach their Python handler (:mod:`vgt7sim.sim.mujoco_log`) from inside the call, and the plant
+names them as on the Python path (tested). A fatal MuJoCo error (``mju_error``: an arena out of memory) cannot be
+turned into an exception through ``ctypes`` and would end the process; the shipped models never raise one.
+
 The Python loop stays the reference, and the path for any stage a user writes; :func:`compiled` turns this path off
 (``with compiled(False): ...``) to compare. Where the library cannot be found (a build of MuJoCo without it beside the
 bindings) the Python loop runs.
