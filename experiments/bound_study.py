@@ -114,8 +114,8 @@ def main() -> int:
               f"{curve[hw]}", flush=True)
         for label, opts in VARIANTS.items():
             report = analyze(RunSpec(case=2, controller="dob-hw", hardware=hw, controller_options=opts))
-            margins[f"{label}/{hw}"] = {"gain_margin_db": min(j.gain_margin_db for j in report.joints),
-                                        "phase_margin_deg": min(j.phase_margin_deg for j in report.joints),
+            margins[f"{label}/{hw}"] = {"gain_margin_db": report.gain_margin_db,
+                                        "phase_margin_deg": report.phase_margin_deg,
                                         "coupled_radius": report.critical[0]}
     payloads = [(label, hw, s) for label in VARIANTS for hw in PROFILES for s in _range(args.seeds)]
     rows: list[dict] = []

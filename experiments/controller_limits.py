@@ -57,8 +57,8 @@ def _entry(rs: list[dict], spec: RunSpec) -> dict:
         warnings.simplefilter("ignore")
         rep = analyze(spec)
     worst = {k: max(r[k] for r in rs) for k in ("max_um", "rms_um", "clip", "spent_N", "max_force_N")}
-    gm = min(j.gain_margin_db for j in rep.joints) if rep.joints else None
-    pm = min(j.phase_margin_deg for j in rep.joints) if rep.joints else None
+    gm = rep.gain_margin_db if rep.joints else None
+    pm = rep.phase_margin_deg if rep.joints else None
     return worst | {"gm_db": gm, "pm_deg": pm, "ms": rep.peak_sensitivity if rep.joints else None,
                     "convention": rep.meets_convention}
 

@@ -72,8 +72,8 @@ def one(hardware: str, controller: str, ratio: float) -> dict:
     report = analyze(s)
     radius = max(v[0] for v in report.coupled.values())
     critical = max(report.coupled.values())[1]
-    gm = min(j.gain_margin_db for j in report.joints)
-    pm = min(j.phase_margin_deg for j in report.joints)
+    gm = report.gain_margin_db
+    pm = report.phase_margin_deg
     out = {"hardware": hardware, "controller": controller, "ratio": ratio, "predicted_stable": bool(report.stable),
            "radius": radius, "gain_margin_db": gm, "phase_margin_deg": pm}
     try:
@@ -109,8 +109,8 @@ def bands(hardware: str, controller: str, rows: list[dict]) -> dict:
         return bool(r.stable)
 
     def kept(r):
-        return min(j.gain_margin_db for j in r.joints) >= MIN_GAIN_MARGIN_DB and \
-            min(j.phase_margin_deg for j in r.joints) >= MIN_PHASE_MARGIN_DEG
+        return r.gain_margin_db >= MIN_GAIN_MARGIN_DB and \
+            r.phase_margin_deg >= MIN_PHASE_MARGIN_DEG
 
     out = {}
     grid = [1e-3, *RATIOS[1:], 5.0]

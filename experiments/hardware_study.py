@@ -94,8 +94,8 @@ def margins(keys) -> dict:
             rep = analyze(RunSpec(controller=ctl, forces=True, hardware=hw, **kw))
         if not rep.joints:
             continue
-        out[f"{task}/{hw}/{ctl}"] = {"gm_db": min(j.gain_margin_db for j in rep.joints),
-                                     "pm_deg": min(j.phase_margin_deg for j in rep.joints),
+        out[f"{task}/{hw}/{ctl}"] = {"gm_db": rep.gain_margin_db,
+                                     "pm_deg": rep.phase_margin_deg,
                                      "ms": rep.peak_sensitivity, "stable": bool(rep.stable),
                                      "convention": bool(rep.meets_convention)}
     return out

@@ -59,8 +59,8 @@ def main() -> None:
                 warnings.simplefilter("ignore")
                 rep = analyze(_spec(hw, rule))
             rs = [r for r in rows if r["hardware"] == hw and r["rule"] == rule]
-            gm = min(j.gain_margin_db for j in rep.joints)
-            pm = min(j.phase_margin_deg for j in rep.joints)
+            gm = rep.gain_margin_db
+            pm = rep.phase_margin_deg
             entry = {"max_um": max(r["max_um"] for r in rs), "rms_um": max(r["rms_um"] for r in rs),
                      "clip": max(r["clip"] for r in rs), "spent_N": max(r["spent_N"] for r in rs),
                      "ms": rep.peak_sensitivity, "gm_db": gm, "pm_deg": pm, "convention": rep.meets_convention}

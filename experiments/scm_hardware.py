@@ -31,9 +31,9 @@ def main() -> int:
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     rep = analyze(RunSpec(case=2, forces=True, controller="scm", hardware=args.hardware))
-    gm = min(j.gain_margin_db for j in rep.joints)
+    gm = rep.gain_margin_db
     print(f"the fixed gains under {args.hardware}: gain margin {gm:.1f} dB, phase margin "
-          f"{min(j.phase_margin_deg for j in rep.joints):.1f} deg, Ms {rep.peak_sensitivity:.2f} (analyze)\n")
+          f"{rep.phase_margin_deg:.1f} deg, Ms {rep.peak_sensitivity:.2f} (analyze)\n")
     # the Frobenius norm is a proxy: a full Kp's off-diagonal terms move the loop's modes whatever its norm
     print("| controller | GA active | Kp norm fixed / applied median / max | Kp's median over the fixed [dB] | "
           "max tip error by stretch [um] |\n|---|---:|---|---:|---|")

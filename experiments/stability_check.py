@@ -117,8 +117,8 @@ def one(ctl: tuple, hw: tuple, duration: float) -> dict:
     row = {"controller": ctl[0], "hardware": hw[0], "predicted_stable": bool(report.stable),
            "spectral_radius": rho, "predicted_hz": hz, "worst_joint": worst.joint,
            "joint_alone_spectral_radius": worst.spectral_radius,
-           "gain_margin_db": min(j.gain_margin_db for j in report.joints),
-           "phase_margin_deg": min(j.phase_margin_deg for j in report.joints)}
+           "gain_margin_db": report.gain_margin_db,
+           "phase_margin_deg": report.phase_margin_deg}
     loop = ClosedLoop(spec, plan_run(spec))
     n = min(len(loop.plan), int(round(duration / spec.settings.control_period)) + 1)
     joint_err = np.zeros(n)

@@ -273,6 +273,22 @@ def inv(a) -> np.ndarray:
     return solve(a, np.broadcast_to(np.eye(a.shape[-1]), a.shape))
 
 
+def step_to_bounds(x: np.ndarray, dx: np.ndarray, lo: np.ndarray, hi: np.ndarray, indices) -> tuple[float, int]:
+    """The ratio test of an active-set step: ``(alpha, block)``, the longest ``alpha <= 1`` that keeps ``x + alpha
+    dx`` within ``[lo, hi]`` on ``indices`` and the index whose bound it meets first (-1: the full step fits)."""
+    alpha, block = 1.0, -1
+    for i in indices:
+        if dx[i] > 0 and x[i] + dx[i] > hi[i]:
+            a = (hi[i] - x[i]) / dx[i]
+        elif dx[i] < 0 and x[i] + dx[i] < lo[i]:
+            a = (lo[i] - x[i]) / dx[i]
+        else:
+            continue
+        if a < alpha:
+            alpha, block = a, i
+    return alpha, block
+
+
 def matrix_power(a, k: int) -> np.ndarray:
     """``a`` (n, n) to the integer power ``k >= 0``, by repeated squaring (the identity for 0)."""
     a = _real(a)

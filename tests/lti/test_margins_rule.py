@@ -51,3 +51,13 @@ def test_where_the_convention_cannot_be_met_the_design_says_which_joints() -> No
     assert not report.meets_convention and all(j.peak_sensitivity <= CONVENTION_MS for j in report.joints[:6])
     with pytest.raises(ParameterError, match="margins"):
         RunSpec(case=2, controller="dob-hw", controller_options={"margins": "loose"}).validate()
+
+
+def test_a_reports_least_margins_are_its_joints_least() -> None:
+    from vgt7sim.analysis.stability import StabilityReport
+
+    rep = analyze(RunSpec(case=2, controller="dob-hw", hardware="industrial"))
+    assert rep.gain_margin_db == min(j.gain_margin_db for j in rep.joints)
+    assert rep.phase_margin_deg == min(j.phase_margin_deg for j in rep.joints)
+    empty = StabilityReport(controller="x", hardware="ideal", period=1e-3, joints=())
+    assert np.isnan(empty.gain_margin_db) and np.isnan(empty.phase_margin_deg)

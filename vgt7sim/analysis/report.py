@@ -56,8 +56,8 @@ def markdown(reports: Sequence[StabilityReport], case: int) -> str:
             out.append(f"| {r.controller} | {r.hardware} | no linear model | | | | | | | | |")
             continue
         rho, hz, variant = r.critical
-        gm = _margin(min(j.gain_margin_db for j in r.joints), w.stable)
-        pm = _margin(min(j.phase_margin_deg for j in r.joints), w.stable)
+        gm = _margin(r.gain_margin_db, w.stable)
+        pm = _margin(r.phase_margin_deg, w.stable)
         out.append(f"| {r.controller} | {r.hardware} | {'yes' if r.stable else '**no**'} | {rho:.4f}"
                    f"{f' ({variant})' if variant else ''} | {hz:.1f} | {w.spectral_radius:.4f} (joint {w.joint}) | "
                    f"{gm} | {pm} | {w.crossover_hz:.1f} | {_ms(r)} | "

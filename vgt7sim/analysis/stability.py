@@ -105,6 +105,16 @@ class StabilityReport:
         return None if w is None else (w.spectral_radius, w.critical_hz, w.variant)
 
     @property
+    def gain_margin_db(self) -> float:
+        """The least gain margin of its joints' loops [dB] (nan: not analysed)."""
+        return min((j.gain_margin_db for j in self.joints), default=math.nan)
+
+    @property
+    def phase_margin_deg(self) -> float:
+        """The least phase margin of its joints' loops [deg] (nan: not analysed)."""
+        return min((j.phase_margin_deg for j in self.joints), default=math.nan)
+
+    @property
     def peak_sensitivity(self) -> float:
         """The largest peak sensitivity of its joints' loops (nan: not analysed)."""
         return max((j.peak_sensitivity for j in self.joints), default=math.nan)
@@ -134,8 +144,7 @@ class StabilityReport:
             return f"{self.controller} on {self.hardware}: not analysed{self.note}"
         rho, hz, variant = self.critical
         which = f", {variant}" if variant else ""
-        gm = min(j.gain_margin_db for j in self.joints)
-        pm = min(j.phase_margin_deg for j in self.joints)
+        gm, pm = self.gain_margin_db, self.phase_margin_deg
         if self.stable:
             return (f"{self.controller} on {self.hardware}: stable (spectral radius {rho:.4f}{which}, the joints "
                     f"coupled; alone, the least margins {_db(gm)} and {_deg(pm)}){self.note}")

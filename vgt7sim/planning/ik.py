@@ -187,16 +187,7 @@ def _newton(r: np.ndarray, params: Params, q: np.ndarray, act: np.ndarray, max_i
             break
         dq, lam_new = sol[:7] * free, sol[7:]
         # Bound handling: shorten the step at the first limit and freeze that joint.
-        alpha, block = 1.0, -1
-        for i in np.flatnonzero(free):
-            if dq[i] > 0 and q[i] + dq[i] > hi[i]:
-                a = (hi[i] - q[i]) / dq[i]
-            elif dq[i] < 0 and q[i] + dq[i] < lo[i]:
-                a = (lo[i] - q[i]) / dq[i]
-            else:
-                continue
-            if a < alpha:
-                alpha, block = a, i
+        alpha, block = la.step_to_bounds(q, dq, lo, hi, np.flatnonzero(free))
         # Close to the solution take the full Newton step; further away, backtrack on an
         # exact-penalty merit function (keeps far starts safe).
         step = alpha
