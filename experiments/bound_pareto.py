@@ -137,25 +137,32 @@ def gain_margins(radius) -> tuple[float, float]:
     return out[0], out[1]
 
 
+def member(m: Model, fw: float, rec: float, drift: float) -> tuple[float, float, float, float]:
+    """One member of the family: ``(RMS [um] over the instants, least gain margin up, down [dB], largest spectral
+    radius on the exactly sampled plant)``, the margins and the radius at the first, middle and last instants."""
+    check = {0, len(m.instants) // 2, len(m.instants) - 1}
+    tips, ups, downs, radii = [], [], [], []
+    for i, inst in enumerate(m.instants):
+        s = inst.systems["sensor"]
+        d = m.design(s, inst.w, fw, rec, drift)
+        tips.append(m.tip(s, inst.w, d))
+        if i in check:
+            up, down = gain_margins(lambda g, s=s, d=d: np.abs(np.linalg.eigvals(m.closed(s, d, g)[0])).max())
+            ups.append(up)
+            downs.append(down)
+            radii.append(np.abs(np.linalg.eigvals(m.closed(inst.systems["exact"], d)[0])).max())
+    rms = math.sqrt(np.average(tips, weights=[i.weight for i in m.instants])) * 1e6
+    return rms, min(ups), min(downs), max(radii)
+
+
 def family_table(m: Model) -> None:
     print(f"Case 2 with forces, industrial: the bound {m.bound_um:.2f} um\n")
     print("| force weight | recovery | drift [m/s^2] | RMS [um] | RMS / bound | gain margin up / down [dB] | radius, "
           "exact plant |\n|---:|---:|---:|---:|---:|---|---:|")
-    check = {0, len(m.instants) // 2, len(m.instants) - 1}
     for fw, rec, drift in GRID:
-        tips, ups, downs, radii = [], [], [], []
-        for i, inst in enumerate(m.instants):
-            s = inst.systems["sensor"]
-            d = m.design(s, inst.w, fw, rec, drift)
-            tips.append(m.tip(s, inst.w, d))
-            if i in check:
-                up, down = gain_margins(lambda g, s=s, d=d: np.abs(np.linalg.eigvals(m.closed(s, d, g)[0])).max())
-                ups.append(up)
-                downs.append(down)
-                radii.append(np.abs(np.linalg.eigvals(m.closed(inst.systems["exact"], d)[0])).max())
-        rms = math.sqrt(np.average(tips, weights=[i.weight for i in m.instants])) * 1e6
-        print(f"| {fw:g} | {rec:g} | {drift:g} | {rms:.2f} | {rms / m.bound_um:.2f} | {min(ups):.2f} / {min(downs):.2f} "
-              f"| {max(radii):.3f} |", flush=True)
+        rms, up, down, radius = member(m, fw, rec, drift)
+        print(f"| {fw:g} | {rec:g} | {drift:g} | {rms:.2f} | {rms / m.bound_um:.2f} | {up:.2f} / {down:.2f} "
+              f"| {radius:.3f} |", flush=True)
 
 
 def scheduled_margins(m: Model) -> None:
@@ -270,36 +277,26 @@ def convention_table(m: Model) -> None:
     print(f"\nThe family at {CONVENTION_DB:g} dB up and down (the convention's gain margin), industrial:\n\n"
           "| force weight | recovery | drift [m/s^2] | RMS, model [um] | RMS / bound | gain margin up / down [dB] |"
           "\n|---:|---:|---:|---:|---:|---|")
-    check = {0, len(m.instants) // 2, len(m.instants) - 1}
     members = []
     for fw, rec, drift in CONVENTION_GRID:
-        tips, ups, downs = [], [], []
-        for i, inst in enumerate(m.instants):
-            s = inst.systems["sensor"]
-            d = m.design(s, inst.w, fw, rec, drift)
-            tips.append(m.tip(s, inst.w, d))
-            if i in check:
-                up, down = gain_margins(lambda g, s=s, d=d: np.abs(np.linalg.eigvals(m.closed(s, d, g)[0])).max())
-                ups.append(up)
-                downs.append(down)
-        if min(ups) < CONVENTION_DB or min(downs) < CONVENTION_DB:
+        rms, up, down, _ = member(m, fw, rec, drift)
+        if up < CONVENTION_DB or down < CONVENTION_DB:
             continue
-        rms = math.sqrt(np.average(tips, weights=[i.weight for i in m.instants])) * 1e6
-        print(f"| {fw:g} | {rec:g} | {drift:g} | {rms:.2f} | {rms / m.bound_um:.2f} | {min(ups):.2f} / "
-              f"{min(downs):.2f} |", flush=True)
+        print(f"| {fw:g} | {rec:g} | {drift:g} | {rms:.2f} | {rms / m.bound_um:.2f} | {up:.2f} / {down:.2f} |",
+              flush=True)
         members.append((rms, fw, rec, drift))
     if not members:
         print("\nno member of the grid keeps the convention's margin")
         return
     print("\nIn the plant, Case 2 with forces under industrial, seeds 0-4 (bound-lqg at the weights of the family's "
-          "three members of least model RMS):\n\n| controller | RMS / max [um], seeds 0-4 | worst RMS / max [um] |"
-          "\n|---|---|---|")
+          "three members of least model RMS):\n\n| controller | RMS / max [um], seeds 0-4 | worst RMS / max [um] | command at "
+          "its limit, worst seed [%] |\n|---|---|---|---:|")
     lqgs = [(f"bound-lqg {fw:g} / {rec:g} / {drift:g} (model {rms:.2f} um)", ScheduledLqg,
              {"force_weight": fw, "recovery": rec, "disturbance_drift": max(drift, 1e-4), "cutting_damping": True})
             for rms, fw, rec, drift in sorted(members)[:3]]
     for name, ctl, opts in (*lqgs, ("dob-hw, margins=convention", "dob-hw", {"margins": "convention"}),
                             ("dob-kf, margins=convention", "dob-kf", {"margins": "convention"})):
-        cells, worst = [], (0.0, 0.0)
+        cells, worst, clip = [], (0.0, 0.0), 0.0
         for seed in range(5):
             spec = RunSpec(case=2, controller=ctl, hardware="industrial", forces=True, seed=seed, controller_options=opts)
             try:
@@ -311,7 +308,8 @@ def convention_table(m: Model) -> None:
             e = (r["rms_error_mm"] * 1e3, r["max_error_mm"] * 1e3)
             cells.append(f"{e[0]:.2f} / {e[1]:.1f}")
             worst = (max(worst[0], e[0]), max(worst[1], e[1]))
-        print(f"| {name} | {', '.join(cells)} | {worst[0]:.2f} / {worst[1]:.1f} |", flush=True)
+            clip = max(clip, r["hardware"].get("command_clip_fraction_any", 0.0))
+        print(f"| {name} | {', '.join(cells)} | {worst[0]:.2f} / {worst[1]:.1f} | {clip * 100:.1f} |", flush=True)
 
 
 def mismatch_table() -> None:

@@ -34,8 +34,19 @@ def test_box_qp_is_the_bounded_least_squares_solution() -> None:
 
 
 def test_box_qp_names_an_empty_bound() -> None:
-    with pytest.raises(ParameterError, match="bound 2 is empty"):
+    with pytest.raises(ParameterError, match="bound 2 is not an interval"):
         box_qp(np.eye(3), np.zeros(3), np.array([0.0, 0.0, 1.0]), np.array([1.0, 1.0, 0.0]))
+    with pytest.raises(ParameterError, match="bound 0 is not an interval"):
+        box_qp(np.eye(2), np.zeros(2), np.array([np.nan, 0.0]), np.ones(2))
+
+
+def test_box_qp_names_bad_shapes_and_non_finite_input() -> None:
+    with pytest.raises(ParameterError, match="shapes h"):
+        box_qp(np.eye(2), np.zeros(3), -np.ones(2), np.ones(2))
+    with pytest.raises(ParameterError, match="target has a non-finite entry at \\[0\\]"):
+        box_qp(np.eye(2), np.array([np.nan, 0.0]), -np.ones(2), np.ones(2))
+    with pytest.raises(ParameterError, match="h has a non-finite entry"):
+        box_qp(np.array([[1.0, np.inf], [0.0, 1.0]]), np.zeros(2), -np.ones(2), np.ones(2))
 
 
 def test_the_limits_it_knows_are_the_force_limit_within_the_motors_line() -> None:

@@ -40,10 +40,11 @@ class DriveLimits:
     def __init__(self, hardware: HardwareInfo) -> None:
         self.limit = np.asarray(hardware.force_limit, dtype=float)
         self.motor = hardware.part("drive-motor")
+        self._static = (-self.limit, self.limit)  # without a motor: the same every period (not to be written to)
 
     def __call__(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(F_min, F_max)`` (7,) at the joint speeds ``qd`` (7,)."""
-        lo, hi = -self.limit, self.limit
+        lo, hi = self._static
         if self.motor is not None:
             m_lo, m_hi = self.motor.limits(np.asarray(qd, dtype=float))
             lo, hi = np.maximum(lo, m_lo), np.minimum(hi, m_hi)
@@ -66,14 +67,21 @@ def box_qp(h: np.ndarray, target: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     (n, n): the exact solution by a primal active-set method started from ``clip(target, lo, hi)``.
 
     Raises:
-        ParameterError: a bound pair is not ordered, or the method does not finish in ``max_iterations`` (it
+        ParameterError: the shapes do not agree, ``target`` or ``h`` is not finite, a bound pair is not an interval,
+            or the method does not finish in ``max_iterations`` (it
             finishes in at most a few times n on a positive definite ``h``).
     """
-    lo, hi, target = (np.asarray(a, dtype=float) for a in (lo, hi, target))
+    h, lo, hi, target = (np.asarray(a, dtype=float) for a in (h, lo, hi, target))
+    n = target.shape[0] if target.ndim == 1 else -1
+    if n < 0 or lo.shape != target.shape or hi.shape != target.shape or h.shape != (n, n):
+        raise ParameterError(f"box_qp: shapes h {h.shape}, target {target.shape}, lo {lo.shape}, hi {hi.shape} do not "
+                             "agree (expected (n, n), (n,), (n,), (n,))")
+    for name, a in (("target", target), ("h", h)):
+        if not np.isfinite(a).all():
+            raise ParameterError(f"box_qp: {name} has a non-finite entry at {np.argwhere(~np.isfinite(a))[0].tolist()}")
     if np.any(~(lo <= hi)):
         i = int(np.flatnonzero(~(lo <= hi))[0])
-        raise ParameterError(f"box_qp: bound {i} is empty ({lo[i]!r} > {hi[i]!r})")
-    n = target.shape[0]
+        raise ParameterError(f"box_qp: bound {i} is not an interval [{float(lo[i])!r}, {float(hi[i])!r}]")
     x = np.clip(target, lo, hi)
     # the working set: -1 at the lower bound, +1 at the upper, 0 free
     fixed = np.where(x <= lo, -1, 0) + np.where((x >= hi) & (x > lo), 1, 0)
@@ -97,16 +105,7 @@ def box_qp(h: np.ndarray, target: np.ndarray, lo: np.ndarray, hi: np.ndarray,
             fixed[i] = 0  # release the bound whose multiplier has the wrong sign
             continue
         # the longest step along `step` that stays within the bounds; the first bound met joins the working set
-        alpha, block = 1.0, -1
-        for i in free:
-            if step[i] > 0 and x[i] + step[i] > hi[i]:
-                a = (hi[i] - x[i]) / step[i]
-            elif step[i] < 0 and x[i] + step[i] < lo[i]:
-                a = (lo[i] - x[i]) / step[i]
-            else:
-                continue
-            if a < alpha:
-                alpha, block = a, i
+        alpha, block = la.step_to_bounds(x, step, lo, hi, free)
         x = x + alpha * step
         at_minimum = block < 0
         if block >= 0:
