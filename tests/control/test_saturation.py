@@ -56,12 +56,12 @@ def test_the_limits_it_knows_are_the_force_limit_within_the_motors_line() -> Non
     k = np.array([0.025 * 2 * np.pi / 5e-3] * 6 + [0.025 * 30.0])
     for v in (0.0, 0.1, 0.25, -0.3):
         qd = np.full(7, v)
-        lo, hi = limits(qd)
+        lo, hi = limits.interval(qd)
         line_hi, line_lo = k * (12.0 - k * qd) / 2.0, -k * (12.0 + k * qd) / 2.0
         np.testing.assert_allclose(hi, np.minimum([100.0] * 6 + [10.0], line_hi), rtol=1e-12)
         np.testing.assert_allclose(lo, np.maximum([-100.0] * 6 + [-10.0], line_lo), rtol=1e-12)
-    assert limits(np.full(7, 0.25))[1][0] < 100.0  # the line binds below the limit at 0.25 m/s (70 N)
-    lo, hi = _controller("budget").limits(np.full(7, 0.25))  # no motor: the limits alone
+    assert limits.interval(np.full(7, 0.25))[1][0] < 100.0  # the line binds below the limit at 0.25 m/s (70 N)
+    lo, hi = _controller("budget").limits.interval(np.full(7, 0.25))  # no motor: the limits alone
     np.testing.assert_array_equal(hi, [100.0] * 6 + [10.0])
 
 
@@ -71,7 +71,7 @@ def test_the_task_qp_keeps_the_tips_acceleration_where_the_limits_allow() -> Non
     terms = ctl.model.terms(q, np.zeros(7))
     m, jac = terms.mass_matrix, terms.tip_jacobian
     h = task_weight(m, jac)
-    lo, hi = ctl.limits(np.zeros(7))
+    lo, hi = ctl.limits.interval(np.zeros(7))
     rng = np.random.default_rng(3)
     kept, clipped_err = [], []
     a_tip = jac @ np.linalg.inv(m)

@@ -39,7 +39,9 @@ def test_scene_compiles_and_steps_without_any_warning(scene: mujoco.MjModel) -> 
         for _ in range(500):
             mujoco.mj_step(model, data)
     finally:
-        mujoco.set_mju_user_warning(None)
+        from vgt7sim.sim import mujoco_log
+
+        mujoco.set_mju_user_warning(mujoco_log._on_mujoco_warning)  # vgt7sim's own handler, as on import
     assert messages == []
     assert [w.number for w in data.warning] == [0] * len(data.warning)
     assert np.all(np.isfinite(data.qpos))

@@ -45,8 +45,9 @@ import vgt7sim.linalg as la
 from vgt7sim.control import kernels
 from vgt7sim.control.base import Action, Diagnostic, HardwareInfo, Observation, Setup
 from vgt7sim.control.cfc import ComputedForceControl
-from vgt7sim.control.saturation import SATURATION_MODES, DriveLimits, box_qp, task_weight
+from vgt7sim.control.saturation import SATURATION_MODES, box_qp, task_weight
 from vgt7sim.errors import ParameterError, Vgt7Warning
+from vgt7sim.hardware.limits import DriveLimits
 from vgt7sim.lti import (
     CONVENTION_MS,
     LinearJoint,
@@ -282,7 +283,7 @@ class HardwareObserverControl(ComputedForceControl):
             raise ParameterError(f"controller {self.name}: option natural_frequency_hz = {fn:g} Hz is too fast for "
                                  f"the control rate (its poles must stay below {nyquist / 1.6:.0f} Hz)")
         self.delay = int(hw.delay_periods)
-        self.limits = DriveLimits(hw)
+        self.limits = DriveLimits.of(hw)
         self.groups = [_design(hw, joints, tau, self.period, self.delay, fn, noise, self.opts["margins"],
                                self.faster_tracking_hz) for joints, tau, noise in self.noise_models()]
         self._zero = np.zeros((7, 7))
@@ -381,7 +382,7 @@ class HardwareObserverControl(ComputedForceControl):
         expected = self.expected_tool_force(obs, y)
         if expected is not None:
             force = force + expected
-        lo, hi = self.limits(v_now)
+        lo, hi = self.limits.interval(v_now)
         saturated = bool(np.any((force < lo) | (force > hi)))
         if saturated:
             terms = self.model.terms(y, v_now, check=False)

@@ -1,5 +1,5 @@
-"""What a controller does with a command beyond its drives: the limits it knows from its ``Setup`` (the force
-limits and the motors' torque-speed line) and two ways to meet them.
+"""What a controller does with a command beyond its drives (the limits it knows from its ``Setup``: the force
+limits and the motors' torque-speed line, :class:`vgt7sim.hardware.limits.DriveLimits`): two ways to meet them.
 
 - ``clip``: each joint's force clipped to its limits on its own (the task-space direction of the command is lost:
   a leg held at its limit while the others carry on turns the tip's acceleration).
@@ -22,34 +22,14 @@ from __future__ import annotations
 import numpy as np
 
 import vgt7sim.linalg as la
-from vgt7sim.control.base import HardwareInfo
 from vgt7sim.errors import ParameterError
 
-__all__ = ["JOINT_WEIGHT", "SATURATION_MODES", "DriveLimits", "box_qp", "task_weight"]
+__all__ = ["JOINT_WEIGHT", "SATURATION_MODES", "box_qp", "task_weight"]
 
 SATURATION_MODES = ("clip", "task")
 #: The weight of the joints' acceleration error against the tip's in the ``task`` QP [m^2]: 1e-4 m^2, the tip's
 #: error of 1 m/s^2 weighs as much as the joints' of 100 m/s^2 (the legs' Jacobian entries are of order 1).
 JOINT_WEIGHT = 1e-4
-
-
-class DriveLimits:
-    """The force limits a controller knows (7,) at the joint speeds it estimates: its hardware's force limits,
-    within the drive motors' torque-speed line where the hardware has one (:mod:`vgt7sim.hardware.motor`)."""
-
-    def __init__(self, hardware: HardwareInfo) -> None:
-        self.limit = np.asarray(hardware.force_limit, dtype=float)
-        self.motor = hardware.part("drive-motor")
-        self._static = (-self.limit, self.limit)  # without a motor: the same every period (not to be written to)
-
-    def __call__(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(F_min, F_max)`` (7,) at the joint speeds ``qd`` (7,)."""
-        lo, hi = self._static
-        if self.motor is not None:
-            m_lo, m_hi = self.motor.limits(np.asarray(qd, dtype=float))
-            lo, hi = np.maximum(lo, m_lo), np.minimum(hi, m_hi)
-            hi = np.maximum(hi, lo)  # beyond the no-load speed the line allows one sign only: keep it an interval
-        return lo, hi
 
 
 def task_weight(mass: np.ndarray, jacobian: np.ndarray, joint_weight: float = JOINT_WEIGHT) -> np.ndarray:

@@ -169,7 +169,7 @@ def time_optimal(s: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray, lo:
 def path_time_scaling(model: DynamicsModel, s: np.ndarray, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, limits,
                       margin: np.ndarray | float = 0.0, extra: np.ndarray | None = None) -> TimeScaling:
     """The fastest timing of the joint path ``q(s)`` (N + 1, 7) with ``q'``, ``q''`` (the same) on the grid ``s``
-    whose forces keep ``margin`` (N + 1, 7) [N, N m] inside the :class:`~vgt7sim.planning.feasibility.DriveLimits`
+    whose forces keep ``margin`` (N + 1, 7) [N, N m] inside the :class:`~vgt7sim.hardware.limits.DriveLimits`
     ``limits`` (module docstring), from rest to rest; ``extra`` (N + 1, 7): forces the path needs whatever its speed
     (a tool force's ``-J^T f``)."""
     bare = DynamicsModel(model.params, model.bodies, drive=None)

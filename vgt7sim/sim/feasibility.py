@@ -18,7 +18,7 @@ from vgt7sim.planning.feasibility import (
     headroom_asked,
 )
 from vgt7sim.planning.planner import JointPlan
-from vgt7sim.sim.spec import RunSpec, controller_model
+from vgt7sim.sim.spec import RunSpec, controller_model, statistics_of
 
 
 def _declared(spec: RunSpec):
@@ -29,9 +29,7 @@ def _declared(spec: RunSpec):
     model = res.task.force_model() if spec.forces else None
     if model is None:
         return None, (0.0, 0.0, 0.0), None
-    name = res.task.name
-    with guarded(TaskError, lambda: f"the force model of task {name}", lambda: " (its statistics())"):
-        stats = model.statistics() if callable(getattr(model, "statistics", None)) else None
+    stats = statistics_of(spec)
     bounded = getattr(model, "bounded", None)
     return model, (0.0, 0.0, 0.0) if stats is None else tuple(stats.white_variance), (
         bounded if callable(bounded) else None)
