@@ -49,7 +49,10 @@ def _exercise() -> None:
                                     np.zeros((7, 1, 4)), np.full(7, 3), np.zeros(7, dtype=bool), np.zeros(7, dtype=bool),
                                     z7, np.zeros((7, 4)), z7, ro, ro, np.zeros((0, 7)), z7, z7, z7, z7, z7.copy(),
                                     z7.copy(), z7.copy())
-    from vgt7sim.sim import mjstep  # the plant's compiled sub-steps: compiled with no sub-step to take
+    from vgt7sim.sim import mjstep, rollout  # the plant's compiled sub-steps and period: compiled, no step taken
+    from vgt7sim.sim.plant import Plant
+
+    rollout.exercise(Plant())
 
     if mjstep.available():
         z, i, none = np.zeros(7), np.arange(7, dtype=np.int32), np.zeros(0, dtype=int)  # the plant's index types

@@ -34,8 +34,8 @@ from vgt7sim.errors import HardwareError
 __all__ = ["available", "compiled", "enabled", "motor_substeps", "plant_substeps"]
 
 
-def _load_mj_step():
-    """MuJoCo's C ``mj_step(const mjModel*, mjData*)`` as a ctypes function, or None where it cannot be loaded."""
+def _load_library():
+    """MuJoCo's C library as the bindings load it (``ctypes.CDLL``), or None where it cannot be found."""
     folder = os.path.dirname(mujoco.__file__)
     names = [f"libmujoco.so.{mujoco.__version__}", "libmujoco.so", f"libmujoco.{mujoco.__version__}.dylib"]
     for name in names:
@@ -43,16 +43,32 @@ def _load_mj_step():
         if not os.path.exists(path):
             continue
         try:
-            fn = ctypes.CDLL(path).mj_step
+            lib = ctypes.CDLL(path)
+            lib.mj_step  # noqa: B018 - the one the plant needs: a library without it is no use
         except (OSError, AttributeError):
             continue
-        fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-        fn.restype = None
-        return fn
+        return lib
     return None
 
 
-MJ_STEP = _load_mj_step()
+def _function(lib, name: str, *argtypes):
+    """The C function ``name`` of ``lib`` with its argument types and no result, or None."""
+    fn = getattr(lib, name, None) if lib is not None else None
+    if fn is not None:
+        fn.argtypes = list(argtypes)
+        fn.restype = None
+    return fn
+
+
+_LIB = _load_library()
+_P, _I = ctypes.c_void_p, ctypes.c_int
+#: ``mj_step(m, d)``, ``mj_kinematics``, ``mj_comPos``, ``mj_comVel`` (m, d) and
+#: ``mj_objectVelocity(m, d, objtype, objid, res[6], flg_local)`` as ctypes functions (None without the library)
+MJ_STEP = _function(_LIB, "mj_step", _P, _P)
+MJ_KINEMATICS = _function(_LIB, "mj_kinematics", _P, _P)
+MJ_COMPOS = _function(_LIB, "mj_comPos", _P, _P)
+MJ_COMVEL = _function(_LIB, "mj_comVel", _P, _P)
+MJ_OBJECTVELOCITY = _function(_LIB, "mj_objectVelocity", _P, _P, _I, _I, _P, _I)
 _enabled = [True]
 
 

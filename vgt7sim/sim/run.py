@@ -13,6 +13,7 @@ from vgt7sim.errors import ParameterError, Vgt7Warning
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import JointPlan, plan
 from vgt7sim.planning.redundancy import ForceObjective, joint_limit_margin
+from vgt7sim.sim import rollout
 from vgt7sim.sim.loop import ClosedLoop
 from vgt7sim.sim.recorder import Recorder
 from vgt7sim.sim.spec import Resolved, RunSpec
@@ -145,7 +146,13 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
                    hardware=not res.hardware.ideal, limits=plant.drives)
     start = time.perf_counter()
     last_report = start
-    for k in range(n):
+
+    def report(k: int) -> None:  # between the compiled calls
+        progress(k / (n - 1), f"{spec.label}: t = {plant.time:.2f} s of {plan.t[n - 1]:.2f} s, "
+                              f"|e| = {rec.series['err'][k - 1] * 1e3:.3f} mm")
+
+    first = rollout.run_periods(loop, rec, n, report if progress is not None else None)
+    for k in range(first, n):
         if supervisor is None:
             rec.record_true(k, plant, plan.r[k])
         else:

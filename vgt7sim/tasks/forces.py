@@ -64,6 +64,14 @@ class CuttingForce:
     def __call__(self, t: float, tip: TipState, rng: np.random.Generator) -> ToolForce:
         return ToolForce(external_force(self.forces, tip.velocity, rng))
 
+    def compiled_form(self) -> tuple[float, float, float] | None:
+        """``(F0, eta, v_min)`` for the compiled period (:mod:`vgt7sim.sim.rollout`, which repeats
+        :func:`external_force`'s operations), or None for a subclass, whose ``__call__`` may differ."""
+        if type(self) is not CuttingForce:
+            return None
+        f = self.forces
+        return float(f.f0), float(f.eta), float(f.v_min)
+
     def expected(self, t: np.ndarray, rd: np.ndarray) -> np.ndarray:
         """The nominal cutting force against the planned velocity (:func:`expected_cutting_force`) (N, 3) [N]."""
         return expected_cutting_force(self.forces)(t, rd)
