@@ -10,9 +10,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from vgt7sim import PlantSettings, RunSpec, run
+from vgt7sim import Params, PlantSettings, RunSpec, run
 from vgt7sim.control import hdob
 from vgt7sim.errors import DivergenceError
+from vgt7sim.hardware import load_hardware
 from vgt7sim.hardware.limits import DriveLimits
 from vgt7sim.sim import mjstep, rollout
 from vgt7sim.sim.loop import ClosedLoop
@@ -41,6 +42,27 @@ def _assert_same_bits(a, b) -> None:
 @pytest.mark.parametrize(("case", "forces"), [(2, True), (1, False)])
 def test_every_series_is_the_python_loops_bit_for_bit(controller, case, forces) -> None:
     spec = RunSpec(case=case, controller=controller, forces=forces, duration=0.3)
+    _assert_compiled_is_the_loop(spec, forces)
+
+
+# every shipped profile without a stage in the plant's sub-steps: encoders (a count, noise drawn every period, a
+# differenced velocity), a computation delay, force limits and a lag in MuJoCo's drives
+@pytest.mark.parametrize("controller", ["cfc", "dob-hw"])
+@pytest.mark.parametrize("hardware", ["industrial", "budget", "delay"])
+def test_every_series_is_the_python_loops_on_the_shipped_hardware(controller, hardware) -> None:
+    _assert_compiled_is_the_loop(RunSpec(case=2, controller=controller, forces=True, hardware=hardware,
+                                         duration=0.3), True)
+
+
+def test_encoder_offsets_the_model_believes_stay_bit_for_bit() -> None:
+    offset = np.array([2e-6, -3e-6, 1e-6, 0.0, 4e-6, -1e-6, 2e-5])
+    hw = load_hardware("industrial").with_encoder_offset(offset)
+    believed = dataclasses.replace(Params.nominal(), encoder_offset=tuple(0.5 * offset))
+    spec = RunSpec(case=2, controller="cfc", forces=True, hardware=hw, model_params=believed, duration=0.2)
+    _assert_compiled_is_the_loop(spec, True)
+
+
+def _assert_compiled_is_the_loop(spec: RunSpec, forces: bool) -> None:
     loop = ClosedLoop(spec, plan_run(spec))
     assert rollout.eligible(loop) is not None  # the compiled path is what runs
     a, b = _both(spec)
@@ -53,7 +75,7 @@ def test_every_series_is_the_python_loops_bit_for_bit(controller, case, forces) 
 def _manual(spec: RunSpec, plan, n: int, compiled: bool, chunk: int = rollout.CHUNK):
     """The loop after the periods to sample ``n - 1``: compiled (in chunks of ``chunk``) or by advance()."""
     loop = ClosedLoop(spec, plan)
-    rec = Recorder(plan, n, loop.controller, hardware=False)
+    rec = Recorder(plan, n, loop.controller, hardware=not loop.resolved.hardware.ideal, limits=loop.plant.drives)
     k = 0
     if compiled:
         old, rollout.CHUNK = rollout.CHUNK, chunk
@@ -63,23 +85,34 @@ def _manual(spec: RunSpec, plan, n: int, compiled: bool, chunk: int = rollout.CH
         finally:
             rollout.CHUNK = old
         assert k == n - 1
-        assert seen == list(range(chunk, n - 1, chunk))  # progress between the calls
+        assert seen == sorted(set(seen)) and all(0 < x < n - 1 for x in seen)  # progress between the calls
+        if loop.resolved.hardware.ideal:
+            assert seen == list(range(chunk, n - 1, chunk))
     for j in range(k, n - 1):
         rec.record_true(j, loop.plant, plan.r[j])
         rec.act(j, loop.advance())
     return loop, rec
 
 
-@pytest.mark.parametrize("controller", ["cfc", "dob", "dob-hw"])
-def test_the_loops_state_after_the_compiled_periods_is_the_python_loops(controller) -> None:
-    spec = RunSpec(case=2, controller=controller, forces=True, duration=0.2)
+@pytest.mark.parametrize(("controller", "hardware"), [("cfc", "ideal"), ("dob", "ideal"), ("dob-hw", "ideal"),
+                                                     ("dob-hw", "budget"), ("cfc", "industrial")])
+def test_the_loops_state_after_the_compiled_periods_is_the_python_loops(controller, hardware) -> None:
+    spec = RunSpec(case=2, controller=controller, forces=True, duration=0.2, hardware=hardware)
     plan = plan_run(spec)
     a, ra = _manual(spec, plan, 120, True, chunk=37)
     b, rb = _manual(spec, plan, 120, False)
     assert a.k == b.k == 119
     assert np.array_equal(a.plant.get_state(), b.plant.get_state())
     assert a.force_rng.bit_generator.state == b.force_rng.bit_generator.state  # the draws used, no more
-    for key in ("q", "qd", "force", "f_ext", "err", "violation", "qpos", *(
+    assert a.sensor_rng.bit_generator.state == b.sensor_rng.bit_generator.state
+    if hardware != "ideal":  # the encoders' last reading, the delay's queue, the drives' activations
+        (ta, qa, va), (tb, qb, vb) = a.sensor._prev, b.sensor._prev
+        assert ta == tb and np.array_equal(qa, qb) and np.array_equal(va, vb)
+        qa, qb = a.actuator._per_period[0]._queue, b.actuator._per_period[0]._queue
+        assert [x.tolist() for x in qa] == [x.tolist() for x in qb]
+        assert np.array_equal(a.plant.applied_force, b.plant.applied_force)
+    for key in ("q", "qd", "force", "f_ext", "err", "violation", "qpos", *sorted(set(ra.series) & {
+            "q_meas", "qd_meas", "force_cmd", "at_limit"}), *(
             ["f_tip_est", "disturbance"] if controller == "dob" else [])):
         assert np.array_equal(ra.series[key][:119], rb.series[key][:119]), key
     if controller == "dob-hw":
@@ -95,8 +128,10 @@ def test_the_loops_state_after_the_compiled_periods_is_the_python_loops(controll
     assert np.array_equal(a.plant.get_state(), b.plant.get_state())
 
 
-def test_a_saturated_dob_hw_command_is_handed_back_bit_for_bit(monkeypatch) -> None:
-    # dob-hw told of 60 N legs on an ideal plant: it clips; the kernel hands each clipped period back to the loop
+@pytest.mark.parametrize("saturation", ["clip", "task"])
+def test_a_saturated_dob_hw_command_stays_bit_for_bit(monkeypatch, saturation) -> None:
+    # dob-hw told of 60 N legs on an ideal plant: the kernel clips as dob-hw does, and hands each period of the
+    # task-space QP back to the loop
     told = DriveLimits.of
 
     def limited(info):
@@ -104,9 +139,10 @@ def test_a_saturated_dob_hw_command_is_handed_back_bit_for_bit(monkeypatch) -> N
         return dataclasses.replace(lim, force_limit=np.array([60.0] * 6 + [20.0]))
 
     monkeypatch.setattr(hdob.DriveLimits, "of", staticmethod(limited))
-    spec = RunSpec(case=2, controller="dob-hw", forces=True, duration=0.3)
+    spec = RunSpec(case=2, controller="dob-hw", forces=True, duration=0.3,
+                   controller_options={"saturation": saturation})
     a, b = _both(spec)
-    assert a.series["saturated"].any()
+    assert 0.05 < a.series["saturated"].mean() < 0.95
     _assert_same_bits(a, b)
 
 
@@ -121,11 +157,11 @@ def test_a_runaway_is_named_by_the_loops_own_check() -> None:
     assert "runaway" in str(compiled.value)
 
 
-@pytest.mark.parametrize("spec", [RunSpec(case=2, controller="cfc", hardware="industrial", duration=0.01),
+@pytest.mark.parametrize("spec", [RunSpec(case=2, controller="cfc", hardware="industrial-drive", duration=0.01),
                                   RunSpec(case=2, controller="cfc", task="drilling", forces=True, duration=0.01),
                                   RunSpec(case=2, controller="dob-kf", duration=0.01),
                                   RunSpec(case=2, controller="scm", duration=0.01)],
-                         ids=["industrial", "drilling", "dob-kf", "scm"])
+                         ids=["industrial-drive", "drilling", "dob-kf", "scm"])
 def test_the_runs_it_does_not_cover_keep_the_python_loop(spec) -> None:
     loop = ClosedLoop(spec, plan_run(spec))
     assert rollout.eligible(loop) is None

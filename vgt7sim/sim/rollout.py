@@ -26,14 +26,15 @@ import contextlib
 import math
 from collections import deque
 from collections.abc import Callable, Iterator
+from types import SimpleNamespace
 
 import numpy as np
 
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.dob import DisturbanceObserverControl
 from vgt7sim.control.hdob import HardwareObserverControl
-from vgt7sim.hardware.actuators import IdealActuator
-from vgt7sim.hardware.sensors import IdealSensor
+from vgt7sim.hardware.actuators import ActuatorChain, ComputationDelay, IdealActuator
+from vgt7sim.hardware.sensors import Encoders, IdealSensor
 from vgt7sim.sim import mjstep
 from vgt7sim.sim.period_kernels import BAIL, CFC, CHECK, DOB, DOB_HW, END, periods
 from vgt7sim.sim.plant import MAX_CTRL
@@ -81,15 +82,27 @@ def _controller_kind(ctl) -> int | None:
     return None
 
 
+def _hardware_compiled(loop) -> bool:
+    """Whether the run's sensor, actuator stages and drives have a compiled form: the ideal parts or encoders (a
+    true or differenced velocity), at most a computation delay acting once per period, drives that MuJoCo models in
+    closed form (force limits, lag), neither a screw's give nor a stage in the plant's sub-steps."""
+    sensor, actuator, plant = loop.sensor, loop.actuator, loop.plant
+    if loop._substep is not None or plant._screw.size or loop._motor_side or not plant._closed_form:
+        return False
+    if type(sensor) is not IdealSensor and not (type(sensor) is Encoders and sensor.velocity in ("true", "difference")
+                                                 and sensor._prev is None):
+        return False
+    if type(actuator) is IdealActuator:
+        return True
+    stages = getattr(actuator, "_per_period", None)
+    return type(actuator) is ActuatorChain and (not stages or (
+        len(stages) == 1 and type(stages[0]) is ComputationDelay and not stages[0]._queue))
+
+
 def eligible(loop) -> int | None:
     """The controller's code where the whole period of ``loop`` (a fresh :class:`~vgt7sim.sim.loop.ClosedLoop`) has
     a compiled form, else None."""
-    plant = loop.plant
-    if not (enabled() and loop.k == 0 and loop.resolved.hardware.ideal and loop.supervisor is None):
-        return None
-    if type(loop.sensor) is not IdealSensor or type(loop.actuator) is not IdealActuator:
-        return None
-    if plant.drives or loop._substep is not None or plant._screw.size or loop._motor_side:
+    if not (enabled() and loop.k == 0 and loop.supervisor is None and _hardware_compiled(loop)):
         return None
     form = getattr(loop.force_model, "compiled_form", None) if loop.forces_on else None
     if loop.forces_on and (form is None or form() is None):
@@ -97,54 +110,146 @@ def eligible(loop) -> int | None:
     return _controller_kind(loop.controller)
 
 
+def _sensor_arguments(loop, rec, n: int) -> tuple:
+    """The sensor's part of :func:`periods`' arguments (its noise drawn beforehand from the run's source: the
+    caller puts the source back), the plant's clock, and the series of what the hardware measured and was told."""
+    sensor, s = loop.sensor, rec.series
+    z7, b7 = np.zeros(7), np.zeros(7, dtype=np.bool_)
+    enc = type(sensor) is Encoders
+    noisy = enc and sensor._noisy
+    normals = loop.sensor_rng.normal(0.0, 1.0, (n, 7)) if noisy else np.zeros((0, 7))
+    measured = (s["q_meas"], s["qd_meas"], s["force_cmd"]) if rec.hardware else (np.zeros((0, 7)),) * 3
+    if not enc:
+        return (False, z7, False, z7.copy(), False, np.ones(7), b7, False, normals, np.zeros(2), np.zeros((2, 7)),
+                np.array([loop.plant.time]), float(loop.plant.model.opt.timestep), *measured)
+    return (True, _writable(sensor.offset), bool(sensor._offset), _writable(sensor.noise), bool(noisy),
+            _writable(sensor._res), np.array(sensor._quantized, dtype=np.bool_), sensor.velocity == "difference",
+            normals, np.zeros(2), np.zeros((2, 7)), np.array([loop.plant.time]),
+            float(loop.plant.model.opt.timestep), *measured)
+
+
+def _drive_arguments(loop, rec, n: int) -> tuple:
+    """The delay's and the drives' part of :func:`periods`' arguments."""
+    plant, stages = loop.plant, getattr(loop.actuator, "_per_period", ())
+    delay = int(stages[0].periods) if stages else 0
+    lim = rec.series["at_limit"] if rec.limits else np.zeros((0, 7), dtype=np.bool_)
+    return (delay, np.zeros((max(delay, 1), 7)), np.zeros(1, dtype=np.bool_), bool(plant.drives),
+            bool(plant._any_lag), np.array(plant._lagged, dtype=np.bool_), plant._act_adr.astype(np.int64),
+            plant.data.act, _writable(plant._start), _writable(plant.force_limit), _writable(plant._neg_limit),
+            _writable(plant._bound), _writable(plant._decay), _writable(plant._mean_decay), _writable(plant._mean), lim)
+
+
 def run_periods(loop, rec, n: int, progress: Callable[[int], None] | None = None) -> int:
-    """Step the first periods of a run compiled: from sample 0 up to sample ``n - 1`` (whose true state the loop
-    records), writing ``rec``'s series, as the loop's :meth:`~vgt7sim.sim.loop.ClosedLoop.advance` and the
-    recorder would. Returns the sample the Python loop goes on from (0: nothing compiled; ``n - 1``: every period
-    done). ``progress(k)`` is called between compiled calls."""
+    """Step the periods of a run compiled: from sample 0 up to sample ``n - 1`` (whose true state the loop records),
+    writing ``rec``'s series as the loop's :meth:`~vgt7sim.sim.loop.ClosedLoop.advance` and the recorder would. A
+    period the kernel hands back is the loop's own (its error, if any, raised from there), then the kernel goes on.
+    Returns the sample the Python loop goes on from (0: nothing compiled here; else ``n - 1``). ``progress(k)`` is
+    called between compiled calls."""
     kind = eligible(loop)
     if kind is None or n < 2:
         return 0
-    plant, ctl, s = loop.plant, loop.controller, rec.series
-    forces = loop.forces_on
-    saved = loop.force_rng.bit_generator.state
-    f0, eta, v_min = loop.force_model.compiled_form() if forces else (0.0, 0.0, 0.0)
-    draws = loop.force_rng.uniform(-eta, eta, (n - 1, 3)) if forces else np.zeros((0, 3))
-    fns, m_ptr, d_ptr, arrays, index = _plant_arguments(plant)
-    viol = plant.diverged_violation
-    consts = (int(plant._tip), int(plant._ee), int(plant._substeps), loop._q_mid, loop._q_half,
-              float(loop._max_err2), math.inf if viol is None else float(viol), float(MAX_CTRL))
-    plan = loop.plan
-    desired = (_writable(plan.q), _writable(plan.qd), _writable(plan.qdd), _writable(plan.r))
-    axis = s["tool_axis"] if rec.tool_axis else np.zeros((0, 3))
-    out = (s["q"], s["qd"], s["r_tip"], s["err"], s["violation"], s["qpos"], s["force"], s["f_ext"], axis)
-    zero = np.zeros(7) if loop._zero is None else np.asarray(loop._zero, dtype=float)
-    geom, bodies = ctl.model.kernel_inputs
-    law = tuple(_writable(np.asarray(a)) for a in (ctl.kp, ctl.kv, geom, bodies, zero))
-    hw, fifo, started = _observer(ctl, kind, s, n)
-    dob = _dob(ctl, kind, s)
-    k, why = 0, END
-    while k < n - 1 and why == END:
-        stop = min(n - 1, k + CHUNK)
-        k, why = periods(fns, m_ptr, d_ptr, arrays, index, consts, desired, out, kind, law, hw,
-                         dob, forces, f0, v_min, draws, k, stop)
-        if progress is not None and why == END and k < n - 1:
-            progress(k)
-    loop.force_rng.bit_generator.state = saved  # the draws the periods done used, and no more
-    if forces and k:
-        loop.force_rng.uniform(-eta, eta, (k, 3))
-    loop.k, loop._observed, plant._violation = k, None, None
-    if kind in (CFC, DOB):
-        s["kp_norm"][:k], s["kv_norm"][:k] = ctl._kp_norm, ctl._kv_norm
-    if kind == DOB and dob[3][0]:  # dob as its own step() leaves it
-        ctl._prev_qd, ctl._prev_cmd, ctl._estimate = dob[0].copy(), dob[1].copy(), dob[2].copy()
-    elif kind == DOB_HW and started[0]:  # dob-hw as its own step() leaves it
-        ctl._started, ctl._a_prev = True, loop._qdd[k - 1]
-        ctl._queued = deque(fifo[i].copy() for i in range(fifo.shape[0]))
-    if why == CHECK:  # the loop's checks name what failed (they raise)
-        plant._check()
-        loop._check_runaway()
+    args = _Arguments(loop, rec, n, kind)
+    k = 0
+    while k < n - 1:
+        k, why = args.call(k, min(n - 1, k + CHUNK))
+        if why == END:
+            if progress is not None and k < n - 1:
+                progress(k)
+            continue
+        args.store(k)  # the loop's objects as its own periods would have left them
+        if why == CHECK:  # the loop's checks name what failed (they raise)
+            loop.plant._check()
+            loop._check_runaway()
+        else:  # BAIL: the loop computes this period itself
+            rec.record_true(k, loop.plant, loop.plan.r[k])
+            rec.act(k, loop.advance())
+            k += 1
+        args.load()
+    args.store(k)
     return k
+
+
+class _Arguments:
+    """:func:`periods`' arguments for one run, built from the loop's objects (:meth:`load` again after a period of
+    the loop's own), and the loop's objects brought up to date from them (:meth:`store`)."""
+
+    def __init__(self, loop, rec, n: int, kind: int) -> None:
+        self.loop, self.rec, self.kind = loop, rec, kind
+        plant, ctl, s = loop.plant, loop.controller, rec.series
+        self.force_saved = loop.force_rng.bit_generator.state
+        self.f0, self.eta, self.v_min = loop.force_model.compiled_form() if loop.forces_on else (0.0, 0.0, 0.0)
+        self.draws = loop.force_rng.uniform(-self.eta, self.eta, (n - 1, 3)) if loop.forces_on else np.zeros((0, 3))
+        self.fns, self.m_ptr, self.d_ptr, self.arrays, self.index = _plant_arguments(plant)
+        viol = plant.diverged_violation
+        self.consts = (int(plant._tip), int(plant._ee), int(plant._substeps), loop._q_mid, loop._q_half,
+                       float(loop._max_err2), math.inf if viol is None else float(viol), float(MAX_CTRL))
+        plan = loop.plan
+        self.desired = (_writable(plan.q), _writable(plan.qd), _writable(plan.qdd), _writable(plan.r))
+        axis = s["tool_axis"] if rec.tool_axis else np.zeros((0, 3))
+        self.out = (s["q"], s["qd"], s["r_tip"], s["err"], s["violation"], s["qpos"], s["force"], s["f_ext"], axis)
+        zero = np.zeros(7) if loop._zero is None else np.asarray(loop._zero, dtype=float)
+        geom, bodies = ctl.model.kernel_inputs
+        self.law = tuple(_writable(np.asarray(a)) for a in (ctl.kp, ctl.kv, geom, bodies, zero))
+        self.hw, self.fifo, self.started = _observer(ctl, kind, s, n)
+        self.dob = _dob(ctl, kind, s)
+        self.sensor_saved = loop.sensor_rng.bit_generator.state
+        self.sensor, self.drive = _sensor_arguments(loop, rec, n), _drive_arguments(loop, rec, n)
+
+    def call(self, k0: int, k1: int) -> tuple[int, int]:
+        return periods(self.fns, self.m_ptr, self.d_ptr, self.arrays, self.index, self.consts, self.desired,
+                       self.out, self.kind, self.law, self.hw, self.dob, self.sensor, self.drive, self.loop.forces_on,
+                       self.f0, self.v_min, self.draws, k0, k1)
+
+    def store(self, k: int) -> None:
+        """The loop at sample ``k``: its random sources drawn from as far as ``k`` periods draw, its sensor's,
+        delay's, drives' and controller's state as its own periods leave them."""
+        loop, ctl, sensor, drive = self.loop, self.loop.controller, self.sensor, self.drive
+        loop.force_rng.bit_generator.state = self.force_saved
+        if loop.forces_on and k:
+            loop.force_rng.uniform(-self.eta, self.eta, (k, 3))
+        if sensor[4]:
+            loop.sensor_rng.bit_generator.state = self.sensor_saved
+            if k:
+                loop.sensor_rng.normal(0.0, 1.0, (k, 7))
+        prev_t, prev = sensor[9], sensor[10]
+        if sensor[0] and sensor[7] and prev_t[1]:
+            loop.sensor._prev = (float(prev_t[0]), prev[0].copy(), prev[1].copy())
+        if drive[0] and drive[2][0]:
+            loop.actuator._per_period[0]._queue = deque(drive[1][i].copy() for i in range(drive[0]))
+        s = self.rec.series
+        if drive[3] and k:  # the plant's record of its last period
+            loop.plant.applied_force = s["force"][k - 1].copy()
+            loop.plant.at_limit = s["at_limit"][k - 1].copy() if self.rec.limits else np.zeros(7, dtype=bool)
+        loop.k, loop._observed, loop.plant._violation = k, None, None
+        if self.kind in (CFC, DOB):
+            s["kp_norm"][:k], s["kv_norm"][:k] = ctl._kp_norm, ctl._kv_norm
+        if self.kind == DOB and self.dob[3][0]:
+            ctl._prev_qd, ctl._prev_cmd, ctl._estimate = (x.copy() for x in self.dob[:3])
+        elif self.kind == DOB_HW and self.started[0]:
+            ctl._started, ctl._a_prev = True, np.array(self.hw[14])
+            ctl._queued = deque(self.fifo[i].copy() for i in range(self.fifo.shape[0]))
+
+    def load(self) -> None:
+        """The arguments from the loop's objects after a period of its own."""
+        loop, ctl, sensor, drive = self.loop, self.loop.controller, self.sensor, self.drive
+        sensor[11][0] = loop.plant.time
+        prev = getattr(loop.sensor, "_prev", None)
+        if sensor[0] and sensor[7] and prev is not None:
+            sensor[9][:] = prev[0], 1.0
+            sensor[10][0], sensor[10][1] = prev[1], prev[2]
+        if drive[0]:
+            queue = loop.actuator._per_period[0]._queue
+            drive[2][0] = bool(queue)
+            for i, x in enumerate(queue):
+                drive[1][i] = x
+        if self.kind == DOB and ctl._prev_qd is not None:
+            self.dob[0][:], self.dob[1][:], self.dob[2][:] = ctl._prev_qd, ctl._prev_cmd, ctl._estimate
+            self.dob[3][0] = True
+        elif self.kind == DOB_HW and ctl._started:
+            self.started[0] = True
+            self.hw[14][:] = ctl._a_prev
+            for i, x in enumerate(ctl._queued):
+                self.fifo[i] = x
 
 
 def _plant_arguments(plant) -> tuple:
@@ -170,10 +275,12 @@ def exercise(plant) -> None:
     out = (plan.copy(), plan.copy(), np.zeros((2, 3)), np.zeros(2), np.zeros(2), np.zeros((2, 15)), plan.copy(),
            np.zeros((2, 3)), np.zeros((0, 3)))
     hw = (*_placeholder_groups(), np.zeros((7, 4)), np.zeros((1, 7)), 0, 1.0, z7.copy(), np.zeros(1, dtype=np.bool_),
-          z7.copy(), z7.copy(), np.zeros((0, 7)), np.zeros(0, dtype=np.bool_))
+          z7.copy(), z7.copy(), np.zeros((0, 7)), np.zeros(0, dtype=np.bool_), False)
     law = (np.zeros((7, 7)), np.zeros((7, 7)), np.zeros(7), np.zeros((1, 14)), z7.copy())
-    periods(fns, m_ptr, d_ptr, arrays, index, consts, desired, out, CFC, law, hw, _dob(None, CFC, {}), False, 0.0,
-            0.0, np.zeros((0, 3)), 0, 0)
+    loop = SimpleNamespace(sensor=IdealSensor(), actuator=IdealActuator(), plant=plant, sensor_rng=None)
+    rec = SimpleNamespace(series={}, hardware=False, limits=False)
+    periods(fns, m_ptr, d_ptr, arrays, index, consts, desired, out, CFC, law, hw, _dob(None, CFC, {}),
+            _sensor_arguments(loop, rec, 2), _drive_arguments(loop, rec, 2), False, 0.0, 0.0, np.zeros((0, 3)), 0, 0)
 
 
 def _observer(ctl, kind: int, series: dict, n: int) -> tuple:
@@ -184,12 +291,13 @@ def _observer(ctl, kind: int, series: dict, n: int) -> tuple:
         packed = _placeholder_groups()
         fifo = np.zeros((1, 7))
         return (*packed, np.zeros((7, 4)), fifo, 0, 1.0, np.zeros(7), started, np.zeros(7), np.zeros(7),
-                np.zeros((0, 7)), np.zeros(0, dtype=np.bool_)), fifo, started
+                np.zeros((0, 7)), np.zeros(0, dtype=np.bool_), False), fifo, started
     delay = int(ctl.delay)
     fifo = np.zeros((delay + 1, 7))
     lo, hi = ctl.limits.interval(np.zeros(7))
     hw = (*ctl._compiled(), ctl._X, fifo, delay, float(ctl.period), np.zeros(7), started,
-          np.array(lo, dtype=float), np.array(hi, dtype=float), series["disturbance"], series["saturated"])
+          np.array(lo, dtype=float), np.array(hi, dtype=float), series["disturbance"], series["saturated"],
+          ctl.opts["saturation"] == "clip")
     return hw, fifo, started
 
 
