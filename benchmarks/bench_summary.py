@@ -25,7 +25,8 @@ from vgt7sim.errors import DivergenceError
 from vgt7sim.files import atomic_write_text
 from vgt7sim.params import Params
 from vgt7sim.planning.planner import plan
-from vgt7sim.sim import mjstep
+from vgt7sim.sim import mjstep, rollout
+from vgt7sim.sim.loop import ClosedLoop
 from vgt7sim.tasks.cases import case_study
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,8 +38,6 @@ LOOP_CONTROLLERS = ("cfc", "dob", "dob-hw", "dob-kf")
 def _plant_only(r, trajectory) -> float:
     """Wall time of the run's plant (as its loop builds it: the drives' lag in MuJoCo included) stepped with the
     run's recorded forces and tool force: no sensor, no controller, no recording."""
-    from vgt7sim.sim.loop import ClosedLoop
-
     plant = ClosedLoop(r.spec, trajectory).plant
     plant.reset(r.series["q_des"][0])
     forces, f_ext = r.series["force"], r.series["f_ext"]
@@ -53,9 +52,11 @@ def loop_rows(trajectory, params: Params, duration: float, repeats: int) -> list
     for hw in ("ideal", "industrial"):
         for ctl in LOOP_CONTROLLERS:
             spec = RunSpec(case=2, controller=ctl, forces=True, hardware=hw, duration=duration)
-            best_run, best_plant = float("inf"), float("inf")
+            best_run, best_plant, best_python = float("inf"), float("inf"), float("inf")
             for _ in range(repeats):
                 try:
+                    with rollout.compiled(False):
+                        best_python = min(best_python, float(run(spec, plan=trajectory).timing["wall_s"]))
                     r = run(spec, plan=trajectory)
                 except DivergenceError as exc:  # dob under industrial diverges (its analysis says so): no figure
                     out.append({"what": f"loop on top of plant-only: {ctl}, {hw}", "ours": f"diverges at {exc.time:.2f} s",
@@ -65,8 +66,11 @@ def loop_rows(trajectory, params: Params, duration: float, repeats: int) -> list
                 best_plant = min(best_plant, _plant_only(r, trajectory))
             else:
                 over = best_run / best_plant - 1.0
-                out.append({"what": f"loop on top of plant-only: {ctl}, {hw}", "ours": f"{best_run:.3f} s",
-                            "reference": f"plant-only {best_plant:.3f} s", "ratio": over, "shown": f"+{over:.0%}",
+                fast = rollout.eligible(ClosedLoop(spec, trajectory)) is not None
+                compiled = "compiled period" if fast else "Python loop"
+                out.append({"what": f"loop on top of plant-only: {ctl}, {hw}", "ours": f"{best_run:.3f} s ({compiled})",
+                            "reference": f"plant-only {best_plant:.3f} s; the Python loop {best_python:.3f} s",
+                            "ratio": over, "shown": f"{over:+.0%}",
                             "goal": "<= 25 %", "met": "yes" if over <= 0.25 else "no"})
     return out
 
@@ -82,9 +86,15 @@ def drive_rows(trajectory, duration: float, repeats: int) -> list[dict]:
                         r = run(RunSpec(case=2, controller=ctl, forces=True, hardware=hw, duration=duration),
                                 plan=trajectory)
                     best[(hw, on)] = min(best.get((hw, on), float("inf")), float(r.timing["wall_s"]))
+                with rollout.compiled(False):
+                    r = run(RunSpec(case=2, controller=ctl, forces=True, hardware=base, duration=duration),
+                            plan=trajectory)
+                best["python"] = min(best.get("python", float("inf")), float(r.timing["wall_s"]))
             b, c, p = best[(base, True)], best[(f"{base}-drive", True)], best[(f"{base}-drive", False)]
             out.append({"what": f"{base}-drive / {base}: {ctl}", "ours": f"{c:.3f} s (sub-steps compiled)",
-                        "reference": f"{b:.3f} s; Python sub-steps {p:.3f} s ({p / b:.2f}x)", "ratio": c / b,
+                        "reference": f"{b:.3f} s (compiled period); Python sub-steps {p:.3f} s ({p / b:.2f}x); "
+                                     f"against {base} on the Python loop ({best['python']:.3f} s): "
+                                     f"{c / best['python']:.2f}x", "ratio": c / b,
                         "shown": f"{c / b:.2f}x", "goal": "<= 1.3x", "met": "yes" if c / b <= 1.3 else "no"})
     return out
 
@@ -108,8 +118,6 @@ def gym_rows(steps: int) -> list[dict]:
 
 
 def ga_row(trajectory) -> dict:
-    from vgt7sim.sim.loop import ClosedLoop
-
     spec = RunSpec(case=2, controller="scm", forces=True, controller_options={"threshold": 1e9})
     loop = ClosedLoop(spec, trajectory)
     for _ in range(300):

@@ -2,16 +2,12 @@
 (:mod:`vgt7sim.sim.rollout` calls them and holds them to the loop).
 
 They call kernels of other files (the model's, dob-hw's, :mod:`vgt7sim.linalg`'s); numba's cache follows a
-kernel's own file only, so this file's cache is dropped when one of theirs changes (:func:`_fresh_cache`).
+kernel's own file only, so :mod:`vgt7sim.sim.rollout` drops this file's cache when one of theirs changes.
 """
 
 from __future__ import annotations
 
-import contextlib
-import glob
-import hashlib
 import math
-import os
 
 import numba
 import numpy as np
@@ -426,30 +422,3 @@ def _dob_law(k, q, qd, q_d, qd_d, qdd_d, kp, kv, geom, bodies, dob):  # pragma: 
         s_fest[k, i] = f_est[i, 0]
     started[0] = True
     return 0, force
-
-
-def _fresh_cache() -> None:
-    """Drop this file's numba cache when a kernel it calls has changed (numba checks a kernel's own file only): a
-    fingerprint of the callees' sources is kept beside the cache."""
-    deps = [model_kernels.__file__, control_kernels.__file__, linalg.__file__, __file__]
-    digest = hashlib.sha256(b"".join(open(p, "rb").read() for p in deps)).hexdigest()
-    try:
-        folder = periods._cache._cache_path
-    except AttributeError:  # another numba: nothing to guard
-        return
-    stamp = os.path.join(folder, "period_kernels.deps")
-    try:
-        with open(stamp) as fh:
-            if fh.read() == digest:
-                return
-    except OSError:
-        pass
-    with contextlib.suppress(OSError):
-        for path in glob.glob(os.path.join(folder, "period_kernels.*.nb[ic]")):
-            os.remove(path)
-        os.makedirs(folder, exist_ok=True)
-        with open(stamp, "w") as fh:
-            fh.write(digest)
-
-
-_fresh_cache()

@@ -23,19 +23,25 @@ The kernels are :mod:`vgt7sim.sim.period_kernels`'.
 from __future__ import annotations
 
 import contextlib
+import glob
+import hashlib
 import math
+import os
 from collections import deque
 from collections.abc import Callable, Iterator
 from types import SimpleNamespace
 
 import numpy as np
 
+import vgt7sim.linalg as linalg
+from vgt7sim.control import kernels as control_kernels
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.dob import DisturbanceObserverControl
 from vgt7sim.control.hdob import HardwareObserverControl
 from vgt7sim.hardware.actuators import ActuatorChain, ComputationDelay, IdealActuator
 from vgt7sim.hardware.sensors import Encoders, IdealSensor
-from vgt7sim.sim import mjstep
+from vgt7sim.model import kernels as model_kernels
+from vgt7sim.sim import mjstep, period_kernels
 from vgt7sim.sim.period_kernels import BAIL, CFC, CHECK, DOB, DOB_HW, END, periods
 from vgt7sim.sim.plant import MAX_CTRL
 
@@ -316,3 +322,30 @@ def _placeholder_groups() -> tuple:
     m4 = np.zeros((7, 4, 4))
     return (m4, np.zeros((7, 4)), np.zeros((7, 4, 2)), np.zeros((7, 3)), m4.copy(), np.zeros((7, 1, 4)),
             np.full(7, 3, dtype=np.int64), np.zeros(7, dtype=np.bool_), np.zeros(7, dtype=np.bool_), np.zeros(7))
+
+
+def _fresh_cache() -> None:
+    """Drop :mod:`vgt7sim.sim.period_kernels`' numba cache when a kernel it calls has changed (numba checks a
+    kernel's own file only): a fingerprint of the callees' sources is kept beside the cache."""
+    deps = [model_kernels.__file__, control_kernels.__file__, linalg.__file__, period_kernels.__file__]
+    digest = hashlib.sha256(b"".join(open(p, "rb").read() for p in deps)).hexdigest()
+    try:
+        folder = periods._cache._cache_path
+    except AttributeError:  # another numba: nothing to guard
+        return
+    stamp = os.path.join(folder, "period_kernels.deps")
+    try:
+        with open(stamp) as fh:
+            if fh.read() == digest:
+                return
+    except OSError:
+        pass
+    with contextlib.suppress(OSError):
+        for path in glob.glob(os.path.join(folder, "period_kernels.*.nb[ic]")):
+            os.remove(path)
+        os.makedirs(folder, exist_ok=True)
+        with open(stamp, "w") as fh:
+            fh.write(digest)
+
+
+_fresh_cache()
