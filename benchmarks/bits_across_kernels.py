@@ -4,7 +4,8 @@
 
 Each environment is a fresh process with one of: an OpenBLAS kernel forced (``OPENBLAS_CORETYPE``: Haswell,
 Sandybridge, Prescott, and SkylakeX where this CPU has AVX-512), or numba compiling for a generic x86-64
-(``NUMBA_CPU_NAME=generic``: no AVX, no FMA). Two more act as a CPU without AVX2 and FMA, where the promise stops
+(``NUMBA_CPU_NAME=generic``: no AVX, no FMA), or numpy's loops of a CPU without AVX-512 (``numpy-avx2``:
+``NPY_DISABLE_CPU_FEATURES`` masking its x86-64-v4 and AVX-512 targets). Two more act as a CPU without AVX2 and FMA, where the promise stops
 (:data:`LIMITS`): numpy's SIMD dispatch masked down to its x86-64-v2 baseline (``NPY_DISABLE_CPU_FEATURES``: its own
 ``exp``, ``log``, ``tanh``... round otherwise) and glibc's libm without its FMA code (``GLIBC_TUNABLES``). The first
 environment is the reference. Sets: ``main`` (the main job's 28 runs, as ``vgt7sim run`` makes them) and
@@ -31,6 +32,8 @@ from vgt7sim.validation.reproducible import KERNELS, differences, digests_under,
 PROFILES = ("ideal", "delay", "industrial", "industrial-drive", "budget", "budget-drive")
 #: numpy's dispatched SIMD targets above its x86-64-v2 baseline
 NUMPY_MASK = "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"
+#: numpy's loops of a CPU with AVX2 and FMA but without AVX-512: within the promise (vgt7sim.libm)
+NUMPY_AVX2 = "X86_V4 AVX512_ICL AVX512_SPR"
 #: Environments that act as a CPU without AVX2 and FMA: numpy's loops below x86-64-v3, glibc's libm without its FMA
 #: code. The promise stops there (docs/validation.md): they are reported, and expected to differ, not failed.
 LIMITS = ("numpy-baseline", "libm-no-fma")
@@ -50,6 +53,7 @@ def run_sets(duration: float | None) -> dict[str, list[RunSpec]]:
 def environments(names: list[str] | None) -> dict[str, dict[str, str]]:
     envs = {k: {"OPENBLAS_CORETYPE": k} for k in runnable_kernels()}
     envs["numba-generic"] = {"NUMBA_CPU_NAME": "generic"}
+    envs["numpy-avx2"] = {"NPY_DISABLE_CPU_FEATURES": NUMPY_AVX2}
     envs["numpy-baseline"] = {"NPY_DISABLE_CPU_FEATURES": NUMPY_MASK}
     envs["libm-no-fma"] = {"GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX2,-FMA"}
     if names:

@@ -231,7 +231,7 @@ def test_the_hardware_parts_live_in_hardware_and_the_loop_measures_through_them(
 #: lower row. The root's own modules of the first and last rows may import each other.
 PACKAGE_ORDER = (
     ("vgt7sim._version", "vgt7sim.errors", "vgt7sim.params", "vgt7sim.files", "vgt7sim.plugins", "vgt7sim.gl",
-     "vgt7sim.linalg", "vgt7sim.options"),
+     "vgt7sim.linalg", "vgt7sim.libm", "vgt7sim.options"),
     ("vgt7sim.model", "vgt7sim.lti"),
     ("vgt7sim.hardware",),
     ("vgt7sim.planning", "vgt7sim.control"),

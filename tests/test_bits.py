@@ -48,3 +48,34 @@ def test_a_digest_sees_one_bit() -> None:
     assert digest(a) != digest(b) and digest(a) == digest(a.copy())
     assert digest(a) != digest(a.reshape(5, 10)) and digest(a) != digest(a.astype(np.float32))
     assert differences([{"q": digest(a)}], [{"q": digest(b)}]) == [["q"]]
+
+
+#: What a CPU with AVX2 and FMA but without AVX-512 runs of numpy: its x86-64-v4 and AVX-512 loops masked.
+NUMPY_AVX2 = {"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+
+
+def _has_avx512() -> bool:
+    from numpy._core._multiarray_umath import __cpu_features__ as features
+
+    return bool(features.get("AVX512F"))
+
+
+@pytest.mark.skipif(not _has_avx512(), reason="numpy has no AVX-512 loops to mask on this CPU")
+def test_a_run_is_bit_for_bit_without_numpys_avx512_loops() -> None:
+    """numpy's AVX-512 ``arccos``, ``arctan2``, ``exp``, ``power`` round otherwise than its AVX2 ones; the runs
+    call libm's (vgt7sim.libm) instead, so a CPU without AVX-512 comes out the same."""
+    ref = digests_under(SPECS, {"OPENBLAS_CORETYPE": "Haswell"})
+    got = digests_under(SPECS, {"OPENBLAS_CORETYPE": "Haswell", **NUMPY_AVX2})
+    assert all("error" not in r for r in ref), ref
+    assert differences(ref, got) == [[]] * len(SPECS)
+
+
+@pytest.mark.skipif(not _has_avx512(), reason="numpy has no AVX-512 loops to mask on this CPU")
+def test_numpys_own_loops_differ_without_avx512() -> None:
+    """The check can fail: numpy's ``arccos`` and an array's ``**3`` give other bits with its AVX-512 loops
+    masked."""
+    code = ("import numpy as np, hashlib; x = np.random.default_rng(0).uniform(-1, 1, 100000); "
+            "print(hashlib.sha1(np.arccos(x).tobytes() + (x ** 3).tobytes()).hexdigest())")
+    out = [subprocess.run([sys.executable, "-c", code], env={**os.environ, **env}, capture_output=True, text=True,
+                          check=True).stdout for env in ({}, NUMPY_AVX2)]
+    assert out[0] != out[1]

@@ -35,6 +35,7 @@ from scipy.ndimage import maximum_filter1d
 from scipy.optimize import lsq_linear
 from scipy.signal import butter, sosfiltfilt
 
+import vgt7sim.libm as libm
 from vgt7sim.calibration.identify import describe
 from vgt7sim.errors import CalibrationError
 from vgt7sim.lti import HardwareModel
@@ -72,7 +73,7 @@ def regressor(params: Params, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) ->
     j = np.arange(7)
     y[:, j, j] = qdd
     y[:, j, 7 + j] = qd
-    y[:, j, 14 + j] = np.tanh(qd / COULOMB_VELOCITY)
+    y[:, j, 14 + j] = libm.tanh(qd / COULOMB_VELOCITY)
     y[:, :, 21] = phi
     return y, f0
 

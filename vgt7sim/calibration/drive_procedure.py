@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import vgt7sim.libm as libm
 from vgt7sim.calibration.drive_fit import (
     JOINTS,
     TERMS,
@@ -69,7 +70,7 @@ def random_drive_robot(rng: np.random.Generator, *, base: Params | None = None,
     d = DRAWS
 
     def loguniform(lo, hi, n):
-        return np.exp(rng.uniform(np.log(lo), np.log(hi), n))
+        return libm.exp(rng.uniform(libm.log(lo), libm.log(hi), n))
 
     inertia = np.concatenate((loguniform(*d["leg_inertia"], 6), loguniform(*d["twist_inertia"], 1)))
     viscous = np.concatenate((rng.uniform(*d["leg_viscous"], 6), rng.uniform(*d["twist_viscous"], 1)))

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+import vgt7sim.libm as libm
 from vgt7sim.calibration.identify import identifiability
 from vgt7sim.calibration.model import N_PARAMETERS, PARAMETER_SCALES, measurement_jacobian, pack
 from vgt7sim.errors import CalibrationError, UnknownNameError
@@ -141,4 +142,4 @@ def observability(readings: np.ndarray, params: Params, *, noise: float = 1.0) -
     ident = identifiability(readings, pack(params, np.eye(3), np.zeros(3)), params, noise=noise)
     sv = ident.singular_values[: ident.rank]
     return {"smallest_singular_value": float(sv[-1]), "condition_number": ident.condition_number,
-            "d_index": float(np.exp(np.mean(np.log(sv)))), "rank": ident.rank, "parameters": N_PARAMETERS}
+            "d_index": libm.exp(float(np.mean(libm.log(sv)))), "rank": ident.rank, "parameters": N_PARAMETERS}

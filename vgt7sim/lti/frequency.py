@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+import vgt7sim.libm as libm
 import vgt7sim.linalg as la
 from vgt7sim.lti.statespace import LinearJoint
 
@@ -50,7 +51,7 @@ def margins(open_loop: LinearJoint, period: float, points: int = 4000) -> tuple[
     gm, pm, fc = math.inf, math.inf, math.nan
     above = mag > 1.0
     for i in np.flatnonzero(above[:-1] != above[1:]):  # gain crossovers
-        t = (0.0 - np.log(mag[i])) / (np.log(mag[i + 1]) - np.log(mag[i]))
+        t = (0.0 - libm.log(mag[i])) / (libm.log(mag[i + 1]) - libm.log(mag[i]))
         ph = phase[i] + t * (phase[i + 1] - phase[i])
         margin = ((math.degrees(ph) + 360.0) % 360.0) - 180.0  # 180 deg + the phase, wrapped to (-180, 180]
         if abs(margin) < abs(pm) or math.isinf(pm):

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import vgt7sim.libm as libm
 import vgt7sim.linalg as la
 from vgt7sim.errors import ParameterError, UnknownNameError, check_finite_array
 from vgt7sim.model.frames import frame_motion
@@ -114,7 +115,7 @@ class DriveModel:
 
     def friction(self, qd: np.ndarray) -> np.ndarray:
         """The drive's friction force at ``qd`` (..., 7) [N, N m]."""
-        return self.viscous * qd + self.coulomb * np.tanh(np.asarray(qd) / COULOMB_VELOCITY)
+        return self.viscous * qd + self.coulomb * libm.tanh(np.asarray(qd) / COULOMB_VELOCITY)
 
     def added(self, terms: DynamicsTerms, qd: np.ndarray) -> DynamicsTerms:
         """``terms`` with the drive in M and C."""

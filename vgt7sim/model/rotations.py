@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+import vgt7sim.libm as libm
 import vgt7sim.linalg as la
 
 
@@ -76,7 +77,7 @@ def log_so3(rot: np.ndarray) -> np.ndarray:
     """The rotation vector (3,) [rad] of a rotation matrix (inverse of :func:`exp_so3` for angles below pi)."""
     rot = np.asarray(rot, dtype=float)
     cos = np.clip(0.5 * (np.trace(rot) - 1.0), -1.0, 1.0)
-    th = float(np.arccos(cos))
+    th = libm.arccos(float(cos))
     w = 0.5 * np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
     return w if th < 1e-8 else w * th / np.sin(th)
 

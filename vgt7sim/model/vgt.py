@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import vgt7sim.libm as libm
 from vgt7sim.errors import AssemblyError
 
 
@@ -88,12 +89,12 @@ def module_angles(s, v, p, b: float, d: float, *, index: int = 1, strict: bool =
     if not strict:
         cos_beta = np.where(np.abs(cos_beta) < 1.0, cos_beta, np.nan)
         cos_phi = np.where(np.abs(cos_phi) < 1.0, cos_phi, np.nan)
-    beta = np.arccos(cos_beta)
-    phi = np.arccos(cos_phi)
+    beta = libm.arccos(cos_beta)
+    phi = libm.arccos(cos_phi)
     alpha = beta + phi
     pc, ps = p * np.cos(beta), p * np.sin(beta)
-    gamma = np.arctan2(ps, pc - 2.0 * b)
-    theta = np.arctan2(ps - s * np.sin(alpha), pc - s * np.cos(alpha))
+    gamma = libm.arctan2(ps, pc - 2.0 * b)
+    theta = libm.arctan2(ps - s * np.sin(alpha), pc - s * np.cos(alpha))
     return ModuleAngles(alpha=alpha, beta=beta, gamma=gamma, theta=theta)
 
 

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import vgt7sim.libm as libm
 from vgt7sim.errors import ParameterError
 from vgt7sim.hardware.limits import DriveLimits
 from vgt7sim.model.dynamics import COULOMB_VELOCITY, DynamicsModel
@@ -175,7 +176,7 @@ def headroom_asked(model: DynamicsModel, q: np.ndarray, qd: np.ndarray, limits: 
     margin = SIGMAS * np.sqrt(jj[..., 0] * var[0] + jj[..., 1] * var[1] + jj[..., 2] * var[2])
     if bounded is not None:
         margin = margin + np.asarray(bounded, dtype=float)[:, None] * np.linalg.norm(jt, axis=2)
-    margin = margin + np.asarray(limits.coulomb, dtype=float) * (1.0 - np.abs(np.tanh(qd / COULOMB_VELOCITY)))
+    margin = margin + np.asarray(limits.coulomb, dtype=float) * (1.0 - np.abs(libm.tanh(qd / COULOMB_VELOCITY)))
     static = limits.static_limit
     return margin + reserve * np.where(np.isfinite(static), static, 0.0)
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares, minimize
 
+import vgt7sim.libm as libm
 import vgt7sim.linalg as la
 from vgt7sim.errors import ParameterError, UnreachableError, check_finite_array
 from vgt7sim.model.kinematics import tip_jets
@@ -218,7 +219,7 @@ def _solution(q: np.ndarray, lam: np.ndarray, act: np.ndarray, it: int, r: np.nd
     axis_error = 0.0
     if with_axis:
         a, b = tool_axis(jets.value[3:]), tool_axis(r[3:])
-        axis_error = float(np.arctan2(la.norm(np.cross(a, b)), la.dot(a, b)))
+        axis_error = libm.arctan2(la.norm(np.cross(a, b)), la.dot(a, b))
     return IKSolution(q=q.copy(), multipliers=np.asarray(lam).copy(), phi=float(phi), at_limit=at_limit,
                       iterations=it, tip_error=float(la.norm(jets.value[:3] - r[:3])),
                       kkt_residual=float(la.norm(stat)), axis_error=axis_error)

@@ -20,6 +20,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+import vgt7sim.libm as libm
 from vgt7sim.errors import ParameterError, UnknownNameError, check_finite_array
 from vgt7sim.planning.tool_axis import axis_angles
 
@@ -159,9 +160,10 @@ def _scaling(kind: str, tau: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.
     if kind == "linear":
         return tau, 1.0 / T + 0.0 * tau, 0.0 * tau
     if kind == "quintic":
-        return (10 * tau**3 - 15 * tau**4 + 6 * tau**5, (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / T,
-                (60 * tau - 180 * tau**2 + 120 * tau**3) / T**2)
-    return 3 * tau**2 - 2 * tau**3, (6 * tau - 6 * tau**2) / T, (6 - 12 * tau) / T**2
+        t3, t4, t5 = (libm.power(tau, k) for k in (3.0, 4.0, 5.0))  # libm's pow: the same on every CPU
+        return (10 * t3 - 15 * t4 + 6 * t5, (30 * tau**2 - 60 * t3 + 30 * t4) / T,
+                (60 * tau - 180 * tau**2 + 120 * t3) / T**2)
+    return 3 * tau**2 - 2 * libm.power(tau, 3.0), (6 * tau - 6 * tau**2) / T, (6 - 12 * tau) / T**2
 
 
 @dataclass(frozen=True)

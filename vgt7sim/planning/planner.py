@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+import vgt7sim.libm as libm
 import vgt7sim.linalg as la
 from vgt7sim.errors import ParameterError, UnknownNameError, UnreachableError
 from vgt7sim.files import atomic_write_npz
@@ -131,8 +132,9 @@ def _hermite(t_c: np.ndarray, q_c: np.ndarray, v_c: np.ndarray, t: np.ndarray) -
     i = np.clip(np.searchsorted(t_c, t, side="right") - 1, 0, len(t_c) - 2)
     h = (t_c[i + 1] - t_c[i])[:, None]
     s = ((t - t_c[i]) / (t_c[i + 1] - t_c[i]))[:, None]
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    s3 = libm.power(s, 3.0)  # libm's pow: the same on every CPU
+    h00, h10 = 2 * s3 - 3 * s**2 + 1, s3 - 2 * s**2 + s
+    h01, h11 = -2 * s3 + 3 * s**2, s3 - s**2
     return h00 * q_c[i] + h10 * h * v_c[i] + h01 * q_c[i + 1] + h11 * h * v_c[i + 1]
 
 

@@ -31,6 +31,7 @@ from itertools import pairwise
 
 import numpy as np
 
+import vgt7sim.libm as libm
 from vgt7sim.errors import ParameterError
 from vgt7sim.model.dynamics import DynamicsModel
 
@@ -224,7 +225,8 @@ def _hermite(t: np.ndarray, tq: np.ndarray, y: np.ndarray, yd: np.ndarray) -> np
     f = np.clip((t - tq[0]) / h, 0.0, len(tq) - 1.0)
     i = np.minimum(np.floor(f).astype(int), len(tq) - 2)
     x = (f - i)[:, None]
-    h00, h10, h01, h11 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x, -2 * x**3 + 3 * x**2, x**3 - x**2
+    x3 = libm.power(x, 3.0)  # libm's pow: the same on every CPU
+    h00, h10, h01, h11 = 2 * x3 - 3 * x**2 + 1, x3 - 2 * x**2 + x, -2 * x3 + 3 * x**2, x3 - x**2
     return h00 * y[i] + h10 * h * yd[i] + h01 * y[i + 1] + h11 * h * yd[i + 1]
 
 

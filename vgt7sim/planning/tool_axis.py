@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import vgt7sim.libm as libm
 from vgt7sim.errors import ParameterError, check_finite_array
 from vgt7sim.model.kinematics import POLARISATION_DIRECTIONS, polarise, tip_hessian, tip_jets
 from vgt7sim.model.vgt import planar_jets
@@ -51,7 +52,7 @@ def check_axis(axis, name: str = "axis") -> np.ndarray:
 def axis_angles(axis) -> np.ndarray:
     """The platform angles (theta1, theta2) [rad] that hold the unit axis ``axis`` (..., 3); shape (..., 2)."""
     a = check_axis(axis)
-    return np.stack((np.arctan2(-a[..., 1], a[..., 2]), np.arcsin(np.clip(a[..., 0], -1.0, 1.0))), axis=-1)
+    return np.stack((libm.arctan2(-a[..., 1], a[..., 2]), libm.arcsin(np.clip(a[..., 0], -1.0, 1.0))), axis=-1)
 
 
 def tool_axis(angles) -> np.ndarray:
@@ -64,7 +65,7 @@ def tool_axis(angles) -> np.ndarray:
 def tilt_azimuth(axis) -> tuple[np.ndarray, np.ndarray]:
     """Tilt from u3 of {0} and azimuth ``atan2(a_y, a_x)`` of a unit axis (..., 3), both [rad]."""
     a = np.asarray(axis, dtype=float)
-    return np.arccos(np.clip(a[..., 2], -1.0, 1.0)), np.arctan2(a[..., 1], a[..., 0])
+    return libm.arccos(np.clip(a[..., 2], -1.0, 1.0)), libm.arctan2(a[..., 1], a[..., 0])
 
 
 def axis_from_tilt(tilt, azimuth) -> np.ndarray:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+import vgt7sim.libm as libm
 import vgt7sim.linalg as la
 from vgt7sim.errors import DivergenceError, ParameterError, check_finite_array
 from vgt7sim.hardware.actuators import CLOSED_FORM_ATTRIBUTES, RECORDED_ATTRIBUTES
@@ -132,7 +133,7 @@ class Plant:
         n_sub = self.settings.substeps
         # exp(-n h / tau) for the sub-steps n of a period and each drive (0 for a drive without lag: its force is c)
         taus = np.where(self._lagged, m.actuator_dynprm[:, 0], 1.0)
-        decay = np.exp(-np.arange(n_sub)[:, None] * m.opt.timestep / taus[None, :])
+        decay = libm.exp(-np.arange(n_sub)[:, None] * m.opt.timestep / taus[None, :])
         decay[:, ~self._lagged] = 0.0
         self._decay = decay
         self._mean_decay = decay.mean(axis=0)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+import vgt7sim.libm as libm
 from vgt7sim.errors import ParameterError
 
 #: The slowest feed a feed plan may ask [m/s].
@@ -84,7 +85,8 @@ def ramp(v0: float, v1: float, u: np.ndarray, tr: float) -> tuple[np.ndarray, np
     """A smooth change of feed from ``v0`` to ``v1`` over ``tr`` [s], ``v = v0 + (v1 - v0) (3x^2 - 2x^3)``: the
     distance, feed and acceleration ``u`` [s] into it."""
     x = np.clip(u / tr, 0.0, 1.0)
-    return (v0 * u + (v1 - v0) * tr * (x**3 - 0.5 * x**4), v0 + (v1 - v0) * (3 * x**2 - 2 * x**3),
+    x3, x4 = libm.power(x, 3.0), libm.power(x, 4.0)  # libm's pow: the same on every CPU
+    return (v0 * u + (v1 - v0) * tr * (x3 - 0.5 * x4), v0 + (v1 - v0) * (3 * x**2 - 2 * x3),
             (v1 - v0) / tr * (6 * x - 6 * x**2))
 
 

@@ -6,6 +6,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+import vgt7sim.libm as libm
 from vgt7sim.tasks.base import Column, Task
 
 #: The drilling table's columns (the main job's second table, and a study's extra columns).
@@ -64,7 +65,7 @@ def drilling_metrics(task: Task, series: Mapping[str, np.ndarray]) -> dict:
     d_des = (series["r_des"] - e) @ a
     lateral = np.linalg.norm(rel - d[:, None] * a, axis=1)
     u3 = series["tool_axis"]
-    angle = np.arctan2(np.linalg.norm(np.cross(u3, a), axis=1), u3 @ a)
+    angle = libm.arctan2(np.linalg.norm(np.cross(u3, a), axis=1), u3 @ a)
     inside = d > 0
     t_dwell = task.phases["dwell"]
     dwell = (t >= t_dwell[0]) & (t <= t_dwell[1])

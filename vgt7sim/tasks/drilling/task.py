@@ -42,6 +42,7 @@ from typing import ClassVar
 
 import numpy as np
 
+import vgt7sim.libm as libm
 import vgt7sim.linalg as la
 from vgt7sim.control.base import Diagnostic
 from vgt7sim.errors import ParameterError
@@ -245,9 +246,10 @@ class DrillingTask(Task):
             m = (t >= lo) & (t <= hi)
             T = hi - lo
             tau = (t[m] - lo) / T
-            d[m] = x0 + (x1 - x0) * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
-            v[m] = (x1 - x0) * (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / T
-            a[m] = (x1 - x0) * (60 * tau - 180 * tau**2 + 120 * tau**3) / T**2
+            p3, p4, p5 = (libm.power(tau, k) for k in (3.0, 4.0, 5.0))  # libm's pow: the same on every CPU
+            d[m] = x0 + (x1 - x0) * (10 * p3 - 15 * p4 + 6 * p5)
+            v[m] = (x1 - x0) * (30 * tau**2 - 60 * p3 + 30 * p4) / T
+            a[m] = (x1 - x0) * (60 * tau - 180 * tau**2 + 120 * p3) / T**2
         if self._feed_plan:
             m = (t > t1) & (t < t2)
             d[m], v[m], a[m] = pieces_at(self._feed_plan, t[m], self.ramp_time)
@@ -260,9 +262,10 @@ class DrillingTask(Task):
         x_dn = np.clip((u - (t2 - t1 - tr)) / tr, 0.0, 1.0)
         # velocity vf (S(x_up) - S(x_dn)) with S(x) = 3x^2 - 2x^3; distance of a ramp vf tr (x^3 - x^4/2)
         # d = s1 + vf (G(u; 0) - G(u; Tf - tr)), G(u; c) the integral of S((w - c) / tr) clipped to [0, 1]
-        ramps = vf * tr * ((x_up**3 - 0.5 * x_up**4) - (x_dn**3 - 0.5 * x_dn**4))
+        (u3, u4), (d3, d4) = ((libm.power(x, 3.0), libm.power(x, 4.0)) for x in (x_up, x_dn))
+        ramps = vf * tr * ((u3 - 0.5 * u4) - (d3 - 0.5 * d4))
         d[m] = s1 + ramps + vf * (np.clip(u - tr, 0.0, None) - np.clip(u - (t2 - t1), 0.0, None))
-        v[m] = vf * ((3 * x_up**2 - 2 * x_up**3) - (3 * x_dn**2 - 2 * x_dn**3))
+        v[m] = vf * ((3 * x_up**2 - 2 * u3) - (3 * x_dn**2 - 2 * d3))
         a[m] = vf / tr * ((6 * x_up - 6 * x_up**2) - (6 * x_dn - 6 * x_dn**2))
         d[(t >= t2) & (t < t3)] = self.depth
         return d, v, a
