@@ -26,8 +26,9 @@ from vgt7sim.params import Params
 COMPILING = "compiling the numba kernels (first run after an install; cached for later runs) ..."
 
 
-def _exercise() -> None:
-    """One call of every hot path, with the argument types of the control loop."""
+def _exercise(period: bool = True) -> None:
+    """One call of every hot path, with the argument types of the control loop (the compiled period's too, unless
+    ``period`` is False: another process compiles it)."""
     params = Params.nominal()
     model = DynamicsModel(params)
     q, qd = params.q_home, np.zeros(7)
@@ -52,7 +53,8 @@ def _exercise() -> None:
     from vgt7sim.sim import mjstep, rollout  # the plant's compiled sub-steps and period: compiled, no step taken
     from vgt7sim.sim.plant import Plant
 
-    rollout.exercise(Plant())
+    if period:
+        rollout.exercise(Plant())
 
     if mjstep.available():
         z, i, none = np.zeros(7), np.arange(7, dtype=np.int32), np.zeros(0, dtype=int)  # the plant's index types
@@ -60,21 +62,28 @@ def _exercise() -> None:
                               z.copy(), 1.0, 1.0, 0, z.copy(), np.zeros(7, dtype=bool))
 
 
-def warm_up(*, notify: Callable[[str], None] | None = None, delay_s: float = 0.5) -> float:
+def warm_up(*, notify: Callable[[str], None] | None = None, delay_s: float = 0.5, background: bool = False) -> float:
     """Compile (first run) or load (later runs) every kernel; returns the seconds it took.
 
     Args:
         notify: called once with :data:`COMPILING` if the kernels are not ready after ``delay_s`` [s]
             (a compile, not a cache load), so that a command line can say why it waits.
         delay_s: how long a cache load may take before ``notify`` is called [s].
+        background: the compiled period's kernel (:mod:`vgt7sim.sim.rollout`, the longest compile) in another
+            process, beside the rest and what follows (:func:`vgt7sim.sim.rollout.wait_compiled` waits for it; the
+            main job's runs do).
     """
     timer = threading.Timer(delay_s, notify, args=(COMPILING,)) if notify is not None else None
     start = time.perf_counter()
     if timer is not None:
         timer.daemon = True
         timer.start()
+    if background:
+        from vgt7sim.sim import rollout
+
+        rollout.compile_in_background()
     try:
-        _exercise()
+        _exercise(period=not background)
     finally:
         if timer is not None:
             timer.cancel()

@@ -123,7 +123,7 @@ def tanh(x):
 
 def arctan2(y, x):
     """``arctan2(y, x)`` [rad], broadcast as numpy's."""
-    b, a = np.broadcast_arrays(_real(y), _real(x))
+    b, a = (np.array(v, order="C") for v in np.broadcast_arrays(_real(y), _real(x)))  # copies: writable, contiguous
     out = np.empty(a.size)
     _atan2(_flat(b), _flat(a), out)
     return float(out[0]) if a.ndim == 0 else out.reshape(a.shape)
@@ -132,7 +132,7 @@ def arctan2(y, x):
 def power(x, p):
     """``x ** p`` elementwise, broadcast as numpy's (numpy's array ``**`` beyond a square, a square root or a
     reciprocal is its dispatched ``power``; a Python float's ``**`` is libm's already)."""
-    b, a = np.broadcast_arrays(_real(x), _real(p))
+    b, a = (np.array(v, order="C") for v in np.broadcast_arrays(_real(x), _real(p)))
     out = np.empty(b.size)
     _pow(_flat(b), _flat(a), out)
     return float(out[0]) if b.ndim == 0 else out.reshape(b.shape)

@@ -15,6 +15,7 @@ from vgt7sim.control import hdob
 from vgt7sim.errors import DivergenceError
 from vgt7sim.hardware import load_hardware
 from vgt7sim.hardware.limits import DriveLimits
+from vgt7sim.hardware.motor import DriveMotor
 from vgt7sim.sim import mjstep, rollout
 from vgt7sim.sim.loop import ClosedLoop
 from vgt7sim.sim.recorder import Recorder
@@ -45,10 +46,11 @@ def test_every_series_is_the_python_loops_bit_for_bit(controller, case, forces) 
     _assert_compiled_is_the_loop(spec, forces)
 
 
-# every shipped profile without a stage in the plant's sub-steps: encoders (a count, noise drawn every period, a
-# differenced velocity), a computation delay, force limits and a lag in MuJoCo's drives
+# every shipped profile: encoders (a count, noise drawn every period, a differenced velocity), a computation delay,
+# force limits and a lag in MuJoCo's drives, the drive train (the motors' line in every sub-step, the model told of
+# the drive's inertia and friction; dob-hw's limits on the line at its speed estimate)
 @pytest.mark.parametrize("controller", ["cfc", "dob-hw"])
-@pytest.mark.parametrize("hardware", ["industrial", "budget", "delay"])
+@pytest.mark.parametrize("hardware", ["industrial", "budget", "delay", "industrial-drive", "budget-drive"])
 def test_every_series_is_the_python_loops_on_the_shipped_hardware(controller, hardware) -> None:
     _assert_compiled_is_the_loop(RunSpec(case=2, controller=controller, forces=True, hardware=hardware,
                                          duration=0.3), True)
@@ -95,7 +97,8 @@ def _manual(spec: RunSpec, plan, n: int, compiled: bool, chunk: int = rollout.CH
 
 
 @pytest.mark.parametrize(("controller", "hardware"), [("cfc", "ideal"), ("dob", "ideal"), ("dob-hw", "ideal"),
-                                                     ("dob-hw", "budget"), ("cfc", "industrial")])
+                                                     ("dob-hw", "budget"), ("cfc", "industrial"),
+                                                     ("dob", "budget-drive")])
 def test_the_loops_state_after_the_compiled_periods_is_the_python_loops(controller, hardware) -> None:
     spec = RunSpec(case=2, controller=controller, forces=True, duration=0.2, hardware=hardware)
     plan = plan_run(spec)
@@ -157,13 +160,32 @@ def test_a_runaway_is_named_by_the_loops_own_check() -> None:
     assert "runaway" in str(compiled.value)
 
 
-@pytest.mark.parametrize("spec", [RunSpec(case=2, controller="cfc", hardware="industrial-drive", duration=0.01),
+def _filtered():
+    hw = load_hardware("industrial")
+    return hw.with_sensor(dataclasses.replace(hw.sensor, velocity="filtered", cutoff_hz=300.0))
+
+
+@pytest.mark.parametrize("spec", [RunSpec(case=2, controller="cfc", hardware=_filtered(), duration=0.01),
                                   RunSpec(case=2, controller="cfc", task="drilling", forces=True, duration=0.01),
                                   RunSpec(case=2, controller="dob-kf", duration=0.01),
                                   RunSpec(case=2, controller="scm", duration=0.01)],
-                         ids=["industrial-drive", "drilling", "dob-kf", "scm"])
+                         ids=["filtered-velocity", "drilling", "dob-kf", "scm"])
 def test_the_runs_it_does_not_cover_keep_the_python_loop(spec) -> None:
     loop = ClosedLoop(spec, plan_run(spec))
     assert rollout.eligible(loop) is None
     assert rollout.run_periods(loop, Recorder(loop.plan, 5, loop.controller), 5) == 0
     assert loop.k == 0
+
+
+def test_dob_hw_on_its_motors_line_stays_bit_for_bit() -> None:
+    # budget-drive's motors on 6 V: the line binds in the sub-steps, and dob-hw clips its command to it at its speed
+    # estimate (the kernel's own clip, a period of the loop's for any other saturation)
+    hw = load_hardware("budget-drive")
+    motor = next(p for p in hw.actuator.parts if isinstance(p, DriveMotor))
+    weak = dataclasses.replace(motor, supply_voltage=6.0)
+    parts = tuple(weak if p is motor else p for p in hw.actuator.parts)
+    hw = dataclasses.replace(hw, name="weak", actuator=dataclasses.replace(hw.actuator, parts=parts))
+    spec = RunSpec(case=2, controller="dob-hw", forces=True, hardware=hw, duration=0.3)
+    a, b = _both(spec)
+    _assert_same_bits(a, b)
+    assert a.series["saturated"].mean() > 0.02 and a.series["at_limit"][:-1].any(axis=1).mean() > 0.02

@@ -9,11 +9,13 @@ import sys
 from vgt7sim.errors import ParameterError, status
 
 
-def warm_up() -> None:
-    """Compile (first run) or load the numba kernels before any work, saying so when it is a compile."""
+def warm_up(*, background: bool = False) -> None:
+    """Compile (first run) or load the numba kernels before any work, saying so when it is a compile (with
+    ``background``, the compiled period's kernel in another process, beside the planning: the caller's runs wait
+    for it, :func:`vgt7sim.sim.rollout.wait_compiled`)."""
     from vgt7sim.kernels import warm_up as load
 
-    seconds = load(notify=status)
+    seconds = load(notify=status, background=background)
     if seconds > 1.0:
         status(f"kernels ready in {seconds:.0f} s")
 

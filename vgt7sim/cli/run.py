@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("--out '' is empty; give the directory the results go to (default: results)")
     out = check_writable_dir(Path(args.out))
     warn_unstable(specs)
-    warm_up()
+    warm_up(background=True)  # run_all waits for the period's kernel before its runs
     on_run = None
     if args.render:
         from vgt7sim.output.render import render_run

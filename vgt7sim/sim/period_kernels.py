@@ -15,12 +15,13 @@ import numpy as np
 import vgt7sim.linalg as linalg
 from vgt7sim.control import kernels as control_kernels
 from vgt7sim.model import kernels as model_kernels
+from vgt7sim.sim import stage_kernels
 
 #: the controllers the kernel computes: CFC, dob-hw, dob
 CFC, DOB_HW, DOB = 0, 1, 2
 #: why :func:`periods` returned: the last period asked for done, a period handed back before it changed anything,
-#: a check failed after a period's step (the loop's checks name it)
-END, BAIL, CHECK = 0, 1, 2
+#: a check failed after a period's step (the loop's checks name it), a drive motor's force not finite in a sub-step
+END, BAIL, CHECK, MOTOR = 0, 1, 2, 3
 _MJOBJ_SITE = 6
 
 
@@ -28,14 +29,14 @@ _MJOBJ_SITE = 6
 def periods(fns, m_ptr, d_ptr, arrays, index, consts, desired, out, kind, law, hw, dob, sensor, drive, forces, f0,
             v_min, draws, k0, k1):  # pragma: no cover - compiled
     """Periods ``k0 .. k1 - 1`` of a run (module docstring), the loop's operations in its order. Returns
-    ``(k, why)``: the first period not done and :data:`END`, :data:`BAIL` or :data:`CHECK`."""
+    ``(k, why)``: the first period not done and :data:`END`, :data:`BAIL`, :data:`CHECK` or :data:`MOTOR`."""
     step, kinematics, com_pos, com_vel, object_velocity = fns
     qpos, qvel, site_xpos, xipos, xfrc, ctrl, site_xmat, warn, warn_seen = arrays
     act_q, act_v, qadr, eq_a, eq_b = index
     tip, ee, n_sub, q_mid, q_half, max_err2, diverged, max_ctrl = consts
     pq, pqd, pqdd, pr = desired
     s_q, s_qd, s_tip, s_err, s_viol, s_qpos, s_force, s_fext, s_axis = out
-    kp, kv, geom, bodies, zero = law
+    zero, motor = law[4], drive[16]
     tnow, timestep, s_qmeas, s_qdmeas, s_cmd = sensor[11], sensor[12], sensor[13], sensor[14], sensor[15]
     last = pq.shape[0] - 1
     q, qd, raw, res, tool = np.empty(7), np.empty(7), np.empty(7), np.empty(6), np.zeros(3)
@@ -45,37 +46,37 @@ def periods(fns, m_ptr, d_ptr, arrays, index, consts, desired, out, kind, law, h
     for k in range(k0, k1):
         viol = _record_true(k, qpos, qvel, site_xpos, site_xmat, act_q, act_v, qadr, eq_a, eq_b, tip, pr[k], s_q,
                             s_qd, s_tip, s_err, s_viol, s_qpos, s_axis)
-        if not _measure(k, tnow[0], s_q[k], s_qd[k], sensor, raw, qd):
+        if not stage_kernels.measure(k, tnow[0], s_q[k], s_qd[k], sensor, raw, qd):
             return k, BAIL
         for i in range(7):
             q[i] = raw[i] - zero[i] if has_zero else raw[i]
-        if kind == CFC:
-            status, force, _ = model_kernels.computed_force(q, qd, pq[k], pqd[k], pqdd[k], kp, kv, geom, bodies)
-        elif kind == DOB:
-            status, force = _dob_law(k, q, qd, pq[k], pqd[k], pqdd[k], kp, kv, geom, bodies, dob)
-        else:
-            status, force = _observer_law(k, q, qd, pq[k], pqd[k], pqdd[k], geom, bodies, hw)
+        status, force = _law(kind, k, q, qd, pq[k], pqd[k], pqdd[k], law, hw, dob)
         if status != 0 or not np.isfinite(force).all():
             return k, BAIL
-        _commit_measurement(tnow[0], sensor, raw, qd)
+        stage_kernels.commit_measurement(tnow[0], sensor, raw, qd)
         if s_qmeas.shape[0]:
             for i in range(7):
                 s_qmeas[k, i], s_qdmeas[k, i], s_cmd[k, i] = q[i], qd[i], force[i]
-        applied = _delayed(force, drive)
+        applied = stage_kernels.delayed(force, drive)
         if forces:
             object_velocity(m_ptr, d_ptr, _MJOBJ_SITE, tip, res.ctypes.data, 0)
-            _tool_force(res, f0, v_min, draws[k], tool)
+            stage_kernels.tool_force(res, f0, v_min, draws[k], tool)
             for i in range(3):
                 s_fext[k, i] = tool[i]
-            _apply_tool(site_xpos, xipos, xfrc, tip, ee, tool)
+            stage_kernels.apply_tool(site_xpos, xipos, xfrc, tip, ee, tool)
         for i in range(7):
             f = applied[i]
             ctrl[i] = -max_ctrl if f < -max_ctrl else (max_ctrl if f > max_ctrl else f)
-        _drive_start(k, applied, drive)
-        for _ in range(n_sub):
-            step(m_ptr, d_ptr)
-            tnow[0] += timestep
-        _drive_forces(k, ctrl, applied, drive, s_force)
+        stage_kernels.drive_start(k, applied, drive)
+        if motor[0]:  # the drive motors' clamp in every sub-step
+            if not stage_kernels.motor_period(step, m_ptr, d_ptr, ctrl, qvel, act_v, n_sub, motor, k, s_force,
+                                              drive[15], tnow, timestep):
+                return k + 1, MOTOR
+        else:
+            for _ in range(n_sub):
+                step(m_ptr, d_ptr)
+                tnow[0] += timestep
+            stage_kernels.drive_forces(k, ctrl, applied, drive, s_force)
         kinematics(m_ptr, d_ptr)
         com_pos(m_ptr, d_ptr)
         com_vel(m_ptr, d_ptr)
@@ -86,139 +87,37 @@ def periods(fns, m_ptr, d_ptr, arrays, index, consts, desired, out, kind, law, h
 
 
 @numba.njit(cache=True)
-def _tool_force(res, f0, v_min, draw, tool):  # pragma: no cover - compiled
-    """Eq 16's force (:func:`vgt7sim.tasks.forces.external_force`'s operations) from the site's velocity ``res``
-    (6,) (angular, then linear) and this period's uniform draw (3,), into ``tool``."""
-    v0, v1, v2 = res[3], res[4], res[5]
-    speed = math.sqrt(0.0 + v0 * v0 + v1 * v1 + v2 * v2)
-    if speed >= v_min:
-        tool[0], tool[1], tool[2] = -f0 * v0 / speed, -f0 * v1 / speed, -f0 * v2 / speed
-    else:
-        tool[0], tool[1], tool[2] = 0.0, 0.0, 0.0
-    for i in range(3):
-        tool[i] = tool[i] + draw[i]
+def _law(kind, k, q, qd, q_d, qd_d, qdd_d, law, hw, dob):  # pragma: no cover - compiled
+    """The controller's force for sample k (``(status, force)``; a non-zero status hands the period back)."""
+    kp, kv, geom, bodies, _, md = law
+    if kind == DOB:
+        return _dob_law(k, q, qd, q_d, qd_d, qdd_d, kp, kv, geom, bodies, dob, md)
+    if kind == DOB_HW:
+        return _observer_law(k, q, qd, q_d, qd_d, qdd_d, geom, bodies, hw, md)
+    status, force, qdd_ref = model_kernels.computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, geom, bodies)
+    if status == 0 and md[0]:
+        _with_drive(force, qdd_ref, qd, md)
+    return status, force
 
 
 @numba.njit(cache=True)
-def _apply_tool(site_xpos, xipos, xfrc, tip, ee, tool):  # pragma: no cover - compiled
-    """The tool force at the tip as a force and a moment on the end effector's centre of mass (``Plant.apply``)."""
-    ax = site_xpos[tip, 0] - xipos[ee, 0]
-    ay = site_xpos[tip, 1] - xipos[ee, 1]
-    az = site_xpos[tip, 2] - xipos[ee, 2]
-    fx, fy, fz = tool[0], tool[1], tool[2]
-    xfrc[ee, 0], xfrc[ee, 1], xfrc[ee, 2] = fx, fy, fz
-    xfrc[ee, 3], xfrc[ee, 4], xfrc[ee, 5] = ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx
-
-
-@numba.njit(cache=True)
-def _measure(k, t, q_true, qd_true, sensor, q, qd):  # pragma: no cover - compiled
-    """What the sensor reads at sample k into ``q``, ``qd`` (:class:`~vgt7sim.hardware.sensors.Encoders`'
-    operations, its noise this sample's draw; the ideal sensor: the true joints); False where no time has passed
-    since the last reading (the loop names it). Nothing is kept here (:func:`_commit_measurement`)."""
-    encoders, offset, has_offset, noise, noisy, res, quantized, difference, normals, prev_t, prev = sensor[:11]
+def _with_drive(force, qdd_ref, qd, md):  # pragma: no cover - compiled
+    """CFC's law with the drive its model believes: its inertia on M's diagonal, its friction in C."""
+    fric = np.empty(7)
+    stage_kernels.drive_friction(qd, md, fric)
+    inertia = md[1]
     for i in range(7):
-        x = q_true[i]
-        if encoders:
-            if has_offset:
-                x = x + offset[i]
-            if noisy:
-                x = x + normals[k, i] * noise[i]
-            if quantized[i]:
-                x = np.rint(x / res[i]) * res[i]
-        q[i] = x
-        qd[i] = qd_true[i]
-    if encoders and difference:
-        if prev_t[1] == 0.0:  # no earlier reading
-            for i in range(7):
-                qd[i] = 0.0
-        else:
-            dt = t - prev_t[0]
-            if not dt > 0.0:
-                return False
-            for i in range(7):
-                qd[i] = (q[i] - prev[0, i]) / dt
-    return True
+        force[i] = force[i] + inertia[i] * qdd_ref[i] + fric[i]
 
 
 @numba.njit(cache=True)
-def _commit_measurement(t, sensor, q, qd):  # pragma: no cover - compiled
-    """The encoders keep this sample's reading for the next velocity."""
-    prev_t, prev = sensor[9], sensor[10]
-    prev_t[0], prev_t[1] = t, 1.0
+def _with_inertia(mm, md):  # pragma: no cover - compiled
+    """M with the believed drive's inertia on its diagonal (``DriveModel.added``: every entry plus diag(inertia))."""
+    out = np.empty((7, 7))
     for i in range(7):
-        prev[0, i] = q[i]
-        prev[1, i] = qd[i]
-
-
-@numba.njit(cache=True)
-def _delayed(force, drive):  # pragma: no cover - compiled
-    """The force the actuators apply this period: the command of ``delay`` periods ago
-    (:class:`~vgt7sim.hardware.actuators.ComputationDelay`'s queue, primed with the first command), or this one."""
-    delay, queue, primed = drive[0], drive[1], drive[2]
-    if delay == 0:
-        return force
-    if not primed[0]:
-        for r in range(delay):
-            for i in range(7):
-                queue[r, i] = force[i]
-        primed[0] = True
-    out = queue[0].copy()
-    for r in range(delay - 1):
-        for i in range(7):
-            queue[r, i] = queue[r + 1, i]
-    for i in range(7):
-        queue[delay - 1, i] = force[i]
+        for j in range(7):
+            out[i, j] = mm[i, j] + (md[1][i] if i == j else 0.0)
     return out
-
-
-@numba.njit(cache=True)
-def _drive_start(k, applied, drive):  # pragma: no cover - compiled
-    """Before a period's step: the lagged drives primed at the run's first force (``Plant.prime``), then each one's
-    activation at the period's start kept (``Plant.step``)."""
-    drives, lagged, act_adr, act, start = drive[3], drive[5], drive[6], drive[7], drive[8]
-    if not drives:
-        return
-    if k == 0:
-        for i in range(7):
-            if lagged[i]:
-                act[act_adr[i]] = applied[i]
-    for i in range(7):
-        if lagged[i]:
-            start[i] = act[act_adr[i]]
-
-
-@numba.njit(cache=True)
-def _drive_forces(k, c, applied, drive, s_force):  # pragma: no cover - compiled
-    """The force the drives applied over the period, its mean into ``s_force[k]``, and where a limit bound
-    (``Plant._drive_forces``' operations: the lag's closed form from the activation at the period's start)."""
-    drives, any_lag, start, limit, neg, bound, decay, mean_decay, mean, s_lim = drive[3], drive[4], *drive[8:16]
-    if not drives:
-        for i in range(7):
-            s_force[k, i] = applied[i]
-        return
-    if not any_lag:
-        for i in range(7):
-            s_force[k, i] = min(max(c[i], neg[i]), limit[i])
-            s_lim[k, i] = abs(c[i]) >= bound[i]
-        return
-    inside = True
-    for i in range(7):
-        inside = inside and max(abs(start[i]), abs(c[i])) < bound[i]
-    if inside:
-        for i in range(7):
-            s_force[k, i] = c[i] + (start[i] - c[i]) * mean_decay[i]
-            s_lim[k, i] = False
-        return
-    for i in range(7):
-        gap = start[i] - c[i]
-        total, hit = 0.0, False
-        for n in range(decay.shape[0]):
-            level = decay[n, i] * gap + c[i]
-            level = max(min(level, limit[i]), neg[i])
-            total += mean[n] * level
-            hit = hit or abs(level) >= bound[i]
-        s_force[k, i] = total
-        s_lim[k, i] = hit
 
 
 @numba.njit(cache=True)
@@ -288,7 +187,7 @@ def _checks_pass(k, last, qpos, qvel, site_xpos, act_q, warn, warn_seen, eq_a, e
 
 
 @numba.njit(cache=True)
-def _observer_law(k, y, v, q_des, qd_des, a_d, geom, bodies, hw):  # pragma: no cover - compiled
+def _observer_law(k, y, v, q_des, qd_des, a_d, geom, bodies, hw, md):  # pragma: no cover - compiled
     """dob-hw's :meth:`~vgt7sim.control.hdob.HardwareObserverControl.step` for one period (its operations in its
     order), committed only where the force needs no saturation and the model's kernel accepts the state. Returns
     ``(status, force)``: a non-zero status hands the period back with the controller's state unchanged."""
@@ -318,13 +217,18 @@ def _observer_law(k, y, v, q_des, qd_des, a_d, geom, bodies, hw):  # pragma: no 
     control_kernels.observer_period(first, A, B, L, K, AD, AB, nst, lag, vel, tau, X, applied, y, v, queued, q_r,
                                     v_r, a_r, jerk, u, v_now, dist)
     zero = np.zeros((7, 7))
-    status, force, _ = model_kernels.computed_force(y, v_now, q_des, qd_des, u, zero, zero, geom, bodies)
+    status, force, qdd_ref = model_kernels.computed_force(y, v_now, q_des, qd_des, u, zero, zero, geom, bodies)
+    if status == 0 and md[0]:
+        _with_drive(force, qdd_ref, v_now, md)
+    if hw[21]:  # the motors' torque-speed line at the speed estimate
+        lo, hi = np.empty(7), np.empty(7)
+        stage_kernels.motor_interval(v_now, hw[25], hw[22], hw[23], hw[24], lo, hi)
     saturated = False
     for i in range(7):
         if force[i] < lo[i] or force[i] > hi[i]:
             saturated = True
     if status == 0 and saturated and clip:  # each force clipped alone, the command told what was sent
-        status = _clipped(y, v_now, force, u, lo, hi, geom, bodies)
+        status = _clipped(y, v_now, force, u, lo, hi, geom, bodies, md)
     elif saturated:
         status = 1
     if status != 0:
@@ -349,12 +253,14 @@ def _observer_law(k, y, v, q_des, qd_des, a_d, geom, bodies, hw):  # pragma: no 
 
 
 @numba.njit(cache=True)
-def _clipped(y, v_now, force, u, lo, hi, geom, bodies):  # pragma: no cover - compiled
+def _clipped(y, v_now, force, u, lo, hi, geom, bodies, md):  # pragma: no cover - compiled
     """dob-hw's ``saturation = "clip"``: ``force`` clipped to ``[lo, hi]`` and ``u`` moved by ``M^-1`` of what
     was taken off, in place; a non-zero status where the model or the solve refuses (the loop then computes it)."""
     status, mm, _, _, _, _ = model_kernels.terms_kernel(y, v_now, geom, bodies)
     if status != 0:
         return status
+    if md[0]:
+        mm = _with_inertia(mm, md)
     gap = np.empty((7, 1))
     for i in range(7):
         sent = min(max(force[i], lo[i]), hi[i])
@@ -369,7 +275,7 @@ def _clipped(y, v_now, force, u, lo, hi, geom, bodies):  # pragma: no cover - co
 
 
 @numba.njit(cache=True)
-def _dob_law(k, q, qd, q_d, qd_d, qdd_d, kp, kv, geom, bodies, dob):  # pragma: no cover - compiled
+def _dob_law(k, q, qd, q_d, qd_d, qdd_d, kp, kv, geom, bodies, dob, md):  # pragma: no cover - compiled
     """dob's :meth:`~vgt7sim.control.dob.DisturbanceObserverControl.step` for one period (its operations in its
     order: the estimate, eq 20 on the model's terms, the tip force that explains the estimate), committed only where
     the model accepts the state and the tip force is defined. Returns ``(status, force)``."""
@@ -383,6 +289,12 @@ def _dob_law(k, q, qd, q_d, qd_d, qdd_d, kp, kv, geom, bodies, dob):  # pragma: 
     force, cmd = np.empty(7), np.empty(7)
     if status != 0:
         return status, force
+    if md[0]:  # the believed drive in M and C (DriveModel.added)
+        mm = _with_inertia(mm, md)
+        extra = np.empty(7)
+        stage_kernels.drive_friction(qd, md, extra)
+        for i in range(7):
+            fric[i] = fric[i] + extra[i]
     for i in range(7):
         a, b = 0.0, 0.0
         for j in range(7):

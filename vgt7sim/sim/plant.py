@@ -139,8 +139,7 @@ class Plant:
         self._mean_decay = decay.mean(axis=0)
         self._no_limit = np.zeros(7, dtype=bool)
         self._no_limit.flags.writeable = False
-        self._levels = np.empty((n_sub, 7))
-        self._mean = np.full(n_sub, 1.0 / n_sub)
+        self._levels, self._mean = np.empty((n_sub, 7)), np.full(n_sub, 1.0 / n_sub)
         self._start = np.zeros(7)
         self._neg_limit = -self.force_limit
         self._bound = self.force_limit * (1.0 - 1e-12)

@@ -27,6 +27,8 @@ import glob
 import hashlib
 import math
 import os
+import subprocess
+import sys
 from collections import deque
 from collections.abc import Callable, Iterator
 from types import SimpleNamespace
@@ -38,11 +40,13 @@ from vgt7sim.control import kernels as control_kernels
 from vgt7sim.control.cfc import ComputedForceControl
 from vgt7sim.control.dob import DisturbanceObserverControl
 from vgt7sim.control.hdob import HardwareObserverControl
+from vgt7sim.errors import HardwareError
 from vgt7sim.hardware.actuators import ActuatorChain, ComputationDelay, IdealActuator
 from vgt7sim.hardware.sensors import Encoders, IdealSensor
 from vgt7sim.model import kernels as model_kernels
-from vgt7sim.sim import mjstep, period_kernels
-from vgt7sim.sim.period_kernels import BAIL, CFC, CHECK, DOB, DOB_HW, END, periods
+from vgt7sim.model.dynamics import COULOMB_VELOCITY, DriveModel
+from vgt7sim.sim import mjstep, period_kernels, stage_kernels
+from vgt7sim.sim.period_kernels import BAIL, CFC, CHECK, DOB, DOB_HW, END, MOTOR, periods
 from vgt7sim.sim.plant import MAX_CTRL
 
 __all__ = ["BAIL", "CHECK", "END", "compiled", "eligible", "enabled", "exercise", "run_periods"]
@@ -76,14 +80,13 @@ def _writable(a: np.ndarray) -> np.ndarray:
 def _controller_kind(ctl) -> int | None:
     """The kernel's code for the run's controller, or None where it has no compiled law here."""
     model = getattr(ctl, "model", None)
-    if model is None or model.kernel_inputs is None or model.drive is not None:
+    if model is None or model.kernel_inputs is None or (model.drive is not None and type(model.drive) is not DriveModel):
         return None
     if type(ctl) is ComputedForceControl:
         return CFC
     if type(ctl) is DisturbanceObserverControl and ctl._prev_qd is None:
         return DOB
-    if (type(ctl) is HardwareObserverControl and not ctl._started and ctl._compiled() is not None
-            and ctl.limits.force_constant is None):
+    if type(ctl) is HardwareObserverControl and not ctl._started and ctl._compiled() is not None:
         return DOB_HW
     return None
 
@@ -93,7 +96,10 @@ def _hardware_compiled(loop) -> bool:
     true or differenced velocity), at most a computation delay acting once per period, drives that MuJoCo models in
     closed form (force limits, lag), neither a screw's give nor a stage in the plant's sub-steps."""
     sensor, actuator, plant = loop.sensor, loop.actuator, loop.plant
-    if loop._substep is not None or plant._screw.size or loop._motor_side or not plant._closed_form:
+    motor = loop._substep is not None  # the drive motors alone in the sub-steps: compiled (vgt7sim.sim.mjstep)
+    if motor and not (getattr(loop._substep, "motor", None) is not None and len(loop.actuator._in_plant) == 1):
+        return False
+    if plant._screw.size or loop._motor_side or not (plant._closed_form or motor):
         return False
     if type(sensor) is not IdealSensor and not (type(sensor) is Encoders and sensor.velocity in ("true", "difference")
                                                  and sensor._prev is None):
@@ -142,7 +148,18 @@ def _drive_arguments(loop, rec, n: int) -> tuple:
     return (delay, np.zeros((max(delay, 1), 7)), np.zeros(1, dtype=np.bool_), bool(plant.drives),
             bool(plant._any_lag), np.array(plant._lagged, dtype=np.bool_), plant._act_adr.astype(np.int64),
             plant.data.act, _writable(plant._start), _writable(plant.force_limit), _writable(plant._neg_limit),
-            _writable(plant._bound), _writable(plant._decay), _writable(plant._mean_decay), _writable(plant._mean), lim)
+            _writable(plant._bound), _writable(plant._decay), _writable(plant._mean_decay), _writable(plant._mean), lim,
+            _motor_arguments(loop))
+
+
+def _motor_arguments(loop) -> tuple:
+    """The drive motors' part of :func:`periods`' arguments (:meth:`~vgt7sim.hardware.motor.DriveMotor.
+    compiled_substep`'s line), zeros where none acts in the sub-steps."""
+    plant, motor = loop.plant, getattr(getattr(loop, "_substep", None), "motor", None)
+    kt, voltage, resistance = motor if motor is not None else (np.zeros(7), 0.0, 1.0)
+    return (motor is not None, _writable(np.asarray(kt, dtype=float)), float(voltage), float(resistance),
+            plant.data.actuator_force, _writable(plant._bound), np.zeros(7), np.zeros(7, dtype=np.bool_),
+            np.zeros(0, dtype=np.int64), np.zeros(2))
 
 
 def run_periods(loop, rec, n: int, progress: Callable[[int], None] | None = None) -> int:
@@ -163,6 +180,10 @@ def run_periods(loop, rec, n: int, progress: Callable[[int], None] | None = None
                 progress(k)
             continue
         args.store(k)  # the loop's objects as its own periods would have left them
+        if why == MOTOR:  # as the plant's compiled sub-steps name it
+            t0, sub = args.drive[16][9]
+            raise HardwareError(f"actuator stage DriveMotor returned a non-finite force in the sub-step at "
+                                f"t = {t0 + sub * float(loop.plant.model.opt.timestep):.6f} s")
         if why == CHECK:  # the loop's checks name what failed (they raise)
             loop.plant._check()
             loop._check_runaway()
@@ -195,7 +216,7 @@ class _Arguments:
         self.out = (s["q"], s["qd"], s["r_tip"], s["err"], s["violation"], s["qpos"], s["force"], s["f_ext"], axis)
         zero = np.zeros(7) if loop._zero is None else np.asarray(loop._zero, dtype=float)
         geom, bodies = ctl.model.kernel_inputs
-        self.law = tuple(_writable(np.asarray(a)) for a in (ctl.kp, ctl.kv, geom, bodies, zero))
+        self.law = (*(_writable(np.asarray(a)) for a in (ctl.kp, ctl.kv, geom, bodies, zero)), _drive_model(ctl.model))
         self.hw, self.fifo, self.started = _observer(ctl, kind, s, n)
         self.dob = _dob(ctl, kind, s)
         self.sensor_saved = loop.sensor_rng.bit_generator.state
@@ -270,6 +291,29 @@ def _plant_arguments(plant) -> tuple:
     return fns, plant.model._address, d._address, arrays, index
 
 
+_background: list = []
+
+
+def compile_in_background() -> None:
+    """Start compiling (a first run) or loading :func:`periods` in another process, beside other work (the kernels'
+    warm-up, the planning): on 2 cores its compile then costs no wall time; :func:`wait_compiled` waits for it
+    before the runs that need it. Nothing where the compiled path is off or no process can be started."""
+    if not enabled():
+        return
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p)}
+    code = "from vgt7sim.sim.plant import Plant; from vgt7sim.sim import rollout; rollout.exercise(Plant())"
+    with contextlib.suppress(OSError):
+        _background.append(subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.DEVNULL,
+                                            stderr=subprocess.DEVNULL))
+
+
+def wait_compiled() -> None:
+    """Wait for :func:`compile_in_background` (a failed one is no matter: the runs compile it themselves)."""
+    while _background:
+        _background.pop().wait()
+
+
 def exercise(plant) -> None:
     """Compile (or load) :func:`periods` with the argument types of a run, stepping no period of ``plant``."""
     if not enabled():
@@ -281,8 +325,9 @@ def exercise(plant) -> None:
     out = (plan.copy(), plan.copy(), np.zeros((2, 3)), np.zeros(2), np.zeros(2), np.zeros((2, 15)), plan.copy(),
            np.zeros((2, 3)), np.zeros((0, 3)))
     hw = (*_placeholder_groups(), np.zeros((7, 4)), np.zeros((1, 7)), 0, 1.0, z7.copy(), np.zeros(1, dtype=np.bool_),
-          z7.copy(), z7.copy(), np.zeros((0, 7)), np.zeros(0, dtype=np.bool_), False)
-    law = (np.zeros((7, 7)), np.zeros((7, 7)), np.zeros(7), np.zeros((1, 14)), z7.copy())
+          z7.copy(), z7.copy(), np.zeros((0, 7)), np.zeros(0, dtype=np.bool_), False, False, z7.copy(), 0.0, 1.0,
+          z7.copy())
+    law = (np.zeros((7, 7)), np.zeros((7, 7)), np.zeros(7), np.zeros((1, 14)), z7.copy(), _drive_model(None))
     loop = SimpleNamespace(sensor=IdealSensor(), actuator=IdealActuator(), plant=plant, sensor_rng=None)
     rec = SimpleNamespace(series={}, hardware=False, limits=False)
     periods(fns, m_ptr, d_ptr, arrays, index, consts, desired, out, CFC, law, hw, _dob(None, CFC, {}),
@@ -296,14 +341,15 @@ def _observer(ctl, kind: int, series: dict, n: int) -> tuple:
     if kind != DOB_HW:
         packed = _placeholder_groups()
         fifo = np.zeros((1, 7))
-        return (*packed, np.zeros((7, 4)), fifo, 0, 1.0, np.zeros(7), started, np.zeros(7), np.zeros(7),
-                np.zeros((0, 7)), np.zeros(0, dtype=np.bool_), False), fifo, started
+        hw = (*packed, np.zeros((7, 4)), fifo, 0, 1.0, np.zeros(7), started, np.zeros(7), np.zeros(7),
+              np.zeros((0, 7)), np.zeros(0, dtype=np.bool_), False, False, np.zeros(7), 0.0, 1.0, np.zeros(7))
+        return hw, fifo, started
     delay = int(ctl.delay)
     fifo = np.zeros((delay + 1, 7))
     lo, hi = ctl.limits.interval(np.zeros(7))
     hw = (*ctl._compiled(), ctl._X, fifo, delay, float(ctl.period), np.zeros(7), started,
           np.array(lo, dtype=float), np.array(hi, dtype=float), series["disturbance"], series["saturated"],
-          ctl.opts["saturation"] == "clip")
+          ctl.opts["saturation"] == "clip", *_line(ctl.limits))
     return hw, fifo, started
 
 
@@ -317,6 +363,24 @@ def _dob(ctl, kind: int, series: dict) -> tuple:
             float(ctl._blend), float(ctl.period), series["disturbance"], series["f_tip_est"])
 
 
+def _line(limits) -> tuple:
+    """dob-hw's limits for the kernel: whether a motor line acts, its ``k``, ``V``, ``R`` and the force limits."""
+    limit = _writable(np.asarray(limits.force_limit, dtype=float))
+    if limits.force_constant is None:
+        return False, np.zeros(7), 0.0, 1.0, limit
+    return (True, _writable(np.asarray(limits.force_constant, dtype=float)), float(limits.voltage),
+            float(limits.resistance), limit)
+
+
+def _drive_model(model) -> tuple:
+    """The drive the controller's model believes, for the kernel: ``(believed, inertia, viscous, coulomb, v)``."""
+    drive = getattr(model, "drive", None)
+    if drive is None:
+        return False, np.zeros(7), np.zeros(7), np.zeros(7), float(COULOMB_VELOCITY)
+    return (True, *(_writable(np.asarray(getattr(drive, a), dtype=float)) for a in ("inertia", "viscous", "coulomb")),
+            float(COULOMB_VELOCITY))
+
+
 def _placeholder_groups() -> tuple:
     """Arrays of the types of dob-hw's packed groups (:func:`vgt7sim.control.hdob._packed`), for a CFC run."""
     m4 = np.zeros((7, 4, 4))
@@ -327,7 +391,8 @@ def _placeholder_groups() -> tuple:
 def _fresh_cache() -> None:
     """Drop :mod:`vgt7sim.sim.period_kernels`' numba cache when a kernel it calls has changed (numba checks a
     kernel's own file only): a fingerprint of the callees' sources is kept beside the cache."""
-    deps = [model_kernels.__file__, control_kernels.__file__, linalg.__file__, period_kernels.__file__]
+    deps = [model_kernels.__file__, control_kernels.__file__, linalg.__file__, mjstep.__file__,
+            stage_kernels.__file__, period_kernels.__file__]
     digest = hashlib.sha256(b"".join(open(p, "rb").read() for p in deps)).hexdigest()
     try:
         folder = periods._cache._cache_path
@@ -341,8 +406,9 @@ def _fresh_cache() -> None:
     except OSError:
         pass
     with contextlib.suppress(OSError):
-        for path in glob.glob(os.path.join(folder, "period_kernels.*.nb[ic]")):
-            os.remove(path)
+        for name in ("period_kernels", "stage_kernels"):
+            for path in glob.glob(os.path.join(folder, f"{name}.*.nb[ic]")):
+                os.remove(path)
         os.makedirs(folder, exist_ok=True)
         with open(stamp, "w") as fh:
             fh.write(digest)

@@ -21,6 +21,7 @@ from vgt7sim.output.run_dir import (
     write_run,
 )
 from vgt7sim.planning.planner import JointPlan
+from vgt7sim.sim import rollout
 from vgt7sim.sim.metrics import TRANSIENT, summarize, timing
 from vgt7sim.sim.plans import PlanCache
 from vgt7sim.sim.run import run
@@ -166,8 +167,7 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
     if twice:
         raise ParameterError(f"two runs would write the same directory {twice[0]!r}: each run of a job must differ "
                              "(controller, case, task, forces or hardware)")
-    out = Path(out)
-    plans = PlanCache()
+    out, plans = Path(out), PlanCache()
     jobs = []
     for i, spec in enumerate(specs):
         if spec not in plans:
@@ -184,6 +184,7 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         if on_run is not None:
             on_run(summ, d)
 
+    rollout.wait_compiled()  # the compiled period's kernel, where the warm-up compiles it beside the planning
     try:
         if workers == 1 or len(specs) == 1:
             for i, spec, plan in jobs:
