@@ -3,10 +3,10 @@
     python benchmarks/bits_across_kernels.py [--set main,profiles] [--duration S] [--envs ...] [--out FILE]
 
 Each environment is a fresh process with one of: an OpenBLAS kernel forced (``OPENBLAS_CORETYPE``: Haswell,
-Sandybridge, Prescott, and SkylakeX where this CPU has AVX-512), or numba compiling for a generic x86-64
+Sandybridge, Prescott, and SkylakeX where this CPU has AVX-512), numba compiling for a generic x86-64
 (``NUMBA_CPU_NAME=generic``: no AVX, no FMA), or numpy's loops of a CPU without AVX-512 (``numpy-avx2``:
-``NPY_DISABLE_CPU_FEATURES`` masking its x86-64-v4 and AVX-512 targets). Two more act as a CPU without AVX2 and FMA, where the promise stops
-(:data:`LIMITS`): numpy's SIMD dispatch masked down to its x86-64-v2 baseline (``NPY_DISABLE_CPU_FEATURES``: its own
+``NPY_DISABLE_CPU_FEATURES`` masking its x86-64-v4 and AVX-512 targets). Two more act as a CPU without AVX2 and
+FMA, where the promise stops (:data:`LIMITS`): numpy's SIMD dispatch masked down to its x86-64-v2 baseline (its own
 ``exp``, ``log``, ``tanh``... round otherwise) and glibc's libm without its FMA code (``GLIBC_TUNABLES``). The first
 environment is the reference. Sets: ``main`` (the main job's 28 runs, as ``vgt7sim run`` makes them) and
 ``profiles`` (Case 2 with forces and the drilling task, every shipped controller under every shipped hardware
