@@ -91,8 +91,12 @@ def drive_rows(trajectory, duration: float, repeats: int) -> list[dict]:
                             plan=trajectory)
                 best["python"] = min(best.get("python", float("inf")), float(r.timing["wall_s"]))
             b, c, p = best[(base, True)], best[(f"{base}-drive", True)], best[(f"{base}-drive", False)]
-            out.append({"what": f"{base}-drive / {base}: {ctl}", "ours": f"{c:.3f} s (sub-steps compiled)",
-                        "reference": f"{b:.3f} s (compiled period); Python sub-steps {p:.3f} s ({p / b:.2f}x); "
+            drive_spec = RunSpec(case=2, controller=ctl, forces=True, hardware=f"{base}-drive", duration=duration)
+            fast = rollout.eligible(ClosedLoop(drive_spec, trajectory)) is not None
+            out.append({"what": f"{base}-drive / {base}: {ctl}",
+                        "ours": f"{c:.3f} s ({'compiled period' if fast else 'sub-steps compiled'})",
+                        "reference": f"{b:.3f} s (compiled period); on the Python loop, sub-steps in Python "
+                                     f"{p:.3f} s ({p / b:.2f}x); "
                                      f"against {base} on the Python loop ({best['python']:.3f} s): "
                                      f"{c / best['python']:.2f}x", "ratio": c / b,
                         "shown": f"{c / b:.2f}x", "goal": "<= 1.3x", "met": "yes" if c / b <= 1.3 else "no"})
