@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from vgt7sim import libm
-from vgt7sim.errors import ParameterError
 
 RNG = np.random.default_rng(7)
 X = RNG.uniform(-1.0, 1.0, 2000)
@@ -39,9 +38,11 @@ def test_binary_broadcast_and_bits() -> None:
     assert libm.power(2.0, 3.0) == 8.0 and libm.arctan2(0.0, -1.0) == math.pi
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # numpy's own warnings for NaN and inf, as np.arccos gives
 def test_outside_the_domain_as_numpy() -> None:
     assert math.isnan(libm.arccos(1.5)) and math.isnan(libm.arcsin(-1.01))
     assert libm.log(0.0) == -math.inf and math.isnan(libm.log(-1.0)) and math.isnan(libm.log(math.nan))
     assert libm.exp(-1000.0) == 0.0 and libm.exp(1000.0) == math.inf
-    with pytest.raises(ParameterError, match="complex"):
+    with pytest.raises(TypeError):
         libm.exp(np.array([1j]))
+    assert math.isnan(float(libm.arccos(np.array([1.5]))[0])) and float(libm.log(np.array([0.0]))[0]) == -math.inf

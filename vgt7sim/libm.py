@@ -10,129 +10,109 @@ trajectory. The functions here call glibc's libm one element at a time from comp
 off, no vector library): glibc picks one code for every CPU with FMA, so the same bits on any of them (tested under
 numpy's masks by ``tests/test_bits.py``). Below AVX2 and FMA, glibc's own choice changes (docs/validation.md).
 
-Each takes and returns what numpy's does for real input (a float for a scalar, an array of the broadcast shape
-otherwise); complex input is refused (numpy's complex ``exp`` calls libm's ``sin`` and ``cos`` already).
+Each takes what numpy's does: a Python or numpy float goes through Python's ``math`` (the same C library), an array
+through a numpy ufunc compiled by ``numba.vectorize`` (numpy's shapes and broadcasting); complex input is refused
+(numpy's complex ``exp`` calls libm's ``sin`` and ``cos`` already). Outside a domain they answer as numpy's do (NaN,
+``-inf`` for ``log(0)``, ``inf`` on overflow).
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
-from numba import njit
-
-from vgt7sim.errors import ParameterError
 
 __all__ = ["arccos", "arcsin", "arctan2", "exp", "log", "power", "tanh"]
 
-_OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
+_UNARY = ["float64(float64)"]
+_BINARY = ["float64(float64, float64)"]
 
 
-@njit(**_OPTS)
-def _acos(x, out):  # pragma: no cover - compiled
-    for i in range(x.shape[0]):
-        v = x[i]
-        out[i] = math.acos(v) if -1.0 <= v <= 1.0 else np.nan  # numpy's NaN outside [-1, 1] (math raises)
+@numba.vectorize(_UNARY, cache=True)
+def _acos(x):  # pragma: no cover - compiled
+    return math.acos(x)
 
 
-@njit(**_OPTS)
-def _asin(x, out):  # pragma: no cover - compiled
-    for i in range(x.shape[0]):
-        v = x[i]
-        out[i] = math.asin(v) if -1.0 <= v <= 1.0 else np.nan
+@numba.vectorize(_UNARY, cache=True)
+def _asin(x):  # pragma: no cover - compiled
+    return math.asin(x)
 
 
-@njit(**_OPTS)
-def _atan2(y, x, out):  # pragma: no cover - compiled
-    for i in range(x.shape[0]):
-        out[i] = math.atan2(y[i], x[i])
+@numba.vectorize(_UNARY, cache=True)
+def _exp(x):  # pragma: no cover - compiled
+    return math.exp(x)
 
 
-@njit(**_OPTS)
-def _exp(x, out):  # pragma: no cover - compiled
-    for i in range(x.shape[0]):
-        out[i] = math.exp(x[i])
+@numba.vectorize(_UNARY, cache=True)
+def _log(x):  # pragma: no cover - compiled
+    return math.log(x)
 
 
-@njit(**_OPTS)
-def _log(x, out):  # pragma: no cover - compiled
-    for i in range(x.shape[0]):
-        v = x[i]
-        if v > 0.0:
-            out[i] = math.log(v)
-        elif v == 0.0:
-            out[i] = -np.inf
-        else:
-            out[i] = np.nan  # a negative number or NaN, as numpy
+@numba.vectorize(_UNARY, cache=True)
+def _tanh(x):  # pragma: no cover - compiled
+    return math.tanh(x)
 
 
-@njit(**_OPTS)
-def _tanh(x, out):  # pragma: no cover - compiled
-    for i in range(x.shape[0]):
-        out[i] = math.tanh(x[i])
+@numba.vectorize(_BINARY, cache=True)
+def _atan2(y, x):  # pragma: no cover - compiled
+    return math.atan2(y, x)
 
 
-@njit(**_OPTS)
-def _pow(x, p, out):  # pragma: no cover - compiled
-    for i in range(x.shape[0]):
-        out[i] = math.pow(x[i], p[i])
+@numba.vectorize(_BINARY, cache=True)
+def _pow(x, p):  # pragma: no cover - compiled
+    return math.pow(x, p)
 
 
-def _real(x) -> np.ndarray:
-    a = np.asarray(x)
-    if a.dtype.kind == "c":
-        raise ParameterError("vgt7sim.libm works on real numbers, got a complex array")
-    return a.astype(np.float64, copy=False)
+_SCALARS = (float, int, np.floating, np.integer)
 
 
-def _flat(a: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(a).reshape(-1)
-
-
-def _unary(kernel, x):
-    a = _real(x)
-    out = np.empty(a.size)
-    kernel(_flat(a), out)
-    return float(out[0]) if a.ndim == 0 else out.reshape(a.shape)
+def _scalar(fn, *args) -> float:
+    """Python's math function (the C library's), with numpy's answer where math raises: NaN outside the domain,
+    ``-inf`` for ``log(0)``, ``inf`` on overflow."""
+    try:
+        return fn(*args)
+    except ValueError:
+        return -math.inf if fn is math.log and args[0] == 0.0 else math.nan
+    except OverflowError:
+        return math.inf
 
 
 def arccos(x):
-    """``arccos`` [rad] (NaN outside [-1, 1], as numpy's)."""
-    return _unary(_acos, x)
+    """``arccos`` [rad] (NaN outside [-1, 1])."""
+    return _scalar(math.acos, float(x)) if isinstance(x, _SCALARS) else _acos(x)
 
 
 def arcsin(x):
     """``arcsin`` [rad] (NaN outside [-1, 1])."""
-    return _unary(_asin, x)
+    return _scalar(math.asin, float(x)) if isinstance(x, _SCALARS) else _asin(x)
 
 
 def exp(x):
     """``exp``."""
-    return _unary(_exp, x)
+    return _scalar(math.exp, float(x)) if isinstance(x, _SCALARS) else _exp(x)
 
 
 def log(x):
-    """The natural logarithm (``-inf`` at 0, NaN below, as numpy's)."""
-    return _unary(_log, x)
+    """The natural logarithm (``-inf`` at 0, NaN below)."""
+    return _scalar(math.log, float(x)) if isinstance(x, _SCALARS) else _log(x)
 
 
 def tanh(x):
     """``tanh``."""
-    return _unary(_tanh, x)
+    return _scalar(math.tanh, float(x)) if isinstance(x, _SCALARS) else _tanh(x)
 
 
 def arctan2(y, x):
     """``arctan2(y, x)`` [rad], broadcast as numpy's."""
-    b, a = (np.array(v, order="C") for v in np.broadcast_arrays(_real(y), _real(x)))  # copies: writable, contiguous
-    out = np.empty(a.size)
-    _atan2(_flat(b), _flat(a), out)
-    return float(out[0]) if a.ndim == 0 else out.reshape(a.shape)
+    if isinstance(y, _SCALARS) and isinstance(x, _SCALARS):
+        return _scalar(math.atan2, float(y), float(x))
+    return _atan2(y, x)
 
 
 def power(x, p):
-    """``x ** p`` elementwise, broadcast as numpy's (numpy's array ``**`` beyond a square, a square root or a
-    reciprocal is its dispatched ``power``; a Python float's ``**`` is libm's already)."""
-    b, a = (np.array(v, order="C") for v in np.broadcast_arrays(_real(x), _real(p)))
-    out = np.empty(b.size)
-    _pow(_flat(b), _flat(a), out)
-    return float(out[0]) if b.ndim == 0 else out.reshape(b.shape)
+    """``x ** p``, broadcast as numpy's (numpy's array ``**`` beyond a square, a square root or a reciprocal is its
+    dispatched ``power``; a Python float's ``**`` is libm's already)."""
+    if isinstance(x, _SCALARS) and isinstance(p, _SCALARS):
+        return _scalar(math.pow, float(x), float(p))
+    return _pow(x, p)
