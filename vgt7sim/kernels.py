@@ -78,9 +78,10 @@ def warm_up(*, notify: Callable[[str], None] | None = None, delay_s: float = 0.5
     if timer is not None:
         timer.daemon = True
         timer.start()
-    if background:
-        from vgt7sim.sim import rollout
+    from vgt7sim.sim import rollout
 
+    background = background and not rollout.cached()  # a cached kernel loads here in a fraction of a second
+    if background:
         rollout.compile_in_background()
     try:
         _exercise(period=not background)

@@ -294,11 +294,19 @@ def _plant_arguments(plant) -> tuple:
 _background: list = []
 
 
+def cached() -> bool:
+    """Whether numba's cache holds :func:`periods` (checked against its callees' sources at import)."""
+    try:
+        return os.path.exists(periods._cache._cache_file._index_path)
+    except AttributeError:  # another numba
+        return False
+
+
 def compile_in_background() -> None:
-    """Start compiling (a first run) or loading :func:`periods` in another process, beside other work (the kernels'
-    warm-up, the planning): on 2 cores its compile then costs no wall time; :func:`wait_compiled` waits for it
-    before the runs that need it. Nothing where the compiled path is off or no process can be started."""
-    if not enabled():
+    """Start compiling :func:`periods` in another process, beside other work (the kernels' warm-up, the planning):
+    on 2 cores its compile then costs no wall time; :func:`wait_compiled` waits for it before the runs that need it.
+    Nothing where the compiled path is off, the kernel is cached already or no process can be started."""
+    if not enabled() or cached():
         return
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p)}
