@@ -189,3 +189,25 @@ def test_dob_hw_on_its_motors_line_stays_bit_for_bit() -> None:
     a, b = _both(spec)
     _assert_same_bits(a, b)
     assert a.series["saturated"].mean() > 0.02 and a.series["at_limit"][:-1].any(axis=1).mean() > 0.02
+
+
+def test_a_cached_kernel_is_not_compiled_again_in_another_process(monkeypatch) -> None:
+    from vgt7sim.sim.plant import Plant
+
+    rollout.exercise(Plant())  # compiled or loaded here: numba's cache holds it now
+    assert rollout.cached()
+    started: list = []
+    monkeypatch.setattr(rollout.subprocess, "Popen", lambda *a, **k: started.append(a))
+    rollout.compile_in_background()
+    assert started == [] and rollout._background == []
+    monkeypatch.setattr(rollout, "cached", lambda: False)  # a first run: one process, waited for
+    monkeypatch.setattr(rollout.subprocess, "Popen", lambda *a, **k: started.append(a) or _Done())
+    rollout.compile_in_background()
+    assert len(started) == 1 and "rollout.exercise" in started[0][0][-1]
+    rollout.wait_compiled()
+    assert rollout._background == []
+
+
+class _Done:
+    def wait(self) -> int:
+        return 0
