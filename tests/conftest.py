@@ -97,3 +97,11 @@ def loud_commands(hardware, periods: int = 60, seed: int = 2) -> tuple[np.ndarra
         commands.append(step.action.force)
         applied.append(step.applied)
     return np.array(commands), np.array(applied), spec.settings.substeps
+
+
+def assert_same_bits(a, b) -> None:
+    """Two runs record the same series, every one equal bit for bit (NaN where NaN)."""
+    assert sorted(a.series) == sorted(b.series)
+    differ = [k for k in a.series if not np.array_equal(np.asarray(a.series[k]), np.asarray(b.series[k]),
+                                                           equal_nan=True)]
+    assert not differ, differ

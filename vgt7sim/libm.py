@@ -78,41 +78,29 @@ def _scalar(fn, *args) -> float:
         return math.inf
 
 
-def arccos(x):
-    """``arccos`` [rad] (NaN outside [-1, 1])."""
-    return _scalar(math.acos, float(x)) if isinstance(x, _SCALARS) else _acos(x)
+def _unary(ufunc, fn, name: str, doc: str):
+    def f(x):
+        return _scalar(fn, float(x)) if isinstance(x, _SCALARS) else ufunc(x)
+
+    f.__name__ = f.__qualname__ = name
+    f.__doc__ = doc
+    return f
 
 
-def arcsin(x):
-    """``arcsin`` [rad] (NaN outside [-1, 1])."""
-    return _scalar(math.asin, float(x)) if isinstance(x, _SCALARS) else _asin(x)
+def _binary(ufunc, fn, name: str, doc: str):
+    def f(x, y):
+        return _scalar(fn, float(x), float(y)) if isinstance(x, _SCALARS) and isinstance(y, _SCALARS) else ufunc(x, y)
+
+    f.__name__ = f.__qualname__ = name
+    f.__doc__ = doc
+    return f
 
 
-def exp(x):
-    """``exp``."""
-    return _scalar(math.exp, float(x)) if isinstance(x, _SCALARS) else _exp(x)
-
-
-def log(x):
-    """The natural logarithm (``-inf`` at 0, NaN below)."""
-    return _scalar(math.log, float(x)) if isinstance(x, _SCALARS) else _log(x)
-
-
-def tanh(x):
-    """``tanh``."""
-    return _scalar(math.tanh, float(x)) if isinstance(x, _SCALARS) else _tanh(x)
-
-
-def arctan2(y, x):
-    """``arctan2(y, x)`` [rad], broadcast as numpy's."""
-    if isinstance(y, _SCALARS) and isinstance(x, _SCALARS):
-        return _scalar(math.atan2, float(y), float(x))
-    return _atan2(y, x)
-
-
-def power(x, p):
-    """``x ** p``, broadcast as numpy's (numpy's array ``**`` beyond a square, a square root or a reciprocal is its
-    dispatched ``power``; a Python float's ``**`` is libm's already)."""
-    if isinstance(x, _SCALARS) and isinstance(p, _SCALARS):
-        return _scalar(math.pow, float(x), float(p))
-    return _pow(x, p)
+arccos = _unary(_acos, math.acos, "arccos", "``arccos`` [rad] (NaN outside [-1, 1]).")
+arcsin = _unary(_asin, math.asin, "arcsin", "``arcsin`` [rad] (NaN outside [-1, 1]).")
+exp = _unary(_exp, math.exp, "exp", "``exp``.")
+log = _unary(_log, math.log, "log", "The natural logarithm (``-inf`` at 0, NaN below).")
+tanh = _unary(_tanh, math.tanh, "tanh", "``tanh``.")
+arctan2 = _binary(_atan2, math.atan2, "arctan2", "``arctan2(y, x)`` [rad], broadcast as numpy's.")
+power = _binary(_pow, math.pow, "power", "``x ** p``, broadcast as numpy's (numpy's array ``**`` beyond a square, a "
+                "square root or a reciprocal is its dispatched ``power``; a Python float's ``**`` is libm's already).")

@@ -8,6 +8,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import assert_same_bits
 
 from vgt7sim import RunSpec, run
 from vgt7sim.hardware import load_hardware
@@ -25,17 +26,10 @@ def _both(spec: RunSpec):
     return compiled, reference
 
 
-def _assert_same_bits(a, b) -> None:
-    assert sorted(a.series) == sorted(b.series)
-    differ = [k for k in a.series if not np.array_equal(np.asarray(a.series[k]), np.asarray(b.series[k]),
-                                                           equal_nan=True)]
-    assert not differ, differ
-
-
 @pytest.mark.parametrize(("hardware", "controller"), [("industrial-drive", "cfc"), ("budget-drive", "dob-hw")])
 def test_every_series_is_the_python_loops_bit_for_bit(hardware, controller) -> None:
     a, b = _both(RunSpec(case=2, controller=controller, forces=True, hardware=hardware, duration=0.4))
-    _assert_same_bits(a, b)
+    assert_same_bits(a, b)
     assert np.abs(a.series["force"]).max() > 1.0  # the drives carried the run
 
 
@@ -50,7 +44,7 @@ def test_a_compliant_screw_and_a_binding_line_stay_bit_for_bit() -> None:
     drive = Drive(reflected_inertia=[2.0] * 6 + [0.0], screw_stiffness=[2.0e6] * 6 + [0.0])
     spec = RunSpec(case=2, controller="cfc", forces=True, hardware=hw.with_part(None, drive), duration=0.05)
     a, b = _both(spec)
-    _assert_same_bits(a, b)
+    assert_same_bits(a, b)
     assert a.series["at_limit"][:-1].any(axis=1).mean() > 0.5  # the line bound
 
 

@@ -9,6 +9,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import assert_same_bits
 
 from vgt7sim import Params, PlantSettings, RunSpec, run
 from vgt7sim.control import hdob
@@ -30,13 +31,6 @@ def _both(spec: RunSpec, plan=None):
     with rollout.compiled(False):
         reference = run(spec, plan=plan)
     return compiled, reference
-
-
-def _assert_same_bits(a, b) -> None:
-    assert sorted(a.series) == sorted(b.series)
-    differ = [k for k in a.series if not np.array_equal(np.asarray(a.series[k]), np.asarray(b.series[k]),
-                                                           equal_nan=True)]
-    assert not differ, differ
 
 
 @pytest.mark.parametrize("controller", ["cfc", "dob", "dob-hw"])
@@ -68,7 +62,7 @@ def _assert_compiled_is_the_loop(spec: RunSpec, forces: bool) -> None:
     loop = ClosedLoop(spec, plan_run(spec))
     assert rollout.eligible(loop) is not None  # the compiled path is what runs
     a, b = _both(spec)
-    _assert_same_bits(a, b)
+    assert_same_bits(a, b)
     if forces:
         assert np.abs(a.series["f_ext"]).max() > 15.0  # the cutting force acted
     assert a.series["err"].max() > 1e-7
@@ -146,7 +140,7 @@ def test_a_saturated_dob_hw_command_stays_bit_for_bit(monkeypatch, saturation) -
                    controller_options={"saturation": saturation})
     a, b = _both(spec)
     assert 0.05 < a.series["saturated"].mean() < 0.95
-    _assert_same_bits(a, b)
+    assert_same_bits(a, b)
 
 
 def test_a_runaway_is_named_by_the_loops_own_check() -> None:
@@ -187,7 +181,7 @@ def test_dob_hw_on_its_motors_line_stays_bit_for_bit() -> None:
     hw = dataclasses.replace(hw, name="weak", actuator=dataclasses.replace(hw.actuator, parts=parts))
     spec = RunSpec(case=2, controller="dob-hw", forces=True, hardware=hw, duration=0.3)
     a, b = _both(spec)
-    _assert_same_bits(a, b)
+    assert_same_bits(a, b)
     assert a.series["saturated"].mean() > 0.02 and a.series["at_limit"][:-1].any(axis=1).mean() > 0.02
 
 

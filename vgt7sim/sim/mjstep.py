@@ -83,14 +83,19 @@ def enabled() -> bool:
 
 
 @contextlib.contextmanager
-def compiled(on: bool) -> Iterator[None]:
-    """Within the block, the plant takes the compiled path (True, the default) or the Python reference (False)."""
-    before = _enabled[0]
-    _enabled[0] = bool(on)
+def switched(flag: list, on: bool) -> Iterator[None]:
+    """Within the block, the one-element ``flag`` of a compiled path holds ``on`` (put back after it)."""
+    before = flag[0]
+    flag[0] = bool(on)
     try:
         yield
     finally:
-        _enabled[0] = before
+        flag[0] = before
+
+
+def compiled(on: bool):
+    """Within the block, the plant takes the compiled path (True, the default) or the Python reference (False)."""
+    return switched(_enabled, on)
 
 
 def plant_substeps(plant, command: np.ndarray, motor: tuple, total: np.ndarray, limited: np.ndarray) -> None:

@@ -30,7 +30,7 @@ import os
 import subprocess
 import sys
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from types import SimpleNamespace
 
 import numpy as np
@@ -61,15 +61,9 @@ def enabled() -> bool:
     return _enabled[0] and mjstep.enabled() and mjstep.MJ_OBJECTVELOCITY is not None
 
 
-@contextlib.contextmanager
-def compiled(on: bool) -> Iterator[None]:
+def compiled(on: bool):
     """Within the block, runs take the compiled period (True, the default) or the Python loop (False)."""
-    before = _enabled[0]
-    _enabled[0] = bool(on)
-    try:
-        yield
-    finally:
-        _enabled[0] = before
+    return mjstep.switched(_enabled, on)
 
 
 def _writable(a: np.ndarray) -> np.ndarray:
