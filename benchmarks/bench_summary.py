@@ -104,21 +104,26 @@ def drive_rows(trajectory, duration: float, repeats: int) -> list[dict]:
 
 
 def gym_rows(steps: int) -> list[dict]:
+    """One environment and TrackVecEnv of 8 on 2 threads against MuJoCo alone replaying their periods
+    (``bench_gym.replayed``: interleaved rounds, medians; the replay bit for bit where the environments ended)."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import bench_gym as bg
-    import gymnasium as gym
 
-    single = bg.rate(gym.make(bg.ID).unwrapped, 1, steps)
-    one, batched = bg.mujoco_part(steps, 8, 2)
-    envs = gym.make_vec(bg.ID, num_envs=8, vectorization_mode="sync")
-    vec = bg.rate(envs, 8, max(steps // 8, 200))
-    envs.close()
-    return [{"what": "one environment against MuJoCo alone (its sub-steps on one MjData)",
-             "ours": f"{single:,.0f} steps/s", "reference": f"{one:,.0f} steps/s", "ratio": single / one,
-             "shown": f"{single / one:.2f}x", "goal": ">= 0.6x", "met": "yes" if single / one >= 0.6 else "no"},
-            {"what": "8 environments (Gymnasium's sync vector) against MuJoCo alone (mujoco.batch, 8, 2 threads)",
-             "ours": f"{vec:,.0f} steps/s", "reference": f"{batched:,.0f} steps/s", "ratio": vec / batched,
-             "shown": f"{vec / batched:.2f}x", "goal": ">= 0.7x", "met": "yes" if vec / batched >= 0.7 else "no"}]
+    out = []
+    for n, threads, goal in ((1, 1, 0.6), (8, 2, 0.7)):
+        r = bg.replayed(n, steps, threads)
+        ok = r["rollout_same"] and r["batch_same"]
+        worst = min(r["rollout_ratio"], r["batch_ratio"])
+        what = "one environment" if n == 1 else f"{n} environments (TrackVecEnv, {threads} threads)"
+        out.append({"what": f"{what} against MuJoCo alone replaying the same periods on {threads} "
+                            f"thread{'s' if threads > 1 else ''} (median of {r['rounds']} rounds)",
+                    "ours": f"{r['ours']:,.0f} periods/s",
+                    "reference": f"mujoco.rollout {r['rollout']:,.0f} ({r['rollout_ratio']:.2f}x), mujoco.batch "
+                                 f"{r['batch']:,.0f} ({r['batch_ratio']:.2f}x)"
+                                 + ("" if ok else "; a replay NOT bit for bit"),
+                    "ratio": worst, "shown": f"{worst:.2f}x (the lower)", "goal": f">= {goal}x",
+                    "met": "yes" if worst >= goal and ok else "no"})
+    return out
 
 
 def ga_row(trajectory) -> dict:
@@ -139,7 +144,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=2.0, help="simulated seconds of each loop run")
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--gym-steps", type=int, default=2000)
+    ap.add_argument("--gym-steps", type=int, default=1000, help="periods of each plant in the environments' replays")
     ap.add_argument("--write-docs", action="store_true", help="put the table in docs/performance.md")
     ap.add_argument("--json", default="results/bench_summary.json")
     args = ap.parse_args()

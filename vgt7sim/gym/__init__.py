@@ -6,9 +6,10 @@ Importing this package registers the environments with Gymnasium::
     import vgt7sim.gym  # noqa: F401 - registers the ids
 
     env = gym.make("vgt7sim/TrackResidual-v0")            # a residual on dob-hw, Case 2 with forces, industrial
-    envs = gym.make_vec("vgt7sim/TrackResidual-v0", num_envs=4, vectorization_mode="sync")
+    envs = gym.make_vec("vgt7sim/TrackResidual-v0", num_envs=8, threads=2)  # TrackVecEnv: one compiled call a step
 
-Every id takes :class:`TrackEnv`'s arguments as keywords (``gym.make(id, hardware="budget", mismatch=...)``).
+Every id takes :class:`TrackEnv`'s arguments as keywords (``gym.make(id, hardware="budget", mismatch=...)``);
+``make_vec`` builds :class:`TrackVecEnv` (``vectorization_mode="sync"`` still gives Gymnasium's own).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ except ImportError as exc:  # pragma: no cover - the message is the point
     raise ImportError("vgt7sim.gym needs gymnasium >= 1.0: pip install 'vgt7sim[gym]'") from exc
 
 from vgt7sim.gym.env import LAYOUT, OBSERVATION_SIZE, UNLIMITED_BOUND, TrackEnv
+from vgt7sim.gym.vector import TrackVecEnv
 from vgt7sim.tasks.registry import MAIN_JOB_TASKS
 
 #: The registered ids and their keywords (each a :class:`TrackEnv`).
@@ -42,6 +44,7 @@ ENVIRONMENTS.update({f"vgt7sim/{_task.title().replace('-', '').replace('_', '')}
 
 for _id, _kwargs in ENVIRONMENTS.items():
     if _id not in gymnasium.registry:
-        gymnasium.register(id=_id, entry_point="vgt7sim.gym.env:TrackEnv", kwargs=_kwargs)
+        gymnasium.register(id=_id, entry_point="vgt7sim.gym.env:TrackEnv",
+                           vector_entry_point="vgt7sim.gym.vector:TrackVecEnv", kwargs=_kwargs)
 
-__all__ = ["ENVIRONMENTS", "LAYOUT", "OBSERVATION_SIZE", "UNLIMITED_BOUND", "TrackEnv"]
+__all__ = ["ENVIRONMENTS", "LAYOUT", "OBSERVATION_SIZE", "UNLIMITED_BOUND", "TrackEnv", "TrackVecEnv"]

@@ -30,6 +30,7 @@ from vgt7sim.control.base import Action, Observation
 from vgt7sim.errors import DivergenceError, HardwareError, ParameterError, StudyFileError, UnknownNameError, check_seed
 from vgt7sim.output.render import RenderSettings
 from vgt7sim.params import Params, legs_and_twist
+from vgt7sim.sim import envstep
 from vgt7sim.sim.loop import ClosedLoop
 from vgt7sim.sim.plans import PlanCache
 from vgt7sim.sim.spec import RunSpec
@@ -166,6 +167,9 @@ class TrackEnv(gymnasium.Env):
         self._sampler: np.random.Generator | None = None
         self._scene = None
         self._done = True
+        self._episode_c: envstep.Episode | None = None  # the episode stepped compiled (None: the Python loop)
+        self._batch = envstep.Batch(1)
+        self._row = np.zeros((1, OBSERVATION_SIZE))
 
     # ------------------------------------------------------------------ spaces
     @staticmethod
@@ -220,9 +224,40 @@ class TrackEnv(gymnasium.Env):
                                                                                           + 1e-9)) + 1)
         self._levels, self._done, self._trace = levels, False, [self._loop.plant.tip]
         error = self._error()
-        return self._observe(), self._info(error, None, None)
+        episode = envstep.Episode.create(self._loop, self._n, envstep.RESIDUAL if self.residual else envstep.GIVEN)
+        self._episode_c = episode
+        self._batch.put(0, episode)
+        if episode is not None and not episode.first(self._row[0]):
+            self._to_python()
+        obs = self._observe() if episode is None else self._clip(self._row[0])
+        return obs, self._info(error, None, None)
+
+    def _to_python(self) -> None:
+        """The episode's rest on the Python loop (its objects brought up to date; the trace from the series)."""
+        episode = self._episode_c
+        if episode is None:
+            return
+        episode.sync()
+        self._trace = list(episode.series[2][: episode.k + 1])
+        self._episode_c = None
+        self._batch.put(0, None)
 
     def step(self, action):
+        a = self._action(action)
+        if self._episode_c is not None:
+            why = self._batch.step(a[None, :], self._row)
+            return self._compiled_result(int(why[0]), a, self._row[0])
+        loop = self._loop
+        ctl = self._policy(a)
+        try:
+            step = loop.advance(ctl)
+            obs = self._observe()
+        except (DivergenceError, HardwareError) as exc:  # a runaway, or a sensor that reads what cannot be
+            return self._failed(exc, ctl)
+        return self._result(obs, step, ctl, self._error(), a)
+
+    def _action(self, action) -> np.ndarray:
+        """The action checked: 7 finite forces (an episode under way)."""
         if self._loop is None or self._done:
             raise ParameterError("the episode has ended (terminated or truncated) or not begun: call reset()")
         try:
@@ -232,30 +267,71 @@ class TrackEnv(gymnasium.Env):
         if a.shape != (7,) or not np.isfinite(a).all():
             raise ParameterError(f"action must be 7 finite forces [N, N m] (the action space {self.action_space}), "
                                  f"got {action!r}")
-        outside = bool((np.abs(a) > self.bound).any())  # passed on as given: the hardware's limits hold it, as in a run
+        return a
+
+    def _policy(self, a: np.ndarray):
+        return _Given(a) if self.residual is None else _Residual(self._loop.controller, a)
+
+    def _failed(self, exc: Exception, ctl):
+        """A divergence ends the episode at what the runaway bound costs to the path's end."""
         loop = self._loop
-        ctl = _Given(a) if self.residual is None else _Residual(loop.controller, a)
-        try:
-            step = loop.advance(ctl)
-            obs = self._observe()
-        except (DivergenceError, HardwareError) as exc:  # a runaway, or a sensor that reads what cannot be
-            self._done = True
-            left = self._n - 1 - loop.k
-            cost = (left + 1) * loop.spec.settings.runaway_tip_error / self.error_scale
-            info = self._info(math.nan, None, ctl)
-            info["failure"] = str(exc)
-            return self._last_obs.copy(), -cost, True, False, info
-        error = self._error()
-        command = np.asarray(step.action.force, float) / self.bound
+        self._done = True
+        left = self._n - 1 - loop.k
+        cost = (left + 1) * loop.spec.settings.runaway_tip_error / self.error_scale
+        info = self._info(math.nan, None, ctl)
+        info["failure"] = str(exc)
+        return self._last_obs.copy(), -cost, True, False, info
+
+    def _compiled_result(self, why: int, a: np.ndarray, row: np.ndarray):
+        """What :meth:`step` returns after the compiled period (``why``, :func:`vgt7sim.sim.envstep.steps`'
+        code; ``row`` its observation): a period it handed back is the Python loop's (its error ends the episode,
+        as there), an observation it could not make moves the episode to the Python loop."""
+        episode, loop = self._episode_c, self._loop
+        step = ctl = None
+        if why != envstep.END:
+            ctl = self._policy(a)
+            try:
+                step = episode.handback(why, ctl)
+                python = step is None or not envstep.observe(episode.item, episode.k, row)
+                if python:  # the Python loop measures, and steps the episode's rest
+                    self._to_python()
+                    obs = self._observe()
+            except (DivergenceError, HardwareError) as exc:
+                self._to_python()
+                return self._failed(exc, ctl)
+            if not python:
+                obs = self._clip(row)
+        else:
+            obs = self._clip(row)
+        k = episode.k
+        s_q, s_qd, s_tip, s_err, s_cmd, s_force = episode.series
+        error = float(s_err[k])
+        if step is None:
+            command, applied, base = s_cmd[k - 1].copy(), s_force[k - 1].copy(), episode.base
+        else:
+            command, applied = np.asarray(step.action.force, float), np.asarray(step.applied, float)
+            base = ctl.base_force if isinstance(ctl, _Residual) else None
+        info = {"t": loop.plant.time, "error": error, "q": s_q[k].copy(), "qd": s_qd[k].copy(), "tip": s_tip[k].copy(),
+                "r_des": loop.plan.r[k].copy(), "levels": dict(self._levels), "seed": loop.spec.seed,
+                "episode_index": self._episode, "force_command": command, "force_applied": applied}
+        if self.residual is not None:
+            info["force_base"] = base.copy()
+        return self._reward(obs, command, error, k, info, a)
+
+    def _result(self, obs: np.ndarray, step, ctl, error: float, a: np.ndarray):
+        info = self._info(error, step, ctl)
+        if self.render_mode is not None:
+            self._trace.append(self._loop.plant.tip)
+        return self._reward(obs, np.asarray(step.action.force, float), error, self._loop.k, info, a)
+
+    def _reward(self, obs, force: np.ndarray, error: float, k: int, info: dict, a):
+        command = force / self.bound
         reward = -error / self.error_scale
         if self.force_weight:
             reward -= self.force_weight * la.dot(command, command) / 7.0
-        truncated = loop.k >= self._n - 1
+        truncated = k >= self._n - 1
         self._done = truncated
-        if self.render_mode is not None:
-            self._trace.append(loop.plant.tip)
-        info = self._info(error, step, ctl)
-        info["outside_action_space"] = outside
+        info["outside_action_space"] = bool((np.abs(a) > self.bound).any())  # passed on: the hardware's limits hold it
         return obs, reward, False, truncated, info
 
     def _error(self) -> float:
@@ -265,7 +341,9 @@ class TrackEnv(gymnasium.Env):
 
     def _observe(self) -> np.ndarray:
         o = self._loop.observation()
-        vec = np.concatenate([[o.t], o.q, o.qd, o.q_des, o.qd_des, o.qdd_des, o.r_des])
+        return self._clip(np.concatenate([[o.t], o.q, o.qd, o.q_des, o.qd_des, o.qdd_des, o.r_des]))
+
+    def _clip(self, vec: np.ndarray) -> np.ndarray:
         box = self.observation_space
         self._last_obs = np.minimum(np.maximum(vec, box.low), box.high)  # a run stops well inside (the docstring)
         return self._last_obs.copy()
@@ -301,7 +379,9 @@ class TrackEnv(gymnasium.Env):
         scene.set_state(self._loop.plant.qpos)
         r = self._loop.plan.r
         path = r[:: max(1, len(r) // 400)]
-        trace = np.asarray(self._trace[:: max(1, len(self._trace) // 400)] + [self._trace[-1]])
+        ep = self._episode_c
+        tips = self._trace if ep is None else list(ep.series[2][: ep.k + 1])
+        trace = np.asarray(tips[:: max(1, len(tips) // 400)] + [tips[-1]])
         return scene.frame(path=path, trace=trace)
 
     def close(self) -> None:
@@ -312,8 +392,15 @@ class TrackEnv(gymnasium.Env):
     # ------------------------------------------------------------------ state
     @property
     def loop(self) -> ClosedLoop | None:
-        """The episode's closed loop (None before the first reset)."""
+        """The episode's closed loop (None before the first reset), up to date: an episode stepped compiled goes
+        on through the Python loop from here, so that what is done to the loop holds."""
+        self._to_python()
         return self._loop
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the episode steps compiled (:mod:`vgt7sim.sim.envstep`; else the Python loop)."""
+        return self._episode_c is not None
 
 
 def _levels(levels: object) -> dict[str, float]:

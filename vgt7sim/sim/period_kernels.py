@@ -19,6 +19,8 @@ from vgt7sim.sim import stage_kernels
 
 #: the controllers the kernel computes: CFC, dob-hw, dob
 CFC, DOB_HW, DOB = 0, 1, 2
+#: what a policy does to the controller's force (an environment's action): nothing, adds to it, replaces it
+NO_POLICY, RESIDUAL, GIVEN = 0, 1, 2
 #: why :func:`periods` returned: the last period asked for done, a period handed back before it changed anything,
 #: a check failed after a period's step (the loop's checks name it), a drive motor's force not finite in a sub-step
 END, BAIL, CHECK, MOTOR = 0, 1, 2, 3
@@ -27,9 +29,11 @@ _MJOBJ_SITE = 6
 
 @numba.njit(cache=True)
 def periods(fns, m_ptr, d_ptr, arrays, index, consts, desired, out, kind, law, hw, dob, sensor, drive, forces, f0,
-            v_min, draws, k0, k1):  # pragma: no cover - compiled
+            v_min, draws, policy, k0, k1):  # pragma: no cover - compiled
     """Periods ``k0 .. k1 - 1`` of a run (module docstring), the loop's operations in its order. Returns
-    ``(k, why)``: the first period not done and :data:`END`, :data:`BAIL`, :data:`CHECK` or :data:`MOTOR`."""
+    ``(k, why)``: the first period not done and :data:`END`, :data:`BAIL`, :data:`CHECK` or :data:`MOTOR`.
+    ``policy = (mode, action, base)``: :data:`NO_POLICY`; :data:`RESIDUAL`, the action (7,) added to the
+    controller's force (kept in ``base``); :data:`GIVEN`, the action is the force (an environment's step)."""
     step, kinematics, com_pos, com_vel, object_velocity = fns
     qpos, qvel, site_xpos, xipos, xfrc, ctrl, site_xmat, warn, warn_seen = arrays
     act_q, act_v, qadr, eq_a, eq_b = index
@@ -50,7 +54,12 @@ def periods(fns, m_ptr, d_ptr, arrays, index, consts, desired, out, kind, law, h
             return k, BAIL
         for i in range(7):
             q[i] = raw[i] - zero[i] if has_zero else raw[i]
-        status, force = _law(kind, k, q, qd, pq[k], pqd[k], pqdd[k], law, hw, dob)
+        if policy[0] == GIVEN:
+            status, force = 0, policy[1].copy()
+        else:
+            status, force = _law(kind, k, q, qd, pq[k], pqd[k], pqdd[k], law, hw, dob)
+            if policy[0] == RESIDUAL and status == 0:
+                _add_residual(force, policy[1], policy[2])
         if status != 0 or not np.isfinite(force).all():
             return k, BAIL
         stage_kernels.commit_measurement(tnow[0], sensor, raw, qd)
@@ -98,6 +107,14 @@ def _law(kind, k, q, qd, q_d, qd_d, qdd_d, law, hw, dob):  # pragma: no cover - 
     if status == 0 and md[0]:
         _with_drive(force, qdd_ref, qd, md)
     return status, force
+
+
+@numba.njit(cache=True)
+def _add_residual(force, action, base):  # pragma: no cover - compiled
+    """The policy's residual on the controller's force (``base + action``, as numpy adds), the base kept."""
+    for i in range(7):
+        base[i] = force[i]
+        force[i] = force[i] + action[i]
 
 
 @numba.njit(cache=True)

@@ -46,7 +46,7 @@ from vgt7sim.hardware.sensors import Encoders, IdealSensor
 from vgt7sim.model import kernels as model_kernels
 from vgt7sim.model.dynamics import COULOMB_VELOCITY, DriveModel
 from vgt7sim.sim import mjstep, period_kernels, stage_kernels
-from vgt7sim.sim.period_kernels import BAIL, CFC, CHECK, DOB, DOB_HW, END, MOTOR, periods
+from vgt7sim.sim.period_kernels import BAIL, CFC, CHECK, DOB, DOB_HW, END, MOTOR, NO_POLICY, periods
 from vgt7sim.sim.plant import MAX_CTRL
 
 __all__ = ["BAIL", "CHECK", "END", "compiled", "eligible", "enabled", "exercise", "run_periods"]
@@ -194,8 +194,9 @@ class _Arguments:
     """:func:`periods`' arguments for one run, built from the loop's objects (:meth:`load` again after a period of
     the loop's own), and the loop's objects brought up to date from them (:meth:`store`)."""
 
-    def __init__(self, loop, rec, n: int, kind: int) -> None:
+    def __init__(self, loop, rec, n: int, kind: int, mode: int = NO_POLICY) -> None:
         self.loop, self.rec, self.kind = loop, rec, kind
+        self.policy = (mode, np.zeros(7), np.zeros(7))
         plant, ctl, s = loop.plant, loop.controller, rec.series
         self.force_saved = loop.force_rng.bit_generator.state
         self.f0, self.eta, self.v_min = loop.force_model.compiled_form() if loop.forces_on else (0.0, 0.0, 0.0)
@@ -219,7 +220,13 @@ class _Arguments:
     def call(self, k0: int, k1: int) -> tuple[int, int]:
         return periods(self.fns, self.m_ptr, self.d_ptr, self.arrays, self.index, self.consts, self.desired,
                        self.out, self.kind, self.law, self.hw, self.dob, self.sensor, self.drive, self.loop.forces_on,
-                       self.f0, self.v_min, self.draws, k0, k1)
+                       self.f0, self.v_min, self.draws, self.policy, k0, k1)
+
+    def item(self) -> tuple:
+        """:func:`periods`' arguments but the periods, as one tuple (an environment's batch holds them)."""
+        return (self.fns, self.m_ptr, self.d_ptr, self.arrays, self.index, self.consts, self.desired, self.out,
+                self.kind, self.law, self.hw, self.dob, self.sensor, self.drive, self.loop.forces_on, self.f0,
+                self.v_min, self.draws, self.policy)
 
     def store(self, k: int) -> None:
         """The loop at sample ``k``: its random sources drawn from as far as ``k`` periods draw, its sensor's,
@@ -333,7 +340,8 @@ def exercise(plant) -> None:
     loop = SimpleNamespace(sensor=IdealSensor(), actuator=IdealActuator(), plant=plant, sensor_rng=None)
     rec = SimpleNamespace(series={}, hardware=False, limits=False)
     periods(fns, m_ptr, d_ptr, arrays, index, consts, desired, out, CFC, law, hw, _dob(None, CFC, {}),
-            _sensor_arguments(loop, rec, 2), _drive_arguments(loop, rec, 2), False, 0.0, 0.0, np.zeros((0, 3)), 0, 0)
+            _sensor_arguments(loop, rec, 2), _drive_arguments(loop, rec, 2), False, 0.0, 0.0, np.zeros((0, 3)),
+            (NO_POLICY, z7.copy(), z7.copy()), 0, 0)
 
 
 def _observer(ctl, kind: int, series: dict, n: int) -> tuple:
@@ -390,11 +398,16 @@ def _placeholder_groups() -> tuple:
             np.full(7, 3, dtype=np.int64), np.zeros(7, dtype=np.bool_), np.zeros(7, dtype=np.bool_), np.zeros(7))
 
 
+#: the files whose numba caches hold :func:`periods` (its own, and :mod:`vgt7sim.sim.envstep`'s batch, which links it)
+_CALLERS = ("period_kernels", "stage_kernels", "envstep")
+
+
 def _fresh_cache() -> None:
-    """Drop :mod:`vgt7sim.sim.period_kernels`' numba cache when a kernel it calls has changed (numba checks a
-    kernel's own file only): a fingerprint of the callees' sources is kept beside the cache."""
+    """Drop the numba caches of :data:`_CALLERS` when a kernel they call has changed (numba checks a kernel's own
+    file only, and a caller's cache holds its callees' code): a fingerprint of the sources is kept beside them."""
+    here = os.path.dirname(os.path.abspath(__file__))
     deps = [model_kernels.__file__, control_kernels.__file__, linalg.__file__, mjstep.__file__,
-            stage_kernels.__file__, period_kernels.__file__]
+            stage_kernels.__file__, period_kernels.__file__, os.path.join(here, "envstep.py")]
     digest = hashlib.sha256(b"".join(open(p, "rb").read() for p in deps)).hexdigest()
     try:
         folder = periods._cache._cache_path
@@ -408,7 +421,7 @@ def _fresh_cache() -> None:
     except OSError:
         pass
     with contextlib.suppress(OSError):
-        for name in ("period_kernels", "stage_kernels"):
+        for name in _CALLERS:
             for path in glob.glob(os.path.join(folder, f"{name}.*.nb[ic]")):
                 os.remove(path)
         os.makedirs(folder, exist_ok=True)

@@ -1,0 +1,250 @@
+"""One control period at a time, compiled: an environment's step, and a batch of them in one call.
+
+A Gymnasium step is one period whose force the agent gives (or adds to a shipped controller's). Stepping it through
+the Python loop costs about three periods of MuJoCo; stepping it through :func:`vgt7sim.sim.period_kernels.periods`
+one call at a time would cost the unboxing of its hundred-odd arrays at each call. Here a run's arguments are built
+once per episode (:class:`Episode`, :class:`vgt7sim.sim.rollout._Arguments`'s tuple), kept in a numba typed list,
+and :func:`steps` steps every episode of a batch one period in one call (the GIL released, so that a vector
+environment can split its batch over threads): the period with the policy's action
+(:data:`~vgt7sim.sim.period_kernels.GIVEN` or :data:`~vgt7sim.sim.period_kernels.RESIDUAL`), then the next
+sample's true state and observation (the sensor read as the next period will read it: nothing is kept until then).
+
+A period the kernel hands back, a failed check or an observation it cannot make is the Python loop's
+(:meth:`Episode.handback`), which names any error as a run would; the kernel then goes on. Held bit for bit to
+the Python environment (``tests/test_gym_compiled.py``).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba import typed
+
+from vgt7sim.errors import HardwareError
+from vgt7sim.sim import rollout, stage_kernels
+from vgt7sim.sim.period_kernels import BAIL, CHECK, END, GIVEN, MOTOR, RESIDUAL, _record_true, periods
+
+__all__ = ["BAIL", "CHECK", "END", "GIVEN", "INFO", "INFO_SIZE", "MOTOR", "OBSERVE", "RESIDUAL", "Batch", "Episode",
+           "max_threads", "steps", "steps_parallel"]
+
+
+def max_threads() -> int:
+    """The most threads :func:`steps_parallel` can take (numba's ``NUMBA_NUM_THREADS``, the cores by default)."""
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+#: :func:`steps`' code for an observation the kernel could not make (after an :data:`END` period)
+OBSERVE = 4
+
+
+@numba.njit(cache=True)
+def observe(item, k, row):  # pragma: no cover - compiled
+    """The true state at sample ``k`` recorded and the observation (``t, q, qd, q_des, qd_des, qdd_des, r_des``)
+    written into ``row`` (39,): the sensor's reading as period k will make it. False where it cannot read."""
+    arrays, index, consts, desired, out, law, sensor = item[3], item[4], item[5], item[6], item[7], item[9], item[12]
+    qpos, qvel, site_xpos, site_xmat = arrays[0], arrays[1], arrays[2], arrays[6]
+    act_q, act_v, qadr, eq_a, eq_b = index
+    pq, pqd, pqdd, pr = desired
+    s_q, s_qd, s_tip, s_err, s_viol, s_qpos, s_axis = out[0], out[1], out[2], out[3], out[4], out[5], out[8]
+    _record_true(k, qpos, qvel, site_xpos, site_xmat, act_q, act_v, qadr, eq_a, eq_b, consts[0], pr[k], s_q, s_qd,
+                 s_tip, s_err, s_viol, s_qpos, s_axis)
+    raw, qd = np.empty(7), np.empty(7)
+    tnow = sensor[11]
+    if not stage_kernels.measure(k, tnow[0], s_q[k], s_qd[k], sensor, raw, qd):
+        return False
+    zero = law[4]
+    has_zero = False
+    for i in range(7):
+        has_zero = has_zero or zero[i] != 0.0
+    row[0] = tnow[0]
+    for i in range(7):
+        row[1 + i] = raw[i] - zero[i] if has_zero else raw[i]
+        row[8 + i] = qd[i]
+        row[15 + i] = pq[k, i]
+        row[22 + i] = pqd[k, i]
+        row[29 + i] = pqdd[k, i]
+    for i in range(3):
+        row[36 + i] = pr[k, i]
+    return True
+
+
+#: :func:`steps`' record of a period that went on, per episode (``info``'s columns): the true tip error, joints,
+#: joint rates and tip at the next sample, the force commanded and applied, the policy's base force
+INFO: dict[str, slice] = {}
+_at = 0
+for _name, _n in (("error", 1), ("q", 7), ("qd", 7), ("tip", 3), ("force_command", 7), ("force_applied", 7),
+                  ("force_base", 7)):
+    INFO[_name] = slice(_at, _at + _n)
+    _at += _n
+INFO_SIZE = _at
+
+
+@numba.njit(cache=True)
+def _step_one(item, action, k, row, info):  # pragma: no cover - compiled
+    """One period of an episode from sample ``k`` with ``action``, then the next sample's observation into
+    ``row`` and its record into ``info`` (:data:`INFO`): ``(k_end, why)``."""
+    policy = item[18][1]
+    for j in range(7):
+        policy[j] = action[j]
+    k_end, why = periods(*item, k, k + 1)
+    if why != END:
+        return k_end, why
+    if not observe(item, k_end, row):
+        return k_end, OBSERVE
+    s_q, s_qd, s_tip, s_err, s_force = item[7][0], item[7][1], item[7][2], item[7][3], item[7][6]
+    s_cmd, base = item[12][15], item[18][2]
+    info[0] = s_err[k_end]
+    for j in range(7):
+        info[1 + j] = s_q[k_end, j]
+        info[8 + j] = s_qd[k_end, j]
+        info[18 + j] = s_cmd[k, j]
+        info[25 + j] = s_force[k, j]
+        info[32 + j] = base[j]
+    for j in range(3):
+        info[15 + j] = s_tip[k_end, j]
+    return k_end, why
+
+
+@numba.njit(cache=True, nogil=True)
+def steps(items, live, ks, actions, why, obs, info):  # pragma: no cover - compiled
+    """One period of each episode of ``items`` marked ``live`` from sample ``ks[i]`` with ``actions[i]``, then the
+    next sample's observation into ``obs[i]`` and its record into ``info[i]`` (:data:`INFO`). ``why[i]``:
+    :data:`END` (``ks[i]`` moved on), a code of :func:`~vgt7sim.sim.period_kernels.periods` (the period handed
+    back or failed) or :data:`OBSERVE`."""
+    for i in range(len(items)):
+        if live[i]:
+            k_end, w = _step_one(items[i], actions[i], ks[i], obs[i], info[i])
+            why[i] = w
+            if w == END:
+                ks[i] = k_end
+    return 0
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def steps_parallel(items, live, ks, actions, why, obs, info):  # pragma: no cover - compiled
+    """:func:`steps` with the episodes spread over numba's threads (``numba.set_num_threads``): each episode's
+    period is the same arithmetic on whichever thread, so the bits are those of :func:`steps`."""
+    for i in numba.prange(len(items)):
+        j = np.int64(i)
+        if live[j]:
+            k_end, w = _step_one(items[j], actions[j], ks[j], obs[j], info[j])
+            why[j] = w
+            if w == END:
+                ks[j] = k_end
+    return 0
+
+
+class Episode:
+    """A fresh loop's periods, stepped compiled one at a time with a policy's action.
+
+    Args:
+        loop: the episode's :class:`~vgt7sim.sim.loop.ClosedLoop`, at sample 0.
+        n: the episode's samples.
+        mode: :data:`GIVEN` (the action is the force) or :data:`RESIDUAL` (added to the loop's controller's).
+
+    :meth:`create` returns None where the loop has no compiled period (a part of a user's, dob-kf, SCM, a
+    supervisor): the caller steps the Python loop instead.
+    """
+
+    def __init__(self, loop, n: int, mode: int, kind: int) -> None:
+        from vgt7sim.sim.recorder import Recorder
+
+        self.loop, self.n = loop, n
+        self.rec = Recorder(loop.plan, n, loop.controller, hardware=True, limits=loop.plant.drives)
+        self.args = rollout._Arguments(loop, self.rec, n, kind, mode)
+        self.item = self.args.item()
+        self.k = 0
+        s = self.rec.series
+        self.series = (s["q"], s["qd"], s["r_tip"], s["err"], s["force_cmd"], s["force"])
+        self.base = self.args.policy[2]
+
+    @classmethod
+    def create(cls, loop, n: int, mode: int) -> Episode | None:
+        kind = rollout.eligible(loop) if n >= 2 else None
+        return None if kind is None else cls(loop, n, mode, kind)
+
+    def first(self, row: np.ndarray) -> bool:
+        """The observation at sample 0 into ``row`` (False: the Python loop makes it, :meth:`sync`)."""
+        return bool(observe(self.item, 0, row))
+
+    def sync(self) -> None:
+        """The loop's objects brought up to the episode's sample (its sensor, sources, controller, queues)."""
+        self.args.store(self.k)
+
+    def resume(self) -> None:
+        """Go on compiled after periods of the Python loop's own (from ``loop.k``)."""
+        self.args.load()
+        self.k = self.loop.k
+
+    def handback(self, why: int, controller):
+        """A period :func:`steps` did not finish, the Python loop's own; returns its
+        :class:`~vgt7sim.sim.loop.Step` (None for ``OBSERVE``). ``BAIL``: the loop computes the period (and names
+        its error), then the episode goes on compiled; ``CHECK`` / ``MOTOR``: the loop's checks raise what failed
+        (``loop.k`` where the Python loop's would be); ``OBSERVE``: the loop's objects at the next sample, for the
+        Python loop to measure and go on (the episode is not stepped compiled again)."""
+        loop = self.loop
+        if why == BAIL:
+            self.args.store(self.k)
+            step = loop.advance(controller)
+            self.resume()
+            return step
+        self.k += 1
+        self.args.store(self.k)
+        if why == OBSERVE:
+            return None
+        if why == MOTOR:  # raised inside the plant's step, before the loop counts the period
+            loop.k -= 1
+            t0, sub = self.args.drive[16][9]
+            raise HardwareError(f"actuator stage DriveMotor returned a non-finite force in the sub-step at "
+                                f"t = {t0 + sub * float(loop.plant.model.opt.timestep):.6f} s")
+        loop.k -= 1  # the plant's checks fail inside its step, before the loop counts the period
+        loop.plant._check()
+        loop.k += 1
+        loop._check_runaway()
+        raise AssertionError("the kernel's checks failed where the loop's pass")  # pragma: no cover - a kernel bug
+
+
+class Batch:
+    """Episodes stepped one period together (:func:`steps`): a numba typed list of their arguments, an episode's
+    replaced as it resets; a slot without a compiled episode (None) is skipped (its environment steps the Python
+    loop)."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self.items = typed.List()
+        self.episodes: list[Episode | None] = [None] * size
+        self.live = np.zeros(size, dtype=np.bool_)
+        self.ks = np.zeros(size, dtype=np.int64)
+        self.why = np.zeros(size, dtype=np.int64)
+        self.info = np.zeros((size, INFO_SIZE))
+
+    def put(self, i: int, episode: Episode | None) -> None:
+        """Slot ``i`` steps ``episode`` (None: nothing; the slots are first filled in order)."""
+        self.episodes[i] = episode
+        self.live[i] = episode is not None
+        if episode is None:
+            return
+        while len(self.items) < i:  # slots before it, not yet filled: a placeholder of the type, not live
+            self.items.append(episode.item)
+        if len(self.items) == i:
+            self.items.append(episode.item)
+        else:
+            self.items[i] = episode.item
+
+    def step(self, actions: np.ndarray, obs: np.ndarray, live: np.ndarray | None = None, threads: int = 1
+             ) -> np.ndarray:
+        """One period of every live episode (``actions`` (size, 7), observations into ``obs`` (size, 39); ``live``:
+        a mask narrower than the batch's own) on ``threads`` threads (:func:`steps_parallel` beyond one); returns
+        why each one stopped (:data:`END` where it went on)."""
+        for i, episode in enumerate(self.episodes):
+            if episode is not None:
+                self.ks[i] = episode.k
+        mask = self.live if live is None else live & self.live
+        if threads > 1:
+            numba.set_num_threads(threads)
+            steps_parallel(self.items, mask, self.ks, actions, self.why, obs, self.info)
+        else:
+            steps(self.items, mask, self.ks, actions, self.why, obs, self.info)
+        for i, episode in enumerate(self.episodes):
+            if episode is not None:
+                episode.k = int(self.ks[i])
+        return self.why
