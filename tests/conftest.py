@@ -16,6 +16,9 @@ def pytest_configure(config: pytest.Config) -> None:
     load them from the cache instead of each compiling them (a no-op when the cache is warm)."""
     if not hasattr(config, "workerinput"):
         warm_up()
+        from vgt7sim.sim import envstep
+
+        envstep.exercise()  # the environments' step, which most gym tests take
 
 
 @pytest.fixture(scope="session")

@@ -25,7 +25,7 @@ from vgt7sim.sim import rollout, stage_kernels
 from vgt7sim.sim.period_kernels import BAIL, CHECK, END, GIVEN, MOTOR, RESIDUAL, _record_true, periods
 
 __all__ = ["BAIL", "CHECK", "END", "GIVEN", "INFO", "INFO_SIZE", "MOTOR", "OBSERVE", "RESIDUAL", "Batch", "Episode",
-           "max_threads", "steps", "steps_parallel"]
+           "exercise", "max_threads", "steps", "steps_parallel"]
 
 
 def max_threads() -> int:
@@ -131,6 +131,26 @@ def steps_parallel(items, live, ks, actions, why, obs, info):  # pragma: no cove
             if w == END:
                 ks[j] = k_end
     return 0
+
+
+def exercise(parallel: bool = False) -> None:
+    """Compile (or load) :func:`steps` (and :func:`steps_parallel`) with an episode's argument types, stepping
+    nothing (a batch whose one slot is not live)."""
+    if not rollout.enabled():
+        return
+    from vgt7sim.sim.loop import ClosedLoop
+    from vgt7sim.sim.plans import PlanCache
+    from vgt7sim.sim.spec import RunSpec
+
+    spec = RunSpec(case=2, controller="cfc", duration=0.002)
+    episode = Episode.create(ClosedLoop(spec, PlanCache(size=1).get(spec)), 3, GIVEN)
+    if episode is None:
+        return
+    batch = Batch(1)
+    batch.put(0, episode)
+    batch.step(np.zeros((1, 7)), np.zeros((1, 39)), np.zeros(1, dtype=np.bool_))
+    if parallel:
+        batch.step(np.zeros((1, 7)), np.zeros((1, 39)), np.zeros(1, dtype=np.bool_), threads=2)
 
 
 class Episode:
