@@ -223,6 +223,21 @@ class Episode:
         raise AssertionError("the kernel's checks failed where the loop's pass")  # pragma: no cover - a kernel bug
 
 
+@numba.njit(cache=True)
+def _filled(item, n):  # pragma: no cover - compiled
+    """A typed list of ``n`` copies of ``item`` (built here, cached: typed lists' own methods, called from Python,
+    compile for each item type in every process, seconds for an episode's)."""
+    items = typed.List()
+    for _ in range(n):
+        items.append(item)
+    return items
+
+
+@numba.njit(cache=True)
+def _put(items, i, item):  # pragma: no cover - compiled
+    items[i] = item
+
+
 class Batch:
     """Episodes stepped one period together (:func:`steps`): a numba typed list of their arguments, an episode's
     replaced as it resets; a slot without a compiled episode (None) is skipped (its environment steps the Python
@@ -230,7 +245,7 @@ class Batch:
 
     def __init__(self, size: int) -> None:
         self.size = size
-        self.items = typed.List()
+        self.items = None  # the typed list, built at the first episode (its type is the episodes')
         self.episodes: list[Episode | None] = [None] * size
         self.live = np.zeros(size, dtype=np.bool_)
         self.ks = np.zeros(size, dtype=np.int64)
@@ -238,17 +253,15 @@ class Batch:
         self.info = np.zeros((size, INFO_SIZE))
 
     def put(self, i: int, episode: Episode | None) -> None:
-        """Slot ``i`` steps ``episode`` (None: nothing; the slots are first filled in order)."""
+        """Slot ``i`` steps ``episode`` (None: nothing)."""
         self.episodes[i] = episode
         self.live[i] = episode is not None
         if episode is None:
             return
-        while len(self.items) < i:  # slots before it, not yet filled: a placeholder of the type, not live
-            self.items.append(episode.item)
-        if len(self.items) == i:
-            self.items.append(episode.item)
+        if self.items is None:
+            self.items = _filled(episode.item, self.size)  # every other slot a placeholder, not live
         else:
-            self.items[i] = episode.item
+            _put(self.items, i, episode.item)
 
     def step(self, actions: np.ndarray, obs: np.ndarray, live: np.ndarray | None = None, threads: int = 1
              ) -> np.ndarray:
@@ -259,6 +272,8 @@ class Batch:
             if episode is not None:
                 self.ks[i] = episode.k
         mask = self.live if live is None else live & self.live
+        if self.items is None:
+            return self.why
         if threads > 1:
             numba.set_num_threads(threads)
             steps_parallel(self.items, mask, self.ks, actions, self.why, obs, self.info)
