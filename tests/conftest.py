@@ -15,9 +15,10 @@ def pytest_configure(config: pytest.Config) -> None:
     """Compile the numba kernels once, in the controlling process, before the xdist workers start: they then
     load them from the cache instead of each compiling them (a no-op when the cache is warm)."""
     if not hasattr(config, "workerinput"):
-        warm_up()
-        from vgt7sim.sim import envstep
+        from vgt7sim.sim import envstep, rollout
 
+        warm_up(background=True)  # the compiled period's kernel in another process, beside the rest (2 cores)
+        rollout.wait_compiled()
         envstep.exercise()  # the environments' step, which most gym tests take
 
 

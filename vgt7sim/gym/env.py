@@ -49,6 +49,8 @@ OBSERVATION_SIZE = _at
 UNLIMITED_BOUND = (1000.0, 100.0)
 #: The farthest the tip goes from the base frame's origin in any observation [m] (the robot is under 1 m tall).
 TIP_BOUND = 2.0
+#: The plans of this process's environments, by plan key (a plan is read-only: environments share it)
+_PLANS = PlanCache(size=8)
 
 
 @dataclass(frozen=True)
@@ -162,7 +164,7 @@ class TrackEnv(gymnasium.Env):
         self.bound = self._action_bound(action_bound, res.hardware.info().force_limit)
         self.action_space = spaces.Box(-self.bound, self.bound, dtype=np.float64)
         self.observation_space = self._observation_space(Params.nominal(), res.path.t_span[1], base.settings)
-        self._plans = PlanCache(size=2)
+        self._plans = _PLANS
         self._loop: ClosedLoop | None = None
         self._sampler: np.random.Generator | None = None
         self._scene = None

@@ -29,7 +29,6 @@ from gymnasium.vector.utils import batch_space
 from vgt7sim.errors import ParameterError, check_seed
 from vgt7sim.gym.env import OBSERVATION_SIZE, TrackEnv
 from vgt7sim.sim import envstep
-from vgt7sim.sim.plans import PlanCache
 
 __all__ = ["TrackVecEnv"]
 
@@ -50,9 +49,6 @@ class TrackVecEnv(VectorEnv):
                 raise ParameterError(f"{name} must be an integer >= 1, got {v!r}")
         self.num_envs = int(num_envs)
         self.envs = [TrackEnv(**kwargs) for _ in range(self.num_envs)]
-        shared = PlanCache(size=2 * self.num_envs)  # one plan per path for every environment (a plan is read-only)
-        for env in self.envs:
-            env._plans = shared
         first = self.envs[0]
         self.single_observation_space, self.single_action_space = first.observation_space, first.action_space
         self.observation_space = batch_space(first.observation_space, self.num_envs)
