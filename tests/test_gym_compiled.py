@@ -138,6 +138,8 @@ def vector_run(make, n: int, steps: int, scale, seed=5) -> list:
 @pytest.mark.parametrize("threads", [1, 2])
 def test_the_vector_env_is_gymnasiums_sync_vector_bit_for_bit(threads):
     """Three plants through two autoresets each (51-sample episodes), residuals and a force weight."""
+    if threads > envstep.max_threads():
+        pytest.skip(f"numba has {envstep.max_threads()} thread(s) here (NUMBA_NUM_THREADS)")
     kw = {"duration": 0.05, "hardware": "industrial", "force_weight": 0.3}
     ours = vector_run(lambda: gym.make_vec("vgt7sim/TrackResidual-v0", num_envs=3, threads=threads, **kw), 3, 130,
                       2.0)
