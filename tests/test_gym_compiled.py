@@ -72,11 +72,13 @@ def handed_back(monkeypatch):
     ({"hardware": "ideal", "residual": None}, 60.0, {envstep.CHECK}),  # the forces themselves: a runaway
     ({"hardware": "budget", "residual": "dob-hw", "controller_options": {"saturation": "task"}}, 1.0,
      {envstep.BAIL}),  # every saturated period is the loop's
+    ({"hardware": "budget", "residual": "dob-hw", "controller_options": {"saturation": "task"}}, 100.0,
+     {envstep.BAIL}),  # a runaway inside a period the loop computes: its step count as the loop leaves it
     ({"hardware": "budget-drive", "residual": "dob-hw"}, 1.0, set()),  # the motors' line in each sub-step
     ({"hardware": "industrial-drive", "residual": "cfc"}, 1.0, set()),
     ({"hardware": "ideal", "residual": "dob"}, 1.0, set()),
-], ids=["industrial-dob-hw", "ideal-forces-runaway", "budget-saturated-task", "budget-drive", "industrial-drive-cfc",
-        "ideal-dob"])
+], ids=["industrial-dob-hw", "ideal-forces-runaway", "budget-saturated-task", "budget-saturated-runaway",
+        "budget-drive", "industrial-drive-cfc", "ideal-dob"])
 def test_the_compiled_step_is_the_python_loops_bit_for_bit(kwargs, scale, codes, handed_back):
     fast, was_fast = episode(True, 300, scale, force_weight=0.2, **kwargs)
     assert was_fast  # the kernel stepped it (else this compares the loop with itself)
@@ -84,7 +86,7 @@ def test_the_compiled_step_is_the_python_loops_bit_for_bit(kwargs, scale, codes,
     slow, was_slow = episode(False, 300, scale, force_weight=0.2, **kwargs)
     assert not was_slow
     same(fast, slow)
-    if envstep.CHECK in codes:
+    if envstep.CHECK in codes or scale > 50:
         assert fast[-1][2] and "runaway" in fast[-1][4]["failure"]  # terminated, and named as the loop names it
     else:
         assert len(fast) == 301 and fast[-1][4]["error"] > 0.0

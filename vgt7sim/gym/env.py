@@ -234,12 +234,14 @@ class TrackEnv(gymnasium.Env):
         obs = self._observe() if episode is None else self._clip(self._row[0])
         return obs, self._info(error, None, None)
 
-    def _to_python(self) -> None:
-        """The episode's rest on the Python loop (its objects brought up to date; the trace from the series)."""
+    def _to_python(self, sync: bool = True) -> None:
+        """The episode's rest on the Python loop: its objects brought up to date (``sync``; False where a period of
+        the loop's own has just raised, and they are as the loop left them), the trace from the series."""
         episode = self._episode_c
         if episode is None:
             return
-        episode.sync()
+        if sync:
+            episode.sync()
         self._trace = list(episode.series[2][: episode.k + 1])
         self._episode_c = None
         self._batch.put(0, None)
@@ -298,8 +300,8 @@ class TrackEnv(gymnasium.Env):
                 if python:  # the Python loop measures, and steps the episode's rest
                     self._to_python()
                     obs = self._observe()
-            except (DivergenceError, HardwareError) as exc:
-                self._to_python()
+            except (DivergenceError, HardwareError) as exc:  # raised by the loop's own period or checks
+                self._to_python(sync=False)
                 return self._failed(exc, ctl)
             if not python:
                 obs = self._clip(row)
