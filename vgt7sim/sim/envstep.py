@@ -104,6 +104,16 @@ def _step_one(item, action, k, row, info):  # pragma: no cover - compiled
     return k_end, why
 
 
+@numba.njit(cache=True)
+def _advance(items, j, live, ks, actions, why, obs, info):  # pragma: no cover - compiled
+    """Slot ``j`` of :func:`steps` (nothing where it is not live)."""
+    if live[j]:
+        k_end, w = _step_one(items[j], actions[j], ks[j], obs[j], info[j])
+        why[j] = w
+        if w == END:
+            ks[j] = k_end
+
+
 @numba.njit(cache=True, nogil=True)
 def steps(items, live, ks, actions, why, obs, info):  # pragma: no cover - compiled
     """One period of each episode of ``items`` marked ``live`` from sample ``ks[i]`` with ``actions[i]``, then the
@@ -111,11 +121,7 @@ def steps(items, live, ks, actions, why, obs, info):  # pragma: no cover - compi
     :data:`END` (``ks[i]`` moved on), a code of :func:`~vgt7sim.sim.period_kernels.periods` (the period handed
     back or failed) or :data:`OBSERVE`."""
     for i in range(len(items)):
-        if live[i]:
-            k_end, w = _step_one(items[i], actions[i], ks[i], obs[i], info[i])
-            why[i] = w
-            if w == END:
-                ks[i] = k_end
+        _advance(items, i, live, ks, actions, why, obs, info)
     return 0
 
 
@@ -124,12 +130,7 @@ def steps_parallel(items, live, ks, actions, why, obs, info):  # pragma: no cove
     """:func:`steps` with the episodes spread over numba's threads (``numba.set_num_threads``): each episode's
     period is the same arithmetic on whichever thread, so the bits are those of :func:`steps`."""
     for i in numba.prange(len(items)):
-        j = np.int64(i)
-        if live[j]:
-            k_end, w = _step_one(items[j], actions[j], ks[j], obs[j], info[j])
-            why[j] = w
-            if w == END:
-                ks[j] = k_end
+        _advance(items, np.int64(i), live, ks, actions, why, obs, info)
     return 0
 
 
