@@ -121,7 +121,7 @@ def gym_rows(steps: int) -> list[dict]:
                     "reference": f"mujoco.rollout {r['rollout']:,.0f} ({r['rollout_ratio']:.2f}x), mujoco.batch "
                                  f"{r['batch']:,.0f} ({r['batch_ratio']:.2f}x)"
                                  + ("" if ok else "; a replay NOT bit for bit"),
-                    "ratio": worst, "shown": f"{worst:.2f}x (the lower)", "goal": f">= {goal}x",
+                    "ratio": worst, "shown": f"{worst:.3f}x (the lower)", "goal": f">= {goal}x",
                     "met": "yes" if worst >= goal and ok else "no"})
     return out
 
