@@ -192,8 +192,9 @@ def test_bad_vector_arguments_are_named():
     with pytest.raises(ParameterError, match="one each"):
         envs.reset(seed=[1, 2, 3])
     envs.reset(seed=0)
-    with pytest.raises(ParameterError, match=r"\(2, 7\)"):
-        envs.step(np.zeros((3, 7)))
+    for bad in (np.zeros((3, 7)), "forces", [[0.0] * 7, [0.0] * 6], np.zeros((2, 7)) * 1j):
+        with pytest.raises(ParameterError, match=r"\(2, 7\)"):
+            envs.step(bad)
     bad = np.zeros((2, 7))
     bad[1, 3] = np.nan
     with pytest.raises(ParameterError, match=r"actions\[1\]"):

@@ -98,10 +98,13 @@ class TrackVecEnv(VectorEnv):
     def step(self, actions):
         """One period of every environment (``actions`` (num_envs, 7)); an environment whose episode ended at the
         last step is reset instead (its action ignored, reward 0)."""
-        a = np.asarray(actions, dtype=float) if not np.iscomplexobj(actions) else None
+        try:
+            a = np.asarray(actions, dtype=float) if not np.iscomplexobj(actions) else None
+            got = f"shape {np.shape(actions)}" if a is not None else "complex numbers"
+        except (TypeError, ValueError):  # text, objects, ragged rows
+            a, got = None, f"{type(actions).__name__} {actions!r:.60}"
         if a is None or a.shape != (self.num_envs, 7):
-            raise ParameterError(f"actions must be ({self.num_envs}, 7) forces [N, N m], got shape "
-                                 f"{np.shape(actions)}")
+            raise ParameterError(f"actions must be ({self.num_envs}, 7) forces [N, N m], got {got}")
         bad = ~np.isfinite(a).all(axis=1) & ~self._autoreset
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
