@@ -2,24 +2,40 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+import vgt7sim
 from vgt7sim import Params
 from vgt7sim.errors import AssemblyError
 from vgt7sim.kernels import warm_up
 from vgt7sim.model.kinematics import passive_joints
 
+# Every process the tests start (the command line, its workers, the docs' snippets) imports the vgt7sim this one
+# does. Under ``python -m pytest`` from a clone that is the clone's tree, while a process started elsewhere would
+# import the installed copy, whose numba caches are others: in a fresh venv each copy compiled every kernel
+# (about a minute of the suite, the first command-line test waiting 50 s on it).
+_SOURCE = str(Path(vgt7sim.__file__).resolve().parents[1])
+_PATH = os.environ.get("PYTHONPATH", "")
+if _SOURCE not in _PATH.split(os.pathsep):
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (_SOURCE, _PATH) if p)
+
 
 def pytest_configure(config: pytest.Config) -> None:
     """Compile the numba kernels once, in the controlling process, before the xdist workers start: they then
-    load them from the cache instead of each compiling them (a no-op when the cache is warm)."""
+    load them from the cache instead of each compiling them (a no-op when the cache is warm).
+
+    The environments' batch step (:mod:`vgt7sim.sim.envstep`, about 40 s to compile) is left to the tests that
+    step an environment: they are one ``xdist_group("envstep")``, so one worker compiles it while the other goes
+    on with the rest, instead of both waiting here."""
     if not hasattr(config, "workerinput"):
-        from vgt7sim.sim import envstep, rollout
+        from vgt7sim.sim import rollout
 
         warm_up(background=True)  # the compiled period's kernel in another process, beside the rest (2 cores)
         rollout.wait_compiled()
-        envstep.exercise()  # the environments' step, which most gym tests take
 
 
 @pytest.fixture(scope="session")

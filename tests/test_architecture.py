@@ -327,3 +327,13 @@ def private_imports(module: str) -> list[str]:
 def test_no_module_imports_a_private_name_of_another_package() -> None:
     offenders = [x for m in modules() for x in private_imports(m)]
     assert not offenders, offenders
+
+
+def test_a_process_the_tests_start_imports_this_vgt7sim(tmp_path) -> None:
+    """A command the tests run from another folder imports the tree under test (conftest's PYTHONPATH), not an
+    installed copy beside it: its numba caches are this tree's, and so is its code."""
+    import vgt7sim
+
+    done = subprocess.run([sys.executable, "-c", "import vgt7sim; print(vgt7sim.__file__)"], cwd=tmp_path,
+                          capture_output=True, text=True, check=True)
+    assert Path(done.stdout.strip()).resolve() == Path(vgt7sim.__file__).resolve()

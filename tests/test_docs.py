@@ -121,7 +121,14 @@ def broken_links(page: Path) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- the checks
-@pytest.mark.parametrize("block", blocks("python"), ids=_id)
+def _python_blocks() -> list:
+    """The python blocks; those that step an environment share the worker of the environments' tests
+    (``xdist_group("envstep")``), so that one process compiles the batch kernels and the rest load them."""
+    return [pytest.param(b, marks=pytest.mark.xdist_group("envstep")) if "vgt7sim.gym" in b[3] else b
+            for b in blocks("python")]
+
+
+@pytest.mark.parametrize("block", _python_blocks(), ids=_id)
 def test_every_python_block_runs(block, tmp_path) -> None:
     code = substituted(block[3])
     env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)}

@@ -17,6 +17,8 @@ from vgt7sim.gym import ENVIRONMENTS, LAYOUT, TrackEnv  # noqa: E402
 from vgt7sim.studies.runner import trial_spec  # noqa: E402
 from vgt7sim.studies.spec import Study  # noqa: E402
 
+pytestmark = pytest.mark.xdist_group("envstep")  # the worker that compiles the environments' step (conftest)
+
 
 def episode(env, actions=None, *, seed=None, options=None):
     """Run an episode: (errors from the reset on, rewards, last info, terminated)."""
