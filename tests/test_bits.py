@@ -24,9 +24,16 @@ SPECS = [RunSpec(case=2, controller="dob-hw", forces=True, hardware="budget", du
 OTHERS = [k for k in ("SkylakeX", "Sandybridge", "Prescott") if k in runnable_kernels()][:2]
 
 
+@pytest.fixture(scope="module")
+def reference() -> list[dict]:
+    """The runs' digests under the Haswell kernel (a process of their own), once for the tests below."""
+    return digests_under(SPECS, {"OPENBLAS_CORETYPE": "Haswell"})
+
+
+@pytest.mark.xdist_group("bits")  # one worker: the reference computed once
 @pytest.mark.parametrize("other", OTHERS)
-def test_a_run_is_bit_for_bit_under_another_blas_kernel(other: str) -> None:
-    ref = digests_under(SPECS, {"OPENBLAS_CORETYPE": "Haswell"})
+def test_a_run_is_bit_for_bit_under_another_blas_kernel(other: str, reference) -> None:
+    ref = reference
     got = digests_under(SPECS, {"OPENBLAS_CORETYPE": other})
     assert all("error" not in r for r in ref), ref
     assert differences(ref, got) == [[]] * len(SPECS)
@@ -61,10 +68,11 @@ def _has_avx512() -> bool:
 
 
 @pytest.mark.skipif(not _has_avx512(), reason="numpy has no AVX-512 loops to mask on this CPU")
-def test_a_run_is_bit_for_bit_without_numpys_avx512_loops() -> None:
+@pytest.mark.xdist_group("bits")
+def test_a_run_is_bit_for_bit_without_numpys_avx512_loops(reference) -> None:
     """numpy's AVX-512 ``arccos``, ``arctan2``, ``exp``, ``power`` round otherwise than its AVX2 ones; the runs
     call libm's (vgt7sim.libm) instead, so a CPU without AVX-512 comes out the same."""
-    ref = digests_under(SPECS, {"OPENBLAS_CORETYPE": "Haswell"})
+    ref = reference
     got = digests_under(SPECS, {"OPENBLAS_CORETYPE": "Haswell", **NUMPY_AVX2})
     assert all("error" not in r for r in ref), ref
     assert differences(ref, got) == [[]] * len(SPECS)

@@ -16,6 +16,7 @@ from vgt7sim.analysis.bound import (
     dual_bound,
     lqg_cost,
     markov_bound,
+    problem,
     statistics_of,
 )
 from vgt7sim.errors import ParameterError
@@ -253,9 +254,10 @@ def test_counts_and_their_equivalent_noise_give_one_bound() -> None:
     base = RunSpec(case=2, hardware="budget", forces=True).resolved.hardware
     res = np.array([4e-6] * 6 + [1e-4])
 
-    def value(sensor) -> float:
+    def value(sensor) -> float:  # bound()'s rms_um: its sensor part, alone (the other parts cost six times more)
         hw = Hardware(name="probe", sensor=sensor, actuator=base.actuator)
-        return bound(RunSpec(case=2, hardware=hw, forces=True), points=3).rms_um
+        *_, instants, budget = problem(RunSpec(case=2, hardware=hw, forces=True), 3, None)
+        return math.sqrt(dual_bound(instants, "sensor", budget)[0]) * 1e6
 
     counts = value(Encoders(resolution=res, velocity="difference"))
     noise = value(Encoders(resolution=np.zeros(7), noise=res / math.sqrt(12.0), velocity="difference"))

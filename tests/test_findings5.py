@@ -263,15 +263,26 @@ def test_a_stage_that_returns_a_list_runs_as_its_array() -> None:
     np.testing.assert_array_equal(r.series["err"], run(RunSpec(case=1, duration=0.01)).series["err"])
 
 
+@pytest.fixture(scope="module")
+def industrial_bound():
+    """Case 2's bound under industrial at 2 points, computed once for the tests below: ``(bound, its progress
+    lines, the vgt7sim warnings it gave)``."""
+    lines: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        b = bound(RunSpec(case=2, forces=True, hardware="industrial"), points=2, progress=lines.append)
+    return b, lines, [w for w in caught if issubclass(w.category, Vgt7Warning)]
+
+
+@pytest.mark.xdist_group("industrial-bound")  # the tests of one worker share the bound
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # scipy's Lyapunov solve at a budget of 1e-12 N
-def test_a_bound_beyond_its_linear_range_is_a_warning() -> None:
+def test_a_bound_beyond_its_linear_range_is_a_warning(industrial_bound) -> None:
     """Hostile round 5: force_budget = 1e-12 N gave 1.7e6 um without a word (the linear model's answer)."""
     with pytest.warns(Vgt7Warning, match=r"the bound is .* um RMS, beyond the 1000 um in which its model"):
         b = bound(RunSpec(case=2, forces=True, hardware="industrial"), points=2, force_budget=1e-12)
     assert b.rms_um > 1e3
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", Vgt7Warning)
-        assert bound(RunSpec(case=2, forces=True, hardware="industrial"), points=2).rms_um < 1e3
+    b, _, warned = industrial_bound  # within the range: no warning
+    assert b.rms_um < 1e3 and not warned, [str(w.message) for w in warned]
 
 
 @pytest.mark.parametrize("value", [np.full(3, 1e-3 + 1j), np.array([True, False, True]), ["0.1", "0.2", "0.3"]])
@@ -291,8 +302,13 @@ def test_the_bound_refuses_more_points_than_it_can_answer_for() -> None:
         bound(RunSpec(case=2, forces=True, hardware="industrial"), points=2000)
 
 
-def test_the_bound_reports_each_part_as_it_is_done() -> None:
-    lines = []
-    b = bound(RunSpec(case=2, forces=True, hardware="industrial"), points=2, progress=lines.append)
+@pytest.mark.xdist_group("industrial-bound")
+def test_the_bound_reports_each_part_as_it_is_done(industrial_bound) -> None:
+    from vgt7sim.analysis.bound import dual_bound, problem
+
+    b, lines, _ = industrial_bound
     assert [m.split(":")[0] for m in lines] == ["sampling", "lag", "delay", "sensor"]
     assert lines[-1].startswith(f"sensor: {b.rms_um:.4g} um")
+    # its figure is the sensor part of the problem it solves (what tests/test_bound.py computes alone)
+    *_, instants, budget = problem(RunSpec(case=2, forces=True, hardware="industrial"), 2, None)
+    assert math.sqrt(dual_bound(instants, "sensor", budget)[0]) * 1e6 == b.rms_um

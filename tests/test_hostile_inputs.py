@@ -359,10 +359,21 @@ def test_an_invalid_mujoco_gl_is_one_line(tmp_path) -> None:
                                    "false, 0 (or unset: vgt7sim then takes egl)")
 
 
-def test_vgt7sim_debug_zero_leaves_tracebacks_off() -> None:
-    for value, traceback in (("0", False), ("false", False), ("", False), ("1", True)):
+def test_vgt7sim_debug_zero_leaves_tracebacks_off(monkeypatch, capsys) -> None:
+    from vgt7sim import ParameterError
+    from vgt7sim.cli import main
+
+    for value in ("0", "false", ""):  # off: one line, exit 2
+        monkeypatch.setenv("VGT7SIM_DEBUG", value)
+        assert main(["run", "--seed=-1"]) == 2
+        err = capsys.readouterr().err
+        assert err.strip().startswith("vgt7sim: error:") and "seed" in err and "Traceback" not in err, (value, err)
+    monkeypatch.setenv("VGT7SIM_DEBUG", "1")  # on: the error goes on up, to Python's traceback
+    with pytest.raises(ParameterError, match="seed must be a non-negative integer"):
+        main(["run", "--seed=-1"])
+    for value, traceback in (("0", False), ("1", True)):  # and the command itself, as a shell runs it
         proc = _cli(["run", "--seed=-1"], {"VGT7SIM_DEBUG": value})
-        assert ("Traceback" in proc.stderr) is traceback, (value, proc.stderr)
+        assert ("Traceback" in proc.stderr) is traceback and "seed" in proc.stderr, (value, proc.stderr)
 
 
 def test_an_ffmpeg_that_fails_is_one_line(places, tmp_path) -> None:

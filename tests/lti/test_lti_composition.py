@@ -137,7 +137,7 @@ def _instants(hw):
     from vgt7sim.analysis.bound_inputs import budget_squared
 
     spec = RunSpec(case=2, controller="dob-hw", forces=True, hardware=hw)
-    stats, info, plan, model = B.statistics_of(spec), hw.info(), B.plan_run(spec), B.plant_model(spec)
+    stats, info, plan, model = B.statistics_of(spec), hw.info(), B.shared_plan(spec), B.plant_model(spec)
     inst = [dataclasses.replace(B.instant_at(model, plan, k, stats, info, PERIOD, SUBSTEPS), weight=w)
             for k, w in B.instants_of(plan, stats, 2)]
     nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)

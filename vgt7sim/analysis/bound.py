@@ -58,7 +58,7 @@ from vgt7sim.lti import (
 )
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import Params
-from vgt7sim.sim.run import plan_run
+from vgt7sim.sim.run import shared_plan
 from vgt7sim.sim.spec import RunSpec, statistics_of
 
 #: What the bound rests on (each a line of its report).
@@ -311,6 +311,29 @@ def instants_of(plan, stats, points: int) -> list[tuple[int, float]]:
     return out
 
 
+def problem(spec: RunSpec, points: int, force_budget) -> tuple:
+    """What :func:`bound` solves: ``(resolved spec, force statistics, hardware info, plan, plant model, the
+    instants' samples, the :class:`Instant` s, the force budget squared)``; :func:`dual_bound` of the instants
+    and budget gives one part (its checks and errors are :func:`bound`'s)."""
+    res = spec.validate()
+    stats = statistics_of(spec)
+    if stats is None:
+        raise ParameterError(f"task {res.task.name}{' without forces' if not spec.forces else ''} declares no force "
+                             "statistics (its force model's statistics()): there is no bound to compute")
+    info = res.hardware.info()
+    period = spec.settings.control_period
+    check_hardware(res.hardware.name, info, period, spec.settings.substeps)
+    plan = shared_plan(spec)
+    model = plant_model(spec)
+    picks = instants_of(plan, stats, points)
+    instants = [dataclasses.replace(instant_at(model, plan, k, stats, info, period, spec.settings.substeps), weight=w)
+                for k, w in picks]
+    nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)
+    limit = np.asarray(info.force_limit, dtype=float)
+    check_plan_within_limits(res.hardware.name, res.task.name, nominal, limit)
+    return res, stats, info, plan, model, [k for k, _ in picks], instants, budget_squared(force_budget, limit, nominal)
+
+
 def bound(spec: RunSpec, points: int = 11, force_budget=None, progress=None) -> Bound:
     """The minimum-variance bound of a run's task on its hardware (module docstring), over ``points`` instants
     evenly spread along its plan. ``force_budget``: the RMS force variation each actuator may spend (7,) or one
@@ -326,24 +349,8 @@ def bound(spec: RunSpec, points: int = 11, force_budget=None, progress=None) -> 
     if not (isinstance(points, int) and 2 <= points <= MAX_POINTS):
         raise ParameterError(f"bound points must be an integer in [2, {MAX_POINTS}] (each costs about 2 s on 2 cores), "
                              f"got {points!r}")
-    res = spec.validate()
-    stats = statistics_of(spec)
-    if stats is None:
-        raise ParameterError(f"task {res.task.name}{' without forces' if not spec.forces else ''} declares no force "
-                             "statistics (its force model's statistics()): there is no bound to compute")
-    info = res.hardware.info()
+    res, stats, info, plan, model, ks, instants, budget = problem(spec, points, force_budget)
     period = spec.settings.control_period
-    check_hardware(res.hardware.name, info, period, spec.settings.substeps)
-    plan = plan_run(spec)
-    model = plant_model(spec)
-    picks = instants_of(plan, stats, points)
-    instants = [dataclasses.replace(instant_at(model, plan, k, stats, info, period, spec.settings.substeps), weight=w)
-                for k, w in picks]
-    ks = [k for k, _ in picks]
-    nominal = np.abs(model.inverse(plan.q, plan.qd, plan.qdd, check=False)).max(axis=0)
-    limit = np.asarray(info.force_limit, dtype=float)
-    check_plan_within_limits(res.hardware.name, res.task.name, nominal, limit)
-    budget = budget_squared(force_budget, limit, nominal)
     parts, use, exact, lateral = dict.fromkeys(PARTS, 0.0), math.nan, 0.0, None
     if any(stats.white_variance):  # else nothing unpredictable: the plan is followed exactly, the bound is 0
         for i, part in enumerate(PARTS):

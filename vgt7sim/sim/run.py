@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+import threading
 import time
 import warnings
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -17,6 +20,7 @@ from vgt7sim.sim import rollout
 from vgt7sim.sim.loop import ClosedLoop
 from vgt7sim.sim.recorder import Recorder
 from vgt7sim.sim.spec import Resolved, RunSpec
+from vgt7sim.tasks.base import Task
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,52 @@ def plan_run(spec: RunSpec, *, progress: Callable[[str], None] | None = None) ->
     return planned
 
 
+#: The plans :func:`run` made in this process, by plan key, the least recently used dropped beyond 8 (a few MB).
+_SHARED: OrderedDict[tuple, JointPlan] = OrderedDict()
+_SHARED_LOCK = threading.Lock()
+
+
+def _shared_key(spec: RunSpec) -> tuple | None:
+    """The plan key under which :func:`shared_plan` keeps a plan, or None where a key may not say what the plan
+    depends on: a task compared by identity (a plain class, whose attributes may change between runs) or a key
+    that cannot be hashed."""
+    task = spec.resolved.task
+    by_value = type(task).key is not Task.key or (dataclasses.is_dataclass(task)
+                                                   and type(task).__dataclass_params__.frozen)
+    if not by_value:
+        return None
+    key = spec.plan_key
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
+
+
+def shared_plan(spec: RunSpec) -> JointPlan:
+    """:func:`plan_run` of ``spec``, or the plan an earlier call made for a run of equal plan key (a script that
+    runs one task under several controllers, seeds or hardware plans it once). A kept plan's arrays are read-only,
+    so that no caller changes another's."""
+    key = _shared_key(spec)
+    if key is None:
+        return plan_run(spec)
+    with _SHARED_LOCK:
+        found = _SHARED.get(key)
+        if found is not None:
+            _SHARED.move_to_end(key)
+            return found
+    planned = plan_run(spec)
+    for f in dataclasses.fields(planned):
+        value = getattr(planned, f.name)
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    with _SHARED_LOCK:
+        _SHARED[key] = planned
+        while len(_SHARED) > 8:
+            _SHARED.popitem(last=False)
+    return planned
+
+
 def required_force(spec: RunSpec, plan: JointPlan, n: int) -> np.ndarray:
     """What the plan's first ``n`` samples ask of the actuators (n, 7) [N, N m]: the controller model's inverse
     dynamics (the drive it is told of in it) with the task's expected force on the tool where the run applies the
@@ -109,7 +159,8 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
 
     Args:
         spec: what to run (validated first: bad input fails before anything runs).
-        plan: the run's joint plan at the control rate (:func:`plan_run`; planned here if None).
+        plan: the run's joint plan at the control rate (:func:`plan_run`; if None, planned here or the plan of
+            an earlier run of this process with an equal plan key, :func:`shared_plan`).
         progress: called now and then with (fraction done, status line).
 
     Raises:
@@ -123,7 +174,7 @@ def run(spec: RunSpec, *, plan: JointPlan | None = None,
     rate = 1.0 / spec.settings.control_period
     clock = time.perf_counter()
     if plan is None:
-        plan = plan_run(spec)
+        plan = shared_plan(spec)
     elif not isinstance(plan, JointPlan):
         raise ParameterError(f"run(plan=...) must be the run's JointPlan (plan_run(spec)), got {plan!r}")
     plan_s = time.perf_counter() - clock
