@@ -14,7 +14,7 @@ from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.params import ACTUATED_NAMES, Params
 from vgt7sim.planning.feasibility import DriveLimits, ForceEnvelope, feasibility
 from vgt7sim.sim.feasibility import check_plan
-from vgt7sim.sim.run import plan_run
+from vgt7sim.sim.run import plan_run, shared_plan
 
 
 def _hold(n: int = 3, speed: float = 0.0):
@@ -151,7 +151,7 @@ def test_strict_names_the_fastest_slower_feed_that_fits_and_it_fits() -> None:
     advice, fixed = fix_for(spec)
     assert fixed is not None and advice.startswith("the feed at ") and "feed_rate = " in advice
     share = fixed.task.feed_rate / hard.feed_rate
-    assert share < 0.9 and check_plan(fixed, plan_run(fixed)).feasible
+    assert share < 0.9 and check_plan(fixed, shared_plan(fixed)).feasible  # the plan fix_for made and checked
     # the fastest that fits: the next faster share does not
     faster = SHARES[SHARES.index(round(share, 2)) - 1]
     quicker = replace(spec, task=hard.slower(faster))

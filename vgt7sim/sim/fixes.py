@@ -7,7 +7,7 @@ from dataclasses import replace
 
 from vgt7sim.planning.feasibility import DEFAULT_RESERVE
 from vgt7sim.sim.feasibility import check_plan
-from vgt7sim.sim.run import plan_run
+from vgt7sim.sim.run import shared_plan
 from vgt7sim.sim.spec import RunSpec
 
 #: The shares of its feed a slower task is tried at, fastest first (the first that fits is the fix).
@@ -19,7 +19,7 @@ def fix_for(spec: RunSpec, *, reserve: float = DEFAULT_RESERVE, plans=None) -> t
     :data:`SHARES` that fits, where the task's timing may change), or the force-optimal plan (where the task leaves
     the self-motion free). Returns ``(advice, the spec that fits or None)``."""
     res = spec.validate()
-    get = plans.get if plans is not None else plan_run
+    get = plans.get if plans is not None else shared_plan  # the process's plans (a fix tried again is kept)
     tried = []
     if spec.redundancy != "forces" and not res.holds_axis:
         forces = replace(spec, redundancy="forces")
