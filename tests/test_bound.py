@@ -93,10 +93,27 @@ def test_the_bound_against_a_monte_carlo_of_its_own_loop() -> None:
     assert math.sqrt(np.mean(errs)) == pytest.approx(math.sqrt(tip), rel=0.03)
 
 
-def test_each_element_of_the_hardware_raises_the_bound() -> None:
+#: Case 2 with forces, dob-hw under industrial: the bound two tests below take (computed once per worker)
+INDUSTRIAL = RunSpec(case=2, controller="dob-hw", hardware="industrial", forces=True, seed=0)
+
+
+@pytest.fixture(scope="module")
+def industrial_bound():
+    return bound(INDUSTRIAL, points=3)
+
+
+def sensor_part(spec: RunSpec, points: int) -> float:
+    """``bound(spec, points).rms_um``: its sensor part alone (the other parts cost six times more;
+    tests/test_findings5.py holds the two equal)."""
+    *_, instants, budget = problem(spec, points, None)
+    return math.sqrt(dual_bound(instants, "sensor", budget)[0]) * 1e6
+
+
+@pytest.mark.xdist_group("industrial-bound-3")
+def test_each_element_of_the_hardware_raises_the_bound(industrial_bound) -> None:
     """Sampling < + lag < + delay < + sensor; the plant's sub-steps move a joint more than the exact plant; the
     force budget and the plan's instants are reported."""
-    b = bound(RunSpec(case=2, hardware="industrial", forces=True), points=3)
+    b = industrial_bound
     p = b.parts_um
     assert p["sampling"] < p["lag"] < p["delay"] < p["sensor"] == b.rms_um
     assert b.exact_um < b.rms_um < 1.05 * b.exact_um
@@ -117,13 +134,13 @@ def test_the_declared_white_variance_is_the_draws() -> None:
     assert draws.var(axis=0) == pytest.approx(model.statistics().white_variance, rel=0.03)
 
 
-def test_no_run_beats_its_bound() -> None:
+@pytest.mark.xdist_group("industrial-bound-3")
+def test_no_run_beats_its_bound(industrial_bound) -> None:
     """The closest shipped controller to its bound (dob on ideal hardware, Case 2 with forces) and dob-hw under
     industrial, seed 0, are above their bounds."""
-    for controller, hardware in (("dob", "ideal"), ("dob-hw", "industrial")):
-        spec = RunSpec(case=2, controller=controller, hardware=hardware, forces=True, seed=0)
-        rms = summarize(run(spec))["rms_error_mm"] * 1e3
-        assert rms > bound(spec, points=3).rms_um
+    ideal = RunSpec(case=2, controller="dob", hardware="ideal", forces=True, seed=0)
+    assert summarize(run(ideal))["rms_error_mm"] * 1e3 > sensor_part(ideal, 3)
+    assert summarize(run(INDUSTRIAL))["rms_error_mm"] * 1e3 > industrial_bound.rms_um
 
 
 def test_a_run_without_forces_has_no_bound() -> None:
@@ -254,10 +271,9 @@ def test_counts_and_their_equivalent_noise_give_one_bound() -> None:
     base = RunSpec(case=2, hardware="budget", forces=True).resolved.hardware
     res = np.array([4e-6] * 6 + [1e-4])
 
-    def value(sensor) -> float:  # bound()'s rms_um: its sensor part, alone (the other parts cost six times more)
-        hw = Hardware(name="probe", sensor=sensor, actuator=base.actuator)
-        *_, instants, budget = problem(RunSpec(case=2, hardware=hw, forces=True), 3, None)
-        return math.sqrt(dual_bound(instants, "sensor", budget)[0]) * 1e6
+    def value(sensor) -> float:
+        return sensor_part(RunSpec(case=2, hardware=Hardware(name="probe", sensor=sensor, actuator=base.actuator),
+                                   forces=True), 3)
 
     counts = value(Encoders(resolution=res, velocity="difference"))
     noise = value(Encoders(resolution=np.zeros(7), noise=res / math.sqrt(12.0), velocity="difference"))
