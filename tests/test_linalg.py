@@ -98,3 +98,63 @@ def test_bad_input_is_a_vgt7sim_error_and_numpys_kind(call, error) -> None:
         call()
     assert isinstance(e.value, Vgt7Error)
     assert isinstance(e.value, np.linalg.LinAlgError if error is LinAlgError else ValueError)
+
+
+def test_every_kernel_is_called_with_writable_c_arrays(monkeypatch) -> None:
+    """A transpose, a broadcast stack or a read-only view (a shared plan's rows) reaches the kernels as a writable
+    C-ordered copy: numba would compile each kernel again for each such form, in every fresh process."""
+    import vgt7sim.linalg as la_module
+    from vgt7sim import DynamicsModel, Params, Setup
+    from vgt7sim.control.cfc import ComputedForceControl
+    from vgt7sim.model import kernels
+
+    seen: list[tuple[str, tuple]] = []
+
+    def spy(module, name):
+        real = getattr(module, name)
+        monkeypatch.setattr(module, name, lambda *a: seen.append((name, a)) or real(*a))
+
+    real_mm = la_module._mm  # _mm_batch's compiled code calls _mm too: spied for the two-dimensional products only
+    la_module._mm = lambda *a: seen.append(("_mm", a)) or real_mm(*a)
+    try:
+        la_module.matmul(np.ones((7, 7)).T, np.ones((7, 7)))
+        frozen = np.ones((7, 7))
+        frozen.flags.writeable = False
+        la_module.matmul(frozen, frozen[:, :3])
+    finally:
+        la_module._mm = real_mm
+    for name in ("_mv", "_mm_batch", "_dot", "_solve_batch"):
+        spy(la_module, name)
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((7, 7)) + 7 * np.eye(7)
+    ro = a.copy()
+    ro.flags.writeable = False
+    stack = np.broadcast_to(a, (3, 7, 7))
+    la_module.matmul(a.T, ro)
+    la_module.matmul(ro, ro[0])
+    la_module.matmul(stack, a.T)
+    la_module.dot(ro[0], ro[:, 1])
+    la_module.solve(stack, ro[0])
+    params = Params.nominal()
+    q = params.q_home.copy()
+    q.flags.writeable = False
+    with monkeypatch.context() as patch:  # computed_force's compiled code calls terms_kernel: spied here only
+        for name in ("terms_kernel", "tip_kernel"):
+            real_kernel = getattr(kernels, name)
+            patch.setattr(kernels, name, lambda *a, n=name, f=real_kernel: seen.append((n, a)) or f(*a))
+        kernels.lumped_terms(q, np.zeros(7), params, *DynamicsModel(params)._kernel)
+        kernels.tip_jets_scalar(q, np.zeros(7), params)
+    import vgt7sim.control.cfc as cfc_module
+
+    spy(cfc_module, "computed_force_kernel")
+    setup = Setup(kp=400.0 * np.eye(7), kv=40.0 * np.eye(7), kp_bounds=(0.0, 5000.0), kv_bounds=(0.0, 300.0),
+                  threshold=1e-12, rng=np.random.default_rng(0))
+    law = ComputedForceControl(DynamicsModel(params), 1e-3, setup)
+    law.law(q, np.zeros(7), q, np.zeros(7), np.zeros(7), ro, ro.T)  # the plan's read-only rows, a gain's transpose
+    assert {name for name, _ in seen} == {"_mm", "_mv", "_mm_batch", "_dot", "_solve_batch", "terms_kernel",
+                                          "tip_kernel", "computed_force_kernel"}
+    state = {"terms_kernel": 2, "tip_kernel": 2, "computed_force_kernel": 7}  # the model's geometry: read-only, always
+    for name, args in seen:
+        for x in args[:state.get(name)]:
+            if isinstance(x, np.ndarray) and x.ndim:
+                assert x.flags.writeable and x.flags.c_contiguous, (name, x.flags)

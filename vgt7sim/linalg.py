@@ -192,6 +192,13 @@ def _real(x) -> np.ndarray:
     return a if a.dtype == np.float64 else a.astype(np.float64)
 
 
+def _c(a: np.ndarray) -> np.ndarray:
+    """``a`` as the kernels take it: writable and C-ordered (else copied). numba compiles a kernel again for each
+    layout and read-only flag it meets (a transpose, a broadcast, a shared plan's rows): one form keeps a fresh
+    install from compiling each kernel several times in every process."""
+    return a if a.flags.writeable and a.flags.c_contiguous else np.array(a, dtype=np.float64, order="C")
+
+
 def matmul(a, b) -> np.ndarray:
     """``a @ b`` with numpy's shapes (vectors, stacks broadcast), summed in index order."""
     a, b = _real(a), _real(b)
@@ -200,12 +207,12 @@ def matmul(a, b) -> np.ndarray:
     if a.ndim == 1 and b.ndim == 1:
         if a.shape != b.shape:
             raise ParameterError(f"matmul: shapes {a.shape} and {b.shape} do not align")
-        return np.float64(_dot(a, b))
+        return np.float64(_dot(_c(a), _c(b)))
     if a.ndim == 2 and b.ndim == 1:
         if a.shape[1] != b.shape[0]:
             raise ParameterError(f"matmul: shapes {a.shape} and {b.shape} do not align")
         out = np.empty(a.shape[0])
-        _mv(a, b, out)
+        _mv(_c(a), _c(b), out)
         return out
     va, vb = a.ndim == 1, b.ndim == 1
     a2 = a[None, :] if va else a
@@ -214,13 +221,13 @@ def matmul(a, b) -> np.ndarray:
         raise ParameterError(f"matmul: shapes {a.shape} and {b.shape} do not align")
     if a2.ndim == 2 and b2.ndim == 2:
         out = np.empty((a2.shape[0], b2.shape[1]))
-        _mm(a2, b2, out)
+        _mm(_c(a2), _c(b2), out)
     else:
         batch = np.broadcast_shapes(a2.shape[:-2], b2.shape[:-2])
         aa = np.broadcast_to(a2, (*batch, *a2.shape[-2:])).reshape(-1, *a2.shape[-2:])
         bb = np.broadcast_to(b2, (*batch, *b2.shape[-2:])).reshape(-1, *b2.shape[-2:])
         out = np.empty((aa.shape[0], a2.shape[-2], b2.shape[-1]))
-        _mm_batch(aa, bb, out)
+        _mm_batch(_c(aa), _c(bb), out)
         out = out.reshape(*batch, a2.shape[-2], b2.shape[-1])
     if va:
         out = out[..., 0, :]
@@ -234,12 +241,12 @@ def dot(x, y) -> float:
     x, y = _real(x), _real(y)
     if x.ndim != 1 or x.shape != y.shape:
         raise ParameterError(f"dot: two vectors of one length expected, got {x.shape} and {y.shape}")
-    return float(_dot(x, y))
+    return float(_dot(_c(x), _c(y)))
 
 
 def norm(x) -> float:
     """The 2-norm of a vector, or the Frobenius norm of an array (every entry, in C order)."""
-    x = np.ascontiguousarray(_real(x)).ravel()
+    x = _c(np.ascontiguousarray(_real(x)).ravel())
     return math.sqrt(_dot(x, x))
 
 
@@ -261,7 +268,7 @@ def solve(a, b) -> np.ndarray:
     aa = np.broadcast_to(a, (*batch, *a.shape[-2:])).reshape(-1, *a.shape[-2:])
     bb = np.broadcast_to(b2, (*batch, *b2.shape[-2:])).reshape(-1, *b2.shape[-2:])
     out = np.empty(bb.shape)
-    if _solve_batch(aa, bb, out) >= 0:
+    if _solve_batch(_c(aa), _c(bb), out) >= 0:
         raise LinAlgError("Singular matrix")
     out = out.reshape(*batch, *b2.shape[-2:])
     return out[..., 0] if vec else out
