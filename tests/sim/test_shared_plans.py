@@ -58,3 +58,20 @@ def test_the_kept_plans_are_at_most_eight() -> None:
     for i in range(10):
         shared_plan(RunSpec(case=1, controller="cfc", duration=0.01 + 0.001 * i))
     assert len(run_module._SHARED) == 8
+
+
+def test_a_task_whose_key_cannot_be_hashed_is_planned_and_not_kept() -> None:
+    """A frozen dataclass holding an array compares by value but cannot be hashed: planned, never a TypeError."""
+    from dataclasses import dataclass, field
+
+    @dataclass(frozen=True)
+    class Weighted(Task):
+        name: str = "weighted_shared"
+        case: int = 1
+        weights: np.ndarray = field(default_factory=lambda: np.ones(3))
+        path = case_study(1).path
+
+    spec = RunSpec(task=Weighted(), controller="cfc", duration=0.02)
+    assert run_module._shared_key(spec) is None
+    first = shared_plan(spec)
+    assert len(first) == 21 and first is not shared_plan(spec)
