@@ -192,11 +192,17 @@ def _real(x) -> np.ndarray:
     return a if a.dtype == np.float64 else a.astype(np.float64)
 
 
-def _c(a: np.ndarray) -> np.ndarray:
-    """``a`` as the kernels take it: writable and C-ordered (else copied). numba compiles a kernel again for each
-    layout and read-only flag it meets (a transpose, a broadcast, a shared plan's rows): one form keeps a fresh
-    install from compiling each kernel several times in every process."""
-    return a if a.flags.writeable and a.flags.c_contiguous else np.array(a, dtype=np.float64, order="C")
+def kernel_array(a: np.ndarray) -> np.ndarray:
+    """``a`` as the project's numba kernels are called with it from Python: a writable C-ordered float64 array
+    (else a copy). numba compiles a kernel again for each layout and read-only flag it meets (a transpose, a
+    broadcast, a shared plan's rows): one form keeps a fresh install from compiling each kernel several times in
+    every process."""
+    if a.dtype == np.float64 and a.flags.writeable and a.flags.c_contiguous:
+        return a
+    return np.array(a, dtype=np.float64, order="C")
+
+
+_c = kernel_array
 
 
 def matmul(a, b) -> np.ndarray:

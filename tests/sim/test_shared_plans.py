@@ -29,7 +29,6 @@ def test_runs_of_one_plan_key_share_one_read_only_plan_equal_to_a_fresh_one() ->
     assert longer is not first and len(longer) > len(first)
 
 
-
 def test_run_plans_once_per_key_and_runs_as_with_a_fresh_plan(monkeypatch) -> None:
     spec = RunSpec(case=1, controller="cfc", duration=0.03)
     fresh = run(spec, plan=plan_run(spec))

@@ -15,7 +15,6 @@ from vgt7sim.control.base import STANDARD_DIAGNOSTICS, Action, Diagnostic, Obser
 from vgt7sim.lti import LinearJoint, linear_map
 from vgt7sim.model.dynamics import DynamicsModel
 from vgt7sim.model.kernels import computed_force as computed_force_kernel
-from vgt7sim.model.kernels import writable
 from vgt7sim.options import Option, resolve_options
 
 
@@ -63,8 +62,8 @@ class ComputedForceControl:
         :meth:`computed_force` (with ``terms`` if given). The two agree to 1e-12 (tested)."""
         inputs = self.model.kernel_inputs
         if inputs is not None:
-            status, force, qdd_ref = computed_force_kernel(*(writable(a) for a in (q, qd, q_d, qd_d, qdd_d, kp, kv)),
-                                                           *inputs)
+            state = (la.kernel_array(a) for a in (q, qd, q_d, qd_d, qdd_d, kp, kv))
+            status, force, qdd_ref = computed_force_kernel(*state, *inputs)
             if not status:
                 drive = self.model.drive
                 if drive is not None:  # the drive the model believes: its inertia on M's diagonal, its friction in C

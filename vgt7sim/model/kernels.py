@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from vgt7sim.errors import AssemblyError, check_finite_array
+from vgt7sim.linalg import kernel_array
 from vgt7sim.model.jets import DynamicsTerms, TipJets
 from vgt7sim.model.vgt import module_angles
 
@@ -338,13 +339,6 @@ def computed_force(q, qd, q_d, qd_d, qdd_d, kp, kv, geom, bodies):  # pragma: no
 
 
 # ----------------------------------------------------------------------------- Python side
-def writable(a: np.ndarray) -> np.ndarray:
-    """``a`` as the kernels are called with it from Python: a writable C-ordered array (a read-only view, such as a
-    shared plan's row, copied). numba compiles a kernel again for each read-only flag and layout it meets: one
-    form keeps a fresh install from compiling a second machine code, seconds for the terms, in every process."""
-    return a if a.flags.writeable and a.flags.c_contiguous else np.array(a, dtype=np.float64, order="C")
-
-
 _DERIVED: dict[tuple[str, int], tuple[object, object]] = {}
 
 
@@ -400,7 +394,7 @@ def tip_jets_scalar(q: np.ndarray, qd: np.ndarray, params, *, strict: bool = Tru
 
     Entries are NaN (strict=False) when the legs cannot be assembled; strict=True raises the named error.
     """
-    status, pos, jac, vel, bias = tip_kernel(writable(q), writable(qd), geometry(params))
+    status, pos, jac, vel, bias = tip_kernel(kernel_array(q), kernel_array(qd), geometry(params))
     if status and (strict or status == 3):
         _raise(status, q, qd, params)
     return TipJets(pos=pos, jac=jac, vel=vel, bias=bias)
@@ -410,7 +404,7 @@ def lumped_terms(q: np.ndarray, qd: np.ndarray, params, geom: np.ndarray, bodies
     """M, C and J of a body set on the frames {1}, {2}, {3} at one state (compiled); ``geom`` and ``bodies`` from
     :func:`geometry` and :func:`pack_bodies` (``params`` names an error). Same equations as
     :meth:`vgt7sim.model.dynamics.DynamicsModel.terms_reference` (tests compare them)."""
-    status, mm, vel, grav, fric, jtip = terms_kernel(writable(q), writable(qd), geom, bodies)
+    status, mm, vel, grav, fric, jtip = terms_kernel(kernel_array(q), kernel_array(qd), geom, bodies)
     if status:
         _raise(status, q, qd, params)
     return DynamicsTerms(mass_matrix=mm, velocity=vel, gravity=grav, friction=fric, tip_jacobian=jtip)

@@ -24,7 +24,7 @@ import numpy as np
 import vgt7sim.linalg as la
 from vgt7sim.errors import JointLimitError, ParameterError, check_finite_array
 from vgt7sim.model.jets import PlatformJets, TipJets, compose_tip, tip_position
-from vgt7sim.model.kernels import limits, tip_jets_scalar, within_limits, writable
+from vgt7sim.model.kernels import limits, tip_jets_scalar, within_limits
 from vgt7sim.model.rotations import matvec, rot_x, rot_y, rot_z
 from vgt7sim.model.vgt import ModuleAngles, PlanarJets, centre_jets, module_angles, module_rates, planar_jets
 from vgt7sim.params import ACTUATED_NAMES, Params
@@ -47,7 +47,7 @@ def check_limits(q, params: Params, *, tol: float = 1e-12) -> None:
     """
     if type(q) is np.ndarray and q.shape == (7,) and q.dtype == np.float64:  # the hot path: one configuration
         lo, hi = limits(params)
-        if within_limits(writable(q), lo, hi, tol):
+        if within_limits(la.kernel_array(q), lo, hi, tol):
             return
     q = _as_q(q)
     lo, hi = params.lower, params.upper

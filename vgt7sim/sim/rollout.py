@@ -66,9 +66,8 @@ def compiled(on: bool):
     return mjstep.switched(_enabled, on)
 
 
-def _writable(a: np.ndarray) -> np.ndarray:
-    """``a`` as a writable C-contiguous float array (one type for the kernel: a copy where it is not)."""
-    return a if a.flags.writeable and a.flags.c_contiguous and a.dtype == np.float64 else np.array(a, dtype=float)
+#: one type for the kernel: a writable C-ordered float64 array (a copy where it is not)
+_writable = linalg.kernel_array
 
 
 def _controller_kind(ctl) -> int | None:
