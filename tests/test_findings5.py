@@ -199,6 +199,32 @@ def test_the_pool_says_which_calls_run_and_how_many_wait() -> None:
     assert seen and all(r <= 2 for r, _ in seen) and max(w for _, w in seen) >= 1
 
 
+def _echo(x):
+    if x == "boom":
+        raise ValueError("boom")
+    time.sleep(0.05)
+    return x
+
+
+def test_the_pool_hands_back_in_the_order_submitted_and_stops_on_an_error() -> None:
+    from vgt7sim.studies.execution import Pool
+
+    got = []
+    with Pool(2) as pool:
+        for i in range(5):
+            pool.submit(("tag", i), _echo, i * 10)
+        while len(pool):
+            got += pool.finished(timeout=5.0)
+        assert pool.finished(timeout=0.01) == []
+    assert got == [(("tag", i), i * 10) for i in range(5)]
+    with pytest.raises(ValueError, match="boom"), Pool(2) as pool:
+        pool.submit(0, _echo, "boom")
+        while len(pool):
+            pool.finished()
+    with pytest.raises(RuntimeError, match="outside its with block"):
+        Pool(1).submit(0, _echo, 1)
+
+
 def test_a_command_beyond_what_mujoco_takes_saturates_like_a_large_one() -> None:
     """A user's controller commanding 1e12 N on limited drives: held by the drives' limit as 1e9 N is (before: MuJoCo's
     'bad ctrl' for one, silence for the other)."""

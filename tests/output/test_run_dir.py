@@ -39,6 +39,26 @@ def test_round_trip(recorded) -> None:
         [rd.SUMMARY_FILE, rd.TIMING_FILE, rd.TIMING_SERIES_FILE, rd.SERIES_FILE, rd.CSV_FILE, rd.PARAMS_FILE])
 
 
+def test_the_csv_holds_the_series_exactly(recorded) -> None:
+    """timeseries.csv: a header, then one row per control step whose fields read back to the recorded floats (each
+    written as its shortest round-trip text, the way Python prints it)."""
+    import csv
+
+    r, d = recorded
+    rows = list(csv.reader((d / rd.CSV_FILE).read_text().splitlines()))
+    header, body = rows[0], rows[1:]
+    assert len(body) == len(r.series["t"]) and {len(row) for row in body} == {len(header)}
+    col = {name: i for i, name in enumerate(header)}
+    values = np.array(body, dtype=float)
+    np.testing.assert_array_equal(values[:, col["t_s"]], r.series["t"])
+    np.testing.assert_array_equal(values[:, col["err_mm"]], r.series["err"] * 1e3)
+    np.testing.assert_array_equal(values[:, col["r_tip_z_m"]], r.series["r_tip"][:, 2])
+    np.testing.assert_array_equal(values[:, col["F_psi3"]], r.series["force"][:, 6])
+    np.testing.assert_array_equal(values[:, col["v2_rate"]], r.series["qd"][:, 4])
+    np.testing.assert_array_equal(values[:, col["scm_active"]], r.series["scm_active"].astype(float))
+    assert body[1][col["t_s"]] == repr(float(r.series["t"][1]))
+
+
 def test_another_format_version_is_refused(recorded, tmp_path) -> None:
     d = _copy(recorded[1], tmp_path)
     s = json.loads((d / rd.SUMMARY_FILE).read_text())

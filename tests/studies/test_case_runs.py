@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from vgt7sim import RunSpec
 from vgt7sim.control.registry import SHIPPED
@@ -12,16 +13,57 @@ from vgt7sim.studies.case_runs import MAIN_CONTROLLERS, default_runs, results_ta
 
 
 def test_parallel_runs_equal_sequential_runs(tmp_path) -> None:
-    """Self-consistency by design: two worker processes give the same files as one process, bit for bit."""
-    specs = [RunSpec(case=2, controller=c, forces=True, duration=0.05) for c in ("cfc", "dob")]
-    seq = run_all(specs, tmp_path / "seq", figures=False)
-    par = run_all(specs, tmp_path / "par", figures=False, workers=2)
-    assert [s["label"] for s in par] == [s["label"] for s in seq] == ["case2_cfc_forces", "case2_dob_forces"]
+    """Self-consistency by design: two worker processes, which make the plans too, give the same files as one
+    process, bit for bit, and warn of the same plan beyond its drives."""
+    specs = [RunSpec(case=2, controller=c, forces=True, duration=0.05) for c in ("cfc", "dob")] + [
+        RunSpec(case=1, controller="cfc", duration=0.05), RunSpec(case=2, controller="cfc", forces=True,
+                                                                 hardware="budget", duration=0.5)]
+    said: dict[str, list[str]] = {"seq": [], "par": []}
+    seq = run_all(specs, tmp_path / "seq", figures=False, progress=said["seq"].append)
+    par = run_all(specs, tmp_path / "par", figures=False, workers=2, progress=said["par"].append)
+    assert [s["label"] for s in par] == [s["label"] for s in seq] == [
+        "case2_cfc_forces", "case2_dob_forces", "case1_cfc", "case2_cfc_forces_budget"]
+    assert seq == [{**s, "timing": a["timing"]} for s, a in zip(par, seq, strict=True)]
     for s in specs:
         a, b = load_run(tmp_path / "seq" / s.label), load_run(tmp_path / "par" / s.label)
         assert a.summary == b.summary
         for k in a.series:
             np.testing.assert_array_equal(a.series[k], b.series[k])
+    warned = [[line for line in said[k] if line.startswith("warning:")] for k in ("seq", "par")]
+    assert warned[0] == warned[1] and len(warned[0]) == 1 and "case2_cfc_forces_budget: short of headroom" in warned[0][0]
+    assert any(line.startswith("planning 3 paths and running 4 runs, 2 at a time") for line in said["par"])
+
+
+def test_the_final_figures_drawn_by_two_processes_are_those_of_one(tmp_path) -> None:
+    from vgt7sim.output.figures import select
+    from vgt7sim.studies import case_runs
+
+    specs = [RunSpec(case=2, controller=c, forces=True, duration=0.05) for c in ("cfc", "dob")]
+    out = tmp_path / "o"
+    results = run_all(specs, out, figures=False)
+    case_runs._final_figures([], results, out, 1)
+    one = {p.name: p.read_bytes() for p in sorted(out.glob("fig_*.png"))}
+    assert set(one) == {"fig_case2_path.png", "fig_case2_error.png", "fig_case2_forces.png", "fig_case2_tool_force.png"}
+    for p in out.glob("fig_*.png"):
+        p.unlink()
+    case_runs._final_figures([], results, out, 2)
+    assert {p.name: p.read_bytes() for p in sorted(out.glob("fig_*.png"))} == one
+    # the parts of a list of figures: every one in exactly one part, in its order
+    items = list(range(7))
+    assert [select(items, (k, 3)) for k in range(3)] == [[0, 3, 6], [1, 4], [2, 5]] and select(items, None) == items
+    with pytest.raises(ValueError, match=r"part \(3, 3\): expected \(k, n\) with 0 <= k < n"):
+        select(items, (3, 3))
+
+
+def test_strict_with_workers_refuses_before_any_run(tmp_path) -> None:
+    """With workers the plans are made in them; a plan beyond its drives still stops the job before any run."""
+    from vgt7sim.errors import FeasibilityError
+
+    specs = [RunSpec(case=1, controller="cfc", duration=0.02),
+             RunSpec(case=2, forces=True, controller="cfc", hardware="budget", duration=0.5)]
+    with pytest.raises(FeasibilityError, match=r"case2_cfc_forces_budget: short of headroom.*Fix: the force-optimal"):
+        run_all(specs, tmp_path / "strict", figures=False, strict=True, workers=2)
+    assert not (tmp_path / "strict" / "case1_cfc").exists()
 
 
 def test_the_main_job_has_every_shipped_controller_and_the_paper_beside() -> None:

@@ -6,7 +6,8 @@ Figures read recorded runs only (time series dicts or run directories); they nev
 from __future__ import annotations
 
 import io
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
 
 import matplotlib
@@ -155,7 +156,8 @@ def hardware_suffix(summary: dict) -> str:
     return "" if name == "ideal" else f" [{name}]"
 
 
-def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label: dict[str, dict]) -> list[Path]:
+def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label: dict[str, dict], *,
+                       part: tuple[int, int] | None = None) -> list[Path]:
     """Per case: path (Figs 4 / 7), |e(t)| of every controller with and without forces (5 / 8), leg forces
     (6 / 9), and the tool force against an observer's estimate where a run with forces has one. (A task's own
     figure is the task's: :meth:`vgt7sim.tasks.base.Task.figure`.)
@@ -164,18 +166,34 @@ def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label
         out: directory of the figures.
         results: the runs' summaries.
         series_by_label: each run's time series, by its label.
+        part: ``(k, n)``: only the figures whose place in the list is k modulo n (n processes draw them together),
+            None for all.
     """
-    out = Path(out)
-    written = []
+    return [_save(make(), path) for path, make in select(comparison_list(Path(out), results, series_by_label), part)]
+
+
+def select(figures: list, part: tuple[int, int] | None) -> list:
+    """The figures of ``part`` (``(k, n)``: those whose place is k modulo n; None: all)."""
+    if part is None:
+        return figures
+    k, n = part
+    if not (isinstance(n, int) and isinstance(k, int) and 0 <= k < n):
+        raise ValueError(f"part {part!r}: expected (k, n) with 0 <= k < n")
+    return figures[k::n]
+
+
+def comparison_list(out: Path, results: Sequence[dict], series_by_label: dict[str, dict]) -> list[tuple[Path, Callable]]:
+    """The figures of :func:`comparison_figures`, as (path, a function that draws it) in the order written."""
+    figures: list[tuple[Path, Callable]] = []
     for r in [r for r in results if r.get("redundancy") == "forces" and not r.get("path")]:
         twin = next((x for x in results if x["case"] == r["case"] and x["forces"] == r["forces"] and not x.get("path")
                      and x["controller"] == r["controller"] and x.get("redundancy", "joint-limits") == "joint-limits"
                      and not x.get("task")), None)
         if twin is not None:
             what = f"Case {r['case']}" + (", forces" if r["forces"] else "") + f", {r['controller'].upper()}"
-            written.append(_save(plan_forces_figure(series_by_label[twin["label"]], series_by_label[r["label"]],
-                                                    f"{what}: leg forces of the eq-12 and the force-optimal plans"),
-                                 out / f"fig_case{r['case']}_forceopt_forces.png"))
+            figures.append((out / f"fig_case{r['case']}_forceopt_forces.png", partial(
+                plan_forces_figure, series_by_label[twin["label"]], series_by_label[r["label"]],
+                f"{what}: leg forces of the eq-12 and the force-optimal plans")))
     results = [r for r in results if not r.get("task") and r.get("redundancy", "joint-limits") == "joint-limits"]
     groups = sorted({(r["case"], r.get("path") or "") for r in results})  # a user's path gets figures of its own
     for case, path in groups:
@@ -191,16 +209,17 @@ def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label
         else:
             what, cf, base = f"Case {case}", tuple(f" (cf. paper Fig {n})" for n in nums), f"fig_case{case}"
         magnify = 100.0 if all(r["max_error_mm"] < 0.3 for r in rs) else 20.0
-        written.append(_save(path_figure(series, f"{what}: desired and actual tip path{cf[0]}", magnify=magnify),
-                             out / f"{base}_path.png"))
-        written.append(_save(error_figure(series, f"{what}: tracking error{cf[1]}", threshold_mm=rs[0]["threshold_mm"]),
-                             out / f"{base}_error.png"))
-        written.append(_save(forces_figure(series, f"{what}: leg forces{cf[2]}"), out / f"{base}_forces.png"))
+        figures += [
+            (out / f"{base}_path.png", partial(path_figure, series, f"{what}: desired and actual tip path{cf[0]}",
+                                               magnify=magnify)),
+            (out / f"{base}_error.png", partial(error_figure, series, f"{what}: tracking error{cf[1]}",
+                                                threshold_mm=rs[0]["threshold_mm"])),
+            (out / f"{base}_forces.png", partial(forces_figure, series, f"{what}: leg forces{cf[2]}"))]
         observed = {k: v for k, v in series.items() if "f_tip_est" in v and np.abs(v["f_ext"]).max() > 0}
         if observed:
-            written.append(_save(tool_force_figure(observed, f"{what}: force on the tool, true and estimated"),
-                                 out / f"{base}_tool_force.png"))
-    return written
+            figures.append((out / f"{base}_tool_force.png",
+                            partial(tool_force_figure, observed, f"{what}: force on the tool, true and estimated")))
+    return figures
 
 
 def plan_forces_figure(eq12: dict[str, np.ndarray], forceopt: dict[str, np.ndarray], title: str, *,

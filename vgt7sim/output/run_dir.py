@@ -59,9 +59,9 @@ def series_csv(r: Run) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow([c[0] for c in cols])
-    data = np.column_stack([c[1] for c in cols])
-    for row in data:
-        w.writerow([repr(float(x)) for x in row])
+    data = np.column_stack([c[1] for c in cols]).astype(float, copy=False)
+    # a float's repr needs no quoting: the rows as the csv module would write them, without its per-field cost
+    buf.write("".join(",".join(map(repr, row)) + "\n" for row in data.tolist()))
     return buf.getvalue()
 
 

@@ -37,7 +37,12 @@ class PlanCache:
             self._plans.move_to_end(key)
             return self._plans[key]
         plan = plan_run(spec, progress=progress)
-        self._plans[key] = plan
+        self.put(spec, plan)
+        return plan
+
+    def put(self, spec: RunSpec, plan: JointPlan) -> None:
+        """Keep ``plan`` as the plan of ``spec``'s key (one made elsewhere: the main job's workers plan too)."""
+        self._plans[spec.plan_key] = plan
+        self._plans.move_to_end(spec.plan_key)
         if self.size is not None and len(self._plans) > self.size:
             self._plans.popitem(last=False)
-        return plan

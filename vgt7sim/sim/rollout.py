@@ -316,6 +316,12 @@ def compile_in_background() -> None:
                                             stderr=subprocess.DEVNULL))
 
 
+def compiling() -> bool:
+    """Whether :func:`compile_in_background`'s process is still at work (one that has ended is forgotten)."""
+    _background[:] = [p for p in _background if p.poll() is None]
+    return bool(_background)
+
+
 def wait_compiled() -> None:
     """Wait for :func:`compile_in_background` (a failed one is no matter: the runs compile it themselves)."""
     while _background:

@@ -3,7 +3,9 @@ and the comparison figures."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
 
 from vgt7sim.control import registry
@@ -22,11 +24,12 @@ from vgt7sim.output.run_dir import (
 )
 from vgt7sim.planning.planner import JointPlan
 from vgt7sim.sim import rollout
-from vgt7sim.sim.metrics import TRANSIENT, summarize, timing
+from vgt7sim.sim.metrics import summarize, timing
 from vgt7sim.sim.plans import PlanCache
 from vgt7sim.sim.run import run
 from vgt7sim.sim.spec import RunSpec, check_controller
-from vgt7sim.studies.execution import check_picklable, run_pool, usable_workers
+from vgt7sim.studies.execution import Pool, check_picklable, usable_workers
+from vgt7sim.studies.tables import results_table
 from vgt7sim.tasks.cases import case_study
 from vgt7sim.tasks.registry import MAIN_JOB_HARDWARE_TASKS, MAIN_JOB_TASKS
 
@@ -107,22 +110,109 @@ def _done_line(summ: dict, directory: Path) -> str:
 def _check_feasible(jobs, labels, say, plans, *, strict: bool, reserve: float | None) -> None:
     """Each plan on limited hardware against its drives: a one-line warning where it is beyond them, or with
     ``strict`` a :class:`~vgt7sim.errors.FeasibilityError` naming the fix (:func:`~vgt7sim.sim.feasibility.fix_for`)."""
+    from vgt7sim.sim.feasibility import check_plan
+
+    reserve = _reserve(reserve)
+    for i, spec, plan in jobs:
+        if not spec.resolved.hardware.ideal:
+            _verdict(spec, labels[i], check_plan(spec, plan, reserve=reserve), say, plans, strict=strict, reserve=reserve)
+
+
+def _reserve(reserve: float | None) -> float:
+    from vgt7sim.sim.feasibility import DEFAULT_RESERVE
+
+    return DEFAULT_RESERVE if reserve is None else reserve
+
+
+def _verdict(spec: RunSpec, label: str, report, say, plans, *, strict: bool, reserve: float) -> None:
+    """A plan's feasibility report said: nothing where it fits, else a warning, or with ``strict`` the error."""
     from vgt7sim.errors import FeasibilityError
-    from vgt7sim.sim.feasibility import DEFAULT_RESERVE, check_plan
     from vgt7sim.sim.fixes import fix_for
 
-    reserve = DEFAULT_RESERVE if reserve is None else reserve
-    for i, spec, plan in jobs:
-        if spec.resolved.hardware.ideal:
-            continue
-        report = check_plan(spec, plan, reserve=reserve)
-        if report.feasible:
-            continue
-        if strict:
-            say(f"{labels[i]}: beyond the hardware; looking for a plan that fits ...")
-            advice, _ = fix_for(spec, reserve=reserve, plans=plans)
-            raise FeasibilityError(f"{labels[i]}: {report.line()}. Fix: {advice}")
-        say(f"warning: {labels[i]}: {report.line()} (vgt7sim analyze --feasibility says what fits; --strict refuses)")
+    if report.feasible:
+        return
+    if strict:
+        say(f"{label}: beyond the hardware; looking for a plan that fits ...")
+        advice, _ = fix_for(spec, reserve=reserve, plans=plans)
+        raise FeasibilityError(f"{label}: {report.line()}. Fix: {advice}")
+    say(f"warning: {label}: {report.line()} (vgt7sim analyze --feasibility says what fits; --strict refuses)")
+
+
+def _plan_job(spec: RunSpec, limited: Sequence[RunSpec], reserve: float) -> tuple:
+    """In a worker: the plan of ``spec``, the feasibility reports of the runs on limited hardware that share it,
+    and the planner's progress lines."""
+    from vgt7sim.sim.feasibility import check_plan
+    from vgt7sim.sim.run import plan_run
+
+    lines: list[str] = []
+    plan = plan_run(spec, progress=lines.append if spec.redundancy == "forces" else None)
+    return plan, [check_plan(s, plan, reserve=reserve) for s in limited], lines
+
+
+def _plan_cost(spec: RunSpec) -> tuple:
+    """Sort key of plans: the longest first (a force-optimal plan of Case 1), then the tasks' (their runs are the
+    longest), the other force-optimal plans, Case 1, Case 2."""
+    return (not (spec.redundancy == "forces" and spec.case == 1), spec.task is None, spec.redundancy != "forces",
+            spec.case != 1)
+
+
+def _run_cost(spec: RunSpec, plan: JointPlan) -> tuple:
+    """Sort key of runs whose plans came back together: GA runs with forces first, then the longest plans."""
+    return (_cost(spec)[0], -float(plan.t[-1] - plan.t[0]))
+
+
+def _pooled(specs: Sequence[RunSpec], plans: PlanCache, out: Path, figures: bool, workers: int, say, finished, *,
+            strict: bool, reserve: float | None) -> None:
+    """The plans and the runs on ``workers`` processes: each distinct plan is made in a worker (the longest first)
+    and its runs are handed over as it comes back (their plan checked against the drives first); with ``strict``
+    no run starts before every plan is in and fits. The runs wait for the compiled period's kernel where it is
+    being compiled beside the planning (:func:`vgt7sim.sim.rollout.compiling`)."""
+    reserve = _reserve(reserve)
+    labels = [s.label for s in specs]
+    check_picklable([(spec,) for spec in specs], lambda i: f"the run {labels[i]}")
+    users: dict[tuple, list[int]] = {}
+    for i, spec in enumerate(specs):
+        users.setdefault(spec.plan_key, []).append(i)
+    keys = sorted(users, key=lambda k: _plan_cost(specs[users[k][0]]))
+    ready: list[int] = []
+    planned, start, last = 0, time.perf_counter(), time.perf_counter()
+    say(f"planning {len(keys)} paths and running {len(specs)} runs, {workers} at a time, the longest first")
+    with Pool(workers) as pool:
+        for k in keys:
+            limited = [specs[i] for i in users[k] if not specs[i].resolved.hardware.ideal]
+            pool.submit(("plan", k), _plan_job, specs[users[k][0]], limited, reserve)
+        while len(pool) or ready:
+            if ready and (not strict or planned == len(keys)) and not rollout.compiling():
+                for i in sorted(ready, key=lambda i: _run_cost(specs[i], plans.get(specs[i]))):
+                    pool.submit(("run", i), _run_one, specs[i], plans.get(specs[i]), out / labels[i], figures)
+                ready.clear()
+            if not len(pool):  # every plan in, the runs waiting for the period's kernel
+                time.sleep(0.5)
+            done = pool.finished(timeout=0.5 if ready else 15.0)
+            for (what, x), result in done:
+                if what == "run":
+                    finished(x, result)
+                    continue
+                plan, reports, lines = result
+                first = specs[users[x][0]]
+                say(_planning_line(first).replace("planning", "planned", 1).rstrip(" ."))
+                for line in lines:
+                    say(f"    {line}")
+                plans.put(first, plan)
+                planned += 1
+                limited = [i for i in users[x] if not specs[i].resolved.hardware.ideal]
+                for i, report in zip(limited, reports, strict=True):
+                    _verdict(specs[i], labels[i], report, say, plans, strict=strict, reserve=reserve)
+                ready += users[x]
+            now = time.perf_counter()
+            if done:
+                last = now
+            elif now - last >= 15.0:
+                last = now
+                say(f"    {now - start:.0f} s: " + ", ".join(
+                    labels[x] if what == "run" else _planning_line(specs[users[x][0]]).rstrip(" .")
+                    for what, x in pool.running()) + (f"; {len(pool) - len(pool.running())} waiting"
+                                                      if len(pool) > workers else ""))
 
 
 def _planning_line(spec: RunSpec) -> str:
@@ -168,13 +258,6 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         raise ParameterError(f"two runs would write the same directory {twice[0]!r}: each run of a job must differ "
                              "(controller, case, task, forces or hardware)")
     out, plans = Path(out), PlanCache()
-    jobs = []
-    for i, spec in enumerate(specs):
-        if spec not in plans:
-            say(_planning_line(spec))
-        jobs.append((i, spec, plans.get(spec, progress=(lambda m: say(f"    {m}")) if spec.redundancy == "forces"
-                                        else None)))
-    _check_feasible(jobs, labels, say, plans, strict=strict, reserve=reserve)
     results: list[dict | None] = [None] * len(specs)
 
     def finished(i: int, summ: dict) -> None:
@@ -184,21 +267,21 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         if on_run is not None:
             on_run(summ, d)
 
-    rollout.wait_compiled()  # the compiled period's kernel, where the warm-up compiles it beside the planning
     try:
         if workers == 1 or len(specs) == 1:
+            jobs = []
+            for i, spec in enumerate(specs):
+                if spec not in plans:
+                    say(_planning_line(spec))
+                jobs.append((i, spec, plans.get(spec, progress=(lambda m: say(f"    {m}")) if spec.redundancy == "forces"
+                                                else None)))
+            _check_feasible(jobs, labels, say, plans, strict=strict, reserve=reserve)
+            rollout.wait_compiled()  # the compiled period's kernel, where the warm-up compiles it beside the planning
             for i, spec, plan in jobs:
                 say(f"[{i + 1}/{len(specs)}] running {labels[i]}")
                 finished(i, _run_one(spec, plan, out / labels[i], figures, lambda f, m: say(f"    {m} ({f:.0%})")))
         else:
-            jobs.sort(key=lambda job: _cost(job[1]))
-            check_picklable([(spec,) for _, spec, _ in jobs], lambda j: f"the run {labels[jobs[j][0]]}")
-            say(f"running {len(specs)} runs, {workers} at a time, the longest first")
-            run_pool(_run_one, [(spec, plan, out / labels[i], figures) for i, spec, plan in jobs], workers=workers,
-                     on_result=lambda j, summ: finished(jobs[j][0], summ),  # type: ignore[arg-type]
-                     on_idle=lambda s, running, waiting: say(
-                         f"    {s:.0f} s: running " + ", ".join(labels[jobs[j][0]] for j in running)
-                         + (f"; {waiting} waiting" if waiting else "")))
+            _pooled(specs, plans, out, figures, workers, say, finished, strict=strict, reserve=reserve)
     except BaseException:  # an error, Ctrl-C or SIGTERM: what a killed worker was writing goes, finished runs stay
         remove_partial_runs(out, labels)
         raise
@@ -209,26 +292,48 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
     atomic_write_text(out / "results.md", results_table(everything, earlier=[r["label"] for r in everything
                                                                              if r["label"] not in mine]))
     if figures:
-        series = {res["label"]: load_series(out / res["label"]) for res in everything}
-        fig.comparison_figures(out, everything, series)
-        _task_figures(specs, everything, series, out)
+        _final_figures([s for s in specs if s.task is not None], everything, out, workers)
     return results  # type: ignore[return-value]
 
 
-def _task_figures(specs: Sequence[RunSpec], results: Sequence[dict], series: dict[str, dict], out: Path) -> list[Path]:
-    """Each task's own figure (:meth:`~vgt7sim.tasks.base.Task.figure`) of its runs with forces, by controller."""
-    written = []
-    tasks = {s.resolved.task.name: s.resolved.task for s in specs if s.task is not None}
+def _final_figures(task_specs: Sequence[RunSpec], results: Sequence[dict], out: Path, workers: int) -> None:
+    """The comparison figures and each task's own, drawn by ``workers`` processes together."""
+    if workers == 1:
+        _figures_part(task_specs, results, out, None)
+        return
+    with Pool(workers) as pool:
+        for k in range(workers):
+            pool.submit(k, _figures_part, task_specs, results, out, (k, workers))
+        while len(pool):
+            pool.finished()
+
+
+def _figures_part(task_specs: Sequence[RunSpec], results: Sequence[dict], out: Path,
+                  part: tuple[int, int] | None) -> None:
+    """The figures of ``part`` (:func:`vgt7sim.output.figures.select`) of the comparison figures and the tasks'."""
+    series = {res["label"]: load_series(out / res["label"]) for res in results}
+    for path, make in fig.select(fig.comparison_list(out, results, series) + _task_figures(task_specs, results, series,
+                                                                                             out), part):
+        figure = make()
+        if figure is not None:  # a task may have no figure
+            fig.save_figure(figure, path)
+
+
+def _task_figures(task_specs: Sequence[RunSpec], results: Sequence[dict], series: dict[str, dict],
+                  out: Path) -> list[tuple[Path, Callable]]:
+    """Each task's own figure (:meth:`~vgt7sim.tasks.base.Task.figure`) of its runs with forces, by controller, as
+    (path, a function that draws it or returns None)."""
+    figures: list[tuple[Path, Callable]] = []
+    tasks = {s.resolved.task.name: s.resolved.task for s in task_specs}
     for name, task in tasks.items():
         rs = [r for r in results if r.get("task_name") == name and r.get("task_metrics") and r["forces"]]
         if not rs:
             continue
         names = {r["label"]: r["controller"].upper() + fig.hardware_suffix(r) for r in rs}
-        figure = task.figure({names[r["label"]]: series[r["label"]] for r in rs},
-                             {names[r["label"]]: r["task_metrics"] for r in rs}, fig.run_color)
-        if figure is not None:
-            written.append(fig.save_figure(figure, out / f"fig_{name}.png"))
-    return written
+        figures.append((out / f"fig_{name}.png", partial(
+            task.figure, {names[r["label"]]: series[r["label"]] for r in rs},
+            {names[r["label"]]: r["task_metrics"] for r in rs}, fig.run_color)))
+    return figures
 
 
 def _order(summary: dict) -> tuple:
@@ -253,98 +358,3 @@ def _all_runs(out: Path, results: list[dict]) -> list[dict]:
             continue
         others.append({**summ, "timing": load_timing(d)})
     return sorted(results + others, key=_order)
-
-
-def _fmt(x, digits: int = 3) -> str:
-    return "-" if x is None else f"{x:.{digits}f}"
-
-
-def _sig(x, digits: int = 4) -> str:
-    """Errors from nanometres to millimetres, in mm with ``digits`` significant digits."""
-    return "-" if x is None else f"{x:.{digits}g}"
-
-
-def _limits(r: dict) -> str:
-    """How often the plant's limit bound and how often the controller's own command sat at its limit (the
-    summary's ``limit_fraction_any`` and ``command_clip_fraction_any``) [%], ``-`` where there is no limit."""
-    hw = r.get("hardware") or {}
-    plant, command = hw.get("limit_fraction_any"), hw.get("command_clip_fraction_any")
-    if plant is None and command is None:
-        return "-"
-    return f"{_fmt(None if plant is None else 100 * plant, 1)}, {_fmt(None if command is None else 100 * command, 1)}"
-
-
-def results_table(results: Sequence[dict], *, earlier: Sequence[str] = ()) -> str:
-    """Markdown table of our figures next to the paper's (``earlier``: runs of the table found in the output directory
-    from an earlier call, named in a footer)."""
-    lines = [f"| run | hardware | max abs(e) [mm] | paper [mm] | RMS [mm] | max after {TRANSIENT:g} s [mm] | "
-             f"SCM steps (episodes) | GA time [s] | max leg force [N] | leg force after {TRANSIENT:g} s: max, RMS [N] | "
-             "at a limit: plant, command [%] | max loop violation [um] |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for r in results:
-        if r.get("task"):
-            continue
-        p = case_study(r["case"]).paper
-        hw = (r.get("hardware") or {}).get("name", "ideal")
-        if r["controller"] not in ("cfc", "scm") or r.get("path") or r.get("redundancy", "joint-limits") != "joint-limits" \
-                or hw != "ideal":
-            # the paper has only these two, on its paths, with eq 12, on ideal hardware
-            paper = None
-        elif r["case"] == 1:
-            paper = p.cfc_max_mm if r["controller"] == "cfc" else p.scm_max_mm
-        elif r["controller"] == "cfc":
-            paper = p.cfc_max_forces_mm if r["forces"] else p.cfc_max_mm
-        else:
-            bound = p.scm_bound_forces_mm if r["forces"] else p.scm_bound_mm
-            paper = None if bound is None else bound
-        paper_txt = "-" if paper is None else (f"< {paper:g}" if (r["case"] == 2 and r["controller"] == "scm")
-                                               else f"{paper:g}")
-        ga = r.get("timing", {}).get("ga_total_s")
-        lines.append(f"| {r['label']} | {hw} | {_sig(r['max_error_mm'])} | {paper_txt} | {_sig(r['rms_error_mm'])} | "
-                     f"{_sig(r['max_error_after_transient_mm'])} | {r['scm_active_steps']} ({r['scm_activations']}) | "
-                     f"{_fmt(ga, 1)} | {_fmt(r['max_leg_force_N'], 1)} | {_fmt(r.get('max_leg_force_after_transient_N'), 1)}, "
-                     f"{_fmt(r.get('rms_leg_force_after_transient_N'), 1)} | {_limits(r)} | "
-                     f"{_fmt(r['max_loop_violation_um'], 3)} |")
-    if len(lines) == 2:  # task runs only
-        lines = []
-    names = sorted({r["task_name"] for r in results if r.get("task") and r.get("task_metrics") and r.get("task_table")})
-    for name in names:
-        rs = [r for r in results if r.get("task") and r.get("task_name") == name and r.get("task_metrics")]
-        lines += ([""] if lines else []) + [task_table(rs).rstrip("\n")]
-    feasible = feasibility_table(results)
-    if feasible:
-        lines += ([""] if lines else []) + [feasible.rstrip("\n")]
-    if earlier:
-        lines += ["", f"Also in this directory, from earlier runs (not run now): {', '.join(sorted(earlier))}."]
-    return "\n".join(lines) + "\n"
-
-
-def feasibility_table(results: Sequence[dict]) -> str:
-    """Markdown table of each limited-hardware run's plan against its drives (the summaries' ``plan.feasibility``,
-    :mod:`vgt7sim.planning.feasibility`), empty where no run has one."""
-    rs = [r for r in results if (r.get("plan") or {}).get("feasibility", {}).get("limited")]
-    if not rs:
-        return ""
-    rule = rs[0]["plan"]["feasibility"]["rule"]
-    lines = [f"Plans against their drives ({rule}; `vgt7sim analyze --feasibility`):", "",
-             "| run | hardware | verdict | least headroom [N, N m] | share of the force at rest | where | why |",
-             "|---|---|---|---:|---:|---|---|"]
-    for r in rs:
-        f = r["plan"]["feasibility"]
-        hw = (r.get("hardware") or {}).get("name", "ideal")
-        lines.append(f"| {r['label']} | {hw} | {f['verdict']} | {f['least_headroom']:.1f} | "
-                     f"{f['least_headroom_share']:.0%} | {f['joint']} at {f['at_s']:.3f} s | {f['why']} |")
-    return "\n".join(lines) + "\n"
-
-
-def task_table(results: Sequence[dict]) -> str:
-    """Markdown table of a task's metrics (its summaries' ``task_metrics``, in the columns of their ``task_table``)."""
-    columns = results[0]["task_table"]
-    lines = ["| task run | hardware | " + " | ".join(header for _, header, _ in columns)
-             + " | at a limit: plant, command [%] |", "|---|---|" + "---:|" * (len(columns) + 1)]
-    for r in results:
-        m = r["task_metrics"]
-        hw = (r.get("hardware") or {}).get("name", "ideal")
-        lines.append(f"| {r['label']} | {hw} | " + " | ".join(_fmt(m.get(key), digits) for key, _, digits in columns)
-                     + f" | {_limits(r)} |")
-    return "\n".join(lines) + "\n"

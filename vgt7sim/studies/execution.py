@@ -67,6 +67,68 @@ def check_picklable(payloads: Sequence[tuple], what: Callable[[int], str]) -> No
                                  "define its classes at the top level of a module or file, or use one worker") from None
 
 
+class Pool:
+    """Worker processes (dying with this one, :func:`die_with_parent`) that calls are handed to as the work appears:
+    the main job hands over its runs as their plans come back. Calls start in the order they were submitted.
+
+    Used as a context manager: leaving it on an exception (a call's, Ctrl-C, SIGTERM) kills the workers at once (a
+    run in a worker can take a minute) and cancels the calls not started; leaving it normally waits for them.
+    """
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self._futures: dict = {}
+        self._order = 0
+        self._pool: ProcessPoolExecutor | None = None
+
+    def __enter__(self) -> Pool:
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=die_with_parent)
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        if exc_type is None:
+            pool.shutdown(wait=True)
+            return
+        for proc in dict(getattr(pool, "_processes", None) or {}).values():  # the executor's own processes
+            if proc.is_alive():
+                proc.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+
+    def __len__(self) -> int:
+        """Calls submitted and not yet returned by :meth:`finished`."""
+        return len(self._futures)
+
+    def submit(self, tag, func: Callable, *args) -> None:
+        """Hand ``func(*args)`` (picklable, a module-level function) to the workers; :meth:`finished` returns its
+        result with ``tag``."""
+        if self._pool is None:
+            raise RuntimeError("Pool.submit outside its with block")
+        self._futures[self._pool.submit(func, *args)] = (self._order, tag)
+        self._order += 1
+
+    def finished(self, timeout: float | None = None) -> list[tuple[object, object]]:
+        """The ``(tag, result)`` of the calls that finish within ``timeout`` seconds (at least one unless it
+        passes first; none when nothing is submitted), in the order submitted. A call's exception is raised here
+        (vgt7sim's errors cross the process boundary intact)."""
+        if not self._futures:
+            return []
+        done, _ = wait(self._futures, timeout=timeout, return_when=FIRST_COMPLETED)
+        out = []
+        for f in sorted(done, key=lambda f: self._futures[f][0]):
+            out.append((self._futures.pop(f)[1], f.result()))
+        return out
+
+    def running(self) -> list:
+        """The tags of the calls running now."""
+        # the executor marks one call more than it has workers as running (its queue): calls start in order, so the
+        # first ``workers`` of them are the ones that run
+        running = sorted(v for f, v in self._futures.items() if f.running())[:self.workers]
+        return [tag for _, tag in running]
+
+
 def run_pool(func: Callable, payloads: Sequence[tuple], *, workers: int, on_result: Callable[[int, object], None],
              on_idle: Callable[[float, list[int], int], None] | None = None, idle_s: float = 15.0) -> None:
     """Run ``func(*payload)`` for every payload on ``workers`` processes, in the order given.
@@ -83,22 +145,13 @@ def run_pool(func: Callable, payloads: Sequence[tuple], *, workers: int, on_resu
     the calls not started are cancelled and the exception is raised here.
     """
     start = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent) as pool:
-        futures = {pool.submit(func, *p): i for i, p in enumerate(payloads)}
-        try:
-            while futures:
-                done, _ = wait(futures, timeout=idle_s, return_when=FIRST_COMPLETED)
-                for f in sorted(done, key=futures.__getitem__):
-                    on_result(futures.pop(f), f.result())
-                if not done and on_idle is not None:
-                    # the executor marks one call more than it has workers as running (its queue): calls start in
-                    # order, so the first ``workers`` of them are the ones that run
-                    running = sorted(i for f, i in futures.items() if f.running())[:workers]
-                    on_idle(time.perf_counter() - start, running, len(futures) - len(running))
-        except BaseException:
-            # An error, Ctrl-C or SIGTERM: the workers go at once (a run in a worker can take a minute), then the pool.
-            for proc in dict(getattr(pool, "_processes", None) or {}).values():  # the executor's own processes
-                if proc.is_alive():
-                    proc.kill()
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+    with Pool(workers) as pool:
+        for i, p in enumerate(payloads):
+            pool.submit(i, func, *p)
+        while len(pool):
+            done = pool.finished(timeout=idle_s)
+            for i, result in done:
+                on_result(i, result)  # type: ignore[arg-type]
+            if not done and on_idle is not None:
+                running = pool.running()
+                on_idle(time.perf_counter() - start, running, len(pool) - len(running))
