@@ -19,8 +19,13 @@ def test_parallel_runs_equal_sequential_runs(tmp_path) -> None:
         RunSpec(case=1, controller="cfc", duration=0.05), RunSpec(case=2, controller="cfc", forces=True,
                                                                  hardware="budget", duration=0.5)]
     said: dict[str, list[str]] = {"seq": [], "par": []}
-    seq = run_all(specs, tmp_path / "seq", figures=False, progress=said["seq"].append)
-    par = run_all(specs, tmp_path / "par", figures=False, workers=2, progress=said["par"].append)
+    seq = run_all(specs, tmp_path / "seq", figures=False, progress=said["seq"].append,
+                  beforehand=lambda: said["seq"].append("checked"))
+    par = run_all(specs, tmp_path / "par", figures=False, workers=2, progress=said["par"].append,
+                  beforehand=lambda: said["par"].append("checked"))
+    for lines in said.values():  # the command line's checks, once, before the first run is done
+        assert lines.count("checked") == 1
+        assert lines.index("checked") < min(i for i, line in enumerate(lines) if "max |e| =" in line)
     assert [s["label"] for s in par] == [s["label"] for s in seq] == [
         "case2_cfc_forces", "case2_dob_forces", "case1_cfc", "case2_cfc_forces_budget"]
     assert seq == [{**s, "timing": a["timing"]} for s, a in zip(par, seq, strict=True)]

@@ -17,6 +17,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise ParameterError(f"--workers must be >= 1, got {args.workers}")
+    from vgt7sim.sim import rollout
+
+    rollout.compile_in_background()  # the longest compile, beside the checks (their own compiles) and the planning
     if args.reserve is not None:
         from vgt7sim.planning.feasibility import check_reserve
 
@@ -48,7 +51,6 @@ def run(args: argparse.Namespace) -> int:
     if not args.out.strip():
         raise ParameterError("--out '' is empty; give the directory the results go to (default: results)")
     out = check_writable_dir(Path(args.out))
-    warn_unstable(specs)
     warm_up(background=True)  # run_all waits for the period's kernel before its runs
     on_run = None
     if args.render:
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
             path = render_run(d, progress=status)
             status(f"    rendered {path}")
     results = run_all(specs, out, figures=not args.no_figures, progress=status, on_run=on_run, workers=args.workers,
-                      strict=args.strict, reserve=args.reserve)
+                      strict=args.strict, reserve=args.reserve, beforehand=lambda: warn_unstable(specs))
     print((out / "results.md").read_text())
     what = "summary.json, results.md, " + ("figures, " if not args.no_figures else "")
     print(f"results in {out}/ ({len(results)} run{'s' if len(results) != 1 else ''}): {what}one directory per run")

@@ -306,7 +306,7 @@ def compile_in_background() -> None:
     """Start compiling :func:`periods` in another process, beside other work (the kernels' warm-up, the planning):
     on 2 cores its compile then costs no wall time; :func:`wait_compiled` waits for it before the runs that need it.
     Nothing where the compiled path is off, the kernel is cached already or no process can be started."""
-    if not enabled() or cached():
+    if not enabled() or compiling() or cached():
         return
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p)}

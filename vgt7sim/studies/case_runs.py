@@ -162,7 +162,7 @@ def _run_cost(spec: RunSpec, plan: JointPlan) -> tuple:
 
 
 def _pooled(specs: Sequence[RunSpec], plans: PlanCache, out: Path, figures: bool, workers: int, say, finished, *,
-            strict: bool, reserve: float | None) -> None:
+            strict: bool, reserve: float | None, beforehand: Callable[[], None] | None) -> None:
     """The plans and the runs on ``workers`` processes: each distinct plan is made in a worker (the longest first)
     and its runs are handed over as it comes back (their plan checked against the drives first); with ``strict``
     no run starts before every plan is in and fits. The runs wait for the compiled period's kernel where it is
@@ -181,6 +181,8 @@ def _pooled(specs: Sequence[RunSpec], plans: PlanCache, out: Path, figures: bool
         for k in keys:
             limited = [specs[i] for i in users[k] if not specs[i].resolved.hardware.ideal]
             pool.submit(("plan", k), _plan_job, specs[users[k][0]], limited, reserve)
+        if beforehand is not None:
+            beforehand()
         while len(pool) or ready:
             if ready and (not strict or planned == len(keys)) and not rollout.compiling():
                 for i in sorted(ready, key=lambda i: _run_cost(specs[i], plans.get(specs[i]))):
@@ -226,7 +228,7 @@ def _planning_line(spec: RunSpec) -> str:
 def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
             progress: Callable[[str], None] | None = None,
             on_run: Callable[[dict, Path], None] | None = None, workers: int = 1, strict: bool = False,
-            reserve: float | None = None) -> list[dict]:
+            reserve: float | None = None, beforehand: Callable[[], None] | None = None) -> list[dict]:
     """Run specs (validated all before the first one runs), writing each run and the comparison.
 
     Args:
@@ -240,6 +242,8 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         strict: refuse (:class:`~vgt7sim.errors.FeasibilityError`, before any run) a plan that is not feasible
             (:mod:`vgt7sim.planning.feasibility`, with ``reserve``, None: its default), naming the fix; otherwise
             such a run is warned of in one line.
+        beforehand: called in this process before the first run (with workers: while they make the plans), for
+            the command line's checks (:func:`vgt7sim.cli.common.warn_unstable`).
 
     Returns the list of summaries (with timing) in ``specs`` order.
     """
@@ -269,6 +273,8 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
 
     try:
         if workers == 1 or len(specs) == 1:
+            if beforehand is not None:
+                beforehand()
             jobs = []
             for i, spec in enumerate(specs):
                 if spec not in plans:
@@ -281,7 +287,8 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
                 say(f"[{i + 1}/{len(specs)}] running {labels[i]}")
                 finished(i, _run_one(spec, plan, out / labels[i], figures, lambda f, m: say(f"    {m} ({f:.0%})")))
         else:
-            _pooled(specs, plans, out, figures, workers, say, finished, strict=strict, reserve=reserve)
+            _pooled(specs, plans, out, figures, workers, say, finished, strict=strict, reserve=reserve,
+                    beforehand=beforehand)
     except BaseException:  # an error, Ctrl-C or SIGTERM: what a killed worker was writing goes, finished runs stay
         remove_partial_runs(out, labels)
         raise
