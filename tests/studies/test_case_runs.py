@@ -60,15 +60,19 @@ def test_the_final_figures_drawn_by_two_processes_are_those_of_one(tmp_path) -> 
         select(items, (3, 3))
 
 
-def test_strict_with_workers_refuses_before_any_run(tmp_path) -> None:
-    """With workers the plans are made in them; a plan beyond its drives still stops the job before any run."""
+def test_strict_with_workers_refuses_before_any_run(tmp_path, monkeypatch) -> None:
+    """With workers the plans are made in them; a plan beyond its drives still stops the job before any run. (The
+    search for the fix, tests/planning/test_feasibility.py's, is stood in for: the order is what is tested here.)"""
     from vgt7sim.errors import FeasibilityError
+    from vgt7sim.sim import fixes
 
+    asked = []
+    monkeypatch.setattr(fixes, "fix_for", lambda spec, **kw: (asked.append(spec.label) or "the fix", None))
     specs = [RunSpec(case=1, controller="cfc", duration=0.02),
              RunSpec(case=2, forces=True, controller="cfc", hardware="budget", duration=0.5)]
-    with pytest.raises(FeasibilityError, match=r"case2_cfc_forces_budget: short of headroom.*Fix: the force-optimal"):
+    with pytest.raises(FeasibilityError, match=r"^case2_cfc_forces_budget: short of headroom.*\. Fix: the fix$"):
         run_all(specs, tmp_path / "strict", figures=False, strict=True, workers=2)
-    assert not (tmp_path / "strict" / "case1_cfc").exists()
+    assert asked == ["case2_cfc_forces_budget"] and not (tmp_path / "strict" / "case1_cfc").exists()
 
 
 def test_the_main_job_has_every_shipped_controller_and_the_paper_beside() -> None:
