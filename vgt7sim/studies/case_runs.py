@@ -176,7 +176,8 @@ def _pooled(specs: Sequence[RunSpec], plans: PlanCache, out: Path, figures: bool
     keys = sorted(users, key=lambda k: _plan_cost(specs[users[k][0]]))
     ready: list[int] = []
     planned, start, last = 0, time.perf_counter(), time.perf_counter()
-    say(f"planning {len(keys)} paths and running {len(specs)} runs, {workers} at a time, the longest first")
+    say(f"planning {len(keys)} path{'s' if len(keys) > 1 else ''} and running {len(specs)} runs, {workers} at a time, "
+        "the longest first")
     with Pool(workers) as pool:
         for k in keys:
             limited = [specs[i] for i in users[k] if not specs[i].resolved.hardware.ideal]
