@@ -4,6 +4,7 @@ MuJoCo alone, and one GA activation; each with its goal. ``--write-docs`` puts t
 (between its ``bench_summary`` markers) with the machine line.
 
     python benchmarks/bench_summary.py [--duration 2.0] [--write-docs]     # about 3 min on 2 cores
+    python benchmarks/bench_summary.py --main-job --write-docs            # and the main job: about 4 min more
 
 Ratios only: these machines are noisy, so every figure is the best of a few interleaved repeats, and a ratio's two
 sides run one after the other. Case 2 with forces; the loop's figures under ``ideal`` and ``industrial``.
@@ -140,6 +141,44 @@ def ga_row(trajectory) -> dict:
             "goal": "<= 1 ms", "met": "yes" if t <= 1e-3 else "no"}
 
 
+def main_job_rows(reference: Path) -> list[dict]:
+    """The main job (``vgt7sim run``, 33 runs, 2 workers) in a process of its own: first on an empty numba cache
+    (``NUMBA_CACHE_DIR``, a fresh venv's first run after its install: every kernel compiled), then on the cache
+    that run left; each run's numbers and arrays against ``reference`` (benchmarks/compare_runs.py)."""
+    import contextlib
+    import io
+    import os
+    import subprocess
+    import tempfile
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import compare_runs
+
+    seconds, same = {}, {}
+    with tempfile.TemporaryDirectory(prefix="vgt7sim-main-job-") as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba")}
+        for what in ("cold", "cached"):
+            out = Path(tmp) / what
+            start = time.perf_counter()
+            done = subprocess.run([sys.executable, "-m", "vgt7sim", "run", "--out", str(out)], env=env, cwd=tmp,
+                                  capture_output=True, text=True)
+            seconds[what] = time.perf_counter() - start
+            if done.returncode != 0:
+                raise SystemExit(f"the main job failed ({what}): {done.stderr[-2000:]}")
+            with contextlib.redirect_stdout(io.StringIO()):
+                same[what] = reference.is_dir() and compare_runs.main([str(reference), str(out)]) == 0
+    ok = all(same.values())
+    verdict = (f"every number and array equal to {reference.relative_to(ROOT)}" if ok else
+               f"NOT equal to {reference.relative_to(ROOT)}" if reference.is_dir() else f"no {reference} to compare")
+    cold = seconds["cold"]
+    return [{"what": "the main job (`vgt7sim run`, 33 runs, 2 workers) on an empty numba cache, as the first run "
+                     "after an install (the install itself not counted)",
+             "ours": f"{cold:.0f} s ({int(cold // 60)} min {cold % 60:.0f} s)",
+             "reference": f"with the kernels cached, the same cache after it: {seconds['cached']:.0f} s; {verdict}",
+             "ratio": cold / 120.0, "shown": f"{cold / 120.0:.2f}x of 2 min", "goal": "< 2 min",
+             "met": "yes" if cold < 120.0 and ok else "no"}]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=2.0, help="simulated seconds of each loop run")
@@ -147,6 +186,10 @@ def main() -> int:
     ap.add_argument("--gym-steps", type=int, default=1000, help="periods of each plant in the environments' replays")
     ap.add_argument("--write-docs", action="store_true", help="put the table in docs/performance.md")
     ap.add_argument("--json", default="results/bench_summary.json")
+    ap.add_argument("--main-job", action="store_true",
+                    help="also time the main job, on an empty numba cache and on the cache it left (about 4 min)")
+    ap.add_argument("--reference", default=str(ROOT / "results" / "main"),
+                    help="the main job's output its runs are compared with (benchmarks/compare_runs.py)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     params = Params.nominal()
@@ -157,6 +200,8 @@ def main() -> int:
     rows += drive_rows(trajectory, args.duration, args.repeats)
     rows += gym_rows(args.gym_steps)
     rows.append(ga_row(trajectory))
+    if args.main_job:
+        rows += main_job_rows(Path(args.reference).resolve())
     text = table(["what (issue 45)", "ours", "reference, same run", "ratio", "goal", "met"],
                  [[r["what"], r["ours"], r["reference"], r.get("shown", "-"), r["goal"], r["met"]] for r in rows])
     print(text)
