@@ -174,13 +174,22 @@ def predicted_fitness(genes, e, ed, delta, jac, period, steps, weights,
         xd[i, :] = ed[i]
     s = 0
     for k in range(1, steps[-1] + 1):
-        for i in range(7):
+        x0, x1, x2, x3, x4, x5, x6 = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
+        y0, y1, y2, y3, y4, y5, y6 = xd[0], xd[1], xd[2], xd[3], xd[4], xd[5], xd[6]
+        for i in range(7):  # a = delta - sum_j (Kp e + Kv e-dot), j in order, the sum in a register (written out)
+            r, di, ai = 7 * i, delta[i], acc[i]
+            p0, p1, p2, p3, p4, p5, p6 = g[r], g[r + 1], g[r + 2], g[r + 3], g[r + 4], g[r + 5], g[r + 6]
+            v0, v1, v2, v3, v4, v5, v6 = g[49 + r], g[50 + r], g[51 + r], g[52 + r], g[53 + r], g[54 + r], g[55 + r]
             for p in range(n):
-                acc[i, p] = delta[i]
-            for j in range(7):
-                gp, gv, xj, xdj, ai = g[7 * i + j], g[49 + 7 * i + j], x[j], xd[j], acc[i]
-                for p in range(n):
-                    ai[p] -= gp[p] * xj[p] + gv[p] * xdj[p]
+                a = di
+                a -= p0[p] * x0[p] + v0[p] * y0[p]
+                a -= p1[p] * x1[p] + v1[p] * y1[p]
+                a -= p2[p] * x2[p] + v2[p] * y2[p]
+                a -= p3[p] * x3[p] + v3[p] * y3[p]
+                a -= p4[p] * x4[p] + v4[p] * y4[p]
+                a -= p5[p] * x5[p] + v5[p] * y5[p]
+                a -= p6[p] * x6[p] + v6[p] * y6[p]
+                ai[p] = a
         for i in range(7):
             xi, xdi, ai = x[i], xd[i], acc[i]
             for p in range(n):
@@ -200,20 +209,28 @@ def predicted_fitness(genes, e, ed, delta, jac, period, steps, weights,
     out = np.empty(n)
     for p in range(n):
         out[p] = math.sqrt(total[p])
-    if force_weight > 0.0:
+    if force_weight > 0.0:  # each candidate's sums in the order of its own loop, the candidates innermost
+        change, c = np.zeros(n), np.empty(n)
+        for i in range(7):
+            ai, qi = acc[i], qdd_des[i]
+            for p in range(n):
+                ai[p] = qi
+            for j in range(7):
+                gp, gv, ej, edj = g[7 * i + j], g[49 + 7 * i + j], e[j], ed[j]
+                for p in range(n):
+                    ai[p] += gp[p] * ej + gv[p] * edj
+        for i in range(7):
+            fi = force_offset[i]
+            for p in range(n):
+                c[p] = fi
+            for j in range(7):
+                mij, aj = mass_matrix[i, j], acc[j]
+                for p in range(n):
+                    c[p] += mij * aj[p]
+            for p in range(n):
+                change[p] += c[p] * c[p]
         for p in range(n):
-            change = 0.0
-            for i in range(7):
-                a = qdd_des[i]
-                for j in range(7):
-                    a += g[7 * i + j, p] * e[j] + g[49 + 7 * i + j, p] * ed[j]
-                acc[i, p] = a
-            for i in range(7):
-                c = force_offset[i]
-                for j in range(7):
-                    c += mass_matrix[i, j] * acc[j, p]
-                change += c * c
-            out[p] += force_weight * math.sqrt(change)
+            out[p] += force_weight * math.sqrt(change[p])
     for p in range(n):
         if not math.isfinite(out[p]):
             out[p] = np.inf
