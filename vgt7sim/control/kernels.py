@@ -7,7 +7,8 @@
 * :func:`predicted_fitness`: the SCM's predicted tip-error norm of every candidate, by propagating the error
   period by period (``e-ddot = -Kp e - Kv e-dot + delta``, zero-order hold) instead of squaring the 15x15
   one-period map: the same numbers up to rounding at a fifth of the arithmetic;
-* :func:`scm_activation`: one whole GA run on that fitness, without returning to Python between generations.
+* :func:`scm_activation`: one whole GA run on that fitness, without returning to Python between generations (its
+  genes decoded straight into the fitness's layout, a gene per row: :func:`decode_columns`, :func:`fitness_columns`).
 
 CFC's law in one call is :func:`vgt7sim.model.kernels.computed_force`, beside the terms it uses: numba's cache
 is invalidated by a change of a kernel's own file only, so a kernel never calls one of another file.
@@ -32,6 +33,12 @@ _OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
 def decode(packed, lower, upper, bits, gray):  # pragma: no cover - compiled
     """Packed chromosomes (n, ceil(genes * bits / 8)) uint8 (``np.packbits`` of the 0/1 string, MSB first) ->
     (n, genes) values ``lower + (upper - lower) * (k / (2^bits - 1))``."""
+    return np.ascontiguousarray(decode_columns(packed, lower, upper, bits, gray).T)
+
+
+@njit(**_OPTS)
+def decode_columns(packed, lower, upper, bits, gray):  # pragma: no cover - compiled
+    """:func:`decode` with a gene per row: (genes, n), the layout the fitness reads (its candidates innermost)."""
     n = packed.shape[0]
     genes = lower.shape[0]
     levels = (1 << bits) - 1
@@ -39,18 +46,18 @@ def decode(packed, lower, upper, bits, gray):  # pragma: no cover - compiled
     value = np.empty((levels + 1) if table else 0)
     for k in range(value.shape[0]):
         value[k] = _binary(k, bits, gray) / levels
-    out = np.empty((n, genes))
-    for i in range(n):
-        row = packed[i]
-        for g in range(genes):
+    out = np.empty((genes, n))
+    for g in range(genes):
+        lo, span, row = lower[g], upper[g] - lower[g], out[g]
+        for i in range(n):
             if bits == 8:
-                k = np.int64(row[g])
+                k = np.int64(packed[i, g])
             else:
                 k = np.int64(0)
                 for b in range(g * bits, (g + 1) * bits):
-                    k = (k << 1) | ((row[b >> 3] >> (7 - (b & 7))) & 1)
+                    k = (k << 1) | ((packed[i, b >> 3] >> (7 - (b & 7))) & 1)
             frac = value[k] if table else _binary(k, bits, gray) / levels
-            out[i, g] = lower[g] + (upper[g] - lower[g]) * frac
+            row[i] = lo + span * frac
     return out
 
 
@@ -163,9 +170,16 @@ def predicted_fitness(genes, e, ed, delta, jac, period, steps, weights,
     e-dot) + force_offset|`` [m/N * N] (``force_offset`` = C - the previous period's force). Non-finite -> inf.
     The candidates advance in lockstep (the innermost loops run over them, which the compiler vectorises).
     """
-    n = genes.shape[0]
+    return fitness_columns(np.ascontiguousarray(genes.T), e, ed, delta, jac, period, steps, weights, force_weight,
+                           mass_matrix, force_offset, qdd_des)
+
+
+@njit(**_OPTS)
+def fitness_columns(g, e, ed, delta, jac, period, steps, weights, force_weight, mass_matrix, force_offset,
+                    qdd_des):  # pragma: no cover - compiled
+    """:func:`predicted_fitness` of the candidates' genes a gene per row, ``g`` (98, P) (:func:`decode_columns`)."""
+    n = g.shape[1]
     half_t2 = 0.5 * period * period
-    g = np.ascontiguousarray(genes.T)                          # (98, P)
     x, xd, acc = np.empty((7, n)), np.empty((7, n)), np.empty((7, n))
     total = np.zeros(n)
     for i in range(7):
@@ -249,8 +263,8 @@ def scm_activation(pop, offset, keys, cross, swap, flips, lower, upper, bits, gr
     """
     generations = offset.shape[0]
     n, nbits = pop.shape[0], lower.shape[0] * bits
-    f = predicted_fitness(decode(pop, lower, upper, bits, gray), e, ed, delta, jac, period, steps, weights,
-                          force_weight, mass_matrix, force_offset, qdd_des)
+    f = fitness_columns(decode_columns(pop, lower, upper, bits, gray), e, ed, delta, jac, period, steps, weights,
+                        force_weight, mass_matrix, force_offset, qdd_des)
     i_best = int(np.argmin(f))
     best_bits, best_f = pop[i_best].copy(), f[i_best]
     history = np.empty(generations + 1)
@@ -259,8 +273,8 @@ def scm_activation(pop, offset, keys, cross, swap, flips, lower, upper, bits, gr
     for gen in range(generations):
         children, k = next_generation(pop, nbits, f, offset[gen], keys[gen], cross[gen], swap[gen], flips, k,
                                       gen * n * nbits, crossover_rate)
-        fc = predicted_fitness(decode(children, lower, upper, bits, gray), e, ed, delta, jac, period, steps,
-                               weights, force_weight, mass_matrix, force_offset, qdd_des)
+        fc = fitness_columns(decode_columns(children, lower, upper, bits, gray), e, ed, delta, jac, period, steps,
+                             weights, force_weight, mass_matrix, force_offset, qdd_des)
         if elitism:
             worst = int(np.argmax(fc))
             if best_f < fc[worst]:
