@@ -181,6 +181,7 @@ def fitness_columns(g, e, ed, delta, jac, period, steps, weights, force_weight, 
     n = g.shape[1]
     half_t2 = 0.5 * period * period
     x, xd, acc = np.empty((7, n)), np.empty((7, n)), np.empty((7, n))
+    x_next, xd_next = np.empty((7, n)), np.empty((7, n))      # the next period's, then swapped in
     total = np.zeros(n)
     for i in range(7):
         for p in range(n):
@@ -191,7 +192,7 @@ def fitness_columns(g, e, ed, delta, jac, period, steps, weights, force_weight, 
         x0, x1, x2, x3, x4, x5, x6 = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
         y0, y1, y2, y3, y4, y5, y6 = xd[0], xd[1], xd[2], xd[3], xd[4], xd[5], xd[6]
         for i in range(7):  # a = delta - sum_j (Kp e + Kv e-dot), j in order, the sum in a register (written out)
-            r, di, ai = 7 * i, delta[i], acc[i]
+            r, di, xi, yi, xni, yni = 7 * i, delta[i], x[i], xd[i], x_next[i], xd_next[i]
             p0, p1, p2, p3, p4, p5, p6 = g[r], g[r + 1], g[r + 2], g[r + 3], g[r + 4], g[r + 5], g[r + 6]
             v0, v1, v2, v3, v4, v5, v6 = g[49 + r], g[50 + r], g[51 + r], g[52 + r], g[53 + r], g[54 + r], g[55 + r]
             for p in range(n):
@@ -203,12 +204,9 @@ def fitness_columns(g, e, ed, delta, jac, period, steps, weights, force_weight, 
                 a -= p4[p] * x4[p] + v4[p] * y4[p]
                 a -= p5[p] * x5[p] + v5[p] * y5[p]
                 a -= p6[p] * x6[p] + v6[p] * y6[p]
-                ai[p] = a
-        for i in range(7):
-            xi, xdi, ai = x[i], xd[i], acc[i]
-            for p in range(n):
-                xi[p] += period * xdi[p] + half_t2 * ai[p]
-                xdi[p] += period * ai[p]
+                xni[p] = xi[p] + (period * yi[p] + half_t2 * a)
+                yni[p] = yi[p] + period * a
+        x, x_next, xd, xd_next = x_next, x, xd_next, xd
         if k == steps[s]:
             for r in range(3):
                 tip = np.zeros(n)
