@@ -90,3 +90,16 @@ def test_a_user_task_runs_from_the_command_line(tmp_path, capsys) -> None:
     assert summary["task_metrics"] == again["task_metrics"]  # the file's class and this one: the same run
     # the observer takes the constant push out: far less deflection than CFC's tens of micrometres
     assert abs(summary["task_metrics"]["deflection_um"]) < 2.0
+
+
+def test_one_run_with_workers_draws_its_figures_in_this_process(tmp_path) -> None:
+    """One run is run here whatever the workers, and so are the job's figures: a task of a local class, which cannot
+    reach a worker process, still gets them (before: the final figures went to a pool and failed to pickle it)."""
+    from vgt7sim.studies.case_runs import run_all
+
+    class LocalPush(ConstantPush):
+        name = "local_push"
+
+    spec = RunSpec(task=LocalPush(), controller="cfc", forces=True, body_set="full")
+    (summary,) = run_all([spec], tmp_path, figures=True, workers=2)
+    assert summary["label"] == "local_push_cfc" and (tmp_path / "local_push_cfc" / "error.png").exists()

@@ -272,8 +272,9 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
         if on_run is not None:
             on_run(summ, d)
 
+    pooled = workers > 1 and len(specs) > 1
     try:
-        if workers == 1 or len(specs) == 1:
+        if not pooled:
             if beforehand is not None:
                 beforehand()
             jobs = []
@@ -300,7 +301,7 @@ def run_all(specs: Sequence[RunSpec], out: Path | str, *, figures: bool = True,
     atomic_write_text(out / "results.md", results_table(everything, earlier=[r["label"] for r in everything
                                                                              if r["label"] not in mine]))
     if figures:
-        _final_figures([s for s in specs if s.task is not None], everything, out, workers)
+        _final_figures([s for s in specs if s.task is not None], everything, out, workers if pooled else 1)
     return results  # type: ignore[return-value]
 
 
