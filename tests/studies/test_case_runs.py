@@ -53,6 +53,11 @@ def test_the_final_figures_drawn_by_two_processes_are_those_of_one(tmp_path) -> 
         p.unlink()
     case_runs._final_figures([], results, out, 2)
     assert {p.name: p.read_bytes() for p in sorted(out.glob("fig_*.png"))} == one
+    from vgt7sim.output.figures import comparison_figures
+    from vgt7sim.output.run_dir import load_series
+
+    written = comparison_figures(tmp_path / "alone", results, {r["label"]: load_series(out / r["label"]) for r in results})
+    assert {p.name: p.read_bytes() for p in written} == one  # the one-call form draws the same figures
     # the parts of a list of figures: every one in exactly one part, in its order
     items = list(range(7))
     assert [select(items, (k, 3)) for k in range(3)] == [[0, 3, 6], [1, 4], [2, 5]] and select(items, None) == items

@@ -156,8 +156,7 @@ def hardware_suffix(summary: dict) -> str:
     return "" if name == "ideal" else f" [{name}]"
 
 
-def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label: dict[str, dict], *,
-                       part: tuple[int, int] | None = None) -> list[Path]:
+def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label: dict[str, dict]) -> list[Path]:
     """Per case: path (Figs 4 / 7), |e(t)| of every controller with and without forces (5 / 8), leg forces
     (6 / 9), and the tool force against an observer's estimate where a run with forces has one. (A task's own
     figure is the task's: :meth:`vgt7sim.tasks.base.Task.figure`.)
@@ -166,10 +165,10 @@ def comparison_figures(out: Path | str, results: Sequence[dict], series_by_label
         out: directory of the figures.
         results: the runs' summaries.
         series_by_label: each run's time series, by its label.
-        part: ``(k, n)``: only the figures whose place in the list is k modulo n (n processes draw them together),
-            None for all.
+
+    (The main job draws the same list, :func:`comparison_list`, in parts, :func:`select`, on its workers.)
     """
-    return [_save(make(), path) for path, make in select(comparison_list(Path(out), results, series_by_label), part)]
+    return [_save(make(), path) for path, make in comparison_list(Path(out), results, series_by_label)]
 
 
 def select(figures: list, part: tuple[int, int] | None) -> list:
