@@ -201,6 +201,51 @@ def test_bad_vector_arguments_are_named():
         envs.step(bad)
 
 
+def test_the_vector_env_clips_to_the_observation_box_as_gymnasiums(monkeypatch):
+    """A box narrower than the runs (the joint rates within 1 mm/s): the observations the vector environment clips
+    in its compiled call are those of Gymnasium's sync vector over the same environments, at the bounds."""
+    original = TrackEnv._observation_space
+
+    def narrow(p, t_end, settings):
+        box = original(p, t_end, settings)
+        low, high = box.low.copy(), box.high.copy()
+        low[8:15], high[8:15] = -1e-3, 1e-3
+        return gym.spaces.Box(low, high, dtype=np.float64)
+
+    monkeypatch.setattr(TrackEnv, "_observation_space", staticmethod(narrow))
+    kw = {"duration": 0.03, "hardware": "industrial"}
+    ours = vector_run(lambda: gym.make_vec("vgt7sim/TrackResidual-v0", num_envs=2, **kw), 2, 40, 5.0)
+    theirs = vector_run(lambda: gym.make_vec("vgt7sim/TrackResidual-v0", num_envs=2, vectorization_mode="sync", **kw),
+                        2, 40, 5.0)
+    same(ours, theirs)
+    rates = np.array([o[0][:, 8:15] for o in ours[1:]])
+    assert (np.abs(rates) == 1e-3).mean() > 0.5
+
+
+def test_a_refused_action_steps_no_plant():
+    """The usual step checks the actions inside the compiled call, before any period: a refused one leaves every
+    plant where it was (the run goes on as if the call had not been made), on one thread and two."""
+    assert envstep.OBSERVATION == vgt7sim.gym.OBSERVATION_SIZE
+    for threads in (1, min(2, envstep.max_threads())):
+        def run(refuse_at):
+            envs = gym.make_vec("vgt7sim/TrackResidual-v0", num_envs=3, duration=0.02, hardware="industrial",
+                                force_weight=0.3, threads=threads)
+            out = [envs.reset(seed=2)]
+            rng = np.random.default_rng(4)
+            for k in range(25):
+                a = rng.normal(0.0, 2.0, (3, 7))
+                if k == refuse_at:
+                    bad = a.copy()
+                    bad[2, 0] = np.inf
+                    with pytest.raises(ParameterError, match=r"actions\[2\]"):
+                        envs.step(bad)
+                out.append(envs.step(a))
+            envs.close()
+            return out
+
+        same(run(7), run(None))
+
+
 def test_a_changed_callee_drops_the_batch_kernels_cache(tmp_path, monkeypatch):
     """numba checks a kernel's own file only, and the batch's cache holds the period's code: a change in any file
     the period calls drops the caches of the period's and the batch's files, and nothing else."""

@@ -249,8 +249,8 @@ class TrackEnv(gymnasium.Env):
     def step(self, action):
         a = self._action(action)
         if self._episode_c is not None:
-            why = self._batch.step(a[None, :], self._row)
-            return self._compiled_result(int(why[0]), a, self._row[0])
+            self._batch.step(a[None, :], self._row)
+            return self._compiled_result(int(self._batch.why[0]), a, self._row[0])
         loop = self._loop
         ctl = self._policy(a)
         try:
@@ -265,7 +265,7 @@ class TrackEnv(gymnasium.Env):
         if self._loop is None or self._done:
             raise ParameterError("the episode has ended (terminated or truncated) or not begun: call reset()")
         try:
-            a = np.full(1, np.nan) if np.iscomplexobj(action) else np.asarray(action, dtype=float)
+            a = np.full(1, np.nan) if np.iscomplexobj(action) else np.ascontiguousarray(action, dtype=float)
         except (TypeError, ValueError):
             a = np.full(1, np.nan)
         if a.shape != (7,) or not np.isfinite(a).all():

@@ -60,8 +60,10 @@ class TrackVecEnv(VectorEnv):
                                  "cores by default); ask for at most that many")
         self.threads = min(int(threads), self.num_envs)
         self._batch = envstep.Batch(self.num_envs)
-        self._bounds = np.array([env.bound for env in self.envs])
-        self._last = np.array([0] * self.num_envs)  # each episode's last sample, set at its reset
+        box = first.observation_space
+        self._batch.tail(box.low, box.high, first.error_scale, first.force_weight,
+                         np.array([env.bound for env in self.envs]))
+        self._shape = (self.num_envs, 7)
         self._obs = np.zeros((self.num_envs, OBSERVATION_SIZE))
         self._rows = np.zeros((self.num_envs, OBSERVATION_SIZE))
         self._rewards = np.zeros(self.num_envs)
@@ -69,12 +71,14 @@ class TrackVecEnv(VectorEnv):
         self._truncations = np.zeros(self.num_envs, dtype=np.bool_)
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._live = np.zeros(self.num_envs, dtype=np.bool_)
+        self._behind = False  # the environments' last observations and ends not yet given them (:meth:`_catch_up`)
+        self._constant: tuple | None = None  # the infos that change at a reset only (:meth:`_went_on`)
 
     def _reset_one(self, i: int, seed: int | None, options) -> dict:
         env = self.envs[i]
         self._obs[i], info = env.reset(seed=seed, options=options)
         self._batch.put(i, env._episode_c)
-        self._last[i] = env._n - 1
+        self._constant = None
         return info
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
@@ -89,37 +93,64 @@ class TrackVecEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ParameterError(f"seed: {len(seeds)} seeds for {self.num_envs} environments; expected one each")
+        self._catch_up()
         infos: dict[str, Any] = {}
         for i, s in enumerate(seeds):
             infos = self._add_info(infos, self._reset_one(i, s, options), i)
         self._terminations[:], self._truncations[:], self._autoreset[:] = False, False, False
         return self._obs.copy(), infos
 
-    def step(self, actions):
-        """One period of every environment (``actions`` (num_envs, 7)); an environment whose episode ended at the
-        last step is reset instead (its action ignored, reward 0)."""
+    def _actions(self, actions) -> np.ndarray:
+        """``actions`` as a C-ordered (num_envs, 7) float array (itself where it is one), or a named error."""
+        a = actions
+        if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == self._shape and a.flags.c_contiguous:
+            return a
         try:
-            a = np.asarray(actions, dtype=float) if not np.iscomplexobj(actions) else None
+            a = np.ascontiguousarray(actions, dtype=float) if not np.iscomplexobj(actions) else None
             got = f"shape {np.shape(actions)}" if a is not None else "complex numbers"
         except (TypeError, ValueError):  # text, objects, ragged rows
             a, got = None, f"{type(actions).__name__} {actions!r:.60}"
-        if a is None or a.shape != (self.num_envs, 7):
+        if a is None or a.shape != self._shape:
             raise ParameterError(f"actions must be ({self.num_envs}, 7) forces [N, N m], got {got}")
+        return a
+
+    def _refuse(self, i: int, actions) -> None:
+        raise ParameterError(f"actions[{i}] must be 7 finite forces [N, N m] (the action space "
+                             f"{self.single_action_space}), got {actions[i]!r}")
+
+    def step(self, actions):
+        """One period of every environment (``actions`` (num_envs, 7)); an environment whose episode ended at the
+        last step is reset instead (its action ignored, reward 0)."""
+        a = self._actions(actions)
+        batch = self._batch
+        if batch.full and not self._autoreset.any():  # the usual step: every period compiled, none to reset
+            info = np.empty((self.num_envs, envstep.INFO_SIZE))
+            code = batch.step(a, self._rows, None, self.threads, info)
+            if code == envstep.WENT_ON:
+                return self._went_on(info)
+            if code >= 0:
+                self._refuse(code, actions)
+            self._catch_up()
+            self._live[:] = True
+            return self._each(a, {})
+        self._catch_up()
         bad = ~np.isfinite(a).all(axis=1) & ~self._autoreset
         if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise ParameterError(f"actions[{i}] must be 7 finite forces [N, N m] (the action space "
-                                 f"{self.single_action_space}), got {actions[i]!r}")
+            self._refuse(int(np.flatnonzero(bad)[0]), actions)
         done = {}
         for i in np.flatnonzero(self._autoreset):
             done[int(i)] = self._reset_one(int(i), None, None)
             self._rewards[i], self._terminations[i], self._truncations[i] = 0.0, False, False
         for i, env in enumerate(self.envs):
             self._live[i] = i not in done and env._episode_c is not None
-        if self._live.any():
-            self._batch.step(a, self._rows, self._live, self.threads)
-        if not done and self._live.all() and not self._batch.why.any():  # every period went on: a batch's arrays
-            return self._went_on(a)
+        info = np.empty((self.num_envs, envstep.INFO_SIZE))
+        code = batch.step(a, self._rows, self._live, self.threads, info) if self._live.any() else envstep.WENT_ON
+        if not done and self._live.all() and code == envstep.WENT_ON:  # every period went on: a batch's arrays
+            return self._went_on(info)
+        return self._each(a, done)
+
+    def _each(self, a: np.ndarray, done: dict):
+        """:meth:`step`'s results an environment at a time (a reset, a period handed back or the Python loop's)."""
         infos = []
         for i, env in enumerate(self.envs):
             if i in done:
@@ -137,48 +168,45 @@ class TrackVecEnv(VectorEnv):
         return (self._obs.copy(), self._rewards.copy(), self._terminations.copy(), self._truncations.copy(),
                 self._gathered(infos))
 
-    def _went_on(self, a: np.ndarray):
+    def _catch_up(self) -> None:
+        """Give each environment the last observation and end of the batch's usual steps (:meth:`_went_on` leaves
+        them in the batch), before any of its own methods runs."""
+        if not self._behind:
+            return
+        batch = self._batch
+        for i, env in enumerate(self.envs):
+            env._last_obs, env._done = batch.clipped[i].copy(), bool(batch.flags[0, i])
+        self._behind = False
+
+    def _went_on(self, info: np.ndarray):
         """:meth:`step`'s results where every environment's period went on compiled (the usual step): what each
-        environment's :meth:`~vgt7sim.gym.env.TrackEnv._compiled_result` gives, a column at a time (the reward's
-        sum of squares in index order, as :func:`vgt7sim.linalg.dot` sums)."""
-        envs, n, first = self.envs, self.num_envs, self.envs[0]
-        eps = [env._episode_c for env in envs]
-        ks = [ep.k for ep in eps]
-        box = first.observation_space
-        obs = np.minimum(np.maximum(self._rows, box.low), box.high)
-        kept = obs.copy()  # each environment's last observation (a divergence's return), out of the caller's reach
-        record = self._batch.info
-        error = record[:, 0].copy()
-        command = record[:, envstep.INFO["force_command"]].copy()
-        reward = -error / first.error_scale
-        if first.force_weight:
-            c = command / first.bound
-            total = c[:, 0] * c[:, 0]
-            for j in range(1, 7):
-                total = total + c[:, j] * c[:, j]
-            reward = reward - first.force_weight * total / 7.0
-        truncated = np.array(ks) >= self._last
-        for i, env in enumerate(envs):
-            env._last_obs, env._done = kept[i], bool(truncated[i])
-        self._obs[:], self._rewards[:], self._truncations[:], self._terminations[:] = obs, reward, truncated, False
-        loops = [env._loop for env in envs]
-        columns = {
-            "t": self._rows[:, 0].copy(), "error": error, "q": record[:, envstep.INFO["q"]].copy(),
-            "qd": record[:, envstep.INFO["qd"]].copy(), "tip": record[:, envstep.INFO["tip"]].copy(),
-            "r_des": np.array([loop.plan.r[k] for loop, k in zip(loops, ks, strict=True)]),
-            "levels": self._gathered([dict(env._levels) for env in envs]),
-            "seed": np.array([loop.spec.seed for loop in loops], dtype=int),
-            "episode_index": np.array([env._episode for env in envs], dtype=int),
-            "force_command": command, "force_applied": record[:, envstep.INFO["force_applied"]].copy()}
-        if first.residual is not None:
-            columns["force_base"] = record[:, envstep.INFO["force_base"]].copy()
-        columns["outside_action_space"] = (np.abs(a) > self._bounds).any(axis=1)
-        mask = np.ones(n, dtype=np.bool_)
-        infos: dict[str, Any] = {}
-        for key, column in columns.items():
-            infos[key], infos[f"_{key}"] = column, mask.copy()
+        environment's :meth:`~vgt7sim.gym.env.TrackEnv._compiled_result` gives, from the kernel's record ``info``
+        (:func:`vgt7sim.sim.envstep._tail`: the reward's sum of squares in index order, as
+        :func:`vgt7sim.linalg.dot` sums); each info a column of it."""
+        batch, n = self._batch, self.num_envs
+        obs, truncated = batch.clipped.copy(), batch.flags[0].copy()
         self._autoreset[:] = truncated
-        return obs, reward, self._terminations.copy(), truncated.copy(), infos
+        self._behind = True
+        if self._constant is None:  # the seeds, the episodes' indices and the levels change at a reset only
+            envs = self.envs
+            self._constant = (np.array([env._loop.spec.seed for env in envs], dtype=int),
+                              np.array([env._episode for env in envs], dtype=int),
+                              self._gathered([dict(env._levels) for env in envs]))
+        seeds, episodes, levels = self._constant
+        at = envstep.INFO
+        masks = np.ones((13, n), dtype=np.bool_)
+        infos: dict[str, Any] = {
+            "t": info[:, at["t"].start], "_t": masks[0], "error": info[:, 0], "_error": masks[1],
+            "q": info[:, at["q"]], "_q": masks[2], "qd": info[:, at["qd"]], "_qd": masks[3],
+            "tip": info[:, at["tip"]], "_tip": masks[4], "r_des": info[:, at["r_des"]], "_r_des": masks[5],
+            "levels": _copied(levels), "_levels": masks[6], "seed": seeds.copy(), "_seed": masks[7],
+            "episode_index": episodes.copy(), "_episode_index": masks[8],
+            "force_command": info[:, at["force_command"]], "_force_command": masks[9],
+            "force_applied": info[:, at["force_applied"]], "_force_applied": masks[10]}
+        if self.envs[0].residual is not None:
+            infos["force_base"], infos["_force_base"] = info[:, at["force_base"]], masks[11]
+        infos["outside_action_space"], infos["_outside_action_space"] = batch.flags[1].copy(), masks[12]
+        return obs, info[:, at["reward"].start], np.zeros(n, dtype=np.bool_), truncated, infos
 
     def _gathered(self, infos: list[dict]) -> dict[str, Any]:
         """The environments' infos as :meth:`~gymnasium.vector.VectorEnv._add_info` gathers them (each key's
@@ -220,3 +248,8 @@ class TrackVecEnv(VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         for env in self.envs:
             env.close()
+
+
+def _copied(info: dict) -> dict:
+    """A gathered info's fresh copy (its arrays and dicts)."""
+    return {k: _copied(v) if isinstance(v, dict) else v.copy() for k, v in info.items()}

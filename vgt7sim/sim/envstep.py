@@ -24,8 +24,8 @@ from vgt7sim.errors import HardwareError
 from vgt7sim.sim import rollout, stage_kernels
 from vgt7sim.sim.period_kernels import BAIL, CHECK, END, GIVEN, MOTOR, RESIDUAL, _record_true, periods
 
-__all__ = ["BAIL", "CHECK", "END", "GIVEN", "INFO", "INFO_SIZE", "MOTOR", "OBSERVE", "RESIDUAL", "Batch", "Episode",
-           "exercise", "max_threads", "steps", "steps_parallel"]
+__all__ = ["BAIL", "CHECK", "END", "GIVEN", "HANDED_BACK", "INFO", "INFO_SIZE", "MOTOR", "OBSERVE", "RESIDUAL",
+           "WENT_ON", "Batch", "Episode", "exercise", "max_threads", "steps", "steps_parallel"]
 
 
 def max_threads() -> int:
@@ -34,6 +34,8 @@ def max_threads() -> int:
 
 #: :func:`steps`' code for an observation the kernel could not make (after an :data:`END` period)
 OBSERVE = 4
+#: an observation's size (:func:`observe`'s row)
+OBSERVATION = 39
 
 
 @numba.njit(cache=True)
@@ -69,13 +71,18 @@ def observe(item, k, row):  # pragma: no cover - compiled
 
 #: :func:`steps`' record of a period that went on, per episode (``info``'s columns): the true tip error, joints,
 #: joint rates and tip at the next sample, the force commanded and applied, the policy's base force
+#: the observation's time and desired tip, and the period's reward (:meth:`Batch.tail`'s)
 INFO: dict[str, slice] = {}
 _at = 0
 for _name, _n in (("error", 1), ("q", 7), ("qd", 7), ("tip", 3), ("force_command", 7), ("force_applied", 7),
-                  ("force_base", 7)):
+                  ("force_base", 7), ("t", 1), ("r_des", 3), ("reward", 1)):
     INFO[_name] = slice(_at, _at + _n)
     _at += _n
 INFO_SIZE = _at
+#: :func:`steps`' returns: every live period went on (:data:`END`), or one at least did not (see ``why``); a code
+#: >= 0 is the first live slot whose action was not finite (nothing stepped)
+WENT_ON, HANDED_BACK = -1, -2
+_T, _R_DES, _REWARD = INFO["t"].start, INFO["r_des"].start, INFO["reward"].start
 
 
 @numba.njit(cache=True)
@@ -105,33 +112,99 @@ def _step_one(item, action, k, row, info):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _advance(items, j, live, ks, actions, why, obs, info):  # pragma: no cover - compiled
+def _tail(j, k_end, last, actions, rows, info, box, weights, bounds, clipped, flags):  # pragma: no cover - compiled
+    """What a vector environment returns of slot ``j``'s period that went on (:meth:`Batch.tail`): the observation
+    clipped to ``box`` (np.maximum, then np.minimum), its time and desired tip, the reward
+    (``-error / weights[0]``, less ``weights[1]`` times the mean square of the command over ``bounds[j]``, summed
+    in index order), whether the episode is truncated (``flags[0]``) and the action outside its bounds
+    (``flags[1]``)."""
+    row, rec = rows[j], info[j]
+    for i in range(row.shape[0]):
+        v = row[i]
+        if v < box[0, i]:
+            v = box[0, i]
+        if v > box[1, i]:
+            v = box[1, i]
+        clipped[j, i] = v
+    rec[_T] = row[0]
+    for i in range(3):
+        rec[_R_DES + i] = row[36 + i]
+    reward = -rec[0] / weights[0]
+    if weights[1] != 0.0:
+        c = rec[18] / bounds[j, 0]
+        total = c * c
+        for i in range(1, 7):
+            c = rec[18 + i] / bounds[j, i]
+            total = total + c * c
+        reward = reward - weights[1] * total / 7.0
+    rec[_REWARD] = reward
+    flags[0, j] = k_end >= last[j]
+    outside = False
+    for i in range(7):
+        outside = outside or abs(actions[j, i]) > bounds[j, i]
+    flags[1, j] = outside
+
+
+@numba.njit(cache=True)
+def _advance(items, j, live, ks, last, actions, why, rows, info, box, weights, bounds, clipped,
+             flags):  # pragma: no cover - compiled
     """Slot ``j`` of :func:`steps` (nothing where it is not live)."""
     if live[j]:
-        k_end, w = _step_one(items[j], actions[j], ks[j], obs[j], info[j])
+        k_end, w = _step_one(items[j], actions[j], ks[j], rows[j], info[j])
         why[j] = w
         if w == END:
             ks[j] = k_end
+            _tail(j, k_end, last, actions, rows, info, box, weights, bounds, clipped, flags)
+
+
+@numba.njit(cache=True)
+def _refused(live, actions):  # pragma: no cover - compiled
+    """The first live slot whose action is not finite, or -1."""
+    for j in range(live.shape[0]):
+        if live[j]:
+            for i in range(actions.shape[1]):
+                if not np.isfinite(actions[j, i]):
+                    return j
+    return -1
+
+
+@numba.njit(cache=True)
+def _went_on(live, why):  # pragma: no cover - compiled
+    for j in range(live.shape[0]):
+        if live[j] and why[j] != END:
+            return HANDED_BACK
+    return WENT_ON
 
 
 @numba.njit(cache=True, nogil=True)
-def steps(items, live, ks, actions, why, obs, info):  # pragma: no cover - compiled
+def steps(items, live, ks, last, actions, why, rows, info, box, weights, bounds, clipped,
+          flags):  # pragma: no cover - compiled
     """One period of each episode of ``items`` marked ``live`` from sample ``ks[i]`` with ``actions[i]``, then the
-    next sample's observation into ``obs[i]`` and its record into ``info[i]`` (:data:`INFO`). ``why[i]``:
-    :data:`END` (``ks[i]`` moved on), a code of :func:`~vgt7sim.sim.period_kernels.periods` (the period handed
-    back or failed) or :data:`OBSERVE`."""
+    next sample's observation into ``rows[i]``, its record into ``info[i]`` (:data:`INFO`) and what a vector
+    environment returns of it (:func:`_tail`: ``clipped[i]``, ``flags[:, i]``; ``last[i]`` the episode's last
+    sample). ``why[i]``: :data:`END` (``ks[i]`` moved on), a code of
+    :func:`~vgt7sim.sim.period_kernels.periods` (the period handed back or failed) or :data:`OBSERVE`. Returns
+    :data:`WENT_ON`, :data:`HANDED_BACK` or the first live slot whose action is not finite (then nothing is
+    stepped)."""
+    bad = _refused(live, actions)
+    if bad >= 0:
+        return bad
     for i in range(len(items)):
-        _advance(items, i, live, ks, actions, why, obs, info)
-    return 0
+        _advance(items, i, live, ks, last, actions, why, rows, info, box, weights, bounds, clipped, flags)
+    return _went_on(live, why)
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
-def steps_parallel(items, live, ks, actions, why, obs, info):  # pragma: no cover - compiled
+def steps_parallel(items, live, ks, last, actions, why, rows, info, box, weights, bounds, clipped,
+                   flags):  # pragma: no cover - compiled
     """:func:`steps` with the episodes spread over numba's threads (``numba.set_num_threads``): each episode's
     period is the same arithmetic on whichever thread, so the bits are those of :func:`steps`."""
+    bad = _refused(live, actions)
+    if bad >= 0:
+        return bad
     for i in numba.prange(len(items)):
-        _advance(items, np.int64(i), live, ks, actions, why, obs, info)
-    return 0
+        _advance(items, np.int64(i), live, ks, last, actions, why, rows, info, box, weights, bounds, clipped, flags)
+    return _went_on(live, why)
 
 
 def exercise(parallel: bool = False) -> None:
@@ -149,9 +222,9 @@ def exercise(parallel: bool = False) -> None:
         return
     batch = Batch(1)
     batch.put(0, episode)
-    batch.step(np.zeros((1, 7)), np.zeros((1, 39)), np.zeros(1, dtype=np.bool_))
+    batch.step(np.zeros((1, 7)), np.zeros((1, OBSERVATION)), np.zeros(1, dtype=np.bool_))
     if parallel:
-        batch.step(np.zeros((1, 7)), np.zeros((1, 39)), np.zeros(1, dtype=np.bool_), threads=2)
+        batch.step(np.zeros((1, 7)), np.zeros((1, OBSERVATION)), np.zeros(1, dtype=np.bool_), threads=2)
 
 
 class Episode:
@@ -173,10 +246,29 @@ class Episode:
         self.rec = Recorder(loop.plan, n, loop.controller, hardware=True, limits=loop.plant.drives)
         self.args = rollout._Arguments(loop, self.rec, n, kind, mode)
         self.item = self.args.item()
-        self.k = 0
+        self._ks, self._slot = np.zeros(1, dtype=np.int64), 0  # where the sample is kept (:meth:`bind`)
         s = self.rec.series
         self.series = (s["q"], s["qd"], s["r_tip"], s["err"], s["force_cmd"], s["force"])
         self.base = self.args.policy[2]
+
+    @property
+    def k(self) -> int:
+        """The sample the episode is at (the next period's first)."""
+        return int(self._ks[self._slot])
+
+    @k.setter
+    def k(self, value: int) -> None:
+        self._ks[self._slot] = value
+
+    def bind(self, ks: np.ndarray | None, slot: int = 0) -> None:
+        """Keep the sample in ``ks[slot]`` (a :class:`Batch`'s, which its kernel moves on), or in the episode's own
+        (None)."""
+        k = self.k
+        self._ks, self._slot = (np.zeros(1, dtype=np.int64), 0) if ks is None else (ks, slot)
+        self._ks[self._slot] = k
+
+    def bound_to(self, ks: np.ndarray, slot: int) -> bool:
+        return self._ks is ks and self._slot == slot
 
     @classmethod
     def create(cls, loop, n: int, mode: int) -> Episode | None:
@@ -242,45 +334,65 @@ def _put(items, i, item):  # pragma: no cover - compiled
 class Batch:
     """Episodes stepped one period together (:func:`steps`): a numba typed list of their arguments, an episode's
     replaced as it resets; a slot without a compiled episode (None) is skipped (its environment steps the Python
-    loop)."""
+    loop). Each episode's sample is kept in :attr:`ks` while it is in the batch (:meth:`Episode.bind`); what a
+    vector environment returns of a period (the clipped observation, the reward, the flags) is computed with it
+    from :meth:`tail`'s constants."""
 
     def __init__(self, size: int) -> None:
         self.size = size
         self.items = None  # the typed list, built at the first episode (its type is the episodes')
         self.episodes: list[Episode | None] = [None] * size
         self.live = np.zeros(size, dtype=np.bool_)
+        self.full = False  # every slot live
         self.ks = np.zeros(size, dtype=np.int64)
+        self.last = np.zeros(size, dtype=np.int64)  # each episode's last sample
         self.why = np.zeros(size, dtype=np.int64)
         self.info = np.zeros((size, INFO_SIZE))
+        self.clipped = np.zeros((size, OBSERVATION))
+        self.flags = np.zeros((2, size), dtype=np.bool_)  # truncated, outside the action's bounds
+        self.box = np.array([[-np.inf] * OBSERVATION, [np.inf] * OBSERVATION])
+        self.weights = np.array([1.0, 0.0])
+        self.bounds = np.full((size, 7), np.inf)
+
+    def tail(self, low: np.ndarray, high: np.ndarray, error_scale: float, force_weight: float,
+             bounds: np.ndarray) -> None:
+        """The constants of :func:`_tail`: the observation's box, the reward's scale and force weight, the
+        actions' bounds (size, 7)."""
+        self.box[0], self.box[1] = low, high
+        self.weights[:] = error_scale, force_weight
+        self.bounds[:] = bounds
 
     def put(self, i: int, episode: Episode | None) -> None:
         """Slot ``i`` steps ``episode`` (None: nothing)."""
+        before = self.episodes[i]
+        if before is not None and before is not episode and before.bound_to(self.ks, i):
+            before.bind(None)
         self.episodes[i] = episode
         self.live[i] = episode is not None
+        self.full = bool(self.live.all())
         if episode is None:
             return
+        episode.bind(self.ks, i)
+        self.last[i] = episode.n - 1
         if self.items is None:
             self.items = _filled(episode.item, self.size)  # every other slot a placeholder, not live
         else:
             _put(self.items, i, episode.item)
 
-    def step(self, actions: np.ndarray, obs: np.ndarray, live: np.ndarray | None = None, threads: int = 1
-             ) -> np.ndarray:
-        """One period of every live episode (``actions`` (size, 7), observations into ``obs`` (size, 39); ``live``:
-        a mask narrower than the batch's own) on ``threads`` threads (:func:`steps_parallel` beyond one); returns
-        why each one stopped (:data:`END` where it went on)."""
-        for i, episode in enumerate(self.episodes):
-            if episode is not None:
-                self.ks[i] = episode.k
+    def step(self, actions: np.ndarray, rows: np.ndarray, live: np.ndarray | None = None, threads: int = 1,
+             info: np.ndarray | None = None) -> int:
+        """One period of every live episode (``actions`` (size, 7), C-ordered floats; ``live``: a mask narrower
+        than the batch's own) on ``threads`` threads (:func:`steps_parallel` beyond one); the observations into
+        ``rows`` (size, 39) and the records into ``info`` (size, :data:`INFO_SIZE`; the batch's own where None).
+        Returns :data:`WENT_ON`, :data:`HANDED_BACK` (:attr:`why` says which stopped and why) or the first live
+        slot whose action is not finite (nothing stepped)."""
         mask = self.live if live is None else live & self.live
         if self.items is None:
-            return self.why
+            return WENT_ON
+        info = self.info if info is None else info
+        kernel = steps
         if threads > 1:
             numba.set_num_threads(threads)
-            steps_parallel(self.items, mask, self.ks, actions, self.why, obs, self.info)
-        else:
-            steps(self.items, mask, self.ks, actions, self.why, obs, self.info)
-        for i, episode in enumerate(self.episodes):
-            if episode is not None:
-                episode.k = int(self.ks[i])
-        return self.why
+            kernel = steps_parallel
+        return int(kernel(self.items, mask, self.ks, self.last, actions, self.why, rows, info, self.box, self.weights,
+                          self.bounds, self.clipped, self.flags))
