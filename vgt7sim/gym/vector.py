@@ -14,8 +14,14 @@ its seeds and autoreset (``NEXT_STEP``: the step after an episode's end resets i
     envs = gym.make_vec("vgt7sim/TrackResidual-v0", num_envs=8, threads=2)
 
 Threads: beyond one, the batch is :func:`vgt7sim.sim.envstep.steps_parallel` (numba's threads; its first use
-compiles it, about 30 s, cached after). On 2 cores 2 threads step 8 plants in about 0.55 of one thread's time
+compiles it, about 30 s, cached after). On 2 cores 2 threads step 8 plants 1.4-1.7x as fast as one
 (``benchmarks/bench_gym.py``).
+
+The usual step (every episode compiled, none to reset) is one compiled call and little else: the call checks the
+actions (before any period), steps the periods and computes what is returned of them (the clipped observations,
+the rewards, the truncations, the actions outside their bounds: :func:`vgt7sim.sim.envstep._tail`) into the
+batch's arrays and a fresh record whose columns are the infos (views of it). The environments' own last
+observations and ends are given to them only when one of their methods is next needed (:meth:`_catch_up`).
 """
 
 from __future__ import annotations
