@@ -222,6 +222,30 @@ def test_the_vector_env_clips_to_the_observation_box_as_gymnasiums(monkeypatch):
     assert (np.abs(rates) == 1e-3).mean() > 0.5
 
 
+def test_a_vector_envs_loop_read_mid_episode_moves_that_plant_to_the_python_loop():
+    """Reading one environment's ``loop`` mid-episode moves its episode to the Python loop (and out of the batch's
+    compiled call), as in Gymnasium's sync vector; the others go on compiled."""
+    kw = {"duration": 0.03, "hardware": "industrial"}
+
+    def run(make, env_of):
+        envs = make()
+        out = [envs.reset(seed=3)]
+        rng = np.random.default_rng(2)
+        for k in range(40):
+            if k in (12, 20):  # the loop read (and from then on stepped) is up to date
+                assert env_of(envs).loop.k == k
+            out.append(envs.step(rng.normal(0.0, 2.0, (2, 7))))
+        compiled = [e.compiled for e in (envs.envs if isinstance(envs, TrackVecEnv) else [])]
+        envs.close()
+        return out, compiled
+
+    ours, compiled = run(lambda: gym.make_vec("vgt7sim/TrackResidual-v0", num_envs=2, **kw), lambda e: e.envs[1])
+    theirs, _ = run(lambda: gym.make_vec("vgt7sim/TrackResidual-v0", num_envs=2, vectorization_mode="sync", **kw),
+                    lambda e: e.envs[1].unwrapped)
+    same(ours, theirs)
+    assert compiled == [True, True]  # both reset since (31-sample episodes), compiled again
+
+
 def test_a_refused_action_steps_no_plant():
     """The usual step checks the actions inside the compiled call, before any period: a refused one leaves every
     plant where it was (the run goes on as if the call had not been made), on one thread and two."""

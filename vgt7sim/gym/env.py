@@ -245,6 +245,7 @@ class TrackEnv(gymnasium.Env):
         self._trace = list(episode.series[2][: episode.k + 1])
         self._episode_c = None
         self._batch.put(0, None)
+        episode.leave()  # and out of a vector environment's batch, if it is in one
 
     def step(self, action):
         a = self._action(action)

@@ -247,6 +247,7 @@ class Episode:
         self.args = rollout._Arguments(loop, self.rec, n, kind, mode)
         self.item = self.args.item()
         self._ks, self._slot = np.zeros(1, dtype=np.int64), 0  # where the sample is kept (:meth:`bind`)
+        self.holder: tuple[Batch, int] | None = None  # the batch slot it was last put in (:meth:`leave`)
         s = self.rec.series
         self.series = (s["q"], s["qd"], s["r_tip"], s["err"], s["force_cmd"], s["force"])
         self.base = self.args.policy[2]
@@ -269,6 +270,12 @@ class Episode:
 
     def bound_to(self, ks: np.ndarray, slot: int) -> bool:
         return self._ks is ks and self._slot == slot
+
+    def leave(self) -> None:
+        """Out of the batch slot it was last put in (its environment steps the Python loop from here)."""
+        if self.holder is not None:
+            batch, slot = self.holder
+            batch.put(slot, None)
 
     @classmethod
     def create(cls, loop, n: int, mode: int) -> Episode | None:
@@ -365,14 +372,18 @@ class Batch:
     def put(self, i: int, episode: Episode | None) -> None:
         """Slot ``i`` steps ``episode`` (None: nothing)."""
         before = self.episodes[i]
-        if before is not None and before is not episode and before.bound_to(self.ks, i):
-            before.bind(None)
+        if before is not None and before is not episode:
+            if before.bound_to(self.ks, i):
+                before.bind(None)
+            if before.holder == (self, i):
+                before.holder = None
         self.episodes[i] = episode
         self.live[i] = episode is not None
         self.full = bool(self.live.all())
         if episode is None:
             return
         episode.bind(self.ks, i)
+        episode.holder = (self, i)
         self.last[i] = episode.n - 1
         if self.items is None:
             self.items = _filled(episode.item, self.size)  # every other slot a placeholder, not live
