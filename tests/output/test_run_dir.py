@@ -115,3 +115,24 @@ def test_summary_figures_follow_their_definitions(recorded) -> None:
     assert s["time_of_max_error_s"] == t[list(err).index(max(err))]
     assert s["max_leg_force_N"] == pytest.approx(max(abs(x) for x in force[:, :6].ravel()), rel=1e-12)
     assert s["rms_leg_force_N"] == pytest.approx(float(np.sqrt(np.sum(force[:, :6] ** 2) / force[:, :6].size)), rel=1e-12)
+
+
+def test_the_figures_pixels_do_not_depend_on_the_png_compression(recorded, tmp_path, monkeypatch) -> None:
+    """The run's figures are PNGs of the same pixels at the shipped zlib level as at PIL's default (the level only
+    trades encoding time for size), and each decodes to an image of the figure's size."""
+    from PIL import Image
+
+    from vgt7sim.output import figures
+
+    r, _ = recorded
+    (tmp_path / "shipped").mkdir()
+    (tmp_path / "default").mkdir()
+    shipped = figures.run_figures(r.series, tmp_path / "shipped", title="run")
+    monkeypatch.setattr(figures, "PNG_COMPRESSION", 6)
+    default = figures.run_figures(r.series, tmp_path / "default", title="run")
+    assert len(shipped) == len(default) >= 3
+    for a, b in zip(shipped, default, strict=True):
+        with Image.open(a) as ia, Image.open(b) as ib:
+            assert ia.size == ib.size and ia.size[0] > 500
+            assert np.array_equal(np.asarray(ia), np.asarray(ib))
+        assert a.read_bytes() != b.read_bytes()  # the encoding did change

@@ -35,9 +35,15 @@ def save_figure(fig, path: Path) -> Path:
     return _save(fig, path)
 
 
+#: zlib's level for the PNGs: the pixels are the same at any level; 3 encodes in about half the time of the default
+#: 6, the files about 4 % larger (a run's figures 0.74 -> 0.50 s to save, measured)
+PNG_COMPRESSION = 3
+
+
 def _save(fig, path: Path) -> Path:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None})
+    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None},
+                pil_kwargs={"compress_level": PNG_COMPRESSION})
     plt.close(fig)
     return atomic_write_bytes(path, buf.getvalue())
 
