@@ -205,3 +205,21 @@ def test_a_cached_kernel_is_not_compiled_again_in_another_process(monkeypatch) -
 class _Done:
     def wait(self) -> int:
         return 0
+
+
+def test_the_background_compile_imports_this_package_from_any_working_directory(tmp_path) -> None:
+    """The README's commands run in the repository's root: the process that compiles the period's kernel must
+    import the package the parent runs (and fill its numba cache), not a ``vgt7sim/`` folder in the working
+    directory (it did, and a fresh venv's main job compiled the kernel again in both workers, about 25 s)."""
+    import subprocess
+    from pathlib import Path
+
+    import vgt7sim
+
+    decoy = tmp_path / "vgt7sim"
+    decoy.mkdir()
+    (decoy / "__init__.py").write_text("raise ImportError('the working directory was imported')\n")
+    argv, env = rollout._background_command("import vgt7sim; print(vgt7sim.__file__)")
+    done = subprocess.run(argv, env=env, cwd=tmp_path, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr[-500:]
+    assert Path(done.stdout.strip()).resolve() == Path(vgt7sim.__file__).resolve()

@@ -388,7 +388,7 @@ def render_run(run_dir: Path | str, *, out: Path | str | None = None, still: flo
         env = {**os.environ, "MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
         args = {"run_dir": str(run_dir), "out": None if out is None else str(out), "still": still,
                 "settings": settings.__dict__}
-        proc = subprocess.run([sys.executable, "-m", "vgt7sim.output.render", json.dumps(args)], env=env,
+        proc = subprocess.run([sys.executable, "-P", "-m", "vgt7sim.output.render", json.dumps(args)], env=env,
                               capture_output=True, text=True)
         if proc.returncode == 0:
             return Path(proc.stdout.strip().splitlines()[-1])

@@ -308,12 +308,20 @@ def compile_in_background() -> None:
     Nothing where the compiled path is off, the kernel is cached already or no process can be started."""
     if not enabled() or compiling() or cached():
         return
+    argv, env = _background_command("from vgt7sim.sim.plant import Plant; from vgt7sim.sim import rollout; "
+                                    "rollout.exercise(Plant())")
+    with contextlib.suppress(OSError):
+        _background.append(subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+
+
+def _background_command(code: str) -> tuple[list[str], dict[str, str]]:
+    """The command and environment that run ``code`` in a Python process importing this very package (and so
+    filling its numba cache), wherever it is started: ``-P`` keeps the working directory off ``sys.path`` (the
+    README's commands run in the repository's root, whose ``vgt7sim/`` folder would otherwise be imported, and
+    its cache filled, instead of the installed package's)."""
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p)}
-    code = "from vgt7sim.sim.plant import Plant; from vgt7sim.sim import rollout; rollout.exercise(Plant())"
-    with contextlib.suppress(OSError):
-        _background.append(subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.DEVNULL,
-                                            stderr=subprocess.DEVNULL))
+    return [sys.executable, "-P", "-c", code], env
 
 
 def compiling() -> bool:

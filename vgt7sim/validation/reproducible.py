@@ -100,7 +100,7 @@ def digests_under(specs: Sequence[RunSpec], env: Mapping[str, str], *, timeout: 
         RuntimeError: the process failed (its last lines of stderr are in the message).
     """
     code = "import sys; from vgt7sim.validation.reproducible import _worker; _worker()"
-    proc = subprocess.run([sys.executable, "-c", code], input=pickle.dumps(list(specs)), capture_output=True,
+    proc = subprocess.run([sys.executable, "-P", "-c", code], input=pickle.dumps(list(specs)), capture_output=True,
                           env={**os.environ, **env}, timeout=timeout, check=False)
     if proc.returncode != 0:
         tail = proc.stderr.decode(errors="replace").strip().splitlines()[-5:]
