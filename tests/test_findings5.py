@@ -206,7 +206,7 @@ def _echo(x):
     return x
 
 
-def test_the_pool_hands_back_in_the_order_submitted_and_stops_on_an_error() -> None:
+def test_the_pool_hands_back_every_call_once_and_stops_on_an_error() -> None:
     from vgt7sim.studies.execution import Pool
 
     got = []
@@ -214,9 +214,13 @@ def test_the_pool_hands_back_in_the_order_submitted_and_stops_on_an_error() -> N
         for i in range(5):
             pool.submit(("tag", i), _echo, i * 10)
         while len(pool):
-            got += pool.finished(timeout=5.0)
+            batch = pool.finished(timeout=5.0)
+            assert batch == sorted(batch)  # those finished together, in the order submitted
+            got += batch
         assert pool.finished(timeout=0.01) == []
-    assert got == [(("tag", i), i * 10) for i in range(5)]
+    # every call once with its own result (two workers may finish them in either order: a later call can come back
+    # in an earlier batch)
+    assert sorted(got) == [(("tag", i), i * 10) for i in range(5)]
     with pytest.raises(ValueError, match="boom"), Pool(2) as pool:
         pool.submit(0, _echo, "boom")
         while len(pool):

@@ -111,8 +111,9 @@ class Pool:
 
     def finished(self, timeout: float | None = None) -> list[tuple[object, object]]:
         """The ``(tag, result)`` of the calls that finish within ``timeout`` seconds (at least one unless it
-        passes first; none when nothing is submitted), in the order submitted. A call's exception is raised here
-        (vgt7sim's errors cross the process boundary intact)."""
+        passes first; none when nothing is submitted), those of one call in the order submitted (a later call can
+        finish first, and come back in an earlier one). A call's exception is raised here (vgt7sim's errors cross
+        the process boundary intact)."""
         if not self._futures:
             return []
         done, _ = wait(self._futures, timeout=timeout, return_when=FIRST_COMPLETED)
