@@ -261,15 +261,13 @@ class Episode:
     def k(self, value: int) -> None:
         self._ks[self._slot] = value
 
-    def bind(self, ks: np.ndarray | None, slot: int = 0) -> None:
-        """Keep the sample in ``ks[slot]`` (a :class:`Batch`'s, which its kernel moves on), or in the episode's own
-        (None)."""
+    def bind(self, batch: Batch | None, slot: int = 0) -> None:
+        """Put in ``batch``'s ``slot`` (:attr:`holder`): the sample is kept in ``batch.ks[slot]``, which its kernel
+        moves on; None: out of any batch, the sample kept in the episode's own."""
         k = self.k
-        self._ks, self._slot = (np.zeros(1, dtype=np.int64), 0) if ks is None else (ks, slot)
+        self.holder = None if batch is None else (batch, slot)
+        self._ks, self._slot = (np.zeros(1, dtype=np.int64), 0) if batch is None else (batch.ks, slot)
         self._ks[self._slot] = k
-
-    def bound_to(self, ks: np.ndarray, slot: int) -> bool:
-        return self._ks is ks and self._slot == slot
 
     def leave(self) -> None:
         """Out of the batch slot it was last put in (its environment steps the Python loop from here)."""
@@ -372,18 +370,14 @@ class Batch:
     def put(self, i: int, episode: Episode | None) -> None:
         """Slot ``i`` steps ``episode`` (None: nothing)."""
         before = self.episodes[i]
-        if before is not None and before is not episode:
-            if before.bound_to(self.ks, i):
-                before.bind(None)
-            if before.holder == (self, i):
-                before.holder = None
+        if before is not None and before is not episode and before.holder == (self, i):
+            before.bind(None)
         self.episodes[i] = episode
         self.live[i] = episode is not None
         self.full = bool(self.live.all())
         if episode is None:
             return
-        episode.bind(self.ks, i)
-        episode.holder = (self, i)
+        episode.bind(self, i)
         self.last[i] = episode.n - 1
         if self.items is None:
             self.items = _filled(episode.item, self.size)  # every other slot a placeholder, not live
